@@ -50,6 +50,8 @@ P = {name: i for i, name in enumerate(PARAMS)}
 MS_GRID = np.logspace(-2.0, np.log10(40.0), 160)
 
 ROUTH_DELTA = 1e-6
+#: IPOPT's initial barrier parameter for warm-started solves (default 0.1 for cold ones).
+WARM_MU_INIT = 1e-4
 ABS_EPS = 1e-5
 
 
@@ -69,6 +71,8 @@ class NLPKey:
     substeps: int = 4                   # 2^q Radau substeps per step (q)
     tol: float = 1e-6                   # IPOPT tol (screening runs use a looser one)
     max_iter: int = 300                 # IPOPT iteration cap (screening runs use fewer)
+    warm: bool = False                  # started near the optimum: small initial barrier
+    midpoints: bool = True              # overshoot also at each step's Hermite midpoint
 
 
 @dataclass
@@ -335,7 +339,7 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
             # between nodes; the midpoint cuts the sampling error of the max ~16-fold)
             for i, y in enumerate(ys):
                 add(y - (1.0 + p[P["ov"]]) * yfin, f"overshoot[{i}]", -ca.inf, 0.0)
-                if i + 1 < len(ys):
+                if key.midpoints and i + 1 < len(ys):
                     hh = tt[i + 1] - tt[i]
                     ymid = 0.5 * (y + ys[i + 1]) + hh * (dys[i] - dys[i + 1]) / 8.0
                     add(ymid - (1.0 + p[P["ov"]]) * yfin, f"overshoot[{i}+1/2]", -ca.inf, 0.0)
@@ -398,6 +402,11 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
         "ipopt.mu_strategy": "monotone", "ipopt.hessian_approximation": "limited-memory",
         "error_on_fail": False, "show_eval_warnings": False,
     }
+    if key.warm:
+        # a start from a neighbouring optimum (higher Padé order, next study point):
+        # a small initial barrier parameter halves IPOPT's iterations there, while it
+        # slows cold starts from the rules
+        opts["ipopt.mu_init"] = WARM_MU_INIT
     if ipopt_options:
         opts.update(ipopt_options)
     solver = ca.nlpsol("optune", "ipopt", {"x": x, "p": p, "f": f, "g": gvec}, opts)

@@ -32,22 +32,28 @@ from .config import Constraints, TuneConfig
 from .controller import PID, Structure
 from .errors import InfeasibleSpecError, ParameterError
 from .frequency import FrequencyMetrics, frequency_metrics
-from .metrics import CRITERIA, Metrics, integral_criteria, step_metrics
+from .metrics import CRITERIA, Metrics, step_metrics
 from .nlp import (
-    FINE_MIN, MS_GRID, PARAMS, BuiltNLP, NLPKey, P, build, coarse_steps, fine_span,
+    PARAMS,
+    BuiltNLP,
+    NLPKey,
+    P,
+    build,
+    coarse_steps,
+    fine_span,
     model_values,
 )
 from .pade import check_order
 from .plant import FOPTD
+from .polish import PolishResult, polish
 from .simulate import default_horizon, simulate, simulate_pade
 
 #: Tolerances of the exact-delay verification (what "meets the constraint" means).
 OVERSHOOT_TOL_PCT = 1e-3   # percentage points
 RELATIVE_TOL = 1e-3        # M_s, max |u|, settling and rise time (relative)
 MODEL_GAP = 0.01           # auto Padé order: |J_model - J_exact| / J_exact below this
-AUTO_ORDERS = (2, 4, 6)
-N_PEAK_SAMPLES = 400       # overshoot samples the polish constrains (the largest ones)
-POLISH_STARTS = 2          # distinct exact-feasible candidates the polish starts from
+AUTO_ORDERS = (2, 6)
+POLISH_STARTS = 2          # polish starts: the model's best point and/or the best feasible
 SCREEN_MAX_ITER = 80       # iteration cap of each multi-start run (status reported as is)
 SCREEN_TOL = 1e-6          # IPOPT tol of the multi-start on the coarse Padé(2) model
 SCENARIO_CHOICES = ("setpoint", "disturbance", "both")
@@ -128,7 +134,7 @@ class TuneSpec:
             raise ParameterError(f"n_steps: must be an integer >= 100, got {self.n_steps!r}")
 
     @classmethod
-    def from_config(cls, cfg: TuneConfig, **overrides: Any) -> "TuneSpec":
+    def from_config(cls, cfg: TuneConfig, **overrides: Any) -> TuneSpec:
         """The spec of a validated YAML config (see :mod:`optune.config`)."""
         o = cfg.objective
         ctl = cfg.controller
@@ -409,7 +415,7 @@ def _criterion_scale(spec: TuneSpec, Ts: float, k: float) -> tuple[float, float]
 
 
 def nlp_key(spec: TuneSpec, order: int, n_steps: int | None = None, tol: float = 1e-6,
-            max_iter: int = 300) -> NLPKey:
+            max_iter: int = 300, warm: bool = False) -> NLPKey:
     """The NLP graph key of ``spec`` at Padé ``order``."""
     c = spec.constraints
     cons = []
@@ -431,7 +437,7 @@ def nlp_key(spec: TuneSpec, order: int, n_steps: int | None = None, tol: float =
                   scenarios=scen, objective_scenarios=spec.scenarios,
                   filter_mode="n" if spec.filter_n is not None and spec.tf is None else "tf",
                   constraints=tuple(cons), signed_error=signed,
-                  n_steps=n_steps or spec.n_steps, tol=tol, max_iter=max_iter)
+                  n_steps=n_steps or spec.n_steps, tol=tol, max_iter=max_iter, warm=warm)
 
 
 @dataclass(frozen=True)
@@ -442,7 +448,7 @@ class _Scaling:
     theta_n: float
 
     @classmethod
-    def of(cls, plant: FOPTD) -> "_Scaling":
+    def of(cls, plant: FOPTD) -> _Scaling:
         Ts = plant.tau + plant.theta
         return cls(Ts=Ts, sign=math.copysign(1.0, plant.k), tau_n=plant.tau / Ts,
                    theta_n=plant.theta / Ts)
@@ -607,122 +613,15 @@ def _group(name: str) -> str:
 
 
 # ----------------------------------------------------------------------------- polish
-def _polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float
-            ) -> tuple[PID, str, bool] | None:
-    """Local refinement on the exact-delay simulator (SLSQP, finite differences).
-
-    Returns (pid, message, converged) or None if it could not run. Constraints are evaluated
-    on the exact loop: overshoot (Hermite-interpolated peak), M_s on the grid of
-    :data:`optune.nlp.MS_GRID`, max |u|, settling and rise times.
-    """
-    from scipy.optimize import minimize
-
-    st = spec.structure
-    x0 = np.array([pid0.kp] + ([pid0.ki] if st.has_i else []) + ([pid0.kd] if st.has_d else []))
-    # signed scale: v = x / scale is 1 at the start for either sign of k
-    scale = np.where(x0 != 0, x0, math.copysign(1e-3, plant.k))
-    H = spec.horizon_for(plant)
-    c = spec.constraints
-    signed = (c.max_overshoot_pct == 0.0 and spec.scenario == "setpoint"
-              and spec.criterion in ("iae", "itae"))
-    cache: dict[bytes, tuple[float, np.ndarray]] = {}
-    w_ms = np.geomspace(MS_GRID[0], MS_GRID[-1], 10 * MS_GRID.size) / max(
-        plant.theta, FINE_MIN * (plant.tau + plant.theta))
-
-    def pid_of(v: np.ndarray) -> PID:
-        x = v * scale
-        return spec.pid_from(float(x[0]), float(x[1]) if st.has_i else 0.0,
-                             float(x[-1]) if st.has_d else 0.0)
-
-    def evaluate(v: np.ndarray) -> tuple[float, np.ndarray]:
-        key = v.tobytes()
-        if key in cache:
-            return cache[key]
-        try:
-            pid = pid_of(v)
-            g: list[float] = []
-            # only what the constraints need: full step metrics (crossings, peak
-            # refinement) only for settling/rise-time limits
-            full = c.max_settling_time is not None or c.max_rise_time is not None
-            ms_ = md = rs = rd = None
-            if _needs_setpoint(spec):
-                rs = simulate(plant, pid, H, scenario="setpoint")
-                ms_ = step_metrics(rs) if full else None
-            if "disturbance" in spec.scenarios:
-                rd = simulate(plant, pid, H, scenario="disturbance")
-                md = step_metrics(rd) if full else None
-            if signed and rs is not None:
-                e = rs.r - rs.y
-                J = float(np.trapezoid(rs.t * e, rs.t)) if spec.criterion == "itae" \
-                    else float(np.trapezoid(e, rs.t))
-            else:
-                ws, wd = spec.weights
-                js = integral_criteria(rs)[spec.criterion] if rs is not None else 0.0
-                jd = integral_criteria(rd)[spec.criterion] if rd is not None else 0.0
-                J = {"setpoint": js, "disturbance": jd}.get(spec.scenario, ws * js + wd * jd)
-            if c.max_overshoot_pct is not None and rs is not None:
-                # one smooth inequality per sample (Metrics.overshoot_pct is clipped at 0
-                # and a max over samples is not smooth: both make SLSQP zigzag at the
-                # zero-overshoot corner). Samples: the simulator's own nodes and the
-                # Hermite points at 1/4, 1/2, 3/4 of each step, i.e. what the
-                # verification's interpolated peak sees.
-                # With tf = kd/(N kp) the node set moves with the gains: the K largest
-                # samples form a constraint vector of fixed length (it contains the max,
-                # so it holds iff every sample does).
-                yf = abs(rs.y_final)
-                hq = np.diff(rs.t)
-                tq = np.concatenate([rs.t, rs.t[:-1] + 0.25 * hq, rs.t[:-1] + 0.5 * hq,
-                                     rs.t[:-1] + 0.75 * hq])
-                yg = math.copysign(1.0, rs.y_final) * rs.y_at(tq)
-                top = np.sort(yg)[-N_PEAK_SAMPLES:]
-                g.extend(list(100.0 * (c.max_overshoot_pct / 100.0 - (top - yf) / yf)))
-            if c.max_sensitivity is not None:
-                # a grid 10x finer than the NLP's (its 5 % spacing misses the peak by
-                # up to 0.3 %), with a margin of half the verification tolerance
-                L = pid.frequency_response(w_ms) * plant.frequency_response(w_ms)
-                ms_lim = c.max_sensitivity * (1.0 - 0.5 * RELATIVE_TOL)
-                g.extend(list(np.abs(1 + L) ** 2 * ms_lim**2 - 1.0))
-            if c.max_control is not None:
-                um = max(float(np.max(np.abs(r.u))) for r in (rs, rd) if r is not None)
-                g.append(1.0 - um / c.max_control)
-            main = ms_ if ms_ is not None else md
-            if c.max_settling_time is not None:
-                g.append(1.0 - main.settling_time / c.max_settling_time)  # type: ignore[union-attr]
-            if c.max_rise_time is not None and ms_ is not None:
-                g.append(1.0 - ms_.rise_time / c.max_rise_time)
-            if not math.isfinite(J):
-                J = 1e6
-            out = (J / J0, np.nan_to_num(np.array(g, dtype=float), nan=-1.0, neginf=-1.0,
-                                           posinf=1.0))
-        except (ParameterError, ValueError, FloatingPointError):
-            out = (1e6, -np.ones(1))
-        cache[key] = out
-        return out
-
-    v0 = np.ones_like(x0)
-    n_g = evaluate(v0)[1].size
-    cons = [{"type": "ineq", "fun": lambda v: evaluate(v)[1]}] if n_g else []
-    if st.has_d:
-        td = derivative_time_max(plant)
-        cons.append({"type": "ineq",
-                     "fun": lambda v: np.array([(td * v[0] * scale[0] - v[-1] * scale[-1])
-                                                / max(abs(td * scale[0]), 1e-12)])})
-    # the tuner's gain bounds, in units of the start
+def _polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float) -> PolishResult | None:
+    """:func:`optune.polish.polish` with the tuner's gain bounds (plant units)."""
     sc = _Scaling.of(plant)
     lo_n, hi_n = _bounds(plant, spec, sc)
+    st = spec.structure
     fac = np.array([1.0] + ([sc.Ts] if st.has_i else []) + ([1.0 / sc.Ts] if st.has_d else []))
-    lo_p, hi_p = lo_n / (abs(plant.k) * fac), hi_n / (abs(plant.k) * fac)
-    bounds = [(max(lo_p[i] / abs(scale[i]), 0.0), hi_p[i] / abs(scale[i]))
-              for i in range(x0.size)]
-    v0 = np.clip(v0, [b[0] for b in bounds], [b[1] for b in bounds])
-    try:
-        res = minimize(lambda v: evaluate(v)[0], v0, method="SLSQP", constraints=cons,
-                       bounds=bounds, options={"maxiter": 40, "ftol": 1e-10})
-    except (ValueError, FloatingPointError):
-        return None
-    if not np.all(np.isfinite(res.x)):
-        return None
-    return pid_of(res.x), f"polished on the exact delay (SLSQP: {res.message})", bool(res.success)
+    return polish(plant, pid0, spec, J0, lower=lo_n / (abs(plant.k) * fac),
+                  upper=hi_n / (abs(plant.k) * fac), td_max=derivative_time_max(plant),
+                  relative_tol=RELATIVE_TOL)
 
 
 # ----------------------------------------------------------------------------- tune
@@ -866,12 +765,15 @@ def tune(
     ov_margin = 0.0
     order_used = orders[0]
     for oi, order in enumerate(orders):
-        # the multi-start runs on a coarser grid (half the steps); later orders refine
+        # the multi-start runs on a coarser grid (a third of the steps); later orders refine
         # the winner on the full grid
         screening = oi == 0 and len(orders) > 1
-        n_steps = max(spec.n_steps // 2, 100) if screening else spec.n_steps
+        n_steps = max(spec.n_steps // 3, 100) if screening else spec.n_steps
+        # later orders start from the previous order's winner, a chained study point from
+        # its neighbour's optimum: both are warm starts (small initial barrier)
+        warm = oi > 0 or (bool(warm_starts) and not baseline_starts)
         key = nlp_key(spec, order, n_steps, tol=SCREEN_TOL if screening else 1e-6,
-                      max_iter=SCREEN_MAX_ITER if screening else 300)
+                      max_iter=SCREEN_MAX_ITER if screening else 300, warm=warm)
         say(f"building/solving Padé({order}) NLP ({n_steps} steps)")
         built = cache.get(key)
         # objective scale from the starts (O(1) objective for IPOPT)
@@ -929,10 +831,16 @@ def tune(
     assert best is not None
     # still infeasible on the exact delay: tighten the model's overshoot bound by the
     # observed excess (then twice it) and re-solve from the best point; a tightened
-    # solution replaces it only if it verifies
+    # solution replaces it only if it verifies. The exact-delay polish restores
+    # feasibility from the model's best point more cheaply and more closely (it works on
+    # the exact loop), so with the polish on this runs only if no candidate at all
+    # (IPOPT outcome or baseline) meets the constraints on the exact delay.
     best_model = best
-    if not best.feasible_exact and spec.constraints.max_overshoot_pct is not None:
-        built = cache.get(nlp_key(spec, order_used))
+    any_feasible = any(o.feasible_exact for o in outcomes) or any(
+        b.meets_constraints for b in base_rows)
+    if not best.feasible_exact and spec.constraints.max_overshoot_pct is not None and (
+            not spec.polish or not any_feasible):
+        built = cache.get(nlp_key(spec, order_used, warm=True))
         excess = verify(plant, best.pid, spec).metrics.overshoot_pct - \
             spec.constraints.max_overshoot_pct
         for factor in (1.0, 2.0):
@@ -981,6 +889,7 @@ def tune(
     if not best_model.feasible_exact and (not feas or best_model.objective_exact < feas[0][2]):
         chosen.insert(0, (best_model.name, best_model.pid, best_model.objective_exact, False,
                           best_model.status, best_model.iterations))
+        chosen = chosen[:POLISH_STARTS]
     winner = feas[0] if feas else (best.name, best.pid, best.objective_exact, False,
                                    best.status, best.iterations)
     final_pid, status, polished = winner[1], winner[4], False
@@ -994,11 +903,12 @@ def tune(
             pol = _polish(plant, pid0, spec, max(j0, 1e-12) if math.isfinite(j0) else 1.0)
             if pol is None:
                 continue
-            ver = verify(plant, pol[0], spec)
+            ver = verify(plant, pol.pid, spec)
             if ver.feasible and ver.objective < j_best * (1 - 1e-9):
-                notes.append(f"exact-delay polish from {name}: {j0:.6g} -> {ver.objective:.6g}")
-                final_pid, polished, j_best = pol[0], True, ver.objective
-                status = f"{st0}; {pol[1]}"
+                notes.append(f"exact-delay polish from {name}: {j0:.6g} -> {ver.objective:.6g}"
+                             f" ({pol.iterations} SLSQP iterations, {pol.gradients})")
+                final_pid, polished, j_best = pol.pid, True, ver.objective
+                status = f"{st0}; polished on the exact delay ({pol.message})"
                 warm, iterations = name, it0
     ver = verify(plant, final_pid, spec)
     x_fin = sc.to_x(plant, final_pid, spec.structure)

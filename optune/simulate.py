@@ -227,6 +227,144 @@ def _interval_maps(Phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 # ----------------------------------------------------------------------------- exact delay
+@dataclass(frozen=True)
+class _DelayLoop:
+    """The gain-independent part of the exact-delay loop on one plant and grid.
+
+    z = [x, I, F] obeys z' = A z + Bw w(t) + Br r with w(t) = v(t - theta); the gains
+    enter only through u = Cu z + Dr r + Ew w, so A, Bw, Br and every propagator here
+    depend on (k, tau, theta, tf, c) and the grid, never on kp, ki or kd.
+    """
+
+    A: np.ndarray
+    Bw: np.ndarray
+    Br: np.ndarray
+    sig: np.ndarray       # node offsets in [0, theta]
+    hs: np.ndarray        # step lengths
+    Gam: np.ndarray       # (M, 3, 4) Hermite input maps
+    gr: np.ndarray        # (M, 3) setpoint forcing
+    T0: np.ndarray        # interval map of the initial state
+    T1: np.ndarray        # interval map of the step forcing
+
+
+_LOOP_CACHE: dict[tuple[float, ...], _DelayLoop] = {}
+#: The cache holds the propagators of the last few plants/grids, at most this many bytes
+#: (a delay-dominant plant has hundreds of nodes per interval: T1 alone is then MBs).
+_LOOP_CACHE_BYTES = 64 * 2**20
+
+
+def _delay_loop(k: float, tau: float, theta: float, tf: float, c: float, filt: bool,
+                step: float) -> _DelayLoop:
+    """Propagators of the delay-free part (cached: a tuner evaluates one plant many times)."""
+    key = (k, tau, theta, tf if filt else -1.0, c if filt else 0.0, step)
+    hit = _LOOP_CACHE.get(key)
+    if hit is not None:
+        return hit
+    A = np.zeros((3, 3))
+    Bw = np.array([k / tau, 0.0, 0.0])
+    Br = np.array([0.0, 1.0, 0.0])
+    A[0, 0] = -1.0 / tau
+    A[1, 0] = -1.0
+    if filt:
+        A[2, 0] = -1.0 / tf
+        A[2, 2] = -1.0 / tf
+        Br[2] = c / tf
+    else:
+        A[2, 2] = -1.0  # unused state, kept for a fixed shape
+    fast = min(tf if filt else tau, tau, step)
+    sig = _interval_nodes(theta, fast, step)
+    hs = np.diff(sig)
+    Phi, Gam, gr = _hermite_propagators(A, Bw, Br, hs)
+    T0, T1 = _interval_maps(Phi)
+    out = _DelayLoop(A=A, Bw=Bw, Br=Br, sig=sig, hs=hs, Gam=Gam, gr=gr, T0=T0, T1=T1)
+    _LOOP_CACHE[key] = out
+    while len(_LOOP_CACHE) > 1 and sum(v.T1.nbytes + v.T0.nbytes + v.Gam.nbytes
+                                       for v in _LOOP_CACHE.values()) > _LOOP_CACHE_BYTES:
+        _LOOP_CACHE.pop(next(iter(_LOOP_CACHE)))  # oldest first
+    return out
+
+
+def _default_step(plant: FOPTD, horizon: float, step: float | None) -> float:
+    if step is None:
+        step = min(plant.theta, plant.tau) / 30.0
+        step = min(step, horizon / 400.0)
+    if not step > 0.0:
+        raise ParameterError(f"step: must be > 0 s, got {step!r}")
+    return float(step)
+
+
+def _output_map(plant: FOPTD, pid: PID, filt: bool) -> tuple[np.ndarray, float, float]:
+    """u = Cu z + Dr r + Ew w for the PID (Ew != 0 only for an ideal derivative)."""
+    k, tau = plant.k, plant.tau
+    kp, ki, kd, tf, b, c = pid.kp, pid.ki, pid.kd, pid.tf, pid.b, pid.c
+    Cu = np.array([-kp, ki, 0.0])
+    Dr = kp * b
+    Ew = 0.0
+    if filt:
+        Cu += np.array([-kd / tf, 0.0, -kd / tf])
+        Dr += kd * c / tf
+    elif kd != 0.0:
+        Cu[0] += kd / tau
+        Ew = -kd * k / tau
+    return Cu, Dr, Ew
+
+
+def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, Ew: float,
+           r0: float, d0: float, dCu: np.ndarray | None = None, dDr: np.ndarray | None = None,
+           imp: float = 0.0, k_over_tau: float = 0.0):
+    """Step the loop interval by interval; column 0 is the response, columns 1.. its
+    derivatives with respect to the gains (``dCu`` (ng, 3), ``dDr`` (ng,): derivatives of
+    the output map; valid for Ew = 0, i.e. a filtered or no derivative).
+
+    Returns t, Y, DY, U (columns as described) and the impulse list.
+    """
+    hs, Gam, gr, A, Bw, Br = L.hs, L.Gam, L.gr, L.A, L.Bw, L.Br
+    M = hs.size
+    ng = 0 if dCu is None else dCu.shape[0]
+    nc = 1 + ng
+    w = np.zeros((M + 1, nc))      # v(t - theta) on the current interval (+ sensitivities)
+    dw = np.zeros((M + 1, nc))
+    z = np.zeros((3, nc))
+    ts, ys, dys, us = [], [], [], []
+    impulses: list[tuple[float, float]] = []
+    rho = Ew  # neutral coefficient: u(t) = ... + rho w(t)
+    if imp != 0.0:
+        impulses.append((0.0, imp))
+    hcol = hs[:, None]
+    for j in range(n_int):
+        if j >= 1 and imp != 0.0:
+            # impulse imp in v at (j-1) theta arrives now: y jumps, u gets rho * imp
+            z[0, 0] += k_over_tau * imp
+            imp = rho * imp
+            if abs(imp) > 1e-300:
+                impulses.append((j * theta, imp))
+        data = np.stack([w[:-1], hcol * dw[:-1], w[1:], hcol * dw[1:]], axis=1)
+        q = np.einsum("mij,mjc->mic", Gam, data)
+        q[:, :, 0] += gr * r0
+        Z = (L.T0 @ z + L.T1 @ q.reshape(M * 3, nc)).reshape(M + 1, 3, nc)
+        z = Z[-1].copy()
+        dZ = np.einsum("ij,mjc->mic", A, Z) + Bw[None, :, None] * w[:, None, :]
+        dZ[:, :, 0] += Br * r0
+        u = np.einsum("j,mjc->mc", Cu, Z) + Ew * w
+        u[:, 0] += Dr * r0
+        du = np.einsum("j,mjc->mc", Cu, dZ) + Ew * dw
+        if ng:
+            u[:, 1:] += Z[:, :, 0] @ dCu.T + dDr[None, :] * r0
+            du[:, 1:] += dZ[:, :, 0] @ dCu.T
+        tj = j * theta + L.sig
+        tj[0], tj[-1] = j * theta, (j + 1) * theta  # joints exactly equal to the next start
+        ts.append(tj)
+        ys.append(Z[:, 0, :].copy())
+        dys.append(dZ[:, 0, :].copy())
+        us.append(u)
+        w = u.copy()
+        w[:, 0] += d0
+        dw = du
+    # j theta + sigma can lose one ulp against (j+1) theta: keep t non-decreasing
+    t = np.maximum.accumulate(np.concatenate(ts))
+    return t, np.concatenate(ys), np.concatenate(dys), np.concatenate(us), impulses
+
+
 def simulate(
     plant: FOPTD,
     pid: PID,
@@ -272,91 +410,109 @@ def simulate(
     y_final = steady_state(plant, pid, scenario, size)
     if theta == 0.0:
         return _simulate_lti(plant, pid, horizon, scenario, size, step, y_final)
-
-    kp, ki, kd, tf, b, c = pid.kp, pid.ki, pid.kd, pid.tf, pid.b, pid.c
-    filt = kd != 0.0 and tf > 0.0
-    # delay-free part z = [x, I, F]; input w = v(t - theta)
-    A = np.zeros((3, 3))
-    Bw = np.array([k / tau, 0.0, 0.0])
-    Br = np.array([0.0, 1.0, 0.0])
-    A[0, 0] = -1.0 / tau
-    A[1, 0] = -1.0
-    # u = Cu z + Dr r + Ew w
-    Cu = np.array([-kp, ki, 0.0])
-    Dr = kp * b
-    Ew = 0.0
-    if filt:
-        A[2, 0] = -1.0 / tf
-        A[2, 2] = -1.0 / tf
-        Br[2] = c / tf
-        Cu += np.array([-kd / tf, 0.0, -kd / tf])
-        Dr += kd * c / tf
-    else:
-        A[2, 2] = -1.0  # unused state, kept for a fixed shape
-        if kd != 0.0:
-            Cu[0] += kd / tau
-            Ew = -kd * k / tau
-    rho = Ew  # neutral coefficient: u(t) = ... + rho w(t)
-
-    if step is None:
-        step = min(theta, tau) / 30.0
-        step = min(step, horizon / 400.0)
-    if not step > 0.0:
-        raise ParameterError(f"step: must be > 0 s, got {step!r}")
-    fast = min(tf if filt else tau, tau, step)
-    sig = _interval_nodes(theta, fast, step)
-    hs = np.diff(sig)
-    Phi, Gam, gr = _hermite_propagators(A, Bw, Br, hs)
-    M = len(hs)
+    filt = pid.kd != 0.0 and pid.tf > 0.0
+    step = _default_step(plant, horizon, step)
+    L = _delay_loop(k, tau, theta, pid.tf, pid.c, filt, step)
+    Cu, Dr, Ew = _output_map(plant, pid, filt)
+    imp = pid.kd * pid.c * r0 if (not filt and pid.kd != 0.0) else 0.0
     n_int = math.ceil(horizon / theta - 1e-12)
-
-    # per interval: values at nodes 0..M (node 0 right limit, node M left limit)
-    w_prev = np.zeros(M + 1)   # v(t - theta) on the current interval
-    dw_prev = np.zeros(M + 1)
-    z = np.zeros(3)
-    ts, ys, dys, us = [], [], [], []
-    impulses: list[tuple[float, float]] = []
-    imp = kd * c * r0 if (not filt and kd != 0.0) else 0.0
-    if imp != 0.0:
-        impulses.append((0.0, imp))
-    T0, T1 = _interval_maps(Phi)
-    for j in range(n_int):
-        if j >= 1 and imp != 0.0:
-            # impulse imp in v at (j-1) theta arrives now: y jumps, u gets rho * imp
-            z[0] += k * imp / tau
-            imp = rho * imp
-            if abs(imp) > 1e-300:
-                impulses.append((j * theta, imp))
-        w, dw = w_prev, dw_prev
-        data = np.stack([w[:-1], hs * dw[:-1], w[1:], hs * dw[1:]], axis=1)
-        q = np.einsum("mij,mj->mi", Gam, data) + gr * r0
-        Z = (T0 @ z + T1 @ q.ravel()).reshape(M + 1, 3)
-        z = Z[-1].copy()
-        dZ = Z @ A.T + np.outer(w, Bw) + Br * r0
-        u = Z @ Cu + Dr * r0 + Ew * w
-        du = dZ @ Cu + Ew * dw
-        tj = j * theta + sig
-        tj[0], tj[-1] = j * theta, (j + 1) * theta  # joints exactly equal to the next start
-        ts.append(tj)
-        ys.append(Z[:, 0].copy())
-        dys.append(dZ[:, 0].copy())
-        us.append(u)
-        w_prev = u + d0
-        dw_prev = du
-    # j theta + sigma can lose one ulp against (j+1) theta: keep t non-decreasing
-    t = np.maximum.accumulate(np.concatenate(ts))
-    y = np.concatenate(ys)
-    dy = np.concatenate(dys)
-    u = np.concatenate(us)
+    t, Y, DY, U, impulses = _march(L, n_int, theta, Cu, Dr, Ew, r0, d0, imp=imp,
+                                   k_over_tau=k / tau)
     # interval joints appear twice: the left limit (end of interval j) then the right
     # limit (start of interval j+1); dy (and, for tf = 0, y and u) jump there.
-    t, y, dy, u = _cut(t, y, dy, u, horizon)
-    return Response(t=t, y=y, dy=dy, u=u, r=r0, d=d0, y_final=y_final, scenario=scenario,
-                    model="exact-delay", impulses=tuple(impulses), k=k)
+    t, Y, DY, U = _cut(t, Y, DY, U, horizon)
+    return Response(t=t, y=Y[:, 0], dy=DY[:, 0], u=U[:, 0], r=r0, d=d0, y_final=y_final,
+                    scenario=scenario, model="exact-delay", impulses=tuple(impulses), k=k)
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """Derivatives of an exact-delay response with respect to the gains.
+
+    Attributes
+    ----------
+    gains : tuple of str
+        The gains differentiated, in column order (a subset of "kp", "ki", "kd").
+    dy, ddy, du : ndarray
+        (len(t), len(gains)) derivatives of y, dy/dt and u at the response's nodes.
+    dy_final : ndarray
+        (len(gains),) derivatives of the steady-state output.
+    """
+
+    gains: tuple[str, ...]
+    dy: np.ndarray
+    ddy: np.ndarray
+    du: np.ndarray
+    dy_final: np.ndarray
+
+
+def simulate_sensitivity(
+    plant: FOPTD,
+    pid: PID,
+    gains: tuple[str, ...],
+    horizon: float | None = None,
+    *,
+    scenario: str = "setpoint",
+    size: float = 1.0,
+    step: float | None = None,
+) -> tuple[Response, Sensitivity]:
+    """:func:`simulate` plus the exact derivatives of y, dy/dt and u with respect to ``gains``.
+
+    The gains enter the loop only through the controller's output map, so the
+    derivatives obey the same interval recursion as the response (forward
+    sensitivities, one extra column per gain, the same propagators): they are the exact
+    derivatives of the discretised response, at about the cost of one more simulation.
+    ``tf`` is held fixed; a derivative needs tf > 0 (a filtered derivative) and a delay.
+
+    Raises
+    ------
+    ParameterError
+        For theta = 0, an ideal derivative (tf = 0 with kd in ``gains`` or kd != 0), or an
+        unknown gain name.
+    """
+    _check_types(plant, pid)
+    horizon = default_horizon(plant) if horizon is None else float(horizon)
+    _check(plant, pid, horizon, scenario)
+    bad = [g for g in gains if g not in ("kp", "ki", "kd")]
+    if bad or len(set(gains)) != len(gains):
+        raise ParameterError(f"gains: must be distinct names among kp, ki, kd, got {gains!r}")
+    if plant.theta == 0.0:
+        raise ParameterError("plant: sensitivities need a delay theta > 0")
+    filt = pid.tf > 0.0
+    if not filt and (pid.kd != 0.0 or "kd" in gains):
+        raise ParameterError("pid: sensitivities need a filtered derivative (tf > 0)")
+    k, tau, theta = plant.k, plant.tau, plant.theta
+    r0 = size if scenario == "setpoint" else 0.0
+    d0 = size if scenario == "disturbance" else 0.0
+    step = _default_step(plant, horizon, step)
+    L = _delay_loop(k, tau, theta, pid.tf, pid.c, filt, step)
+    Cu, Dr, Ew = _output_map(plant, pid, filt)
+    rows = {"kp": (np.array([-1.0, 0.0, 0.0]), pid.b),
+            "ki": (np.array([0.0, 1.0, 0.0]), 0.0),
+            "kd": ((np.array([-1.0, 0.0, -1.0]) / pid.tf, pid.c / pid.tf) if filt
+                   else (np.zeros(3), 0.0))}
+    dCu = np.array([rows[g][0] for g in gains]).reshape(len(gains), 3)
+    dDr = np.array([rows[g][1] for g in gains], dtype=float)
+    n_int = math.ceil(horizon / theta - 1e-12)
+    t, Y, DY, U, _ = _march(L, n_int, theta, Cu, Dr, Ew, r0, d0, dCu=dCu, dDr=dDr)
+    t, Y, DY, U = _cut(t, Y, DY, U, horizon)
+    y_final = steady_state(plant, pid, scenario, size)
+    dyf = np.zeros(len(gains))
+    if pid.ki == 0.0 and "kp" in gains:
+        den = 1.0 + k * pid.kp
+        dyf[gains.index("kp")] = (k * pid.b * size / den**2 if scenario == "setpoint"
+                                  else -k * k * size / den**2)
+    resp = Response(t=t, y=Y[:, 0], dy=DY[:, 0], u=U[:, 0], r=r0, d=d0, y_final=y_final,
+                    scenario=scenario, model="exact-delay", k=k)
+    return resp, Sensitivity(gains=tuple(gains), dy=Y[:, 1:], ddy=DY[:, 1:], du=U[:, 1:],
+                             dy_final=dyf)
 
 
 def _cut(t: np.ndarray, y: np.ndarray, dy: np.ndarray, u: np.ndarray, horizon: float):
-    """Truncate at the horizon, adding an end node by Hermite (y) / linear (u) interpolation."""
+    """Truncate at the horizon, adding an end node by Hermite (y) / linear (u) interpolation.
+
+    ``y``, ``dy`` and ``u`` may carry trailing columns (sensitivities).
+    """
     n = int(np.searchsorted(t, horizon, side="right"))
     if n >= t.size or abs(t[n - 1] - horizon) <= 1e-12 * max(1.0, horizon):
         return t[:n], y[:n], dy[:n], u[:n]
@@ -367,8 +523,8 @@ def _cut(t: np.ndarray, y: np.ndarray, dy: np.ndarray, u: np.ndarray, horizon: f
     ye = h00 * y[a] + h10 * h * dy[a] + h01 * y[b] + h11 * h * dy[b]
     dye = dy[a] + s * (dy[b] - dy[a])
     ue = u[a] + s * (u[b] - u[a])
-    return (np.append(t[:n], horizon), np.append(y[:n], ye), np.append(dy[:n], dye),
-            np.append(u[:n], ue))
+    return (np.append(t[:n], horizon), np.concatenate([y[:n], [ye]]),
+            np.concatenate([dy[:n], [dye]]), np.concatenate([u[:n], [ue]]))
 
 
 def _lti_response(

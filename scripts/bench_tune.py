@@ -5,8 +5,9 @@
    first call (NLP builds included) and the median of ``--repeats`` calls with the solver
    cache warm (target <= 0.5 s);
 2. a re-solve with built solvers for a new plant (theta 0.3 -> 0.35) warm-started from the
-   previous result, no baseline starts (target <= 0.1 s), and a bare IPOPT solve through
-   the optimize internals on the same problem (no verification, no polish);
+   previous result, no baseline starts (target <= 0.1 s), a bare IPOPT solve through
+   the optimize internals on the same problem (no verification, no polish), and the
+   exact-delay stage alone (polish from the previous optimum, then verification);
 3. on the same problem, in the same run, a plain scipy tuner on the exact-delay simulator
    (no CasADi): Nelder-Mead on the ITAE with a quadratic overshoot penalty, from the
    improved-SIMC PID start; its time and objective as ratios to tune's.
@@ -79,6 +80,22 @@ def bare_ipopt(plant: FOPTD, spec: TuneSpec, pid0, order: int, repeats: int) -> 
         times, out = timed(lambda: opt._solve(built, x0, p, lo, hi), repeats)
         return (f"{fmt(times)}; Padé({order}), {key.n_steps} steps, status {out[1]}, "
                 f"{out[3]} iterations")
+    except Exception as exc:  # internals are not an API: report, do not fail
+        return f"n/a (optimize internals changed: {type(exc).__name__}: {exc})"
+
+
+def exact_resolve(plant: FOPTD, spec: TuneSpec, pid0, repeats: int) -> str:
+    """The exact-delay stage alone: the polish (SLSQP, exact gradients) from the previous
+    optimum on the new plant, then the independent verification. No IPOPT, no baselines."""
+    try:
+        def run():
+            j0 = opt.verify(plant, pid0, spec).objective
+            pol = opt._polish(plant, pid0, spec, j0)
+            return pol, opt.verify(plant, pol.pid, spec)
+
+        times, (pol, ver) = timed(run, repeats)
+        return (f"{fmt(times)}; {pol.iterations} SLSQP iterations ({pol.gradients}), "
+                f"verified {ver.feasible}, ITAE {ver.objective:.6g}")
     except Exception as exc:  # internals are not an API: report, do not fail
         return f"n/a (optimize internals changed: {type(exc).__name__}: {exc})"
 
@@ -165,6 +182,8 @@ def main(argv: list[str] | None = None) -> int:
           f"Padé({r2.pade_order}), {len(r2.starts)} IPOPT runs, polished {r2.polished}")
     print(f"   bare IPOPT re-solve (internals, no verification): "
           f"{bare_ipopt(plant2, spec, prev.pid, r2.pade_order, a.repeats)}")
+    print(f"   exact-delay stage alone (polish from the previous optimum + verification): "
+          f"{exact_resolve(plant2, spec, prev.pid, a.repeats)}")
 
     # 3. plain scipy tuner on the exact simulator, same problem
     if not a.no_scipy:

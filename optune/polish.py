@@ -1,0 +1,341 @@
+"""Local refinement of PID gains on the exact-delay loop (the tuner's last stage).
+
+The Padé NLP (:mod:`optune.nlp`) finds the basin; this stage moves the gains to the
+optimum of the *exact* delay, where the Padé model's errors (a missed overshoot peak
+after 2 theta, the filter kick's ringing) no longer count. It runs SLSQP on the
+exact-delay simulator:
+
+- with **exact gradients** (default): the gains enter the loop only through the
+  controller's output map, so :func:`optune.simulate.simulate_sensitivity` gives the
+  exact derivatives of the discretised response at about twice the cost of one
+  simulation. Constraints are the K largest overshoot samples (nodes and Hermite points
+  at 1/4, 1/2, 3/4 of every step: what the verification's interpolated peak sees), the
+  K smallest |1 + L(j w)| on a frequency grid 10 times finer than the NLP's, the K
+  largest |u| samples and the derivative-time bound. The objective is the trapezoid
+  rule of the criterion on the simulator's nodes (|e| smoothed as sqrt(e^2 + eps^2) - eps).
+- with **finite differences** where the exact gradient does not exist or is not coded:
+  settling- and rise-time limits (crossing times are not smooth in the gains),
+  tf = kd/(N kp) (the filter moves with the gains) and theta = 0.
+
+Either way the result is only a proposal: :func:`optune.optimize.tune` keeps it only if
+the independent verification accepts it and it improves the objective.
+
+References
+----------
+.. [1] D. Kraft, "A software package for sequential quadratic programming", DFVLR-FB
+       88-28, 1988 (SLSQP).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.optimize import minimize
+
+from .controller import PID
+from .errors import ParameterError
+from .metrics import integral_criteria, step_metrics
+from .nlp import FINE_MIN, MS_GRID
+from .plant import FOPTD
+from .simulate import Response, Sensitivity, simulate, simulate_sensitivity
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .optimize import TuneSpec
+
+#: Overshoot samples constrained (the largest ones; the set contains the maximum) by the
+#: finite-difference polish, and blocks (the largest sample of each) by the exact one.
+N_PEAK_SAMPLES = 400
+N_PEAK_BLOCKS = 256
+#: |1 + L| samples (the smallest) and |u| samples (the largest) constrained.
+N_MS_SAMPLES = 64
+N_U_SAMPLES = 32
+#: SLSQP iteration caps: exact gradients converge in tens; finite differences are slower.
+MAX_ITER_EXACT = 100
+MAX_ITER_FD = 40
+#: |e| smoothing of IAE/ITAE in the exact-gradient objective (times the step's scale).
+ABS_EPS = 1e-6
+#: Hermite fractions sampled inside every step for the overshoot constraint.
+_FRACS = (0.25, 0.5, 0.75)
+
+
+@dataclass(frozen=True)
+class PolishResult:
+    """Outcome of one polish run."""
+
+    pid: PID
+    message: str
+    converged: bool
+    iterations: int
+    gradients: str   # "exact" or "finite differences"
+
+
+def _gain_names(spec: "TuneSpec") -> tuple[str, ...]:
+    st = spec.structure
+    return ("kp",) + (("ki",) if st.has_i else ()) + (("kd",) if st.has_d else ())
+
+
+def exact_gradients_available(plant: FOPTD, spec: "TuneSpec") -> bool:
+    """True if the polish can use exact gradients for ``spec`` on ``plant``."""
+    c = spec.constraints
+    return (plant.theta > 0.0 and c.max_settling_time is None and c.max_rise_time is None
+            and not (spec.structure.has_d and spec.tf is None))
+
+
+def _signed(spec: "TuneSpec") -> bool:
+    """Zero-overshoot setpoint IAE/ITAE: e >= 0 on the feasible set, so |e| = e."""
+    return (spec.constraints.max_overshoot_pct == 0.0 and spec.scenario == "setpoint"
+            and spec.criterion in ("iae", "itae"))
+
+
+def _hermite_samples(t: np.ndarray, y: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """y at the nodes and at the Hermite points _FRACS of every step (columns kept)."""
+    h = np.diff(t).reshape((-1,) + (1,) * (y.ndim - 1))
+    y0, y1, d0, d1 = y[:-1], y[1:], h * dy[:-1], h * dy[1:]
+    out = [y]
+    for s in _FRACS:
+        out.append((2 * s**3 - 3 * s**2 + 1) * y0 + (s**3 - 2 * s**2 + s) * d0
+                   + (-2 * s**3 + 3 * s**2) * y1 + (s**3 - s**2) * d1)
+    return np.concatenate(out)
+
+
+def _block_argmax(v: np.ndarray, n_blocks: int) -> np.ndarray:
+    """Index of the largest entry of each of ``n_blocks`` contiguous blocks of ``v``.
+
+    A fixed partition keeps every constraint tied to one stretch of time, so the
+    constraint set stays put between SLSQP iterations (a "K largest samples" set
+    reshuffles and stalls the line search); the maximum of a block is non-smooth only
+    where its argmax jumps, which SLSQP tolerates.
+    """
+    n = v.size
+    m = -(-n // min(n_blocks, n))          # block length (the last block is padded)
+    nb = -(-n // m)
+    padded = np.full(nb * m, -np.inf)
+    padded[:n] = v
+    return np.arange(nb) * m + np.argmax(padded.reshape(nb, m), axis=1)
+
+
+def _criterion(spec: "TuneSpec", r: Response, S: Sensitivity) -> tuple[float, np.ndarray]:
+    """Trapezoid-rule criterion of one response and its gradient."""
+    e = r.r - r.y
+    de = -S.dy
+    tw = r.t if spec.criterion in ("itae", "itse") else np.ones_like(r.t)
+    if spec.criterion in ("ise", "itse"):
+        f, df = e * e, 2.0 * e[:, None] * de
+    elif _signed(spec):
+        f, df = e, de
+    else:
+        eps = ABS_EPS * (1.0 if r.scenario == "setpoint" else max(abs(r.k), 1e-12))
+        a = np.sqrt(e * e + eps * eps)
+        f, df = a - eps, (e / a)[:, None] * de
+    J = float(np.trapezoid(tw * f, r.t))
+    dJ = np.trapezoid(tw[:, None] * df, r.t, axis=0)
+    return J, dJ
+
+
+def _exact_terms(plant: FOPTD, pid: PID, spec: "TuneSpec", horizon: float,
+                 w_ms: np.ndarray, ms_lim: float | None
+                 ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """Objective, its gradient, constraints g >= 0 and their Jacobian, in plant gains."""
+    from .optimize import _needs_setpoint
+
+    gains = _gain_names(spec)
+    c = spec.constraints
+    resp: dict[str, tuple[Response, Sensitivity]] = {}
+    if _needs_setpoint(spec):
+        resp["setpoint"] = simulate_sensitivity(plant, pid, gains, horizon, scenario="setpoint")
+    if "disturbance" in spec.scenarios:
+        resp["disturbance"] = simulate_sensitivity(plant, pid, gains, horizon,
+                                                   scenario="disturbance")
+    terms = {s: _criterion(spec, *resp[s]) for s in resp if s in spec.scenarios}
+    if spec.scenario == "both":
+        ws, wd = spec.weights
+        J = ws * terms["setpoint"][0] + wd * terms["disturbance"][0]
+        dJ = ws * terms["setpoint"][1] + wd * terms["disturbance"][1]
+    else:
+        J, dJ = terms[spec.scenario]
+    g: list[np.ndarray] = []
+    G: list[np.ndarray] = []
+    if c.max_overshoot_pct is not None and "setpoint" in resp:
+        r, S = resp["setpoint"]
+        sgn = math.copysign(1.0, r.y_final)
+        yf = abs(r.y_final)
+        dyf = sgn * S.dy_final
+        ys = sgn * _hermite_samples(r.t, r.y, r.dy)
+        dys = sgn * _hermite_samples(r.t, S.dy, S.ddy)
+        top = _block_argmax(ys, N_PEAK_BLOCKS)
+        g.append(100.0 * (c.max_overshoot_pct / 100.0 + 1.0 - ys[top] / yf))
+        G.append(-100.0 * (dys[top] / yf - np.outer(ys[top], dyf) / yf**2))
+    if ms_lim is not None:
+        Gp = plant.frequency_response(w_ms)
+        jw = 1j * w_ms
+        one_l = 1.0 + pid.frequency_response(w_ms) * Gp
+        mag2 = np.abs(one_l) ** 2
+        sel = np.argsort(mag2)[:N_MS_SAMPLES]
+        dC = {"kp": np.ones_like(jw), "ki": 1.0 / jw, "kd": jw / (pid.tf * jw + 1.0)}
+        g.append(mag2[sel] * ms_lim**2 - 1.0)
+        G.append(np.stack([2.0 * ms_lim**2 * np.real(np.conj(one_l[sel]) * dC[n][sel] * Gp[sel])
+                           for n in gains], axis=1))
+    if c.max_control is not None:
+        u = np.concatenate([resp[s][0].u for s in resp])
+        du = np.concatenate([resp[s][1].du for s in resp])
+        sel = np.argsort(np.abs(u))[-N_U_SAMPLES:]
+        g.append(1.0 - np.abs(u[sel]) / c.max_control)
+        G.append(-np.sign(u[sel])[:, None] * du[sel] / c.max_control)
+    n = len(gains)
+    gv = np.concatenate(g) if g else np.zeros(0)
+    Gm = np.concatenate(G) if G else np.zeros((0, n))
+    return J, dJ, gv, Gm
+
+
+def _fd_terms(plant: FOPTD, pid: PID, spec: "TuneSpec", horizon: float, w_ms: np.ndarray,
+              ms_lim: float | None) -> tuple[float, np.ndarray]:
+    """Objective and constraints g >= 0 for the finite-difference polish."""
+    from .optimize import _needs_setpoint
+
+    c = spec.constraints
+    g: list[float] = []
+    full = c.max_settling_time is not None or c.max_rise_time is not None
+    ms_ = md = rs = rd = None
+    if _needs_setpoint(spec):
+        rs = simulate(plant, pid, horizon, scenario="setpoint")
+        ms_ = step_metrics(rs) if full else None
+    if "disturbance" in spec.scenarios:
+        rd = simulate(plant, pid, horizon, scenario="disturbance")
+        md = step_metrics(rd) if full else None
+    if _signed(spec) and rs is not None:
+        e = rs.r - rs.y
+        J = float(np.trapezoid(rs.t * e, rs.t)) if spec.criterion == "itae" \
+            else float(np.trapezoid(e, rs.t))
+    else:
+        ws, wd = spec.weights
+        js = integral_criteria(rs)[spec.criterion] if rs is not None else 0.0
+        jd = integral_criteria(rd)[spec.criterion] if rd is not None else 0.0
+        J = {"setpoint": js, "disturbance": jd}.get(spec.scenario, ws * js + wd * jd)
+    if c.max_overshoot_pct is not None and rs is not None:
+        # one smooth inequality per sample; with tf = kd/(N kp) the node set moves with
+        # the gains, so the K largest samples form a vector of fixed length
+        yf = abs(rs.y_final)
+        ys = math.copysign(1.0, rs.y_final) * _hermite_samples(rs.t, rs.y, rs.dy)
+        top = np.sort(ys)[-N_PEAK_SAMPLES:]
+        g.extend(list(100.0 * (c.max_overshoot_pct / 100.0 - (top - yf) / yf)))
+    if ms_lim is not None:
+        L = pid.frequency_response(w_ms) * plant.frequency_response(w_ms)
+        g.extend(list(np.abs(1 + L) ** 2 * ms_lim**2 - 1.0))
+    if c.max_control is not None:
+        um = max(float(np.max(np.abs(r.u))) for r in (rs, rd) if r is not None)
+        g.append(1.0 - um / c.max_control)
+    main = ms_ if ms_ is not None else md
+    if c.max_settling_time is not None:
+        g.append(1.0 - main.settling_time / c.max_settling_time)  # type: ignore[union-attr]
+    if c.max_rise_time is not None and ms_ is not None:
+        g.append(1.0 - ms_.rise_time / c.max_rise_time)
+    return J, np.array(g, dtype=float)
+
+
+def polish(plant: FOPTD, pid0: PID, spec: "TuneSpec", J0: float, *,
+           lower: np.ndarray, upper: np.ndarray, td_max: float,
+           relative_tol: float = 1e-3) -> PolishResult | None:
+    """Refine ``pid0`` on the exact delay (SLSQP); None if it could not run.
+
+    Parameters
+    ----------
+    plant, pid0, spec
+        The problem and the start.
+    J0 : float
+        Objective scale (the start's objective), so SLSQP sees O(1) values.
+    lower, upper : ndarray
+        Gain bounds in plant units (kp, then ki and kd as the structure has them).
+    td_max : float
+        Upper bound on the derivative time kd/kp in seconds.
+    relative_tol : float
+        The verification's relative tolerance; the M_s limit is tightened by half of it.
+    """
+    gains = _gain_names(spec)
+    x0 = np.array([getattr(pid0, n) for n in gains], dtype=float)
+    # signed scale: v = x / scale is 1 at the start for either sign of k
+    scale = np.where(x0 != 0, x0, math.copysign(1e-3, plant.k))
+    H = spec.horizon_for(plant)
+    c = spec.constraints
+    exact = exact_gradients_available(plant, spec)
+    # a grid 10x finer than the NLP's (its 5 % spacing misses the peak by up to 0.3 %)
+    w_ms = np.geomspace(MS_GRID[0], MS_GRID[-1], 10 * MS_GRID.size) / max(
+        plant.theta, FINE_MIN * (plant.tau + plant.theta))
+    ms_lim = None if c.max_sensitivity is None else c.max_sensitivity * (1.0 - 0.5 * relative_tol)
+    J0 = max(J0, 1e-12) if math.isfinite(J0) else 1.0
+    cache: dict[bytes, tuple[float, np.ndarray, np.ndarray, np.ndarray]] = {}
+    failed = (1e6, np.zeros(x0.size), -np.ones(1), np.zeros((1, x0.size)))
+
+    def pid_of(v: np.ndarray) -> PID:
+        x = v * scale
+        d = dict(zip(gains, (float(a) for a in x), strict=True))
+        return spec.pid_from(d["kp"], d.get("ki", 0.0), d.get("kd", 0.0))
+
+    def evaluate(v: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        key = v.tobytes()
+        if key in cache:
+            return cache[key]
+        try:
+            pid = pid_of(v)
+            if exact:
+                J, dJ, g, G = _exact_terms(plant, pid, spec, H, w_ms, ms_lim)
+                out = (J / J0, dJ * scale / J0, g, G * scale[None, :])
+            else:
+                J, g = _fd_terms(plant, pid, spec, H, w_ms, ms_lim)
+                out = (J / J0, np.zeros(x0.size), g, np.zeros((g.size, x0.size)))
+            if not (math.isfinite(out[0]) and np.all(np.isfinite(out[2]))
+                    and np.all(np.isfinite(out[1])) and np.all(np.isfinite(out[3]))):
+                out = failed if out[2].size <= 1 else (
+                    1e6, np.zeros(x0.size), -np.ones(out[2].size), np.zeros_like(out[3]))
+        except (ParameterError, ValueError, FloatingPointError):
+            out = failed
+        cache[key] = out
+        return out
+
+    v1 = np.ones_like(x0)
+    n_g = evaluate(v1)[2].size
+    fun: Callable[[np.ndarray], object]
+    cons: list[dict[str, object]] = []
+    if exact:
+        fun = lambda v: (evaluate(v)[0], evaluate(v)[1])  # noqa: E731
+        if n_g:
+            cons.append({"type": "ineq", "fun": lambda v: _pad(evaluate(v)[2], n_g),
+                         "jac": lambda v: _pad(evaluate(v)[3], n_g)})
+    else:
+        fun = lambda v: evaluate(v)[0]  # noqa: E731
+        if n_g:
+            cons.append({"type": "ineq", "fun": lambda v: _pad(evaluate(v)[2], n_g)})
+    if spec.structure.has_d:
+        # td_max kp - kd >= 0, linear, scaled to O(1)
+        a = np.zeros(x0.size)
+        a[0], a[-1] = td_max * scale[0], -scale[-1]
+        a /= max(abs(td_max * scale[0]), 1e-12)
+        cons.append({"type": "ineq", "fun": lambda v: np.array([a @ v]),
+                     "jac": lambda v: a[None, :]})
+    bounds = [(max(lower[i] / abs(scale[i]), 0.0), upper[i] / abs(scale[i]))
+              for i in range(x0.size)]
+    v1 = np.clip(v1, [b[0] for b in bounds], [b[1] for b in bounds])
+    try:
+        res = minimize(fun, v1, method="SLSQP", jac=exact, constraints=cons, bounds=bounds,
+                       options={"maxiter": MAX_ITER_EXACT if exact else MAX_ITER_FD,
+                                "ftol": 1e-10})
+    except (ValueError, FloatingPointError):
+        return None
+    if not np.all(np.isfinite(res.x)):
+        return None
+    how = "exact gradients" if exact else "finite differences"
+    return PolishResult(pid=pid_of(res.x), message=f"SLSQP ({how}): {res.message}",
+                        converged=bool(res.success), iterations=int(res.nit),
+                        gradients="exact" if exact else "finite differences")
+
+
+def _pad(a: np.ndarray, n: int) -> np.ndarray:
+    """Fixed-length constraint vector/Jacobian for SLSQP (a failed evaluation may differ)."""
+    if a.shape[0] == n:
+        return a
+    if a.ndim == 1:
+        return np.full(n, -1.0)
+    return np.zeros((n,) + a.shape[1:])
