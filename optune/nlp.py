@@ -52,6 +52,8 @@ MS_GRID = np.logspace(-2.0, np.log10(40.0), 160)
 ROUTH_DELTA = 1e-6
 #: IPOPT's initial barrier parameter for warm-started solves (default 0.1 for cold ones).
 WARM_MU_INIT = 1e-4
+#: IPOPT's barrier_tol_factor (its default is 10), measured in scripts/bench_tune.py.
+BARRIER_TOL_FACTOR = 100.0
 ABS_EPS = 1e-5
 
 
@@ -400,6 +402,9 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
         "ipopt.max_iter": key.max_iter, "ipopt.tol": key.tol, "ipopt.acceptable_tol": 100 * key.tol,
         "ipopt.mu_strategy": "monotone", "ipopt.hessian_approximation": "limited-memory",
+        # solve each barrier subproblem to 100 mu instead of 10 mu: a third fewer
+        # iterations on these problems; the final tolerance is unchanged
+        "ipopt.barrier_tol_factor": BARRIER_TOL_FACTOR,
         "error_on_fail": False, "show_eval_warnings": False,
     }
     if key.warm:

@@ -5,10 +5,13 @@ Data flow of :func:`tune`::
     spec + plant -> baselines (warm starts, and rows of the report)
                  -> for each start: IPOPT on the Padé(n) NLP (optune.nlp)
                  -> every candidate verified on the exact delay (simulate, frequency)
-                 -> pade_order "auto": raise n until the verified constraints hold and
-                    |J_model - J_exact| < 1 % of J_exact, else tighten margins and re-solve
-                 -> optional polish on the exact-delay simulator (SLSQP), kept only if it
-                    verifies and improves
+                 -> pade_order "auto": multi-start on Padé(2), then Padé(6) from the
+                    winner, until the verified constraints hold and |J_model - J_exact|
+                    < 1 % of J_exact
+                 -> polish on the exact delay (optune.polish: SLSQP with exact gradients
+                    of the exact-delay loop), kept only if it verifies and improves; the
+                    model's overshoot margin is tightened and re-solved only if no
+                    candidate at all verifies (or the polish is off)
                  -> TuneResult (never a silent success: ``verified`` and ``status`` say
                     what happened)
 
@@ -52,9 +55,10 @@ from .simulate import default_horizon, simulate, simulate_pade
 OVERSHOOT_TOL_PCT = 1e-3   # percentage points
 RELATIVE_TOL = 1e-3        # M_s, max |u|, settling and rise time (relative)
 MODEL_GAP = 0.01           # auto Padé order: |J_model - J_exact| / J_exact below this
-AUTO_ORDERS = (2, 6)
+AUTO_ORDERS = (2, 6)       # auto: multi-start on Padé(2), refine the winner on Padé(6)
 POLISH_STARTS = 2          # polish starts: the model's best point and/or the best feasible
 SCREEN_MAX_ITER = 80       # iteration cap of each multi-start run (status reported as is)
+SCREEN_STEP_DIVISOR = 2    # the multi-start's grid has n_steps / this steps (at least 100)
 SCREEN_TOL = 1e-6          # IPOPT tol of the multi-start on the coarse Padé(2) model
 SCENARIO_CHOICES = ("setpoint", "disturbance", "both")
 
@@ -765,10 +769,10 @@ def tune(
     ov_margin = 0.0
     order_used = orders[0]
     for oi, order in enumerate(orders):
-        # the multi-start runs on a coarser grid (a third of the steps); later orders refine
+        # the multi-start runs on a coarser grid (half the steps); later orders refine
         # the winner on the full grid
         screening = oi == 0 and len(orders) > 1
-        n_steps = max(spec.n_steps // 3, 100) if screening else spec.n_steps
+        n_steps = max(spec.n_steps // SCREEN_STEP_DIVISOR, 100) if screening else spec.n_steps
         # later orders start from the previous order's winner, a chained study point from
         # its neighbour's optimum: both are warm starts (small initial barrier)
         warm = oi > 0 or (bool(warm_starts) and not baseline_starts)

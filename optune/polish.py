@@ -73,19 +73,19 @@ class PolishResult:
     gradients: str   # "exact" or "finite differences"
 
 
-def _gain_names(spec: "TuneSpec") -> tuple[str, ...]:
+def _gain_names(spec: TuneSpec) -> tuple[str, ...]:
     st = spec.structure
     return ("kp",) + (("ki",) if st.has_i else ()) + (("kd",) if st.has_d else ())
 
 
-def exact_gradients_available(plant: FOPTD, spec: "TuneSpec") -> bool:
+def exact_gradients_available(plant: FOPTD, spec: TuneSpec) -> bool:
     """True if the polish can use exact gradients for ``spec`` on ``plant``."""
     c = spec.constraints
     return (plant.theta > 0.0 and c.max_settling_time is None and c.max_rise_time is None
             and not (spec.structure.has_d and spec.tf is None))
 
 
-def _signed(spec: "TuneSpec") -> bool:
+def _signed(spec: TuneSpec) -> bool:
     """Zero-overshoot setpoint IAE/ITAE: e >= 0 on the feasible set, so |e| = e."""
     return (spec.constraints.max_overshoot_pct == 0.0 and spec.scenario == "setpoint"
             and spec.criterion in ("iae", "itae"))
@@ -118,7 +118,7 @@ def _block_argmax(v: np.ndarray, n_blocks: int) -> np.ndarray:
     return np.arange(nb) * m + np.argmax(padded.reshape(nb, m), axis=1)
 
 
-def _criterion(spec: "TuneSpec", r: Response, S: Sensitivity) -> tuple[float, np.ndarray]:
+def _criterion(spec: TuneSpec, r: Response, S: Sensitivity) -> tuple[float, np.ndarray]:
     """Trapezoid-rule criterion of one response and its gradient."""
     e = r.r - r.y
     de = -S.dy
@@ -136,7 +136,7 @@ def _criterion(spec: "TuneSpec", r: Response, S: Sensitivity) -> tuple[float, np
     return J, dJ
 
 
-def _exact_terms(plant: FOPTD, pid: PID, spec: "TuneSpec", horizon: float,
+def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
                  w_ms: np.ndarray, ms_lim: float | None
                  ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """Objective, its gradient, constraints g >= 0 and their Jacobian, in plant gains."""
@@ -191,7 +191,7 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: "TuneSpec", horizon: float,
     return J, dJ, gv, Gm
 
 
-def _fd_terms(plant: FOPTD, pid: PID, spec: "TuneSpec", horizon: float, w_ms: np.ndarray,
+def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.ndarray,
               ms_lim: float | None) -> tuple[float, np.ndarray]:
     """Objective and constraints g >= 0 for the finite-difference polish."""
     from .optimize import _needs_setpoint
@@ -236,7 +236,7 @@ def _fd_terms(plant: FOPTD, pid: PID, spec: "TuneSpec", horizon: float, w_ms: np
     return J, np.array(g, dtype=float)
 
 
-def polish(plant: FOPTD, pid0: PID, spec: "TuneSpec", J0: float, *,
+def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
            lower: np.ndarray, upper: np.ndarray, td_max: float,
            relative_tol: float = 1e-3) -> PolishResult | None:
     """Refine ``pid0`` on the exact delay (SLSQP); None if it could not run.

@@ -4,6 +4,9 @@ Paper plant k = 1, tau = 1, theta = 0.3; Z-N PID kp 3.5341, ki 6.5301, kd 0.4782
 derivative filter tf = 0.01 s; horizon 10 s; default step. Prints the median, minimum and
 interquartile range of the wall time over N runs, the accuracy (largest relative change
 of any step metric when the step is halved once), and the same for ``simulate_pade``.
+The exact simulator is timed twice: for the same plant again (the gain-independent
+propagators come from a cache, as in the tuner) and for a new plant each time; and
+``simulate_sensitivity`` (the response plus its exact gain derivatives).
 
 Usage:  python scripts/bench_simulate.py [--runs 200] [--order 4]
 Prints figures only; asserts nothing.
@@ -77,7 +80,25 @@ def main() -> None:
     r1 = simulate(PLANT, PID_PAPER, HORIZON)
     r2 = simulate(PLANT, PID_PAPER, HORIZON, step=step / 2)
     t = _timings(lambda: simulate(PLANT, PID_PAPER, HORIZON), args.runs)
-    _report("simulate (exact delay)", t, r1.t.size, r1, r2, step)
+    _report("simulate (exact delay), same plant again (propagators cached)", t, r1.t.size,
+            r1, r2, step)
+    import importlib
+
+    sim_mod = importlib.import_module("optune.simulate")  # the module, not the function
+
+    def cold():
+        sim_mod._LOOP_CACHE.clear()  # a new plant: the matrix exponentials are recomputed
+        return simulate(PLANT, PID_PAPER, HORIZON)
+
+    tc = _timings(cold, args.runs)
+    _report("simulate (exact delay), a new plant each time (no cache)", tc, r1.t.size,
+            r1, r2, step)
+    from optune.simulate import simulate_sensitivity
+
+    ts = _timings(lambda: simulate_sensitivity(PLANT, PID_PAPER, ("kp", "ki", "kd"), HORIZON),
+                  args.runs)
+    print(f"simulate_sensitivity (response + exact d/d(kp, ki, kd)): median "
+          f"{np.median(ts) * 1e3:.3f} ms, {np.median(ts) / np.median(t):.2f}x one simulation")
 
     p1 = simulate_pade(PLANT, PID_PAPER, args.order, HORIZON)
     p2 = simulate_pade(PLANT, PID_PAPER, args.order, HORIZON, step=step / 2)

@@ -20,8 +20,8 @@ from optune.config import Constraints
 from optune.controller import PID, Structure
 from optune.errors import ParameterError
 from optune.optimize import TuneSpec, _polish, verify
-from optune.plant import PAPER_PLANT as PAPER
 from optune.plant import FOPTD
+from optune.plant import PAPER_PLANT as PAPER
 from optune.simulate import simulate, simulate_sensitivity
 
 PID0 = PID(kp=2.5, ki=2.2, kd=0.27, tf=0.01, b=0.8, c=0.5)
