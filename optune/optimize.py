@@ -173,6 +173,13 @@ class TuneSpec:
         return PID(kp=kp, ki=ki, kd=kd, tf=tf, b=self.b, c=self.c)
 
     @property
+    def simulates_setpoint(self) -> bool:
+        """True if the setpoint response is needed (objective or a setpoint constraint)."""
+        c = self.constraints
+        return self.scenario != "disturbance" or c.max_overshoot_pct is not None or \
+            c.max_rise_time is not None
+
+    @property
     def scenarios(self) -> tuple[str, ...]:
         """Responses the objective is made of."""
         return ("setpoint", "disturbance") if self.scenario == "both" else (self.scenario,)
@@ -325,12 +332,6 @@ def _objective_of(spec: TuneSpec, ms: Metrics | None, md: Metrics | None) -> flo
     return ws * ms.criterion(spec.criterion) + wd * md.criterion(spec.criterion)  # type: ignore[union-attr]
 
 
-def _needs_setpoint(spec: TuneSpec) -> bool:
-    c = spec.constraints
-    return spec.scenario != "disturbance" or c.max_overshoot_pct is not None or \
-        c.max_rise_time is not None
-
-
 def verify(plant: FOPTD, pid: PID, spec: TuneSpec) -> Verification:
     """Check ``pid`` on the exact delay: simulator + exact frequency response.
 
@@ -340,7 +341,7 @@ def verify(plant: FOPTD, pid: PID, spec: TuneSpec) -> Verification:
     H = spec.horizon_for(plant)
     fm = frequency_metrics(plant, pid)
     ms_ = md = None
-    if _needs_setpoint(spec):
+    if spec.simulates_setpoint:
         ms_ = step_metrics(simulate(plant, pid, H, scenario="setpoint"))
     if "disturbance" in spec.scenarios:
         md = step_metrics(simulate(plant, pid, H, scenario="disturbance"))
@@ -383,7 +384,7 @@ def model_metrics(plant: FOPTD, pid: PID, spec: TuneSpec, order: int) -> tuple[f
     H = spec.horizon_for(plant)
     order = max(int(order), 1)
     ms_ = md = None
-    if _needs_setpoint(spec):
+    if spec.simulates_setpoint:
         ms_ = step_metrics(simulate_pade(plant, pid, order, H, scenario="setpoint"))
     if "disturbance" in spec.scenarios:
         md = step_metrics(simulate_pade(plant, pid, order, H, scenario="disturbance"))
@@ -434,7 +435,7 @@ def nlp_key(spec: TuneSpec, order: int, n_steps: int | None = None, tol: float =
     if c.max_rise_time is not None:
         cons.append("rise")
     scen = tuple(s for s in ("setpoint", "disturbance")
-                 if (s == "setpoint" and _needs_setpoint(spec)) or s in spec.scenarios)
+                 if (s == "setpoint" and spec.simulates_setpoint) or s in spec.scenarios)
     signed = (c.max_overshoot_pct == 0.0 and spec.scenario == "setpoint"
               and spec.criterion in ("iae", "itae"))
     return NLPKey(structure=spec.structure, order=order, criterion=spec.criterion,
@@ -788,8 +789,9 @@ def tune(
             vals.append(float(obj))
         finite = [v for v in vals if math.isfinite(v) and v > 0]
         p[P["scale"]] = min(finite) if finite else 1.0
-        run_starts = starts if (oi == 0 or best is None) else \
-            [(f"{best.name}@pade{best.pade_order}", best.pid, sc.to_x(plant, best.pid, spec.structure))]
+        run_starts = starts if (oi == 0 or best is None) else [
+            (f"{best.name}@pade{best.pade_order}", best.pid,
+             sc.to_x(plant, best.pid, spec.structure))]
         order_out: list[StartOutcome] = []
         for name, pid0, x0 in run_starts:
             x0, shrink = _feasible_start(built, x0, p, lo)
@@ -829,9 +831,9 @@ def tune(
         if best.feasible_exact and gap < MODEL_GAP:
             break
         if oi + 1 < len(orders):
-            notes.append(f"Padé({order}): exact check "
-                         f"{'failed: ' + '; '.join(best.violations) if not best.feasible_exact else 'passed'}"
-                         f", model/exact objective gap {100 * gap:.2f} %; raising the order")
+            check = "passed" if best.feasible_exact else "failed: " + "; ".join(best.violations)
+            notes.append(f"Padé({order}): exact check {check}, model/exact objective gap "
+                         f"{100 * gap:.2f} %; raising the order")
     assert best is not None
     # still infeasible on the exact delay: tighten the model's overshoot bound by the
     # observed excess (then twice it) and re-solve from the best point; a tightened

@@ -91,6 +91,18 @@ def _signed(spec: TuneSpec) -> bool:
             and spec.criterion in ("iae", "itae"))
 
 
+def _with_filter(spec: TuneSpec, pid: PID) -> PID:
+    """``pid`` with the spec's fixed filter even at kd = 0 (the bound of the search).
+
+    :meth:`TuneSpec.pid_from` drops the filter when kd = 0; the response is the same
+    either way, but only with the filter state does the derivative with respect to kd
+    exist there.
+    """
+    if spec.structure.has_d and pid.tf == 0.0 and spec.tf is not None:
+        return PID(kp=pid.kp, ki=pid.ki, kd=pid.kd, tf=spec.tf, b=pid.b, c=pid.c)
+    return pid
+
+
 def _hermite_samples(t: np.ndarray, y: np.ndarray, dy: np.ndarray) -> np.ndarray:
     """y at the nodes and at the Hermite points _FRACS of every step (columns kept)."""
     h = np.diff(t).reshape((-1,) + (1,) * (y.ndim - 1))
@@ -140,12 +152,10 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
                  w_ms: np.ndarray, ms_lim: float | None
                  ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """Objective, its gradient, constraints g >= 0 and their Jacobian, in plant gains."""
-    from .optimize import _needs_setpoint
-
     gains = _gain_names(spec)
     c = spec.constraints
     resp: dict[str, tuple[Response, Sensitivity]] = {}
-    if _needs_setpoint(spec):
+    if spec.simulates_setpoint:
         resp["setpoint"] = simulate_sensitivity(plant, pid, gains, horizon, scenario="setpoint")
     if "disturbance" in spec.scenarios:
         resp["disturbance"] = simulate_sensitivity(plant, pid, gains, horizon,
@@ -194,13 +204,11 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
 def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.ndarray,
               ms_lim: float | None) -> tuple[float, np.ndarray]:
     """Objective and constraints g >= 0 for the finite-difference polish."""
-    from .optimize import _needs_setpoint
-
     c = spec.constraints
     g: list[float] = []
     full = c.max_settling_time is not None or c.max_rise_time is not None
     ms_ = md = rs = rd = None
-    if _needs_setpoint(spec):
+    if spec.simulates_setpoint:
         rs = simulate(plant, pid, horizon, scenario="setpoint")
         ms_ = step_metrics(rs) if full else None
     if "disturbance" in spec.scenarios:
@@ -274,12 +282,16 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
         d = dict(zip(gains, (float(a) for a in x), strict=True))
         return spec.pid_from(d["kp"], d.get("ki", 0.0), d.get("kd", 0.0))
 
+    def model_pid(v: np.ndarray) -> PID:
+        pid = pid_of(v)
+        return _with_filter(spec, pid) if exact else pid
+
     def evaluate(v: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         key = v.tobytes()
         if key in cache:
             return cache[key]
         try:
-            pid = pid_of(v)
+            pid = model_pid(v)
             if exact:
                 J, dJ, g, G = _exact_terms(plant, pid, spec, H, w_ms, ms_lim)
                 out = (J / J0, dJ * scale / J0, g, G * scale[None, :])

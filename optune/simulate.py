@@ -519,7 +519,8 @@ def _cut(t: np.ndarray, y: np.ndarray, dy: np.ndarray, u: np.ndarray, horizon: f
     a, b = n - 1, n
     h = t[b] - t[a]
     s = (horizon - t[a]) / h
-    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
     ye = h00 * y[a] + h10 * h * dy[a] + h01 * y[b] + h11 * h * dy[b]
     dye = dy[a] + s * (dy[b] - dy[a])
     ue = u[a] + s * (u[b] - u[a])

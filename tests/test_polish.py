@@ -84,6 +84,7 @@ PAPER_SPEC = TuneSpec(structure=Structure.PID, criterion="itae", tf=0.01, horizo
 
 def _terms(spec: TuneSpec, x: np.ndarray, ms_lim: float | None):
     pid = spec.pid_from(*x) if spec.structure is Structure.PID else spec.pid_from(x[0], x[1], 0)
+    pid = pm._with_filter(spec, pid)
     w = np.geomspace(0.01, 40.0, 400) / PAPER.theta
     return pm._exact_terms(PAPER, pid, spec, 10.0, w, ms_lim)
 
@@ -170,3 +171,11 @@ def test_block_argmax_partitions_and_finds_each_block_maximum() -> None:
         blk = v[b * m:(b + 1) * m]
         assert v[i] == blk.max() and b * m <= i < (b + 1) * m
     assert v[idx].max() == v.max()
+
+
+def test_polish_evaluates_a_pid_with_kd_on_its_zero_bound() -> None:
+    """kd = 0 is a bound of the search: the exact-gradient evaluation keeps the filter
+    there (a PID built by the spec drops it) and gives finite values and gradients."""
+    J, dJ, g, G = _terms(PAPER_SPEC, np.array([1.2, 1.0, 0.0]), None)
+    assert math.isfinite(J) and np.all(np.isfinite(dJ)) and np.all(np.isfinite(G))
+    assert dJ[2] != 0.0  # the derivative with respect to kd exists and is used
