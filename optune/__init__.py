@@ -25,7 +25,7 @@ from .errors import (
     SolverError,
 )
 from .frequency import FrequencyMetrics, frequency_metrics, ultimate_point
-from .loop import pade_loop, p_gain_stability_interval
+from .loop import p_gain_stability_interval, pade_loop
 from .metrics import Metrics, step_metrics
 from .pade import pade_coefficients, pade_ss, pade_tf
 from .plant import FOPTD, PAPER_PLANT

@@ -47,7 +47,7 @@ class Structure(str, Enum):
         return self in (Structure.PD, Structure.PID)
 
     @classmethod
-    def parse(cls, value: "str | Structure") -> "Structure":
+    def parse(cls, value: str | Structure) -> Structure:
         if isinstance(value, Structure):
             return value
         try:
@@ -95,7 +95,7 @@ class PID:
     def from_ideal(
         cls, Kc: float, Ti: float = math.inf, Td: float = 0.0, *, tf: float = 0.0,
         b: float = 1.0, c: float = 1.0,
-    ) -> "PID":
+    ) -> PID:
         """Build from the ideal (standard) form Kc (1 + 1/(Ti s) + Td s).
 
         ``Ti = inf`` means no integral action. Times in seconds.
@@ -111,7 +111,7 @@ class PID:
     def from_series(
         cls, Kc: float, tauI: float = math.inf, tauD: float = 0.0, *, tf: float = 0.0,
         b: float = 1.0, c: float = 1.0,
-    ) -> "PID":
+    ) -> PID:
         """Build from the series form Kc (1 + 1/(tauI s)) (1 + tauD s)."""
         if not tauI > 0.0:
             raise ParameterError(f"tauI: must be > 0 s, got {tauI!r}")
@@ -133,7 +133,7 @@ class PID:
             raise ParameterError("derivative_filter.n: needs kp != 0 (tf = kd/(N kp))")
         return abs(kd / (n * kp))
 
-    def with_tf(self, tf: float) -> "PID":
+    def with_tf(self, tf: float) -> PID:
         """A copy with another derivative-filter time constant (seconds)."""
         return replace(self, tf=tf)
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -109,7 +109,7 @@ def _polish_root(coef_asc: np.ndarray, x: complex) -> complex:
     return x
 
 
-@lru_cache(maxsize=None)
+@cache
 def pade_ss(n: int) -> PadeSS:
     """Well-conditioned (modal, balanced) state space of the [n/n] Padé approximant of e^(-x).
 

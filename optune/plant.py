@@ -56,7 +56,7 @@ class FOPTD:
         """Delay-to-time-constant ratio theta/tau (dimensionless)."""
         return self.theta / self.tau
 
-    def frequency_response(self, w: "object") -> "object":
+    def frequency_response(self, w: object) -> object:
         """Exact complex response G(jw) = k e^(-j w theta)/(j w tau + 1), w in rad/s."""
         import numpy as np
 

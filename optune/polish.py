@@ -291,20 +291,27 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
         if key in cache:
             return cache[key]
         try:
-            pid = model_pid(v)
-            if exact:
-                J, dJ, g, G = _exact_terms(plant, pid, spec, H, w_ms, ms_lim)
-                out = (J / J0, dJ * scale / J0, g, G * scale[None, :])
-            else:
-                J, g = _fd_terms(plant, pid, spec, H, w_ms, ms_lim)
-                out = (J / J0, np.zeros(x0.size), g, np.zeros((g.size, x0.size)))
-            if not (math.isfinite(out[0]) and np.all(np.isfinite(out[2]))
-                    and np.all(np.isfinite(out[1])) and np.all(np.isfinite(out[3]))):
-                out = failed if out[2].size <= 1 else (
-                    1e6, np.zeros(x0.size), -np.ones(out[2].size), np.zeros_like(out[3]))
+            # SLSQP may step into unstable gains: the responses then overflow, which is
+            # handled below (non-finite values), so numpy's warnings are noise here
+            with np.errstate(all="ignore"):
+                out = _evaluate(model_pid(v))
         except (ParameterError, ValueError, FloatingPointError):
             out = failed
         cache[key] = out
+        return out
+
+    def _evaluate(pid: PID) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        if exact:
+            J, dJ, g, G = _exact_terms(plant, pid, spec, H, w_ms, ms_lim)
+            out = (J / J0, dJ * scale / J0, g, G * scale[None, :])
+        else:
+            J, g = _fd_terms(plant, pid, spec, H, w_ms, ms_lim)
+            out = (J / J0, np.zeros(x0.size), g, np.zeros((g.size, x0.size)))
+        if not (math.isfinite(out[0]) and np.all(np.isfinite(out[2]))
+                and np.all(np.isfinite(out[1])) and np.all(np.isfinite(out[3]))):
+            # unstable or overflowing: a fixed-size "infeasible, bad" answer
+            out = failed if out[2].size <= 1 else (
+                1e6, np.zeros(x0.size), -np.ones(out[2].size), np.zeros_like(out[3]))
         return out
 
     v1 = np.ones_like(x0)

@@ -41,7 +41,7 @@ class GlobalOptimum:
 
 def global_search(
     plant: FOPTD,
-    spec: "object",
+    spec: object,
     bounds: list[tuple[float, float]],
     *,
     seed: int = 0,

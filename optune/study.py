@@ -53,7 +53,8 @@ Outputs (``out_dir``): ``study.csv``, ``study.md``, ``gains_vs_<field>.png`` per
 ``pareto_ms.png`` (objective vs M_s; when M_s is swept or the plant is fixed),
 ``pareto_overshoot.png`` (when ``max_overshoot_pct`` is swept), ``baseline_ratio.png``
 (each baseline's exact objective over the optimum's, against θ/τ; when the plant's
-delay, time constant or ``delay_ratio`` is swept and baselines are evaluated).
+delay, time constant or ``delay_ratio`` is swept and baselines are evaluated). The
+figures are drawn by :mod:`optune.study_plot`.
 """
 
 from __future__ import annotations
@@ -79,8 +80,14 @@ from typing import Any, TextIO
 import numpy as np
 
 from .baselines import applicable
-from .config import BASELINE_NAMES, TuneConfig, apply_overrides, load_config, parse_config
-from .config import _show  # the same rendering of given values as config errors
+from .config import (
+    BASELINE_NAMES,
+    TuneConfig,
+    _show,  # the same rendering of given values as config errors
+    apply_overrides,
+    load_config,
+    parse_config,
+)
 from .controller import PID
 from .errors import ConfigError, InfeasibleSpecError
 
@@ -100,12 +107,22 @@ __all__ = [
     "run_study",
     "study_main",
     "read_study_csv",
-    "gains_figure",
-    "pareto_ms_figure",
-    "pareto_overshoot_figure",
-    "baseline_ratio_figure",
     "study_markdown",
 ]
+
+#: Figure functions that moved to :mod:`optune.study_plot`; still importable from here.
+_MOVED_TO_STUDY_PLOT = ("gains_figure", "pareto_ms_figure", "pareto_overshoot_figure",
+                        "baseline_ratio_figure", "write_figures")
+
+
+def __getattr__(name: str) -> Any:
+    """Backwards compatibility: ``optune.study.gains_figure`` etc. (PEP 562, lazy so that
+    importing this module does not import :mod:`optune.study_plot`)."""
+    if name in _MOVED_TO_STUDY_PLOT:
+        from . import study_plot
+
+        return getattr(study_plot, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 # ============================================================================ schema
 #: Keys of the ``study:`` block.
@@ -589,6 +606,11 @@ def _f(x: Any) -> float | None:
         return float(x)
     except (TypeError, ValueError):
         return None
+
+
+def _num(x: Any) -> float:
+    v = _f(x)
+    return math.nan if v is None else v
 
 
 def _base_row(pt: Point, pc: TuneConfig | None) -> dict[str, Any]:
@@ -1521,6 +1543,8 @@ def run_study(cfg: TuneConfig, out_dir: Path, *, workers: int | None = None,
         if len(rows) == len(points) and col.computed:
             _atomic_write(csv_path, _header(cols) + b"".join(_line(cols, r) for r in rows))
         if outputs:
+            from .study_plot import write_figures  # lazily: study_plot imports this module
+
             result.figures = write_figures(result, study, names)
             result.md_path = out_dir / "study.md"
             _atomic_write(result.md_path, study_markdown(result, cfg, study, names,
@@ -1529,266 +1553,6 @@ def run_study(cfg: TuneConfig, out_dir: Path, *, workers: int | None = None,
         return result
     finally:
         os.close(lock)
-
-
-# ============================================================================ figures
-def _new_figure(nrows: int = 1, ncols: int = 1, size: tuple[float, float] = (7.5, 5.0)
-                ) -> tuple[Any, Any]:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=size, layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False)
-    return fig, axes
-
-
-def _num(x: Any) -> float:
-    v = _f(x)
-    return math.nan if v is None else v
-
-
-def _solved(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
-    return [r for r in rows if r.get("status") in ("verified", "unverified")
-            and math.isfinite(_num(r.get("objective_exact")))]
-
-
-def _groups(rows: Sequence[Mapping[str, Any]], fields: Sequence[str], exclude: Sequence[str]
-            ) -> list[tuple[str, list[Mapping[str, Any]]]]:
-    keys = [f for f in fields if f not in exclude]
-    out: dict[tuple, list[Mapping[str, Any]]] = {}
-    for r in rows:
-        out.setdefault(tuple(r.get(k) for k in keys), []).append(r)
-    return [(", ".join(f"{k.split('.')[-1]}={_show(v)}" for k, v in zip(keys, g, strict=True)),
-             rs) for g, rs in out.items()]
-
-
-def _x_of(rows: Sequence[Mapping[str, Any]], fld: str) -> tuple[np.ndarray, list[str] | None]:
-    vals = [r.get(fld) for r in rows]
-    if all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in vals):
-        return np.array(vals, dtype=float), None
-    cats = list(dict.fromkeys(_show(v) for v in vals))
-    return np.array([cats.index(_show(v)) for v in vals], dtype=float), cats
-
-
-def _label(fld: str) -> str:
-    return {"plant.delay_ratio": "θ/τ (plant.delay_ratio)",
-            "constraints.max_overshoot_pct": "allowed overshoot (%)",
-            "constraints.max_sensitivity": "allowed M_s"}.get(fld, fld)
-
-
-def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequence[str] = (),
-                 baselines: Sequence[str] = (), log: bool = False) -> Any:
-    """kp, ki, kd of the optimum (and of the baselines, dashed) against swept ``fld``.
-
-    One line per combination of the other swept ``fields``; baselines are drawn only
-    when there is a single such line.
-    """
-    rows = _solved(rows)
-    gains = [g for g in ("kp", "ki", "kd") if any(_num(r.get(g)) != 0.0 for r in rows)] or ["kp"]
-    fig, axes = _new_figure(len(gains), 1, size=(7.5, 2.4 * len(gains) + 0.8))
-    groups = _groups(rows, fields, [fld])
-    cats = None
-    for gi, g in enumerate(gains):
-        ax = axes[gi][0]
-        for k, (name, rs) in enumerate(groups[:8]):
-            x, cats = _x_of(rs, fld)
-            order = np.argsort(x, kind="stable")
-            x = x[order]
-            y = np.array([_num(rs[i].get(g)) for i in order])
-            ok = np.array([rs[i].get("status") == "verified" for i in order])
-            ax.plot(x, y, "-", color=f"C{k}", lw=1.8,
-                    label=f"optimum{' (' + name + ')' if name else ''}")
-            ax.plot(x[ok], y[ok], "o", color=f"C{k}", ms=3.5)
-            if (~ok).any():
-                ax.plot(x[~ok], y[~ok], "x", color="k", ms=6,
-                        label="unverified" if gi == 0 and k == 0 else None)
-        if len(groups) == 1:
-            rs = groups[0][1]
-            for bi, b in enumerate(baselines):
-                yb = np.array([_num(r.get(f"{b}.{g}")) for r in rs])
-                if not np.isfinite(yb).any():
-                    continue
-                x, _ = _x_of(rs, fld)
-                order = np.argsort(x)
-                ax.plot(x[order], yb[order], "--", lw=1.0, color=f"C{bi + 1}", label=b)
-        ax.set_ylabel(g)
-        if log:
-            ax.set_xscale("log")
-        ys = np.array([_num(r.get(g)) for r in rows])
-        ys = ys[np.isfinite(ys)]
-        if ys.size and ys.min() > 0 and ys.max() / ys.min() > 20:
-            ax.set_yscale("log")
-        ax.grid(True, which="both", alpha=0.3)
-        if cats is not None:
-            ax.set_xticks(range(len(cats)), cats)
-    axes[0][0].legend(fontsize=8, ncols=2)
-    axes[-1][0].set_xlabel(_label(fld))
-    axes[0][0].set_title(f"Optimal gains vs {fld}")
-    return fig
-
-
-def _plant_fixed(rows: Sequence[Mapping[str, Any]]) -> bool:
-    keys = {(r.get("gain"), r.get("time_constant"), r.get("delay")) for r in rows}
-    return len(keys) <= 1
-
-
-def _baseline_points(rows: Sequence[Mapping[str, Any]], b: str, xkey: str
-                     ) -> list[tuple[float, float]]:
-    pts = {(_num(r.get(f"{b}.{xkey}")), _num(r.get(f"{b}.objective"))) for r in rows}
-    return sorted(p for p in pts if math.isfinite(p[0]) and math.isfinite(p[1]))
-
-
-def _baseline_markers(ax: Any, rows: Sequence[Mapping[str, Any]], baselines: Sequence[str],
-                      xkey: str) -> None:
-    """Each baseline at its own (xkey, objective); the plant is fixed, so one point each
-    (whether it meets a constraint depends on the point's limit, so no hollow markers)."""
-    markers = "sD^v<>ph*"
-    for bi, b in enumerate(baselines):
-        for k, (x, y) in enumerate(_baseline_points(rows, b, xkey)):
-            ax.plot([x], [y], markers[bi % len(markers)], ms=7, color=f"C{bi + 1}",
-                    label=b if k == 0 else None, zorder=6)
-
-
-def _auto_log_y(ax: Any) -> None:
-    ys = np.concatenate([np.asarray(line.get_ydata(), dtype=float) for line in ax.get_lines()]
-                        or [np.array([])])
-    ys = ys[np.isfinite(ys)]
-    if ys.size and ys.min() > 0 and ys.max() / ys.min() > 10:
-        ax.set_yscale("log")
-
-
-def pareto_ms_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str] = (),
-                     baselines: Sequence[str] = ()) -> Any:
-    """Objective (exact) against the achieved M_s of each optimum, baselines marked.
-
-    Points are grouped by the swept fields other than the constraints; baselines are
-    marked when the plant is the same for every point (hollow: violates constraints).
-    """
-    rows = _solved(rows)
-    fig, axes = _new_figure()
-    ax = axes[0][0]
-    cons = [f for f in fields if f.startswith("constraints.")]
-    for k, (name, rs) in enumerate(_groups(rows, fields, cons)[:8]):
-        rs = sorted(rs, key=lambda r: _num(r.get("ms")))
-        x = np.array([_num(r.get("ms")) for r in rs])
-        y = np.array([_num(r.get("objective_exact")) for r in rs])
-        ax.plot(x, y, "o-", color=f"C{k}" if k else "C0", lw=2, ms=5,
-                label=f"optimum{' (' + name + ')' if name else ''}")
-        if "constraints.max_sensitivity" in fields:
-            for r, xi, yi in zip(rs, x, y, strict=True):
-                ms_max = r.get("constraints.max_sensitivity")
-                if ms_max is not None:
-                    ax.annotate(f"{_num(ms_max):g}", (xi, yi), textcoords="offset points",
-                                xytext=(4, 4), fontsize=7, color="0.35")
-    if _plant_fixed(rows):
-        _baseline_markers(ax, rows, baselines, "ms")
-    _auto_log_y(ax)
-    ax.set_xlabel("M_s (exact)")
-    ax.set_ylabel("objective (exact delay)")
-    ax.set_title("Pareto front: performance vs robustness")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return fig
-
-
-def pareto_overshoot_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str] = (),
-                            baselines: Sequence[str] = ()) -> Any:
-    """Objective (exact) against the allowed overshoot; achieved overshoot and baselines
-    (at their own overshoot) marked."""
-    rows = _solved(rows)
-    fig, axes = _new_figure()
-    ax = axes[0][0]
-    fld = "constraints.max_overshoot_pct"
-    for k, (name, rs) in enumerate(_groups(rows, fields, [fld])[:8]):
-        rs = sorted(rs, key=lambda r: _num(r.get(fld)))
-        x = np.array([_num(r.get(fld)) for r in rs])
-        xa = np.array([_num(r.get("overshoot_pct")) for r in rs])
-        y = np.array([_num(r.get("objective_exact")) for r in rs])
-        ax.plot(x, y, "o-", color=f"C{k}" if k else "C0", lw=2, ms=5,
-                label=f"optimum vs allowed overshoot{' (' + name + ')' if name else ''}")
-        ax.plot(xa, y, "x", color=f"C{k}" if k else "C0", ms=6,
-                label="optimum at its achieved overshoot" if k == 0 else None)
-    if _plant_fixed(rows):
-        _baseline_markers(ax, rows, baselines, "overshoot_pct")
-    _auto_log_y(ax)
-    ax.set_xlabel("overshoot (%)")
-    ax.set_ylabel("objective (exact delay)")
-    ax.set_title("Pareto front: performance vs overshoot")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return fig
-
-
-def baseline_ratio_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str] = (),
-                          baselines: Sequence[str] = ()) -> Any:
-    """Each baseline's exact objective divided by the optimum's, against θ/τ.
-
-    Filled markers: the baseline meets the config's constraints; hollow: it does not
-    (a ratio below 1 is then possible).
-    """
-    rows = [r for r in _solved(rows) if r.get("status") == "verified"]
-    fig, axes = _new_figure()
-    ax = axes[0][0]
-    groups = _groups(rows, fields, list(_PLANT_FIELDS))
-    styles = ["-", "--", ":", "-."]
-    for gi, (name, rs) in enumerate(groups[:4]):
-        rs = sorted(rs, key=lambda r: _num(r.get("delay_ratio")))
-        x = np.array([_num(r.get("delay_ratio")) for r in rs])
-        for bi, b in enumerate(baselines):
-            y = np.array([_num(r.get(f"{b}.ratio")) for r in rs])
-            if not np.isfinite(y).any():
-                continue
-            feas = np.array([bool(r.get(f"{b}.feasible")) for r in rs])
-            c = f"C{bi + 1}"
-            ax.plot(x, y, styles[gi % 4], color=c, lw=1.5,
-                    label=f"{b}{' (' + name + ')' if name else ''}")
-            ax.plot(x[feas], y[feas], "o", color=c, ms=4)
-            ax.plot(x[~feas], y[~feas], "o", color=c, mfc="none", ms=4)
-    ax.axhline(1.0, color="C0", lw=2, label="optimum")
-    if len(rows) and np.nanmin([_num(r.get("delay_ratio")) for r in rows]) > 0:
-        ax.set_xscale("log")
-    ax.set_xlabel("θ/τ")
-    ax.set_ylabel("J(baseline) / J(optimum), exact delay")
-    ax.set_title("Baselines normalised by the optimum (hollow: violates constraints)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, ncols=2)
-    return fig
-
-
-def _fig_name(fld: str, fields: Sequence[str]) -> str:
-    leaf = fld.split(".")[-1]
-    if sum(f.split(".")[-1] == leaf for f in fields) > 1:
-        leaf = fld.replace(".", "_")
-    return f"gains_vs_{leaf}.png"
-
-
-def write_figures(result: StudyResult, study: StudySpec, baselines: Sequence[str]
-                  ) -> list[Path]:
-    """Draw and save the study's figures into ``result.out_dir``; returns the paths."""
-    rows = result.rows
-    if not _solved(rows):
-        return []
-    fields = study.fields
-    out: list[tuple[str, Any]] = []
-    for ax in study.axes:
-        out.append((_fig_name(ax.field, fields),
-                    gains_figure(rows, ax.field, fields=fields, baselines=baselines,
-                                 log=ax.log)))
-    solved = _solved(rows)
-    if "constraints.max_sensitivity" in fields or (_plant_fixed(solved) and len(solved) > 1):
-        out.append(("pareto_ms.png", pareto_ms_figure(rows, fields=fields,
-                                                      baselines=baselines)))
-    if "constraints.max_overshoot_pct" in fields:
-        out.append(("pareto_overshoot.png", pareto_overshoot_figure(rows, fields=fields,
-                                                                    baselines=baselines)))
-    if baselines and any(f in fields for f in _PLANT_FIELDS):
-        out.append(("baseline_ratio.png", baseline_ratio_figure(rows, fields=fields,
-                                                                baselines=baselines)))
-    paths = []
-    for name, fig in out:
-        p = result.out_dir / name
-        fig.savefig(p, dpi=110)
-        paths.append(p)
-    return paths
 
 
 # ============================================================================ markdown
@@ -1822,10 +1586,10 @@ def _describe_config(cfg: TuneConfig, study: StudySpec) -> list[str]:
     return [
         f"- Plant: G(s) = k e^(-θs)/(τs + 1), {plant}",
         f"- Controller: {ctl.structure.value.upper()}"
-        + (f", derivative filter {'tf = %g s' % ctl.tf if ctl.tf else 'N = %g' % ctl.filter_n}"
+        + (f", derivative filter {f'tf = {ctl.tf:g} s' if ctl.tf else f'N = {ctl.filter_n:g}'}"
            if ctl.structure.has_d else ""),
         f"- Objective: {o.criterion.upper()}, scenario {scen}, horizon "
-        f"{'automatic' if o.horizon is None else '%g s' % o.horizon}",
+        f"{'automatic' if o.horizon is None else f'{o.horizon:g} s'}",
         f"- Constraints (base): {', '.join(cons) if cons else 'none'}",
         f"- Padé order: {cfg.pade_order}; exact-delay polish: "
         f"{'on' if study.polish else 'off'}",

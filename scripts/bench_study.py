@@ -33,8 +33,8 @@ sys.path.insert(0, str(ROOT))
 
 from optune.config import load_config  # noqa: E402
 from optune.study import (  # noqa: E402
-    _Options,
     _baseline_names,
+    _Options,
     parse_study,
     plan_points,
     run_chunk,
@@ -98,9 +98,9 @@ def main() -> int:
               f"{warm}/{res.total}; tune calls {res.tune_calls}")
 
     # 2. warm-started chain vs full multi-start per point, in-process, same NLPs
-    from optune.optimize import SolverCache, TuneSpec, tune
     import optune.study as study_mod
     from optune.config import parse_config
+    from optune.optimize import SolverCache, TuneSpec, tune
 
     sub = _cfg(args, args.subset)
     sst = parse_study(sub.study)

@@ -286,8 +286,7 @@ OVERSHOOT_CASES = [
     ("delaydom-n6", DELAY_DOM, baseline("simc-tight", DELAY_DOM, "pi"),
      _spec("pi", "ise", H=60.0), 6),
     pytest.param("ov5-n6", PAPER, OV5, _spec("pid", "ise"), 6, marks=_xfail(PEAK_AT_2THETA)),
-    pytest.param("zn-n10", PAPER, ZN_EXACT, _spec("pid", "ise"), 10,
-                 marks=[_xfail(PEAK_AT_2THETA), pytest.mark.slow]),
+    pytest.param("zn-n10", PAPER, ZN_EXACT, _spec("pid", "ise"), 10, marks=pytest.mark.slow),
 ]
 
 

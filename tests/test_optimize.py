@@ -30,7 +30,6 @@ from conftest import build_ct_loop
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as hs
 
-from optune import optimize as opt
 from optune.baselines import baselines_for
 from optune.config import Constraints
 from optune.controller import PID, Structure

@@ -18,7 +18,7 @@ import math
 import subprocess
 import sys
 import textwrap
-from functools import lru_cache
+from functools import cache
 
 import control as ct
 import numpy as np
@@ -133,7 +133,7 @@ def _default_step(plant: FOPTD, horizon: float) -> float:
     return min(min(plant.theta, plant.tau) / 30.0, horizon / 400.0)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _pair(name: str):
     plant, pid, scenario, horizon = CASES[name]
     h = _default_step(plant, horizon)
@@ -178,7 +178,7 @@ REF_CASES = ["paper-PID-tf0.01", "paper-PID-tf0.001", "paper-PID-tf0.05", "paper
              "lag-0.05-PID", "delay-5-PID-disturbance", "delay-10-PI", "reverse-acting"]
 
 
-@lru_cache(maxsize=None)
+@cache
 def _reference(name: str, horizon: float):
     plant, pid, scenario, _ = CASES[name]
     times = np.linspace(0.0, horizon, 31)[1:] * 0.9973  # off the delay-interval joints

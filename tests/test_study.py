@@ -220,7 +220,7 @@ def test_product_is_a_snake_walk_and_zip_pairs():
     assert got == [(0.1, 1.4), (0.1, 1.6), (0.2, 1.6), (0.2, 1.4), (0.3, 1.4), (0.3, 1.6)]
     assert sorted(got) == sorted((a, b) for a in (0.1, 0.2, 0.3) for b in (1.4, 1.6))
     # neighbours differ in one axis by one step
-    for a, b in zip(got, got[1:]):
+    for a, b in zip(got, got[1:], strict=False):
         assert (a[0] == b[0]) != (a[1] == b[1])
     assert [p.index for p in pts] == list(range(6))
     assert len({p.id for p in pts}) == 6
@@ -304,9 +304,9 @@ def test_resume_skips_finished_points_and_drops_a_partial_line(base_run, tmp_pat
     assert [int(r["index"]) for r in rows] == [0, 1, 2, 3]
     assert all(r["status"] == "verified" for r in rows)
     old = csv_rows(res.csv_path)
-    for a, b in zip(old[:2], rows[:2]):
+    for a, b in zip(old[:2], rows[:2], strict=True):
         assert a == b  # resumed rows untouched
-    for a, b in zip(old[2:], rows[2:]):
+    for a, b in zip(old[2:], rows[2:], strict=False):
         assert float(b["objective_exact"]) == pytest.approx(float(a["objective_exact"]),
                                                            rel=1e-3)
     # point 2 starts from the finished point 1's gains
