@@ -75,6 +75,7 @@ class NLPKey:
     max_iter: int = 300                 # IPOPT iteration cap (screening runs use fewer)
     warm: bool = False                  # started near the optimum: small initial barrier
     midpoints: bool = True              # overshoot also at each step's Hermite midpoint
+    hessian: str = "limited-memory"     # IPOPT Hessian: "limited-memory" or "exact"
 
 
 @dataclass
@@ -401,7 +402,7 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
     opts = {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
         "ipopt.max_iter": key.max_iter, "ipopt.tol": key.tol, "ipopt.acceptable_tol": 100 * key.tol,
-        "ipopt.mu_strategy": "monotone", "ipopt.hessian_approximation": "limited-memory",
+        "ipopt.mu_strategy": "monotone", "ipopt.hessian_approximation": key.hessian,
         # solve each barrier subproblem to 100 mu instead of 10 mu: a third fewer
         # iterations on these problems; the final tolerance is unchanged
         "ipopt.barrier_tol_factor": BARRIER_TOL_FACTOR,

@@ -687,6 +687,37 @@ def _solve(built: BuiltNLP, x0: np.ndarray, p: np.ndarray, lo: np.ndarray, hi: n
             int(st.get("iter_count", -1)), time.perf_counter() - t0)
 
 
+#: IPOPT statuses after which the run continues with the exact Hessian
+CONTINUE_STATUSES = ("Maximum_Iterations_Exceeded",)
+#: iteration cap of that continuation
+EXACT_MAX_ITER = 100
+
+
+def _solve_start(built: BuiltNLP, cache: SolverCache, x0: np.ndarray, p: np.ndarray,
+                 lo: np.ndarray, hi: np.ndarray
+                 ) -> tuple[np.ndarray, str, bool, int, float, str | None]:
+    """IPOPT from ``x0``; if the limited-memory Hessian stalls (iteration limit), continue
+    from where it stopped with the exact Hessian.
+
+    Returns x, the last run's IPOPT status, its success flag, the iterations and wall
+    time of both runs, and the first run's status if it was continued (else None).
+
+    On long, curved constraint boundaries (an M_s limit on a lag-dominant plant) the
+    L-BFGS approximation ignores the constraints' curvature and crawls (steps of 1e-1
+    for objective changes of 1e-6); Newton steps with the exact Hessian of the
+    Lagrangian converge there in 20-30 iterations. Elsewhere L-BFGS is the faster of
+    the two, so it stays the first choice. Both statuses are reported.
+    """
+    x, status, ok, iters, wt = _solve(built, x0, p, lo, hi)
+    if status in CONTINUE_STATUSES and built.key.hessian != "exact":
+        exact = cache.get(replace(built.key, hessian="exact", max_iter=EXACT_MAX_ITER,
+                                  warm=True))
+        x2, status2, ok2, iters2, wt2 = _solve(exact, x, p, lo, hi)
+        if np.all(np.isfinite(x2)):
+            return x2, status2, ok2, iters + iters2, wt + wt2, status
+    return x, status, ok, iters, wt, None
+
+
 def tune(
     plant: FOPTD,
     spec: TuneSpec | None = None,
@@ -766,6 +797,7 @@ def tune(
     else:
         orders = AUTO_ORDERS if spec.pade_order == "auto" else (int(spec.pade_order),)
     outcomes: list[StartOutcome] = []
+    continued: list[str] = []   # starts whose L-BFGS run hit the iteration limit
     best: StartOutcome | None = None
     ov_margin = 0.0
     order_used = orders[0]
@@ -795,7 +827,9 @@ def tune(
         order_out: list[StartOutcome] = []
         for name, pid0, x0 in run_starts:
             x0, shrink = _feasible_start(built, x0, p, lo)
-            x, status, ok, iters, wt = _solve(built, x0, p, lo, hi)
+            x, status, ok, iters, wt, stalled = _solve_start(built, cache, x0, p, lo, hi)
+            if stalled is not None:
+                continued.append(f"{name}@pade{order}")
             pid = sc.from_x(plant, x, spec)
             j_model = model_values(built, x, p)[0] * s_r
             try:
@@ -835,6 +869,11 @@ def tune(
             notes.append(f"Padé({order}): exact check {check}, model/exact objective gap "
                          f"{100 * gap:.2f} %; raising the order")
     assert best is not None
+    if continued:
+        notes.append(f"IPOPT with the limited-memory Hessian reached its iteration limit "
+                     f"from {len(continued)} start(s) ({', '.join(continued[:4])}"
+                     f"{', ...' if len(continued) > 4 else ''}); each continued from there "
+                     "with the exact Hessian (its status is the one reported)")
     # still infeasible on the exact delay: tighten the model's overshoot bound by the
     # observed excess (then twice it) and re-solve from the best point; a tightened
     # solution replaces it only if it verifies. The exact-delay polish restores

@@ -453,3 +453,19 @@ def test_tune_is_verified_or_says_so(case) -> None:
 @given(_plants_and_specs())
 def test_tune_is_verified_or_says_so_many(case) -> None:
     _property(case)
+
+
+def test_stalled_limited_memory_run_continues_with_the_exact_hessian() -> None:
+    """Lag-dominant PI with an M_s limit (theta/tau = 0.06): IPOPT's L-BFGS crawls along
+    the curved M_s boundary and hits its iteration cap from every start. The tuner
+    continues each run with the exact Hessian, which converges, says so in a note, and
+    the result verifies with IPOPT success."""
+    spec = TuneSpec(structure=Structure.PI, criterion="iae", scenario="both",
+                    constraints=Constraints(max_sensitivity=1.59),
+                    baselines=("simc-tight", "amigo"))
+    res = tune(FOPTD(1.0, 1.0, 0.06), spec)
+    assert any("exact Hessian" in n for n in res.notes), res.notes
+    assert all(s.status in IPOPT_STATUSES for s in res.starts)
+    assert any(s.status == "Solve_Succeeded" and s.iterations > 80 for s in res.starts)
+    assert res.verified and res.success
+    assert res.verification.frequency.ms <= 1.59 * (1 + RELATIVE_TOL)
