@@ -543,17 +543,10 @@ def _lti_response(
     E = sla.expm(M)
     Phi, g = E[:nz, :nz], E[:nz, nz]
     Z = np.zeros((t.size, nz))
-    # z_i = Phi z_{i-1} + g from z_0 = 0, in blocks: the first block step by step, then
-    # z_{i+m} = Phi^m z_i + z_m for a whole block at once (one matrix product per block)
-    m = min(64, t.size - 1)
     z = np.zeros(nz)
-    for i in range(1, m + 1):
+    for i in range(1, t.size):
         z = Phi @ z + g
         Z[i] = z
-    Pm, zm = np.linalg.matrix_power(Phi, m), Z[m].copy()
-    for a in range(m + 1, t.size, m):
-        b = min(a + m, t.size)
-        Z[a:b] = Z[a - m:b - m] @ Pm.T + zm
     return Z, Z @ A.T + B
 
 
