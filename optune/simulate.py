@@ -210,8 +210,8 @@ def _hermite_propagators(
 def _interval_maps(Phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Linear maps of one interval: Z = T0 z0 + T1 q for z_{i+1} = Phi_i z_i + q_i.
 
-    Returns T0 ((M+1) nz, nz) and T1 ((M+1) nz, M nz), so that an interval costs two
-    matrix-vector products instead of M small ones.
+    Returns T0 ((M+1) nz, nz) and T1 ((M+1) nz, M nz); :func:`_interval_operators` folds
+    the Hermite input maps into T1, so that a whole interval is one matrix product.
     """
     M, nz, _ = Phi.shape
     T0 = np.zeros(((M + 1) * nz, nz))
@@ -232,24 +232,58 @@ class _DelayLoop:
     """The gain-independent part of the exact-delay loop on one plant and grid.
 
     z = [x, I, F] obeys z' = A z + Bw w(t) + Br r with w(t) = v(t - theta); the gains
-    enter only through u = Cu z + Dr r + Ew w, so A, Bw, Br and every propagator here
+    enter only through u = Cu z + Dr r + Ew w, so A, Bw, Br and every operator here
     depend on (k, tau, theta, tf, c) and the grid, never on kp, ki or kd.
+
+    One interval maps its start state z (3,) and the Hermite data W = [w; dw] of the
+    delayed input at its nodes (2 (M+1),) to the states at its M+1 nodes,
+    Z = T0 z + TW W + tr r (stacked node by node), and their derivatives,
+    Z' = DT0 z + DTW W + dtr r.
     """
 
-    A: np.ndarray
-    Bw: np.ndarray
-    Br: np.ndarray
     sig: np.ndarray       # node offsets in [0, theta]
-    hs: np.ndarray        # step lengths
-    Gam: np.ndarray       # (M, 3, 4) Hermite input maps
-    gr: np.ndarray        # (M, 3) setpoint forcing
-    T0: np.ndarray        # interval map of the initial state
-    T1: np.ndarray        # interval map of the step forcing
+    T0: np.ndarray        # ((M+1) 3, 3)
+    TW: np.ndarray        # ((M+1) 3, 2 (M+1))
+    tr: np.ndarray        # ((M+1) 3,)
+    DT0: np.ndarray
+    DTW: np.ndarray
+    dtr: np.ndarray
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.T0, self.TW, self.tr, self.DT0, self.DTW, self.dtr))
+
+
+def _interval_operators(A: np.ndarray, Bw: np.ndarray, Br: np.ndarray, hs: np.ndarray,
+                        Gam: np.ndarray, gr: np.ndarray, T0: np.ndarray, T1: np.ndarray
+                        ) -> tuple[np.ndarray, ...]:
+    """TW, tr, DT0, DTW, dtr of :class:`_DelayLoop` from the one-step maps."""
+    M = hs.size
+    n1 = M + 1
+    idx = np.arange(M)
+    # q_m = Gam_m [w_m, h_m dw_m, w_{m+1}, h_m dw_{m+1}] as matrices acting on w and dw
+    Gw = np.zeros((M, 3, n1))
+    Gdw = np.zeros((M, 3, n1))
+    Gw[idx, :, idx] = Gam[:, :, 0]
+    Gw[idx, :, idx + 1] = Gam[:, :, 2]
+    Gdw[idx, :, idx] = Gam[:, :, 1] * hs[:, None]
+    Gdw[idx, :, idx + 1] = Gam[:, :, 3] * hs[:, None]
+    TW = np.hstack([T1 @ Gw.reshape(3 * M, n1), T1 @ Gdw.reshape(3 * M, n1)])
+    tr = T1 @ gr.ravel()
+
+    def deriv(X: np.ndarray) -> np.ndarray:  # z' = A z at every node
+        return np.einsum("ij,mjk->mik", A, X.reshape(n1, 3, -1)).reshape(3 * n1, -1)
+
+    bw = np.zeros((n1, 3, 2 * n1))
+    bw[np.arange(n1), :, np.arange(n1)] = Bw[None, :]
+    DTW = deriv(TW) + bw.reshape(3 * n1, 2 * n1)
+    dtr = deriv(tr[:, None])[:, 0] + np.tile(Br, n1)
+    return TW, tr, deriv(T0), DTW, dtr
 
 
 _LOOP_CACHE: dict[tuple[float, ...], _DelayLoop] = {}
 #: The cache holds the propagators of the last few plants/grids, at most this many bytes
-#: (a delay-dominant plant has hundreds of nodes per interval: T1 alone is then MBs).
+#: (a delay-dominant plant has hundreds of nodes per interval: TW alone is then MBs).
 _LOOP_CACHE_BYTES = 64 * 2**20
 
 
@@ -276,10 +310,11 @@ def _delay_loop(k: float, tau: float, theta: float, tf: float, c: float, filt: b
     hs = np.diff(sig)
     Phi, Gam, gr = _hermite_propagators(A, Bw, Br, hs)
     T0, T1 = _interval_maps(Phi)
-    out = _DelayLoop(A=A, Bw=Bw, Br=Br, sig=sig, hs=hs, Gam=Gam, gr=gr, T0=T0, T1=T1)
+    TW, tr, DT0, DTW, dtr = _interval_operators(A, Bw, Br, hs, Gam, gr, T0, T1)
+    out = _DelayLoop(sig=sig, T0=T0, TW=TW, tr=tr, DT0=DT0, DTW=DTW, dtr=dtr)
     _LOOP_CACHE[key] = out
-    while len(_LOOP_CACHE) > 1 and sum(v.T1.nbytes + v.T0.nbytes + v.Gam.nbytes
-                                       for v in _LOOP_CACHE.values()) > _LOOP_CACHE_BYTES:
+    while len(_LOOP_CACHE) > 1 and sum(v.nbytes for v in _LOOP_CACHE.values()) \
+            > _LOOP_CACHE_BYTES:
         _LOOP_CACHE.pop(next(iter(_LOOP_CACHE)))  # oldest first
     return out
 
@@ -309,6 +344,24 @@ def _output_map(plant: FOPTD, pid: PID, filt: bool) -> tuple[np.ndarray, float, 
     return Cu, Dr, Ew
 
 
+def _output_rows(L: _DelayLoop, cu: np.ndarray, dr: float, ew: float
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """u and du/dt at the nodes of an interval as maps of s = [z; W]: (U, ur, DU, dur)."""
+    n1 = L.sig.size
+    dim = 3 + 2 * n1
+
+    def contract(X: np.ndarray) -> np.ndarray:  # cu . (3-vector of each node)
+        return np.tensordot(cu, X.reshape(n1, 3, -1), axes=([0], [1]))
+
+    U = np.empty((n1, dim))
+    U[:, :3], U[:, 3:] = contract(L.T0), contract(L.TW)
+    U[:, 3:3 + n1] += ew * np.eye(n1)
+    DU = np.empty((n1, dim))
+    DU[:, :3], DU[:, 3:] = contract(L.DT0), contract(L.DTW)
+    DU[:, 3 + n1:] += ew * np.eye(n1)
+    return U, contract(L.tr[:, None])[:, 0] + dr, DU, contract(L.dtr[:, None])[:, 0]
+
+
 def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, Ew: float,
            r0: float, d0: float, dCu: np.ndarray | None = None, dDr: np.ndarray | None = None,
            imp: float = 0.0, k_over_tau: float = 0.0):
@@ -316,53 +369,67 @@ def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, E
     derivatives with respect to the gains (``dCu`` (ng, 3), ``dDr`` (ng,): derivatives of
     the output map; valid for Ew = 0, i.e. a filtered or no derivative).
 
+    The state of an interval is s = [z; w; dw]: the delay-free states at its start and
+    the delayed input's Hermite data at its nodes (the previous interval's u and du/dt).
+    For given gains one matrix S maps it to the next interval's, s+ = S s + c; y, dy/dt
+    and u at every node follow from the stacked states in three matrix products.
+
     Returns t, Y, DY, U (columns as described) and the impulse list.
     """
-    hs, Gam, gr, A, Bw, Br = L.hs, L.Gam, L.gr, L.A, L.Bw, L.Br
-    M = hs.size
+    n1 = L.sig.size
+    dim = 3 + 2 * n1
+    U, ur, DU, dur = _output_rows(L, Cu, Dr, Ew)
+    S = np.empty((dim, dim))
+    S[:3, :3], S[:3, 3:] = L.T0[-3:], L.TW[-3:]
+    S[3:3 + n1], S[3 + n1:] = U, DU
+    c = np.concatenate([L.tr[-3:] * r0, ur * r0 + d0, dur * r0])
     ng = 0 if dCu is None else dCu.shape[0]
     nc = 1 + ng
-    w = np.zeros((M + 1, nc))      # v(t - theta) on the current interval (+ sensitivities)
-    dw = np.zeros((M + 1, nc))
-    z = np.zeros((3, nc))
-    ts, ys, dys, us = [], [], [], []
+    if ng:
+        # d s+/d g_i = S ds/dg_i + R_i s + rc_i: R_i acts only on the w, dw rows
+        rows = [_output_rows(L, dCu[i], float(dDr[i]), 0.0) for i in range(ng)]
+        R = np.concatenate([np.vstack([Ui, DUi]) for Ui, _, DUi, _ in rows])  # (ng 2n1, dim)
+        rc = np.stack([np.concatenate([uri, duri]) * r0 for _, uri, _, duri in rows], axis=1)
+    states = np.empty((n_int, dim, nc))
+    s = np.zeros((dim, nc))
     impulses: list[tuple[float, float]] = []
     rho = Ew  # neutral coefficient: u(t) = ... + rho w(t)
     if imp != 0.0:
         impulses.append((0.0, imp))
-    hcol = hs[:, None]
     for j in range(n_int):
         if j >= 1 and imp != 0.0:
             # impulse imp in v at (j-1) theta arrives now: y jumps, u gets rho * imp
-            z[0, 0] += k_over_tau * imp
+            s[0, 0] += k_over_tau * imp
             imp = rho * imp
             if abs(imp) > 1e-300:
                 impulses.append((j * theta, imp))
-        data = np.stack([w[:-1], hcol * dw[:-1], w[1:], hcol * dw[1:]], axis=1)
-        q = np.einsum("mij,mjc->mic", Gam, data)
-        q[:, :, 0] += gr * r0
-        Z = (L.T0 @ z + L.T1 @ q.reshape(M * 3, nc)).reshape(M + 1, 3, nc)
-        z = Z[-1].copy()
-        dZ = np.einsum("ij,mjc->mic", A, Z) + Bw[None, :, None] * w[:, None, :]
-        dZ[:, :, 0] += Br * r0
-        u = np.einsum("j,mjc->mc", Cu, Z) + Ew * w
-        u[:, 0] += Dr * r0
-        du = np.einsum("j,mjc->mc", Cu, dZ) + Ew * dw
+        states[j] = s
+        new = S @ s
+        new[:, 0] += c
         if ng:
-            u[:, 1:] += Z[:, :, 0] @ dCu.T + dDr[None, :] * r0
-            du[:, 1:] += dZ[:, :, 0] @ dCu.T
-        tj = j * theta + L.sig
-        tj[0], tj[-1] = j * theta, (j + 1) * theta  # joints exactly equal to the next start
-        ts.append(tj)
-        ys.append(Z[:, 0, :].copy())
-        dys.append(dZ[:, 0, :].copy())
-        us.append(u)
-        w = u.copy()
-        w[:, 0] += d0
-        dw = du
+            new[3:, 1:] += (R @ s[:, 0]).reshape(ng, 2 * n1).T + rc
+        s = new
+    # outputs at every node of every interval from the interval's start state
+    X = states.transpose(1, 0, 2).reshape(dim, n_int * nc)
+    Ymap = np.hstack([L.T0[0::3], L.TW[0::3]])
+    DYmap = np.hstack([L.DT0[0::3], L.DTW[0::3]])
+
+    def nodes(Mx: np.ndarray) -> np.ndarray:  # (n1, n_int nc) -> (n_int n1, nc)
+        return (Mx @ X).reshape(n1, n_int, nc).transpose(1, 0, 2).reshape(n_int * n1, nc)
+
+    Y, DY, Uo = nodes(Ymap), nodes(DYmap), nodes(U)
+    Y[:, 0] += np.tile(L.tr[0::3], n_int) * r0
+    DY[:, 0] += np.tile(L.dtr[0::3], n_int) * r0
+    Uo[:, 0] += np.tile(ur, n_int) * r0
+    if ng:
+        v = states[:, :, 0].T                           # (dim, n_int)
+        for i, (Ui, uri, _, _) in enumerate(rows):
+            Uo[:, 1 + i] += (Ui @ v).T.ravel() + np.tile(uri * r0, n_int)
+    t = np.arange(n_int)[:, None] * theta + L.sig[None, :]
+    t[:, 0] = np.arange(n_int) * theta        # joints exactly equal to the next start
+    t[:, -1] = (np.arange(n_int) + 1) * theta
     # j theta + sigma can lose one ulp against (j+1) theta: keep t non-decreasing
-    t = np.maximum.accumulate(np.concatenate(ts))
-    return t, np.concatenate(ys), np.concatenate(dys), np.concatenate(us), impulses
+    return np.maximum.accumulate(t.ravel()), Y, DY, Uo, impulses
 
 
 def simulate(
