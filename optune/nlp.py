@@ -74,7 +74,6 @@ class NLPKey:
     tol: float = 1e-6                   # IPOPT tol (screening runs use a looser one)
     max_iter: int = 300                 # IPOPT iteration cap (screening runs use fewer)
     warm: bool = False                  # started near the optimum: small initial barrier
-    midpoints: bool = True              # overshoot also at each step's Hermite midpoint
     hessian: str = "limited-memory"     # IPOPT Hessian: "limited-memory" or "exact"
 
 
@@ -342,7 +341,7 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
             # between nodes; the midpoint cuts the sampling error of the max ~16-fold)
             for i, y in enumerate(ys):
                 add(y - (1.0 + p[P["ov"]]) * yfin, f"overshoot[{i}]", -ca.inf, 0.0)
-                if key.midpoints and i + 1 < len(ys):
+                if i + 1 < len(ys):
                     hh = tt[i + 1] - tt[i]
                     ymid = 0.5 * (y + ys[i + 1]) + hh * (dys[i] - dys[i + 1]) / 8.0
                     add(ymid - (1.0 + p[P["ov"]]) * yfin, f"overshoot[{i}+1/2]", -ca.inf, 0.0)
@@ -410,8 +409,8 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
     }
     if key.warm:
         # a start from a neighbouring optimum (higher Padé order, next study point):
-        # a small initial barrier parameter halves IPOPT's iterations there, while it
-        # slows cold starts from the rules
+        # a small initial barrier parameter saves up to half of IPOPT's iterations
+        # there (not always); from the rules' starts it costs iterations
         opts["ipopt.mu_init"] = WARM_MU_INIT
     if ipopt_options:
         opts.update(ipopt_options)

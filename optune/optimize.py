@@ -705,8 +705,10 @@ def _solve_start(built: BuiltNLP, cache: SolverCache, x0: np.ndarray, p: np.ndar
     On long, curved constraint boundaries (an M_s limit on a lag-dominant plant) the
     L-BFGS approximation ignores the constraints' curvature and crawls (steps of 1e-1
     for objective changes of 1e-6); Newton steps with the exact Hessian of the
-    Lagrangian converge there in 20-30 iterations. Elsewhere L-BFGS is the faster of
-    the two, so it stays the first choice. Both statuses are reported.
+    Lagrangian finish there in a few more iterations (7 or 8 measured at theta/tau =
+    0.06). Elsewhere L-BFGS is the faster of the two, so it stays the first choice.
+    The start's status is the continuation's; :func:`tune` names the stalled starts
+    in a note.
     """
     x, status, ok, iters, wt = _solve(built, x0, p, lo, hi)
     if status in CONTINUE_STATUSES and built.key.hessian != "exact":

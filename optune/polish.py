@@ -7,12 +7,13 @@ exact-delay simulator:
 
 - with **exact gradients** (default): the gains enter the loop only through the
   controller's output map, so :func:`optune.simulate.simulate_sensitivity` gives the
-  exact derivatives of the discretised response at about twice the cost of one
-  simulation. Constraints are the K largest overshoot samples (nodes and Hermite points
-  at 1/4, 1/2, 3/4 of every step: what the verification's interpolated peak sees), the
-  K smallest |1 + L(j w)| on a frequency grid 10 times finer than the NLP's, the K
-  largest |u| samples and the derivative-time bound. The objective is the trapezoid
-  rule of the criterion on the simulator's nodes (|e| smoothed as sqrt(e^2 + eps^2) - eps).
+  exact derivatives of the discretised response at a few times the cost of one
+  simulation. Constraints: the overshoot of the largest sample in each of a fixed set
+  of blocks of samples (nodes and Hermite points at 1/4, 1/2, 3/4 of every step: what
+  the verification's interpolated peak sees), the K smallest |1 + L(j w)| on a
+  frequency grid 10 times finer than the NLP's, the K largest |u| samples and the
+  derivative-time bound. The objective is the trapezoid rule of the criterion on the
+  simulator's nodes (|e| smoothed as sqrt(e^2 + eps^2) - eps).
 - with **finite differences** where the exact gradient does not exist or is not coded:
   settling- and rise-time limits (crossing times are not smooth in the gains),
   tf = kd/(N kp) (the filter moves with the gains) and theta = 0.
