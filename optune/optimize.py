@@ -728,6 +728,7 @@ def tune(
     progress: Callable[[str], None] | None = None,
     warm_starts: Sequence[tuple[str, PID]] = (),
     baseline_starts: bool = True,
+    start_order: int | None = None,
     **kwargs: Any,
 ) -> TuneResult:
     """Optimal PID gains for ``plant`` under ``spec``, verified on the exact delay.
@@ -750,6 +751,10 @@ def tune(
         Start IPOPT from every applicable baseline too (default). With False only
         ``warm_starts`` (or the generic start if there are none) are used; the baselines
         are still evaluated and reported.
+    start_order : int, optional
+        With ``pade_order: "auto"``: the first Padé order to try, e.g. the order a
+        neighbouring study point ended with (its optimum is the warm start; screening
+        on a lower order first would only repeat it). Orders below it are skipped.
 
     Returns
     -------
@@ -798,6 +803,8 @@ def tune(
         notes.append("theta = 0: no delay, the NLP model is the exact loop (Padé order 0)")
     else:
         orders = AUTO_ORDERS if spec.pade_order == "auto" else (int(spec.pade_order),)
+        if spec.pade_order == "auto" and start_order is not None:
+            orders = tuple(o for o in orders if o >= start_order) or orders[-1:]
     outcomes: list[StartOutcome] = []
     continued: list[str] = []   # starts whose L-BFGS run hit the iteration limit
     best: StartOutcome | None = None
@@ -957,6 +964,8 @@ def tune(
                 final_pid, polished, j_best = pol.pid, True, ver.objective
                 status = f"{st0}; polished on the exact delay ({pol.message})"
                 warm, iterations = name, it0
+                if not baseline_starts:
+                    break  # a warm-started call: the first verified polish is enough
     ver = verify(plant, final_pid, spec)
     x_fin = sc.to_x(plant, final_pid, spec.structure)
     names = ["kp"] + (["ki"] if spec.structure.has_i else []) + \

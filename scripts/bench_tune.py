@@ -5,7 +5,8 @@
    first call (NLP builds included) and the median of ``--repeats`` calls with the solver
    cache warm (target <= 0.5 s);
 2. a re-solve with built solvers for a new plant (theta 0.3 -> 0.35) warm-started from the
-   previous result, no baseline starts (target <= 0.1 s), a bare IPOPT solve through
+   previous result at its Padé order (``start_order``), no baseline starts, the way a
+   study's chain calls it (target <= 0.1 s), a bare IPOPT solve through
    the optimize internals on the same problem (no verification, no polish), and the
    exact-delay stage alone (polish from the previous optimum, then verification);
 3. on the same problem, in the same run, a plain scipy tuner on the exact-delay simulator
@@ -166,15 +167,16 @@ def main(argv: list[str] | None = None) -> int:
     prev = res
 
     def resolve():
-        return tune(plant2, spec, baseline_starts=False, warm_starts=[("prev", prev.pid)])
+        return tune(plant2, spec, baseline_starts=False, warm_starts=[("prev", prev.pid)],
+                    start_order=prev.pade_order)
 
     t0 = time.perf_counter()
     r2 = resolve()
     t_r_first = time.perf_counter() - t0
     times2, r2 = timed(resolve, a.repeats)
     med2 = statistics.median(times2)
-    print(f"\n2. re-solve theta {cfg.plant.theta:g} -> 0.35 s, warm start = previous result, "
-          "no baseline starts")
+    print(f"\n2. re-solve theta {cfg.plant.theta:g} -> 0.35 s, warm start = previous result "
+          f"at its Padé({prev.pade_order}), no baseline starts")
     print(f"   first call (new NLP builds, if any): {t_r_first:.3f} s")
     print(f"   warm cache: {fmt(times2)}")
     print(f"   target {TARGET_RESOLVE_S} s: ratio median/target {med2 / TARGET_RESOLVE_S:.2f}")

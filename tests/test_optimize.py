@@ -469,3 +469,17 @@ def test_stalled_limited_memory_run_continues_with_the_exact_hessian() -> None:
     assert any(s.status == "Solve_Succeeded" and s.iterations > 80 for s in res.starts)
     assert res.verified and res.success
     assert res.verification.frequency.ms <= 1.59 * (1 + RELATIVE_TOL)
+
+
+def test_start_order_skips_the_lower_orders_of_auto() -> None:
+    """A study's chain passes the neighbour's Padé order: auto then starts there (one
+    IPOPT run from the warm start, no Padé(2) screening), and the result still verifies."""
+    warm = PID(kp=2.6, ki=2.31, kd=0.288, tf=0.01)
+    res = tune(FOPTD(1.0, 1.0, 0.35), PAPER_SPEC, warm_starts=[("prev", warm)],
+               baseline_starts=False, start_order=6)
+    assert [s.pade_order for s in res.starts] == [6]
+    assert res.pade_order == 6 and res.verified
+    # an order above every auto order falls back to the highest one
+    res2 = tune(FOPTD(1.0, 1.0, 0.35), PAPER_SPEC, warm_starts=[("prev", warm)],
+                baseline_starts=False, start_order=12)
+    assert {s.pade_order for s in res2.starts} == {6}
