@@ -680,19 +680,10 @@ def _worker_cache() -> Any:
     return _WORKER_CACHE
 
 
-@dataclass(frozen=True)
-class _Warm:
-    """A verified neighbour: its gains and the Padé order its tune() ended with."""
-
-    pid: PID
-    order: int | None = None
-
-
-def _solve_point(pt: Point, opts: _Options, prev: _Warm | None
-                 ) -> tuple[dict[str, Any], _Warm | None]:
+def _solve_point(pt: Point, opts: _Options, prev: PID | None) -> tuple[dict[str, Any], PID | None]:
     """Tune one point (warm-started from ``prev`` if given); never raises except
-    KeyboardInterrupt/SystemExit. Returns the row and the neighbour to warm-start the
-    next point from (its gains, and its Padé order as the next point's first order)."""
+    KeyboardInterrupt/SystemExit. Returns the row and the gains to warm-start the next
+    point from."""
     from .optimize import TuneSpec, tune
 
     t0 = time.perf_counter()
@@ -708,8 +699,8 @@ def _solve_point(pt: Point, opts: _Options, prev: _Warm | None
             wspec = spec if opts.baselines else replace(spec, baselines=())
             row["tune_calls"] += 1
             try:
-                r = tune(pc.plant, wspec, cache=cache, warm_starts=[("neighbour", prev.pid)],
-                         baseline_starts=False, start_order=prev.order)
+                r = tune(pc.plant, wspec, cache=cache, warm_starts=[("neighbour", prev)],
+                         baseline_starts=False)
                 if r.verified:
                     res = r
                     row["warm_started"] = True
@@ -719,7 +710,7 @@ def _solve_point(pt: Point, opts: _Options, prev: _Warm | None
             row["tune_calls"] += 1
             res = tune(pc.plant, spec, cache=cache)
         _result_row(row, res, opts)
-        nxt = _Warm(res.pid, res.pade_order) if res.verified else prev
+        nxt = res.pid if res.verified else prev
     except InfeasibleSpecError as exc:
         row.update(status="infeasible", verified=False, message=_one_line(exc))
         nxt = prev
@@ -729,17 +720,6 @@ def _solve_point(pt: Point, opts: _Options, prev: _Warm | None
         nxt = prev
     row["wall_time_s"] = time.perf_counter() - t0
     return row, nxt
-
-
-def _warm_of_row(row: Mapping[str, Any]) -> _Warm | None:
-    pid = _pid_of_row(row)
-    if pid is None:
-        return None
-    try:
-        order = int(row["pade_order"])
-    except (KeyError, TypeError, ValueError):
-        order = None
-    return _Warm(pid, order)
 
 
 def _pid_of_row(row: Mapping[str, Any]) -> PID | None:
@@ -766,8 +746,7 @@ def run_chunk(points: Sequence[Point], options: _Options, seed: Mapping[str, flo
     points : sequence of Point
     options : _Options
     seed : mapping, optional
-        Gains (kp, ki, kd, tf) of a verified point just before the chunk, and its
-        pade_order if known.
+        Gains (kp, ki, kd, tf) of a verified point just before the chunk.
     emit : callable, optional
         Called with each row as soon as it is done (in-process / forked workers).
     queue : str, optional
@@ -778,7 +757,7 @@ def run_chunk(points: Sequence[Point], options: _Options, seed: Mapping[str, flo
     list of dict
         One row per point, in order.
     """
-    prev = _warm_of_row({**seed, "status": "verified"}) if seed else None
+    prev = _pid_of_row({**seed, "status": "verified"}) if seed else None
     q = None
     if queue is not None:
         try:
@@ -1527,8 +1506,7 @@ def run_study(cfg: TuneConfig, out_dir: Path, *, workers: int | None = None,
             if before is not None and before.id in done:
                 r = done[before.id]
                 if _pid_of_row(r) is not None:
-                    seeds[p.id] = {k: r[k] for k in ("kp", "ki", "kd", "tf", "pade_order")
-                                   if k in r}
+                    seeds[p.id] = {k: r[k] for k in ("kp", "ki", "kd", "tf")}
         interrupted = False
         guard = _SignalGuard()
         used = 1

@@ -70,12 +70,13 @@ def fmt(times: list[float]) -> str:
 def bare_ipopt(plant: FOPTD, spec: TuneSpec, pid0, order: int, repeats: int) -> str:
     """One IPOPT solve on the Padé(order) model (full grid) through optimize internals."""
     try:
-        key = opt.nlp_key(spec, int(order))
+        key = opt.nlp_key(spec, int(order), warm=True)  # as tune() builds it for a warm start
         built = opt._DEFAULT_CACHE.get(key)
         sc = opt._Scaling.of(plant)
         lo, hi = opt._bounds(plant, spec, sc)
         p = opt._param_vector(plant, spec, sc, n_steps=key.n_steps)
         x0 = np.clip(sc.to_x(plant, pid0, spec.structure), lo, hi)
+        x0, _ = opt._feasible_start(built, x0, p, lo)  # as tune() does before IPOPT
         _, obj = built.cons(x0, p)
         p[opt.P["scale"]] = max(float(obj), 1e-12)
         times, out = timed(lambda: opt._solve(built, x0, p, lo, hi), repeats)
