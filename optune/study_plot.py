@@ -166,6 +166,19 @@ def _auto_log_y(ax: Axes) -> None:
         ax.set_yscale("log")
 
 
+def _finish_pareto(ax: Axes, rows: Sequence[Mapping[str, Any]], baselines: Sequence[str],
+                   metric: str, xlabel: str, what: str) -> None:
+    """Baseline markers (one plant only), axes, title and legend of a Pareto figure."""
+    if _plant_fixed(rows):
+        _baseline_markers(ax, rows, baselines, metric)
+    _auto_log_y(ax)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("objective (exact delay)")
+    ax.set_title(f"Pareto front: {what}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+
+
 def pareto_ms_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str] = (),
                      baselines: Sequence[str] = ()) -> Figure:
     """Objective (exact) against the achieved M_s of each optimum, baselines marked.
@@ -189,14 +202,7 @@ def pareto_ms_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str]
                 if ms_max is not None:
                     ax.annotate(f"{_num(ms_max):g}", (xi, yi), textcoords="offset points",
                                 xytext=(4, 4), fontsize=7, color="0.35")
-    if _plant_fixed(rows):
-        _baseline_markers(ax, rows, baselines, "ms")
-    _auto_log_y(ax)
-    ax.set_xlabel("M_s (exact)")
-    ax.set_ylabel("objective (exact delay)")
-    ax.set_title("Pareto front: performance vs robustness")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    _finish_pareto(ax, rows, baselines, "ms", "M_s (exact)", "performance vs robustness")
     return fig
 
 
@@ -217,14 +223,8 @@ def pareto_overshoot_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequen
                 label=f"optimum vs allowed overshoot{' (' + name + ')' if name else ''}")
         ax.plot(xa, y, "x", color=f"C{k}" if k else "C0", ms=6,
                 label="optimum at its achieved overshoot" if k == 0 else None)
-    if _plant_fixed(rows):
-        _baseline_markers(ax, rows, baselines, "overshoot_pct")
-    _auto_log_y(ax)
-    ax.set_xlabel("overshoot (%)")
-    ax.set_ylabel("objective (exact delay)")
-    ax.set_title("Pareto front: performance vs overshoot")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    _finish_pareto(ax, rows, baselines, "overshoot_pct", "overshoot (%)",
+                   "performance vs overshoot")
     return fig
 
 
