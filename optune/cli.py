@@ -451,9 +451,65 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _cmd_study(args: argparse.Namespace) -> int:
-    from .study import study_main
+def study_main(config_path: str, out: str | None, overrides: Sequence[str] = (),
+               quiet: bool = False, *, workers: int | None = None) -> int:
+    """``optune study CONFIG [--out DIR] [--set PATH=VALUE ...]``.
 
+    Returns the exit code: 0 every point done (infeasible points are results), 1 any
+    point errored or is unverified, 2 bad input (one line ``optune: error: ...`` on
+    stderr), 130 interrupted (Ctrl-C; 143 for SIGTERM) with a valid, resumable CSV.
+    """
+    from .config import load_config
+    from .study import ProgressBar, StudyInterrupted, parse_study, run_study
+
+    def error(msg: object) -> None:
+        sys.stderr.write(f"optune: error: {_one_line(msg)}\n")
+        sys.stderr.flush()
+
+    bar = None if quiet else ProgressBar(sys.stderr)
+    try:
+        cfg = load_config(config_path, overrides)
+        try:
+            parse_study(cfg.study)
+        except ConfigError as exc:
+            raise ConfigError(f"{exc} (in {config_path})") from None
+        out_dir = Path(out) if out else Path("out") / Path(config_path).stem
+        result = run_study(cfg, out_dir, workers=workers, progress=bar)
+    except StudyInterrupted as exc:
+        if bar is not None:
+            bar.close()
+        r = exc.result
+        error(f"interrupted: {r.done}/{r.total} points done; {r.csv_path} is valid — run the "
+              f"same command again to resume")
+        return 128 + int(exc.signum)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+        error("interrupted")
+        return 130
+    except ConfigError as exc:
+        if bar is not None:
+            bar.close()
+        error(exc)
+        return 2
+    if bar is not None:
+        bar.close()
+    if not quiet:
+        c = result.counts()
+        rate = result.computed / result.wall_time_s if result.wall_time_s > 0 else 0.0
+        print(f"{'OK' if result.exit_code == 0 else 'DONE WITH PROBLEMS'}: "
+              f"{result.done}/{result.total} points — {c['verified']} verified, "
+              f"{c['unverified']} unverified, {c['infeasible']} infeasible, "
+              f"{c['error']} errors; computed {result.computed} "
+              f"in {result.wall_time_s:.1f} s ({rate:.2f} pt/s, {result.workers} worker"
+              f"{'s' if result.workers != 1 else ''}), resumed {result.resumed}")
+        files = [result.csv_path] + ([result.md_path] if result.md_path else []) + \
+            list(result.figures)
+        print("wrote " + ", ".join(str(p) for p in files))
+    return result.exit_code
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
     quiet, _ = _flags(args)
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers: must be an integer >= 1, got {args.workers}")

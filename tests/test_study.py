@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 import yaml
 
+from optune.cli import study_main
 from optune.config import load_config, parse_config
 from optune.errors import ConfigError
 from optune.study import (
@@ -32,7 +33,6 @@ from optune.study import (
     plan_points,
     read_study_csv,
     run_study,
-    study_main,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
