@@ -71,6 +71,19 @@ def _groups(rows: Sequence[Mapping[str, Any]], fields: Sequence[str], exclude: S
              rs) for g, rs in out.items()]
 
 
+#: Groups (combinations of the other swept fields) drawn per figure, and for the
+#: baseline-ratio figure (its baselines multiply the lines).
+MAX_GROUPS = 8
+MAX_RATIO_GROUPS = 4
+
+
+def _note_cut(ax: Axes, shown: int, total: int) -> None:
+    """Say on the figure that only the first ``shown`` of ``total`` groups are drawn."""
+    if total > shown:
+        ax.text(0.01, 0.01, f"first {shown} of {total} groups drawn (all are in study.csv)",
+                transform=ax.transAxes, fontsize=7, color="0.35", va="bottom")
+
+
 def _x_of(rows: Sequence[Mapping[str, Any]], fld: str) -> tuple[np.ndarray, list[str] | None]:
     vals = [r.get(fld) for r in rows]
     if all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in vals):
@@ -99,7 +112,7 @@ def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequenc
     cats = None
     for gi, g in enumerate(gains):
         ax = axes[gi][0]
-        for k, (name, rs) in enumerate(groups[:8]):
+        for k, (name, rs) in enumerate(groups[:MAX_GROUPS]):
             x, cats = _x_of(rs, fld)
             order = np.argsort(x, kind="stable")
             x = x[order]
@@ -131,6 +144,7 @@ def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequenc
         if cats is not None:
             ax.set_xticks(range(len(cats)), cats)
     axes[0][0].legend(fontsize=8, ncols=2)
+    _note_cut(axes[-1][0], MAX_GROUPS, len(groups))
     axes[-1][0].set_xlabel(_label(fld))
     axes[0][0].set_title(f"Optimal gains vs {fld}")
     return fig
@@ -190,7 +204,9 @@ def pareto_ms_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str]
     fig, axes = _new_figure()
     ax = axes[0][0]
     cons = [f for f in fields if f.startswith("constraints.")]
-    for k, (name, rs) in enumerate(_groups(rows, fields, cons)[:8]):
+    groups = _groups(rows, fields, cons)
+    _note_cut(ax, MAX_GROUPS, len(groups))
+    for k, (name, rs) in enumerate(groups[:MAX_GROUPS]):
         rs = sorted(rs, key=lambda r: _num(r.get("ms")))
         x = np.array([_num(r.get("ms")) for r in rs])
         y = np.array([_num(r.get("objective_exact")) for r in rs])
@@ -214,7 +230,9 @@ def pareto_overshoot_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequen
     fig, axes = _new_figure()
     ax = axes[0][0]
     fld = "constraints.max_overshoot_pct"
-    for k, (name, rs) in enumerate(_groups(rows, fields, [fld])[:8]):
+    groups = _groups(rows, fields, [fld])
+    _note_cut(ax, MAX_GROUPS, len(groups))
+    for k, (name, rs) in enumerate(groups[:MAX_GROUPS]):
         rs = sorted(rs, key=lambda r: _num(r.get(fld)))
         x = np.array([_num(r.get(fld)) for r in rs])
         xa = np.array([_num(r.get("overshoot_pct")) for r in rs])
@@ -240,7 +258,8 @@ def baseline_ratio_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence
     ax = axes[0][0]
     groups = _groups(rows, fields, list(_PLANT_FIELDS))
     styles = ["-", "--", ":", "-."]
-    for gi, (name, rs) in enumerate(groups[:4]):
+    _note_cut(ax, MAX_RATIO_GROUPS, len(groups))
+    for gi, (name, rs) in enumerate(groups[:MAX_RATIO_GROUPS]):
         rs = sorted(rs, key=lambda r: _num(r.get("delay_ratio")))
         x = np.array([_num(r.get("delay_ratio")) for r in rs])
         for bi, b in enumerate(baselines):

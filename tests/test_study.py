@@ -554,3 +554,18 @@ def test_dask_unreachable_scheduler_is_bad_input(tmp_path, monkeypatch):
     study = fast_raw()["study"] | {"executor": "dask", "scheduler": "tcp://127.0.0.1:9"}
     with pytest.raises(ConfigError, match=r"^study.scheduler: cannot connect to "):
         run_study(fast_cfg(study), tmp_path / "out")
+
+
+def test_figures_say_when_groups_are_cut():
+    """More groups than a figure draws: the figure says so instead of dropping them."""
+    import optune.study_plot as sp
+
+    rows = [{"status": "verified", "objective_exact": 1.0 + 0.01 * i, "ms": 1.5, "kp": 1.0,
+             "ki": 1.0, "kd": 0.0, "constraints.max_sensitivity": 1.5 + 0.01 * i,
+             "constraints.max_overshoot_pct": float(i % 3), "g": i // 3}
+            for i in range(36)]
+    fig = sp.pareto_ms_figure(rows, fields=["constraints.max_sensitivity", "g"])
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert any("first 8 of 12 groups" in t for t in texts), texts
+    fig = sp.pareto_ms_figure(rows[:6], fields=["constraints.max_sensitivity", "g"])
+    assert not any("groups drawn" in t.get_text() for ax in fig.axes for t in ax.texts)
