@@ -472,8 +472,9 @@ def test_stalled_limited_memory_run_continues_with_the_exact_hessian() -> None:
 
 
 def test_start_order_skips_the_lower_orders_of_auto() -> None:
-    """A study's chain passes the neighbour's Padé order: auto then starts there (one
-    IPOPT run from the warm start, no Padé(2) screening), and the result still verifies."""
+    """A re-solve from a neighbour's result can pass its Padé order: auto then starts
+    there (one IPOPT run from the warm start, no Padé(2) screening), and the result
+    still verifies."""
     warm = PID(kp=2.6, ki=2.31, kd=0.288, tf=0.01)
     res = tune(FOPTD(1.0, 1.0, 0.35), PAPER_SPEC, warm_starts=[("prev", warm)],
                baseline_starts=False, start_order=6)
