@@ -460,7 +460,7 @@ def tyreus_luyben(plant: FOPTD, structure: str | Structure = "pid") -> PID:
 
 def _ratio(plant: FOPTD, rule: str) -> float:
     _need_delay(plant, rule)
-    return plant.theta / plant.tau
+    return plant.ratio
 
 
 def itae_rovira(plant: FOPTD, structure: str | Structure = "pid") -> PID:
@@ -567,9 +567,9 @@ _TABLE_MAP = {_PI: _PI, _PID: _PID}
 BASELINE_RULES: dict[str, BaselineRule] = {
     r.name: r
     for r in (
-        BaselineRule("zn-pade", lambda p, s: zn_pade(p, s), _ZN_MAP,
+        BaselineRule("zn-pade", zn_pade, _ZN_MAP,
                      "Ziegler-Nichols ultimate cycle, k_u/T_u of the Padé(1) loop (paper Case 1)"),
-        BaselineRule("zn-exact", lambda p, s: zn_exact(p, s), _ZN_MAP,
+        BaselineRule("zn-exact", zn_exact, _ZN_MAP,
                      "Ziegler-Nichols ultimate cycle, exact ultimate point (paper Case 2)"),
         BaselineRule("imc", lambda p, s: imc_pi(p), _PI_MAP,
                      "IMC-PI, Taylor delay, tau_c = 1.5 tau (Rivera et al. 1986)"),
@@ -579,15 +579,15 @@ BASELINE_RULES: dict[str, BaselineRule] = {
                      "SIMC-PI, tau_c = 1.5 theta (Skogestad 2003)"),
         BaselineRule("simc-pid", lambda p, s: simc_pid(p), {_PID: _PID},
                      "improved SIMC PID, tauD = theta/3 (Grimholt & Skogestad 2018)"),
-        BaselineRule("amigo", lambda p, s: amigo(p, s), _TABLE_MAP,
+        BaselineRule("amigo", amigo, _TABLE_MAP,
                      "AMIGO (Åström & Hägglund 2004)"),
-        BaselineRule("cohen-coon", lambda p, s: cohen_coon(p, s), _TABLE_MAP,
+        BaselineRule("cohen-coon", cohen_coon, _TABLE_MAP,
                      "Cohen-Coon (1953)"),
-        BaselineRule("tyreus-luyben", lambda p, s: tyreus_luyben(p, s), _TABLE_MAP,
+        BaselineRule("tyreus-luyben", tyreus_luyben, _TABLE_MAP,
                      "Tyreus-Luyben (1992), exact ultimate point"),
-        BaselineRule("itae-rovira", lambda p, s: itae_rovira(p, s), _TABLE_MAP,
+        BaselineRule("itae-rovira", itae_rovira, _TABLE_MAP,
                      "ITAE setpoint (Rovira et al. 1969), fitted for 0.1 <= theta/tau <= 1"),
-        BaselineRule("itae-lopez", lambda p, s: itae_lopez(p, s), _TABLE_MAP,
+        BaselineRule("itae-lopez", itae_lopez, _TABLE_MAP,
                      "ITAE load (Lopez et al. 1967), fitted for 0.1 <= theta/tau <= 1"),
     )
 }

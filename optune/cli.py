@@ -332,13 +332,6 @@ def _figures(plant: Any, spec: Any, controllers: Sequence[tuple[str, Any]], *,
     return files, responses
 
 
-def _baseline_rows(plant: Any, spec: Any) -> list[Any]:
-    """Baseline rows as :func:`optune.optimize.tune` builds them (for ``compare``)."""
-    from .optimize import baseline_rows
-
-    return baseline_rows(plant, spec)
-
-
 def _flags(args: argparse.Namespace) -> tuple[bool, bool]:
     return bool(getattr(args, "quiet", False)), bool(getattr(args, "verbose", False))
 
@@ -391,6 +384,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    from .optimize import baseline_rows
     from .report import compare_dict, compare_markdown, compare_text, dumps_json, responses_csv
 
     quiet, verbose = _flags(args)
@@ -399,7 +393,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     cfg, spec = _load(args)
     title = _title(cfg, args.config)
     say("verifying the baseline rules on the exact delay")
-    rows = _baseline_rows(cfg.plant, spec)
+    rows = baseline_rows(cfg.plant, spec)
     text = compare_text(cfg.plant, spec, rows, title=title)
     if args.out is not None:
         figs, responses = _figures(cfg.plant, spec, [(b.name, b.pid) for b in rows],

@@ -120,9 +120,9 @@ def _show(value: Any) -> str:
     return text
 
 
-def _one_line(text: str) -> str:
-    """Collapse whitespace (including newlines) to single spaces."""
-    return " ".join(text.split())
+def _one_line(text: object) -> str:
+    """Collapse whitespace (including newlines) of ``str(text)`` to single spaces."""
+    return " ".join(str(text).split())
 
 
 _RULES: dict[str, Callable[[float], bool]] = {

@@ -12,8 +12,9 @@ state) is stepped with the L-stable 3rd-order Radau IIA map R(Z) = (I - 2Z/3 + Z
 (I + Z/3) applied to 2^q substeps and squared back, so the stiff derivative filter
 (tf' far below the step) is damped, not amplified. The first 2 theta' are covered by
 fine steps theta'/20 (graded further near t = 0 where the filter kick happens; the
-Padé model rings near t = theta'), the rest by equal steps. Integral criteria use the trapezoid rule with the Hermite end
-correction (dy/dt = C A z is known), 4th order on smooth stretches.
+Padé model rings near t = theta'), the rest by equal steps. Integral criteria use the
+trapezoid rule with the Hermite end correction (dy/dt = C A z is known), 4th order on
+smooth stretches.
 
 Constraints: overshoot y_i <= 1 + OV at every node; Routh-Hurwitz first-column entries
 of the Padé loop's characteristic polynomial >= delta (symbolic, any order); M_s from
@@ -31,7 +32,7 @@ References
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -90,7 +91,6 @@ class BuiltNLP:
     g_ub: list[float]
     nx: int
     build_time_s: float = 0.0
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 #: Fine steps per delay theta' in the first 2 theta' (kick, Padé ringing, delayed arrival).
@@ -106,7 +106,7 @@ def grid_steps(n_steps: int) -> list[tuple[str, float]]:
     """
     graded = [1 / 16] * 8 + [1 / 8] * 4 + [1 / 4] * 4 + [1 / 2] * 2   # = 3 fine steps
     fine = [("theta", f) for f in graded] + [("theta", 1.0)] * (2 * FINE_PER_THETA - 3)
-    n_h = n_steps - 2 * FINE_PER_THETA
+    n_h = coarse_steps(n_steps)
     if n_h < 10:
         raise ValueError(f"n_steps: must be >= {2 * FINE_PER_THETA + 10}, got {n_steps}")
     return fine + [("h", 1.0)] * n_h
@@ -140,7 +140,7 @@ def _polyadd(a: list, b: list) -> list:
     n = max(len(a), len(b))
     a = [0] * (n - len(a)) + list(a)
     b = [0] * (n - len(b)) + list(b)
-    return [x + y for x, y in zip(a, b)]
+    return [x + y for x, y in zip(a, b, strict=True)]
 
 
 def char_poly_sym(structure: Structure, order: int, tau, theta, kp, ki, kd, tf) -> list:
@@ -326,10 +326,11 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
         ys, dys, us = _simulate_sym(A, Bin, Cy, Cu, Du, step_sizes, key.substeps)
         traj_out += [ca.vertcat(*ys), ca.vertcat(*dys), ca.vertcat(*us)]
         r = 1.0 if scen == "setpoint" else 0.0
-        yf = r if (st.has_i or scen == "disturbance") else kp * p[P["b"]] / (1 + kp)
-        yfin = 0.0 if (scen == "disturbance" and st.has_i) else yf
-        if scen == "disturbance" and not st.has_i:
-            yfin = 1.0 / (1.0 + kp)
+        # final value of y: r with integral action, else the P loop's offset
+        if scen == "setpoint":
+            yfin = 1.0 if st.has_i else kp * p[P["b"]] / (1 + kp)
+        else:
+            yfin = 0.0 if st.has_i else 1.0 / (1.0 + kp)
         es = [r - y for y in ys]
         des = [-d for d in dys]
         if scen in key.objective_scenarios:
@@ -349,8 +350,9 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
             um = p[P["umax_r"]] if scen == "setpoint" else p[P["umax_d"]]
             for i, u in enumerate(us):
                 add(u / um, f"max_control[{scen},{i}]", -1.0, 1.0)
-        if "settling" in key.constraints and (scen == "setpoint" or "setpoint" not in key.scenarios):
-            band = 0.02 * (1.0 if scen == "setpoint" else 1.0)
+        if "settling" in key.constraints and (scen == "setpoint"
+                                              or "setpoint" not in key.scenarios):
+            band = 0.02
             for i, y in enumerate(ys):
                 # active only after t_s: smooth gate would be non-smooth; use a big-M via
                 # a parameter-dependent weight computed numerically at solve time instead

@@ -157,7 +157,7 @@ class TuneSpec:
         """The horizon in seconds for ``plant``."""
         if self.horizon is not None:
             return float(self.horizon)
-        return max(default_horizon(plant), 10.0 * (plant.theta + plant.tau) / 1.3 * 1.0)
+        return max(default_horizon(plant), 10.0 * (plant.theta + plant.tau) / 1.3)
 
     def pid_from(self, kp: float, ki: float, kd: float) -> PID:
         """A PID of this structure with the spec's filter and setpoint weights."""
@@ -183,6 +183,18 @@ class TuneSpec:
     def scenarios(self) -> tuple[str, ...]:
         """Responses the objective is made of."""
         return ("setpoint", "disturbance") if self.scenario == "both" else (self.scenario,)
+
+    @property
+    def gain_names(self) -> tuple[str, ...]:
+        """The structure's gains in the solver's order: kp, then ki and kd if present."""
+        st = self.structure
+        return ("kp",) + (("ki",) if st.has_i else ()) + (("kd",) if st.has_d else ())
+
+    @property
+    def signed_error(self) -> bool:
+        """Zero-overshoot setpoint IAE/ITAE: e >= 0 on the feasible set, so |e| = e."""
+        return (self.constraints.max_overshoot_pct == 0.0 and self.scenario == "setpoint"
+                and self.criterion in ("iae", "itae"))
 
 
 # ----------------------------------------------------------------------------- results
@@ -436,12 +448,10 @@ def nlp_key(spec: TuneSpec, order: int, n_steps: int | None = None, tol: float =
         cons.append("rise")
     scen = tuple(s for s in ("setpoint", "disturbance")
                  if (s == "setpoint" and spec.simulates_setpoint) or s in spec.scenarios)
-    signed = (c.max_overshoot_pct == 0.0 and spec.scenario == "setpoint"
-              and spec.criterion in ("iae", "itae"))
     return NLPKey(structure=spec.structure, order=order, criterion=spec.criterion,
                   scenarios=scen, objective_scenarios=spec.scenarios,
                   filter_mode="n" if spec.filter_n is not None and spec.tf is None else "tf",
-                  constraints=tuple(cons), signed_error=signed,
+                  constraints=tuple(cons), signed_error=spec.signed_error,
                   n_steps=n_steps or spec.n_steps, tol=tol, max_iter=max_iter, warm=warm)
 
 
@@ -477,7 +487,7 @@ class _Scaling:
 
 
 def _param_vector(plant: FOPTD, spec: TuneSpec, sc: _Scaling, *, ov_margin: float = 0.0,
-                  scale: float = 1.0, n_steps: int | None = None) -> np.ndarray:
+                  n_steps: int | None = None) -> np.ndarray:
     c = spec.constraints
     H = spec.horizon_for(plant)
     p = np.zeros(len(PARAMS))
@@ -508,7 +518,7 @@ def _param_vector(plant: FOPTD, spec: TuneSpec, sc: _Scaling, *, ov_margin: floa
     # the NLP sums w J' in normalised units; weight so that the sum is in plant units / s_r
     p[P["w_r"]] = ws
     p[P["w_d"]] = wd * s_d / s_r
-    p[P["scale"]] = scale
+    p[P["scale"]] = 1.0   # the objective scale; tune() sets it from the starts
     p[P["tdmax"]] = derivative_time_max(plant) / sc.Ts
     p[P["tdmin"]] = 0.01 * min(plant.theta, plant.tau) / sc.Ts if plant.theta > 0 else 1e-4
     return p
@@ -537,9 +547,8 @@ def _bounds(plant: FOPTD, spec: TuneSpec, sc: _Scaling) -> tuple[np.ndarray, np.
         hi.append(kp_max * max(r, 0.05))
     lo_a, hi_a = np.array(lo), np.array(hi)
     if spec.gain_bounds:
-        names = ["kp"] + (["ki"] if st.has_i else []) + (["kd"] if st.has_d else [])
         fac = {"kp": 1.0, "ki": sc.Ts, "kd": 1.0 / sc.Ts}
-        for i, n in enumerate(names):
+        for i, n in enumerate(spec.gain_names):
             if n in spec.gain_bounds:
                 a, b = spec.gain_bounds[n]
                 a, b = sorted((a * plant.k * fac[n], b * plant.k * fac[n]))
@@ -951,6 +960,7 @@ def tune(
     iterations = winner[5]
     ipopt_ok = any(o.success for o in outcomes)
     j_best = winner[2] if winner[3] else math.inf
+    final_ver: Verification | None = None   # set when a polished pid wins
     if spec.polish:
         say(f"polishing on the exact delay from {len(chosen)} start(s)")
         for name, pid0, j0, _, st0, it0 in chosen:
@@ -961,16 +971,15 @@ def tune(
             if ver.feasible and ver.objective < j_best * (1 - 1e-9):
                 notes.append(f"exact-delay polish from {name}: {j0:.6g} -> {ver.objective:.6g}"
                              f" ({pol.iterations} SLSQP iterations, {pol.gradients})")
-                final_pid, polished, j_best = pol.pid, True, ver.objective
+                final_pid, polished, j_best, final_ver = pol.pid, True, ver.objective, ver
                 status = f"{st0}; polished on the exact delay ({pol.message})"
                 warm, iterations = name, it0
                 if not baseline_starts:
                     break  # a warm-started call: the first verified polish is enough
-    ver = verify(plant, final_pid, spec)
+    ver = final_ver if final_ver is not None else verify(plant, final_pid, spec)
     x_fin = sc.to_x(plant, final_pid, spec.structure)
-    names = ["kp"] + (["ki"] if spec.structure.has_i else []) + \
-        (["kd"] if spec.structure.has_d else [])
-    at_bound = [n for n, xv, h_ in zip(names, x_fin, hi, strict=True) if xv >= 0.99 * h_]
+    at_bound = [n for n, xv, h_ in zip(spec.gain_names, x_fin, hi, strict=True)
+                if xv >= 0.99 * h_]
     if at_bound:
         notes.append(f"{', '.join(at_bound)} at the upper gain bound: the problem may be "
                      "unbounded without a max_control or max_sensitivity limit")

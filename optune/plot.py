@@ -252,18 +252,17 @@ def bode_figure(
         ax_s, ax_t = axes
         fig = ax_s.figure
     w_all = _common_grid(plant, loops) if loops else np.zeros(0)
-    w_lo, w_hi = math.inf, 0.0
     for i, (label, pid) in enumerate(loops):
         L = loop_response(plant, pid, w_all)
-        w = w_all
         with np.errstate(divide="ignore", invalid="ignore"):
             S = 20.0 * np.log10(np.abs(1.0 / (1.0 + L)))
             T = 20.0 * np.log10(np.abs(L / (1.0 + L)))
-        w, S, T = _decimate(w, S, T)
+        w, S, T = _decimate(w_all, S, T)
         st = _style(i, emphasize_first)
         ax_s.semilogx(w, S, label=label, **st)
         ax_t.semilogx(w, T, label=label, **st)
-        w_lo, w_hi = min(w_lo, float(w[0])), max(w_hi, float(w[-1]))
+    # every loop is drawn on w_all (decimation keeps its end points)
+    w_lo, w_hi = (float(w_all[0]), float(w_all[-1])) if w_all.size else (math.inf, 0.0)
     if ms_limit is not None and ms_limit > 0:
         ax_s.axhline(20.0 * math.log10(ms_limit), color="red", lw=1.0,
                      label=f"M_s limit {ms_limit:g}")

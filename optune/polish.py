@@ -74,22 +74,11 @@ class PolishResult:
     gradients: str   # "exact" or "finite differences"
 
 
-def _gain_names(spec: TuneSpec) -> tuple[str, ...]:
-    st = spec.structure
-    return ("kp",) + (("ki",) if st.has_i else ()) + (("kd",) if st.has_d else ())
-
-
 def exact_gradients_available(plant: FOPTD, spec: TuneSpec) -> bool:
     """True if the polish can use exact gradients for ``spec`` on ``plant``."""
     c = spec.constraints
     return (plant.theta > 0.0 and c.max_settling_time is None and c.max_rise_time is None
             and not (spec.structure.has_d and spec.tf is None))
-
-
-def _signed(spec: TuneSpec) -> bool:
-    """Zero-overshoot setpoint IAE/ITAE: e >= 0 on the feasible set, so |e| = e."""
-    return (spec.constraints.max_overshoot_pct == 0.0 and spec.scenario == "setpoint"
-            and spec.criterion in ("iae", "itae"))
 
 
 def _with_filter(spec: TuneSpec, pid: PID) -> PID:
@@ -100,7 +89,7 @@ def _with_filter(spec: TuneSpec, pid: PID) -> PID:
     exist there.
     """
     if spec.structure.has_d and pid.tf == 0.0 and spec.tf is not None:
-        return PID(kp=pid.kp, ki=pid.ki, kd=pid.kd, tf=spec.tf, b=pid.b, c=pid.c)
+        return pid.with_tf(spec.tf)
     return pid
 
 
@@ -138,7 +127,7 @@ def _criterion(spec: TuneSpec, r: Response, S: Sensitivity) -> tuple[float, np.n
     tw = r.t if spec.criterion in ("itae", "itse") else np.ones_like(r.t)
     if spec.criterion in ("ise", "itse"):
         f, df = e * e, 2.0 * e[:, None] * de
-    elif _signed(spec):
+    elif spec.signed_error:
         f, df = e, de
     else:
         eps = ABS_EPS * (1.0 if r.scenario == "setpoint" else max(abs(r.k), 1e-12))
@@ -153,7 +142,7 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
                  w_ms: np.ndarray, ms_lim: float | None
                  ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """Objective, its gradient, constraints g >= 0 and their Jacobian, in plant gains."""
-    gains = _gain_names(spec)
+    gains = spec.gain_names
     c = spec.constraints
     resp: dict[str, tuple[Response, Sensitivity]] = {}
     if spec.simulates_setpoint:
@@ -215,7 +204,7 @@ def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.n
     if "disturbance" in spec.scenarios:
         rd = simulate(plant, pid, horizon, scenario="disturbance")
         md = step_metrics(rd) if full else None
-    if _signed(spec) and rs is not None:
+    if spec.signed_error and rs is not None:
         e = rs.r - rs.y
         J = float(np.trapezoid(rs.t * e, rs.t)) if spec.criterion == "itae" \
             else float(np.trapezoid(e, rs.t))
@@ -263,7 +252,7 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
     relative_tol : float
         The verification's relative tolerance; the M_s limit is tightened by half of it.
     """
-    gains = _gain_names(spec)
+    gains = spec.gain_names
     x0 = np.array([getattr(pid0, n) for n in gains], dtype=float)
     # signed scale: v = x / scale is 1 at the start for either sign of k
     scale = np.where(x0 != 0, x0, math.copysign(1e-3, plant.k))

@@ -88,13 +88,11 @@ def global_search(
             pen = 0.0
             if c.max_overshoot_pct is not None and ms_ is not None:
                 pen += max(0.0, ms_.overshoot_pct - c.max_overshoot_pct) ** 2
-            fm = None
-            if c.max_sensitivity is not None or True:
-                fm = frequency_metrics(plant, pid)
-                if not fm.stable:
-                    return 1e6
-                if c.max_sensitivity is not None:
-                    pen += (100.0 * max(0.0, fm.ms - c.max_sensitivity)) ** 2
+            fm = frequency_metrics(plant, pid)
+            if not fm.stable:
+                return 1e6
+            if c.max_sensitivity is not None:
+                pen += (100.0 * max(0.0, fm.ms - c.max_sensitivity)) ** 2
             if not math.isfinite(J):
                 return 1e6
             return J * (1.0 + penalty * pen)

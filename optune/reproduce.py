@@ -75,6 +75,7 @@ from .loop import (
 from .metrics import Metrics, step_metrics
 from .pade import pade_tf
 from .plant import FOPTD, PAPER_PLANT
+from .report import clean_json
 from .simulate import Response, simulate, simulate_pade
 
 __all__ = [
@@ -373,24 +374,6 @@ class PaperReproduction:
 
 def _cplx(z: Iterable[complex]) -> list[dict[str, float]]:
     return [{"re": float(np.real(x)), "im": float(np.imag(x))} for x in z]
-
-
-def _clean(obj: Any) -> Any:
-    """Plain JSON types; NaN and inf -> None."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
 
 
 # ============================================================================ pieces
@@ -741,7 +724,13 @@ def plot_responses(
     return fig
 
 
-def _figures(rep: dict[str, Any], out_dir: Path, plant: FOPTD, horizon: float) -> list[Path]:
+def _figures(rep: dict[str, Any], responses: dict[tuple, Response], out_dir: Path,
+             plant: FOPTD, horizon: float) -> list[Path]:
+    """Write the paper's figures; the step responses of the tables are reused, not re-run.
+
+    ``responses`` maps (controller, gains, model, tf) to the response of that
+    :class:`SimRow` (as simulated in :func:`reproduce`).
+    """
     files: list[Path] = []
 
     def save(fig: Any, name: str) -> None:
@@ -763,21 +752,22 @@ def _figures(rep: dict[str, Any], out_dir: Path, plant: FOPTD, horizon: float) -
          for K in (4.6, 5.0, 7.67, 8.0)],
         title="P control of the Padé(1) loop for several K (fig:piddiffgain)", setpoint=None),
         "pade_p_gains.png")
-    z1, z2 = rep["pid_case1"], rep["pid_case2"]
+    def paper(controller: str, model: str, tf: float = 0.0) -> Response:
+        return responses[(controller, "paper", model, tf)]
+
     save(plot_responses(
-        [("Case 1: Z-N/Padé PID on Padé(1) loop", simulate_pade(plant, z1, 1, horizon), "-"),
-         ("Case 2: Z-N exact PID on exact delay (ideal D)", simulate(plant, z2, horizon), "-"),
-         (f"Case 2, tf = {SIMULINK_TF:g} s", simulate(plant, z2.with_tf(SIMULINK_TF), horizon),
+        [("Case 1: Z-N/Padé PID on Padé(1) loop", paper("case1", "pade-1"), "-"),
+         ("Case 2: Z-N exact PID on exact delay (ideal D)", paper("case2", "exact-delay"), "-"),
+         (f"Case 2, tf = {SIMULINK_TF:g} s", paper("case2", "exact-delay", SIMULINK_TF),
           "--")],
         title="The two cases (fig:twocases)"), "two_cases.png")
-    zf = z1.with_tf(SIMULINK_TF)
     save(plot_responses(
-        [(f"Z-N/Padé PID (tf = {SIMULINK_TF:g} s), exact delay", simulate(plant, zf, horizon),
-          "-"),
-         ("Z-N/Padé PID, Padé(1) model", simulate_pade(plant, zf, 1, horizon), "--"),
-         ("IMC-PI (0.555)", simulate(plant, PID(kp=0.555, ki=0.555), horizon), "-"),
-         ("SIMC-PI tight (1.67)", simulate(plant, PID(kp=1.67, ki=1.67), horizon), "-"),
-         ("SIMC-PI smooth (1.33)", simulate(plant, PID(kp=1.33, ki=1.33), horizon), "-")],
+        [(f"Z-N/Padé PID (tf = {SIMULINK_TF:g} s), exact delay",
+          paper("case1", "exact-delay", SIMULINK_TF), "-"),
+         ("Z-N/Padé PID, Padé(1) model", paper("case1", "pade-1", SIMULINK_TF), "--"),
+         ("IMC-PI (0.555)", paper("imc", "exact-delay"), "-"),
+         ("SIMC-PI tight (1.67)", paper("simc-tight", "exact-delay"), "-"),
+         ("SIMC-PI smooth (1.33)", paper("simc-smooth", "exact-delay"), "-")],
         title="Controllers on the exact delay; dashed: Padé model of the Z-N PID "
               "(fig:imcvssimc)"), "controllers.png")
     return files
@@ -803,6 +793,7 @@ def reproduce(out_dir: Path | None = None, *, figures: bool = True) -> PaperRepr
     plant = PAPER_PLANT
     horizon = HORIZON
     table, interval, ku, wu = _routh(plant)
+    routh_tu = 2.0 * math.pi / wu
     check = _pade_interval(plant, 1)
     zn1_paper = {s: zn_pade(plant, s, tu=PAPER_TU) for s in ("p", "pi", "pid")}
     zn1_own = {s: zn_pade(plant, s) for s in ("p", "pi", "pid")}
@@ -811,14 +802,14 @@ def reproduce(out_dir: Path | None = None, *, figures: bool = True) -> PaperRepr
     cl_paper = paper_closed_loop(plant, zn1_paper["pid"])
     cl_own = paper_closed_loop(plant, zn1_own["pid"])
 
-    p_poles = {K: pade_loop(plant, PID(kp=K), 1).poles for K in (4.6, 5.0)}
-    p_zeros = loop_zeros(pade_loop(plant, PID(kp=4.6), 1))
+    p_loops = {K: pade_loop(plant, PID(kp=K), 1) for K in (4.6, 5.0)}
+    p_poles = {K: loop.poles for K, loop in p_loops.items()}
+    p_zeros = loop_zeros(p_loops[4.6])
     pid_loop = pade_loop(plant, zn1_paper["pid"], 1)
     pid_poles = pid_loop.poles
     pid_zeros = np.roots(cl_paper[0])
     pid_damping = -pid_poles.real / np.abs(pid_poles)
-    minimum_phase = is_minimum_phase(pade_loop(plant, PID(kp=4.6), 1)) and is_minimum_phase(
-        pid_loop)
+    minimum_phase = is_minimum_phase(p_loops[4.6]) and is_minimum_phase(pid_loop)
 
     # the paper's printed gains, and optune's own
     pid_case1 = PID(kp=4.6, ki=11.194, kd=0.473)
@@ -831,14 +822,16 @@ def reproduce(out_dir: Path | None = None, *, figures: bool = True) -> PaperRepr
         "simc-smooth": {"paper": PID(kp=1.33, ki=1.33), "optune": simc_smooth(plant)},
     }
     sims: dict[tuple, SimRow] = {}
+    responses: dict[tuple, Response] = {}  # the same keys; reused by the figures
     rows: list[SimRow] = []
     for key, by_gains in controllers.items():
         for gains, pid in by_gains.items():
             tfs = (0.0, SIMULINK_TF) if pid.kd != 0.0 else (0.0,)
             for tf in tfs:
                 for model in ("pade-1", "exact-delay"):
-                    row, _ = _sim_row(plant, key, gains, pid.with_tf(tf), model, horizon)
+                    row, resp = _sim_row(plant, key, gains, pid.with_tf(tf), model, horizon)
                     sims[(key, gains, model, tf)] = row
+                    responses[(key, gains, model, tf)] = resp
                     rows.append(row)
 
     results: list[BaselineResult] = []
@@ -853,15 +846,14 @@ def reproduce(out_dir: Path | None = None, *, figures: bool = True) -> PaperRepr
 
     parts: dict[str, Any] = {
         "routh": table, "routh_interval": interval, "interval_check": check,
-        "routh_tu": 2.0 * math.pi / wu, "routh_ku": ku, "zn1_paper": zn1_paper,
+        "routh_tu": routh_tu, "routh_ku": ku, "zn1_paper": zn1_paper,
         "zn1_own": zn1_own, "cl_paper": cl_paper, "ultimate": up, "zn2": zn2,
         "p_poles": p_poles, "pid_poles": pid_poles, "pid_damping": pid_damping,
-        "pid_case1": pid_case1, "pid_case2": pid_case2,
     }
     comps = _comparisons(parts, sims)
     rep = PaperReproduction(
         plant=plant, horizon=horizon, routh=table, routh_interval=interval, routh_ku=ku,
-        routh_wu=wu, routh_tu=2.0 * math.pi / wu, interval_check=check,
+        routh_wu=wu, routh_tu=routh_tu, interval_check=check,
         zn_case1_paper_tu=zn1_paper, zn_case1_own_tu=zn1_own,
         closed_loop_paper_tu=cl_paper, closed_loop_own_tu=cl_own, ultimate=up,
         zn_case2=zn2, p_loop_poles=p_poles, p_loop_zeros=p_zeros,
@@ -875,10 +867,11 @@ def reproduce(out_dir: Path | None = None, *, figures: bool = True) -> PaperRepr
     out_dir.mkdir(parents=True, exist_ok=True)
     files: list[Path] = []
     if figures:
-        files += _figures(parts, out_dir, plant, horizon)
+        files += _figures(parts, responses, out_dir, plant, horizon)
     json_path = out_dir / "paper.json"
-    json_path.write_text(json.dumps(_clean(rep.as_dict()), indent=1, allow_nan=False) + "\n",
-                         encoding="utf-8")
+    json_path.write_text(
+        json.dumps(clean_json(rep.as_dict()), indent=1, allow_nan=False) + "\n",
+        encoding="utf-8")
     files.insert(0, json_path)
     return replace(rep, files=tuple(files))
 

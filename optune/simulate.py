@@ -123,8 +123,7 @@ def _check_types(plant: FOPTD, pid: PID) -> None:
         raise ParameterError(f"pid: must be a PID, got {type(pid).__name__}")
 
 
-def _check(plant: FOPTD, pid: PID, horizon: float, scenario: str) -> None:
-    _check_types(plant, pid)
+def _check(horizon: float, scenario: str) -> None:
     if not (horizon > 0.0 and math.isfinite(horizon)):
         raise ParameterError(f"horizon: must be a finite number > 0 s, got {horizon!r}")
     if scenario not in SCENARIOS:
@@ -470,7 +469,7 @@ def simulate(
     """
     _check_types(plant, pid)
     horizon = default_horizon(plant) if horizon is None else float(horizon)
-    _check(plant, pid, horizon, scenario)
+    _check(horizon, scenario)
     k, tau, theta = plant.k, plant.tau, plant.theta
     r0 = size if scenario == "setpoint" else 0.0
     d0 = size if scenario == "disturbance" else 0.0
@@ -539,7 +538,7 @@ def simulate_sensitivity(
     """
     _check_types(plant, pid)
     horizon = default_horizon(plant) if horizon is None else float(horizon)
-    _check(plant, pid, horizon, scenario)
+    _check(horizon, scenario)
     bad = [g for g in gains if g not in ("kp", "ki", "kd")]
     if bad or len(set(gains)) != len(gains):
         raise ParameterError(f"gains: must be distinct names among kp, ki, kd, got {gains!r}")
@@ -668,7 +667,7 @@ def simulate_pade(
     """
     _check_types(plant, pid)
     horizon = default_horizon(plant) if horizon is None else float(horizon)
-    _check(plant, pid, horizon, scenario)
+    _check(horizon, scenario)
     loop = pade_loop(plant, pid, order)
     y_final = steady_state(plant, pid, scenario, size)
     model = f"pade-{order}" if plant.theta > 0 else "exact-delay"

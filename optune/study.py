@@ -83,6 +83,8 @@ from .baselines import applicable
 from .config import (
     BASELINE_NAMES,
     TuneConfig,
+    _check_keys,  # the same unknown-key message as config errors
+    _one_line,
     _show,  # the same rendering of given values as config errors
     apply_overrides,
     parse_config,
@@ -151,18 +153,6 @@ MAX_POINTS = 100_000
 #: How long to wait for a Dask scheduler.
 DASK_CONNECT_TIMEOUT = "20s"
 _PLANT_FIELDS = ("plant.delay", "plant.delay_ratio", "plant.time_constant")
-
-
-def _one_line(text: object) -> str:
-    return " ".join(str(text).split())
-
-
-def _check_keys(mapping: Mapping[Any, Any], path: str, allowed: Sequence[str]) -> None:
-    unknown = [k for k in mapping if k not in allowed]
-    if unknown:
-        noun = "key" if len(unknown) == 1 else "keys"
-        raise ConfigError(f"{path}: unknown {noun} {', '.join(_show(k) for k in unknown)}; "
-                          f"valid keys are: {', '.join(allowed)}")
 
 
 def _real(value: Any, path: str, rule: str = "") -> float:
@@ -434,7 +424,12 @@ class Point:
         return dict(self.values)[fld]
 
     def label(self) -> str:
-        return ", ".join(f"{f}={_show(v)}" for f, v in self.values)
+        return _values_label(self.values)
+
+
+def _values_label(values: Iterable[tuple[str, Any]]) -> str:
+    """``field=value, ...`` of a point's swept values (for messages)."""
+    return ", ".join(f"{f}={_show(v)}" for f, v in values)
 
 
 def _grid_order(spec: StudySpec) -> list[tuple[Any, ...]]:
@@ -532,7 +527,7 @@ def plan_points(cfg: TuneConfig, study: StudySpec | None = None) -> list[Point]:
     seen: dict[str, Point] = {}
     for k, combo in enumerate(_grid_order(study)):
         values = tuple(zip(study.fields, combo, strict=True))
-        label = ", ".join(f"{f}={_show(v)}" for f, v in values)
+        label = _values_label(values)
         try:
             raw = _point_raw(base, values)
             pc = parse_config(raw)
@@ -823,16 +818,23 @@ def _parse_cell(text: str, kind: str) -> Any:
     return {"true": True, "false": False}.get(text, text)
 
 
-def _line(cols: Sequence[tuple[str, str]], row: Mapping[str, Any]) -> bytes:
+def _csv_line(cells: Sequence[str]) -> bytes:
     buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow([_cell(row.get(c)) for c, _ in cols])
+    csv.writer(buf, lineterminator="\n").writerow(cells)
     return buf.getvalue().encode("utf-8")
+
+
+def _line(cols: Sequence[tuple[str, str]], row: Mapping[str, Any]) -> bytes:
+    return _csv_line([_cell(row.get(c)) for c, _ in cols])
 
 
 def _header(cols: Sequence[tuple[str, str]]) -> bytes:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow([c for c, _ in cols])
-    return buf.getvalue().encode("utf-8")
+    return _csv_line([c for c, _ in cols])
+
+
+def _csv_bytes(cols: Sequence[tuple[str, str]], rows: Iterable[Mapping[str, Any]]) -> bytes:
+    """A whole study CSV: the header and one line per row, in the given order."""
+    return _header(cols) + b"".join(_line(cols, r) for r in rows)
 
 
 @dataclass
@@ -1092,8 +1094,8 @@ class StudyResult:
         out = dict.fromkeys(STATUSES, 0)
         for r in self.rows:
             s = str(r.get("status") or "error")
-            out["error" if s.startswith("error") else s] = \
-                out.get("error" if s.startswith("error") else s, 0) + 1
+            key = "error" if s.startswith("error") else s
+            out[key] = out.get(key, 0) + 1
         return out
 
     @property
@@ -1437,9 +1439,8 @@ def _prepare_csv(csv_path: Path, cols: Sequence[tuple[str, str]], plan: Mapping[
                           f"study (the config or the sweep changed); use another --out or delete "
                           f"it, got {foreign} unknown point ids")
     if state.dropped or retry:
-        data = _header(cols) + b"".join(_line(cols, r) for r in
-                                        sorted(keep.values(), key=lambda r: r["index"]))
-        _atomic_write(csv_path, data)
+        _atomic_write(csv_path, _csv_bytes(cols, sorted(keep.values(),
+                                                        key=lambda r: r["index"])))
     return keep, state.dropped
 
 
@@ -1544,7 +1545,7 @@ def run_study(cfg: TuneConfig, out_dir: Path, *, workers: int | None = None,
         if interrupted:
             raise StudyInterrupted(result, guard.signum)
         if len(rows) == len(points) and col.computed:
-            _atomic_write(csv_path, _header(cols) + b"".join(_line(cols, r) for r in rows))
+            _atomic_write(csv_path, _csv_bytes(cols, rows))
         if outputs:
             from .study_plot import write_figures  # lazily: study_plot imports this module
 

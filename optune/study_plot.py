@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .config import _show  # the same rendering of given values as config errors
+from .plot import _new_figure
 from .study import _PLANT_FIELDS, StudyResult, StudySpec, _num
 
 if TYPE_CHECKING:  # matplotlib is imported only when a figure is drawn
@@ -45,15 +46,6 @@ __all__ = [
     "baseline_ratio_figure",
     "write_figures",
 ]
-
-
-def _new_figure(nrows: int = 1, ncols: int = 1, size: tuple[float, float] = (7.5, 5.0)
-                ) -> tuple[Figure, np.ndarray]:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=size, layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False)
-    return fig, axes
 
 
 def _solved(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
@@ -109,6 +101,9 @@ def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequenc
     gains = [g for g in ("kp", "ki", "kd") if any(_num(r.get(g)) != 0.0 for r in rows)] or ["kp"]
     fig, axes = _new_figure(len(gains), 1, size=(7.5, 2.4 * len(gains) + 0.8))
     groups = _groups(rows, fields, [fld])
+    if len(groups) == 1:  # baselines are drawn against the single group's x
+        xb, _ = _x_of(groups[0][1], fld)
+        ob = np.argsort(xb)
     cats = None
     for gi, g in enumerate(gains):
         ax = axes[gi][0]
@@ -130,9 +125,7 @@ def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequenc
                 yb = np.array([_num(r.get(f"{b}.{g}")) for r in rs])
                 if not np.isfinite(yb).any():
                     continue
-                x, _ = _x_of(rs, fld)
-                order = np.argsort(x)
-                ax.plot(x[order], yb[order], "--", lw=1.0, color=f"C{bi + 1}", label=b)
+                ax.plot(xb[ob], yb[ob], "--", lw=1.0, color=f"C{bi + 1}", label=b)
         ax.set_ylabel(g)
         if log:
             ax.set_xscale("log")
@@ -294,7 +287,8 @@ def write_figures(result: StudyResult, study: StudySpec, baselines: Sequence[str
                   ) -> list[Path]:
     """Draw and save the study's figures into ``result.out_dir``; returns the paths."""
     rows = result.rows
-    if not _solved(rows):
+    solved = _solved(rows)
+    if not solved:
         return []
     fields = study.fields
     out: list[tuple[str, Figure]] = []
@@ -302,7 +296,6 @@ def write_figures(result: StudyResult, study: StudySpec, baselines: Sequence[str
         out.append((_fig_name(ax.field, fields),
                     gains_figure(rows, ax.field, fields=fields, baselines=baselines,
                                  log=ax.log)))
-    solved = _solved(rows)
     if "constraints.max_sensitivity" in fields or (_plant_fixed(solved) and len(solved) > 1):
         out.append(("pareto_ms.png", pareto_ms_figure(rows, fields=fields,
                                                       baselines=baselines)))
