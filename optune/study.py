@@ -239,7 +239,7 @@ class StudySpec:
     def size(self) -> int:
         if self.mode == "zip":
             return len(self.axes[0].values)
-        return int(np.prod([len(a.values) for a in self.axes]))
+        return math.prod(len(a.values) for a in self.axes)  # exact (np.prod wraps at 2^63)
 
 
 def _grid(value: Any, path: str, kind: str) -> tuple[float, ...]:

@@ -569,3 +569,14 @@ def test_figures_say_when_groups_are_cut():
     assert any("first 8 of 12 groups" in t for t in texts), texts
     fig = sp.pareto_ms_figure(rows[:6], fields=["constraints.max_sensitivity", "g"])
     assert not any("groups drawn" in t.get_text() for ax in fig.axes for t in ax.texts)
+
+
+def test_a_product_too_large_for_int64_is_refused():
+    """Four axes of 65536 points: 2^64 points. The size is exact (it once wrapped to 0 and
+    the study tried to plan them all)."""
+    axes = [{"field": f, "linspace": {"start": 1.0, "stop": 2.0, "num": 65536}}
+            for f in ("plant.gain", "plant.time_constant", "plant.delay",
+                      "constraints.max_overshoot_pct")]
+    with pytest.raises(ConfigError) as exc:
+        parse_study({"sweep": axes, "mode": "product"})
+    assert "at most 100000 points, got 18446744073709551616" in str(exc.value)
