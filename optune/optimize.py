@@ -3,15 +3,18 @@
 Data flow of :func:`tune`::
 
     spec + plant -> baselines (warm starts, and rows of the report)
-                 -> for each start: IPOPT on the Padé(n) NLP (optune.nlp)
+                 -> for each start: IPOPT on the Padé(n) NLP (optune.nlp), best start
+                    first; a start in the basin of an optimum already found (hill-valley
+                    test, optune.multistart) is skipped and reported
                  -> every candidate verified on the exact delay (simulate, frequency)
-                 -> pade_order "auto": multi-start on Padé(2), then Padé(6) from the
-                    winner, until the verified constraints hold and |J_model - J_exact|
-                    < 1 % of J_exact
                  -> polish on the exact delay (optune.polish: SLSQP with exact gradients
-                    of the exact-delay loop), kept only if it verifies and improves; the
-                    model's overshoot margin is tightened and re-solved only if no
-                    candidate at all verifies (or the polish is off)
+                    of the exact-delay loop) from the best candidates, kept only if it
+                    verifies and improves
+                 -> pade_order "auto": multi-start on Padé(2), then Padé(6) from the
+                    best verified controller (and the polish again), until that
+                    controller verifies and |J_model - J_exact| < 1 % of J_exact there
+                 -> if nothing verifies: the model's overshoot margin is tightened and
+                    re-solved
                  -> TuneResult (never a silent success: ``verified`` and ``status`` say
                     what happened)
 
@@ -46,6 +49,7 @@ from .nlp import (
     fine_span,
     model_values,
 )
+from .multistart import basin_of
 from .pade import check_order
 from .plant import FOPTD
 from .polish import PolishResult, polish
@@ -60,6 +64,7 @@ POLISH_STARTS = 2          # polish starts: the model's best point and/or the be
 SCREEN_MAX_ITER = 80       # iteration cap of each multi-start run (status reported as is)
 SCREEN_STEP_DIVISOR = 2    # the multi-start's grid has n_steps / this steps (at least 100)
 SCREEN_TOL = 1e-6          # IPOPT tol of the multi-start on the coarse Padé(2) model
+MERIT_WEIGHT = 100.0       # hill-valley merit: objective/scale + this x constraint violation
 SCENARIO_CHOICES = ("setpoint", "disturbance", "both")
 
 
@@ -257,6 +262,20 @@ class StartOutcome:
 
 
 @dataclass(frozen=True)
+class SkippedStart:
+    """A start that got no IPOPT run: the hill-valley test (:mod:`optune.multistart`)
+    placed it, after scaling into the model's feasible set (``start_scale``), in the
+    basin of the optimum that the run from ``basin_of`` found on the Padé(``pade_order``)
+    model."""
+
+    name: str
+    start: PID
+    start_scale: float
+    pade_order: int
+    basin_of: str
+
+
+@dataclass(frozen=True)
 class BaselineRow:
     """A tuning rule evaluated on the exact delay (and on the Padé(``pade_order``) model)."""
 
@@ -302,11 +321,15 @@ class TuneResult:
     wall_time_s : float
         Total time of :func:`tune`, seconds.
     starts : tuple of StartOutcome
+        Every IPOPT run.
     baselines : tuple of BaselineRow
     polished : bool
         True if the exact-delay polish improved the IPOPT solution.
     notes : tuple of str
         What happened along the way (order raised, margins tightened, ...).
+    skipped : tuple of SkippedStart
+        Starts of the multi-start that got no IPOPT run, with the run whose basin
+        they share.
     """
 
     plant: FOPTD
@@ -327,6 +350,7 @@ class TuneResult:
     baselines: tuple[BaselineRow, ...]
     polished: bool
     notes: tuple[str, ...]
+    skipped: tuple[SkippedStart, ...] = ()
 
     @property
     def ideal(self) -> tuple[float, float, float]:
@@ -729,6 +753,188 @@ def _solve_start(built: BuiltNLP, cache: SolverCache, x0: np.ndarray, p: np.ndar
     return x, status, ok, iters, wt, None
 
 
+@dataclass(frozen=True)
+class _Candidate:
+    """A controller the tuner may return: an IPOPT outcome, a baseline or a polish."""
+
+    name: str
+    pid: PID
+    objective: float                 # on the exact delay
+    feasible: bool                   # verified on the exact delay
+    status: str
+    iterations: int
+    polished: bool = False
+    verification: Verification | None = None
+
+    @classmethod
+    def of_outcome(cls, o: StartOutcome, ver: Verification | None) -> _Candidate:
+        return cls(o.name, o.pid, o.objective_exact, o.feasible_exact, o.status, o.iterations,
+                   verification=ver)
+
+
+def _model_merit(built: BuiltNLP, p: np.ndarray) -> Callable[[np.ndarray], float]:
+    """The hill-valley test's merit on the model: the objective (in units of the start
+    scale) plus :data:`MERIT_WEIGHT` times the largest constraint violation; ``inf``
+    where the Padé loop is unstable (Routh-Hurwitz) or a value is not finite.
+
+    An exact penalty rather than a hard feasibility test: the zero-overshoot feasible
+    set is not convex, so a straight segment between two of its points leaves it by a
+    little (1e-4 of overshoot measured) even inside one basin.
+    """
+    lbg, ubg = np.asarray(built.g_lb), np.asarray(built.g_ub)
+    routh = np.array([n.startswith("routh") for n in built.g_names])
+    scale = float(p[P["scale"]])
+
+    def merit(x: np.ndarray) -> float:
+        g, obj = built.cons(x, p)
+        g = np.asarray(g).ravel()
+        v = np.maximum(lbg - g, g - ubg)
+        obj = float(obj) / scale
+        if not (math.isfinite(obj) and np.all(np.isfinite(v))) or np.any(v[routh] > 0.0):
+            return math.inf
+        return obj + MERIT_WEIGHT * max(float(np.max(v, initial=0.0)), 0.0)
+
+    return merit
+
+
+def _run_starts(plant: FOPTD, spec: TuneSpec, sc: _Scaling, built: BuiltNLP,
+                cache: SolverCache, p: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                starts: Sequence[tuple[str, PID, np.ndarray]], s_r: float, *,
+                skip_basins: bool,
+                ) -> tuple[list[tuple[StartOutcome, Verification | None]], list[SkippedStart],
+                           list[str]]:
+    """IPOPT from every start, each verified on the exact delay.
+
+    Each start is first scaled into the model's feasible set. With ``skip_basins``
+    the starts run best-first (model objective of the scaled start) and a start that
+    the hill-valley test (:mod:`optune.multistart`) places in the basin of an optimum
+    already found is skipped. Returns the outcomes with their verifications, the
+    skipped starts and the names of starts whose run was continued with the exact
+    Hessian.
+    """
+    order = built.key.order
+    merit = _model_merit(built, p)
+    prepared = []
+    for name, pid0, x0 in starts:
+        xs, shrink = _feasible_start(built, x0, p, lo)
+        prepared.append((name, pid0, xs, shrink, merit(xs) if skip_basins else 0.0))
+    if skip_basins:
+        prepared.sort(key=lambda s: s[4])     # stable: ties keep the given order
+    outcomes: list[tuple[StartOutcome, Verification | None]] = []
+    skipped: list[SkippedStart] = []
+    continued: list[str] = []
+    optima: list[tuple[str, np.ndarray, float]] = []
+    for name, pid0, xs, shrink, f_start in prepared:
+        shared = basin_of(merit, xs, f_start, optima) if skip_basins and optima else None
+        if shared is not None:
+            skipped.append(SkippedStart(name=name, start=pid0, start_scale=shrink,
+                                        pade_order=order, basin_of=shared))
+            continue
+        x, status, ok, iters, wt, stalled = _solve_start(built, cache, xs, p, lo, hi)
+        if stalled is not None:
+            continued.append(f"{name}@pade{order}")
+        pid = sc.from_x(plant, x, spec)
+        j_model = model_values(built, x, p)[0] * s_r
+        ver: Verification | None
+        try:
+            ver = verify(plant, pid, spec)
+            j_exact, feas, viol = ver.objective, ver.feasible, ver.violations
+        except ParameterError as exc:
+            ver, j_exact, feas, viol = None, math.inf, False, (str(exc),)
+        outcomes.append((StartOutcome(
+            name=name, start=pid0, start_scale=shrink, pade_order=order, status=status,
+            success=ok, iterations=iters, wall_time_s=wt, pid=pid, objective_model=j_model,
+            objective_exact=j_exact, feasible_exact=feas, violations=viol), ver))
+        if ok and skip_basins:
+            optima.append((name, x, merit(x)))
+    return outcomes, skipped, continued
+
+
+def _best_outcome(outs: Sequence[StartOutcome]) -> StartOutcome:
+    """The best run of one order: converged and verified first, then verified, then any."""
+    good = [o for o in outs if o.success and o.feasible_exact]
+    cand = good or [o for o in outs if o.feasible_exact] or list(outs)
+    return min(cand, key=lambda o: (not o.feasible_exact, o.objective_exact))
+
+
+def _select(plant: FOPTD, spec: TuneSpec, cands: Sequence[_Candidate],
+            model_best: StartOutcome, *, n_polish: int, first_only: bool,
+            notes: list[str]) -> _Candidate | None:
+    """The best verified candidate, after the exact-delay polish of the most promising.
+
+    The Padé model can be exploited (derivative kicks, ringing), so the polish starts
+    from the best few *exact-feasible* candidates, whichever produced them, and from the
+    model's best point if that one fails the exact check but has a better objective
+    (the polish can restore feasibility). A polish result replaces the incumbent only
+    if it verifies and improves the objective. Returns None if nothing verifies.
+    """
+    feas = sorted((c for c in cands if c.feasible and math.isfinite(c.objective)),
+                  key=lambda c: c.objective)
+    best = feas[0] if feas else None
+    if not spec.polish:
+        return best
+    chosen: list[_Candidate] = []
+    for c in feas:
+        if not c.polished and all(_distance(c.pid, d.pid) > 0.02 for d in chosen):
+            chosen.append(c)
+        if len(chosen) == n_polish:
+            break
+    # the model's best point, if it misses the exact check narrowly, is usually the
+    # closest to the exact optimum: the polish restores feasibility from there
+    if not model_best.feasible_exact and (best is None
+                                          or model_best.objective_exact < best.objective):
+        chosen.insert(0, _Candidate(model_best.name, model_best.pid,
+                                    model_best.objective_exact, False, model_best.status,
+                                    model_best.iterations))
+        chosen = chosen[:POLISH_STARTS]
+    for c in chosen:
+        j0 = c.objective
+        pol = _polish(plant, c.pid, spec, max(j0, 1e-12) if math.isfinite(j0) else 1.0)
+        if pol is None:
+            continue
+        ver = verify(plant, pol.pid, spec)
+        if ver.feasible and (best is None or ver.objective < best.objective * (1 - 1e-9)):
+            notes.append(f"exact-delay polish from {c.name}: {j0:.6g} -> {ver.objective:.6g}"
+                         f" ({pol.iterations} SLSQP iterations, {pol.gradients})")
+            best = _Candidate(c.name, pol.pid, ver.objective, True,
+                              f"{c.status}; polished on the exact delay ({pol.message})",
+                              c.iterations, polished=True, verification=ver)
+            if first_only:
+                break
+    return best
+
+
+def _tighten(plant: FOPTD, spec: TuneSpec, sc: _Scaling, cache: SolverCache,
+             start: StartOutcome, order: int, lo: np.ndarray, hi: np.ndarray, s_r: float,
+             notes: list[str]) -> list[tuple[StartOutcome, Verification]]:
+    """Re-solve from ``start`` with the model's overshoot bound tightened by the excess
+    seen on the exact delay (then twice it), until a solution verifies."""
+    built = cache.get(nlp_key(spec, order, warm=True))
+    excess = verify(plant, start.pid, spec).metrics.overshoot_pct - \
+        spec.constraints.max_overshoot_pct   # type: ignore[operator]
+    tried: list[tuple[StartOutcome, Verification]] = []
+    for factor in (1.0, 2.0):
+        if not excess > 0:
+            break
+        ov_margin = factor * excess / 100.0 + 1e-5
+        notes.append(f"tightening the model's overshoot bound by {100 * ov_margin:.3g} pp")
+        p = _param_vector(plant, spec, sc, ov_margin=ov_margin)
+        p[P["scale"]] = max(start.objective_model / s_r, 1e-12)
+        x, status, ok, iters, wt = _solve(
+            built, sc.to_x(plant, start.pid, spec.structure), p, lo, hi)
+        pid = sc.from_x(plant, x, spec)
+        ver = verify(plant, pid, spec)
+        jn = model_values(built, x, p)[0]
+        tried.append((StartOutcome(
+            name=f"{start.name}+margin", start=start.pid, start_scale=1.0, pade_order=order,
+            status=status, success=ok, iterations=iters, wall_time_s=wt, pid=pid,
+            objective_model=float(jn) * s_r, objective_exact=ver.objective,
+            feasible_exact=ver.feasible, violations=ver.violations), ver))
+        if ver.feasible:
+            break
+    return tried
+
+
 def tune(
     plant: FOPTD,
     spec: TuneSpec | None = None,
@@ -778,6 +984,14 @@ def tune(
         of IPOPT ends in an infeasibility status.
     ParameterError
         For invalid arguments.
+
+    Notes
+    -----
+    With ``pade_order: "auto"`` the multi-start runs on Padé(2); starts that the
+    hill-valley test places in the basin of an optimum already found are skipped (and
+    reported). The best candidates are polished on the exact delay; the order is raised
+    (IPOPT on Padé(6) from the best verified controller, then the polish again) unless
+    that controller verifies and its Padé-model objective is within 1 % of the exact one.
     """
     t_start = time.perf_counter()
     if spec is None:
@@ -791,8 +1005,9 @@ def tune(
     _precheck(plant, spec)
     sc = _Scaling.of(plant)
     lo, hi = _bounds(plant, spec, sc)
-    starts = [(name, pid, np.clip(sc.to_x(plant, spec.pid_from(pid.kp, pid.ki, pid.kd),
-                                          spec.structure), lo, hi))
+    st = spec.structure
+    starts = [(name, pid, np.clip(sc.to_x(plant, spec.pid_from(pid.kp, pid.ki, pid.kd), st),
+                                  lo, hi))
               for name, pid in warm_starts]
     base_starts = _starts(plant, spec, sc, lo, hi)
     if baseline_starts:
@@ -806,6 +1021,10 @@ def tune(
     # at the Padé order actually used)
     say("verifying baselines on the exact delay")
     base_rows = baseline_rows(plant, spec, None)
+    base_cands = [_Candidate(f"baseline {b.name}", spec.pid_from(b.pid.kp, b.pid.ki, b.pid.kd),
+                             b.verification.objective, b.meets_constraints,
+                             "not an IPOPT result", 0, verification=b.verification)
+                  for b in base_rows]
 
     if plant.theta == 0.0:
         orders: tuple[int, ...] = (0,)  # no delay: the model is exact, no Padé factor
@@ -815,176 +1034,114 @@ def tune(
         if spec.pade_order == "auto" and start_order is not None:
             orders = tuple(o for o in orders if o >= start_order) or orders[-1:]
     outcomes: list[StartOutcome] = []
+    skipped: list[SkippedStart] = []
     continued: list[str] = []   # starts whose L-BFGS run hit the iteration limit
-    best: StartOutcome | None = None
-    ov_margin = 0.0
+    inc: _Candidate | None = None          # the best verified controller so far
+    model_best: StartOutcome | None = None  # the best IPOPT run of the last order
+    model_at: tuple[PID, int, float, Metrics] | None = None   # Padé values at inc
+    # a warm-started call (a study's chain) polishes only its best candidate
+    n_polish = POLISH_STARTS if baseline_starts else 1
     order_used = orders[0]
     for oi, order in enumerate(orders):
         # the multi-start runs on a coarser grid (half the steps); later orders refine
-        # the winner on the full grid
+        # the best controller so far on the full grid
         screening = oi == 0 and len(orders) > 1
         n_steps = max(spec.n_steps // SCREEN_STEP_DIVISOR, 100) if screening else spec.n_steps
-        # later orders start from the previous order's winner, a chained study point from
-        # its neighbour's optimum: both are warm starts (small initial barrier)
+        # later orders start from the best controller so far, a chained study point
+        # from its neighbour's optimum: both are warm starts (small initial barrier)
         warm = oi > 0 or (bool(warm_starts) and not baseline_starts)
         key = nlp_key(spec, order, n_steps, tol=SCREEN_TOL if screening else 1e-6,
                       max_iter=SCREEN_MAX_ITER if screening else 300, warm=warm)
         say(f"building/solving Padé({order}) NLP ({n_steps} steps)")
         built = cache.get(key)
+        if oi == 0:
+            run_starts = starts
+        else:
+            src = inc if inc is not None else _Candidate.of_outcome(model_best, None)  # type: ignore[arg-type]
+            tag = "+polish" if src.polished else ""
+            run_starts = [(f"{src.name}@pade{order_used}{tag}", src.pid,
+                           sc.to_x(plant, src.pid, st))]
         # objective scale from the starts (O(1) objective for IPOPT)
-        p = _param_vector(plant, spec, sc, ov_margin=ov_margin, n_steps=n_steps)
-        vals = []
-        for _, _, x0 in starts:
-            _, obj = built.cons(x0, p)
-            vals.append(float(obj))
+        p = _param_vector(plant, spec, sc, n_steps=n_steps)
+        vals = [float(built.cons(x0, p)[1]) for _, _, x0 in starts]
         finite = [v for v in vals if math.isfinite(v) and v > 0]
         p[P["scale"]] = min(finite) if finite else 1.0
-        run_starts = starts if (oi == 0 or best is None) else [
-            (f"{best.name}@pade{best.pade_order}", best.pid,
-             sc.to_x(plant, best.pid, spec.structure))]
-        order_out: list[StartOutcome] = []
-        for name, pid0, x0 in run_starts:
-            x0, shrink = _feasible_start(built, x0, p, lo)
-            x, status, ok, iters, wt, stalled = _solve_start(built, cache, x0, p, lo, hi)
-            if stalled is not None:
-                continued.append(f"{name}@pade{order}")
-            pid = sc.from_x(plant, x, spec)
-            j_model = model_values(built, x, p)[0] * s_r
-            try:
-                ver = verify(plant, pid, spec)
-                j_exact, feas, viol = ver.objective, ver.feasible, ver.violations
-            except ParameterError as exc:
-                j_exact, feas, viol = math.inf, False, (str(exc),)
-            out = StartOutcome(name=name, start=pid0, start_scale=shrink, pade_order=order,
-                               status=status,
-                               success=ok, iterations=iters, wall_time_s=wt, pid=pid,
-                               objective_model=j_model, objective_exact=j_exact,
-                               feasible_exact=feas, violations=viol)
-            order_out.append(out)
+        runs, order_skipped, order_continued = _run_starts(
+            plant, spec, sc, built, cache, p, lo, hi, run_starts, s_r,
+            skip_basins=oi == 0 and len(run_starts) > 1)
+        order_out = [o for o, _ in runs]
         outcomes.extend(order_out)
-        good = [o for o in order_out if o.success and o.feasible_exact]
-        if not good and oi == 0 and all("Infeasible" in o.status for o in order_out):
+        skipped.extend(order_skipped)
+        continued.extend(order_continued)
+        if oi == 0 and inc is None and not any(o.success and o.feasible_exact
+                                               for o in order_out) \
+                and all("Infeasible" in o.status for o in order_out):
             # every start says infeasible: name the worst constraint group
-            g, _ = built.cons(sc.to_x(plant, order_out[0].pid, spec.structure), p)
+            g, _ = built.cons(sc.to_x(plant, order_out[0].pid, st), p)
             g = np.array(g).ravel()
             lbg, ubg = np.array(built.g_lb), np.array(built.g_ub)
             viol = np.maximum(lbg - g, g - ubg)
             worst = _group(built.g_names[int(np.argmax(viol))])
             raise InfeasibleSpecError(
-                f"constraints: no {spec.structure.value.upper()} controller found that meets "
+                f"constraints: no {st.value.upper()} controller found that meets "
                 f"them on the Padé({order}) model; the most violated is {worst} "
                 f"(IPOPT: {order_out[0].status})", constraint=worst)
-        cand = good or [o for o in order_out if o.feasible_exact] or order_out
-        cand_best = min(cand, key=lambda o: (not o.feasible_exact, o.objective_exact))
-        best = cand_best  # a higher order is a better model: its winner replaces the last
+        model_best = _best_outcome(order_out)
         order_used = order
-        gap = abs(best.objective_model - best.objective_exact) / max(abs(best.objective_exact),
-                                                                     1e-300)
-        if best.feasible_exact and gap < MODEL_GAP:
-            break
+        cands = [_Candidate.of_outcome(o, v) for o, v in runs]
+        cands += base_cands if oi == 0 else []
+        cands += [inc] if inc is not None else []
+        if spec.polish:
+            say(f"polishing on the exact delay (Padé({order}) candidates)")
+        inc = _select(plant, spec, cands, model_best, n_polish=n_polish,
+                      first_only=not baseline_starts, notes=notes)
+        if inc is None:
+            why = "no candidate verifies on the exact delay"
+        else:
+            j_m, m_m = model_metrics(plant, inc.pid, spec, order)
+            model_at = (inc.pid, order, j_m, m_m)
+            gap = abs(j_m - inc.objective) / max(abs(inc.objective), 1e-300)
+            if gap < MODEL_GAP:
+                break
+            why = (f"at the best verified controller the model's objective differs from the "
+                   f"exact one by {100 * gap:.2f} %")
         if oi + 1 < len(orders):
-            check = "passed" if best.feasible_exact else "failed: " + "; ".join(best.violations)
-            notes.append(f"Padé({order}): exact check {check}, model/exact objective gap "
-                         f"{100 * gap:.2f} %; raising the order")
-    assert best is not None
+            notes.append(f"Padé({order}): {why}; raising the order")
+    assert model_best is not None
+    if skipped:
+        notes.append(f"{len(skipped)} of {len(starts)} starts skipped: the hill-valley test "
+                     f"put each in the basin of an optimum already found on the Padé("
+                     f"{skipped[0].pade_order}) model (see skipped)")
     if continued:
         notes.append(f"IPOPT with the limited-memory Hessian reached its iteration limit "
                      f"from {len(continued)} start(s) ({', '.join(continued[:4])}"
                      f"{', ...' if len(continued) > 4 else ''}); each continued from there "
                      "with the exact Hessian (its status is the one reported)")
-    # still infeasible on the exact delay: tighten the model's overshoot bound by the
-    # observed excess (then twice it) and re-solve from the best point; a tightened
-    # solution replaces it only if it verifies. The exact-delay polish restores
-    # feasibility from the model's best point more cheaply and more closely (it works on
-    # the exact loop), so with the polish on this runs only if no candidate at all
-    # (IPOPT outcome or baseline) meets the constraints on the exact delay.
-    best_model = best
-    any_feasible = any(o.feasible_exact for o in outcomes) or any(
-        b.meets_constraints for b in base_rows)
-    if not best.feasible_exact and spec.constraints.max_overshoot_pct is not None and (
-            not spec.polish or not any_feasible):
-        built = cache.get(nlp_key(spec, order_used, warm=True))
-        excess = verify(plant, best.pid, spec).metrics.overshoot_pct - \
-            spec.constraints.max_overshoot_pct
-        for factor in (1.0, 2.0):
-            if not excess > 0:
-                break
-            ov_margin = factor * excess / 100.0 + 1e-5
-            notes.append(f"tightening the model's overshoot bound by {100 * ov_margin:.3g} pp")
-            p = _param_vector(plant, spec, sc, ov_margin=ov_margin)
-            p[P["scale"]] = max(best_model.objective_model / s_r, 1e-12)
-            x, status, ok, iters, wt = _solve(
-                built, sc.to_x(plant, best_model.pid, spec.structure), p, lo, hi)
-            pid = sc.from_x(plant, x, spec)
-            ver = verify(plant, pid, spec)
-            jn = model_values(built, x, p)[0]
-            o = StartOutcome(name=f"{best_model.name}+margin", start=best_model.pid,
-                             start_scale=1.0, pade_order=order_used, status=status,
-                             success=ok, iterations=iters, wall_time_s=wt, pid=pid,
-                             objective_model=float(jn) * s_r, objective_exact=ver.objective,
-                             feasible_exact=ver.feasible, violations=ver.violations)
-            outcomes.append(o)
-            if ver.feasible:
-                best = o
-                break
-
-    # candidates on the exact delay: every IPOPT outcome and every baseline. The Padé
-    # model can be exploited (derivative kicks, ringing), so the polish starts from the
-    # best few *exact-feasible* points, whichever produced them, and from the best
-    # IPOPT point if that one is infeasible (the polish can restore feasibility).
-    cands: list[tuple[str, PID, float, bool, str, int]] = [
-        (o.name, o.pid, o.objective_exact, o.feasible_exact, o.status, o.iterations)
-        for o in outcomes if o is best or o.pade_order == order_used or o.feasible_exact]
-    cands += [(f"baseline {b.name}", spec.pid_from(b.pid.kp, b.pid.ki, b.pid.kd),
-               b.verification.objective, b.meets_constraints, "not an IPOPT result", 0)
-              for b in base_rows]
-    feas = sorted((c for c in cands if c[3] and math.isfinite(c[2])), key=lambda c: c[2])
-    chosen: list[tuple[str, PID, float, bool, str, int]] = []
-    # a warm-started call (a study's chain) polishes only its best candidate
-    n_polish = POLISH_STARTS if baseline_starts else 1
-    for c in feas:
-        if all(_distance(c[1], d[1]) > 0.02 for d in chosen):
-            chosen.append(c)
-        if len(chosen) == n_polish:
-            break
-    # the model's best point, if it misses the exact check narrowly, is usually the
-    # closest to the exact optimum: the polish restores feasibility from there
-    if not best_model.feasible_exact and (not feas or best_model.objective_exact < feas[0][2]):
-        chosen.insert(0, (best_model.name, best_model.pid, best_model.objective_exact, False,
-                          best_model.status, best_model.iterations))
-        chosen = chosen[:POLISH_STARTS]
-    winner = feas[0] if feas else (best.name, best.pid, best.objective_exact, False,
-                                   best.status, best.iterations)
-    final_pid, status, polished = winner[1], winner[4], False
-    warm = winner[0]
-    iterations = winner[5]
-    ipopt_ok = any(o.success for o in outcomes)
-    j_best = winner[2] if winner[3] else math.inf
-    final_ver: Verification | None = None   # set when a polished pid wins
-    if spec.polish:
-        say(f"polishing on the exact delay from {len(chosen)} start(s)")
-        for name, pid0, j0, _, st0, it0 in chosen:
-            pol = _polish(plant, pid0, spec, max(j0, 1e-12) if math.isfinite(j0) else 1.0)
-            if pol is None:
-                continue
-            ver = verify(plant, pol.pid, spec)
-            if ver.feasible and ver.objective < j_best * (1 - 1e-9):
-                notes.append(f"exact-delay polish from {name}: {j0:.6g} -> {ver.objective:.6g}"
-                             f" ({pol.iterations} SLSQP iterations, {pol.gradients})")
-                final_pid, polished, j_best, final_ver = pol.pid, True, ver.objective, ver
-                status = f"{st0}; polished on the exact delay ({pol.message})"
-                warm, iterations = name, it0
-                if not baseline_starts:
-                    break  # a warm-started call: the first verified polish is enough
-    ver = final_ver if final_ver is not None else verify(plant, final_pid, spec)
-    x_fin = sc.to_x(plant, final_pid, spec.structure)
+    # nothing verifies on the exact delay: tighten the model's overshoot bound by the
+    # observed excess (then twice it) and re-solve from the model's best point; a
+    # tightened solution counts only if it verifies
+    if inc is None and spec.constraints.max_overshoot_pct is not None:
+        tried = _tighten(plant, spec, sc, cache, model_best, order_used, lo, hi, s_r, notes)
+        outcomes.extend(o for o, _ in tried)
+        if any(o.feasible_exact for o, _ in tried):
+            inc = _select(plant, spec, [_Candidate.of_outcome(o, v) for o, v in tried],
+                          _best_outcome([o for o, _ in tried]), n_polish=1,
+                          first_only=True, notes=notes)
+    final = inc if inc is not None else _Candidate.of_outcome(model_best, None)
+    ver = final.verification if final.verification is not None else \
+        verify(plant, final.pid, spec)
+    x_fin = sc.to_x(plant, final.pid, st)
     at_bound = [n for n, xv, h_ in zip(spec.gain_names, x_fin, hi, strict=True)
                 if xv >= 0.99 * h_]
     if at_bound:
         notes.append(f"{', '.join(at_bound)} at the upper gain bound: the problem may be "
                      "unbounded without a max_control or max_sensitivity limit")
-    j_model, m_pade = model_metrics(plant, final_pid, spec, order_used)
+    if model_at is not None and model_at[0] == final.pid and model_at[1] == order_used:
+        j_model, m_pade = model_at[2], model_at[3]
+    else:
+        j_model, m_pade = model_metrics(plant, final.pid, spec, order_used)
     base_rows = [_with_model(b, plant, spec, order_used) for b in base_rows]
+    ipopt_ok = any(o.success for o in outcomes)
     # success: verified on the exact delay, and IPOPT converged on the model at least once
     success = ver.feasible and ipopt_ok
     if not ipopt_ok:
@@ -993,12 +1150,13 @@ def tune(
         notes.append("UNVERIFIED: the best controller found fails on the exact delay: "
                      + "; ".join(ver.violations))
     return TuneResult(
-        plant=plant, spec=spec, pid=final_pid, verified=ver.feasible, success=success,
-        status=status, objective_model=j_model, objective_exact=ver.objective,
-        verification=ver, metrics_pade=m_pade, pade_order=order_used, warm_start=warm,
-        iterations=iterations, wall_time_s=time.perf_counter() - t_start,
-        starts=tuple(outcomes), baselines=tuple(base_rows), polished=polished,
-        notes=tuple(notes))
+        plant=plant, spec=spec, pid=final.pid, verified=ver.feasible, success=success,
+        status=final.status, objective_model=j_model, objective_exact=ver.objective,
+        verification=ver, metrics_pade=m_pade, pade_order=order_used,
+        warm_start=final.name, iterations=final.iterations,
+        wall_time_s=time.perf_counter() - t_start, starts=tuple(outcomes),
+        baselines=tuple(base_rows), polished=final.polished, notes=tuple(notes),
+        skipped=tuple(skipped))
 
 
 def tune_config(cfg: TuneConfig, **kwargs: Any) -> TuneResult:

@@ -346,6 +346,27 @@ def start_dict(o: Any) -> dict[str, Any]:
     }
 
 
+def skipped_dict(o: Any) -> dict[str, Any]:
+    """One skipped start (:class:`optune.optimize.SkippedStart`)."""
+    return {
+        "name": o.name,
+        "pade_order": o.pade_order,
+        "start": pid_dict(o.start, ideal=False),
+        "start_scale": o.start_scale,
+        "basin_of": o.basin_of,
+    }
+
+
+def skipped_line(result: Any) -> str | None:
+    """One line naming the skipped starts and whose basin each shares (None if none)."""
+    skipped = result.skipped
+    if not skipped:
+        return None
+    parts = [f"{o.name} (basin of {o.basin_of})" for o in skipped]
+    return (f"skipped by the hill-valley test on the Padé({skipped[0].pade_order}) model: "
+            + ", ".join(parts))
+
+
 def _objective_dict(spec: Any, plant: FOPTD, value_model: float | None,
                     value_exact: float | None, pade_order: int | None) -> dict[str, Any]:
     out: dict[str, Any] = {
@@ -384,8 +405,8 @@ def result_dict(result: Any, *, config: Mapping[str, Any] | None = None,
     dict
         JSON-ready (pass it through :func:`dumps_json`): plant, structure, verified,
         success, status, optimum (parallel and ideal gains), objective, verification
-        (exact delay), model_metrics (Padé), solver, baselines, starts, notes,
-        constraints, config, optune_version.
+        (exact delay), model_metrics (Padé), solver, baselines, starts, skipped_starts,
+        notes, constraints, config, optune_version.
     """
     spec = result.spec
     order = baseline_pade_order(spec, result)
@@ -419,6 +440,7 @@ def result_dict(result: Any, *, config: Mapping[str, Any] | None = None,
         "baselines_pade_order": order,
         "baselines": [baseline_dict(b, order) for b in result.baselines],
         "starts": [start_dict(o) for o in result.starts],
+        "skipped_starts": [skipped_dict(o) for o in result.skipped],
         "notes": list(result.notes),
         "config": dict(config) if config is not None else None,
     })
@@ -447,6 +469,7 @@ def compare_dict(plant: FOPTD, spec: Any, rows: Sequence[Any], *,
         "baselines_pade_order": order,
         "baselines": [baseline_dict(b, order) for b in rows],
         "starts": [],
+        "skipped_starts": [],
         "notes": ["no optimisation was run (optune compare)"],
         "config": dict(config) if config is not None else None,
     })
@@ -736,6 +759,8 @@ def result_markdown(result: Any, *, title: str | None = None,
     L.append(f"- wall time: {result.wall_time_s:.2f} s")
     L += ["", "## Starts", ""]
     L.append(starts_table(result.starts).rstrip("\n") if result.starts else "(none)")
+    if (line := skipped_line(result)) is not None:
+        L += ["", f"Starts {line}."]
     L += ["", "## Notes", ""]
     L += [f"- {n}" for n in result.notes] if result.notes else ["- none"]
     L += _files_line(files)
@@ -786,6 +811,8 @@ def summary_text(result: Any, *, title: str | None = None, verbose: bool = False
     L.append(comparison_table(rows, spec, markdown=False).rstrip("\n"))
     if verbose:
         L += ["", "starts:", starts_table(result.starts, markdown=False).rstrip("\n")]
+        if (line := skipped_line(result)) is not None:
+            L.append(f"  {line}")
         if result.notes:
             L += ["", "notes:"] + [f"  - {n}" for n in result.notes]
     return "\n".join(L) + "\n"

@@ -211,7 +211,12 @@ def test_paper_case_beats_every_feasible_baseline(paper_result) -> None:
 def test_paper_case_reports_its_starts_and_model(paper_result) -> None:
     res = paper_result
     start_names = {root_name(s.name) for s in res.starts}
-    assert PID_RULES <= start_names                       # a start per applicable rule
+    skipped = {s.name: s for s in res.skipped}
+    # a start per applicable rule: an IPOPT run, or skipped for sharing a run's basin
+    assert PID_RULES <= start_names | set(skipped)
+    assert not start_names & set(skipped)
+    for s in skipped.values():
+        assert s.basin_of in start_names and s.pade_order == res.starts[0].pade_order
     assert root_name(res.warm_start) in start_names | PID_RULES
     assert isinstance(res.pade_order, int) and 1 <= res.pade_order <= 12
     for s in res.starts:

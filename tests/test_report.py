@@ -122,6 +122,7 @@ def test_result_json_is_strict_and_has_required_keys(result: TuneResult) -> None
         assert {"name", "kp", "ki", "kd", "tf", "meets_constraints", "metrics"} <= b.keys()
         assert b["metrics"]["model"] == "exact-delay"
     assert len(d["starts"]) == len(result.starts)
+    assert [s["basin_of"] for s in d["skipped_starts"]] == [s.basin_of for s in result.skipped]
     assert d["config"] == {"name": "x"}
     assert dumps_json(d).endswith("\n")
 
