@@ -17,7 +17,9 @@ References
 
 from __future__ import annotations
 
+import cmath
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -141,6 +143,20 @@ def nyquist_encirclements(plant: FOPTD, pid: PID, w: np.ndarray | None = None) -
     return int(round(-total / (2.0 * math.pi)))
 
 
+def _loop_at(plant: FOPTD, pid: PID) -> Callable[[float], complex]:
+    """w -> L(jw) for one frequency, with the operations of :func:`loop_response` on
+    Python complex numbers (the scalar root searches call it tens of times)."""
+    k, tau, theta = plant.k, plant.tau, plant.theta
+    kp, ki, kd, tf = pid.kp, pid.ki, pid.kd, pid.tf
+
+    def L(w: float) -> complex:
+        s = 1j * float(w)
+        c = kp + ki / s + kd * s / (tf * s + 1.0)
+        return c * (k * cmath.exp(-s * theta) / (tau * s + 1.0))
+
+    return L
+
+
 def _refine_max(fun, w: np.ndarray, i: int) -> tuple[float, float]:
     lo = w[max(i - 1, 0)]
     hi = w[min(i + 1, w.size - 1)]
@@ -162,11 +178,10 @@ def frequency_metrics(plant: FOPTD, pid: PID) -> FrequencyMetrics:
     S = np.abs(1.0 / (1.0 + L))
     T = np.abs(L / (1.0 + L))
     i = int(np.argmax(S))
-    ms, w_ms = _refine_max(lambda x: abs(1.0 / (1.0 + loop_response(plant, pid, np.array([x]))[0])),
-                           w, i)
+    Lw = _loop_at(plant, pid)
+    ms, w_ms = _refine_max(lambda x: abs(1.0 / (1.0 + Lw(x))), w, i)
     j = int(np.argmax(T))
-    mt, _ = _refine_max(lambda x: abs(1.0 - 1.0 / (1.0 + loop_response(plant, pid, np.array([x]))[0])),
-                        w, j)
+    mt, _ = _refine_max(lambda x: abs(1.0 - 1.0 / (1.0 + Lw(x))), w, j)
     if not stable:
         ms = math.inf
     # phase crossovers: Im L changes sign with Re L < 0
@@ -175,17 +190,16 @@ def frequency_metrics(plant: FOPTD, pid: PID) -> FrequencyMetrics:
     for idx in np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
         if L.real[idx] >= 0 and L.real[idx + 1] >= 0:
             continue
-        wc = brentq(lambda x: loop_response(plant, pid, np.array([x]))[0].imag, w[idx], w[idx + 1])
-        Lc = loop_response(plant, pid, np.array([wc]))[0]
+        wc = brentq(lambda x: Lw(x).imag, w[idx], w[idx + 1])
+        Lc = Lw(wc)
         if Lc.real < 0 and 1.0 / abs(Lc) < gm:
             gm, w_pc = 1.0 / abs(Lc), wc
     # gain crossovers
     pm, w_gc, dm = math.inf, math.nan, math.inf
     mag = np.abs(L) - 1.0
     for idx in np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]:
-        wc = brentq(lambda x: abs(loop_response(plant, pid, np.array([x]))[0]) - 1.0,
-                    w[idx], w[idx + 1])
-        Lc = loop_response(plant, pid, np.array([wc]))[0]
+        wc = brentq(lambda x: abs(Lw(x)) - 1.0, w[idx], w[idx + 1])
+        Lc = Lw(wc)
         pmi = math.degrees(math.atan2(Lc.imag, Lc.real)) + 180.0
         pmi = (pmi + 180.0) % 360.0 - 180.0
         if pmi < pm:

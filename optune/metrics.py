@@ -78,10 +78,16 @@ def _crossing(t: np.ndarray, y: np.ndarray, dy: np.ndarray, i: int, level: float
     a, b = float(t[i]), float(t[i + 1])
     if b <= a:
         return a
-    fa = y[i] - level
+    # the cubic of _hermite on plain floats (the same operations, without indexing)
+    t0, h = a, b - a
+    y0, y1, hd0, hd1 = float(y[i]), float(y[i + 1]), h * float(dy[i]), h * float(dy[i + 1])
+    fa = y0 - level
     for _ in range(50):
         m = 0.5 * (a + b)
-        fm = _hermite(t, y, dy, i, m) - level
+        s = (m - t0) / h
+        s2, s3 = s**2, s**3
+        fm = ((2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * hd0
+              + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * hd1) - level
         if (fm >= 0) == (fa >= 0):
             a, fa = m, fm
         else:
@@ -89,22 +95,33 @@ def _crossing(t: np.ndarray, y: np.ndarray, dy: np.ndarray, i: int, level: float
     return 0.5 * (a + b)
 
 
+def _quadratic_roots(a: float, b: float, c: float) -> tuple[float, ...]:
+    """Real roots of a x^2 + b x + c (a linear or constant polynomial if a = 0)."""
+    if a == 0.0:
+        return (-c / b,) if b != 0.0 else ()
+    disc = b * b - 4.0 * a * c
+    if disc < 0.0:
+        return ()
+    q = -0.5 * (b + math.copysign(math.sqrt(disc), b))   # no cancellation
+    return (q / a, c / q) if q != 0.0 else (0.0,)
+
+
 def _segment_max(t: np.ndarray, y: np.ndarray, dy: np.ndarray, i: int) -> tuple[float, float]:
     """Maximum of the Hermite cubic on segment i: (value, time)."""
     h = t[i + 1] - t[i]
     if h <= 0.0:
         return (float(max(y[i], y[i + 1])), float(t[i]))
-    # y(s) = a s^3 + b s^2 + c s + d
+    # y(s) = a s^3 + b s^2 + c s + d; y'(s) = 3 a s^2 + 2 b s + c
     y0, y1, d0, d1 = y[i], y[i + 1], h * dy[i], h * dy[i + 1]
     a = 2 * y0 + d0 - 2 * y1 + d1
     b = -3 * y0 - 2 * d0 + 3 * y1 - d1
     c = d0
     best = (float(y0), float(t[i])) if y0 >= y1 else (float(y1), float(t[i + 1]))
-    for s in np.roots([3 * a, 2 * b, c]) if abs(a) + abs(b) > 0 else []:
-        if abs(s.imag) < 1e-12 and 0.0 < s.real < 1.0:
-            v = _hermite(t, y, dy, i, t[i] + s.real * h)
+    for s in _quadratic_roots(float(3 * a), float(2 * b), float(c)):
+        if 0.0 < s < 1.0:
+            v = _hermite(t, y, dy, i, t[i] + s * h)
             if v > best[0]:
-                best = (v, float(t[i] + s.real * h))
+                best = (v, float(t[i] + s * h))
     return best
 
 

@@ -64,6 +64,7 @@ POLISH_STARTS = 2          # polish starts: the model's best point and/or the be
 SCREEN_MAX_ITER = 80       # iteration cap of each multi-start run (status reported as is)
 SCREEN_STEP_DIVISOR = 2    # the multi-start's grid has n_steps / this steps (at least 100)
 SCREEN_TOL = 1e-6          # IPOPT tol of the multi-start on the coarse Padé(2) model
+START_BISECTIONS = 6       # bisections of a start's scale factor towards the feasible edge
 MERIT_WEIGHT = 100.0       # hill-valley merit: objective/scale + this x constraint violation
 SCENARIO_CHOICES = ("setpoint", "disturbance", "both")
 
@@ -690,7 +691,13 @@ def _starts(plant: FOPTD, spec: TuneSpec, sc: _Scaling, lo: np.ndarray, hi: np.n
 
 def _feasible_start(built: BuiltNLP, x0: np.ndarray, p: np.ndarray, lo: np.ndarray
                     ) -> tuple[np.ndarray, float]:
-    """Scale a start down (all gains by one factor) until it meets the model's constraints."""
+    """Scale a start down (all gains by one factor) until it meets the model's constraints.
+
+    The factor falls by 0.75 per step until the start is feasible, then
+    :data:`START_BISECTIONS` bisections move it back up to the edge of the feasible set
+    (within about 0.2 %): a warm start from a neighbouring plant's optimum stays next
+    to it instead of a quarter of the way towards zero.
+    """
     lbg, ubg = np.asarray(built.g_lb), np.asarray(built.g_ub)
 
     def violation(x: np.ndarray) -> float:
@@ -707,6 +714,15 @@ def _feasible_start(built: BuiltNLP, x0: np.ndarray, p: np.ndarray, lo: np.ndarr
         v = violation(x)
         if v < best_v:
             best_x, best_v, best_a = x, v, a
+    if best_v == 0.0 and best_a < 1.0:
+        lo_a, hi_a = best_a, best_a / 0.75      # feasible, infeasible
+        for _ in range(START_BISECTIONS):
+            mid = 0.5 * (lo_a + hi_a)
+            x = np.maximum(x0 * mid, lo)
+            if violation(x) == 0.0:
+                lo_a, best_x, best_a = mid, x, mid
+            else:
+                hi_a = mid
     return best_x, best_a
 
 
@@ -813,11 +829,15 @@ def _run_starts(plant: FOPTD, spec: TuneSpec, sc: _Scaling, built: BuiltNLP,
     Hessian.
     """
     order = built.key.order
+    scaled = [(name, pid0, *_feasible_start(built, x0, p, lo)) for name, pid0, x0 in starts]
+    # objective scale: the best scaled start's objective (an O(1) objective for IPOPT)
+    p = p.copy()
+    vals = [float(built.cons(xs, p)[1]) for _, _, xs, _ in scaled]
+    finite = [v for v in vals if math.isfinite(v) and v > 0]
+    p[P["scale"]] = min(finite) if finite else 1.0
     merit = _model_merit(built, p)
-    prepared = []
-    for name, pid0, x0 in starts:
-        xs, shrink = _feasible_start(built, x0, p, lo)
-        prepared.append((name, pid0, xs, shrink, merit(xs) if skip_basins else 0.0))
+    prepared = [(name, pid0, xs, shrink, merit(xs) if skip_basins else 0.0)
+                for name, pid0, xs, shrink in scaled]
     if skip_basins:
         prepared.sort(key=lambda s: s[4])     # stable: ties keep the given order
     outcomes: list[tuple[StartOutcome, Verification | None]] = []
@@ -1061,11 +1081,7 @@ def tune(
             tag = "+polish" if src.polished else ""
             run_starts = [(f"{src.name}@pade{order_used}{tag}", src.pid,
                            sc.to_x(plant, src.pid, st))]
-        # objective scale from the starts (O(1) objective for IPOPT)
         p = _param_vector(plant, spec, sc, n_steps=n_steps)
-        vals = [float(built.cons(x0, p)[1]) for _, _, x0 in starts]
-        finite = [v for v in vals if math.isfinite(v) and v > 0]
-        p[P["scale"]] = min(finite) if finite else 1.0
         runs, order_skipped, order_continued = _run_starts(
             plant, spec, sc, built, cache, p, lo, hi, run_starts, s_r,
             skip_basins=oi == 0 and len(run_starts) > 1)
