@@ -61,6 +61,7 @@ RELATIVE_TOL = 1e-3        # M_s, max |u|, settling and rise time (relative)
 MODEL_GAP = 0.01           # auto Padé order: |J_model - J_exact| / J_exact below this
 AUTO_ORDERS = (2, 6)       # auto: multi-start on Padé(2), refine the winner on Padé(6)
 POLISH_STARTS = 2          # polish starts: the model's best point and/or the best feasible
+POLISH_DISTINCT = 0.02     # polish starts differ from each other (and polished points) by this
 SCREEN_MAX_ITER = 80       # iteration cap of each multi-start run (status reported as is)
 SCREEN_STEP_DIVISOR = 2    # the multi-start's grid has n_steps / this steps (at least 100)
 SCREEN_TOL = 1e-6          # IPOPT tol of the multi-start on the coarse Padé(2) model
@@ -608,6 +609,29 @@ def _precheck(plant: FOPTD, spec: TuneSpec) -> None:
                 f"alone needs |u| = {need:g}", constraint="max_control")
 
 
+def _verified_baselines(plant: FOPTD, spec: TuneSpec) -> list[tuple[str, PID, Verification]]:
+    """(name, PID, verification on the exact delay) of every applicable baseline."""
+    out = []
+    for name, pid in baselines_for(plant, spec.structure, spec.baselines,
+                                   tf=spec.tf, filter_n=spec.filter_n):
+        try:
+            out.append((name, pid, verify(plant, pid, spec)))
+        except ParameterError:
+            continue
+    return out
+
+
+def _baseline_row(plant: FOPTD, spec: TuneSpec, name: str, pid: PID, ver: Verification,
+                  order: int) -> BaselineRow | None:
+    """The report row of a verified baseline, with its Padé(``order``) model values."""
+    try:
+        jm, mm = model_metrics(plant, pid, spec, order)
+    except ParameterError:
+        return None
+    return BaselineRow(name=name, pid=pid, verification=ver, objective_model=jm,
+                       metrics_pade=mm, pade_order=order)
+
+
 def baseline_rows(plant: FOPTD, spec: TuneSpec, order: int | None = None
                   ) -> list[BaselineRow]:
     """Every applicable baseline of ``spec``, verified on the exact delay.
@@ -618,24 +642,9 @@ def baseline_rows(plant: FOPTD, spec: TuneSpec, order: int | None = None
     """
     if order is None:
         order = int(spec.pade_order) if spec.pade_order != "auto" else AUTO_ORDERS[0]
-    rows: list[BaselineRow] = []
-    for name, pid in baselines_for(plant, spec.structure, spec.baselines,
-                                   tf=spec.tf, filter_n=spec.filter_n):
-        try:
-            ver = verify(plant, pid, spec)
-            jm, mm = model_metrics(plant, pid, spec, order)
-        except ParameterError:
-            continue
-        rows.append(BaselineRow(name=name, pid=pid, verification=ver, objective_model=jm,
-                                metrics_pade=mm, pade_order=order))
-    return rows
-
-
-def _with_model(row: BaselineRow, plant: FOPTD, spec: TuneSpec, order: int) -> BaselineRow:
-    if row.pade_order == order:
-        return row
-    jm, mm = model_metrics(plant, row.pid, spec, order)
-    return replace(row, objective_model=jm, metrics_pade=mm, pade_order=order)
+    rows = (_baseline_row(plant, spec, name, pid, ver, order)
+            for name, pid, ver in _verified_baselines(plant, spec))
+    return [r for r in rows if r is not None]
 
 
 def _distance(a: PID, b: PID) -> float:
@@ -879,7 +888,7 @@ def _best_outcome(outs: Sequence[StartOutcome]) -> StartOutcome:
 
 def _select(plant: FOPTD, spec: TuneSpec, cands: Sequence[_Candidate],
             model_best: StartOutcome, *, n_polish: int, first_only: bool,
-            notes: list[str]) -> _Candidate | None:
+            notes: list[str], done: list[PID]) -> _Candidate | None:
     """The best verified candidate, after the exact-delay polish of the most promising.
 
     The Padé model can be exploited (derivative kicks, ringing), so the polish starts
@@ -887,22 +896,29 @@ def _select(plant: FOPTD, spec: TuneSpec, cands: Sequence[_Candidate],
     model's best point if that one fails the exact check but has a better objective
     (the polish can restore feasibility). A polish result replaces the incumbent only
     if it verifies and improves the objective. Returns None if nothing verifies.
+
+    ``done`` holds the starts and results of earlier polishes (appended to here): a
+    polish from within :data:`POLISH_DISTINCT` of one of them would end where that one
+    did, so it is not run again.
     """
     feas = sorted((c for c in cands if c.feasible and math.isfinite(c.objective)),
                   key=lambda c: c.objective)
     best = feas[0] if feas else None
     if not spec.polish:
         return best
+    def fresh(pid: PID, others: Sequence[PID]) -> bool:
+        return all(_distance(pid, q) > POLISH_DISTINCT for q in others)
+
     chosen: list[_Candidate] = []
     for c in feas:
-        if not c.polished and all(_distance(c.pid, d.pid) > 0.02 for d in chosen):
+        if not c.polished and fresh(c.pid, [d.pid for d in chosen]) and fresh(c.pid, done):
             chosen.append(c)
         if len(chosen) == n_polish:
             break
     # the model's best point, if it misses the exact check narrowly, is usually the
     # closest to the exact optimum: the polish restores feasibility from there
-    if not model_best.feasible_exact and (best is None
-                                          or model_best.objective_exact < best.objective):
+    if not model_best.feasible_exact and fresh(model_best.pid, done) and (
+            best is None or model_best.objective_exact < best.objective):
         chosen.insert(0, _Candidate(model_best.name, model_best.pid,
                                     model_best.objective_exact, False, model_best.status,
                                     model_best.iterations))
@@ -910,8 +926,10 @@ def _select(plant: FOPTD, spec: TuneSpec, cands: Sequence[_Candidate],
     for c in chosen:
         j0 = c.objective
         pol = _polish(plant, c.pid, spec, max(j0, 1e-12) if math.isfinite(j0) else 1.0)
+        done.append(c.pid)
         if pol is None:
             continue
+        done.append(pol.pid)
         ver = verify(plant, pol.pid, spec)
         if ver.feasible and (best is None or ver.objective < best.objective * (1 - 1e-9)):
             notes.append(f"exact-delay polish from {c.name}: {j0:.6g} -> {ver.objective:.6g}"
@@ -1037,14 +1055,14 @@ def tune(
     notes: list[str] = []
     s_r, _ = _criterion_scale(spec, sc.Ts, plant.k)
 
-    # baselines on the exact delay (and as report rows; model values redone at the end
-    # at the Padé order actually used)
+    # baselines on the exact delay: candidates now, report rows at the end (with the
+    # model values of the Padé order actually used)
     say("verifying baselines on the exact delay")
-    base_rows = baseline_rows(plant, spec, None)
-    base_cands = [_Candidate(f"baseline {b.name}", spec.pid_from(b.pid.kp, b.pid.ki, b.pid.kd),
-                             b.verification.objective, b.meets_constraints,
-                             "not an IPOPT result", 0, verification=b.verification)
-                  for b in base_rows]
+    base_vers = _verified_baselines(plant, spec)
+    base_cands = [_Candidate(f"baseline {name}", spec.pid_from(pid.kp, pid.ki, pid.kd),
+                             ver.objective, ver.feasible, "not an IPOPT result", 0,
+                             verification=ver)
+                  for name, pid, ver in base_vers]
 
     if plant.theta == 0.0:
         orders: tuple[int, ...] = (0,)  # no delay: the model is exact, no Padé factor
@@ -1059,6 +1077,7 @@ def tune(
     inc: _Candidate | None = None          # the best verified controller so far
     model_best: StartOutcome | None = None  # the best IPOPT run of the last order
     model_at: tuple[PID, int, float, Metrics] | None = None   # Padé values at inc
+    polished_from: list[PID] = []          # starts and results of the polishes so far
     # a warm-started call (a study's chain) polishes only its best candidate
     n_polish = POLISH_STARTS if baseline_starts else 1
     order_used = orders[0]
@@ -1110,7 +1129,7 @@ def tune(
         if spec.polish:
             say(f"polishing on the exact delay (Padé({order}) candidates)")
         inc = _select(plant, spec, cands, model_best, n_polish=n_polish,
-                      first_only=not baseline_starts, notes=notes)
+                      first_only=not baseline_starts, notes=notes, done=polished_from)
         if inc is None:
             why = "no candidate verifies on the exact delay"
         else:
@@ -1142,7 +1161,7 @@ def tune(
         if any(o.feasible_exact for o, _ in tried):
             inc = _select(plant, spec, [_Candidate.of_outcome(o, v) for o, v in tried],
                           _best_outcome([o for o, _ in tried]), n_polish=1,
-                          first_only=True, notes=notes)
+                          first_only=True, notes=notes, done=polished_from)
     final = inc if inc is not None else _Candidate.of_outcome(model_best, None)
     ver = final.verification if final.verification is not None else \
         verify(plant, final.pid, spec)
@@ -1156,7 +1175,9 @@ def tune(
         j_model, m_pade = model_at[2], model_at[3]
     else:
         j_model, m_pade = model_metrics(plant, final.pid, spec, order_used)
-    base_rows = [_with_model(b, plant, spec, order_used) for b in base_rows]
+    rows = (_baseline_row(plant, spec, name, pid, bver, order_used)
+            for name, pid, bver in base_vers)
+    base_rows = [r for r in rows if r is not None]
     ipopt_ok = any(o.success for o in outcomes)
     # success: verified on the exact delay, and IPOPT converged on the model at least once
     success = ver.feasible and ipopt_ok

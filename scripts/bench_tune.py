@@ -68,9 +68,13 @@ def fmt(times: list[float]) -> str:
 
 
 def bare_ipopt(plant: FOPTD, spec: TuneSpec, pid0, order: int, repeats: int) -> str:
-    """One IPOPT solve on the Padé(order) model (full grid) through optimize internals."""
+    """One IPOPT solve on the Padé(order) model through optimize internals, with the
+    grid, tolerance and scaling tune() uses for a warm start at that order."""
     try:
-        key = opt.nlp_key(spec, int(order), warm=True)  # as tune() builds it for a warm start
+        auto = spec.pade_order == "auto" and order == opt.AUTO_ORDERS[0]
+        n_steps = max(spec.n_steps // opt.SCREEN_STEP_DIVISOR, 100) if auto else spec.n_steps
+        key = opt.nlp_key(spec, int(order), n_steps, tol=opt.SCREEN_TOL if auto else 1e-6,
+                          max_iter=opt.SCREEN_MAX_ITER if auto else 300, warm=True)
         built = opt._DEFAULT_CACHE.get(key)
         sc = opt._Scaling.of(plant)
         lo, hi = opt._bounds(plant, spec, sc)
@@ -157,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"   target {TARGET_TUNE_S} s: ratio median/target {med / TARGET_TUNE_S:.2f}")
     print(f"   result: verified {res.verified}, ITAE {res.objective_exact:.6g}, "
           f"Padé({res.pade_order}), start {res.warm_start}, {len(res.starts)} IPOPT runs, "
-          f"polished {res.polished}")
+          f"{len(res.skipped)} starts skipped (hill-valley), polished {res.polished}")
     print(f"   status: {res.status}")
     if first.objective_exact != res.objective_exact:
         print(f"   note: first call gave ITAE {first.objective_exact:.9g}, repeats "
