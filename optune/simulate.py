@@ -594,12 +594,27 @@ def _cut(t: np.ndarray, y: np.ndarray, dy: np.ndarray, u: np.ndarray, horizon: f
             np.concatenate([dy[:n], [dye]]), np.concatenate([u[:n], [ue]]))
 
 
+#: Steps per block of the blocked LTI recursion, and the largest ||Phi^j||_2 (j <= block)
+#: for which it is used (see :func:`_lti_response`).
+LTI_BLOCK = 32
+LTI_GROWTH_MAX = 10.0
+
+
 def _lti_response(
     A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Exact step response (constant input vector B) of z' = A z + B, z(0) = 0 on a uniform t.
 
     Returns the states Z (len(t), nz) and their derivatives.
+
+    With Phi = e^(A h) and g the step's input term, z_(i+1) = Phi z_i + g. Step by step
+    that is a Python loop; in blocks of m = :data:`LTI_BLOCK` steps it is
+    z_(bm+j) = z_j + Phi^j z_(bm) (z_j the first block's response from rest), one
+    matrix product per block. The blocks are used only where the powers show no
+    transient growth (max ||Phi^j||_2 <= :data:`LTI_GROWTH_MAX`): there they agree
+    with the step-by-step recursion to about 1e-14 (tests/test_simulate.py); a
+    non-normal Phi (high Padé orders, unstable loops) would amplify rounding in the
+    powers, so it is stepped one step at a time.
     """
     nz = A.shape[0]
     h = t[1] - t[0]
@@ -608,11 +623,27 @@ def _lti_response(
     M[:nz, nz] = B * h
     E = sla.expm(M)
     Phi, g = E[:nz, :nz], E[:nz, nz]
-    Z = np.zeros((t.size, nz))
+    n = t.size
+    Z = np.zeros((n, nz))
+    m = min(LTI_BLOCK, n - 1)
+    powers = np.empty((m + 1, nz, nz))
+    powers[0] = np.eye(nz)
+    for j in range(1, m + 1):
+        powers[j] = Phi @ powers[j - 1]
+    blocked = m >= 2 and float(np.max(np.linalg.norm(powers, ord=2, axis=(1, 2)))) \
+        <= LTI_GROWTH_MAX
     z = np.zeros(nz)
-    for i in range(1, t.size):
+    for i in range(1, (m + 1) if blocked else n):
         z = Phi @ z + g
         Z[i] = z
+    if blocked:
+        first, z_m, phi_m = Z[:m].copy(), Z[m].copy(), powers[m]
+        for i0 in range(m, n, m):
+            k = min(m, n - i0)
+            zb = Z[i0]
+            Z[i0:i0 + k] = first[:k] + powers[:k] @ zb
+            if i0 + m < n:
+                Z[i0 + m] = z_m + phi_m @ zb
     return Z, Z @ A.T + B
 
 

@@ -512,3 +512,64 @@ def test_wrong_types_are_rejected(func) -> None:
 def test_wrong_plant_type_with_default_horizon(func) -> None:
     with pytest.raises(ParameterError, match=r"^plant: must be an FOPTD"):
         func((1.0, 1.0, 0.3), PID(1.0))  # type: ignore[arg-type]
+
+
+def _stepwise(A: np.ndarray, B: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """z_(i+1) = e^(Ah) z_i + int_0^h e^(As) ds B, one step at a time (this file's own)."""
+    from scipy.linalg import expm
+
+    nz = A.shape[0]
+    h = t[1] - t[0]
+    M = np.zeros((nz + 1, nz + 1))
+    M[:nz, :nz], M[:nz, nz] = A * h, B * h
+    E = expm(M)
+    Z = np.zeros((t.size, nz))
+    for i in range(1, t.size):
+        Z[i] = E[:nz, :nz] @ Z[i - 1] + E[:nz, nz]
+    return Z
+
+
+@pytest.mark.parametrize("order", [1, 2, 6, 12])
+@pytest.mark.parametrize("pid", [PID(kp=2.6, ki=2.31, kd=0.288, tf=0.01), PID(kp=0.5, ki=0.5),
+                                 PID(kp=4.6, ki=11.2, kd=0.47, tf=0.01)])
+@pytest.mark.parametrize("plant", [FOPTD(1.0, 1.0, 0.3), FOPTD(2.0, 10.0, 0.5),
+                                   FOPTD(1.0, 1.0, 5.0)])
+def test_blocked_lti_recursion_matches_the_step_by_step_one(order, pid, plant) -> None:
+    """The Padé-loop simulator's blocked recursion (used where the powers of e^(Ah) do
+    not grow) gives the step-by-step recursion's states; unstable loops included."""
+    from optune.loop import pade_loop
+    from optune.simulate import _lti_response
+
+    loop = pade_loop(plant, pid, order)
+    t = np.linspace(0.0, 10.0 * (plant.tau + plant.theta), 1001)
+    B = loop.B[:, 0]
+    Z, dZ = _lti_response(loop.A, B, loop.C, loop.D, t)
+    ref = _stepwise(loop.A, B, t)
+    scale = max(float(np.max(np.abs(ref))), 1e-300)
+    assert np.max(np.abs(Z - ref)) <= 1e-12 * scale
+    np.testing.assert_allclose(dZ, ref @ loop.A.T + B, rtol=0, atol=1e-9 * max(
+        float(np.max(np.abs(dZ))), 1e-300))
+
+
+def test_paper_pade_loop_takes_the_blocked_path_and_agrees(monkeypatch) -> None:
+    """For the tuned paper loop the powers of e^(Ah) stay below the growth bound (so the
+    blocked recursion is the one used), and forcing the step-by-step path changes the
+    response by rounding only."""
+    import importlib
+
+    from scipy.linalg import expm
+
+    sim = importlib.import_module("optune.simulate")
+    plant, pid = FOPTD(1.0, 1.0, 0.3), PID(kp=2.6, ki=2.31, kd=0.288, tf=0.01)
+    fast = simulate_pade(plant, pid, 2, 10.0)
+    from optune.loop import pade_loop
+
+    A = pade_loop(plant, pid, 2).A
+    Phi = expm(A * (fast.t[1] - fast.t[0]))
+    growth = max(np.linalg.norm(np.linalg.matrix_power(Phi, j), 2)
+                 for j in range(sim.LTI_BLOCK + 1))
+    assert growth <= sim.LTI_GROWTH_MAX
+    monkeypatch.setattr(sim, "LTI_GROWTH_MAX", 0.0)
+    slow = simulate_pade(plant, pid, 2, 10.0)
+    np.testing.assert_allclose(fast.y, slow.y, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(fast.u, slow.u, rtol=0, atol=1e-10 * np.max(np.abs(slow.u)))
