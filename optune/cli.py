@@ -188,7 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("config", metavar="CONFIG", help="YAML configuration with a study: block")
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="PATH=VALUE", help="override a config field (repeatable)")
-    p.add_argument("--out", metavar="DIR", default=None,
+    p.add_argument("--out", metavar="DIR", type=Path, default=None,
                    help="output folder (default: out/<config stem>)")
     p.add_argument("--workers", metavar="N", type=int, default=None,
                    help="worker processes (default: the config's study.workers, or all "
@@ -445,7 +445,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def study_main(config_path: str, out: str | None, overrides: Sequence[str] = (),
+def study_main(config_path: str, out: str | Path | None, overrides: Sequence[str] = (),
                quiet: bool = False, *, workers: int | None = None) -> int:
     """``optune study CONFIG [--out DIR] [--set PATH=VALUE ...]``.
 
@@ -468,6 +468,7 @@ def study_main(config_path: str, out: str | None, overrides: Sequence[str] = (),
         except ConfigError as exc:
             raise ConfigError(f"{exc} (in {config_path})") from None
         out_dir = Path(out) if out else Path("out") / Path(config_path).stem
+        _check_out(out_dir)
         result = run_study(cfg, out_dir, workers=workers, progress=bar)
     except StudyInterrupted as exc:
         if bar is not None:

@@ -1146,7 +1146,7 @@ def tune(
     if skipped:
         notes.append(f"{len(skipped)} of {len(starts)} starts skipped: the hill-valley test "
                      f"put each in the basin of an optimum already found on the Padé("
-                     f"{skipped[0].pade_order}) model (see skipped)")
+                     f"{skipped[0].pade_order}) model (listed with the starts)")
     if continued:
         notes.append(f"IPOPT with the limited-memory Hessian reached its iteration limit "
                      f"from {len(continued)} start(s) ({', '.join(continued[:4])}"

@@ -156,11 +156,13 @@ _PLANT_FIELDS = ("plant.delay", "plant.delay_ratio", "plant.time_constant")
 
 
 def _real(value: Any, path: str, rule: str = "") -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or \
-            not math.isfinite(float(value)):
+    try:   # an int beyond the float range (400 digits) overflows float()
+        x = float(value) if isinstance(value, numbers.Real) else math.nan
+    except OverflowError:
+        x = math.nan
+    if isinstance(value, bool) or not math.isfinite(x):
         raise ConfigError(f"{path}: must be a finite number{' ' + rule if rule else ''}, "
                           f"got {_show(value)}")
-    x = float(value)
     if rule == "> 0" and not x > 0:
         raise ConfigError(f"{path}: must be > 0, got {_show(value)}")
     return x

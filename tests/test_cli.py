@@ -171,6 +171,20 @@ def test_out_that_is_a_file_is_refused(tmp_path: Path,
     _no_leftovers(tmp_path)
 
 
+STUDY = CONFIG_DIR / "study_theta_ratio.yaml"
+
+
+def test_study_out_that_is_a_file_is_refused(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "taken"
+    out.write_text("mine", encoding="utf-8")
+    code, _, err = _run(capsys, "study", STUDY, "--out", out)
+    assert code == 2
+    _assert_one_line_error(err, "--out")
+    assert out.read_text(encoding="utf-8") == "mine"
+    _no_leftovers(tmp_path)
+
+
 def test_console_script_entry_point(tmp_path: Path) -> None:
     """The installed ``optune`` script runs ``optune.cli:main`` and exits with its code."""
     exe = Path(sys.executable).with_name("optune")

@@ -112,6 +112,8 @@ BAD = [
      "study.sweep[0].linspace.num: must be an integer >= 1, got 2.5"),
     (_sweep(linspace={"start": "a", "stop": 1, "num": 2}),
      "study.sweep[0].linspace.start: must be a finite number, got 'a'"),
+    (_sweep(linspace={"start": 10**400, "stop": 1, "num": 2}),   # beyond the float range
+     "study.sweep[0].linspace.start: must be a finite number, got 1000"),
     (_sweep(linspace={"start": 0, "stop": 1, "n": 2}),
      "study.sweep[0].linspace: unknown key 'n'; valid keys are: start, stop, num"),
     (_sweep(logspace={"start": 0, "stop": 1, "num": 3}),
