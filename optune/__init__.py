@@ -7,10 +7,13 @@ import sys as _sys
 
 # optune's matrices are tiny (3 to 20 states): multithreaded BLAS only adds overhead, and
 # on a loaded 2-core machine its spinning threads made one simulation 10x slower. Limit
-# BLAS to one thread (before numpy loads if we can; threadpoolctl otherwise). Set
+# BLAS and OpenMP to one thread: through the environment for every library loaded from
+# now on (numpy if it is not loaded yet; CasADi's IPOPT plugin, whose MUMPS runs OpenMP
+# threads that doubled the CPU time of a solve for no gain in wall time), through
+# threadpoolctl for the pools numpy and scipy already hold. Set
 # OPTUNE_KEEP_BLAS_THREADS=1 to opt out.
 _LIMIT_BLAS = not _os.environ.get("OPTUNE_KEEP_BLAS_THREADS")
-if _LIMIT_BLAS and "numpy" not in _sys.modules:
+if _LIMIT_BLAS:
     for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         _os.environ.setdefault(_var, "1")
 

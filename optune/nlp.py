@@ -55,6 +55,8 @@ ROUTH_DELTA = 1e-6
 WARM_MU_INIT = 1e-4
 #: IPOPT's barrier_tol_factor (its default is 10), measured in scripts/bench_tune.py.
 BARRIER_TOL_FACTOR = 100.0
+#: MUMPS fill-reducing ordering used by IPOPT: 0 = AMD (IPOPT's default 7 = automatic).
+MUMPS_PIVOT_ORDER = 0
 ABS_EPS = 1e-5
 
 
@@ -407,6 +409,9 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
         # solve each barrier subproblem to 100 mu instead of 10 mu: a third fewer
         # iterations on these problems; the final tolerance is unchanged
         "ipopt.barrier_tol_factor": BARRIER_TOL_FACTOR,
+        # MUMPS with the AMD ordering instead of its automatic choice: the same
+        # iterations, 10 to 18 % less time per solve here (scripts/bench_tune.py)
+        "ipopt.mumps_pivot_order": MUMPS_PIVOT_ORDER,
         "error_on_fail": False, "show_eval_warnings": False,
     }
     if key.warm:

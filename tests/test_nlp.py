@@ -24,6 +24,10 @@ comparison in plant units would fail).
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
+import textwrap
 from types import SimpleNamespace
 
 import casadi as ca
@@ -381,3 +385,33 @@ def test_symbolic_loop_matrices_equal_pade_loop(st: Structure, order: int) -> No
         np.testing.assert_allclose(vals[3].ravel(), loop.C[0], rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(vals[4].ravel(), loop.C[1], rtol=1e-12, atol=1e-12)
         assert float(vals[5].ravel()[0]) == pytest.approx(loop.D[1, 0], rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs Linux /proc")
+def test_ipopt_starts_no_openmp_threads_even_after_numpy() -> None:
+    """numpy imported before optune: CasADi's IPOPT plugin (MUMPS with OpenMP) loads
+    later and must still run on one thread (OMP_NUM_THREADS set by optune's import);
+    spinning OpenMP threads doubled a solve's CPU time for nothing."""
+    code = textwrap.dedent("""
+        import numpy
+        import optune
+        from optune.optimize import tune, TuneSpec
+        from optune.config import Constraints
+        def threads():
+            for line in open("/proc/self/status"):
+                if line.startswith("Threads:"):
+                    return int(line.split()[1])
+        import os
+        assert os.environ["OMP_NUM_THREADS"] == "1", os.environ.get("OMP_NUM_THREADS")
+        before = threads()
+        tune(optune.FOPTD(1.0, 1.0, 0.3), TuneSpec(tf=0.01, horizon=10.0,
+             constraints=Constraints(max_overshoot_pct=0.0), baselines=("simc-pid",)))
+        print(before, threads())
+    """)
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    before, after = map(int, out.stdout.split())
+    assert after == before
