@@ -594,10 +594,10 @@ def _cut(t: np.ndarray, y: np.ndarray, dy: np.ndarray, u: np.ndarray, horizon: f
             np.concatenate([dy[:n], [dye]]), np.concatenate([u[:n], [ue]]))
 
 
-#: Steps per block of the blocked LTI recursion, and the largest ||Phi^j||_2 (j <= block)
+#: Steps per block of the blocked LTI recursion, and the largest ||Phi^j||_F (j <= block)
 #: for which it is used (see :func:`_lti_response`).
 LTI_BLOCK = 32
-LTI_GROWTH_MAX = 10.0
+LTI_GROWTH_MAX = 100.0
 
 
 def _lti_response(
@@ -610,11 +610,11 @@ def _lti_response(
     With Phi = e^(A h) and g the step's input term, z_(i+1) = Phi z_i + g. Step by step
     that is a Python loop; in blocks of m = :data:`LTI_BLOCK` steps it is
     z_(bm+j) = z_j + Phi^j z_(bm) (z_j the first block's response from rest), one
-    matrix product per block. The blocks are used only where the powers show no
-    transient growth (max ||Phi^j||_2 <= :data:`LTI_GROWTH_MAX`): there they agree
-    with the step-by-step recursion to about 1e-14 (tests/test_simulate.py); a
-    non-normal Phi (high Padé orders, unstable loops) would amplify rounding in the
-    powers, so it is stepped one step at a time.
+    matrix product per block. The blocks are used only where the powers show little
+    transient growth (max ||Phi^j||_F <= :data:`LTI_GROWTH_MAX`): there they agree
+    with the step-by-step recursion to about 1e-13 (tests/test_simulate.py); a
+    strongly non-normal Phi (high Padé orders, unstable loops) would amplify rounding
+    in the powers (1e-2 lost on a Padé(12) loop), so it is stepped one step at a time.
     """
     nz = A.shape[0]
     h = t[1] - t[0]
@@ -630,7 +630,7 @@ def _lti_response(
     powers[0] = np.eye(nz)
     for j in range(1, m + 1):
         powers[j] = Phi @ powers[j - 1]
-    blocked = m >= 2 and float(np.max(np.linalg.norm(powers, ord=2, axis=(1, 2)))) \
+    blocked = m >= 2 and float(np.sqrt(np.max(np.sum(powers**2, axis=(1, 2))))) \
         <= LTI_GROWTH_MAX
     z = np.zeros(nz)
     for i in range(1, (m + 1) if blocked else n):

@@ -566,7 +566,7 @@ def test_paper_pade_loop_takes_the_blocked_path_and_agrees(monkeypatch) -> None:
 
     A = pade_loop(plant, pid, 2).A
     Phi = expm(A * (fast.t[1] - fast.t[0]))
-    growth = max(np.linalg.norm(np.linalg.matrix_power(Phi, j), 2)
+    growth = max(np.linalg.norm(np.linalg.matrix_power(Phi, j))   # Frobenius
                  for j in range(sim.LTI_BLOCK + 1))
     assert growth <= sim.LTI_GROWTH_MAX
     monkeypatch.setattr(sim, "LTI_GROWTH_MAX", 0.0)
