@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os as _os
-import sys as _sys
 
 # optune's matrices are tiny (3 to 20 states): multithreaded BLAS only adds overhead, and
 # on a loaded 2-core machine its spinning threads made one simulation 10x slower. Limit

@@ -39,6 +39,7 @@ from .controller import PID, Structure
 from .errors import InfeasibleSpecError, ParameterError
 from .frequency import FrequencyMetrics, frequency_metrics
 from .metrics import CRITERIA, Metrics, step_metrics
+from .multistart import basin_of
 from .nlp import (
     PARAMS,
     BuiltNLP,
@@ -49,7 +50,6 @@ from .nlp import (
     fine_span,
     model_values,
 )
-from .multistart import basin_of
 from .pade import check_order
 from .plant import FOPTD
 from .polish import PolishResult, polish

@@ -160,25 +160,15 @@ def test_usage_errors(capsys: pytest.CaptureFixture[str], argv: list[str]) -> No
     _assert_one_line_error(err)
 
 
-def test_out_that_is_a_file_is_refused(tmp_path: Path,
-                                       capsys: pytest.CaptureFixture[str]) -> None:
-    out = tmp_path / "taken"
-    out.write_text("mine", encoding="utf-8")
-    code, _, err = _run(capsys, "tune", PAPER, "--out", out)
-    assert code == 2
-    _assert_one_line_error(err, "--out")
-    assert out.read_text(encoding="utf-8") == "mine"
-    _no_leftovers(tmp_path)
-
-
 STUDY = CONFIG_DIR / "study_theta_ratio.yaml"
 
 
-def test_study_out_that_is_a_file_is_refused(tmp_path: Path,
-                                             capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize("command, config", [("tune", PAPER), ("study", STUDY)])
+def test_out_that_is_a_file_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                       command: str, config: Path) -> None:
     out = tmp_path / "taken"
     out.write_text("mine", encoding="utf-8")
-    code, _, err = _run(capsys, "study", STUDY, "--out", out)
+    code, _, err = _run(capsys, command, config, "--out", out)
     assert code == 2
     _assert_one_line_error(err, "--out")
     assert out.read_text(encoding="utf-8") == "mine"
