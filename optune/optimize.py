@@ -906,6 +906,7 @@ def _select(plant: FOPTD, spec: TuneSpec, cands: Sequence[_Candidate],
     best = feas[0] if feas else None
     if not spec.polish:
         return best
+
     def fresh(pid: PID, others: Sequence[PID]) -> bool:
         return all(_distance(pid, q) > POLISH_DISTINCT for q in others)
 
@@ -998,8 +999,8 @@ def tune(
     progress : callable, optional
         Called with a short message at each stage.
     warm_starts : sequence of (name, PID), optional
-        Extra starting points (e.g. the solution of a neighbouring study point), tried
-        before the baselines.
+        Extra starting points (e.g. the solution of a neighbouring study point). With
+        the baselines they run best-first (the model's objective at the scaled start).
     baseline_starts : bool
         Start IPOPT from every applicable baseline too (default). With False only
         ``warm_starts`` (or the generic start if there are none) are used; the baselines
@@ -1152,14 +1153,17 @@ def tune(
                      f"from {len(continued)} start(s) ({', '.join(continued[:4])}"
                      f"{', ...' if len(continued) > 4 else ''}); each continued from there "
                      "with the exact Hessian (its status is the one reported)")
-    # nothing verifies on the exact delay: tighten the model's overshoot bound by the
+    # the model's answer fails on the exact delay and nothing repaired it (no candidate
+    # verifies, or the polish is off): tighten the model's overshoot bound by the
     # observed excess (then twice it) and re-solve from the model's best point; a
-    # tightened solution counts only if it verifies
-    if inc is None and spec.constraints.max_overshoot_pct is not None:
+    # tightened solution counts only if it verifies and beats the incumbent
+    if spec.constraints.max_overshoot_pct is not None and (
+            inc is None or (not spec.polish and not model_best.feasible_exact)):
         tried = _tighten(plant, spec, sc, cache, model_best, order_used, lo, hi, s_r, notes)
         outcomes.extend(o for o, _ in tried)
         if any(o.feasible_exact for o, _ in tried):
-            inc = _select(plant, spec, [_Candidate.of_outcome(o, v) for o, v in tried],
+            inc = _select(plant, spec, [_Candidate.of_outcome(o, v) for o, v in tried]
+                          + ([inc] if inc is not None else []),
                           _best_outcome([o for o, _ in tried]), n_polish=1,
                           first_only=True, notes=notes, done=polished_from)
     final = inc if inc is not None else _Candidate.of_outcome(model_best, None)
