@@ -78,7 +78,7 @@ def _crossing(t: np.ndarray, y: np.ndarray, dy: np.ndarray, i: int, level: float
     a, b = float(t[i]), float(t[i + 1])
     if b <= a:
         return a
-    # the cubic of _hermite on plain floats (the same operations, without indexing)
+    # the cubic of _hermite, on plain floats (no array indexing in the loop)
     t0, h = a, b - a
     y0, y1, hd0, hd1 = float(y[i]), float(y[i + 1]), h * float(dy[i]), h * float(dy[i + 1])
     fa = y0 - level
