@@ -1143,6 +1143,9 @@ def tune(
                    f"exact one by {100 * gap:.2f} %")
         if oi + 1 < len(orders):
             notes.append(f"Padé({order}): {why}; raising the order")
+        elif inc is not None and spec.pade_order == "auto":
+            notes.append(f"Padé({order}): {why}, above {100 * MODEL_GAP:g} %, and no higher "
+                         "automatic order; the answer itself is verified on the exact delay")
     assert model_best is not None
     if skipped:
         notes.append(f"{len(skipped)} of {len(starts)} starts skipped: the hill-valley test "

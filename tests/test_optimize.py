@@ -476,6 +476,22 @@ def test_stalled_limited_memory_run_continues_with_the_exact_hessian() -> None:
     assert res.verification.frequency.ms <= 1.59 * (1 + RELATIVE_TOL)
 
 
+def test_auto_order_says_when_its_highest_order_misses_the_model_gap() -> None:
+    """Delay-dominant PI (theta/tau = 10) on a load step: at the verified answer the
+    Padé(6) objective is still several % off the exact one (this file's own exact
+    simulation). auto ends at its highest order, verified, and says so."""
+    plant = FOPTD(1.0, 0.1, 1.0)
+    spec = TuneSpec(structure=Structure.PI, criterion="iae", scenario="disturbance",
+                    constraints=Constraints(max_sensitivity=1.4))
+    res = tune(plant, spec, baseline_starts=False)
+    chk = assert_verified_result(res, spec)
+    assert res.pade_order == 6
+    gap = abs(res.objective_model - chk.objective) / chk.objective
+    assert gap > 0.01
+    assert any("no higher automatic order" in n and "Padé(6)" in n for n in res.notes), \
+        res.notes
+
+
 def test_start_order_skips_the_lower_orders_of_auto() -> None:
     """A re-solve from a neighbour's result can pass its Padé order: auto then starts
     there (one IPOPT run from the warm start, no Padé(2) screening), and the result
