@@ -609,6 +609,11 @@ def _precheck(plant: FOPTD, spec: TuneSpec) -> None:
                 f"alone needs |u| = {need:g}", constraint="max_control")
 
 
+def first_order(spec: TuneSpec) -> int:
+    """The Padé order the tuner solves first: the spec's, or the first automatic one."""
+    return int(spec.pade_order) if spec.pade_order != "auto" else AUTO_ORDERS[0]
+
+
 def _verified_baselines(plant: FOPTD, spec: TuneSpec) -> list[tuple[str, PID, Verification]]:
     """(name, PID, verification on the exact delay) of every applicable baseline."""
     out = []
@@ -641,7 +646,7 @@ def baseline_rows(plant: FOPTD, spec: TuneSpec, order: int | None = None
     for the plant are skipped (see :func:`optune.baselines.baselines_for`).
     """
     if order is None:
-        order = int(spec.pade_order) if spec.pade_order != "auto" else AUTO_ORDERS[0]
+        order = first_order(spec)
     rows = (_baseline_row(plant, spec, name, pid, ver, order)
             for name, pid, ver in _verified_baselines(plant, spec))
     return [r for r in rows if r is not None]
@@ -944,12 +949,15 @@ def _select(plant: FOPTD, spec: TuneSpec, cands: Sequence[_Candidate],
 
 
 def _tighten(plant: FOPTD, spec: TuneSpec, sc: _Scaling, cache: SolverCache,
-             start: StartOutcome, order: int, lo: np.ndarray, hi: np.ndarray, s_r: float,
+             start: StartOutcome, start_ver: Verification | None, order: int,
+             lo: np.ndarray, hi: np.ndarray, s_r: float,
              notes: list[str]) -> list[tuple[StartOutcome, Verification]]:
-    """Re-solve from ``start`` with the model's overshoot bound tightened by the excess
-    seen on the exact delay (then twice it), until a solution verifies."""
+    """Re-solve from ``start`` (verified as ``start_ver``, None if it could not be) with
+    the model's overshoot bound tightened by the excess seen on the exact delay (then
+    twice it), until a solution verifies."""
     built = cache.get(nlp_key(spec, order, warm=True))
-    excess = verify(plant, start.pid, spec).metrics.overshoot_pct - \
+    ver0 = start_ver if start_ver is not None else verify(plant, start.pid, spec)
+    excess = ver0.metrics.overshoot_pct - \
         spec.constraints.max_overshoot_pct   # type: ignore[operator]
     tried: list[tuple[StartOutcome, Verification]] = []
     for factor in (1.0, 2.0):
@@ -1077,6 +1085,7 @@ def tune(
     continued: list[str] = []   # starts whose L-BFGS run hit the iteration limit
     inc: _Candidate | None = None          # the best verified controller so far
     model_best: StartOutcome | None = None  # the best IPOPT run of the last order
+    model_best_ver: Verification | None = None
     model_at: tuple[PID, int, float, Metrics] | None = None   # Padé values at inc
     polished_from: list[PID] = []          # starts and results of the polishes so far
     # a warm-started call (a study's chain) polishes only its best candidate
@@ -1123,6 +1132,7 @@ def tune(
                 f"them on the Padé({order}) model; the most violated is {worst} "
                 f"(IPOPT: {order_out[0].status})", constraint=worst)
         model_best = _best_outcome(order_out)
+        model_best_ver = next(v for o, v in runs if o is model_best)
         order_used = order
         cands = [_Candidate.of_outcome(o, v) for o, v in runs]
         cands += base_cands if oi == 0 else []
@@ -1162,7 +1172,8 @@ def tune(
     # tightened solution counts only if it verifies and beats the incumbent
     if spec.constraints.max_overshoot_pct is not None and (
             inc is None or (not spec.polish and not model_best.feasible_exact)):
-        tried = _tighten(plant, spec, sc, cache, model_best, order_used, lo, hi, s_r, notes)
+        tried = _tighten(plant, spec, sc, cache, model_best, model_best_ver, order_used,
+                         lo, hi, s_r, notes)
         outcomes.extend(o for o, _ in tried)
         if any(o.feasible_exact for o, _ in tried):
             inc = _select(plant, spec, [_Candidate.of_outcome(o, v) for o, v in tried]

@@ -309,9 +309,9 @@ def baseline_pade_order(spec: Any, result: Any = None) -> int:
     result (tune re-evaluates them there), else the spec's (first automatic) order."""
     if result is not None:
         return int(result.pade_order)
-    from .optimize import AUTO_ORDERS
+    from .optimize import first_order
 
-    return int(spec.pade_order) if spec.pade_order != "auto" else int(AUTO_ORDERS[0])
+    return first_order(spec)
 
 
 def baseline_dict(row: Any, pade_order: int | None = None) -> dict[str, Any]:
