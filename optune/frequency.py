@@ -125,10 +125,14 @@ def frequency_grid(plant: FOPTD, pid: PID, n_log: int = 4000) -> np.ndarray:
     return np.unique(np.concatenate(grid))
 
 
-def nyquist_encirclements(plant: FOPTD, pid: PID, w: np.ndarray | None = None) -> int:
-    """Clockwise encirclements of -1 by L(jw), w from -inf to inf, integrator indented right."""
+def nyquist_encirclements(plant: FOPTD, pid: PID, w: np.ndarray | None = None,
+                          L: np.ndarray | None = None) -> int:
+    """Clockwise encirclements of -1 by L(jw), w from -inf to inf, integrator indented right.
+
+    ``L`` may pass :func:`loop_response` on ``w`` when the caller has it already.
+    """
     w = frequency_grid(plant, pid) if w is None else w
-    f = 1.0 + loop_response(plant, pid, w)
+    f = 1.0 + (loop_response(plant, pid, w) if L is None else L)
     if np.any(np.abs(f) < 1e-12):
         return 10**6  # passes through -1: marginal; treat as unstable
     ph = np.unwrap(np.angle(f))
@@ -173,7 +177,7 @@ def frequency_metrics(plant: FOPTD, pid: PID) -> FrequencyMetrics:
     """M_s, M_t, margins, delay margin and Nyquist stability of the exact-delay loop."""
     w = frequency_grid(plant, pid)
     L = loop_response(plant, pid, w)
-    enc = nyquist_encirclements(plant, pid, w)
+    enc = nyquist_encirclements(plant, pid, w, L)
     stable = enc == 0
     S = np.abs(1.0 / (1.0 + L))
     T = np.abs(L / (1.0 + L))
