@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import io
 import math
+import textwrap
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -812,7 +813,8 @@ def summary_text(result: Any, *, title: str | None = None, verbose: bool = False
     if verbose:
         L += ["", "starts:", starts_table(result.starts, markdown=False).rstrip("\n")]
         if (line := skipped_line(result)) is not None:
-            L.append(f"  {line}")
+            L.append(textwrap.fill(line, width=100, initial_indent="  ",
+                                   subsequent_indent="    "))
         if result.notes:
             L += ["", "notes:"] + [f"  - {n}" for n in result.notes]
     return "\n".join(L) + "\n"
