@@ -59,7 +59,7 @@ from .simulate import default_horizon, simulate, simulate_pade
 OVERSHOOT_TOL_PCT = 1e-3   # percentage points
 RELATIVE_TOL = 1e-3        # M_s, max |u|, settling and rise time (relative)
 MODEL_GAP = 0.01           # auto Padé order: |J_model - J_exact| / J_exact below this
-AUTO_ORDERS = (2, 6)       # auto: multi-start on Padé(2), refine the winner on Padé(6)
+AUTO_ORDERS = (2, 6)       # auto: multi-start on Padé(2); Padé(6) if Padé(2) misses at the answer
 POLISH_STARTS = 2          # polish starts: the model's best point and/or the best feasible
 POLISH_DISTINCT = 0.02     # polish starts differ from each other (and polished points) by this
 SCREEN_MAX_ITER = 80       # iteration cap of each multi-start run (status reported as is)
