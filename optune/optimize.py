@@ -1118,8 +1118,7 @@ def tune(
         outcomes.extend(order_out)
         skipped.extend(order_skipped)
         continued.extend(order_continued)
-        if oi == 0 and inc is None and not any(o.success and o.feasible_exact
-                                               for o in order_out) \
+        if oi == 0 and not any(o.success and o.feasible_exact for o in order_out) \
                 and all("Infeasible" in o.status for o in order_out):
             # every start says infeasible: name the worst constraint group
             g, _ = built.cons(sc.to_x(plant, order_out[0].pid, st), p)

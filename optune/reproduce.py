@@ -53,7 +53,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from .baselines import (
     BASELINE_RULES,
@@ -65,7 +64,7 @@ from .baselines import (
     zn_pade,
 )
 from .controller import PID
-from .frequency import UltimatePoint, frequency_metrics, ultimate_point
+from .frequency import UltimatePoint, _refine_max, frequency_metrics, ultimate_point
 from .loop import (
     is_minimum_phase,
     loop_zeros,
@@ -413,11 +412,7 @@ def pade_sensitivity_peak(plant: FOPTD, pid: PID, order: int = 1) -> float:
         [pid.tf] if pid.tf > 0 else [])
     w = np.logspace(math.log10(1e-3 / max(scales)), math.log10(1e4 / min(scales)), 20000)
     S = sens(w)
-    i = int(np.argmax(S))
-    lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
-    res = minimize_scalar(lambda x: -float(sens(np.array([x]))[0]), bounds=(lo, hi),
-                          method="bounded", options={"xatol": 1e-10 * hi})
-    return float(max(S[i], -res.fun))
+    return _refine_max(lambda x: float(sens(np.array([x]))[0]), w, int(np.argmax(S)))[0]
 
 
 def _first_crossing(t: np.ndarray, y: np.ndarray, level: float, rising: bool = True) -> float:

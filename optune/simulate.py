@@ -470,25 +470,36 @@ def simulate(
     _check_types(plant, pid)
     horizon = default_horizon(plant) if horizon is None else float(horizon)
     _check(horizon, scenario)
-    k, tau, theta = plant.k, plant.tau, plant.theta
+    k, theta = plant.k, plant.theta
     r0 = size if scenario == "setpoint" else 0.0
     d0 = size if scenario == "disturbance" else 0.0
     y_final = steady_state(plant, pid, scenario, size)
     if theta == 0.0:
         return _simulate_lti(plant, pid, horizon, scenario, size, step, y_final)
     filt = pid.kd != 0.0 and pid.tf > 0.0
+    t, Y, DY, U, impulses = _exact_run(plant, pid, horizon, r0, d0, step, filt)
+    return Response(t=t, y=Y[:, 0], dy=DY[:, 0], u=U[:, 0], r=r0, d=d0, y_final=y_final,
+                    scenario=scenario, model="exact-delay", impulses=tuple(impulses), k=k)
+
+
+def _exact_run(plant: FOPTD, pid: PID, horizon: float, r0: float, d0: float,
+               step: float | None, filt: bool, dCu: np.ndarray | None = None,
+               dDr: np.ndarray | None = None):
+    """The exact-delay march of :func:`simulate` and :func:`simulate_sensitivity`, cut at
+    the horizon: t, Y, DY, U (column 0 the response, then the sensitivities) and the
+    impulse list (an ideal derivative's kick; empty with a filter)."""
+    k, tau, theta = plant.k, plant.tau, plant.theta
     step = _default_step(plant, horizon, step)
     L = _delay_loop(k, tau, theta, pid.tf, pid.c, filt, step)
     Cu, Dr, Ew = _output_map(plant, pid, filt)
     imp = pid.kd * pid.c * r0 if (not filt and pid.kd != 0.0) else 0.0
     n_int = math.ceil(horizon / theta - 1e-12)
-    t, Y, DY, U, impulses = _march(L, n_int, theta, Cu, Dr, Ew, r0, d0, imp=imp,
-                                   k_over_tau=k / tau)
+    t, Y, DY, U, impulses = _march(L, n_int, theta, Cu, Dr, Ew, r0, d0, dCu=dCu, dDr=dDr,
+                                   imp=imp, k_over_tau=k / tau)
     # interval joints appear twice: the left limit (end of interval j) then the right
     # limit (start of interval j+1); dy (and, for tf = 0, y and u) jump there.
     t, Y, DY, U = _cut(t, Y, DY, U, horizon)
-    return Response(t=t, y=Y[:, 0], dy=DY[:, 0], u=U[:, 0], r=r0, d=d0, y_final=y_final,
-                    scenario=scenario, model="exact-delay", impulses=tuple(impulses), k=k)
+    return t, Y, DY, U, impulses
 
 
 @dataclass(frozen=True)
@@ -547,21 +558,16 @@ def simulate_sensitivity(
     filt = pid.tf > 0.0
     if not filt and (pid.kd != 0.0 or "kd" in gains):
         raise ParameterError("pid: sensitivities need a filtered derivative (tf > 0)")
-    k, tau, theta = plant.k, plant.tau, plant.theta
+    k = plant.k
     r0 = size if scenario == "setpoint" else 0.0
     d0 = size if scenario == "disturbance" else 0.0
-    step = _default_step(plant, horizon, step)
-    L = _delay_loop(k, tau, theta, pid.tf, pid.c, filt, step)
-    Cu, Dr, Ew = _output_map(plant, pid, filt)
     rows = {"kp": (np.array([-1.0, 0.0, 0.0]), pid.b),
             "ki": (np.array([0.0, 1.0, 0.0]), 0.0),
             "kd": ((np.array([-1.0, 0.0, -1.0]) / pid.tf, pid.c / pid.tf) if filt
                    else (np.zeros(3), 0.0))}
     dCu = np.array([rows[g][0] for g in gains]).reshape(len(gains), 3)
     dDr = np.array([rows[g][1] for g in gains], dtype=float)
-    n_int = math.ceil(horizon / theta - 1e-12)
-    t, Y, DY, U, _ = _march(L, n_int, theta, Cu, Dr, Ew, r0, d0, dCu=dCu, dDr=dDr)
-    t, Y, DY, U = _cut(t, Y, DY, U, horizon)
+    t, Y, DY, U, _ = _exact_run(plant, pid, horizon, r0, d0, step, filt, dCu, dDr)
     y_final = steady_state(plant, pid, scenario, size)
     dyf = np.zeros(len(gains))
     if pid.ki == 0.0 and "kp" in gains:
