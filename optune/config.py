@@ -38,14 +38,14 @@ import math
 import numbers
 import os
 import re
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import yaml
 
 from .controller import Structure
-from .errors import ConfigError, ParameterError
+from .errors import NUMBER_RULES, ConfigError, ParameterError
 from .plant import FOPTD
 
 __all__ = [
@@ -125,13 +125,7 @@ def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 
 
-_RULES: dict[str, Callable[[float], bool]] = {
-    "> 0": lambda x: x > 0.0,
-    ">= 0": lambda x: x >= 0.0,
-    "> 1": lambda x: x > 1.0,
-    "non-zero": lambda x: x != 0.0,
-    "in [0, 1]": lambda x: 0.0 <= x <= 1.0,
-}
+_RULES = NUMBER_RULES
 
 
 def _finite(value: Any, path: str, *, nullable: bool = False) -> float:

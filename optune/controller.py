@@ -27,7 +27,7 @@ from enum import Enum
 
 import numpy as np
 
-from .errors import ParameterError, require_finite
+from .errors import ParameterError, require_finite, require_number
 
 
 class Structure(str, Enum):
@@ -74,7 +74,13 @@ class PID:
     tf : float, optional
         Derivative-filter time constant in seconds, >= 0 (0 = ideal derivative).
     b, c : float, optional
-        Setpoint weights of the proportional and derivative actions (default 1).
+        Setpoint weights of the proportional and derivative actions, in [0, 1]
+        (default 1).
+
+    Raises
+    ------
+    ParameterError
+        If a value is not finite, ``tf < 0`` or a setpoint weight is outside [0, 1].
     """
 
     kp: float
@@ -87,6 +93,10 @@ class PID:
     def __post_init__(self) -> None:
         for name in ("kp", "ki", "kd", "tf", "b", "c"):
             object.__setattr__(self, name, require_finite(name, getattr(self, name)))
+        for name in ("b", "c"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ParameterError(
+                    f"{name}: setpoint weight must be in [0, 1], got {getattr(self, name)!r}")
         if not self.tf >= 0.0:
             raise ParameterError(f"tf: must be >= 0 s (0 = ideal derivative), got {self.tf!r}")
 
@@ -125,8 +135,8 @@ class PID:
     @staticmethod
     def tf_from_n(kp: float, kd: float, n: float) -> float:
         """Filter time constant tf = kd / (N kp) in seconds for a filter factor N > 0."""
-        if not n > 0.0:
-            raise ParameterError(f"derivative_filter.n: must be > 0, got {n!r}")
+        kp, kd = require_finite("kp", kp), require_finite("kd", kd)
+        n = require_number("derivative_filter.n", n, "> 0")
         if kd == 0.0:
             return 0.0
         if kp == 0.0:

@@ -13,6 +13,8 @@ The ValueError / RuntimeError bases let callers catch them generically.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 
 class OptuneError(Exception):
     """Base class of optune's exceptions."""
@@ -67,4 +69,26 @@ def require_finite(name: str, value: float) -> float:
         raise ParameterError(f"{name}: must be a finite number, got {value!r}") from None
     if not (x == x and abs(x) != float("inf")):
         raise ParameterError(f"{name}: must be a finite number, got {value!r}")
+    return x
+
+
+#: The numeric rules a value may have to satisfy, by the words the messages use; one
+#: table for the Python API (:func:`require_number`) and the YAML layer (optune.config).
+NUMBER_RULES: dict[str, Callable[[float], bool]] = {
+    "> 0": lambda x: x > 0.0,
+    ">= 0": lambda x: x >= 0.0,
+    "> 1": lambda x: x > 1.0,
+    "non-zero": lambda x: x != 0.0,
+    "in [0, 1]": lambda x: 0.0 <= x <= 1.0,
+}
+
+
+def require_number(name: str, value: float, rule: str | None = None) -> float:
+    """``float(value)`` if it is finite and satisfies ``rule`` (a key of
+    :data:`NUMBER_RULES`), else :class:`ParameterError` ``name: must be RULE, got X``."""
+    if rule is not None and isinstance(value, float) and value != value:
+        raise ParameterError(f"{name}: must be {rule}, got {value!r}")
+    x = require_finite(name, value)
+    if rule is not None and not NUMBER_RULES[rule](x):
+        raise ParameterError(f"{name}: must be {rule}, got {value!r}")
     return x

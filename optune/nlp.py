@@ -37,14 +37,15 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from scipy.optimize import brentq
 
 from .controller import Structure
 from .pade import pade_coefficients, pade_ss
 from .stability import hurwitz_margins
 
-#: Parameter vector layout of the NLP (h is the coarse step, see grid_steps).
+#: Parameter vector layout of the NLP (h is the coarse step, g its growth: grid_steps).
 PARAMS = ("tau", "theta", "h", "tf", "b", "c", "ov", "ms", "umax_r", "umax_d", "ts", "tr",
-          "w_r", "w_d", "scale", "tdmax", "tdmin")
+          "w_r", "w_d", "scale", "tdmax", "tdmin", "g")
 P = {name: i for i, name in enumerate(PARAMS)}
 
 #: Normalised frequency grid for the M_s constraint: w_i = g_i / theta' (rad per T_s).
@@ -99,19 +100,68 @@ class BuiltNLP:
 FINE_PER_THETA = 20
 
 
+#: Normalised span (time in T_s = tau + theta) that the coarse part covers with equal
+#: steps; a longer horizon keeps that step and grows the second half of the steps
+#: geometrically (see :func:`coarse_grid`). Every default horizon (at most 10 T_s) is
+#: inside it.
+UNIFORM_SPAN = 10.0
+#: Blocks of growing steps in the second half of the coarse part (one Radau map each).
+GROWTH_BLOCKS = 5
+
+
+def _coarse_blocks(n_h: int) -> list[int]:
+    """Steps per block of the coarse part's second half (the first half is uniform)."""
+    n_g = n_h // 2
+    base, extra = divmod(n_g, GROWTH_BLOCKS)
+    return [base + (1 if j >= GROWTH_BLOCKS - extra else 0) for j in range(GROWTH_BLOCKS)]
+
+
 def grid_steps(n_steps: int) -> list[tuple[str, float]]:
-    """The step pattern: (unit, multiple) with unit "theta" (theta'/FINE_PER_THETA) or "h".
+    """The step pattern: (unit, index) with unit "theta" (theta'/FINE_PER_THETA times the
+    index) or "h" (h g^index, index 0 for the uniform steps).
 
     The first 2 theta' are covered by fine steps (graded by halves near t = 0 for the
-    derivative filter's kick), the rest of the horizon by equal steps h, a parameter:
-    h = (H' - 2 theta') / (n_steps - 2 FINE_PER_THETA).
+    derivative filter's kick), the rest of the horizon by ``n_steps - 2 FINE_PER_THETA``
+    coarse steps: with a horizon of up to :data:`UNIFORM_SPAN` T_s all are equal, h =
+    (H' - 2 theta')/(n_steps - 2 FINE_PER_THETA) and g = 1; beyond it the first half keeps
+    the step of that span and the second half grows in :data:`GROWTH_BLOCKS` blocks (steps
+    h g, h g^2, ...), so that a long horizon does not coarsen the transient (h and g are
+    parameters: :func:`coarse_grid`).
     """
     graded = [1 / 16] * 8 + [1 / 8] * 4 + [1 / 4] * 4 + [1 / 2] * 2   # = 3 fine steps
     fine = [("theta", f) for f in graded] + [("theta", 1.0)] * (2 * FINE_PER_THETA - 3)
     n_h = coarse_steps(n_steps)
     if n_h < 10:
         raise ValueError(f"n_steps: must be >= {2 * FINE_PER_THETA + 10}, got {n_steps}")
-    return fine + [("h", 1.0)] * n_h
+    blocks = _coarse_blocks(n_h)
+    coarse = [("h", 0.0)] * (n_h - sum(blocks))
+    for j, m in enumerate(blocks):
+        coarse += [("h", float(j + 1))] * m
+    return fine + coarse
+
+
+def coarse_grid(span: float, n_steps: int) -> tuple[float, float]:
+    """The coarse step h and growth factor g covering a normalised ``span`` (H' - 2 theta').
+
+    g = 1 (equal steps span/n_h) when ``span`` <= :data:`UNIFORM_SPAN`; otherwise h =
+    UNIFORM_SPAN/n_h and g > 1 solves n_u h + h sum_j m_j g^j = span (n_u uniform steps,
+    m_j steps in block j).
+    """
+    n_h = coarse_steps(n_steps)
+    if span <= UNIFORM_SPAN:
+        return span / n_h, 1.0
+    h = UNIFORM_SPAN / n_h
+    blocks = _coarse_blocks(n_h)
+    n_u = n_h - sum(blocks)
+    target = (span - n_u * h) / h
+
+    def covered(g: float) -> float:
+        return sum(m * g ** (j + 1) for j, m in enumerate(blocks)) - target
+
+    hi = 2.0
+    while covered(hi) < 0.0:
+        hi *= 2.0
+    return h, float(brentq(covered, 1.0, hi, xtol=1e-14, rtol=1e-15))
 
 
 #: Smallest normalised span of the fine part (theta' may be 0 or tiny).
@@ -126,7 +176,7 @@ def fine_span(theta: Any) -> Any:
 
 
 def coarse_steps(n_steps: int) -> int:
-    """Number of equal steps h after the fine part."""
+    """Number of coarse steps after the fine part."""
     return n_steps - 2 * FINE_PER_THETA
 
 
@@ -268,8 +318,10 @@ def _integrand(criterion: str, t, e, de, signed: bool):
         if signed:
             f, df = e, de
         else:
+            # smoothed |e|, minus its value at e = 0: sqrt alone adds eps to the integrand
+            # everywhere, eps H'^2/2 to an ITAE (the bias grows with the horizon)
             a = ca.sqrt(e * e + ABS_EPS**2)
-            f, df = a, e * de / a
+            f, df = a - ABS_EPS, e * de / a
     if criterion in ("itae", "itse"):
         return t * f, f + t * df
     return f, df
@@ -297,7 +349,7 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
     kp = x[0]
     ki = x[1] if st.has_i else 0.0
     kd = x[nx - 1] if st.has_d else 0.0
-    tau, theta, h = p[P["tau"]], p[P["theta"]], p[P["h"]]
+    tau, theta, h, growth = p[P["tau"]], p[P["theta"]], p[P["h"]], p[P["g"]]
     if st.has_d:
         tf = p[P["tf"]] if key.filter_mode == "tf" else kd / (p[P["tf"]] * kp)
     else:
@@ -305,7 +357,8 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
     A, Br, Bd, Cy, Cu, Dur, _ = loop_matrices_sym(
         st, key.order, tau, theta, kp, ki, kd, tf, p[P["b"]], p[P["c"]])
     dth = fine_span(theta) / (2 * FINE_PER_THETA)
-    step_sizes = [((u, f), (dth if u == "theta" else h) * f) for u, f in grid_steps(key.n_steps)]
+    step_sizes = [((u, f), dth * f if u == "theta" else h * 1.0 if f == 0.0 else h * growth**f)
+                  for u, f in grid_steps(key.n_steps)]
     tt = [0.0]
     for _, hs in step_sizes:
         tt.append(tt[-1] + hs)
@@ -354,7 +407,10 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
                 add(u / um, f"max_control[{scen},{i}]", -1.0, 1.0)
         if "settling" in key.constraints and (scen == "setpoint"
                                               or "setpoint" not in key.scenarios):
-            band = 0.02
+            # the verification's band: 2 % of |y_final| after a setpoint step (y_final
+            # = kp' b/(1 + kp') without integral action), 2 % of |k d| (1 here, k being
+            # folded into the gains) after a load step
+            band = 0.02 * (ca.fabs(yfin) if scen == "setpoint" else 1.0)
             for i, y in enumerate(ys):
                 # active only after t_s: smooth gate would be non-smooth; use a big-M via
                 # a parameter-dependent weight computed numerically at solve time instead

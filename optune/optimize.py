@@ -34,9 +34,9 @@ from typing import Any
 import numpy as np
 
 from .baselines import baselines_for
-from .config import Constraints, TuneConfig
+from .config import BASELINE_NAMES, Constraints, TuneConfig
 from .controller import PID, Structure
-from .errors import InfeasibleSpecError, ParameterError
+from .errors import InfeasibleSpecError, ParameterError, require_number
 from .frequency import FrequencyMetrics, frequency_metrics
 from .metrics import CRITERIA, Metrics, step_metrics
 from .multistart import basin_of
@@ -46,14 +46,14 @@ from .nlp import (
     NLPKey,
     P,
     build,
-    coarse_steps,
+    coarse_grid,
     fine_span,
     model_values,
 )
 from .pade import check_order
 from .plant import FOPTD
 from .polish import PolishResult, polish
-from .simulate import default_horizon, simulate, simulate_pade
+from .simulate import default_horizon, simulate, simulate_pade, steady_state
 
 #: Tolerances of the exact-delay verification (what "meets the constraint" means).
 OVERSHOOT_TOL_PCT = 1e-3   # percentage points
@@ -66,6 +66,8 @@ SCREEN_MAX_ITER = 80       # iteration cap of each multi-start run (status repor
 SCREEN_STEP_DIVISOR = 2    # the multi-start's grid has n_steps / this steps (at least 100)
 SCREEN_TOL = 1e-6          # IPOPT tol of the multi-start on the coarse Padé(2) model
 START_BISECTIONS = 6       # bisections of a start's scale factor towards the feasible edge
+EDGE_BISECTIONS = 8         # bisections towards the start after a polish that restored feasibility
+DETUNE_FACTORS = tuple(0.8**j for j in range(1, 11))  # rules detuned when nothing verifies
 MERIT_WEIGHT = 100.0       # hill-valley merit: objective/scale + this x constraint violation
 SCENARIO_CHOICES = ("setpoint", "disturbance", "both")
 
@@ -124,6 +126,39 @@ class TuneSpec:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "structure", Structure.parse(self.structure))
+        if not isinstance(self.constraints, Constraints):
+            raise ParameterError(
+                f"constraints: must be a Constraints, got {type(self.constraints).__name__}")
+        w = self.weights
+        if isinstance(w, (str, bytes)) or not hasattr(w, "__len__") or len(w) != 2:
+            raise ParameterError(f"weights: must be (setpoint, disturbance), got {w!r}")
+        ws = require_number("weights[0] (setpoint)", w[0], ">= 0")
+        wd = require_number("weights[1] (disturbance)", w[1], ">= 0")
+        if ws == 0.0 and wd == 0.0:
+            raise ParameterError(f"weights: must not both be 0, got {w!r}")
+        object.__setattr__(self, "weights", (ws, wd))
+        object.__setattr__(self, "b", require_number("b", self.b, "in [0, 1]"))
+        object.__setattr__(self, "c", require_number("c", self.c, "in [0, 1]"))
+        if self.tf is not None:
+            object.__setattr__(self, "tf", require_number("tf", self.tf))
+        if self.filter_n is not None:
+            object.__setattr__(self, "filter_n", require_number("filter_n", self.filter_n, "> 0"))
+        if self.horizon is not None:
+            object.__setattr__(self, "horizon", require_number("horizon", self.horizon, "> 0"))
+        if not isinstance(self.polish, bool):
+            raise ParameterError(f"polish: must be True or False, got {self.polish!r}")
+        if self.baselines is not None:
+            if isinstance(self.baselines, str):
+                raise ParameterError(
+                    f"baselines: must be a sequence of rule names, got {self.baselines!r}")
+            names = tuple(self.baselines)
+            for n in names:
+                if n not in BASELINE_NAMES:
+                    raise ParameterError(
+                        f"baselines: must be among {', '.join(BASELINE_NAMES)}, got {n!r}")
+            object.__setattr__(self, "baselines", names)
+        if self.gain_bounds is not None:
+            object.__setattr__(self, "gain_bounds", self._checked_bounds(self.gain_bounds))
         if self.criterion not in CRITERIA:
             raise ParameterError(
                 f"criterion: must be one of {', '.join(CRITERIA)}, got {self.criterion!r}")
@@ -143,6 +178,28 @@ class TuneSpec:
             raise ParameterError(f"horizon: must be a finite number > 0 s, got {self.horizon!r}")
         if not (isinstance(self.n_steps, int) and self.n_steps >= 100):
             raise ParameterError(f"n_steps: must be an integer >= 100, got {self.n_steps!r}")
+
+    def _checked_bounds(self, bounds: Any) -> dict[str, tuple[float, float]]:
+        """``gain_bounds`` as {gain: (lo, hi)} of finite floats, lo < hi, gains of the
+        structure only."""
+        if not isinstance(bounds, dict):
+            raise ParameterError(
+                f"gain_bounds: must be a dict {{gain: (lo, hi)}}, got {type(bounds).__name__}")
+        out: dict[str, tuple[float, float]] = {}
+        names = self.gain_names
+        for n, pair in bounds.items():
+            if n not in names:
+                raise ParameterError(
+                    f"gain_bounds: keys must be among {', '.join(names)} for a "
+                    f"{self.structure.value.upper()}, got {n!r}")
+            if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
+                raise ParameterError(f"gain_bounds.{n}: must be (lo, hi), got {pair!r}")
+            lo = require_number(f"gain_bounds.{n}[0]", pair[0])
+            hi = require_number(f"gain_bounds.{n}[1]", pair[1])
+            if not lo < hi:
+                raise ParameterError(f"gain_bounds.{n}: must have lo < hi, got {pair!r}")
+            out[n] = (lo, hi)
+        return out
 
     @classmethod
     def from_config(cls, cfg: TuneConfig, **overrides: Any) -> TuneSpec:
@@ -396,9 +453,16 @@ def verify(plant: FOPTD, pid: PID, spec: TuneSpec) -> Verification:
     if c.max_sensitivity is not None and not fm.ms <= c.max_sensitivity * (1 + RELATIVE_TOL):
         v.append(f"max_sensitivity: M_s = {fm.ms:.4g} > {c.max_sensitivity:g}")
     if c.max_control is not None:
+        # |u| is bounded over the whole response: the horizon and the steady state it
+        # tends to (a controller still rejecting a load at the horizon is judged by where
+        # its u is heading, as the pre-check does)
         umax = max(m.max_u for m in (ms_, md) if m is not None)
+        uss = steady_state_control(plant, pid, spec)
         if not umax <= c.max_control * (1 + RELATIVE_TOL):
             v.append(f"max_control: max |u| = {umax:.4g} > {c.max_control:g}")
+        elif not uss <= c.max_control * (1 + RELATIVE_TOL):
+            v.append(f"max_control: |u| tends to {uss:.4g} (steady state) > "
+                     f"{c.max_control:g}")
     if c.max_settling_time is not None:
         ts = main.settling_time
         if not ts <= c.max_settling_time * (1 + RELATIVE_TOL):
@@ -412,6 +476,22 @@ def verify(plant: FOPTD, pid: PID, spec: TuneSpec) -> Verification:
     return Verification(model="exact-delay", objective=float(J), metrics=main,
                         metrics_disturbance=md, frequency=fm, feasible=not v,
                         violations=tuple(v))
+
+
+def steady_state_control(plant: FOPTD, pid: PID, spec: TuneSpec) -> float:
+    """Largest |u| at steady state over the responses the spec simulates.
+
+    From the loop's DC gain: y_final = k (u_final + d), so u_final = y_final/k - d; with
+    integral action |u_final| is 1/|k| after a unit setpoint step and 1 after a unit load
+    step (the :func:`_precheck` need), without it kp b r/(1 + k kp) or k kp/(1 + k kp).
+    """
+    out = 0.0
+    scen = (("setpoint",) if spec.simulates_setpoint else ()) + \
+        (("disturbance",) if "disturbance" in spec.scenarios else ())
+    for s_ in scen:
+        d = 1.0 if s_ == "disturbance" else 0.0
+        out = max(out, abs(steady_state(plant, pid, s_) / plant.k - d))
+    return out
 
 
 def model_metrics(plant: FOPTD, pid: PID, spec: TuneSpec, order: int) -> tuple[float, Metrics]:
@@ -522,7 +602,7 @@ def _param_vector(plant: FOPTD, spec: TuneSpec, sc: _Scaling, *, ov_margin: floa
     if not H > 1.25 * fine_span(sc.theta_n) * sc.Ts:
         raise ParameterError(
             f"horizon: must exceed 2.5 theta = {2.5 * plant.theta:g} s, got {H:g}")
-    p[P["h"]] = (H / sc.Ts - fine_span(sc.theta_n)) / coarse_steps(n_steps or spec.n_steps)
+    p[P["h"]], p[P["g"]] = coarse_grid(H / sc.Ts - fine_span(sc.theta_n), n_steps or spec.n_steps)
     if not p[P["h"]] > 0:
         raise ParameterError(f"horizon: too short for the grid, got {H:g} s")
     if spec.structure.has_d:
@@ -600,9 +680,9 @@ def _precheck(plant: FOPTD, spec: TuneSpec) -> None:
                 f"constraints.{name}: {val:g} s is not below the horizon {H:g} s",
                 constraint=name)
     if c.max_control is not None and spec.structure.has_i:
-        # steady state: |u| -> r/|k| after a setpoint step, -> d = 1 after a load step
-        need = {"setpoint": 1.0 / abs(plant.k), "disturbance": 1.0}.get(
-            spec.scenario, max(1.0 / abs(plant.k), 1.0))
+        # steady state of every simulated response, the same rule as verify(): |u| ->
+        # r/|k| after a setpoint step, -> d = 1 after a load step, whatever the gains
+        need = steady_state_control(plant, PID(kp=1.0, ki=1.0), spec)
         if c.max_control < need * (1 - 1e-9):
             raise InfeasibleSpecError(
                 f"constraints.max_control: {c.max_control:g} cannot be met: the steady state "
@@ -615,14 +695,71 @@ def first_order(spec: TuneSpec) -> int:
 
 
 def _verified_baselines(plant: FOPTD, spec: TuneSpec) -> list[tuple[str, PID, Verification]]:
-    """(name, PID, verification on the exact delay) of every applicable baseline."""
+    """(name, PID, verification on the exact delay) of every applicable baseline.
+
+    Each rule's gains are built as the spec's controller (:meth:`TuneSpec.pid_from`:
+    its filter *and* its setpoint weights b, c), so the verification, the report row
+    and a baseline that wins as the tuner's answer all describe the same controller.
+    """
     out = []
-    for name, pid in baselines_for(plant, spec.structure, spec.baselines,
-                                   tf=spec.tf, filter_n=spec.filter_n):
+    for name, rule_pid in baselines_for(plant, spec.structure, spec.baselines,
+                                        tf=spec.tf, filter_n=spec.filter_n):
         try:
+            pid = spec.pid_from(rule_pid.kp, rule_pid.ki, rule_pid.kd)
             out.append((name, pid, verify(plant, pid, spec)))
         except ParameterError:
             continue
+    return out
+
+
+def _clip_to_bounds(spec: TuneSpec, pid: PID) -> PID:
+    """``pid`` with each gain clipped into ``spec.gain_bounds`` (plant units)."""
+    if not spec.gain_bounds:
+        return pid
+    g = {"kp": pid.kp, "ki": pid.ki, "kd": pid.kd}
+    for n in spec.gain_names:
+        if n in spec.gain_bounds:
+            lo, hi = spec.gain_bounds[n]
+            g[n] = min(max(g[n], lo), hi)
+    return spec.pid_from(g["kp"], g["ki"], g["kd"])
+
+
+def _baseline_candidates(plant: FOPTD, spec: TuneSpec,
+                         base_vers: Sequence[tuple[str, PID, Verification]]
+                         ) -> list[_Candidate]:
+    """The baselines as answers the tuner may return.
+
+    A rule whose gains leave ``spec.gain_bounds`` is not an admissible answer as it
+    is: its gains clipped into the bounds are verified and take its place (named so).
+    """
+    out = []
+    for name, pid, ver in base_vers:
+        clipped = _clip_to_bounds(spec, pid)
+        if clipped != pid:
+            name, pid, ver = f"{name} clipped to gain_bounds", clipped, verify(plant, clipped,
+                                                                               spec)
+        out.append(_Candidate(f"baseline {name}", pid, ver.objective, ver.feasible,
+                              "not an IPOPT result", 0, verification=ver))
+    return out
+
+
+def _detuned_candidates(plant: FOPTD, spec: TuneSpec,
+                        base_vers: Sequence[tuple[str, PID, Verification]]
+                        ) -> list[_Candidate]:
+    """For each rule, its gains times the largest of :data:`DETUNE_FACTORS` that verifies
+    (clipped into ``spec.gain_bounds``), as a candidate answer."""
+    out = []
+    for name, pid, _ in base_vers:
+        for f in DETUNE_FACTORS:
+            cand = _clip_to_bounds(spec, spec.pid_from(f * pid.kp, f * pid.ki, f * pid.kd))
+            try:
+                ver = verify(plant, cand, spec)
+            except ParameterError:
+                continue
+            if ver.feasible:
+                out.append(_Candidate(f"baseline {name} x{f:.3g}", cand, ver.objective, True,
+                                      "not an IPOPT result", 0, verification=ver))
+                break
     return out
 
 
@@ -937,15 +1074,48 @@ def _select(plant: FOPTD, spec: TuneSpec, cands: Sequence[_Candidate],
             continue
         done.append(pol.pid)
         ver = verify(plant, pol.pid, spec)
+        pid_p, how = pol.pid, f"{pol.iterations} SLSQP iterations, {pol.gradients}"
+        if ver.feasible and not c.feasible:
+            # the polish restored feasibility from an infeasible start; where a limit is
+            # discontinuous in the gains (settling or rise time) it may have gone far past
+            # the edge: the best feasible point on the segment back to the start
+            pid_e, ver_e, n_e = _edge_search(plant, spec, pol.pid, ver, c.pid)
+            if ver_e.objective < ver.objective:
+                pid_p, ver, how = pid_e, ver_e, f"{how}, then {n_e} bisections to the edge"
         if ver.feasible and (best is None or ver.objective < best.objective * (1 - 1e-9)):
             notes.append(f"exact-delay polish from {c.name}: {j0:.6g} -> {ver.objective:.6g}"
-                         f" ({pol.iterations} SLSQP iterations, {pol.gradients})")
-            best = _Candidate(c.name, pol.pid, ver.objective, True,
+                         f" ({how})")
+            best = _Candidate(c.name, pid_p, ver.objective, True,
                               f"{c.status}; polished on the exact delay ({pol.message})",
                               c.iterations, polished=True, verification=ver)
             if first_only:
                 break
     return best
+
+
+def _edge_search(plant: FOPTD, spec: TuneSpec, feasible: PID, ver: Verification,
+                 target: PID) -> tuple[PID, Verification, int]:
+    """The best verified point found by :data:`EDGE_BISECTIONS` bisections of the segment
+    from ``feasible`` (verified as ``ver``) towards the infeasible ``target``."""
+    best, best_ver = feasible, ver
+    lo, hi = 0.0, 1.0        # fraction of the way to the target: feasible, infeasible
+    for _ in range(EDGE_BISECTIONS):
+        t = 0.5 * (lo + hi)
+        g = {n: (1 - t) * getattr(feasible, n) + t * getattr(target, n)
+             for n in ("kp", "ki", "kd")}
+        pid = spec.pid_from(g["kp"], g["ki"], g["kd"])
+        try:
+            v = verify(plant, pid, spec)
+        except ParameterError:
+            hi = t
+            continue
+        if v.feasible:
+            lo = t
+            if v.objective < best_ver.objective:
+                best, best_ver = pid, v
+        else:
+            hi = t
+    return best, best_ver, EDGE_BISECTIONS
 
 
 def _tighten(plant: FOPTD, spec: TuneSpec, sc: _Scaling, cache: SolverCache,
@@ -1068,10 +1238,7 @@ def tune(
     # model values of the Padé order actually used)
     say("verifying baselines on the exact delay")
     base_vers = _verified_baselines(plant, spec)
-    base_cands = [_Candidate(f"baseline {name}", spec.pid_from(pid.kp, pid.ki, pid.kd),
-                             ver.objective, ver.feasible, "not an IPOPT result", 0,
-                             verification=ver)
-                  for name, pid, ver in base_vers]
+    base_cands = _baseline_candidates(plant, spec, base_vers)
 
     if plant.theta == 0.0:
         orders: tuple[int, ...] = (0,)  # no delay: the model is exact, no Padé factor
@@ -1165,6 +1332,15 @@ def tune(
                      f"from {len(continued)} start(s) ({', '.join(continued[:4])}"
                      f"{', ...' if len(continued) > 4 else ''}); each continued from there "
                      "with the exact Hessian (its status is the one reported)")
+    if inc is None and base_vers:
+        # nothing verifies: the rules detuned (all gains by one factor) are candidates
+        # too, so that a controller meeting every constraint wins over "UNVERIFIED"
+        detuned = _detuned_candidates(plant, spec, base_vers)
+        notes.append(f"no candidate verifies: {len(detuned)} detuned rule(s) verify "
+                     f"(gains x {DETUNE_FACTORS[0]:g} .. {DETUNE_FACTORS[-1]:.2g})")
+        if detuned:
+            inc = _select(plant, spec, detuned, model_best, n_polish=1, first_only=True,
+                          notes=notes, done=polished_from)
     # the model's answer fails on the exact delay and nothing repaired it (no candidate
     # verifies, or the polish is off): tighten the model's overshoot bound by the
     # observed excess (then twice it) and re-solve from the model's best point; a

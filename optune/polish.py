@@ -51,14 +51,30 @@ if TYPE_CHECKING:  # pragma: no cover
 #: finite-difference polish, and blocks (the largest sample of each) by the exact one.
 N_PEAK_SAMPLES = 400
 N_PEAK_BLOCKS = 256
+#: ... and at least one block per this many samples: on a long horizon 256 blocks would
+#: leave a few blocks (each a non-smooth max) for the whole transient.
+BLOCK_SAMPLES_MAX = 32
 #: |1 + L| samples (the smallest) and |u| samples (the largest) constrained.
 N_MS_SAMPLES = 64
 N_U_SAMPLES = 32
 #: SLSQP iteration caps: exact gradients converge in tens; finite differences are slower.
 MAX_ITER_EXACT = 100
 MAX_ITER_FD = 40
+#: Smallest |scale| of a non-zero start gain, as a fraction of its upper bound.
+SCALE_FLOOR = 1e-3
+#: SLSQP statuses after which the polish restarts from where it stopped (4: inequality
+#: constraints incompatible, 8: positive directional derivative in the line search), and
+#: how many times at most.
+RESTART_STATUSES = (4, 8)
+SLSQP_RESTARTS = 2
 #: |e| smoothing of IAE/ITAE in the exact-gradient objective (times the step's scale).
 ABS_EPS = 1e-6
+#: Overshoot the polish allows above the bound, as a fraction of y_final: rounding-level
+#: (1e-9, a millionth of the verification's 1e-3 percentage points), so that a settled
+#: tail, y = y_final to 1e-16, is strictly feasible: exactly at a zero-overshoot bound its
+#: rounding noise makes every late block "active", with noise for a Jacobian, and SLSQP
+#: stalls ("inequality constraints incompatible") on long horizons.
+OVERSHOOT_SLACK = 1e-9
 #: Hermite fractions sampled inside every step for the overshoot constraint.
 _FRACS = (0.25, 0.5, 0.75)
 
@@ -166,8 +182,8 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
         dyf = sgn * S.dy_final
         ys = sgn * _hermite_samples(r.t, r.y, r.dy)
         dys = sgn * _hermite_samples(r.t, S.dy, S.ddy)
-        top = _block_argmax(ys, N_PEAK_BLOCKS)
-        g.append(100.0 * (c.max_overshoot_pct / 100.0 + 1.0 - ys[top] / yf))
+        top = _block_argmax(ys, max(N_PEAK_BLOCKS, -(-ys.shape[0] // BLOCK_SAMPLES_MAX)))
+        g.append(100.0 * (c.max_overshoot_pct / 100.0 + OVERSHOOT_SLACK + 1.0 - ys[top] / yf))
         G.append(-100.0 * (dys[top] / yf - np.outer(ys[top], dyf) / yf**2))
     if ms_lim is not None:
         Gp = plant.frequency_response(w_ms)
@@ -185,6 +201,11 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
         sel = np.argsort(np.abs(u))[-N_U_SAMPLES:]
         g.append(1.0 - np.abs(u[sel]) / c.max_control)
         G.append(-np.sign(u[sel])[:, None] * du[sel] / c.max_control)
+        # and the steady state u_final = y_final/k - d that u tends to after the horizon
+        for r, S in resp.values():
+            uf = r.y_final / plant.k - r.d
+            g.append(np.array([1.0 - abs(uf) / c.max_control]))
+            G.append(-math.copysign(1.0, uf) * S.dy_final[None, :] / (plant.k * c.max_control))
     n = len(gains)
     gv = np.concatenate(g) if g else np.zeros(0)
     Gm = np.concatenate(G) if G else np.zeros((0, n))
@@ -219,12 +240,14 @@ def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.n
         yf = abs(rs.y_final)
         ys = math.copysign(1.0, rs.y_final) * _hermite_samples(rs.t, rs.y, rs.dy)
         top = np.sort(ys)[-N_PEAK_SAMPLES:]
-        g.extend(list(100.0 * (c.max_overshoot_pct / 100.0 - (top - yf) / yf)))
+        g.extend(list(100.0 * (c.max_overshoot_pct / 100.0 + OVERSHOOT_SLACK
+                               - (top - yf) / yf)))
     if ms_lim is not None:
         L = pid.frequency_response(w_ms) * plant.frequency_response(w_ms)
         g.extend(list(np.abs(1 + L) ** 2 * ms_lim**2 - 1.0))
     if c.max_control is not None:
-        um = max(float(np.max(np.abs(r.u))) for r in (rs, rd) if r is not None)
+        um = max(max(float(np.max(np.abs(r.u))), abs(r.y_final / plant.k - r.d))
+                 for r in (rs, rd) if r is not None)
         g.append(1.0 - um / c.max_control)
     main = ms_ if ms_ is not None else md
     if c.max_settling_time is not None:
@@ -254,8 +277,13 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
     """
     gains = spec.gain_names
     x0 = np.array([getattr(pid0, n) for n in gains], dtype=float)
-    # signed scale: v = x / scale is 1 at the start for either sign of k
-    scale = np.where(x0 != 0, x0, math.copysign(1e-3, plant.k))
+    # signed scale: v = x / scale is 1 at the start for either sign of k; a start on (or
+    # next to) its lower bound, e.g. kp ~ 0, is scaled by SCALE_FLOOR x its upper bound
+    # instead, or SLSQP would see a domain of a million units and crawl
+    sgn = math.copysign(1.0, plant.k)
+    floor = SCALE_FLOOR * np.asarray(upper, dtype=float)
+    scale = np.where(x0 == 0, sgn * 1e-3,
+                     np.where(np.abs(x0) < floor, sgn * floor, x0))
     H = spec.horizon_for(plant)
     c = spec.constraints
     exact = exact_gradients_available(plant, spec)
@@ -318,26 +346,38 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
         if n_g:
             cons.append({"type": "ineq", "fun": lambda v: _pad(evaluate(v)[2], n_g)})
     if spec.structure.has_d:
-        # td_max kp - kd >= 0, linear, scaled to O(1)
+        # Td = kd/kp <= td_max, i.e. sign(kp) (td_max kp - kd) >= 0: linear in v, and
+        # divided by td_max kp at the start (signed: kp < 0 for a reverse-acting plant,
+        # where the inequality turns round), so that it reads td_max v_p - v_d Td0/td_max
         a = np.zeros(x0.size)
         a[0], a[-1] = td_max * scale[0], -scale[-1]
-        a /= max(abs(td_max * scale[0]), 1e-12)
+        a /= math.copysign(max(abs(td_max * scale[0]), 1e-12), scale[0])
         cons.append({"type": "ineq", "fun": lambda v: np.array([a @ v]),
                      "jac": lambda v: a[None, :]})
     bounds = [(max(lower[i] / abs(scale[i]), 0.0), upper[i] / abs(scale[i]))
               for i in range(x0.size)]
     v1 = np.clip(v1, [b[0] for b in bounds], [b[1] for b in bounds])
-    try:
-        res = minimize(fun, v1, method="SLSQP", jac=exact, constraints=cons, bounds=bounds,
-                       options={"maxiter": MAX_ITER_EXACT if exact else MAX_ITER_FD,
-                                "ftol": 1e-10})
-    except (ValueError, FloatingPointError):
-        return None
-    if not np.all(np.isfinite(res.x)):
-        return None
+    iterations = 0
+    for _ in range(1 + SLSQP_RESTARTS):
+        try:
+            res = minimize(fun, v1, method="SLSQP", jac=exact, constraints=cons,
+                           bounds=bounds, options={"maxiter": MAX_ITER_EXACT if exact
+                                                   else MAX_ITER_FD, "ftol": 1e-10})
+        except (ValueError, FloatingPointError):
+            return None
+        if not np.all(np.isfinite(res.x)):
+            return None
+        iterations += int(res.nit)
+        # the block maxima are non-smooth: SLSQP's quasi-Newton model can go stale at a
+        # kink and stop ("incompatible" linearisation, or no descent along its step);
+        # a restart from where it stopped, with a fresh model, usually finishes the job
+        if res.status not in RESTART_STATUSES or np.array_equal(res.x, v1) \
+                or evaluate(res.x)[0] >= failed[0]:
+            break
+        v1 = res.x
     how = "exact gradients" if exact else "finite differences"
     return PolishResult(pid=pid_of(res.x), message=f"SLSQP ({how}): {res.message}",
-                        converged=bool(res.success), iterations=int(res.nit),
+                        converged=bool(res.success), iterations=iterations,
                         gradients="exact" if exact else "finite differences")
 
 

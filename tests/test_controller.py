@@ -243,3 +243,18 @@ def test_feedback_tf_degrees() -> None:
     assert np.allclose(np.trim_zeros(den, "f"), [1.0, 0.0])
     num, den = PID(1.0, 2.0, 0.3, tf=0.1).feedback_tf()
     assert np.allclose(num, [0.1 + 0.3, 1.0 + 0.2, 2.0]) and np.allclose(den, [0.1, 1.0, 0.0])
+
+
+@pytest.mark.parametrize("params, field", [
+    (dict(kp=1.0, b=5.0), "b"), (dict(kp=1.0, b=-0.1), "b"), (dict(kp=1.0, c=1.5), "c"),
+])
+def test_setpoint_weights_outside_0_1_are_refused(params: dict, field: str) -> None:
+    """The YAML refuses b, c outside [0, 1]; so does the Python API."""
+    with pytest.raises(ParameterError, match=rf"^{field}: .*\[0, 1\]"):
+        PID(**params)
+
+
+@pytest.mark.parametrize("kp, kd", [(NAN, 0.1), (1.0, NAN), (INF, 0.1)])
+def test_tf_from_n_refuses_non_finite_gains(kp: float, kd: float) -> None:
+    with pytest.raises(ParameterError, match=r"^k[pd]: must be a finite number"):
+        PID.tf_from_n(kp, kd, 10.0)

@@ -160,11 +160,6 @@ DELAY_DOM = FOPTD(1.0, 1.0, 5.0)
 REVERSE = FOPTD(-2.0, 3.0, 0.6)
 VERY_LAG = FOPTD(1.0, 1.0, 0.01)
 
-TINY_LAG_BUG = ("theta/tau = 0.01 (auto horizon 7.8 s): after the fine part (2 theta) the "
-                "grid step is ~3 theta while the loop's dynamics have time scale ~theta; "
-                "the model's IAE/ITAE are off by 1-20 % (the smoothed |e| adds eps*H'^2/2 "
-                "to the ITAE that IPOPT minimises)")
-
 # id, plant, pid, spec, order
 OBJECTIVE_CASES = [
     ("paper-ise-n2", PAPER, NEAR_OPT, _spec("pid", "ise"), 2),
@@ -197,10 +192,15 @@ OBJECTIVE_CASES = [
      _spec("pid", "iae", H=20.0, N=10.0), 4),
     ("delaydom-itae-n6", DELAY_DOM, baseline("simc-tight", DELAY_DOM, "pi"),
      _spec("pi", "itae", H=60.0), 6),
-    pytest.param("verylag-itae-n2", VERY_LAG, baseline("simc-tight", VERY_LAG, "pi"),
-                 _spec("pi", "itae", H=None), 2, marks=_xfail(TINY_LAG_BUG)),
-    pytest.param("verylag-iae-n2", VERY_LAG, baseline("simc-tight", VERY_LAG, "pi"),
-                 _spec("pi", "iae", H=None), 2, marks=_xfail(TINY_LAG_BUG)),
+    # a horizon far beyond the transient (the coarse steps grow after UNIFORM_SPAN)
+    ("paper-itae-H300-n2", PAPER, NEAR_OPT, _spec("pid", "itae", H=300.0), 2),
+    ("paper-ise-H50-n2", PAPER, OV5, _spec("pid", "ise", H=50.0), 2),
+    # theta/tau = 0.01: the smoothed |e| (sqrt(e^2 + eps^2)) once added eps H'^2/2 to
+    # the ITAE, 1-20 % here; it is now sqrt(e^2 + eps^2) - eps
+    ("verylag-itae-n2", VERY_LAG, baseline("simc-tight", VERY_LAG, "pi"),
+     _spec("pi", "itae", H=None), 2),
+    ("verylag-iae-n2", VERY_LAG, baseline("simc-tight", VERY_LAG, "pi"),
+     _spec("pi", "iae", H=None), 2),
 ]
 
 
@@ -247,7 +247,7 @@ def test_fine_reference_is_converged() -> None:
 
 def test_model_grid_covers_the_horizon() -> None:
     """The model's last node is the horizon (the objective is an integral up to H)."""
-    for plant, H in ((PAPER, 10.0), (LAG, 20.0), (DELAY_DOM, 60.0)):
+    for plant, H in ((PAPER, 10.0), (LAG, 20.0), (DELAY_DOM, 60.0), (PAPER, 300.0)):
         spec = _spec("pid", "ise", H=H)
         m = _model(plant, NEAR_OPT, spec, 2)
         assert m.t[0] == 0.0
@@ -415,3 +415,26 @@ def test_ipopt_starts_no_openmp_threads_even_after_numpy() -> None:
     assert out.returncode == 0, out.stderr
     before, after = map(int, out.stdout.split())
     assert after == before
+
+
+@pytest.mark.parametrize("n_steps", [150, 300])
+def test_coarse_grid_is_uniform_up_to_its_span_and_grows_beyond(n_steps: int) -> None:
+    """Up to UNIFORM_SPAN the coarse steps are equal (g = 1: every default horizon, so
+    their grids are unchanged); beyond it the first half keeps the step of that span,
+    the steps never shrink, and they add up to the span (continuous at the switch)."""
+    n_h = nlp.coarse_steps(n_steps)
+    pattern = [f for u, f in nlp.grid_steps(n_steps) if u == "h"]
+    assert len(pattern) == n_h
+    for span in (0.5 * nlp.UNIFORM_SPAN, nlp.UNIFORM_SPAN, 1.0001 * nlp.UNIFORM_SPAN, 40.0, 230.0):
+        h, g = nlp.coarse_grid(span, n_steps)
+        steps = np.array([h * g**f for f in pattern])
+        assert steps.sum() == pytest.approx(span, rel=1e-9)
+        assert np.all(np.diff(steps) >= 0.0)
+        if span <= nlp.UNIFORM_SPAN:
+            assert g == 1.0 and h == pytest.approx(span / n_h, rel=1e-15)
+        else:
+            assert g > 1.0 and h == pytest.approx(nlp.UNIFORM_SPAN / n_h, rel=1e-15)
+            # the transient keeps equal steps over (about) half the uniform span
+            assert np.sum(steps[steps == steps[0]]) >= 0.45 * nlp.UNIFORM_SPAN
+    h1, g1 = nlp.coarse_grid(1.0001 * nlp.UNIFORM_SPAN, n_steps)
+    assert g1 == pytest.approx(1.0, abs=1e-3)

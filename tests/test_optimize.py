@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import replace
 from types import SimpleNamespace
 
 import control as ct
@@ -33,13 +34,14 @@ from hypothesis import strategies as hs
 from optune.baselines import baselines_for
 from optune.config import Constraints
 from optune.controller import PID, Structure
-from optune.errors import InfeasibleSpecError
+from optune.errors import InfeasibleSpecError, ParameterError
 from optune.metrics import step_metrics
-from optune.optimize import OVERSHOOT_TOL_PCT, RELATIVE_TOL, TuneSpec, tune
+from optune.optimize import OVERSHOOT_TOL_PCT, RELATIVE_TOL, TuneSpec, tune, verify
 from optune.plant import FOPTD
 from optune.simulate import simulate
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
+NAN = math.nan
 
 #: Return statuses of IPOPT (IpReturnCodes.inc, as CasADi spells them).
 IPOPT_STATUSES = {
@@ -271,12 +273,6 @@ def test_ms_limit_with_5pct_overshoot() -> None:
     assert_beats_feasible_baselines(res, spec)
 
 
-@_xfail("the NLP's and the polish's M_s constraints sample |S| on nlp.MS_GRID (160 points, "
-        "5.4 % apart): the peak at w = 2.10 rad/s falls between 2.045 and 2.155, the grid "
-        "sees 1.8000, the exact M_s is 1.8048 (> 1.8 x (1 + RELATIVE_TOL)). Raising the Padé "
-        "order cannot help (M_s is order-independent) and nothing tightens M_s: k = +1 ends "
-        "UNVERIFIED (J = 58.59), k = -1 is 'repaired' by the polish to a far worse point "
-        "(J = 94.93) - the same normalised problem, two answers")
 def test_ms_limit_met_for_both_signs_delay_balanced_pd() -> None:
     spec = TuneSpec(structure="pd", criterion="itae",
                     constraints=Constraints(max_sensitivity=1.8))
@@ -505,3 +501,166 @@ def test_start_order_skips_the_lower_orders_of_auto() -> None:
     res2 = tune(FOPTD(1.0, 1.0, 0.35), PAPER_SPEC, warm_starts=[("prev", warm)],
                 baseline_starts=False, start_order=12)
     assert {s.pade_order for s in res2.starts} == {6}
+
+
+# --------------------------------------------------------------------------- issue 10
+# Regressions of the defects found by fuzzing (each the repro of the issue): every
+# returned controller is checked here against this file's own exact check.
+def _weights_cases():
+    yield pytest.param(
+        PAPER, TuneSpec(criterion="itae", horizon=10.0, tf=0.01, b=0.0,
+                        constraints=Constraints(max_overshoot_pct=0.0, max_settling_time=2.1)),
+        id="pid-b0-settling")
+    yield pytest.param(
+        PAPER, TuneSpec(structure="pi", criterion="itse", horizon=10.0, b=0.0,
+                        constraints=Constraints(max_overshoot_pct=5.0)), id="pi-b0-itse")
+    yield pytest.param(
+        FOPTD(2.0, 3.0, 0.6), TuneSpec(criterion="iae", scenario="both", tf=0.05, b=0.5,
+                                       c=0.0, constraints=Constraints(max_sensitivity=1.7)),
+        id="pid-b05-c0-both")
+
+
+@pytest.mark.parametrize("plant, spec", list(_weights_cases()))
+def test_setpoint_weights_answer_and_rows_are_the_weighted_controller(plant, spec) -> None:
+    """b, c != 1: the answer carries the spec's weights and its verdict, objective and
+    settling time are those of that controller (a winning baseline used to carry the
+    verification of the rule built with b = c = 1); every baseline row too."""
+    res = tune(plant, spec)
+    assert (res.pid.b, res.pid.c) == (spec.b, spec.c)
+    chk = assert_verified_result(res, spec)
+    assert res.verification.metrics.settling_time == pytest.approx(
+        (chk.disturbance if spec.scenario == "disturbance" else chk.setpoint).settling_time,
+        rel=1e-9)
+    assert res.baselines
+    for row in res.baselines:
+        assert (row.pid.b, row.pid.c) == (spec.b, spec.c), row.name
+        own = exact_check(plant, row.pid, spec)
+        assert row.verification.objective == pytest.approx(own.objective, rel=1e-9), row.name
+        assert row.meets_constraints == own.feasible, (row.name, own.fails)
+
+
+MIRROR_SPECS = [
+    pytest.param(TuneSpec(criterion="itae", tf=0.05, constraints=Constraints(
+        max_overshoot_pct=2.0, max_sensitivity=1.8)), id="pid-itae-ov2-ms18"),
+    pytest.param(TuneSpec(structure="pd", criterion="ise", tf=0.05, constraints=Constraints(
+        max_overshoot_pct=5.0, max_control=4.0)), id="pd-ise-umax"),
+    pytest.param(TuneSpec(structure="pi", criterion="iae", scenario="both", constraints=(
+        Constraints(max_sensitivity=1.6, max_control=2.0))), id="pi-iae-both-umax"),
+]
+
+
+@pytest.mark.parametrize("spec", MIRROR_SPECS)
+def test_mirror_plant_gives_the_mirror_result(spec) -> None:
+    """k -> -k with gains -> -gains is the same loop: the reverse-acting plant gets the
+    negated gains of the direct-acting one, the same objective and the same verdict.
+    (The first spec is the repro: k = -3 got the SIMC-PID baseline at 2.73 x the optimum,
+    because the exact-delay polish bounded Td = kd/kp from below for k < 0.)"""
+    pos = tune(FOPTD(3.0, 5.0, 1.0), spec)
+    neg = tune(FOPTD(-3.0, 5.0, 1.0), spec)
+    assert pos.verified and neg.verified, (pos.notes, neg.notes)
+    assert_verified_result(neg, spec)
+    assert neg.objective_exact == pytest.approx(pos.objective_exact, rel=1e-6)
+    for g in ("kp", "ki", "kd"):
+        assert getattr(neg.pid, g) == pytest.approx(-getattr(pos.pid, g), rel=1e-6, abs=1e-12)
+    rows_pos = {r.name: r for r in pos.baselines}
+    for r in neg.baselines:
+        assert r.pid.kp == pytest.approx(-rows_pos[r.name].pid.kp, rel=1e-12)
+        assert r.verification.objective == pytest.approx(
+            rows_pos[r.name].verification.objective, rel=1e-9)
+
+
+@pytest.mark.parametrize("horizon", [50.0, 300.0])
+def test_a_long_horizon_keeps_the_optimum(horizon: float) -> None:
+    """configs/paper.yaml with horizon 50 or 300 s returned simc-pid (ITAE 0.300) although
+    the 10 s optimum is feasible there with 0.112 (the tail after it settles adds ~0)."""
+    spec = replace(PAPER_SPEC, horizon=horizon)
+    res = tune(PAPER, spec)
+    chk = assert_verified_result(res, spec)
+    opt10 = PAPER_SPEC.pid_from(2.6, 2.30926, 0.287816)     # README's 10 s optimum
+    ref = exact_check(PAPER, opt10, spec)
+    assert ref.feasible
+    assert chk.objective <= ref.objective * (1 + 1e-4)
+
+
+def test_max_control_counts_the_steady_state_the_response_tends_to() -> None:
+    """max_control bounds |u| including its steady state (y_final/k - d): a P controller
+    on a load step with k kp = 3 has |u| -> 0.75 after the horizon; with a 0.7 limit it is
+    refused even where the horizon is too short for u to get there."""
+    plant = FOPTD(1.0, 10.0, 1.0)
+    pid = PID(kp=3.0)
+    spec = TuneSpec(structure="p", criterion="ise", scenario="disturbance", horizon=2.5,
+                    constraints=Constraints(max_control=0.7))
+    sim = simulate(plant, pid, 2.5, scenario="disturbance")
+    assert float(np.max(np.abs(sim.u))) < 0.7         # the horizon alone would accept it
+    ver = verify(plant, pid, spec)
+    assert not ver.feasible
+    assert any("steady state" in v for v in ver.violations), ver.violations
+    late = simulate(plant, pid, 400.0, scenario="disturbance")
+    assert abs(late.u[-1]) == pytest.approx(0.75, rel=1e-6)
+
+
+SETTLING_CASES = [
+    pytest.param(FOPTD(-0.50508, 1.5958, 2.5762), TuneSpec(
+        structure="p", criterion="ise", scenario="both", horizon=15.24, c=0.0,
+        constraints=Constraints(max_overshoot_pct=10.0, max_sensitivity=1.6,
+                                max_settling_time=8.186)), id="p-both"),
+    pytest.param(FOPTD(-0.17527, 0.011577, 0.087033), TuneSpec(
+        structure="p", criterion="itae", scenario="disturbance", horizon=0.7362,
+        constraints=Constraints(max_overshoot_pct=5.0, max_settling_time=0.1472)),
+        id="p-disturbance"),
+]
+
+
+@pytest.mark.parametrize("plant, spec", SETTLING_CASES)
+def test_a_feasible_controller_wins_over_unverified_under_settling_limits(plant, spec) -> None:
+    """Fuzzing found UNVERIFIED answers where a P controller meets every constraint. This
+    test first finds one itself (a scan of kp), then requires a verified answer at least
+    as good."""
+    kps = np.geomspace(1e-4, 5.0, 400) / plant.k      # k kp from 1e-4 to 5
+    best = math.inf
+    for kp in kps:
+        chk = exact_check(plant, PID(kp=float(kp), b=spec.b, c=spec.c), spec)
+        if chk.feasible:
+            best = min(best, chk.objective)
+    assert math.isfinite(best), "the scan found no feasible P controller"
+    res = tune(plant, spec)
+    chk = assert_verified_result(res, spec)
+    assert chk.objective <= best * (1 + 1e-3)
+
+
+def test_baseline_answers_respect_gain_bounds() -> None:
+    """gain_bounds bound every answer, a baseline's too (kp 1.765 came back against an
+    upper bound of 1.0)."""
+    spec = TuneSpec(structure="pi", criterion="itae", horizon=10.0,
+                    constraints=Constraints(max_overshoot_pct=5.0),
+                    gain_bounds={"kp": (0.05, 1.0)})
+    res = tune(PAPER, spec)
+    assert 0.05 <= res.pid.kp <= 1.0 * (1 + 1e-9)
+    assert_verified_result(res, spec)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(weights=(NAN, 1.0)), r"weights\[0\]"),
+    (dict(weights=(-1.0, 2.0)), r"weights\[0\]"),
+    (dict(weights=(0.0, 0.0)), "weights"),
+    (dict(weights=(1.0,)), "weights"),
+    (dict(b=-3.0), "b"),
+    (dict(c=2.0), "c"),
+    (dict(filter_n=-10.0), "filter_n"),
+    (dict(tf=math.inf), "tf"),
+    (dict(horizon="10"), "horizon"),
+    (dict(horizon=NAN), "horizon"),
+    (dict(gain_bounds={"kp": (NAN, 1.0)}), r"gain_bounds\.kp"),
+    (dict(gain_bounds={"kp": (2.0, 1.0)}), r"gain_bounds\.kp"),
+    (dict(gain_bounds={"kd": (0.0, 1.0)}, structure="pi"), "gain_bounds"),
+    (dict(baselines=("zn-pade", "nope")), "baselines"),
+    (dict(baselines="imc"), "baselines"),
+    (dict(polish="yes"), "polish"),
+    (dict(constraints={"max_overshoot_pct": 0}), "constraints"),
+])
+def test_tune_spec_refuses_what_the_yaml_refuses(kwargs: dict, field: str) -> None:
+    """One line naming the field, a ParameterError (nan weights used to give a nan
+    objective, negative weights a 'VERIFIED' negative objective, a nan bound was
+    ignored)."""
+    with pytest.raises(ParameterError, match=rf"^{field}"):
+        TuneSpec(**kwargs)

@@ -179,3 +179,41 @@ def test_polish_evaluates_a_pid_with_kd_on_its_zero_bound() -> None:
     J, dJ, g, G = _terms(PAPER_SPEC, np.array([1.2, 1.0, 0.0]), None)
     assert math.isfinite(J) and np.all(np.isfinite(dJ)) and np.all(np.isfinite(G))
     assert dJ[2] != 0.0  # the derivative with respect to kd exists and is used
+
+
+def test_derivative_time_bound_holds_for_a_reverse_acting_plant() -> None:
+    """Td = kd/kp <= td_max for either sign of k (for k < 0 the polish used to force
+    Td >= td_max: kp, kd < 0 turn the inequality round). The mirror start on k = -3 must
+    end where the k = +3 start does, with negated gains."""
+    spec = TuneSpec(criterion="itae", tf=0.05,
+                    constraints=Constraints(max_overshoot_pct=2.0, max_sensitivity=1.8))
+    out = {}
+    for k in (3.0, -3.0):
+        plant = FOPTD(k, 5.0, 1.0)
+        start = spec.pid_from(1.0 / k, 0.2 / k, 0.3 / k)       # Td = 0.3 s << td_max = 2 s
+        v0 = verify(plant, start, spec)
+        res = _polish(plant, start, spec, v0.objective)
+        assert res is not None
+        Td = res.pid.kd / res.pid.kp
+        assert 0.0 <= Td <= 2.0 * (1 + 1e-6), Td                # max(2 theta, 0.1 tau)
+        out[k] = res.pid
+    for g in ("kp", "ki", "kd"):
+        assert getattr(out[-3.0], g) == pytest.approx(-getattr(out[3.0], g), rel=1e-6)
+
+
+@pytest.mark.parametrize("horizon", [50.0, 300.0])
+def test_polish_from_a_rule_reaches_the_optimum_on_a_long_horizon(horizon: float) -> None:
+    """On a long horizon the settled tail, y = 1 to rounding, sat exactly on the
+    zero-overshoot bound: SLSQP stalled ('inequality constraints incompatible') or
+    stepped into an unstable loop. From SIMC-PID it must reach the 10 s optimum's
+    objective (the README's gains, checked here on the same horizon)."""
+    spec = TuneSpec(criterion="itae", horizon=horizon, tf=0.01,
+                    constraints=Constraints(max_overshoot_pct=0.0))
+    start = spec.pid_from(2.0, 5.0 / 3.0, 0.55 / 3.0)
+    v0 = verify(PAPER, start, spec)
+    res = _polish(PAPER, start, spec, v0.objective)
+    assert res is not None
+    ver = verify(PAPER, res.pid, spec)
+    ref = verify(PAPER, spec.pid_from(2.6, 2.30926, 0.287816), spec)
+    assert ver.feasible and ref.feasible
+    assert ver.objective <= ref.objective * (1 + 1e-4), (res.message, ver.objective)
