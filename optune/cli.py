@@ -35,9 +35,6 @@ table of every IPOPT start and the notes); results go to stdout.
 from __future__ import annotations
 
 import argparse
-import os
-import secrets
-import shutil
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -46,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError, InfeasibleSpecError, ParameterError, SolverError
+from .outdir import OutputDir
 
 __all__ = ["main", "build_parser", "TUNE_FILES", "REPRODUCE_FILES"]
 
@@ -225,63 +223,6 @@ def _title(cfg: Any, config_path: str) -> str:
     return cfg.name or Path(config_path).stem
 
 
-def _check_out(out: Path | None) -> None:
-    """Refuse an --out that exists and is not a folder (before any work)."""
-    if out is not None and out.exists() and not out.is_dir():
-        raise ConfigError(f"--out: must be a folder, got the file {out}")
-
-
-def _fresh_dir(parent: Path, name: str) -> Path:
-    for _ in range(100):
-        tmp = parent / f".{name}.tmp-{secrets.token_hex(4)}"
-        try:
-            tmp.mkdir()
-        except FileExistsError:
-            continue
-        return tmp
-    raise OSError(f"cannot create a temporary folder in {parent}")  # pragma: no cover
-
-
-def _publish(out: Path, produce: Callable[[Path], Sequence[str]], owned: Sequence[str]
-             ) -> list[Path]:
-    """Write into a temporary folder next to ``out``, then move into place.
-
-    ``produce(tmp)`` writes files into ``tmp`` and returns their names. If ``out`` does
-    not exist the folder is renamed to it; otherwise every file is moved in with
-    :func:`os.replace` and the ``owned`` names not produced this time are deleted.
-    The temporary folder is removed whatever happens.
-    """
-    out = Path(out)
-    parent = out.absolute().parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        tmp = _fresh_dir(parent, out.name)
-    except OSError as exc:
-        raise ConfigError(f"--out: cannot create {out}: {exc.strerror or exc}") from None
-    try:
-        names = list(produce(tmp))
-        if not out.exists():
-            try:
-                os.rename(tmp, out)
-                return [out / n for n in names]
-            except OSError:
-                pass  # created meanwhile: move file by file
-        out.mkdir(parents=True, exist_ok=True)
-        for n in names:
-            os.replace(tmp / n, out / n)
-        for n in owned:
-            if n not in names:
-                try:
-                    (out / n).unlink()
-                except FileNotFoundError:
-                    pass
-        return [out / n for n in names]
-    except OSError as exc:
-        raise ConfigError(f"--out: cannot write {out}: {exc.strerror or exc}") from None
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-
-
 def _bytes_writer(files: Mapping[str, bytes]) -> Callable[[Path], list[str]]:
     def produce(tmp: Path) -> list[str]:
         for name, data in files.items():
@@ -357,27 +298,29 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
-    _check_out(args.out)
     cfg, spec = _load(args)
     out = args.out if args.out is not None else Path("out") / Path(args.config).stem
-    title = _title(cfg, args.config)
-    say(f"tuning {title}: {cfg.plant.k:g} e^(-{cfg.plant.theta:g} s)/({cfg.plant.tau:g} s + 1)")
-    result = tune(cfg.plant, spec, progress=say)
-    controllers = [("optimum" if result.verified else "optimum (UNVERIFIED)", result.pid)]
-    controllers += [(b.name, b.pid) for b in result.baselines]
-    figs, responses = _figures(cfg.plant, spec, controllers,
-                               ms_achieved=result.verification.frequency.ms,
-                               svg=args.svg, say=say)
-    names = ["result.json", "report.md", "responses.csv", *figs]
-    files: dict[str, bytes] = {
-        "result.json": dumps_json(result_dict(result, config=cfg.to_dict(),
-                                              name=title)).encode("utf-8"),
-        "report.md": result_markdown(result, title=title, files=names).encode("utf-8"),
-        "responses.csv": responses_csv(responses).encode("utf-8"),
-        **figs,
-    }
-    say(f"writing {out}")
-    paths = _publish(out, _bytes_writer(files), TUNE_FILES)
+    with OutputDir(out) as dest:  # checked and locked before the tune, until written
+        title = _title(cfg, args.config)
+        say(f"tuning {title}: {cfg.plant.k:g} e^(-{cfg.plant.theta:g} s)/"
+            f"({cfg.plant.tau:g} s + 1)")
+        result = tune(cfg.plant, spec, progress=say)
+        controllers = [("optimum" if result.verified else "optimum (UNVERIFIED)",
+                        result.pid)]
+        controllers += [(b.name, b.pid) for b in result.baselines]
+        figs, responses = _figures(cfg.plant, spec, controllers,
+                                   ms_achieved=result.verification.frequency.ms,
+                                   svg=args.svg, say=say)
+        names = ["result.json", "report.md", "responses.csv", *figs]
+        files: dict[str, bytes] = {
+            "result.json": dumps_json(result_dict(result, config=cfg.to_dict(),
+                                                  name=title)).encode("utf-8"),
+            "report.md": result_markdown(result, title=title, files=names).encode("utf-8"),
+            "responses.csv": responses_csv(responses).encode("utf-8"),
+            **figs,
+        }
+        say(f"writing {out}")
+        paths = dest.publish(_bytes_writer(files), TUNE_FILES)
     _out(summary_text(result, title=title, verbose=verbose))
     _out(_wrote(out, paths))
     return EXIT_OK if result.verified else EXIT_FAIL
@@ -389,13 +332,16 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
-    _check_out(args.out)
     cfg, spec = _load(args)
     title = _title(cfg, args.config)
-    say("verifying the baseline rules on the exact delay")
-    rows = baseline_rows(cfg.plant, spec)
-    text = compare_text(cfg.plant, spec, rows, title=title)
-    if args.out is not None:
+    if args.out is None:
+        say("verifying the baseline rules on the exact delay")
+        _out(compare_text(cfg.plant, spec, baseline_rows(cfg.plant, spec), title=title))
+        return EXIT_OK
+    with OutputDir(args.out) as dest:  # checked and locked before the work, until written
+        say("verifying the baseline rules on the exact delay")
+        rows = baseline_rows(cfg.plant, spec)
+        text = compare_text(cfg.plant, spec, rows, title=title)
         figs, responses = _figures(cfg.plant, spec, [(b.name, b.pid) for b in rows],
                                    ms_achieved=None, svg=args.svg, say=say,
                                    optimum=False)
@@ -409,11 +355,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             **figs,
         }
         say(f"writing {args.out}")
-        paths = _publish(args.out, _bytes_writer(files), TUNE_FILES)
-        _out(text)
-        _out(_wrote(args.out, paths))
-    else:
-        _out(text)
+        paths = dest.publish(_bytes_writer(files), TUNE_FILES)
+    _out(text)
+    _out(_wrote(args.out, paths))
     return EXIT_OK
 
 
@@ -422,7 +366,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
-    _check_out(args.out)
     out = args.out if args.out is not None else Path("out") / "reproduce"
     holder: dict[str, Any] = {}
 
@@ -439,8 +382,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         holder["text"] = text
         return names
 
-    say(f"writing {out}")
-    _publish(out, produce, REPRODUCE_FILES)
+    with OutputDir(out) as dest:  # checked and locked before the work, until written
+        say(f"writing {out}")
+        dest.publish(produce, REPRODUCE_FILES)
     _out(holder["text"])
     return EXIT_OK
 
@@ -468,7 +412,6 @@ def study_main(config_path: str, out: str | Path | None, overrides: Sequence[str
         except ConfigError as exc:
             raise ConfigError(f"{exc} (in {config_path})") from None
         out_dir = Path(out) if out else Path("out") / Path(config_path).stem
-        _check_out(out_dir)
         result = run_study(cfg, out_dir, workers=workers, progress=bar)
     except StudyInterrupted as exc:
         if bar is not None:

@@ -91,6 +91,7 @@ from .config import (
 )
 from .controller import PID
 from .errors import ConfigError, InfeasibleSpecError
+from .outdir import OutputDir, atomic_write, fsync_dir
 
 __all__ = [
     "SWEEPABLE_FIELDS",
@@ -890,27 +891,9 @@ def read_study_csv(path: Path, cols: Sequence[tuple[str, str]] | None = None) ->
     return CsvState(header, rows, dropped, partial)
 
 
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
+# one implementation for every output folder (locking, atomic writes): optune.outdir
+_fsync_dir = fsync_dir
+_atomic_write = atomic_write
 
 
 class _CsvWriter:
@@ -1390,21 +1373,6 @@ class _SignalGuard:
             signal.signal(signal.SIGTERM, self.old)
 
 
-def _lock_dir(out_dir: Path) -> int:
-    fd = os.open(out_dir, os.O_RDONLY)
-    try:
-        import fcntl
-
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        os.close(fd)
-        raise ConfigError(f"--out: {out_dir} is in use by another running optune study, "
-                          f"got it locked") from None
-    except ImportError:  # pragma: no cover - not POSIX
-        pass
-    return fd
-
-
 def _prepare_csv(csv_path: Path, cols: Sequence[tuple[str, str]], plan: Mapping[str, Point]
                  ) -> tuple[dict[str, dict[str, Any]], int]:
     """Read and repair an existing CSV; returns (finished rows by id, dropped lines)."""
@@ -1460,7 +1428,10 @@ def run_study(cfg: TuneConfig, out_dir: Path, *, workers: int | None = None,
     cfg : TuneConfig
         A validated config with a ``study:`` block.
     out_dir : Path
-        Created if needed. ``study.csv`` there is resumed.
+        Created if needed (with its parent folders). ``study.csv`` there is resumed.
+        It is locked for the whole run, with the lock every optune writer takes
+        (:class:`optune.outdir.OutputDir`): a second study, tune, compare or reproduce
+        into it is refused.
     workers : int, optional
         Overrides ``study.workers`` (None there = ``os.cpu_count()``; 1 = in-process).
         Ignored by the Dask executor (it uses the cluster's threads).
@@ -1476,8 +1447,9 @@ def run_study(cfg: TuneConfig, out_dir: Path, *, workers: int | None = None,
     Raises
     ------
     ConfigError
-        Bad ``study:`` block or point values, a CSV of another study in ``out_dir``, an
-        unreachable Dask scheduler or missing dask.
+        Bad ``study:`` block or point values, an ``out_dir`` that cannot be created or
+        written or that another optune run holds, a CSV of another study in
+        ``out_dir``, an unreachable Dask scheduler or missing dask.
     StudyInterrupted
         On Ctrl-C / SIGTERM, after stopping the workers (the CSV is valid).
     """
@@ -1489,16 +1461,14 @@ def run_study(cfg: TuneConfig, out_dir: Path, *, workers: int | None = None,
     cols = columns(study.fields, names)
     opts = _Options(polish=study.polish, baselines=study.baselines, baseline_names=names)
     out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"--out: cannot create {out_dir}: {exc.strerror or exc}") from None
     csv_path = out_dir / "study.csv"
-    lock = _lock_dir(out_dir)
     nworkers = workers if workers is not None else (study.workers or _default_workers())
     if not (isinstance(nworkers, int) and nworkers >= 1):
         raise ConfigError(f"workers: must be an integer >= 1, got {_show(nworkers)}")
-    try:
+    # checked and locked (the lock every optune writer takes, see optune.outdir) before
+    # any work, and held until the last file is written
+    with OutputDir(out_dir) as dest:
+        dest.make()
         done, dropped = _prepare_csv(csv_path, cols, plan)
         resumed = len(done)
         pending = [p for p in points if p.id not in done]
@@ -1557,8 +1527,6 @@ def run_study(cfg: TuneConfig, out_dir: Path, *, workers: int | None = None,
                                                          result.figures).encode("utf-8"))
         result.wall_time_s = time.perf_counter() - t0
         return result
-    finally:
-        os.close(lock)
 
 
 # ============================================================================ markdown
