@@ -16,17 +16,30 @@ Commands
     ``paper.json``, ``report.txt`` and the figures to DIR (default ``out/reproduce``).
 
 Exit codes: 0 success; 1 infeasible specification or unverified result; 2 bad input
-(invalid config or ``--set``, missing file, bad YAML, bad option); 3 internal error (a
+(invalid config or ``--set``, missing file, bad YAML, bad option, an ``--out`` that
+cannot be written or that another optune run is writing); 3 internal error (a
 bug: one line ``optune: internal error: ...``, the traceback with ``-v``). Errors are
 one line on stderr (``optune: error: ...``), without a traceback.
 
-Writing: nothing is written unless the run succeeded up to its outputs. On an
-infeasible specification (exit 1) nothing is written either. An unverified result
-*is* written, marked UNVERIFIED in stdout, report.md and result.json, and exits 1.
-Files are first written to a fresh ``.DIR.tmp-XXXX`` folder next to DIR; then the
-folder is renamed to DIR (if DIR does not exist) or each file is moved into DIR with
+Writing (the same for ``tune``, ``compare --out``, ``reproduce`` and ``study``; see
+:mod:`optune.outdir`): before any computation DIR is checked and locked. It must be a
+folder or not exist, its missing parent folders must be creatable (they are created,
+and removed again if nothing is published), and an existing DIR must be writable;
+otherwise the run stops at once with ``optune: error: --out: ...`` and exit 2. The lock
+is an exclusive ``flock`` on ``.DIR.lock`` beside DIR, held until the last file is in
+place; a second optune run on the same DIR is refused at once (``--out: DIR is in use
+by another optune run (pid N) ...``, exit 2) and writes nothing. The lock file holds
+the holder's pid and is deleted at the end; a killed run's lock is released by the
+kernel with the process, so it never blocks a later run.
+Nothing is written unless the run succeeded up to its outputs. On an infeasible
+specification (exit 1) nothing is written either. An unverified result *is* written,
+marked UNVERIFIED in stdout, report.md and result.json, and exits 1. Files are first
+written to a fresh ``.DIR.tmp-XXXX`` folder next to DIR; then the folder is renamed to
+DIR (if DIR does not exist: one atomic step) or each file is moved into DIR with
 :func:`os.replace`, and optune files of an earlier run that this run does not produce
 (e.g. the SVGs of an earlier ``--svg`` run) are removed. Other files in DIR are kept.
+``study`` writes study.csv (appended, resumable), study.md and its figures straight
+into DIR, under the same lock.
 
 Progress goes to stderr (``-q`` silences it, ``-v`` adds elapsed times and prints the
 table of every IPOPT start and the notes); results go to stdout.
