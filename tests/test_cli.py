@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import subprocess
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 
@@ -49,7 +51,8 @@ def _assert_one_line_error(err: str, *needles: str) -> None:
 
 
 def _no_leftovers(parent: Path) -> None:
-    assert not [p for p in parent.iterdir() if ".tmp-" in p.name]
+    """No temporary folder and no lock file is left beside the output folders."""
+    assert not [p for p in parent.iterdir() if ".tmp-" in p.name or p.suffix == ".lock"]
 
 
 # --------------------------------------------------------------------------- bad input
@@ -406,3 +409,253 @@ def test_internal_error_is_one_line_exit_3(tmp_path: Path, capsys: pytest.Captur
     code, _, err = _run(capsys, "compare", PAPER, "--out", out, "-v")
     assert code == 3 and "Traceback" in err
     assert not out.exists()
+
+
+# --------------------------------------------------------------------------- --out: check, lock
+#: Every command that writes, with arguments that make it write to the --out that follows.
+WRITERS: dict[str, list[object]] = {
+    "tune": ["tune", PAPER],
+    "compare": ["compare", PAPER],
+    "reproduce": ["reproduce"],
+    "study": ["study", STUDY, "--set", "study.workers=1"],
+}
+
+
+@pytest.fixture
+def no_work(monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    """Make every command's computation record its call and fail (exit 3 if reached)."""
+    import optune.optimize as opt
+    import optune.reproduce as rep
+    import optune.study as st
+
+    calls: list[str] = []
+
+    def forbid(name: str):
+        def fail(*args, **kwargs):
+            calls.append(name)
+            raise AssertionError(f"{name} ran although --out was refused")
+        return fail
+
+    for mod, name in [(opt, "tune"), (opt, "baseline_rows"), (rep, "reproduce"),
+                      (st, "_run_inprocess"), (st, "_run_processes"), (st, "_prepare_csv")]:
+        monkeypatch.setattr(mod, name, forbid(name))
+    return calls
+
+
+@pytest.mark.parametrize("command", list(WRITERS))
+def test_uncreatable_out_fails_before_any_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], no_work: list[str], command: str,
+) -> None:
+    """--out below a regular file: one line naming --out, exit 2, before any computation."""
+    (tmp_path / "file.txt").write_text("mine", encoding="utf-8")
+    out = tmp_path / "file.txt" / "sub" / "out"
+    code, stdout, err = _run(capsys, *WRITERS[command], "--out", out, "-q")
+    assert code == 2, err
+    _assert_one_line_error(err, "--out", "cannot create", "is a file, not a folder")
+    assert no_work == [] and stdout == ""
+    assert (tmp_path / "file.txt").read_text(encoding="utf-8") == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt"]
+
+
+@pytest.mark.parametrize("command", ["tune", "study"])
+def test_unwritable_out_fails_before_any_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+    no_work: list[str], command: str,
+) -> None:
+    """An existing --out this user may not write (simulated: the tests may run as root,
+    who may write anywhere) is refused before the tune."""
+    import optune.outdir
+
+    out = tmp_path / "ro"
+    out.mkdir()
+    real = optune.outdir.os.access
+    monkeypatch.setattr(optune.outdir.os, "access",
+                        lambda p, mode, **kw: False if Path(p) == out else real(p, mode, **kw))
+    code, _, err = _run(capsys, *WRITERS[command], "--out", out, "-q")
+    assert code == 2, err
+    _assert_one_line_error(err, "--out", "not writable", str(out))
+    assert no_work == [] and list(out.iterdir()) == []
+    _no_leftovers(tmp_path)
+
+
+@pytest.mark.parametrize("command", list(WRITERS))
+def test_a_held_lock_refuses_a_second_writer_at_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], no_work: list[str], command: str,
+) -> None:
+    """While another optune run holds DIR, a writer exits 2 at once and DIR is unchanged."""
+    from optune.outdir import OutputDir, lock_path
+
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / "result.json").write_text("the other run's", encoding="utf-8")
+    (out / "study.csv").write_text("the other run's", encoding="utf-8")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    with OutputDir(out) as held:
+        assert held.locked and lock_path(out).exists()
+        code, stdout, err = _run(capsys, *WRITERS[command], "--out", out, "-q")
+        assert code == 2, err
+        _assert_one_line_error(err, "--out", str(out), "in use by another optune run",
+                               f"pid {os.getpid()}")
+        assert no_work == [] and stdout == ""
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+        assert lock_path(out).exists()  # the refused run did not take the lock file away
+    assert not lock_path(out).exists()  # deleted by its holder on release
+    _no_leftovers(tmp_path)
+
+
+_HOLDER = """
+import sys
+from optune.outdir import OutputDir
+dest = OutputDir(sys.argv[1]).acquire()
+print("locked", flush=True)
+sys.stdin.read()
+"""
+
+
+def test_lock_of_another_process_and_of_a_killed_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str],
+) -> None:
+    """A lock held by another process refuses the run; once that process is killed
+    (SIGKILL: no clean-up) the kernel has released it and its lock file blocks nothing."""
+    from optune.outdir import lock_path
+
+    out = tmp_path / "cmp"
+    proc = subprocess.Popen([sys.executable, "-c", _HOLDER, str(out)], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True, env=_env())
+    try:
+        assert proc.stdout is not None and proc.stdout.readline() == "locked\n"
+        code, _, err = _run(capsys, "compare", PAPER, "--out", out, "-q",
+                            "--set", "baselines=[imc]")
+        assert code == 2
+        _assert_one_line_error(err, "in use by another optune run", f"pid {proc.pid}")
+        assert not out.exists()
+    finally:
+        proc.kill()
+        proc.wait(timeout=30)
+    assert lock_path(out).exists()  # stale: left by the killed holder
+    code, _, err = _run(capsys, "compare", PAPER, "--out", out, "-q",
+                        "--set", "baselines=[imc]")
+    assert code == 0, err
+    assert (out / "result.json").exists()
+    _no_leftovers(tmp_path)  # the stale lock file is gone too
+
+
+def test_parent_folders_made_for_a_failed_run_are_removed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Missing parents of --out are created before the work (to hold the lock) and
+    removed again when the run writes nothing."""
+    import optune.optimize as opt
+    from optune.errors import InfeasibleSpecError
+
+    def infeasible(*args, **kwargs):
+        raise InfeasibleSpecError("no controller can", constraint="max_overshoot_pct")
+
+    monkeypatch.setattr(opt, "tune", infeasible)
+    code, _, err = _run(capsys, "tune", PAPER, "--out", tmp_path / "new" / "deep" / "out")
+    assert code == 1 and "infeasible" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def _env() -> dict[str, str]:
+    root = str(Path(__file__).resolve().parent.parent)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
+                                else "")
+    return env
+
+
+#: ``optune`` that, after moving its first file into DIR, says so (creates MID) and
+#: waits for GO before moving the others: a second run can then be started exactly in
+#: the middle of this one's publishing.
+_PAUSED_MID_PUBLISH = """
+import os, sys, time
+out, mid, go = sys.argv[1:4]
+_replace = os.replace
+def replace(src, dst, **kw):
+    done = _replace(src, dst, **kw)
+    if os.path.dirname(os.path.abspath(dst)) == out and not os.path.exists(mid):
+        open(mid, "w").close()
+        deadline = time.monotonic() + 120
+        while not os.path.exists(go) and time.monotonic() < deadline:
+            time.sleep(0.02)
+    return done
+os.replace = replace
+from optune.cli import main
+sys.exit(main(sys.argv[4:]))
+"""
+
+
+def _compare_argv(out: Path, name: str, baselines: str) -> list[str]:
+    return ["compare", str(PAPER), "--out", str(out), "-q", "--set", f"name={name}",
+            "--set", f"baselines=[{baselines}]"]
+
+
+def _files_of_one_run(out: Path, runs: Mapping[str, str]) -> str:
+    """The name of the run that wrote every file of DIR (fails if they are mixed)."""
+    d = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    winner = d["config"]["name"]
+    assert [b["name"] for b in d["baselines"]] == [runs[winner]]
+    md = (out / "report.md").read_text(encoding="utf-8")
+    assert md.startswith(f"# optune: {winner}\n"), md[:80]
+    for other, baseline in runs.items():
+        if other != winner:
+            assert baseline not in md
+    rows = list(csv.DictReader((out / "responses.csv").open(encoding="utf-8")))
+    assert {r["controller"] for r in rows} == {runs[winner]}
+    return winner
+
+
+def test_concurrent_compares_into_one_folder_never_mix(tmp_path: Path) -> None:
+    """A second compare started while the first is half-way through moving its files
+    into DIR is refused (exit 2, DIR untouched) and the first completes: every file
+    in DIR is the first run's. (Without the lock the second run would publish in the
+    middle and the first would then overwrite only some of its files.)"""
+    out = tmp_path / "cmp"
+    out.mkdir()
+    (out / "result.json").write_text("{}", encoding="utf-8")  # DIR exists: file by file
+    runs = {"run-a": "imc", "run-b": "amigo"}
+    mid, go = tmp_path / "mid", tmp_path / "go"
+    first = subprocess.Popen(
+        [sys.executable, "-c", _PAUSED_MID_PUBLISH, str(out.resolve()), str(mid), str(go),
+         *_compare_argv(out, "run-a", runs["run-a"])],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
+    try:
+        deadline = time.monotonic() + 300
+        while not mid.exists() and first.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert mid.exists(), first.communicate(timeout=60)
+        second = subprocess.run(
+            [sys.executable, "-m", "optune.cli", *_compare_argv(out, "run-b", runs["run-b"])],
+            capture_output=True, text=True, env=_env(), timeout=300)
+        assert second.returncode == 2, second.stderr
+        _assert_one_line_error(second.stderr, "--out", str(out), "in use by another optune run",
+                               f"pid {first.pid}")
+        assert second.stdout == ""
+    finally:
+        go.touch()
+        _, err = first.communicate(timeout=300)
+    assert first.returncode == 0, err
+    assert _files_of_one_run(out, runs) == "run-a"
+    _no_leftovers(tmp_path)
+
+
+def test_compares_started_together_never_mix(tmp_path: Path) -> None:
+    """Two compares started at the same moment on one DIR: one wins, the other is
+    refused or runs after it; the files all belong to one run."""
+    out = tmp_path / "cmp"
+    runs = {"run-a": "imc", "run-b": "amigo"}
+    procs = {name: subprocess.Popen([sys.executable, "-m", "optune.cli",
+                                     *_compare_argv(out, name, bl)],
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    text=True, env=_env())
+             for name, bl in runs.items()}
+    codes = {}
+    for name, proc in procs.items():
+        _, err = proc.communicate(timeout=300)
+        codes[name] = proc.returncode
+        assert proc.returncode in (0, 2), err
+        if proc.returncode == 2:
+            _assert_one_line_error(err, "--out", "in use by another optune run")
+    assert codes[_files_of_one_run(out, runs)] == 0
+    _no_leftovers(tmp_path)
