@@ -11,6 +11,7 @@ import math
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import textwrap
@@ -530,13 +531,30 @@ def test_sigint_stops_workers_and_exits_130(tmp_path):
 
 
 # ============================================================================ dask
+def _distributed():
+    """dask.distributed; the test extra installs it, so CI (``CI`` set) never skips."""
+    if os.environ.get("CI"):
+        import distributed
+
+        return distributed
+    return pytest.importorskip("distributed")
+
+
 def test_dask_executor_on_a_local_cluster(base_run, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    distributed = _distributed()
+    import psutil  # a dependency of distributed
+
     res1, _ = base_run
-    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                  dashboard_address=None) as cluster:
-        study = fast_raw()["study"] | {"executor": "dask",
-                                       "scheduler": cluster.scheduler_address}
+    me = psutil.Process()
+    children_before = {c.pid for c in me.children(recursive=True)}
+    import dask
+
+    # scratch space (dask-scratch-space/) in tmp_path, not in the system's temporary folder
+    with dask.config.set({"temporary-directory": str(tmp_path / "dask")}), \
+            distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                     dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        study = fast_raw()["study"] | {"executor": "dask", "scheduler": address}
         cnt = Counter()
         res = run_study(fast_cfg(study), tmp_path / "out", progress=cnt)
     assert res.executor == "dask" and res.computed == 4 and res.exit_code == 0
@@ -548,14 +566,59 @@ def test_dask_executor_on_a_local_cluster(base_run, tmp_path):
                                                      rel=1e-4)
     assert f":{os.getpid()}" not in "".join(r["worker"] for r in res.rows)
     assert [int(r["index"]) for r in csv_rows(res.csv_path)] == [0, 1, 2, 3]
+    assert not (tmp_path / ".out.lock").exists()
+    # the cluster leaves no process and no listening port behind
+    deadline = time.monotonic() + 30
+    while True:
+        # (multiprocessing's resource tracker, started once per interpreter, stays on
+        # until the interpreter exits: not the cluster's)
+        left = [c for c in me.children(recursive=True)
+                if c.pid not in children_before and c.is_running()
+                and c.status() != psutil.STATUS_ZOMBIE
+                and "resource_tracker" not in " ".join(c.cmdline())]
+        if not left or time.monotonic() > deadline:
+            break
+        time.sleep(0.1)
+    assert not left, [(c.pid, c.cmdline()) for c in left]
+    host, port = address.removeprefix("tcp://").rsplit(":", 1)
+    with pytest.raises(OSError):
+        socket.create_connection((host, int(port)), timeout=5).close()
 
 
 def test_dask_unreachable_scheduler_is_bad_input(tmp_path, monkeypatch):
-    pytest.importorskip("distributed")
+    _distributed()
     monkeypatch.setattr("optune.study.DASK_CONNECT_TIMEOUT", "2s")
     study = fast_raw()["study"] | {"executor": "dask", "scheduler": "tcp://127.0.0.1:9"}
     with pytest.raises(ConfigError, match=r"^study.scheduler: cannot connect to "):
         run_study(fast_cfg(study), tmp_path / "out")
+    assert not (tmp_path / ".out.lock").exists()
+
+
+# ============================================================================ the out folder
+def test_a_second_writer_of_a_study_folder_is_refused(base_run, tmp_path, capsys):
+    """The study holds the lock every optune writer takes (optune.outdir): while it is
+    held, another study (or tune, compare, reproduce) on the folder is refused at once
+    and the resumable CSV is untouched; after release the study resumes normally."""
+    from optune.outdir import OutputDir, lock_path
+
+    res, _ = base_run
+    out = tmp_path / "out"
+    shutil.copytree(res.out_dir, out)
+    before = (out / "study.csv").read_bytes()
+    with OutputDir(out):
+        with pytest.raises(ConfigError, match=r"^--out: .* is in use by another optune run "
+                                              rf"\(pid {os.getpid()}\)"):
+            run_study(fast_cfg(), out)
+        cfg = tmp_path / "s.yaml"
+        cfg.write_text(yaml.safe_dump(fast_raw()))
+        assert study_main(str(cfg), str(out), [], True) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "in use by another optune run" in err
+        assert (out / "study.csv").read_bytes() == before
+    res2 = run_study(fast_cfg(), out)
+    assert res2.resumed == 4 and res2.computed == 0
+    assert not lock_path(out).exists()
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
 
 
 def test_figures_say_when_groups_are_cut():
