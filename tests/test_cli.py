@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import json
 import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -476,6 +479,58 @@ def test_unwritable_out_fails_before_any_work(
     _assert_one_line_error(err, "--out", "not writable", str(out))
     assert no_work == [] and list(out.iterdir()) == []
     _no_leftovers(tmp_path)
+
+
+def _main_unprivileged(argv: Sequence[object]) -> tuple[int, str]:
+    """``main(argv)`` as a user without root's right to write anywhere: (code, stderr).
+
+    As root (CI) it runs in a forked child that becomes ``nobody`` first."""
+    if os.geteuid() != 0:
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            code = main([str(a) for a in argv])
+        return code, err.getvalue()
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        try:
+            os.close(r)
+            os.setgid(65534)
+            os.setuid(65534)
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+                code = main([str(a) for a in argv])
+            os.write(w, json.dumps([code, err.getvalue()]).encode())
+        finally:
+            os._exit(0)
+    os.close(w)
+    with os.fdopen(r, "rb") as fh:
+        data = fh.read()
+    os.waitpid(pid, 0)
+    code, err = json.loads(data or b'[-1, "the child died"]')
+    return code, err
+
+
+@pytest.mark.parametrize("where", ["in", "below", "is"])
+def test_out_in_a_read_only_folder_fails_before_any_work(no_work: list[str], where: str
+                                                         ) -> None:
+    """A real read-only folder (in the system's temporary folder, which every user may
+    enter): --out inside it, below it, or it itself is refused before any work."""
+    base = Path(tempfile.mkdtemp(prefix="optune-ro-"))
+    try:
+        ro = base / "ro"
+        ro.mkdir()
+        os.chmod(base, 0o755)
+        os.chmod(ro, 0o555)
+        out = {"in": ro / "out", "below": ro / "a" / "b" / "out", "is": ro}[where]
+        code, err = _main_unprivileged(["tune", PAPER, "--out", out, "-q"])
+        assert code == 2, err
+        _assert_one_line_error(err, "--out", str(out))
+        assert "Permission denied" in err or "not writable" in err
+        assert no_work == [] and list(ro.iterdir()) == []
+    finally:
+        os.chmod(base / "ro", 0o755)
+        shutil.rmtree(base)
 
 
 @pytest.mark.parametrize("command", list(WRITERS))
