@@ -91,7 +91,7 @@ from .config import (
 )
 from .controller import PID
 from .errors import ConfigError, InfeasibleSpecError
-from .outdir import OutputDir, atomic_write, fsync_dir
+from .outdir import OutputDir, atomic_write
 
 __all__ = [
     "SWEEPABLE_FIELDS",
@@ -892,7 +892,6 @@ def read_study_csv(path: Path, cols: Sequence[tuple[str, str]] | None = None) ->
 
 
 # one implementation for every output folder (locking, atomic writes): optune.outdir
-_fsync_dir = fsync_dir
 _atomic_write = atomic_write
 
 
