@@ -678,7 +678,8 @@ def _tolerance_text() -> str:
 
     return (f"constraints are met within the verification tolerances: overshoot "
             f"+{OVERSHOOT_TOL_PCT:g} percentage points, M_s, max |u|, t_s and t_r "
-            f"{100 * RELATIVE_TOL:g} % relative")
+            f"{100 * RELATIVE_TOL:g} % relative; max |u| bounds u over the horizon and "
+            f"the steady state it tends to (y_final/k - d)")
 
 
 def _main_scenario(rows: Sequence[ComparisonRow]) -> str:

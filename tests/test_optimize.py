@@ -88,13 +88,19 @@ def pade10_overshoot(plant: FOPTD, pid: PID, H: float) -> float:
     return max(0.0, 100.0 * (float(np.max(np.sign(yf) * y)) - abs(yf)) / abs(yf))
 
 
-def exact_check(plant: FOPTD, pid: PID, spec: TuneSpec) -> SimpleNamespace:
-    """Every constraint of ``spec`` evaluated here on the exact delay."""
+def exact_check(plant: FOPTD, pid: PID, spec: TuneSpec, *, fine: bool = False
+                ) -> SimpleNamespace:
+    """Every constraint of ``spec`` evaluated here on the exact delay (``fine``: with half
+    the simulator's default step)."""
     H = spec.horizon_for(plant)
     c = spec.constraints
-    ms_r = step_metrics(simulate(plant, pid, H, scenario="setpoint"))
+    step = None
+    if fine and plant.theta > 0:
+        step = min(min(plant.theta, plant.tau) / 30.0, H / 400.0) / 2.0
+    ms_r = step_metrics(simulate(plant, pid, H, scenario="setpoint", step=step))
     need_d = spec.scenario != "setpoint"
-    md = step_metrics(simulate(plant, pid, H, scenario="disturbance")) if need_d else None
+    md = step_metrics(simulate(plant, pid, H, scenario="disturbance", step=step)) \
+        if need_d else None
     ws, wd = spec.weights
     if spec.scenario == "setpoint":
         J = ms_r.criterion(spec.criterion)
@@ -405,32 +411,50 @@ def _plants_and_specs():
         hs.sampled_from(["p", "pi", "pd", "pid"]),
         hs.sampled_from(["ise", "iae", "itae", "itse"]),
         hs.sampled_from([0.0, 5.0, None]), hs.sampled_from([1.4, 1.8, None]),
+        hs.sampled_from(["setpoint", "setpoint", "disturbance", "both"]),
+        hs.sampled_from([(1.0, 1.0), (0.0, 0.0), (0.5, 1.0)]),
+        hs.sampled_from([None, None, 4.0]),       # t_s limit, in units of theta + tau
     )
 
 
-def _property(case) -> None:
-    log_r, log_k, sign, structure, criterion, ov, ms = case
+def _case_problem(case) -> tuple[FOPTD, TuneSpec]:
+    log_r, log_k, sign, structure, criterion, ov, ms, scenario, (b, c), ts = case
     plant = FOPTD(sign * 10.0**log_k, 1.0, 10.0**log_r)
-    spec = TuneSpec(structure=structure, criterion=criterion, horizon=None,
-                    constraints=Constraints(max_overshoot_pct=ov, max_sensitivity=ms))
+    spec = TuneSpec(structure=structure, criterion=criterion, scenario=scenario,
+                    horizon=None, b=b, c=c, constraints=Constraints(
+                        max_overshoot_pct=ov, max_sensitivity=ms,
+                        max_settling_time=None if ts is None else ts * (plant.theta + 1.0)))
+    return plant, spec
+
+
+def _property(case, *, mirror: bool = False) -> None:
+    plant, spec = _case_problem(case)
+    what = f"{plant} {spec.structure.value} {spec.criterion} {spec.scenario} {spec.constraints}"
     try:
         res = tune(plant, spec, baseline_starts=False)
     except InfeasibleSpecError as exc:
         if VERBOSE:
-            print(f"\n{plant} {structure} {criterion} ov={ov} ms={ms}: infeasible: {exc}")
+            print(f"\n{what}: infeasible: {exc}")
         return
     if VERBOSE:
-        print(f"\n{plant} {structure} {criterion} ov={ov} ms={ms}: verified={res.verified} "
+        print(f"\n{what}: verified={res.verified} "
               f"n={res.pade_order} J={res.objective_exact:.5g} t={res.wall_time_s:.1f}s "
               f"start={res.warm_start} status={res.status[:40]}")
     if res.verified:
-        chk = exact_check(plant, res.pid, spec)
+        # this file's own check, on a grid twice as fine as the simulator's default
+        chk = exact_check(plant, res.pid, spec, fine=True)
         assert chk.feasible, (plant, spec, res.pid, chk.fails)
-        assert res.objective_exact == pytest.approx(chk.objective, rel=1e-6)
-        assert math.copysign(1.0, res.pid.kp) == sign
+        assert res.objective_exact == pytest.approx(chk.objective, rel=1e-3)
+        assert (res.pid.b, res.pid.c) == (spec.b, spec.c)
+        assert math.copysign(1.0, res.pid.kp) == math.copysign(1.0, plant.k)
     else:
         assert not res.success
         assert any("UNVERIFIED" in n for n in res.notes), res.notes
+    if mirror:
+        neg = tune(replace(plant, k=-plant.k), spec, baseline_starts=False)
+        assert neg.verified == res.verified
+        assert neg.objective_exact == pytest.approx(res.objective_exact, rel=1e-6)
+        assert neg.pid.kp == pytest.approx(-res.pid.kp, rel=1e-6)
 
 
 VERBOSE = bool(os.environ.get("OPTUNE_PROPERTY_VERBOSE"))
@@ -441,10 +465,12 @@ N_PROPERTY = int(os.environ.get("OPTUNE_PROPERTY_EXAMPLES", "8"))
           suppress_health_check=[HealthCheck.too_slow])
 @given(_plants_and_specs())
 def test_tune_is_verified_or_says_so(case) -> None:
-    """theta/tau 0.01-20, |k| 0.01-100 (log-uniform, both signs), any structure and
-    criterion, overshoot in {0, 5, None}, M_s in {1.4, 1.8, None}, automatic horizon:
-    tune raises nothing but InfeasibleSpecError; a verified result passes this file's own
-    exact check of every constraint, an unverified one says so."""
+    """theta/tau 0.01-20, |k| 0.01-100 (log-uniform, both signs), any structure,
+    criterion and scenario, overshoot in {0, 5, None}, M_s in {1.4, 1.8, None},
+    setpoint weights, a settling-time limit, automatic horizon: tune raises nothing but
+    InfeasibleSpecError; a verified result passes this file's own exact check of every
+    constraint (twice as fine a step, a dense M_s grid, Padé(10) poles), an unverified
+    one says so."""
     _property(case)
 
 
@@ -453,7 +479,8 @@ def test_tune_is_verified_or_says_so(case) -> None:
           suppress_health_check=[HealthCheck.too_slow])
 @given(_plants_and_specs())
 def test_tune_is_verified_or_says_so_many(case) -> None:
-    _property(case)
+    """As above on 60 cases, and the mirror plant (-k) gives the mirror result."""
+    _property(case, mirror=True)
 
 
 def test_stalled_limited_memory_run_continues_with_the_exact_hessian() -> None:
