@@ -14,6 +14,16 @@ makes the stiff filter harmless. The only approximation is the Hermite interpola
 O(h^4) on smooth stretches; jumps of v fall on interval ends and are kept as left and
 right limits. :data:`ACCURACY` states the accuracy of the default grid.
 
+Work limits
+-----------
+The work of a simulation is known before anything is allocated: the delay intervals
+times the nodes per interval (exact delay; the interval operators are dense, O(n^2)
+memory in the nodes per interval) or horizon/step (the uniform grid of the Padé and
+delay-free paths). :func:`simulation_size` predicts it, :func:`check_work` refuses
+a simulation above :data:`MAX_SAMPLES` time nodes or :data:`MAX_INTERVAL_NODES` nodes
+per delay interval with a one-line :class:`~optune.errors.ParameterError` that names
+the limit and a horizon or step under it; every simulator calls it first.
+
 Ideal derivative (tf = 0): neutral-type loop
 ------------------------------------------
 With u containing -kd dy/dt and dy/dt containing k u(t - theta)/tau, the loop is a
@@ -38,7 +48,9 @@ References
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg as sla
@@ -46,6 +58,7 @@ import scipy.linalg as sla
 from .controller import PID
 from .errors import ParameterError
 from .loop import pade_loop
+from .pade import check_order
 from .plant import FOPTD
 
 #: Accuracy of the default grid, verified by tests/test_simulate.py: halving every
@@ -121,6 +134,41 @@ def _check_types(plant: FOPTD, pid: PID) -> None:
         raise ParameterError(f"plant: must be an FOPTD, got {type(plant).__name__}")
     if not isinstance(pid, PID):
         raise ParameterError(f"pid: must be a PID, got {type(pid).__name__}")
+
+
+def _real(value: object) -> float | None:
+    """``float(value)`` for a real number (int, float, numpy scalar; not bool or str), else None."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return None
+    return float(value)
+
+
+def _horizon(plant: FOPTD, horizon: object) -> float:
+    """The horizon in seconds: :func:`default_horizon` for None, else a finite real > 0."""
+    if horizon is None:
+        return default_horizon(plant)
+    h = _real(horizon)
+    if h is None or not (h > 0.0 and math.isfinite(h)):
+        raise ParameterError(f"horizon: must be a finite number > 0 s, got {horizon!r}")
+    return h
+
+
+def _step(step: object) -> float | None:
+    """None (the default grid) or a finite real step > 0 s."""
+    if step is None:
+        return None
+    h = _real(step)
+    if h is None or not (h > 0.0 and math.isfinite(h)):
+        raise ParameterError(f"step: must be > 0 s and finite, got {step!r}")
+    return h
+
+
+def _size(size: object) -> float:
+    """A finite, non-zero step size (0 would be the trivial zero response)."""
+    x = _real(size)
+    if x is None or not math.isfinite(x) or x == 0.0:
+        raise ParameterError(f"size: must be a finite non-zero number, got {size!r}")
+    return x
 
 
 def _check(horizon: float, scenario: str) -> None:
@@ -319,12 +367,307 @@ def _delay_loop(k: float, tau: float, theta: float, tf: float, c: float, filt: b
 
 
 def _default_step(plant: FOPTD, horizon: float, step: float | None) -> float:
+    """The target step of the exact-delay grid: ``step``, or min(theta, tau)/30 and at
+    most max(horizon, theta)/400 (>= 400 steps over a horizon; a horizon shorter than
+    theta, where y = 0 throughout, does not refine every delay interval further)."""
     if step is None:
-        step = min(plant.theta, plant.tau) / 30.0
-        step = min(step, horizon / 400.0)
-    if not step > 0.0:
-        raise ParameterError(f"step: must be > 0 s, got {step!r}")
-    return float(step)
+        return float(min(min(plant.theta, plant.tau) / 30.0, max(horizon, plant.theta) / 400.0))
+    h = _step(step)
+    assert h is not None
+    return h
+
+
+# ----------------------------------------------------------------------------- work bounds
+#: Largest number of time nodes one simulation may compute (``simulate``,
+#: ``simulate_sensitivity``, ``simulate_pade``). Measured peak memory per node: exact delay
+#: ~60 bytes plus ~70 per sensitivity column (<= 0.28 GB at the limit with three gains,
+#: plus ~170 bytes per node in :func:`optune.metrics.step_metrics`); the uniform grid of
+#: the Padé/LTI path ~50 + 25 nz bytes for nz loop states (<= 0.41 GB for Padé(12) with a
+#: filtered PID). The paper case (horizon 10 s) uses ~1.8e3 nodes, a 300 s horizon on it
+#: 5.4e4, and the tuner simulates hundreds of times per call, so one simulation stays
+#: well below a second and a few hundred MB.
+MAX_SAMPLES = 1_000_000
+
+#: Largest number of nodes in one delay interval of the exact-delay grid. The interval
+#: operators are dense, (3 n) x (2 n) and (3 n) x (3 n) for n nodes: peak memory
+#: ~312 n^2 bytes while they are built and ~(200 + 96 g) n^2 bytes while the loop is
+#: marched with g sensitivity columns (measured), i.e. 0.3-0.5 GB at the limit, and
+#: their construction takes O(n^3) time (1.5 s at n = 1000). The default step
+#: min(theta, tau)/30 gives ~30 max(1, theta/tau) + 30 nodes: theta/tau <= 32 fits.
+MAX_INTERVAL_NODES = 1_000
+
+#: Upper bound of the graded nodes :func:`_interval_nodes` adds to an interval
+#: (fast/4 .. 30 fast at ratio 2^(1/4): ceil(4 log2(120)) = 28).
+_GRADED_MAX = 28
+#: Measured memory models (bytes), see :data:`MAX_SAMPLES` and :data:`MAX_INTERVAL_NODES`.
+_BYTES_PER_SAMPLE, _BYTES_PER_SAMPLE_GAIN = 64, 72
+_BYTES_PER_NODE2_BUILD, _BYTES_PER_NODE2_MARCH, _BYTES_PER_NODE2_GAIN = 312, 200, 96
+_LTI_BYTES_PER_SAMPLE, _LTI_BYTES_PER_STATE = 48, 24
+
+
+class SimulationSize(NamedTuple):
+    """The predicted work of one simulation (see :func:`simulation_size`).
+
+    Attributes
+    ----------
+    samples : int
+        Time nodes the simulator computes and stores (exact delay: delay intervals x
+        nodes per interval; the response keeps those up to the horizon plus an end
+        node, so ``len(resp.t) <= samples + 1``; LTI/Padé grid: ``len(resp.t)``).
+    nbytes : int
+        Estimated peak memory in bytes (measured models; the dense interval operators
+        and the sensitivity columns included).
+    interval_nodes : int
+        Nodes per delay interval of the exact-delay grid (0 on the uniform LTI grid).
+    """
+
+    samples: int
+    nbytes: int
+    interval_nodes: int
+
+
+def _count(x: float) -> int:
+    """A (possibly astronomically large) non-negative count as an int."""
+    return int(min(x, 1e300))
+
+
+def _fast(plant: FOPTD, pid: PID | None, step: float) -> float:
+    """The time constant the graded nodes resolve (see :func:`_delay_loop`)."""
+    filt = pid is not None and pid.kd != 0.0 and pid.tf > 0.0
+    return min(pid.tf if filt else plant.tau, plant.tau, step)  # type: ignore[union-attr]
+
+
+def _exact_nodes(plant: FOPTD, pid: PID | None, step: float) -> tuple[float, bool]:
+    """Nodes per delay interval at ``step`` and whether that count is exact.
+
+    Exact (from :func:`_interval_nodes` itself) when it is cheap to build; an upper bound
+    (uniform + :data:`_GRADED_MAX`) for ``pid=None``; a lower bound (the uniform nodes)
+    when it is far above :data:`MAX_INTERVAL_NODES`.
+    """
+    theta = plant.theta
+    m = max(8.0, math.ceil(theta / step)) if math.isfinite(theta / step) else math.inf
+    if m > 4 * MAX_INTERVAL_NODES:
+        return m + 1.0, False
+    if pid is None:
+        return m + 1.0 + _GRADED_MAX, False
+    return float(_interval_nodes(theta, _fast(plant, pid, step), step).size), True
+
+
+def _lti_step(plant: FOPTD, pid: PID | None, A: np.ndarray | None, horizon: float,
+              step: float | None) -> float:
+    """Step of the uniform grid of the Padé/LTI simulation (``step`` or the default).
+
+    The default resolves min(tau, theta)/30, a derivative filter (tf, at least tau/3000)
+    and, without a delay, the loop's fastest mode |lambda| of ``A`` (0.5/|lambda|, at
+    least horizon/200000 s), with at least 400 steps. ``pid=None``: the smallest of
+    these over all gains (tf -> 0, |lambda| -> inf).
+    """
+    if step is not None:
+        return step
+    h = (min(plant.tau, plant.theta) if plant.theta > 0 else plant.tau) / 30.0
+    if pid is None:
+        h = min(h, plant.tau / 3000.0)
+    elif pid.kd != 0.0 and pid.tf > 0.0:
+        h = min(h, max(pid.tf, plant.tau / 3000.0))
+    if plant.theta == 0.0:
+        if pid is None:
+            h = min(h, horizon / 200000.0)
+        else:
+            lam = float(np.max(np.abs(np.linalg.eigvals(A)))) if A is not None and A.size \
+                else 0.0
+            if lam > 0.0:
+                h = min(h, max(0.5 / lam, horizon / 200000.0))
+    return min(h, horizon / 400.0)
+
+
+def _lti_samples(horizon: float, step: float) -> float:
+    n = horizon / step
+    return max(float(math.ceil(n)) if math.isfinite(n) else math.inf, 10.0) + 1.0
+
+
+def _fmt_count(x: float) -> str:
+    """A count with thousands separators, or in e-notation when it is huge."""
+    return f"{x:,.0f}" if x < 1e7 else f"{x:.2g}"
+
+
+def _fmt_up(x: float) -> str:
+    """``x`` rounded *up* to 3 significant digits (a bound to stay above)."""
+    q = 10.0 ** (math.floor(math.log10(x)) - 2)
+    return f"{math.ceil(x / q * (1 - 1e-12)) * q:.3g}"
+
+
+def _fmt_down(x: float) -> str:
+    """``x`` rounded *down* to 4 significant digits (a bound to stay below)."""
+    q = 10.0 ** (math.floor(math.log10(x)) - 3)
+    return f"{math.floor(x / q * (1 + 1e-12)) * q:.4g}"
+
+
+def _work(plant: FOPTD, pid: PID | None, horizon: float, step: float | None, n_gains: int,
+          pade_order: int | None, A: np.ndarray | None = None, check: bool = False
+          ) -> SimulationSize:
+    """:func:`simulation_size` on validated arguments; with ``check``, raise above a limit."""
+    if pade_order is None and plant.theta > 0.0:
+        return _exact_work(plant, pid, horizon, step, n_gains, check)
+    if A is None and pid is not None:
+        A = pade_loop(plant, pid, pade_order or 1).A
+    if A is not None:
+        nz = A.shape[0]
+    else:  # bound over the gains: delay states + plant + integral + filter
+        nz = (pade_order or 0) * (plant.theta > 0.0) + 3
+    h = _lti_step(plant, pid, A, horizon, step)
+    samples = _lti_samples(horizon, h)
+    out = SimulationSize(_count(samples), _count(samples * (
+        _LTI_BYTES_PER_SAMPLE + _LTI_BYTES_PER_STATE * nz)), 0)
+    if check and samples > MAX_SAMPLES:
+        need = f"needs {samples:.2g} samples, above the limit of {MAX_SAMPLES:,}"
+        h_min = horizon / (MAX_SAMPLES - 2)
+        if step is not None and _lti_samples(horizon, _lti_step(plant, pid, A, horizon, None)) \
+                <= MAX_SAMPLES:
+            raise ParameterError(f"step: {h:.3g} s over a horizon of {horizon:g} s {need}; "
+                                 f"use a step >= {_fmt_up(h_min)} s")
+        raise ParameterError(
+            f"horizon: {horizon:g} s at a step of {h:.3g} s {need}; use a horizon <= "
+            f"{_fmt_down((MAX_SAMPLES - 2) * h)} s or a step >= {_fmt_up(h_min)} s")
+    return out
+
+
+def _exact_work(plant: FOPTD, pid: PID | None, horizon: float, step: float | None,
+                n_gains: int, check: bool) -> SimulationSize:
+    theta, tau = plant.theta, plant.tau
+    h = _default_step(plant, horizon, step)
+    n1, _ = _exact_nodes(plant, pid, h)
+    ratio = horizon / theta
+    n_int = float(math.ceil(ratio - 1e-12)) if math.isfinite(ratio) else math.inf
+    samples = n_int * n1
+    node_bytes = n1 * n1 * max(_BYTES_PER_NODE2_BUILD,
+                               _BYTES_PER_NODE2_MARCH + _BYTES_PER_NODE2_GAIN * n_gains)
+    nbytes = node_bytes + samples * (_BYTES_PER_SAMPLE + _BYTES_PER_SAMPLE_GAIN * n_gains)
+    out = SimulationSize(_count(samples), _count(nbytes), _count(n1))
+    if not check:
+        return out
+    if n1 > MAX_INTERVAL_NODES:
+        # the step that gives the largest uniform count that fits with every graded node
+        h_min = _fmt_up(theta / (MAX_INTERVAL_NODES - 1 - _GRADED_MAX))
+        need = (f"needs {_fmt_count(n1)} nodes per delay interval of {theta:g} s, above the "
+                f"limit of {MAX_INTERVAL_NODES:,} (~{node_bytes:.1e} bytes of dense interval "
+                f"operators)")
+        if step is not None:
+            raise ParameterError(f"step: {h:.3g} s {need}; use a step >= {h_min} s")
+        r_max = (MAX_INTERVAL_NODES - 1 - _GRADED_MAX) / 30.0
+        raise ParameterError(
+            f"plant: theta/tau = {theta / tau:.3g} at the default step tau/30 = {h:.3g} s "
+            f"{need}; use theta/tau <= {r_max:.3g} or pass a step >= {h_min} s")
+    if samples > MAX_SAMPLES:
+        need = (f"needs {samples:.2g} samples ({n_int:.3g} delay intervals of {n1:.0f} "
+                f"nodes), above the limit of {MAX_SAMPLES:,}")
+        h_max = _fmt_down(math.floor(MAX_SAMPLES / n1) * theta)
+        # a step that fits: at most MAX_SAMPLES / n_int nodes per interval, graded included
+        m_max = (math.floor(MAX_SAMPLES / n_int) - 1 - _GRADED_MAX if n_int <= MAX_SAMPLES
+                 else 0)
+        larger = f"a step >= {_fmt_up(theta / m_max)} s" if m_max >= 8 else ""
+        if step is not None and n_int * _exact_nodes(
+                plant, pid, _default_step(plant, horizon, None))[0] <= MAX_SAMPLES:
+            raise ParameterError(f"step: {h:.3g} s over a horizon of {horizon:g} s {need}; "
+                                 f"use {larger or 'the default step'}")
+        raise ParameterError(f"horizon: {horizon:g} s at a step of {h:.3g} s {need}; use a "
+                             f"horizon <= {h_max} s" + (f" or {larger}" if larger else ""))
+    return out
+
+
+def _gain_count(n_gains: object) -> int:
+    if isinstance(n_gains, bool) or not isinstance(n_gains, (int, np.integer)) \
+            or not 0 <= n_gains <= 3:
+        raise ParameterError(f"n_gains: must be an integer 0..3, got {n_gains!r}")
+    return int(n_gains)
+
+
+def simulation_size(
+    plant: FOPTD,
+    pid: PID | None,
+    horizon: float | None = None,
+    *,
+    step: float | None = None,
+    n_gains: int = 0,
+    pade_order: int | None = None,
+) -> SimulationSize:
+    """Predict the work of one simulation before anything is allocated.
+
+    Parameters
+    ----------
+    plant : FOPTD
+    pid : PID or None
+        The controller. The exact-delay grid depends on it only through tf (a filtered
+        derivative adds at most 28 graded nodes per delay interval) and the θ = 0 grid
+        through the loop's fastest mode; ``None`` gives a bound valid for every PID.
+    horizon : float, optional
+        End time in seconds (default :func:`default_horizon`).
+    step : float, optional
+        The ``step`` that would be passed to the simulator (None = its default).
+    n_gains : int
+        Sensitivity columns (0..3; ``len(gains)`` of :func:`simulate_sensitivity`).
+        Ignored on the uniform LTI grid.
+    pade_order : int, optional
+        None: :func:`simulate` / :func:`simulate_sensitivity` (the exact delay; the
+        uniform LTI grid for θ = 0); an order 1..12: :func:`simulate_pade`.
+
+    Returns
+    -------
+    SimulationSize
+        ``(samples, nbytes, interval_nodes)``; compare with :data:`MAX_SAMPLES` and
+        :data:`MAX_INTERVAL_NODES`, or call :func:`check_work`.
+
+    Raises
+    ------
+    ParameterError
+        If an argument is not allowed (wrong type, horizon or step not a finite number
+        > 0, n_gains not 0..3, pade_order not 1..12).
+    """
+    _check_size_args(plant, pid, pade_order)
+    return _work(plant, pid, _horizon(plant, horizon), _step(step), _gain_count(n_gains),
+                 pade_order)
+
+
+def check_work(
+    plant: FOPTD,
+    pid: PID | None,
+    horizon: float | None = None,
+    *,
+    step: float | None = None,
+    n_gains: int = 0,
+    pade_order: int | None = None,
+) -> SimulationSize:
+    """:func:`simulation_size`, refusing a simulation above the work limits.
+
+    The simulators call this before allocating; a caller that simulates many times
+    (a tuner) can call it once up front with ``pid=None`` (a bound over all gains).
+    Arguments as :func:`simulation_size`.
+
+    Returns
+    -------
+    SimulationSize
+
+    Raises
+    ------
+    ParameterError
+        If an argument is not allowed, or if the simulation would need more than
+        :data:`MAX_INTERVAL_NODES` nodes per delay interval (naming ``step``, or
+        ``plant`` for the default step of a delay-dominant plant) or more than
+        :data:`MAX_SAMPLES` time nodes (naming ``horizon``, or ``step`` when the
+        default step would fit). The one-line message gives the limit and a horizon
+        or step that stays under it.
+    """
+    _check_size_args(plant, pid, pade_order)
+    return _work(plant, pid, _horizon(plant, horizon), _step(step), _gain_count(n_gains),
+                 pade_order, check=True)
+
+
+def _check_size_args(plant: FOPTD, pid: PID | None, pade_order: int | None) -> None:
+    if not isinstance(plant, FOPTD):
+        raise ParameterError(f"plant: must be an FOPTD, got {type(plant).__name__}")
+    if pid is not None and not isinstance(pid, PID):
+        raise ParameterError(f"pid: must be a PID or None, got {type(pid).__name__}")
+    if pade_order is not None:
+        check_order(pade_order)
 
 
 def _output_map(plant: FOPTD, pid: PID, filt: bool) -> tuple[np.ndarray, float, float]:
@@ -449,27 +792,35 @@ def simulate(
         Setpoint weights b, c act on the setpoint step; the disturbance enters at the
         plant input (before the delay).
     horizon : float, optional
-        End time in seconds (default :func:`default_horizon`).
+        End time in seconds, a finite real number > 0 (default :func:`default_horizon`).
     scenario : {"setpoint", "disturbance"}
         Unit (times ``size``) step in r or in the load disturbance d at t = 0.
     size : float
-        Step size.
+        Step size, finite and non-zero (negative flips the response; 0 is refused: its
+        response is identically zero and its relative metrics undefined).
     step : float, optional
-        Target uniform step in seconds (default min(theta, tau)/30, at most horizon/400);
-        the grid is refined further near each multiple of theta. Halve it to check
-        convergence.
+        Target uniform step in seconds, finite > 0 (default min(theta, tau)/30, at most
+        max(horizon, theta)/400); the grid is refined further near each multiple of
+        theta. Halve it to check convergence.
 
     Returns
     -------
     Response
+
+    Raises
+    ------
+    ParameterError
+        If an argument is not allowed (plant/pid type, horizon, scenario, size, step),
+        or if the simulation would exceed the work limits (:func:`check_work`).
 
     Notes
     -----
     See the module docstring for the method, its accuracy and the neutral (tf = 0) case.
     """
     _check_types(plant, pid)
-    horizon = default_horizon(plant) if horizon is None else float(horizon)
+    horizon = _horizon(plant, horizon)
     _check(horizon, scenario)
+    size, step = _size(size), _step(step)
     k, theta = plant.k, plant.theta
     r0 = size if scenario == "setpoint" else 0.0
     d0 = size if scenario == "disturbance" else 0.0
@@ -477,6 +828,7 @@ def simulate(
     if theta == 0.0:
         return _simulate_lti(plant, pid, horizon, scenario, size, step, y_final)
     filt = pid.kd != 0.0 and pid.tf > 0.0
+    _work(plant, pid, horizon, step, 0, None, check=True)
     t, Y, DY, U, impulses = _exact_run(plant, pid, horizon, r0, d0, step, filt)
     return Response(t=t, y=Y[:, 0], dy=DY[:, 0], u=U[:, 0], r=r0, d=d0, y_final=y_final,
                     scenario=scenario, model="exact-delay", impulses=tuple(impulses), k=k)
@@ -500,6 +852,7 @@ def _exact_run(plant: FOPTD, pid: PID, horizon: float, r0: float, d0: float,
     # limit (start of interval j+1); dy (and, for tf = 0, y and u) jump there.
     t, Y, DY, U = _cut(t, Y, DY, U, horizon)
     return t, Y, DY, U, impulses
+
 
 
 @dataclass(frozen=True)
@@ -544,12 +897,14 @@ def simulate_sensitivity(
     Raises
     ------
     ParameterError
-        For theta = 0, an ideal derivative (tf = 0 with kd in ``gains`` or kd != 0), or an
-        unknown gain name.
+        For theta = 0, an ideal derivative (tf = 0 with kd in ``gains`` or kd != 0), an
+        unknown gain name, an argument :func:`simulate` refuses, or a simulation above
+        the work limits (:func:`check_work` with ``n_gains=len(gains)``).
     """
     _check_types(plant, pid)
-    horizon = default_horizon(plant) if horizon is None else float(horizon)
+    horizon = _horizon(plant, horizon)
     _check(horizon, scenario)
+    size, step = _size(size), _step(step)
     bad = [g for g in gains if g not in ("kp", "ki", "kd")]
     if bad or len(set(gains)) != len(gains):
         raise ParameterError(f"gains: must be distinct names among kp, ki, kd, got {gains!r}")
@@ -567,6 +922,7 @@ def simulate_sensitivity(
                    else (np.zeros(3), 0.0))}
     dCu = np.array([rows[g][0] for g in gains]).reshape(len(gains), 3)
     dDr = np.array([rows[g][1] for g in gains], dtype=float)
+    _work(plant, pid, horizon, step, len(gains), None, check=True)
     t, Y, DY, U, _ = _exact_run(plant, pid, horizon, r0, d0, step, filt, dCu, dDr)
     y_final = steady_state(plant, pid, scenario, size)
     dyf = np.zeros(len(gains))
@@ -661,17 +1017,10 @@ def _simulate_lti(plant, pid, horizon, scenario, size, step, y_final) -> Respons
 
 
 def _loop_response(loop, horizon, scenario, size, step, y_final, model, plant, pid) -> Response:
+    """The LTI ``loop`` on a uniform grid (:func:`_lti_step`), checked against the limits."""
     j = 0 if scenario == "setpoint" else 1
-    if step is None:
-        step = (min(plant.tau, plant.theta) if plant.theta > 0 else plant.tau) / 30.0
-        if pid.kd != 0.0 and pid.tf > 0.0:
-            step = min(step, max(pid.tf, plant.tau / 3000.0))
-        if plant.theta == 0.0:
-            # no delay: resolve the fastest closed-loop mode (high gains make it fast)
-            lam = float(np.max(np.abs(np.linalg.eigvals(loop.A)))) if loop.A.size else 0.0
-            if lam > 0.0:
-                step = min(step, max(0.5 / lam, horizon / 200000.0))
-        step = min(step, horizon / 400.0)
+    _work(plant, pid, horizon, step, 0, 1, A=loop.A, check=True)
+    step = _lti_step(plant, pid, loop.A, horizon, step)
     n = max(int(math.ceil(horizon / step)), 10)
     t = np.linspace(0.0, horizon, n + 1)
     Bv = loop.B[:, j] * size
@@ -701,10 +1050,18 @@ def simulate_pade(
     """Simulate the Padé(order) loop (an LTI system) exactly on a uniform grid.
 
     This is the *model* the paper (Case 1) and the tuner use, not the real plant.
+    Arguments as :func:`simulate`; ``order`` is 1..12.
+
+    Raises
+    ------
+    ParameterError
+        If an argument is not allowed, or if the grid would have more than
+        :data:`MAX_SAMPLES` samples (:func:`check_work` with ``pade_order=order``).
     """
     _check_types(plant, pid)
-    horizon = default_horizon(plant) if horizon is None else float(horizon)
+    horizon = _horizon(plant, horizon)
     _check(horizon, scenario)
+    size, step = _size(size), _step(step)
     loop = pade_loop(plant, pid, order)
     y_final = steady_state(plant, pid, scenario, size)
     model = f"pade-{order}" if plant.theta > 0 else "exact-delay"

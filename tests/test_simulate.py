@@ -486,15 +486,39 @@ def test_horizon_shorter_than_the_delay_gives_zero_output() -> None:
     "kwargs, field",
     [(dict(horizon=0.0), "horizon"), (dict(horizon=-1.0), "horizon"),
      (dict(horizon=float("nan")), "horizon"), (dict(horizon=float("inf")), "horizon"),
+     (dict(horizon="10"), "horizon"), (dict(horizon=True), "horizon"),
+     (dict(horizon=[10.0]), "horizon"), (dict(horizon=1j), "horizon"),
      (dict(horizon=5.0, scenario="ramp"), "scenario"),
-     (dict(horizon=5.0, scenario="Setpoint"), "scenario")],
+     (dict(horizon=5.0, scenario="Setpoint"), "scenario"),
+     (dict(horizon=5.0, size=float("nan")), "size"), (dict(horizon=5.0, size=math.inf), "size"),
+     (dict(horizon=5.0, size=0.0), "size"), (dict(horizon=5.0, size="1"), "size"),
+     (dict(horizon=5.0, size=True), "size")],
 )
 def test_bad_inputs_raise_naming_the_field(func, kwargs: dict, field: str) -> None:
-    with pytest.raises(ParameterError, match=rf"^{field}: "):
+    with pytest.raises(ParameterError, match=rf"^{field}: ") as exc:
         func(PAPER, PID(1.0, 1.0), **kwargs)
+    assert "\n" not in str(exc.value)
 
 
-@pytest.mark.parametrize("step", [0.0, -0.01, float("nan")])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [(dict(horizon="10"), "horizon"), (dict(horizon=float("nan")), "horizon"),
+     (dict(horizon=5.0, size=float("nan")), "size"), (dict(horizon=5.0, size=0), "size"),
+     (dict(horizon=5.0, step="0.01"), "step"), (dict(horizon=5.0, step=math.inf), "step")],
+)
+def test_sensitivity_rejects_bad_inputs_naming_the_field(kwargs: dict, field: str) -> None:
+    from optune.simulate import simulate_sensitivity
+
+    with pytest.raises(ParameterError, match=rf"^{field}: "):
+        simulate_sensitivity(PAPER, PID(1.0, 1.0), ("kp", "ki"), **kwargs)
+
+
+def test_numpy_scalars_are_real_numbers() -> None:
+    r = simulate(PAPER, PID(1.0, 1.0), np.float64(5.0), size=np.int64(2), step=np.float32(0.01))
+    assert r.t[-1] == pytest.approx(5.0) and r.r == 2.0
+
+
+@pytest.mark.parametrize("step", [0.0, -0.01, float("nan"), math.inf, "0.01", True])
 def test_bad_step_is_rejected(step: float) -> None:
     with pytest.raises(ParameterError, match=r"^step: must be > 0"):
         simulate(PAPER, PID(1.0, 1.0), 5.0, step=step)
@@ -573,3 +597,213 @@ def test_paper_pade_loop_takes_the_blocked_path_and_agrees(monkeypatch) -> None:
     slow = simulate_pade(plant, pid, 2, 10.0)
     np.testing.assert_allclose(fast.y, slow.y, rtol=0, atol=1e-13)
     np.testing.assert_allclose(fast.u, slow.u, rtol=0, atol=1e-10 * np.max(np.abs(slow.u)))
+
+
+# --------------------------------------------------------------------------- (h) work limits
+def _sim_module():
+    import importlib
+
+    return importlib.import_module("optune.simulate")
+
+
+def _one_line_error(func, *args, **kwargs) -> str:
+    with pytest.raises(ParameterError) as exc:
+        func(*args, **kwargs)
+    msg = str(exc.value)
+    assert "\n" not in msg
+    return msg
+
+
+@pytest.mark.parametrize("which", ["simulate", "sensitivity", "pade"])
+def test_tiny_step_is_refused_before_allocating(which: str) -> None:
+    """Issue #10: step = 1e-7 on the paper plant tried to allocate 589 TiB. It is refused up
+    front (an allocation that size would be a MemoryError, not a ParameterError), naming
+    the step, the limit and a step that fits."""
+    sim = _sim_module()
+    pid = PID(**ZN, tf=0.01)
+    if which == "simulate":
+        msg = _one_line_error(simulate, PAPER, pid, 10.0, step=1e-7)
+        limit = f"{sim.MAX_INTERVAL_NODES:,}"
+    elif which == "sensitivity":
+        msg = _one_line_error(sim.simulate_sensitivity, PAPER, pid, ("kp", "ki", "kd"), 10.0,
+                              step=1e-7)
+        limit = f"{sim.MAX_INTERVAL_NODES:,}"
+    else:
+        msg = _one_line_error(simulate_pade, PAPER, pid, 2, 10.0, step=1e-7)
+        limit = f"{sim.MAX_SAMPLES:,}"
+    assert msg.startswith("step: 1e-07 s ") and f"above the limit of {limit}" in msg
+    suggested = float(msg.split("use a step >= ")[1].split(" s")[0])
+    # the suggested step is within the limits (checked by the simulator's own node builder)
+    order = 2 if which == "pade" else None
+    size = sim.check_work(PAPER, pid, 10.0, step=suggested, n_gains=3 if order is None else 0,
+                          pade_order=order)
+    assert size.interval_nodes <= sim.MAX_INTERVAL_NODES and size.samples <= sim.MAX_SAMPLES
+
+
+@pytest.mark.parametrize("horizon", [1e4, 1e6])
+def test_huge_horizon_is_refused_naming_horizon_and_a_horizon_that_works(horizon) -> None:
+    sim = _sim_module()
+    pid = PID(**ZN, tf=0.01)
+    msg = _one_line_error(simulate, PAPER, pid, horizon)
+    assert msg.startswith(f"horizon: {horizon:g} s at a step of 0.01 s needs ")
+    assert f"above the limit of {sim.MAX_SAMPLES:,}" in msg
+    h_max = float(msg.split("use a horizon <= ")[1].split(" s")[0])
+    r = simulate(PAPER, pid, h_max)              # the suggestion is honest
+    assert len(r.t) <= sim.MAX_SAMPLES + 1 and np.all(np.isfinite(r.y))
+    with pytest.raises(ParameterError, match=r"^horizon: .* above the limit"):
+        sim.simulate_sensitivity(PAPER, pid, ("kp", "ki", "kd"), horizon)
+    with pytest.raises(ParameterError, match=r"^horizon: .* above the limit"):
+        simulate_pade(PAPER, pid, 2, horizon)
+    with pytest.raises(ParameterError, match=r"^horizon: .* above the limit"):
+        simulate(FOPTD(1.0, 1.0, 0.0), pid, horizon * 10)
+
+
+def test_delay_dominant_plant_at_the_default_step() -> None:
+    """theta/tau = 20 (~620 nodes per delay interval) works; theta/tau = 50 (~1500) is
+    refused naming the plant, and the step the message suggests works."""
+    sim = _sim_module()
+    r = simulate(FOPTD(1.0, 1.0, 20.0), PID(0.2, 0.05), 60.0)
+    assert np.all(np.isfinite(r.y))
+    msg = _one_line_error(simulate, FOPTD(1.0, 1.0, 50.0), PID(0.1, 0.05), 100.0)
+    assert msg.startswith("plant: theta/tau = 50 ") and "nodes per delay interval" in msg
+    assert f"above the limit of {sim.MAX_INTERVAL_NODES:,}" in msg
+    step = float(msg.split("pass a step >= ")[1].split(" s")[0])
+    assert sim.check_work(FOPTD(1.0, 1.0, 50.0), None, 100.0, step=step,
+                          n_gains=3).interval_nodes <= sim.MAX_INTERVAL_NODES
+
+
+def test_a_300_s_horizon_works() -> None:
+    from optune.simulate import simulate_sensitivity
+
+    pid = PID(**ZN, tf=0.01)
+    r = simulate(PAPER, pid, 300.0)
+    assert r.t[-1] == pytest.approx(300.0) and abs(r.y[-1] - 1.0) < 1e-9
+    m = step_metrics(r)
+    assert math.isfinite(m.itae) and m.settling_time < 10.0
+    rs, sens = simulate_sensitivity(PAPER, pid, ("kp", "ki", "kd"), 300.0)
+    np.testing.assert_allclose(rs.y, r.y, rtol=0, atol=1e-12)
+    assert sens.dy.shape == (r.t.size, 3) and np.all(np.isfinite(sens.dy))
+
+
+def test_tf_1e9_still_works() -> None:
+    """A derivative filter far below the step is simulated (no refusal, no warning): the
+    graded nodes add a few dozen nodes per interval, far below the limit."""
+    import warnings
+
+    sim = _sim_module()
+    pid = PID(kp=2.6, ki=2.31, kd=0.288, tf=1e-9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = simulate(PAPER, pid, 10.0)
+    assert np.all(np.isfinite(r.y)) and r.t[-1] == pytest.approx(10.0)
+    size = sim.check_work(PAPER, pid, 10.0, n_gains=3)
+    assert size.interval_nodes < sim.MAX_INTERVAL_NODES / 10
+    assert len(r.t) <= size.samples + 1
+
+
+@_xfail("pre-existing: with tf << step the pulse chain of the nearly neutral loop (one "
+        "generation per delay interval, ~j tf wide) outgrows the graded nodes (tf/4..30 tf); "
+        "the error grows like step^2/tf (0.04 at tf = 1e-7, ~400 at tf = 1e-9)")
+def test_tf_1e9_is_close_to_the_ideal_derivative() -> None:
+    gains = dict(kp=2.6, ki=2.31, kd=0.288)
+    times = np.array([0.45, 0.75, 1.05, 2.05, 5.05, 9.05])   # away from the joints
+    ideal = simulate(PAPER, PID(**gains), 10.0).y_at(times)
+    fast = simulate(PAPER, PID(**gains, tf=1e-9), 10.0).y_at(times)
+    assert np.max(np.abs(fast - ideal)) < 1e-3
+
+
+def test_horizon_shorter_than_a_tenth_of_the_delay_is_cheap() -> None:
+    """y = 0 before theta: a tiny horizon no longer refines every delay interval to
+    horizon/400 (1e-9 s would be 1e8 nodes per interval)."""
+    sim = _sim_module()
+    for h in (1e-9, 1e-3):
+        r = simulate(PAPER, PID(1.0, 1.0), h)
+        assert r.t[-1] == pytest.approx(h) and np.all(r.y == 0.0)
+        assert sim.simulation_size(PAPER, PID(1.0, 1.0), h).interval_nodes < 500
+
+
+PREDICTION_CASES = {
+    "paper-PID": (PAPER, PID(**ZN, tf=0.01), 10.0, None, 0),
+    "paper-PID-sens": (PAPER, PID(**ZN, tf=0.01), 10.0, None, 3),
+    "paper-PI-step": (PAPER, PID(1.67, 1.67), 10.0, 0.003, 0),
+    "paper-tf1e-9": (PAPER, PID(**ZN, tf=1e-9), 10.0, None, 0),
+    "delay-5": (FOPTD(1.0, 1.0, 5.0), PID(0.3, 0.1, 0.1, tf=0.1), 120.0, None, 2),
+    "delay-20": (FOPTD(1.0, 1.0, 20.0), PID(0.2, 0.05), 100.0, None, 0),
+    "lag": (FOPTD(1.0, 10.0, 0.5), PID(10.0, 2.5), 40.0, None, 0),
+    "no-delay": (FOPTD(1.0, 1.0, 0.0), PID(1.0, 1.0), 10.0, None, 0),
+    "no-delay-fast": (FOPTD(1.0, 1.0, 0.0), PID(20.0, 1.0, 1.0, tf=0.001), 30.0, None, 0),
+}
+
+
+@pytest.mark.parametrize("name", list(PREDICTION_CASES))
+def test_predicted_samples_match_the_actual_simulation(name: str) -> None:
+    """simulation_size against len(resp.t) of the simulation itself (the response keeps
+    the computed nodes up to the horizon, plus an end node)."""
+    sim = _sim_module()
+    plant, pid, horizon, step, ng = PREDICTION_CASES[name]
+    if ng:
+        r, _ = sim.simulate_sensitivity(plant, pid, ("kp", "ki", "kd")[:ng], horizon, step=step)
+    else:
+        r = simulate(plant, pid, horizon, step=step)
+    pred = sim.simulation_size(plant, pid, horizon, step=step, n_gains=ng)
+    n = r.t.size
+    assert n <= pred.samples + 1 <= 1.1 * n + 2
+    assert pred.nbytes >= 8 * 4 * n                 # at least t, y, dy and u
+    bound = sim.simulation_size(plant, None, horizon, step=step, n_gains=ng)
+    assert bound.samples >= pred.samples            # pid=None bounds every PID
+    assert bound.samples <= 1.6 * pred.samples or plant.theta == 0.0
+
+
+@pytest.mark.parametrize("order", [1, 6, 12])
+def test_predicted_samples_of_the_pade_grid(order: int) -> None:
+    sim = _sim_module()
+    pid = PID(**ZN, tf=0.01)
+    r = simulate_pade(PAPER, pid, order, 30.0)
+    pred = sim.simulation_size(PAPER, pid, 30.0, pade_order=order)
+    assert pred.samples == r.t.size and pred.interval_nodes == 0
+    assert sim.simulation_size(PAPER, None, 30.0, pade_order=order).samples >= r.t.size
+
+
+def test_simulation_size_validates_its_arguments() -> None:
+    sim = _sim_module()
+    for kwargs, field in [(dict(horizon="10"), "horizon"), (dict(step=-1.0), "step"),
+                          (dict(n_gains=4), "n_gains"), (dict(n_gains=True), "n_gains"),
+                          (dict(pade_order=13), "pade_order")]:
+        with pytest.raises(ParameterError, match=rf"^{field}: "):
+            sim.simulation_size(PAPER, PID(1.0, 1.0), **kwargs)
+    with pytest.raises(ParameterError, match=r"^pid: must be a PID or None"):
+        sim.check_work(PAPER, (1.0, 1.0))
+    with pytest.raises(ParameterError, match=r"^plant: must be an FOPTD"):
+        sim.check_work((1.0, 1.0, 0.3), None)
+
+
+def test_shipped_configs_are_far_below_the_limits() -> None:
+    """Every non-study config's default grids, with three sensitivity columns and with the
+    highest Padé order, use a small fraction of the limits."""
+    import glob
+    import os
+
+    from optune.config import load_config
+    from optune.simulate import default_horizon
+
+    sim = _sim_module()
+    root = os.path.join(os.path.dirname(__file__), os.pardir, "configs")
+    paths = sorted(glob.glob(os.path.join(root, "*.yaml")))
+    assert paths
+    checked = 0
+    for path in paths:
+        cfg = load_config(path)
+        if cfg.study is not None:
+            continue
+        plant = cfg.plant
+        # an explicit horizon, or a generous stand-in for the automatic one
+        horizon = cfg.objective.horizon or max(default_horizon(plant),
+                                               10.0 * (plant.theta + plant.tau))
+        exact = sim.check_work(plant, None, horizon, n_gains=3)
+        pade = sim.check_work(plant, None, horizon, pade_order=12)
+        assert exact.samples <= sim.MAX_SAMPLES / 20, path
+        assert exact.interval_nodes <= sim.MAX_INTERVAL_NODES / 4, path
+        assert pade.samples <= sim.MAX_SAMPLES / 4, path
+        checked += 1
+    assert checked >= 5
+
