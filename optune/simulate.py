@@ -24,6 +24,12 @@ a simulation above :data:`MAX_SAMPLES` time nodes or :data:`MAX_INTERVAL_NODES` 
 per delay interval with a one-line :class:`~optune.errors.ParameterError` that names
 the limit and a horizon or step under it; every simulator calls it first.
 
+Unstable loops
+--------------
+A response that grows past the float range is not an error: from its first non-finite
+sample on, y, dy and u (and sensitivities) are NaN, without numpy warnings;
+:mod:`optune.metrics` reports such a response as unbounded (inf).
+
 Ideal derivative (tf = 0): neutral-type loop
 ------------------------------------------
 With u containing -kd dy/dt and dy/dt containing k u(t - theta)/tau, the loop is a
@@ -94,6 +100,11 @@ class Response:
         Dirac impulses in u (ideal derivative with c != 0 only).
     k : float
         The plant gain (a load step d moves y by k d in open loop).
+
+    Notes
+    -----
+    An unstable loop's response that leaves the float range is NaN (y, dy and u) from
+    its first non-finite sample on; the samples before it are exact.
     """
 
     t: np.ndarray
@@ -846,13 +857,28 @@ def _exact_run(plant: FOPTD, pid: PID, horizon: float, r0: float, d0: float,
     Cu, Dr, Ew = _output_map(plant, pid, filt)
     imp = pid.kd * pid.c * r0 if (not filt and pid.kd != 0.0) else 0.0
     n_int = math.ceil(horizon / theta - 1e-12)
-    t, Y, DY, U, impulses = _march(L, n_int, theta, Cu, Dr, Ew, r0, d0, dCu=dCu, dDr=dDr,
-                                   imp=imp, k_over_tau=k / tau)
-    # interval joints appear twice: the left limit (end of interval j) then the right
-    # limit (start of interval j+1); dy (and, for tf = 0, y and u) jump there.
-    t, Y, DY, U = _cut(t, Y, DY, U, horizon)
+    # an unstable loop may leave the float range: that is expected here, and the
+    # samples from there on are marked NaN (see Response)
+    with np.errstate(over="ignore", invalid="ignore"):
+        t, Y, DY, U, impulses = _march(L, n_int, theta, Cu, Dr, Ew, r0, d0, dCu=dCu,
+                                       dDr=dDr, imp=imp, k_over_tau=k / tau)
+        # interval joints appear twice: the left limit (end of interval j) then the right
+        # limit (start of interval j+1); dy (and, for tf = 0, y and u) jump there.
+        t, Y, DY, U = _cut(t, Y, DY, U, horizon)
+    _mark_diverged(Y, DY, U)
     return t, Y, DY, U, impulses
 
+
+def _mark_diverged(*arrays: np.ndarray) -> None:
+    """In place: NaN in every column of ``arrays`` (same shape, 1-D or 2-D) from its first
+    non-finite entry on (an unstable response that overflowed the float range)."""
+    bad = ~np.isfinite(arrays[0])
+    for a in arrays[1:]:
+        bad |= ~np.isfinite(a)
+    if bad.any():
+        bad = np.logical_or.accumulate(bad, axis=0)
+        for a in arrays:
+            a[bad] = np.nan
 
 
 @dataclass(frozen=True)
@@ -1024,10 +1050,12 @@ def _loop_response(loop, horizon, scenario, size, step, y_final, model, plant, p
     n = max(int(math.ceil(horizon / step)), 10)
     t = np.linspace(0.0, horizon, n + 1)
     Bv = loop.B[:, j] * size
-    Z, dZ = _lti_response(loop.A, Bv, loop.C, loop.D, t)
-    y = Z @ loop.C[0] + loop.D[0, j] * size
-    dy = dZ @ loop.C[0]
-    u = Z @ loop.C[1] + loop.D[1, j] * size
+    with np.errstate(over="ignore", invalid="ignore"):  # unstable loops: see Response
+        Z, dZ = _lti_response(loop.A, Bv, loop.C, loop.D, t)
+        y = Z @ loop.C[0] + loop.D[0, j] * size
+        dy = dZ @ loop.C[0]
+        u = Z @ loop.C[1] + loop.D[1, j] * size
+    _mark_diverged(y, dy, u)
     r0 = size if scenario == "setpoint" else 0.0
     d0 = size if scenario == "disturbance" else 0.0
     impulses: tuple[tuple[float, float], ...] = ()

@@ -807,3 +807,37 @@ def test_shipped_configs_are_far_below_the_limits() -> None:
         checked += 1
     assert checked >= 5
 
+
+# --------------------------------------------------------------------------- (i) unstable loops
+@pytest.mark.parametrize("which", ["exact", "pade", "no-delay", "sensitivity"])
+def test_an_unstable_loop_overflows_silently_into_nan(which: str) -> None:
+    """kp = 20 on the paper plant is unstable; over 1000 s the response leaves the float
+    range. No numpy warning; NaN from the first non-finite sample on; the samples
+    before it are those of a shorter (finite) simulation on the same grid."""
+    import warnings
+
+    sim = _sim_module()
+    # no delay: positive feedback (kp < 0 on k > 0) makes a real pole at +4
+    pid = PID(-5.0, -1.0) if which == "no-delay" else PID(20.0, 5.0)
+    plant = FOPTD(1.0, 1.0, 0.0) if which == "no-delay" else PAPER
+    step = 2.0**-7          # binary: the uniform grids of both horizons coincide
+
+    def run(h: float) -> Response:
+        if which == "pade":
+            return simulate_pade(plant, pid, 2, h, step=step)
+        if which == "sensitivity":
+            return sim.simulate_sensitivity(plant, pid, ("kp", "ki"), h, step=step)[0]
+        return simulate(plant, pid, h, step=step)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = run(1000.0)
+    bad = ~np.isfinite(r.y)
+    assert bad.any() and np.all(np.isnan(r.y[bad]))
+    first = int(np.argmax(bad))
+    assert np.all(bad[first:]) and np.all(np.isnan(r.dy[first:])) and np.all(np.isnan(r.u[first:]))
+    assert np.all(np.isfinite(r.y[:first]))
+    short = run(math.floor(0.5 * float(r.t[first - 1]) / step) * step)
+    n = short.t.size - 1
+    np.testing.assert_array_equal(r.t[:n], short.t[:n])
+    np.testing.assert_allclose(r.y[:n], short.y[:n], rtol=1e-12, atol=0)
