@@ -20,6 +20,19 @@ Integral criteria of e = r - y over [0, horizon]: ISE = int e^2, IAE = int |e|,
 ITAE = int t |e|, ITSE = int t e^2 (trapezoid with the Hermite end correction, and
 |e| split at its zero crossings; the correction is dropped on a segment where it is
 not small, i.e. where a transient is faster than the step).
+
+Unbounded responses
+-------------------
+An unstable loop simulated long enough grows past the float range. The metrics of such
+responses are still defined, and computing them raises no numpy warning:
+
+* an integral criterion whose value exceeds the float range (e.g. ISE of |e| > 1e154),
+  or of a response with non-finite samples, is ``inf`` (all four integrands are >= 0);
+* a response with non-finite y or dy (the simulators mark the samples past an overflow
+  NaN) has ``peak = inf`` and ``settling_time = inf``, ``peak_time`` is the time of the
+  first non-finite sample, and rise time, overshoot and undershoot are those of the
+  finite samples before it (huge, or inf, in the direction the response diverged);
+* non-finite u gives ``max_u = tv_u = inf``; other values that overflow are ``inf``.
 """
 
 from __future__ import annotations
@@ -139,8 +152,24 @@ def _peak(t: np.ndarray, y: np.ndarray, dy: np.ndarray) -> tuple[float, float]:
     return pk, pkt
 
 
+def _unbounded(x: float) -> float:
+    """An integral of a non-negative integrand: a non-finite value means it overflowed."""
+    return x if math.isfinite(x) else math.inf
+
+
 def integrals(t: np.ndarray, e: np.ndarray, de: np.ndarray) -> dict[str, float]:
-    """ISE, IAE, ITAE, ITSE of samples e(t) with derivative de (see the module docstring)."""
+    """ISE, IAE, ITAE, ITSE of samples e(t) with derivative de (see the module docstring).
+
+    A criterion that overflows (or of non-finite samples) is ``inf``, without warnings.
+    """
+    # huge errors (an unstable loop) overflow e^2, t e^2 and their sums: inf is the value
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = _integrals(np.asarray(t, dtype=float), np.asarray(e, dtype=float),
+                         np.asarray(de, dtype=float))
+    return {name: _unbounded(v) for name, v in out.items()}
+
+
+def _integrals(t: np.ndarray, e: np.ndarray, de: np.ndarray) -> dict[str, float]:
     h = np.diff(t)
     e0, e1, d0, d1, t0, t1 = e[:-1], e[1:], de[:-1], de[1:], t[:-1], t[1:]
 
@@ -150,8 +179,7 @@ def integrals(t: np.ndarray, e: np.ndarray, de: np.ndarray) -> dict[str, float]:
         # step, e.g. e^(-lambda t) with lambda h > ~6: the cubic does not hold there)
         trap = 0.5 * h * (f0 + f1)
         c = h**2 / 12.0 * (g0 - g1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            sec = np.where(h > 0, (f1 - f0) / np.where(h > 0, h, 1.0), 0.0)
+        sec = np.where(h > 0, (f1 - f0) / np.where(h > 0, h, 1.0), 0.0)
         dev = h * np.maximum(np.abs(g0 - sec), np.abs(g1 - sec))
         ok = dev <= 4.0 * (np.abs(f1 - f0) + 0.5 * (np.abs(f0) + np.abs(f1))) + 1e-300
         return trap, np.where(ok, c, 0.0)
@@ -170,7 +198,7 @@ def integrals(t: np.ndarray, e: np.ndarray, de: np.ndarray) -> dict[str, float]:
     iae_same = sum(corr(a0, a1, sg0 * d0, sg1 * d1))
     itae_same = sum(corr(t0 * a0, t1 * a1, a0 + t0 * sg0 * d0, a1 + t1 * sg1 * d1))
     # sign change: split at the linear root, trapezoid on both parts
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore"):
         frac = np.where(same, 0.5, a0 / (a0 + a1))
     tz = t0 + frac * h
     iae_cross = 0.5 * (tz - t0) * a0 + 0.5 * (t1 - tz) * a1
@@ -186,16 +214,50 @@ def integral_criteria(resp: Response) -> dict[str, float]:
 
 
 def step_metrics(resp: Response) -> Metrics:
-    """All metrics of a response (see the module docstring for the definitions)."""
+    """All metrics of a response (see the module docstring for the definitions).
+
+    Unbounded responses (an unstable loop) have well-defined metrics, inf where a value
+    overflows, and raise no numpy warning (module docstring, "Unbounded responses").
+    """
+    # huge responses overflow squares, differences and percentages: the values are inf
+    # then (as documented); the checks below need no numpy warnings about it
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _step_metrics(resp)
+
+
+def _step_metrics(resp: Response) -> Metrics:
     t, y, dy = resp.t, resp.y, resp.dy
     yf = resp.y_final
     ints = integral_criteria(resp)
-    if resp.impulses:
+    u = resp.u
+    if resp.impulses or not np.all(np.isfinite(u)):
         max_u = tv_u = math.inf
     else:
-        max_u = float(np.max(np.abs(resp.u)))
-        tv_u = float(np.sum(np.abs(np.diff(resp.u))) + abs(resp.u[0]))
+        max_u = float(np.max(np.abs(u)))
+        tv_u = float(np.sum(np.abs(np.diff(u))) + abs(u[0]))
     ess = float(resp.r - yf) if math.isfinite(yf) else math.nan
+    nan = math.nan
+    # a response that left the float range: its finite samples before that
+    finite = np.isfinite(y) & np.isfinite(dy)
+    n_ok = t.size if finite.all() else int(np.argmin(finite))
+    if n_ok < t.size:
+        if n_ok < 2:
+            return Metrics(
+                rise_time=nan, settling_time=math.inf, overshoot_pct=nan,
+                undershoot_pct=nan, peak=math.inf, peak_time=float(t[n_ok]), ess=ess,
+                ise=ints["ise"], iae=ints["iae"], itae=ints["itae"], itse=ints["itse"],
+                max_u=max_u, tv_u=tv_u)
+        m = _step_metrics_of(resp, t[:n_ok], y[:n_ok], dy[:n_ok], ints, max_u, tv_u, ess)
+        return Metrics(**{**m.as_dict(), "peak": math.inf, "peak_time": float(t[n_ok]),
+                          "settling_time": math.inf})
+    return _step_metrics_of(resp, t, y, dy, ints, max_u, tv_u, ess)
+
+
+def _step_metrics_of(resp: Response, t: np.ndarray, y: np.ndarray, dy: np.ndarray,
+                     ints: dict[str, float], max_u: float, tv_u: float, ess: float
+                     ) -> Metrics:
+    """The step metrics of the finite samples t, y, dy of ``resp``."""
+    yf = resp.y_final
     nan = math.nan
     if resp.scenario == "setpoint" and math.isfinite(yf) and yf != 0.0:
         sg = math.copysign(1.0, yf)

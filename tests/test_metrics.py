@@ -16,7 +16,7 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 
 from optune.controller import PID
-from optune.metrics import CRITERIA, Metrics, integral_criteria, step_metrics
+from optune.metrics import CRITERIA, Metrics, integral_criteria, integrals, step_metrics
 from optune.plant import FOPTD
 from optune.simulate import Response, simulate, simulate_pade
 
@@ -298,3 +298,104 @@ def test_zn_pade_row_matches_the_filtered_pade_loop() -> None:
     assert m.rise_time == pytest.approx(0.14, abs=0.005)
     assert m.peak == pytest.approx(1.44, abs=0.005)
     assert m.overshoot_pct == pytest.approx(44.1, abs=0.05)
+
+
+# --------------------------------------------------------------------------- unbounded responses
+def _no_warnings(func, *args, **kwargs):
+    """Call ``func`` with every warning an error (numpy RuntimeWarnings included)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        return func(*args, **kwargs)
+
+
+@pytest.mark.parametrize("scenario", ["setpoint", "disturbance"])
+@pytest.mark.parametrize("model", ["exact", "pade"])
+def test_unstable_loop_metrics_raise_no_warning(model: str, scenario: str) -> None:
+    """kp = 20 on the paper plant (unstable): 10 s gives |e| ~ 1e13, 150 s |e| ~ 1e200
+    (e^2 overflows), 1000 s leaves the float range (NaN samples). Metrics without any
+    warning; inf exactly where a value overflows (module docstring)."""
+    pid = PID(20.0, 5.0)
+
+    def run(h: float):
+        r = (simulate(PAPER, pid, h, scenario=scenario) if model == "exact"
+             else simulate_pade(PAPER, pid, 2, h, scenario=scenario))
+        return r, _no_warnings(step_metrics, r)
+
+    r10, m10 = run(10.0)
+    assert 1e6 < m10.peak < 1e30 and math.isinf(m10.settling_time)
+    assert all(math.isfinite(m10.criterion(c)) for c in CRITERIA)
+
+    r150, m150 = run(150.0)
+    assert np.all(np.isfinite(r150.y)) and np.max(np.abs(r150.y)) > 1e160
+    assert math.isinf(m150.ise) and math.isinf(m150.itse)        # e^2 > 1e308
+    assert math.isfinite(m150.iae) and math.isfinite(m150.itae)   # |e| still fits
+    assert m150.iae > 1e150 and math.isfinite(m150.peak)
+
+    r1k, m1k = run(1000.0)
+    first = int(np.argmax(~np.isfinite(r1k.y)))
+    assert first > 0
+    assert all(math.isinf(m1k.criterion(c)) for c in CRITERIA)
+    assert math.isinf(m1k.peak) and math.isinf(m1k.settling_time)
+    assert m1k.peak_time == r1k.t[first]
+    assert math.isinf(m1k.max_u) and math.isinf(m1k.tv_u)
+    if scenario == "setpoint":
+        # the samples before the overflow are those of the shorter simulation
+        assert m1k.rise_time == pytest.approx(m10.rise_time, rel=1e-12)
+        assert m1k.overshoot_pct > 1e300
+    else:
+        assert math.isnan(m1k.rise_time) and math.isnan(m1k.overshoot_pct)
+
+
+def test_integrals_of_a_huge_error_overflow_to_inf_only_where_they_must() -> None:
+    """e = 1e200 e^t on [0, 2]: ISE and ITSE exceed the float range (inf); IAE and ITAE
+    are 1e200 (e^2 - 1) and 1e200 (e^2 + 1)."""
+    t = np.linspace(0.0, 2.0, 20001)
+    e = 1e200 * np.exp(t)
+    out = _no_warnings(integrals, t, e, e)
+    assert math.isinf(out["ise"]) and math.isinf(out["itse"])
+    assert out["iae"] == pytest.approx(1e200 * (math.e**2 - 1), rel=1e-9)
+    assert out["itae"] == pytest.approx(1e200 * (math.e**2 + 1), rel=1e-9)
+
+
+@pytest.mark.parametrize("bad", [math.inf, -math.inf, math.nan])
+def test_integrals_of_non_finite_samples_are_inf(bad: float) -> None:
+    t = np.linspace(0.0, 1.0, 11)
+    e = np.exp(-t)
+    e[7:] = bad
+    out = _no_warnings(integrals, t, e, -e)
+    assert all(math.isinf(v) and v > 0 for v in out.values())
+
+
+def test_response_with_a_nan_tail_is_unbounded_with_finite_early_metrics() -> None:
+    """y = 1 - e^-t until t = 6, then NaN (as the simulators mark an overflow): the rise
+    time is that of the finite part (ln 9), peak and settling time inf."""
+    t = np.linspace(0.0, 10.0, 10001)
+    y, dy = 1 - np.exp(-t), np.exp(-t)
+    y[t > 6.0] = np.nan
+    dy[t > 6.0] = np.nan
+    m = _no_warnings(step_metrics, _response(t, y, dy))
+    assert m.rise_time == pytest.approx(math.log(9.0), abs=1e-9)
+    assert m.overshoot_pct == 0.0 and m.undershoot_pct == 0.0
+    assert math.isinf(m.peak) and math.isinf(m.settling_time)
+    assert m.peak_time == pytest.approx(t[t > 6.0][0])
+    assert all(math.isinf(m.criterion(c)) for c in CRITERIA)
+    assert m.max_u == 0.0 and m.tv_u == 0.0     # u is finite (zeros)
+
+
+def test_all_nan_response_has_well_defined_metrics() -> None:
+    t = np.linspace(0.0, 1.0, 11)
+    nan = np.full_like(t, np.nan)
+    m = _no_warnings(step_metrics, _response(t, nan, nan, u=nan))
+    assert math.isnan(m.rise_time) and math.isinf(m.peak) and m.peak_time == 0.0
+    assert math.isinf(m.settling_time) and math.isinf(m.ise) and math.isinf(m.max_u)
+
+
+def test_non_finite_u_gives_infinite_control_effort() -> None:
+    t = np.linspace(0.0, 5.0, 501)
+    u = np.ones_like(t)
+    u[-3:] = np.nan
+    m = _no_warnings(step_metrics, _response(t, 1 - np.exp(-t), np.exp(-t), u=u))
+    assert math.isinf(m.max_u) and math.isinf(m.tv_u)
+    assert math.isfinite(m.ise) and m.rise_time == pytest.approx(math.log(9.0), abs=1e-3)
