@@ -213,24 +213,36 @@ def default_horizon(plant: FOPTD) -> float:
 
 
 # ----------------------------------------------------------------------------- grids
+#: The graded nodes of a delay interval reach this many times the fast time constant.
+#: The filter's kick returns once per delay interval, each time convolved with the
+#: filter once more (generation j ~ t^(j-1) e^(-t/tf), scaled by rho^j, rho = -kd k/tau),
+#: so the fast transient at an interval start decays only like e^(-(1-|rho|) t/tf):
+#: 30 tf (e^-30 for one generation) left it unresolved for tf << step (an error growing
+#: like step^2/tf: 0.04 at tf = 1e-7, ~400 at tf = 1e-9 on the paper's tuned PID);
+#: 300 tf resolves it for |rho| <= 0.9.
+GRADED_SPAN = 300.0
+
+
 def _interval_nodes(theta: float, fast: float, h: float) -> np.ndarray:
     """Node offsets in [0, theta]: uniform step <= h, plus a geometric refinement (ratio
-    2^(1/4)) from fast/4 up to 30 fast, so the derivative filter's fast mode (time
-    constant ``fast``) is resolved until it has died out (e^-30)."""
+    2^(1/4)) from fast/4 up to :data:`GRADED_SPAN` fast, so the derivative filter's fast
+    transients (time constant ``fast``) are resolved until they have died out."""
     m = max(8, math.ceil(theta / h))
     uni = np.linspace(0.0, theta, m + 1)
     graded = []
     s = fast / 4.0
-    top = min(30.0 * fast, theta)
+    top = min(GRADED_SPAN * fast, theta)
     while s < top:
         graded.append(s)
         s *= 2.0 ** 0.25
     nodes = np.unique(np.concatenate([uni, graded]))
-    # drop near-duplicates (a graded node that falls on a uniform one up to rounding)
-    keep = np.concatenate([[True], np.diff(nodes) > 1e-9 * theta])
+    # drop near-duplicates (a graded node that falls on a uniform one up to rounding);
+    # graded nodes are >= fast/21 apart, so the tolerance stays below that
+    tol = min(1e-9 * theta, 1e-3 * fast)
+    keep = np.concatenate([[True], np.diff(nodes) > tol])
     keep[-1] = True
     nodes = nodes[keep]
-    if nodes.size > 2 and nodes[-1] - nodes[-2] <= 1e-9 * theta:
+    if nodes.size > 2 and nodes[-1] - nodes[-2] <= tol:
         nodes = np.delete(nodes, -2)
     return nodes
 
@@ -404,12 +416,12 @@ MAX_SAMPLES = 1_000_000
 #: ~312 n^2 bytes while they are built and ~(200 + 96 g) n^2 bytes while the loop is
 #: marched with g sensitivity columns (measured), i.e. 0.3-0.5 GB at the limit, and
 #: their construction takes O(n^3) time (1.5 s at n = 1000). The default step
-#: min(theta, tau)/30 gives ~30 max(1, theta/tau) + 30 nodes: theta/tau <= 32 fits.
+#: min(theta, tau)/30 gives ~30 max(1, theta/tau) + 41 nodes: theta/tau <= 31 fits.
 MAX_INTERVAL_NODES = 1_000
 
 #: Upper bound of the graded nodes :func:`_interval_nodes` adds to an interval
-#: (fast/4 .. 30 fast at ratio 2^(1/4): ceil(4 log2(120)) = 28).
-_GRADED_MAX = 28
+#: (fast/4 .. GRADED_SPAN fast at ratio 2^(1/4): ceil(4 log2(1200)) = 41).
+_GRADED_MAX = math.ceil(4.0 * math.log2(4.0 * GRADED_SPAN))
 #: Measured memory models (bytes), see :data:`MAX_SAMPLES` and :data:`MAX_INTERVAL_NODES`.
 _BYTES_PER_SAMPLE, _BYTES_PER_SAMPLE_GAIN = 64, 72
 _BYTES_PER_NODE2_BUILD, _BYTES_PER_NODE2_MARCH, _BYTES_PER_NODE2_GAIN = 312, 200, 96
@@ -608,7 +620,7 @@ def simulation_size(
     plant : FOPTD
     pid : PID or None
         The controller. The exact-delay grid depends on it only through tf (a filtered
-        derivative adds at most 28 graded nodes per delay interval) and the θ = 0 grid
+        derivative adds at most 41 graded nodes per delay interval) and the θ = 0 grid
         through the loop's fastest mode; ``None`` gives a bound valid for every PID.
     horizon : float, optional
         End time in seconds (default :func:`default_horizon`).

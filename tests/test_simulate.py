@@ -701,15 +701,29 @@ def test_tf_1e9_still_works() -> None:
     assert len(r.t) <= size.samples + 1
 
 
-@_xfail("pre-existing: with tf << step the pulse chain of the nearly neutral loop (one "
-        "generation per delay interval, ~j tf wide) outgrows the graded nodes (tf/4..30 tf); "
-        "the error grows like step^2/tf (0.04 at tf = 1e-7, ~400 at tf = 1e-9)")
-def test_tf_1e9_is_close_to_the_ideal_derivative() -> None:
+@pytest.mark.parametrize("gains", [dict(kp=2.6, ki=2.31, kd=0.288), ZN,
+                                   dict(kp=1.0, ki=0.5, kd=0.8)], ids=["tuned", "zn", "rho0.8"])
+@pytest.mark.parametrize("tf, tol", [(1e-7, 1e-4), (1e-9, 3e-3)])
+def test_tiny_filter_is_close_to_the_ideal_derivative(gains: dict, tf: float, tol: float) -> None:
+    """tf << step: the kick returns every delay interval, each time filtered once more, so
+    the fast transient at an interval start spreads over many tf (|rho| = 0.29..0.8 here).
+    The graded nodes cover it (they stopped at 30 tf before: errors of 0.04 at tf = 1e-7
+    and ~400 at tf = 1e-9 on the tuned PID). Between the joints the response is then the
+    ideal-derivative (neutral) one up to O(tf) and rounding (~kd eps / tf^2 in du/dt)."""
+    times = np.array([0.45, 0.75, 1.05, 1.35, 2.05, 3.05, 5.05, 9.05, 14.05, 19.05])
+    ideal = simulate(PAPER, PID(**gains), 20.0).y_at(times)
+    fast = simulate(PAPER, PID(**gains, tf=tf), 20.0).y_at(times)
+    assert np.max(np.abs(fast - ideal)) < tol
+
+
+@_xfail("rounding: du/dt is formed from the state derivatives, which cancel to ~kd eps/tf^2 "
+        "(~3e5 at tf = 1e-12); far below any physical filter, but not refused")
+def test_a_filter_of_1e_12_s_is_close_to_the_ideal_derivative() -> None:
     gains = dict(kp=2.6, ki=2.31, kd=0.288)
-    times = np.array([0.45, 0.75, 1.05, 2.05, 5.05, 9.05])   # away from the joints
+    times = np.array([0.45, 1.05, 2.05, 5.05, 9.05])
     ideal = simulate(PAPER, PID(**gains), 10.0).y_at(times)
-    fast = simulate(PAPER, PID(**gains, tf=1e-9), 10.0).y_at(times)
-    assert np.max(np.abs(fast - ideal)) < 1e-3
+    fast = simulate(PAPER, PID(**gains, tf=1e-12), 10.0).y_at(times)
+    assert np.max(np.abs(fast - ideal)) < 1e-2
 
 
 def test_horizon_shorter_than_a_tenth_of_the_delay_is_cheap() -> None:
