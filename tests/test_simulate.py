@@ -129,8 +129,8 @@ TV_BUG = ("BUG/doubt: tv_u (total variation of the *samples* of u) converges onl
 
 
 def _default_step(plant: FOPTD, horizon: float) -> float:
-    """The documented default: min(theta, tau)/30, at most horizon/400."""
-    return min(min(plant.theta, plant.tau) / 30.0, horizon / 400.0)
+    """The documented default: min(theta, tau)/30, at most max(horizon, theta)/400."""
+    return min(min(plant.theta, plant.tau) / 30.0, max(horizon, plant.theta) / 400.0)
 
 
 @cache
