@@ -53,7 +53,7 @@ from .nlp import (
 from .pade import check_order
 from .plant import FOPTD
 from .polish import PolishResult, polish
-from .simulate import default_horizon, simulate, simulate_pade, steady_state
+from .simulate import check_work, default_horizon, simulate, simulate_pade, steady_state
 
 #: Tolerances of the exact-delay verification (what "meets the constraint" means).
 OVERSHOOT_TOL_PCT = 1e-3   # percentage points
@@ -664,9 +664,12 @@ def _bounds(plant: FOPTD, spec: TuneSpec, sc: _Scaling) -> tuple[np.ndarray, np.
 
 # ----------------------------------------------------------------------------- checks
 def _precheck(plant: FOPTD, spec: TuneSpec) -> None:
-    """Specifications that no controller can meet, found before solving."""
+    """Specifications that no controller can meet, and work beyond the simulator's
+    limits (:func:`optune.simulate.check_work`: a ParameterError naming the horizon),
+    found before solving."""
     c = spec.constraints
     H = spec.horizon_for(plant)
+    check_spec_work(plant, spec)
     if c.max_settling_time is not None and spec.scenario != "disturbance":
         if c.max_settling_time <= plant.theta:
             raise InfeasibleSpecError(
@@ -687,6 +690,17 @@ def _precheck(plant: FOPTD, spec: TuneSpec) -> None:
             raise InfeasibleSpecError(
                 f"constraints.max_control: {c.max_control:g} cannot be met: the steady state "
                 f"alone needs |u| = {need:g}", constraint="max_control")
+
+
+def check_spec_work(plant: FOPTD, spec: TuneSpec) -> None:
+    """Refuse (ParameterError) a horizon whose simulations exceed the simulator's limits:
+    the exact delay with every gain's sensitivity (the polish) and the Padé loops of the
+    orders the tuner may use (the highest automatic one, or the spec's)."""
+    H = spec.horizon_for(plant)
+    check_work(plant, None, H, n_gains=len(spec.gain_names))
+    if plant.theta > 0.0:
+        check_work(plant, None, H, pade_order=max(AUTO_ORDERS) if spec.pade_order == "auto"
+                   else int(spec.pade_order))
 
 
 def first_order(spec: TuneSpec) -> int:
@@ -784,6 +798,7 @@ def baseline_rows(plant: FOPTD, spec: TuneSpec, order: int | None = None
     """
     if order is None:
         order = first_order(spec)
+    check_spec_work(plant, spec)
     rows = (_baseline_row(plant, spec, name, pid, ver, order)
             for name, pid, ver in _verified_baselines(plant, spec))
     return [r for r in rows if r is not None]
