@@ -8,6 +8,14 @@ phase margin at the gain crossovers (|L| = 1), delay margin = min PM/w_gc (s), a
 Nyquist verdict from the winding number of 1 + L around the origin (the open loop
 has no right-half-plane poles; an integrator is indented on the right).
 
+The figures are suprema/infima over all w > 0, not over a window: the grid
+(:func:`frequency_grid`) resolves the delay's phase rotation and ends where a rigorous
+bound of |L| beyond it shows that no peak or phase crossover there can change M_s, M_t
+or the gain margin by more than :data:`TAIL_TOL` (relative), and that |L| < 1 there (no
+gain crossover, no Nyquist winding). M_s includes the tail's limit, so it is never below
+1 (|S| -> 1 as L -> 0) except for the delay-free loop with an ideal derivative and
+kd k > 0, where |S| -> 1/(1 + kd k/tau) < 1 is right.
+
 References
 ----------
 .. [1] S. Skogestad, I. Postlethwaite, *Multivariable Feedback Control*, 2nd ed.,
@@ -83,68 +91,273 @@ def loop_response(plant: FOPTD, pid: PID, w: np.ndarray) -> np.ndarray:
     return pid.frequency_response(w) * plant.frequency_response(w)
 
 
-def _w_max(plant: FOPTD, pid: PID) -> float:
-    """A frequency above which |L(jw)| < 0.5 for sure (bound on |C| |G|)."""
-    k, tau = abs(plant.k), plant.tau
-    kp, ki, kd, tf = abs(pid.kp), abs(pid.ki), abs(pid.kd), pid.tf
-    if kd != 0.0 and tf == 0.0:
-        rho = kd * k / tau
-        if rho >= 1.0:
+#: epsilon of the tail bound (relative). The grid is extended until no frequency beyond its
+#: last point can raise M_s or M_t, or lower the gain margin, by more than a factor
+#: 1 + epsilon (ten times tighter than the verification's relative tolerance of 1e-3 on
+#: M_s); with no phase crossover on the grid, every crossover beyond it has GM >= 1/epsilon
+#: (80 dB; the gain margin is then reported as inf).
+TAIL_TOL = 1e-4
+
+#: Log-grid density in points per decade (0.46 % a step; the former fixed 4000 points
+#: gave 450-700 a decade).
+POINTS_PER_DECADE = 500
+
+#: Delay phase per step of the linear grid, rad (pi/16 = 11.25 degrees).
+LINEAR_STEP_PHASE = math.pi / 16.0
+
+#: Cap on the linear grid's points (its cost); past it the tail bound is applied
+#: conservatively (see :func:`frequency_metrics`).
+MAX_LINEAR_POINTS = 200_000
+
+
+@dataclass(frozen=True)
+class _Tail:
+    """A rigorous bound of the loop beyond a frequency W: :meth:`delta` (W) = d with
+
+    * a delay (theta > 0): |L(jw)| <= rho + d for every w >= W, rho = |kd k/tau| with an
+      ideal derivative (tf = 0) and 0 otherwise;
+    * no delay: |L(jw) - kd k/tau| <= d (with kd = 0 for a filtered derivative).
+
+    Filtered derivative (or none): |C(jw)| <= |kp| + |ki|/w + |kd|/tf (kd w/|1 + j w tf|
+    increases to kd/tf), and both factors of (|kp| + |kd|/tf + |ki|/w) |k|/sqrt(1 + (w tau)^2)
+    decrease. Ideal derivative: kd j w k/(j w tau + 1) = rho_s - rho_s/(j w tau + 1), so
+    L = e^(-j w theta) (rho_s + r), r = (A + ki/(j w)) k/(j w tau + 1), A = kp - kd/tau,
+    with |r| <= (|A| + |ki|/w) |k|/sqrt(1 + (w tau)^2) (the bound without a delay) and,
+    exactly, Re r = k (A - ki tau)/(1 + (w tau)^2), |r|^2 = k^2 (A^2 + ki^2/w^2)/(1 + (w tau)^2),
+    so |L|^2 = rho^2 + 2 rho_s Re r + |r|^2 <= rho^2 + (p + q/w^2)/(1 + (w tau)^2), with
+    p = 2 |rho_s k (A - ki tau)| + k^2 A^2, q = k^2 ki^2: |L| - rho = O(1/w^2), not O(1/w).
+    """
+
+    rho_s: float  # kd k/tau (ideal derivative) or 0
+    theta: float
+    tau: float
+    a: float      # linear bound (a + b/w)/sqrt(1 + (w tau)^2)
+    b: float
+    p: float = 0.0  # quadratic bound (ideal derivative with a delay)
+    q: float = 0.0
+
+    @property
+    def quadratic(self) -> bool:
+        return self.rho_s != 0.0 and self.theta > 0.0
+
+    @property
+    def rho(self) -> float:
+        """|kd k/tau| (0 with a filtered derivative)."""
+        return abs(self.rho_s)
+
+    @property
+    def m_c(self) -> float:
+        """The bound of |1 + L| beyond W is m_c - d: 1 - rho with a delay (L turns through
+        -rho on every period 2 pi/theta), |1 + kd k/tau| without."""
+        return 1.0 - self.rho if self.theta > 0.0 else abs(1.0 + self.rho_s)
+
+    def delta(self, w: float) -> float:
+        """d at W = w (non-increasing in w)."""
+        if self.quadratic:
+            z = (self.p + self.q / w**2) / (1.0 + (w * self.tau) ** 2)
+            return z / (math.sqrt(self.rho**2 + z) + self.rho)  # sqrt(rho^2 + z) - rho
+        return (self.a + self.b / w) / math.sqrt(1.0 + (w * self.tau) ** 2)
+
+    def w_for(self, target: float) -> float:
+        """A frequency W with delta(W) <= target (inf if target <= 0): from
+        1 + (w tau)^2 >= (w tau)^2, the positive root of tau^2 u x^2 - p x - q (x = w^2,
+        u = target (2 rho + target)), or of tau target w^2 - a w - b."""
+        if not target > 0.0:
             return math.inf
-        # |L| <= rho + (kp + ki/w) k /(w tau) (+ kd k/(tau^2 w) from the lag)
-        def bound(w):
-            return rho * math.sqrt(1 + 1 / (w * tau) ** 2) + (kp + ki / w) * k / (w * tau)
-        target = 0.5 * (1.0 + rho)
+        tau = self.tau
+        if self.quadratic:
+            u = target * (2.0 * self.rho + target)
+            p, q = self.p, self.q
+            return math.sqrt((p + math.sqrt(p * p + 4.0 * tau**2 * u * q)) / (2.0 * tau**2 * u))
+        a, b = self.a, self.b
+        return (a + math.sqrt(a * a + 4.0 * target * tau * b)) / (2.0 * target * tau)
+
+
+def _tail(plant: FOPTD, pid: PID) -> _Tail:
+    """The tail bound of the loop (raises ParameterError for a neutral ideal derivative)."""
+    k, tau = plant.k, plant.tau
+    kp, ki, kd, tf = pid.kp, pid.ki, pid.kd, pid.tf
+    if kd != 0.0 and tf == 0.0:
+        rho_s = kd * k / tau
+        if abs(rho_s) >= 1.0:
+            raise ParameterError(
+                "kd: with an ideal derivative and |kd k/tau| >= 1 the loop is neutral and unstable"
+            )
+        A = kp - kd / tau
+        return _Tail(rho_s=rho_s, theta=plant.theta, tau=tau, a=abs(A * k), b=abs(ki * k),
+                     p=2.0 * abs(rho_s * k * (A - ki * tau)) + (k * A) ** 2, q=(k * ki) ** 2)
+    a = (abs(kp) + (abs(kd) / tf if kd != 0.0 else 0.0)) * abs(k)
+    return _Tail(rho_s=0.0, theta=plant.theta, tau=tau, a=a, b=abs(ki * k))
+
+
+def _tail_limits(tail: _Tail) -> tuple[float, float, float]:
+    """The tail's own limits (w -> inf): lim sup |S| = 1/m_c, lim sup |T| = rho/m_c and
+    lim inf of the crossovers' GM = 1/rho (with a delay L -> (kd k/tau) e^(-j w theta)
+    turns through -rho on every period 2 pi/theta; without one L -> kd k/tau, a crossover
+    in the limit if negative), inf if none. With a filtered derivative: 1, 0, inf."""
+    rho, mc = tail.rho, tail.m_c
+    gm = 1.0 / rho if rho > 0.0 and (tail.theta > 0.0 or tail.rho_s < 0.0) else math.inf
+    return 1.0 / mc, rho / mc, gm
+
+
+def _tail_targets(tail: _Tail, ms: float, mt: float,
+                  gm: float) -> tuple[float, float, float, float]:
+    """The largest d = delta(W) for which nothing beyond W changes ms, mt or gm by more
+    than :data:`TAIL_TOL` (relative), and (the fourth) for which |L| < 1 there.
+
+    With the bound d of :class:`_Tail` beyond W: |S| <= 1/(m_c - d),
+    |T| <= (rho + d)/(m_c - d), a phase crossover there has GM >= 1/(rho + d), and
+    |L| <= rho + d. ``ms`` >= 1/m_c,
+    ``mt`` >= rho/m_c and ``gm`` <= the tail's limit 1/rho (:func:`_tail_limits`) make the
+    targets positive (but for an identically zero loop, whose d is 0).
+    """
+    rho, mc, e = tail.rho, tail.m_c, TAIL_TOL
+    t_ms = mc - 1.0 / (ms * (1.0 + e))
+    q = mt * (1.0 + e)
+    t_mt = (q * mc - rho) / (1.0 + q)
+    if math.isfinite(gm):
+        t_gm = (1.0 + e) / gm - rho
+    elif tail.theta == 0.0 and tail.rho_s > 0.0:
+        t_gm = tail.rho_s * (1.0 - e)  # L stays within d of rho_s > 0: no crossover at all
     else:
-        cinf = kp + (kd / tf if kd else 0.0)
-
-        def bound(w):
-            return (cinf + ki / w) * k / (w * tau)
-        target = 0.5
-    w = 1.0 / tau
-    while bound(w) > target:
-        w *= 2.0
-    return max(w, 10.0 / tau)
+        t_gm = e  # no crossover on the grid: those beyond have GM >= 1/e
+    t_l = (1.0 - rho) * (1.0 - e)  # |L| < 1: no gain crossover, no winding
+    return t_ms, t_mt, t_gm, t_l
 
 
-def frequency_grid(plant: FOPTD, pid: PID, n_log: int = 4000) -> np.ndarray:
-    """Frequency grid (rad/s) resolving the delay's phase rotation up to :func:`_w_max`."""
-    wmax = _w_max(plant, pid)
-    if not math.isfinite(wmax):
-        raise ParameterError(
-            "kd: with an ideal derivative and |kd k/tau| >= 1 the loop is neutral and unstable"
-        )
-    theta = plant.theta
-    scales = [plant.tau] + ([theta] if theta > 0 else []) + ([pid.tf] if pid.tf > 0 else [])
+def _grid_points(wmin: float, lo: float, hi: float, dw: float) -> np.ndarray:
+    """The grid's points in (lo, hi), and hi: log points wmin 10^(i/POINTS_PER_DECADE),
+    linear points wmin + i dw (none if dw is inf), sorted. Nested: the grid up to W2 >= W1
+    holds every point of the grid up to W1 below W1."""
+    r = POINTS_PER_DECADE
+    i0 = max(int(math.floor(r * math.log10(lo / wmin))), 0)
+    i1 = int(math.ceil(r * math.log10(hi / wmin)))
+    parts = [wmin * 10.0 ** (np.arange(i0, i1 + 1) / r), np.array([hi])]
+    if math.isfinite(dw):
+        j0 = max(int(math.floor((lo - wmin) / dw)), 0)
+        j1 = int(math.ceil((hi - wmin) / dw))
+        parts.append(wmin + dw * np.arange(j0, j1 + 1))
+    w = np.unique(np.concatenate(parts))
+    return w[(w > lo) & (w <= hi)]
+
+
+def _grid_estimates(L: np.ndarray) -> tuple[float, float, float]:
+    """Sampled max |S|, max |T| and a gain margin: 1/ the smaller |L| of each pair of
+    samples bracketing a phase crossover (both with Re L < 0; one passing between samples
+    of opposite Re L is near the origin, with a large GM), so not below the exact one."""
+    mag = np.abs(L)
+    one = np.abs(1.0 + L)
+    ms = float(np.max(1.0 / one))
+    mt = float(np.max(mag / one))
+    im = L.imag
+    idx = np.nonzero((np.sign(im[:-1]) != np.sign(im[1:]))
+                     & (L.real[:-1] < 0) & (L.real[1:] < 0))[0]
+    gm = float(1.0 / np.max(np.minimum(mag[idx], mag[idx + 1]))) if idx.size else math.inf
+    return ms, mt, gm
+
+
+def _sampled_loop(plant: FOPTD, pid: PID) -> tuple[np.ndarray, np.ndarray, _Tail]:
+    """The grid, L on it, and the tail bound; see :func:`frequency_grid`."""
+    tail = _tail(plant, pid)
+    theta, tau = plant.theta, plant.tau
+    scales = [tau] + ([theta] if theta > 0 else []) + ([pid.tf] if pid.tf > 0 else [])
     wmin = 1e-4 / max(scales)
-    grid = [np.logspace(math.log10(wmin), math.log10(wmax), n_log)]
-    if theta > 0:
-        dw = math.pi / (16.0 * theta)  # <= 11 degrees of delay phase per step
-        n_lin = int(min(wmax / dw, 200000))
-        grid.append(np.linspace(wmin, wmax, max(n_lin, 2)))
-    return np.unique(np.concatenate(grid))
+    dw = LINEAR_STEP_PHASE / theta if theta > 0 else math.inf
+    w_cap = wmin + MAX_LINEAR_POINTS * dw  # inf without a delay
+    w_hi = min(max(tail.w_for(0.35 * tail.m_c), 10.0 / tau), w_cap)
+    w = np.concatenate([[wmin], _grid_points(wmin, wmin, w_hi, dw)])
+    L = loop_response(plant, pid, w)
+    ms, mt, gm = _grid_estimates(L)
+    ms_inf, mt_inf, gm_inf = _tail_limits(tail)
+    ms, mt, gm = max(ms, ms_inf), max(mt, mt_inf), min(gm, gm_inf)
+    if pid.ki != 0.0:
+        mt = max(mt, 1.0)  # |T| -> 1 as w -> 0 with integral action
+    ws, Ls = [w], [L]
+    for it in range(1000):
+        target = min(_tail_targets(tail, ms, mt, gm))
+        if tail.delta(w_hi) <= target or w_hi >= w_cap:
+            break
+        w_next = tail.w_for(target)
+        if not math.isfinite(gm) and theta > 0.0 and it < 100:
+            # a phase crossover lies within 4 pi/theta (the delay turns the phase by 2 pi
+            # more than the rational part's total variation, <= 2 pi): find it first,
+            # doubling (lag-dominant loops meet it well before)
+            w_next = min(w_next, w_hi + 5.0 * math.pi / theta, 2.0 * w_hi)
+        w_next = min(w_next, w_cap)
+        if not math.isfinite(w_next):
+            break  # (not reached: the targets are positive) frequency_metrics bounds the tail
+        wn = _grid_points(wmin, w_hi, w_next, dw)
+        Ln = loop_response(plant, pid, wn)
+        e_ms, e_mt, e_gm = _grid_estimates(np.concatenate([Ls[-1][-1:], Ln]))
+        ms, mt, gm = max(ms, e_ms), max(mt, e_mt), min(gm, e_gm)
+        ws.append(wn)
+        Ls.append(Ln)
+        w_hi = w_next
+    if len(ws) == 1:
+        return w, L, tail
+    return np.concatenate(ws), np.concatenate(Ls), tail
+
+
+def frequency_grid(plant: FOPTD, pid: PID) -> np.ndarray:
+    """Frequency grid (rad/s) of :func:`frequency_metrics`, provably covering the peaks.
+
+    From w_min = 1e-4/max(tau, theta, tf): log points (:data:`POINTS_PER_DECADE` a decade)
+    and, with a delay, linear points every pi/(16 theta) (<= 11.25 degrees of delay phase a
+    step), up to a last point W chosen adaptively from a rigorous tail bound d (see
+    :class:`_Tail`): |L(jw)| <= rho + d for all w >= W (|L(jw) - kd k/tau| <= d without a
+    delay), where rho = 0 with a filtered derivative and |kd k/tau| with an ideal one.
+
+    Guarantee: W is extended until, beyond it, |S| <= 1/(m_c - d) <= M_s (1 + eps),
+    |T| <= (rho + d)/(m_c - d) <= M_t (1 + eps), every phase crossover has
+    GM >= 1/(rho + d) >= GM/(1 + eps) (>= 1/eps when the grid has none) and |L| < 1 (no
+    gain crossover, no Nyquist winding), with eps = :data:`TAIL_TOL`, m_c = 1 - rho with
+    a delay (|1 + kd k/tau| without), and M_s, M_t, GM the sampled figures up to W. With a
+    filtered derivative this is |S| <= 1/(1 - d), |T| <= d/(1 - d), GM >= 1/d. So peaks
+    and phase crossovers beyond W cannot change the figures by more than eps.
+
+    Cost: W stops where the bound drops below ~1 - 1/M_s, just past the features; the
+    linear part is capped at :data:`MAX_LINEAR_POINTS` points (the grid then ends
+    there, fully resolved, and :func:`frequency_metrics` applies the bound conservatively).
+
+    Raises
+    ------
+    ParameterError
+        If kd: an ideal derivative with |kd k/tau| >= 1 (a neutral, unstable loop).
+    """
+    return _sampled_loop(plant, pid)[0]
+
+
+def _winding(f: np.ndarray, ki: float, tail_closed: bool) -> int:
+    ph = np.unwrap(np.angle(f))
+    delta_pos = ph[-1] - ph[0]
+    if tail_closed:
+        # beyond the grid 1 + L stays in the disc |z - 1| < 1 (or |z - 1 - rho_s| < 1 + rho_s
+        # without a delay): its argument returns to 0 at w -> inf with no further winding
+        delta_pos -= float(np.angle(f[-1]))
+    # the integrator's indentation on the right: L ~ ki k/s sweeps a half circle at
+    # infinity clockwise (-pi); w -> 0+ is where the indentation joins
+    delta_indent = -math.pi if ki != 0.0 else 0.0
+    total = 2.0 * delta_pos + delta_indent
+    return int(round(-total / (2.0 * math.pi)))
 
 
 def nyquist_encirclements(plant: FOPTD, pid: PID, w: np.ndarray | None = None,
                           L: np.ndarray | None = None) -> int:
     """Clockwise encirclements of -1 by L(jw), w from -inf to inf, integrator indented right.
 
-    ``L`` may pass :func:`loop_response` on ``w`` when the caller has it already.
+    On the default grid (:func:`frequency_grid`) the tail bound proves |L| < 1 beyond its
+    last point, so the curve 1 + L does not wind there and its argument returns to 0.
+    ``w`` may pass another grid (the tail is then closed only if the bound holds at its last
+    point), and ``L`` :func:`loop_response` on ``w`` when the caller has it already.
     """
-    w = frequency_grid(plant, pid) if w is None else w
+    tail = _tail(plant, pid)
+    if w is None:
+        w, L, _ = _sampled_loop(plant, pid)
     f = 1.0 + (loop_response(plant, pid, w) if L is None else L)
     if np.any(np.abs(f) < 1e-12):
         return 10**6  # passes through -1: marginal; treat as unstable
-    ph = np.unwrap(np.angle(f))
-    delta_pos = ph[-1] - ph[0]
-    # tail beyond the grid: |L| < 0.5 (or < (1+rho)/2 < 1), no further winding; the start
-    # of the positive axis (w -> 0+) is where the indentation joins
-    delta_indent = -math.pi if pid.ki != 0.0 else 0.0
-    if pid.ki == 0.0:
-        # w from 0 (real) - ph[0] taken at wmin ~ 0
-        pass
-    total = 2.0 * delta_pos + delta_indent
-    return int(round(-total / (2.0 * math.pi)))
+    d = tail.delta(float(w[-1]))
+    return _winding(f, pid.ki, d < tail.m_c and tail.rho + d < 1.0)
 
 
 def _loop_at(plant: FOPTD, pid: PID) -> Callable[[float], complex]:
@@ -173,21 +386,79 @@ def _refine_max(fun, w: np.ndarray, i: int) -> tuple[float, float]:
     return float(fun(w[i])), float(w[i])
 
 
+def _peak(fun: Callable[[float], float], w: np.ndarray, v: np.ndarray) -> tuple[float, float]:
+    """max of ``fun`` sampled as ``v`` on ``w``: of the sampled local maxima, the one whose
+    parabola through its neighbours peaks highest (so the right one of two humps of nearly
+    equal height) refined by :func:`_refine_max`; never below the largest sample."""
+    i = int(np.argmax(v))
+    n = v.size
+    if n < 3:
+        return float(v[i]), float(w[i])
+    y0, y1, y2 = v[:-2], v[1:-1], v[2:]
+    loc = np.nonzero((y1 >= y0) & (y1 >= y2))[0]
+    j = i
+    if loc.size:
+        x0, x1, x2 = w[loc], w[loc + 1], w[loc + 2]
+        a0, a1, a2 = y0[loc], y1[loc], y2[loc]
+        d1, d2 = x1 - x0, x2 - x1
+        s1, s2 = (a1 - a0) / d1, (a2 - a1) / d2
+        curv = (s2 - s1) / (d1 + d2)            # y = curv (x - xv)^2 + yv
+        slope = (s1 * d2 + s2 * d1) / (d1 + d2)  # dy/dx at x1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rise = np.where(curv < 0.0, -slope**2 / (4.0 * curv), 0.0)
+        rise = np.minimum(rise, a1 - np.minimum(a0, a2))  # no blow-up on flat samples
+        k = int(np.argmax(a1 + rise))
+        if a1[k] + rise[k] > v[i]:
+            j = int(loc[k]) + 1
+    m, wm = _refine_max(fun, w, j)
+    if m < v[i]:
+        return float(v[i]), float(w[i])
+    return m, wm
+
+
 def frequency_metrics(plant: FOPTD, pid: PID) -> FrequencyMetrics:
-    """M_s, M_t, margins, delay margin and Nyquist stability of the exact-delay loop."""
-    w = frequency_grid(plant, pid)
-    L = loop_response(plant, pid, w)
-    enc = nyquist_encirclements(plant, pid, w, L)
-    stable = enc == 0
-    S = np.abs(1.0 / (1.0 + L))
-    T = np.abs(L / (1.0 + L))
-    i = int(np.argmax(S))
+    """M_s, M_t, margins, delay margin and Nyquist stability of the exact-delay loop.
+
+    On :func:`frequency_grid`, whose tail bound keeps every figure within
+    :data:`TAIL_TOL` (relative) of its supremum/infimum over all w > 0. M_s and M_t
+    include the tail's limits: M_s >= 1/m_c >= 1 with a delay or a filtered derivative
+    (|S| -> 1 as L -> 0; with an ideal derivative |S| comes back to 1/(1 - rho) on every
+    turn of the delay, and the gain margin to 1/rho), M_t >= rho/m_c; a figure set by that
+    limit has its frequency inf. M_t >= 1 with integral action (|T| -> 1 as w -> 0; below
+    w_min the loop is (kp + ki/(jw)) k to 1e-4, where |S| and |T| are monotone).
+
+    Should the grid's cap (:data:`MAX_LINEAR_POINTS`) stop it before the bound meets the
+    tolerance, the bound itself is used: M_s and M_t raised and GM lowered to the worst
+    values it allows (and ``stable`` False, M_s inf, if it cannot prove |L| < 1), so the
+    figures stay on the safe side of a verdict.
+
+    Raises
+    ------
+    ParameterError
+        If kd: an ideal derivative with |kd k/tau| >= 1 (a neutral, unstable loop).
+    """
+    w, L, tail = _sampled_loop(plant, pid)
+    rho, mc = tail.rho, tail.m_c
+    d = tail.delta(float(w[-1]))
+    tail_ok = d < mc and rho + d < 1.0
+    f = 1.0 + L
+    if np.any(np.abs(f) < 1e-12):
+        enc = 10**6  # passes through -1: marginal; treat as unstable
+    else:
+        enc = _winding(f, pid.ki, tail_ok)
+    stable = enc == 0 and tail_ok
+    absf = np.abs(f)
+    S = 1.0 / absf
+    T = np.abs(L) / absf
     Lw = _loop_at(plant, pid)
-    ms, w_ms = _refine_max(lambda x: abs(1.0 / (1.0 + Lw(x))), w, i)
-    j = int(np.argmax(T))
-    mt, _ = _refine_max(lambda x: abs(1.0 - 1.0 / (1.0 + Lw(x))), w, j)
-    if not stable:
-        ms = math.inf
+    ms, w_ms = _peak(lambda x: abs(1.0 / (1.0 + Lw(x))), w, S)
+    mt, _ = _peak(lambda x: abs(1.0 - 1.0 / (1.0 + Lw(x))), w, T)
+    ms_inf, mt_inf, gm_inf = _tail_limits(tail)
+    if ms < ms_inf:  # the tail's limit (|S| -> 1 as L -> 0)
+        ms, w_ms = ms_inf, math.inf
+    mt = max(mt, mt_inf)
+    if pid.ki != 0.0:
+        mt = max(mt, 1.0)  # |T| -> 1 as w -> 0 with integral action
     # phase crossovers: Im L changes sign with Re L < 0
     gm, w_pc = math.inf, math.nan
     im = L.imag
@@ -198,6 +469,18 @@ def frequency_metrics(plant: FOPTD, pid: PID) -> FrequencyMetrics:
         Lc = Lw(wc)
         if Lc.real < 0 and 1.0 / abs(Lc) < gm:
             gm, w_pc = 1.0 / abs(Lc), wc
+    if gm_inf < gm:
+        gm, w_pc = gm_inf, math.inf
+    # where the grid stopped short of a target (its cap): the bound itself, conservatively
+    t_ms, t_mt, t_gm, _ = _tail_targets(tail, ms, mt, gm)
+    if d > t_ms:
+        ms, w_ms = (1.0 / (mc - d) if d < mc else math.inf), math.inf
+    if d > t_mt:
+        mt = (rho + d) / (mc - d) if d < mc else math.inf
+    if d > t_gm:
+        gm, w_pc = 1.0 / (rho + d), math.inf
+    if not stable:
+        ms = math.inf
     # gain crossovers
     pm, w_gc, dm = math.inf, math.nan, math.inf
     mag = np.abs(L) - 1.0
