@@ -1,8 +1,8 @@
 """Tests of optune.frequency: ultimate point, M_s, margins, Nyquist verdict, delay margin.
 
 Oracles: the paper's Case 2 numbers, Grimholt & Skogestad's M_s = 1.59, brute-force
-evaluation of the exact L(jw) on dense grids, and python-control's ``stability_margins``
-and closed-loop poles of high-order Padé loops.
+evaluation of the exact L(jw) on dense grids (with their window's tail bounded here), and
+python-control's ``stability_margins`` and closed-loop poles of high-order Padé loops.
 """
 
 from __future__ import annotations
@@ -12,11 +12,14 @@ import math
 import control as ct
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 from optune.controller import PID
 from optune.errors import ParameterError
 from optune.frequency import (
+    frequency_grid,
     frequency_metrics,
     loop_response,
     nyquist_encirclements,
@@ -225,3 +228,189 @@ def test_reverse_acting_plant_with_negated_gains_has_the_same_metrics() -> None:
     assert a.stable and b.stable
     # a reverse-acting plant with *direct* gains is positive feedback: unstable
     assert not frequency_metrics(FOPTD(-2.0, 3.0, 0.6), pid).stable
+
+
+# --------------------------------------------------------------------------- the grid's tail
+# Issue #10 item 3: the grid used to stop where |L| < 0.5, which bounds |S| only by 2; on
+# lag-dominant loops the M_s peak and the phase crossovers lay beyond it. The references
+# below are dense evaluations of the formulas (_L above), with their own window checked by
+# a bound written here: beyond w_hi, |L| <= (|kp| + |kd|/tf + |ki|/w_hi) |k|/(w_hi tau).
+
+#: itae-rovira PI (Rovira et al. 1969, setpoint ITAE) for k 1, tau 1, theta 0.002817, as
+#: the rule gives it (kp = 0.586/k (theta/tau)^-0.916, Ti = tau/(1.03 - 0.165 theta/tau)).
+LAG = FOPTD(1.0, 1.0, 0.002817)
+ROVIRA_PI = PID(127.0260706773541, 130.77781044489353)
+
+
+def _dense(plant: FOPTD, pid: PID, lo: float, hi: float, n: int):
+    """max |S|, max |T| and the gain margin on np.geomspace(lo, hi, n), each crossover of
+    the negative real axis refined by brentq on Im L; with the window's own tail bound."""
+    w = np.geomspace(lo, hi, n)
+    L = _L(plant, pid, w)
+    a = np.abs(1.0 + L)
+    ms, mt = float(np.max(1.0 / a)), float(np.max(np.abs(L) / a))
+    im = L.imag
+    idx = np.nonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (L.real[:-1] < 0)
+                     & (L.real[1:] < 0))[0]
+    gm = wpc = math.inf
+    if idx.size:
+        i = idx[np.argmax(np.abs(L[idx]))]
+        wpc = brentq(lambda x: _L(plant, pid, x).imag, w[i], w[i + 1], xtol=1e-14)
+        gm = 1.0 / abs(_L(plant, pid, wpc))
+    cinf = abs(pid.kp) + (abs(pid.kd) / pid.tf if pid.kd else 0.0)
+    bound = (cinf + abs(pid.ki) / hi) * abs(plant.k) / (hi * plant.tau)
+    return ms, mt, gm, wpc, bound
+
+
+def test_lag_dominant_rovira_pi_ms_is_the_peak_beyond_half_loop_gain() -> None:
+    """The issue's case: reported M_s 1.301 "meets M_s <= 1.32", true M_s 1.380."""
+    ms, mt, _, _, bound = _dense(LAG, ROVIRA_PI, 1e-3, 1e7, 2_000_000)
+    assert 1.0 / (1.0 - bound) < ms  # nothing beyond the dense window can beat its peak
+    assert ms == pytest.approx(1.3803, abs=1e-4)
+    fm = frequency_metrics(LAG, ROVIRA_PI)
+    assert fm.stable
+    assert fm.ms == pytest.approx(ms, rel=1e-6) and fm.ms >= ms * (1 - 1e-9)
+    assert fm.mt == pytest.approx(mt, rel=1e-6)
+    # the peak lies where |L| < 0.5, past the old grid's end
+    assert abs(_L(LAG, ROVIRA_PI, fm.w_ms)) < 0.5
+    assert fm.w_ms == pytest.approx(371.49, rel=1e-3)
+
+
+def test_lag_dominant_rovira_pi_fails_the_ms_limit_in_the_verdict() -> None:
+    from optune.config import Constraints
+    from optune.optimize import TuneSpec, verify
+
+    spec = TuneSpec(structure="pi", criterion="itae", horizon=10.0,
+                    constraints=Constraints(max_overshoot_pct=None, max_sensitivity=1.32))
+    ver = verify(LAG, ROVIRA_PI, spec)
+    assert not ver.feasible
+    assert any(v.startswith("max_sensitivity: M_s = 1.38") for v in ver.violations)
+
+
+def test_gain_margin_at_a_phase_crossover_beyond_half_loop_gain(ct_loop) -> None:
+    """The old grid reported GM = inf: the only crossovers are past |L| = 0.5."""
+    _, _, gm, wpc, bound = _dense(LAG, ROVIRA_PI, 1e-3, 1e7, 2_000_000)
+    assert 1.0 / bound > gm  # crossovers beyond the window have a larger GM
+    assert 1.0 / gm < 0.5
+    fm = frequency_metrics(LAG, ROVIRA_PI)
+    assert fm.gain_margin == pytest.approx(gm, rel=1e-9)
+    assert fm.w_pc == pytest.approx(wpc, rel=1e-9)
+    assert fm.gain_margin_db == pytest.approx(12.848, abs=1e-3)
+    # python-control on the Padé(10) loop (w theta = 1.57 at the crossover: Padé exact)
+    gm_ct, _, _, wpc_ct, _, _ = ct.stability_margins(ct_loop(LAG, ROVIRA_PI, 10).L)
+    assert fm.gain_margin == pytest.approx(gm_ct, rel=1e-6)
+    assert fm.w_pc == pytest.approx(wpc_ct, rel=1e-6)
+
+
+@st.composite
+def _lag_dominant_loops(draw):
+    tau = 10.0 ** draw(st.floats(-1.0, 2.0))
+    theta = tau * 10.0 ** draw(st.floats(-3.0, -1.0))
+    k = draw(st.sampled_from([1.0, -1.0])) * 10.0 ** draw(st.floats(-1.0, 1.0))
+    # SIMC-like gains (tau_c from 0.5 theta to 3 theta), spread: stabilising
+    tc = theta * 10.0 ** draw(st.floats(-0.3, 0.5))
+    kc = tau / (abs(k) * (tc + theta))
+    ti = min(tau, 4.0 * (tc + theta)) * 10.0 ** draw(st.floats(-0.2, 0.2))
+    sgn = math.copysign(1.0, k)
+    if draw(st.booleans()):
+        return FOPTD(k, tau, theta), PID(sgn * kc, sgn * kc / ti)
+    td = theta / 3.0 * 10.0 ** draw(st.floats(-0.3, 0.3))
+    n = 10.0 ** draw(st.floats(0.5, 1.3))
+    return FOPTD(k, tau, theta), PID(sgn * kc, sgn * kc / ti, sgn * kc * td, tf=td / n)
+
+
+@settings(max_examples=30, derandomize=True, deadline=None, database=None)
+@given(_lag_dominant_loops())
+def test_ms_and_gm_of_lag_dominant_loops_vs_dense_evaluation(loop) -> None:
+    plant, pid = loop
+    hi = 1e4 / plant.theta
+    ms, mt, gm, _, bound = _dense(plant, pid, 1e-3 / plant.tau, hi, 600_000)
+    assert 1.0 / (1.0 - bound) < ms and 1.0 / bound > gm  # the window holds the figures
+    fm = frequency_metrics(plant, pid)
+    assert fm.stable
+    assert fm.ms >= 1.0 - 1e-12
+    assert fm.ms >= ms * (1 - 1e-9)  # never below a sample of |S|
+    assert fm.ms == pytest.approx(ms, rel=1e-3)
+    assert fm.mt == pytest.approx(mt, rel=1e-3)
+    assert fm.gain_margin == pytest.approx(gm, rel=1e-6)
+
+
+@pytest.mark.parametrize("pid", [PID(2.0, 1.0), PID(2.0, 1.0, 0.3, tf=0.01), PID(0.5)],
+                         ids=["PI", "PID-tf", "P"])
+def test_ms_of_a_delay_free_loop_is_not_below_one(pid: PID) -> None:
+    """No delay, |L| -> 0: |S| -> 1 from below, so sup |S| = 1 (the old grid said 0.89)."""
+    plant = FOPTD(1.0, 1.0, 0.0)
+    w = np.geomspace(1e-4, 1e9, 1_000_000)
+    S = np.abs(1.0 / (1.0 + _L(plant, pid, w)))
+    assert S.max() <= 1.0 and S[-1] > 1.0 - 1e-7  # the sup is the limit at w -> inf
+    fm = frequency_metrics(plant, pid)
+    assert fm.ms >= 1.0 - 1e-12
+    assert fm.ms == pytest.approx(1.0, abs=1e-12)
+
+
+def test_ms_of_a_delay_free_ideal_derivative_loop_is_its_limit_below_one() -> None:
+    """No delay, ideal derivative: L -> rho = kd k/tau = 0.5, |S| -> 1/(1 + rho) = 2/3 is the
+    sup (the one loop whose M_s is rightly below 1)."""
+    plant, pid = FOPTD(1.0, 1.0, 0.0), PID(2.0, 1.0, 0.5)
+    S = np.abs(1.0 / (1.0 + _L(plant, pid, np.geomspace(1e-4, 1e9, 1_000_000))))
+    assert S.max() == pytest.approx(2.0 / 3.0, rel=1e-6)
+    assert frequency_metrics(plant, pid).ms == pytest.approx(2.0 / 3.0, rel=1e-9)
+
+
+def test_ideal_derivative_tail_sets_ms_and_gm() -> None:
+    """theta > 0, ideal derivative, rho = kd k/tau = 0.45: L -> rho e^(-j w theta) turns
+    through -rho on every period, so sup |S| >= 1/(1 - rho) and inf GM <= 1/rho; here the
+    tail sets both (dense evaluation: the main loop stays below them)."""
+    plant, pid = FOPTD(1.0, 1.0, 2.0), PID(0.2, 0.05, 0.45)
+    w = np.concatenate([np.geomspace(1e-4, 1.0, 100_000), np.arange(1.0, 3000.0, 0.01)])
+    L = _L(plant, pid, w)
+    S = np.abs(1.0 / (1.0 + L))
+    assert S.max() < 1.0 / 0.55 and S.max() == pytest.approx(1.0 / 0.55, rel=1e-5)
+    im = L.imag
+    cross = np.nonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (L.real[:-1] < 0))[0]
+    lc = np.abs(L[cross])
+    assert lc.max() < 0.45 and lc.max() == pytest.approx(0.45, rel=1e-5)  # GM -> 1/rho
+    fm = frequency_metrics(plant, pid)
+    assert fm.stable
+    assert fm.ms == pytest.approx(1.0 / 0.55, rel=1e-12)
+    assert fm.gain_margin == pytest.approx(1.0 / 0.45, rel=1e-12)
+    assert fm.mt == pytest.approx(max(np.max(np.abs(L) * S), 0.45 / 0.55), rel=1e-5)
+
+
+def test_capped_grid_is_conservative(monkeypatch) -> None:
+    """With the linear grid capped short of the tail bound's target, M_s is raised and GM
+    lowered by the bound, never the other way."""
+    import optune.frequency as fr
+
+    ms, _, gm, _, _ = _dense(LAG, ROVIRA_PI, 1e-3, 1e7, 2_000_000)
+    monkeypatch.setattr(fr, "MAX_LINEAR_POINTS", 3)  # the grid ends at ~200 rad/s
+    assert frequency_grid(LAG, ROVIRA_PI)[-1] < 250.0
+    fm = frequency_metrics(LAG, ROVIRA_PI)
+    assert fm.ms > ms and fm.gain_margin < gm
+    # here |L| < 1 is still proven beyond ~200 rad/s: the Nyquist verdict stands
+    assert fm.stable
+
+
+@pytest.mark.parametrize("plant, pid", [
+    (FOPTD(1.0, 1.0, 0.0028), ROVIRA_PI),
+    (FOPTD(1.0, 1.0, 0.0028), PID(180.0, 90.0, 0.12, tf=0.012)),
+    (FOPTD(1.0, 1.0, 20.0), PID(0.3, 0.1, 0.5, tf=0.5)),
+    (FOPTD(1.0, 1000.0, 1.0), PID(500.0, 0.5, 200.0, tf=2.0)),
+    (PAPER, PID(2.6, 2.30926, 0.287816, tf=0.01)),
+], ids=["lag-PI", "lag-PID", "delay-dominant", "slow", "paper"])
+def test_grid_size_stays_small(plant: FOPTD, pid: PID) -> None:
+    assert frequency_grid(plant, pid).size < 8000
+
+
+@pytest.mark.parametrize("kp, rhp", [(50.0, 0), (150.0, 0), (170.0, 2), (400.0, 2)])
+def test_nyquist_verdict_of_lag_dominant_p_loops_vs_pade12_poles(kp: float, rhp: int,
+                                                                  ct_loop) -> None:
+    """theta/tau = 0.01: the ultimate gain is ~158, its crossover at w theta ~ 1.6; the
+    count closes the tail with the bound (|L| < 1 beyond the grid)."""
+    plant = FOPTD(1.0, 1.0, 0.01)
+    poles = ct.poles(ct_loop(plant, PID(kp), 12).T)
+    assert int(np.sum(poles.real > 0)) == rhp
+    assert np.all(np.abs(poles[poles.real > -1e-9]) * plant.theta < 10)
+    fm = frequency_metrics(plant, PID(kp))
+    assert fm.encirclements == rhp and fm.stable == (rhp == 0)
+    assert nyquist_encirclements(plant, PID(kp)) == rhp
