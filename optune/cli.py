@@ -220,15 +220,20 @@ def build_parser() -> argparse.ArgumentParser:
 def _load(args: argparse.Namespace) -> tuple[Any, Any]:
     """(TuneConfig, TuneSpec) of the command's CONFIG and --set overrides."""
     from .config import load_config
-    from .optimize import TuneSpec
+    from .optimize import TuneSpec, check_spec_work
 
     cfg = load_config(args.config, args.overrides)
     try:
         spec = TuneSpec.from_config(cfg)
+        # a horizon beyond the simulator's limits: refused here, before any work
+        check_spec_work(cfg.plant, spec)
     except ConfigError:
         raise
     except ParameterError as exc:
-        raise ConfigError(f"{exc} (in {args.config})") from None
+        msg = str(exc)
+        if msg.startswith("horizon:"):
+            msg = "objective." + msg
+        raise ConfigError(f"{msg} (in {args.config})") from None
     return cfg, spec
 
 

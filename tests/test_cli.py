@@ -113,6 +113,8 @@ BAD: list[tuple[str, str | None, list[str], str]] = [
     ("set-negative-delay", None, ["--set", "plant.delay=-1"], "plant.delay"),
     ("set-unknown-key", None, ["--set", "constraints.max_foo=1"], "max_foo"),
     ("set-pade-order", None, ["--set", "model.pade_order=99"], "model.pade_order"),
+    ("set-horizon-beyond-limits", None, ["--set", "objective.horizon=1e6"],
+     "objective.horizon: 1e+06 s"),
     ("unknown-option", None, ["--frobnicate"], "--frobnicate"),
     ("set-missing-value", None, ["--set"], "--set"),
 ]

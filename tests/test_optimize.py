@@ -691,3 +691,20 @@ def test_tune_spec_refuses_what_the_yaml_refuses(kwargs: dict, field: str) -> No
     ignored)."""
     with pytest.raises(ParameterError, match=rf"^{field}"):
         TuneSpec(**kwargs)
+
+
+def test_a_horizon_beyond_the_simulator_limits_is_refused_before_solving() -> None:
+    """Horizon 1e6 s grew to 24 GB (killed by the kernel), 1e4 s ran for minutes: tune
+    refuses both at once with one line naming the horizon and a horizon that works."""
+    for H in (1e4, 1e6):
+        spec = replace(PAPER_SPEC, horizon=H)
+        with pytest.raises(ParameterError, match=r"^horizon: .*limit.*use a horizon <= "):
+            tune(PAPER, spec, cache=opt_cache_that_must_not_build())
+
+
+def opt_cache_that_must_not_build():
+    """A solver cache whose use fails the test (the refusal comes before any NLP)."""
+    class _Cache:
+        def get(self, key):
+            raise AssertionError("an NLP was built before the horizon was refused")
+    return _Cache()
