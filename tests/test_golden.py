@@ -1,0 +1,40 @@
+"""A refactor changes no number: ``optune tune configs/paper.yaml`` against its golden
+result.json (tests/golden/paper_result.json, written by ``scripts/golden.py --write``
+when the fuzzing defects of issue 10 were fixed and before the package was layered).
+
+Every value must agree to 1e-6 relative (the printed figures have 4 to 6 digits), every
+string, count and flag exactly; timing fields are skipped. ``scripts/golden.py --compare``
+checks three more shipped configs and a 5-point study the same way, to 1e-9.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+from optune.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _golden_module():
+    spec = importlib.util.spec_from_file_location("golden", ROOT / "scripts" / "golden.py")
+    mod = importlib.util.module_from_spec(spec)
+    assert spec.loader is not None
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_paper_result_is_the_golden_one(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(ROOT)
+    assert main(["tune", "configs/paper.yaml", "--out", str(tmp_path / "p"), "-q"]) == 0
+    capsys.readouterr()
+    new = json.loads((tmp_path / "p" / "result.json").read_text(encoding="utf-8"))
+    old = json.loads((ROOT / "tests" / "golden" / "paper_result.json").read_text(
+        encoding="utf-8"))
+    diffs = _golden_module().diff(old, new, 1e-6)
+    assert not diffs, "\n".join(diffs[:30])
