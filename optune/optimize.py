@@ -174,6 +174,11 @@ class TuneSpec:
                 raise ParameterError(
                     f"derivative_filter: the tuner needs tf > 0 s (an ideal derivative makes "
                     f"the exact-delay loop neutral), got {self.tf!r}")
+        if not self.structure.has_i and self.b == 0.0 and self.simulates_setpoint:
+            raise ParameterError(
+                f"b: must be > 0 for a {self.structure.value.upper()} controller when the "
+                "setpoint step counts (objective or overshoot/rise-time limit): without "
+                "integral action and with b = 0 the output never moves towards the setpoint")
         if self.horizon is not None and not (self.horizon > 0 and math.isfinite(self.horizon)):
             raise ParameterError(f"horizon: must be a finite number > 0 s, got {self.horizon!r}")
         if not (isinstance(self.n_steps, int) and self.n_steps >= 100):

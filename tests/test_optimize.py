@@ -96,7 +96,10 @@ def exact_check(plant: FOPTD, pid: PID, spec: TuneSpec, *, fine: bool = False
     c = spec.constraints
     step = None
     if fine and plant.theta > 0:
-        step = min(min(plant.theta, plant.tau) / 30.0, H / 400.0) / 2.0
+        # half the default step, but at most 900 nodes per delay interval (the
+        # simulator refuses more than 1000)
+        step = max(min(min(plant.theta, plant.tau) / 30.0, H / 400.0) / 2.0,
+                   plant.theta / 900.0)
     ms_r = step_metrics(simulate(plant, pid, H, scenario="setpoint", step=step))
     need_d = spec.scenario != "setpoint"
     md = step_metrics(simulate(plant, pid, H, scenario="disturbance", step=step)) \
@@ -420,6 +423,8 @@ def _plants_and_specs():
 def _case_problem(case) -> tuple[FOPTD, TuneSpec]:
     log_r, log_k, sign, structure, criterion, ov, ms, scenario, (b, c), ts = case
     plant = FOPTD(sign * 10.0**log_k, 1.0, 10.0**log_r)
+    if structure in ("p", "pd") and b == 0.0:
+        b = 0.5        # refused: without integral action b = 0 never reaches the setpoint
     spec = TuneSpec(structure=structure, criterion=criterion, scenario=scenario,
                     horizon=None, b=b, c=c, constraints=Constraints(
                         max_overshoot_pct=ov, max_sensitivity=ms,
@@ -429,7 +434,8 @@ def _case_problem(case) -> tuple[FOPTD, TuneSpec]:
 
 def _property(case, *, mirror: bool = False) -> None:
     plant, spec = _case_problem(case)
-    what = f"{plant} {spec.structure.value} {spec.criterion} {spec.scenario} {spec.constraints}"
+    what = (f"{plant} {spec.structure.value} {spec.criterion} {spec.scenario} b={spec.b} "
+            f"c={spec.c} {spec.constraints}")
     try:
         res = tune(plant, spec, baseline_starts=False)
     except InfeasibleSpecError as exc:
@@ -708,3 +714,16 @@ def opt_cache_that_must_not_build():
         def get(self, key):
             raise AssertionError("an NLP was built before the horizon was refused")
     return _Cache()
+
+
+@pytest.mark.parametrize("structure", ["p", "pd"])
+def test_b_zero_without_integral_action_is_refused_when_the_setpoint_counts(structure) -> None:
+    """P/PD with b = 0: u = -kp y (+ derivative), so y never moves towards r and the
+    setpoint step's overshoot and criterion are undefined (it came back UNVERIFIED with
+    'overshoot nan'); a load-step-only spec is fine."""
+    with pytest.raises(ParameterError, match=r"^b: must be > 0 for a P"):
+        TuneSpec(structure=structure, b=0.0)
+    with pytest.raises(ParameterError, match=r"^b: "):
+        TuneSpec(structure=structure, b=0.0, scenario="disturbance",
+                 constraints=Constraints(max_overshoot_pct=5.0))
+    TuneSpec(structure=structure, b=0.0, scenario="disturbance")
