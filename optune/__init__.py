@@ -18,7 +18,7 @@ if _LIMIT_BLAS:
 
 from importlib.metadata import PackageNotFoundError, version
 
-from .controller import PID, Structure
+from .model.controller import PID, Structure
 from .errors import (
     ConfigError,
     InfeasibleSpecError,
@@ -26,12 +26,12 @@ from .errors import (
     ParameterError,
     SolverError,
 )
-from .frequency import FrequencyMetrics, frequency_metrics, ultimate_point
-from .loop import p_gain_stability_interval, pade_loop
-from .metrics import Metrics, step_metrics
-from .pade import pade_coefficients, pade_ss, pade_tf
-from .plant import FOPTD, PAPER_PLANT
-from .simulate import Response, simulate, simulate_pade
+from .analysis.frequency import FrequencyMetrics, frequency_metrics, ultimate_point
+from .model.loop import p_gain_stability_interval, pade_loop
+from .analysis.metrics import Metrics, step_metrics
+from .model.pade import pade_coefficients, pade_ss, pade_tf
+from .model.plant import FOPTD, PAPER_PLANT
+from .analysis.simulation import Response, simulate, simulate_pade
 
 if _LIMIT_BLAS:
     # numpy (and scipy, loaded by the modules above) may have been imported before us

@@ -56,7 +56,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError, InfeasibleSpecError, ParameterError, SolverError
-from .outdir import OutputDir
+from .io.publish import OutputDir
 
 __all__ = ["main", "build_parser", "TUNE_FILES", "REPRODUCE_FILES"]
 
@@ -219,8 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
 # ============================================================================ helpers
 def _load(args: argparse.Namespace) -> tuple[Any, Any]:
     """(TuneConfig, TuneSpec) of the command's CONFIG and --set overrides."""
-    from .config import load_config
-    from .optimize import TuneSpec, check_spec_work
+    from .io.config import load_config
+    from .tuning.pipeline import TuneSpec, check_spec_work
 
     cfg = load_config(args.config, args.overrides)
     try:
@@ -256,8 +256,8 @@ def _figures(plant: Any, spec: Any, controllers: Sequence[tuple[str, Any]], *,
     import matplotlib
 
     matplotlib.use("Agg")
-    from .plot import bode_figure, figure_bytes, nyquist_figure, step_figure
-    from .simulate import simulate
+    from .io.plot import bode_figure, figure_bytes, nyquist_figure, step_figure
+    from .analysis.simulation import simulate
 
     if not controllers:
         return {}, []
@@ -301,7 +301,7 @@ def _wrote(out: Path, paths: Sequence[Path]) -> str:
 
 # ============================================================================ commands
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from .report import describe_spec
+    from .io.report import describe_spec
 
     cfg, spec = _load(args)
     base = "all that apply" if cfg.baselines is None else (", ".join(cfg.baselines) or "none")
@@ -311,8 +311,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from .optimize import tune
-    from .report import dumps_json, responses_csv, result_dict, result_markdown, summary_text
+    from .tuning.pipeline import tune
+    from .io.report import dumps_json, responses_csv, result_dict, result_markdown, summary_text
 
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
@@ -345,8 +345,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from .optimize import baseline_rows
-    from .report import compare_dict, compare_markdown, compare_text, dumps_json, responses_csv
+    from .tuning.pipeline import baseline_rows
+    from .io.report import compare_dict, compare_markdown, compare_text, dumps_json, responses_csv
 
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
@@ -380,7 +380,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import format_report, reproduce
+    from .paper.reproduction import format_report, reproduce
 
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
@@ -415,8 +415,8 @@ def study_main(config_path: str, out: str | Path | None, overrides: Sequence[str
     point errored or is unverified, 2 bad input (one line ``optune: error: ...`` on
     stderr), 130 interrupted (Ctrl-C; 143 for SIGTERM) with a valid, resumable CSV.
     """
-    from .config import load_config
-    from .study import ProgressBar, StudyInterrupted, parse_study, run_study
+    from .io.config import load_config
+    from .study.run import ProgressBar, StudyInterrupted, parse_study, run_study
 
     def error(msg: object) -> None:
         sys.stderr.write(f"optune: error: {_one_line(msg)}\n")

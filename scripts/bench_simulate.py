@@ -84,7 +84,7 @@ def main() -> None:
             r1, r2, step)
     import importlib
 
-    sim_mod = importlib.import_module("optune.simulate")  # the module, not the function
+    sim_mod = importlib.import_module("optune.analysis.simulation")  # the module, not the function
 
     def cold():
         sim_mod._LOOP_CACHE.clear()  # a new plant: the matrix exponentials are recomputed
@@ -93,7 +93,7 @@ def main() -> None:
     tc = _timings(cold, args.runs)
     _report("simulate (exact delay), a new plant each time (no cache)", tc, r1.t.size,
             r1, r2, step)
-    from optune.simulate import simulate_sensitivity
+    from optune.analysis.simulation import simulate_sensitivity
 
     ts = _timings(lambda: simulate_sensitivity(PLANT, PID_PAPER, ("kp", "ki", "kd"), HORIZON),
                   args.runs)

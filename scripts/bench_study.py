@@ -31,8 +31,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from optune.config import load_config  # noqa: E402
-from optune.study import (  # noqa: E402
+from optune.io.config import load_config  # noqa: E402
+from optune.study.run import (  # noqa: E402
     _baseline_names,
     _Options,
     parse_study,
@@ -98,9 +98,9 @@ def main() -> int:
               f"{warm}/{res.total}; tune calls {res.tune_calls}")
 
     # 2. warm-started chain vs full multi-start per point, in-process, same NLPs
-    import optune.study as study_mod
-    from optune.config import parse_config
-    from optune.optimize import SolverCache, TuneSpec, tune
+    import optune.study.run as study_mod
+    from optune.io.config import parse_config
+    from optune.tuning.pipeline import SolverCache, TuneSpec, tune
 
     sub = _cfg(args, args.subset)
     sst = parse_study(sub.study)

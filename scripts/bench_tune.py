@@ -36,13 +36,13 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 from scipy.optimize import minimize  # noqa: E402
 
-from optune import optimize as opt  # noqa: E402
-from optune.baselines import baseline  # noqa: E402
-from optune.config import load_config  # noqa: E402
-from optune.metrics import step_metrics  # noqa: E402
-from optune.optimize import TuneSpec, tune, tune_config  # noqa: E402
-from optune.plant import FOPTD  # noqa: E402
-from optune.simulate import simulate  # noqa: E402
+from optune.tuning import pipeline as opt  # noqa: E402
+from optune.rules.classic import baseline  # noqa: E402
+from optune.io.config import load_config  # noqa: E402
+from optune.analysis.metrics import step_metrics  # noqa: E402
+from optune.tuning.pipeline import TuneSpec, tune, tune_config  # noqa: E402
+from optune.model.plant import FOPTD  # noqa: E402
+from optune.analysis.simulation import simulate  # noqa: E402
 
 TARGET_TUNE_S = 0.5
 TARGET_RESOLVE_S = 0.1

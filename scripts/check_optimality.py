@@ -7,7 +7,7 @@ Find that optimum independently (scipy differential_evolution plus a polish on t
 simulator) and beat every baseline that meets the same constraints. Do the same for ISE
 and for M_s <= 1.6 with 5 % overshoot."
 
-The reference optimum: :func:`optune.reference.global_search` (differential evolution +
+The reference optimum: :func:`optune.tuning.reference.global_search` (differential evolution +
 Nelder-Mead on the exact-delay simulator with quadratic penalties; no CasADi, no Padé, no
 part of the tuner). Its penalty lets the winner violate a constraint slightly; if the
 winner is outside the verification tolerances it is *re-evaluated*: a constrained local
@@ -38,14 +38,14 @@ sys.path.insert(0, str(ROOT))
 
 from scipy.optimize import minimize  # noqa: E402
 
-from optune.baselines import baselines_for  # noqa: E402
-from optune.config import Constraints  # noqa: E402
-from optune.controller import PID  # noqa: E402
-from optune.metrics import step_metrics  # noqa: E402
-from optune.optimize import OVERSHOOT_TOL_PCT, RELATIVE_TOL, TuneSpec, tune  # noqa: E402
-from optune.plant import FOPTD  # noqa: E402
-from optune.reference import global_search  # noqa: E402
-from optune.simulate import simulate  # noqa: E402
+from optune.rules.classic import baselines_for  # noqa: E402
+from optune.io.config import Constraints  # noqa: E402
+from optune.model.controller import PID  # noqa: E402
+from optune.analysis.metrics import step_metrics  # noqa: E402
+from optune.tuning.pipeline import OVERSHOOT_TOL_PCT, RELATIVE_TOL, TuneSpec, tune  # noqa: E402
+from optune.model.plant import FOPTD  # noqa: E402
+from optune.tuning.reference import global_search  # noqa: E402
+from optune.analysis.simulation import simulate  # noqa: E402
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 BOUNDS = [(0.1, 8.0), (0.0, 12.0), (0.0, 1.5)]          # kp, ki, kd (plant units)

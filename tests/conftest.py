@@ -15,12 +15,12 @@ import control as ct
 import numpy as np
 import pytest
 
-from optune.controller import PID
-from optune.plant import FOPTD
+from optune.model.controller import PID
+from optune.model.plant import FOPTD
 
 # --------------------------------------------------------------------------- paper data
 #: The paper's plant e^(-0.3 s)/(s + 1), built here (not imported) so that a change of
-#: optune.plant.PAPER_PLANT cannot silently change the reference.
+#: optune.model.plant.PAPER_PLANT cannot silently change the reference.
 PAPER = FOPTD(k=1.0, tau=1.0, theta=0.3)
 #: Case 1 (1/1 Padé + Routh, Z-N PID): Kp = 4.6, Ki = 11.194, Kd = 0.473.
 ZN_PADE = dict(kp=4.6, ki=11.194, kd=0.473)

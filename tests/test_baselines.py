@@ -1,4 +1,4 @@
-"""Tests of optune.baselines: each rule against values computed here from the published
+"""Tests of optune.rules.classic: each rule against values computed here from the published
 formula text (not by calling the code), the paper's printed settings, reverse action,
 applicability, the derivative filter and error messages."""
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from optune.baselines import (
+from optune.rules.classic import (
     BASELINE_RULES,
     amigo,
     applicable,
@@ -28,11 +28,11 @@ from optune.baselines import (
     zn_exact,
     zn_pade,
 )
-from optune.config import BASELINE_NAMES
-from optune.controller import PID
+from optune.io.config import BASELINE_NAMES
+from optune.model.controller import PID
 from optune.errors import ParameterError
-from optune.frequency import frequency_metrics
-from optune.plant import FOPTD, PAPER_PLANT
+from optune.analysis.frequency import frequency_metrics
+from optune.model.plant import FOPTD, PAPER_PLANT
 
 PAPER = PAPER_PLANT                      # k = 1, tau = 1, theta = 0.3 (r = 0.3)
 OTHER = FOPTD(k=2.0, tau=3.0, theta=0.6)  # r = 0.2, inside every correlation's range

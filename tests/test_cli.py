@@ -282,7 +282,7 @@ def test_tune_shipped_config(tmp_path: Path, capsys: pytest.CaptureFixture[str],
 @pytest.fixture
 def fast_unverified_tune(monkeypatch: pytest.MonkeyPatch):
     """Replace optimize.tune by a fast real run whose result is flagged unverified."""
-    import optune.optimize as opt
+    import optune.tuning.pipeline as opt
 
     real = opt.tune
 
@@ -399,7 +399,7 @@ def test_reproduce_writes_paper_json_and_figures(tmp_path: Path,
 # --------------------------------------------------------------------------- internal errors
 def test_internal_error_is_one_line_exit_3(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                            monkeypatch: pytest.MonkeyPatch) -> None:
-    import optune.optimize as opt
+    import optune.tuning.pipeline as opt
 
     def boom(*args, **kwargs):
         raise RuntimeError("boom")
@@ -429,9 +429,9 @@ WRITERS: dict[str, list[object]] = {
 @pytest.fixture
 def no_work(monkeypatch: pytest.MonkeyPatch) -> list[str]:
     """Make every command's computation record its call and fail (exit 3 if reached)."""
-    import optune.optimize as opt
-    import optune.reproduce as rep
-    import optune.study as st
+    import optune.tuning.pipeline as opt
+    import optune.paper.reproduction as rep
+    import optune.study.run as st
 
     calls: list[str] = []
 
@@ -469,12 +469,12 @@ def test_unwritable_out_fails_before_any_work(
 ) -> None:
     """An existing --out this user may not write (simulated: the tests may run as root,
     who may write anywhere) is refused before the tune."""
-    import optune.outdir
+    import optune.io.publish
 
     out = tmp_path / "ro"
     out.mkdir()
-    real = optune.outdir.os.access
-    monkeypatch.setattr(optune.outdir.os, "access",
+    real = optune.io.publish.os.access
+    monkeypatch.setattr(optune.io.publish.os, "access",
                         lambda p, mode, **kw: False if Path(p) == out else real(p, mode, **kw))
     code, _, err = _run(capsys, *WRITERS[command], "--out", out, "-q")
     assert code == 2, err
@@ -540,7 +540,7 @@ def test_a_held_lock_refuses_a_second_writer_at_once(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], no_work: list[str], command: str,
 ) -> None:
     """While another optune run holds DIR, a writer exits 2 at once and DIR is unchanged."""
-    from optune.outdir import OutputDir, lock_path
+    from optune.io.publish import OutputDir, lock_path
 
     out = tmp_path / "busy"
     out.mkdir()
@@ -562,7 +562,7 @@ def test_a_held_lock_refuses_a_second_writer_at_once(
 
 _HOLDER = """
 import sys
-from optune.outdir import OutputDir
+from optune.io.publish import OutputDir
 dest = OutputDir(sys.argv[1]).acquire()
 print("locked", flush=True)
 sys.stdin.read()
@@ -574,7 +574,7 @@ def test_lock_of_another_process_and_of_a_killed_one(
 ) -> None:
     """A lock held by another process refuses the run; once that process is killed
     (SIGKILL: no clean-up) the kernel has released it and its lock file blocks nothing."""
-    from optune.outdir import lock_path
+    from optune.io.publish import lock_path
 
     out = tmp_path / "cmp"
     proc = subprocess.Popen([sys.executable, "-c", _HOLDER, str(out)], stdin=subprocess.PIPE,
@@ -602,7 +602,7 @@ def test_parent_folders_made_for_a_failed_run_are_removed(
 ) -> None:
     """Missing parents of --out are created before the work (to hold the lock) and
     removed again when the run writes nothing."""
-    import optune.optimize as opt
+    import optune.tuning.pipeline as opt
     from optune.errors import InfeasibleSpecError
 
     def infeasible(*args, **kwargs):

@@ -1,4 +1,4 @@
-"""Tests of optune.config: YAML -> validated TuneConfig, overrides, round trip."""
+"""Tests of optune.io.config: YAML -> validated TuneConfig, overrides, round trip."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from optune.config import (
+from optune.io.config import (
     BASELINE_NAMES,
     Constraints,
     ControllerSpec,
@@ -19,9 +19,9 @@ from optune.config import (
     parse_config,
     read_yaml,
 )
-from optune.controller import Structure
+from optune.model.controller import Structure
 from optune.errors import ConfigError, ParameterError
-from optune.plant import FOPTD
+from optune.model.plant import FOPTD
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 SHIPPED = sorted(CONFIG_DIR.glob("*.yaml"))

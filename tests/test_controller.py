@@ -1,4 +1,4 @@
-"""Tests of optune.controller: validation, form conversions, structure, transfer function."""
+"""Tests of optune.model.controller: validation, form conversions, structure, transfer function."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from optune.controller import PID, Structure
+from optune.model.controller import PID, Structure
 from optune.errors import ParameterError
 
 NAN, INF = float("nan"), float("inf")

@@ -1,4 +1,4 @@
-"""Tests of optune.frequency: ultimate point, M_s, margins, Nyquist verdict, delay margin.
+"""Tests of optune.analysis.frequency: ultimate point, M_s, margins, Nyquist verdict, delay margin.
 
 Oracles: the paper's Case 2 numbers, Grimholt & Skogestad's M_s = 1.59, brute-force
 evaluation of the exact L(jw) on dense grids (with their window's tail bounded here), and
@@ -16,16 +16,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from optune.controller import PID
+from optune.model.controller import PID
 from optune.errors import ParameterError
-from optune.frequency import (
+from optune.analysis.frequency import (
     frequency_grid,
     frequency_metrics,
     loop_response,
     nyquist_encirclements,
     ultimate_point,
 )
-from optune.plant import BENCHMARK_PLANTS, FOPTD
+from optune.model.plant import BENCHMARK_PLANTS, FOPTD
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 
@@ -277,8 +277,8 @@ def test_lag_dominant_rovira_pi_ms_is_the_peak_beyond_half_loop_gain() -> None:
 
 
 def test_lag_dominant_rovira_pi_fails_the_ms_limit_in_the_verdict() -> None:
-    from optune.config import Constraints
-    from optune.optimize import TuneSpec, verify
+    from optune.io.config import Constraints
+    from optune.tuning.pipeline import TuneSpec, verify
 
     spec = TuneSpec(structure="pi", criterion="itae", horizon=10.0,
                     constraints=Constraints(max_overshoot_pct=None, max_sensitivity=1.32))
@@ -380,7 +380,7 @@ def test_ideal_derivative_tail_sets_ms_and_gm() -> None:
 def test_capped_grid_is_conservative(monkeypatch) -> None:
     """With the linear grid capped short of the tail bound's target, M_s is raised and GM
     lowered by the bound, never the other way."""
-    import optune.frequency as fr
+    import optune.analysis.frequency as fr
 
     ms, _, gm, _, _ = _dense(LAG, ROVIRA_PI, 1e-3, 1e7, 2_000_000)
     monkeypatch.setattr(fr, "MAX_LINEAR_POINTS", 3)  # the grid ends at ~200 rad/s

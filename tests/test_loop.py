@@ -1,4 +1,4 @@
-"""Tests of optune.loop and optune.stability: the Padé closed loop (paper eqs. (6)-(9)),
+"""Tests of optune.model.loop and optune.model.stability: the Padé closed loop (paper eqs. (6)-(9)),
 its poles and zeros, the P-gain stability interval, the Routh array and Hurwitz test.
 
 Oracles: the paper's printed numbers, hand-expanded polynomials, python-control
@@ -13,9 +13,9 @@ import control as ct
 import numpy as np
 import pytest
 
-from optune.controller import PID
+from optune.model.controller import PID
 from optune.errors import ParameterError
-from optune.loop import (
+from optune.model.loop import (
     characteristic_polynomial,
     is_minimum_phase,
     loop_tf,
@@ -24,9 +24,9 @@ from optune.loop import (
     pade_loop,
     routh_table_p_gain,
 )
-from optune.plant import FOPTD
-from optune.simulate import simulate_pade
-from optune.stability import (
+from optune.model.plant import FOPTD
+from optune.analysis.simulation import simulate_pade
+from optune.model.stability import (
     hurwitz_margins,
     is_hurwitz,
     rhp_roots_by_routh,

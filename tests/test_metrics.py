@@ -1,4 +1,4 @@
-"""Tests of optune.metrics: step metrics vs analytic responses and ``control.step_info``,
+"""Tests of optune.analysis.metrics: step metrics vs analytic responses and ``control.step_info``,
 integral criteria vs scipy quad, and the paper's performance table.
 
 Most tests build a :class:`optune.Response` directly from an analytic (or python-control)
@@ -15,10 +15,10 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from optune.controller import PID
-from optune.metrics import CRITERIA, Metrics, integral_criteria, integrals, step_metrics
-from optune.plant import FOPTD
-from optune.simulate import Response, simulate, simulate_pade
+from optune.model.controller import PID
+from optune.analysis.metrics import CRITERIA, Metrics, integral_criteria, integrals, step_metrics
+from optune.model.plant import FOPTD
+from optune.analysis.simulation import Response, simulate, simulate_pade
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 

@@ -1,4 +1,4 @@
-"""Tests of the hill-valley test (optune.multistart) and of its use in tune().
+"""Tests of the hill-valley test (optune.tuning.multistart) and of its use in tune().
 
 The decision to skip a start is made without solving from it; the paper-case test
 below solves from every skipped start anyway and checks that each run ends where the
@@ -12,11 +12,11 @@ import math
 import numpy as np
 import pytest
 
-from optune import optimize as opt
-from optune.config import Constraints
-from optune.multistart import basin_of, same_basin
-from optune.optimize import TuneSpec, tune
-from optune.plant import FOPTD
+from optune.tuning import pipeline as opt
+from optune.io.config import Constraints
+from optune.tuning.multistart import basin_of, same_basin
+from optune.tuning.pipeline import TuneSpec, tune
+from optune.model.plant import FOPTD
 
 
 def double_well(x: np.ndarray) -> float:

@@ -1,23 +1,23 @@
-"""Tests of optune.nlp: the CasADi model of the Padé loop that IPOPT optimises.
+"""Tests of optune.tuning.nlp: the CasADi model of the Padé loop that IPOPT optimises.
 
 The issue's requirement: "the model's objective and overshoot agree with a fine
 simulation of the same Padé loop within 0.5 % and 0.05 percentage points".
 
 Oracles (none of them is the NLP under test):
 
-* :func:`optune.simulate.simulate_pade` on a fine uniform grid (matrix-exponential
-  discretisation of the LTI Padé loop: exact at the nodes) + :func:`optune.metrics.step_metrics`
+* :func:`optune.analysis.simulation.simulate_pade` on a fine uniform grid (matrix-exponential
+  discretisation of the LTI Padé loop: exact at the nodes) + :func:`optune.analysis.metrics.step_metrics`
   (criteria by the Hermite trapezoid split at zero crossings, interpolated peak); the
   fine grid is itself checked by halving its step;
-* numpy roots of :func:`optune.loop.characteristic_polynomial` and the eigenvalues of
-  :func:`optune.loop.pade_loop`'s A for the Routh-Hurwitz constraints;
-* :func:`optune.loop.pade_loop` (numeric, k = 1) for the symbolic loop matrices.
+* numpy roots of :func:`optune.model.loop.characteristic_polynomial` and the eigenvalues of
+  :func:`optune.model.loop.pade_loop`'s A for the Routh-Hurwitz constraints;
+* :func:`optune.model.loop.pade_loop` (numeric, k = 1) for the symbolic loop matrices.
 
 The NLP is built in normalised units (nlp module docstring): time in T_s = tau + theta,
 kp' = k kp, ki' = k ki T_s, kd' = k kd / T_s. The gains x are computed here from that
 statement; the parameter vector (which holds the grid step) comes from
-:func:`optune.optimize._param_vector`, the criterion scale from
-:func:`optune.optimize._criterion_scale` (both the tuner's own glue: if they were wrong the
+:func:`optune.tuning.pipeline._param_vector`, the criterion scale from
+:func:`optune.tuning.pipeline._criterion_scale` (both the tuner's own glue: if they were wrong the
 comparison in plant units would fail).
 """
 
@@ -34,16 +34,16 @@ import casadi as ca
 import numpy as np
 import pytest
 
-import optune.nlp as nlp
-from optune import optimize as opt
-from optune.baselines import baseline
-from optune.config import Constraints
-from optune.controller import PID, Structure
-from optune.loop import characteristic_polynomial, pade_loop
-from optune.metrics import step_metrics
-from optune.plant import FOPTD
-from optune.simulate import simulate_pade
-from optune.stability import hurwitz_margins
+import optune.tuning.nlp as nlp
+from optune.tuning import pipeline as opt
+from optune.rules.classic import baseline
+from optune.io.config import Constraints
+from optune.model.controller import PID, Structure
+from optune.model.loop import characteristic_polynomial, pade_loop
+from optune.analysis.metrics import step_metrics
+from optune.model.plant import FOPTD
+from optune.analysis.simulation import simulate_pade
+from optune.model.stability import hurwitz_margins
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 OBJ_RTOL = 0.005        # 0.5 %  (the issue)
@@ -395,8 +395,8 @@ def test_ipopt_starts_no_openmp_threads_even_after_numpy() -> None:
     code = textwrap.dedent("""
         import numpy
         import optune
-        from optune.optimize import tune, TuneSpec
-        from optune.config import Constraints
+        from optune.tuning.pipeline import tune, TuneSpec
+        from optune.io.config import Constraints
         def threads():
             for line in open("/proc/self/status"):
                 if line.startswith("Threads:"):

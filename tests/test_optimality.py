@@ -2,7 +2,7 @@
 
 The issue: on the paper plant (PID, tf = 0.01 s, 10 s horizon) the verified objective
 must be within 1 % of the true optimum on the exact delay, found independently (scipy
-differential evolution + a polish on the exact simulator, optune.reference.global_search),
+differential evolution + a polish on the exact simulator, optune.tuning.reference.global_search),
 and beat every baseline that meets the same constraints: ITAE with zero overshoot, ISE
 (zero overshoot) and ITAE with M_s <= 1.6 and 5 % overshoot.
 

@@ -1,15 +1,15 @@
-"""Tests of optune.optimize.tune: results verified on the exact delay, failures visible.
+"""Tests of optune.tuning.pipeline.tune: results verified on the exact delay, failures visible.
 
 Every check of a returned controller is made here, independently of the tuner's own
 verification:
 
 * overshoot, criteria, max |u| and settling time from this file's own call of the
-  exact-delay simulator :func:`optune.simulate.simulate` + :func:`optune.metrics.step_metrics`;
+  exact-delay simulator :func:`optune.analysis.simulation.simulate` + :func:`optune.analysis.metrics.step_metrics`;
 * a second simulator: the Padé(10) LTI loop assembled with python-control
   (tests/conftest.py ``build_ct_loop``), its step response and its poles;
 * M_s from this file's own evaluation of |1/(1 + C(jw) G(jw))| on a dense grid with
   G = k e^(-j w theta)/(j w tau + 1) and C = kp + ki/(jw) + kd jw/(tf jw + 1);
-* baselines evaluated here the same way (the rules themselves come from optune.baselines).
+* baselines evaluated here the same way (the rules themselves come from optune.rules.classic).
 
 Speed is not asserted here (see scripts/bench_tune.py). To keep the default run short,
 only the paper case uses the full multi-start; the other specs run with
@@ -31,14 +31,14 @@ from conftest import build_ct_loop
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as hs
 
-from optune.baselines import baselines_for
-from optune.config import Constraints
-from optune.controller import PID, Structure
+from optune.rules.classic import baselines_for
+from optune.io.config import Constraints
+from optune.model.controller import PID, Structure
 from optune.errors import InfeasibleSpecError, ParameterError
-from optune.metrics import step_metrics
-from optune.optimize import OVERSHOOT_TOL_PCT, RELATIVE_TOL, TuneSpec, tune, verify
-from optune.plant import FOPTD
-from optune.simulate import simulate
+from optune.analysis.metrics import step_metrics
+from optune.tuning.pipeline import OVERSHOOT_TOL_PCT, RELATIVE_TOL, TuneSpec, tune, verify
+from optune.model.plant import FOPTD
+from optune.analysis.simulation import simulate
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 NAN = math.nan

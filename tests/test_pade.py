@@ -1,4 +1,4 @@
-"""Tests of optune.pade: coefficients vs published tables and python-control, the modal
+"""Tests of optune.model.pade: coefficients vs published tables and python-control, the modal
 state-space realisation, all-pass property, approximation error, order validation."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from optune.errors import ParameterError
-from optune.pade import MAX_ORDER, pade_coefficients, pade_ss, pade_tf
+from optune.model.pade import MAX_ORDER, pade_coefficients, pade_ss, pade_tf
 
 # [n/n] Padé approximant of e^(-x): den D(x) = sum a_k x^k, num N(x) = D(-x).
 # Published table (Baker & Graves-Morris, Padé Approximants, table of e^x; also

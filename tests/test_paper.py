@@ -21,9 +21,9 @@ import control
 import numpy as np
 import pytest
 
-from optune.controller import PID
-from optune.plant import PAPER_PLANT
-from optune.reproduce import (
+from optune.model.controller import PID
+from optune.model.plant import PAPER_PLANT
+from optune.paper.reproduction import (
     PaperReproduction,
     format_report,
     pade_sensitivity_peak,

@@ -1,10 +1,10 @@
-"""Tests of the exact-delay sensitivities (optune.simulate.simulate_sensitivity) and of the
-exact-delay polish (optune.polish).
+"""Tests of the exact-delay sensitivities (optune.analysis.simulation.simulate_sensitivity) and of the
+exact-delay polish (optune.tuning.exact_polish).
 
 Oracles: central finite differences of the reference simulator (:func:`simulate`) for the
 sensitivities and of the polish's own objective/constraints for their gradients (finite
 differences never use the analytic derivative), and the independent verification
-(:func:`optune.optimize.verify`) for the polish's results.
+(:func:`optune.tuning.pipeline.verify`) for the polish's results.
 """
 
 from __future__ import annotations
@@ -15,14 +15,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from optune import polish as pm
-from optune.config import Constraints
-from optune.controller import PID, Structure
+from optune.tuning import exact_polish as pm
+from optune.io.config import Constraints
+from optune.model.controller import PID, Structure
 from optune.errors import ParameterError
-from optune.optimize import TuneSpec, _polish, verify
-from optune.plant import FOPTD
-from optune.plant import PAPER_PLANT as PAPER
-from optune.simulate import simulate, simulate_sensitivity
+from optune.tuning.pipeline import TuneSpec, _polish, verify
+from optune.model.plant import FOPTD
+from optune.model.plant import PAPER_PLANT as PAPER
+from optune.analysis.simulation import simulate, simulate_sensitivity
 
 PID0 = PID(kp=2.5, ki=2.2, kd=0.27, tf=0.01, b=0.8, c=0.5)
 

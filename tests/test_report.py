@@ -1,4 +1,4 @@
-"""Tests of optune.report: strict JSON, required keys, the comparison table, UNVERIFIED."""
+"""Tests of optune.io.report: strict JSON, required keys, the comparison table, UNVERIFIED."""
 
 from __future__ import annotations
 
@@ -12,11 +12,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from optune.config import Constraints
-from optune.controller import PID
-from optune.optimize import TuneResult, TuneSpec, tune
-from optune.plant import FOPTD
-from optune.report import (
+from optune.io.config import Constraints
+from optune.model.controller import PID
+from optune.tuning.pipeline import TuneResult, TuneSpec, tune
+from optune.model.plant import FOPTD
+from optune.io.report import (
     VERIFICATION_STATEMENT,
     compare_dict,
     compare_markdown,
@@ -33,7 +33,7 @@ from optune.report import (
     text_table,
     with_model,
 )
-from optune.simulate import simulate
+from optune.analysis.simulation import simulate
 
 PLANT = FOPTD(k=1.0, tau=1.0, theta=0.3)
 BASELINES = ("imc", "simc-pid", "zn-exact")

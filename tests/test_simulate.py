@@ -1,4 +1,4 @@
-"""Tests of optune.simulate, the exact-delay reference simulator (and simulate_pade).
+"""Tests of optune.analysis.simulation, the exact-delay reference simulator (and simulate_pade).
 
 Oracles, all independent of the code under test:
 
@@ -25,11 +25,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from optune.controller import PID
+from optune.model.controller import PID
 from optune.errors import ParameterError
-from optune.metrics import step_metrics
-from optune.plant import FOPTD
-from optune.simulate import ACCURACY, Response, simulate, simulate_pade
+from optune.analysis.metrics import step_metrics
+from optune.model.plant import FOPTD
+from optune.analysis.simulation import ACCURACY, Response, simulate, simulate_pade
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 
@@ -507,7 +507,7 @@ def test_bad_inputs_raise_naming_the_field(func, kwargs: dict, field: str) -> No
      (dict(horizon=5.0, step="0.01"), "step"), (dict(horizon=5.0, step=math.inf), "step")],
 )
 def test_sensitivity_rejects_bad_inputs_naming_the_field(kwargs: dict, field: str) -> None:
-    from optune.simulate import simulate_sensitivity
+    from optune.analysis.simulation import simulate_sensitivity
 
     with pytest.raises(ParameterError, match=rf"^{field}: "):
         simulate_sensitivity(PAPER, PID(1.0, 1.0), ("kp", "ki"), **kwargs)
@@ -561,8 +561,8 @@ def _stepwise(A: np.ndarray, B: np.ndarray, t: np.ndarray) -> np.ndarray:
 def test_blocked_lti_recursion_matches_the_step_by_step_one(order, pid, plant) -> None:
     """The Padé-loop simulator's blocked recursion (used where the powers of e^(Ah) do
     not grow) gives the step-by-step recursion's states; unstable loops included."""
-    from optune.loop import pade_loop
-    from optune.simulate import _lti_response
+    from optune.model.loop import pade_loop
+    from optune.analysis.simulation import _lti_response
 
     loop = pade_loop(plant, pid, order)
     t = np.linspace(0.0, 10.0 * (plant.tau + plant.theta), 1001)
@@ -583,10 +583,10 @@ def test_paper_pade_loop_takes_the_blocked_path_and_agrees(monkeypatch) -> None:
 
     from scipy.linalg import expm
 
-    sim = importlib.import_module("optune.simulate")
+    sim = importlib.import_module("optune.analysis.simulation")
     plant, pid = FOPTD(1.0, 1.0, 0.3), PID(kp=2.6, ki=2.31, kd=0.288, tf=0.01)
     fast = simulate_pade(plant, pid, 2, 10.0)
-    from optune.loop import pade_loop
+    from optune.model.loop import pade_loop
 
     A = pade_loop(plant, pid, 2).A
     Phi = expm(A * (fast.t[1] - fast.t[0]))
@@ -603,7 +603,7 @@ def test_paper_pade_loop_takes_the_blocked_path_and_agrees(monkeypatch) -> None:
 def _sim_module():
     import importlib
 
-    return importlib.import_module("optune.simulate")
+    return importlib.import_module("optune.analysis.simulation")
 
 
 def _one_line_error(func, *args, **kwargs) -> str:
@@ -673,7 +673,7 @@ def test_delay_dominant_plant_at_the_default_step() -> None:
 
 
 def test_a_300_s_horizon_works() -> None:
-    from optune.simulate import simulate_sensitivity
+    from optune.analysis.simulation import simulate_sensitivity
 
     pid = PID(**ZN, tf=0.01)
     r = simulate(PAPER, pid, 300.0)
@@ -797,8 +797,8 @@ def test_shipped_configs_are_far_below_the_limits() -> None:
     import glob
     import os
 
-    from optune.config import load_config
-    from optune.simulate import default_horizon
+    from optune.io.config import load_config
+    from optune.analysis.simulation import default_horizon
 
     sim = _sim_module()
     root = os.path.join(os.path.dirname(__file__), os.pardir, "configs")

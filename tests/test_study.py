@@ -1,4 +1,4 @@
-"""Design studies (optune.study): schema, grids, runs, resumability, parallel and Dask.
+"""Design studies (optune.study.run): schema, grids, runs, resumability, parallel and Dask.
 
 The runs use a cheap problem (PI, IAE setpoint step, M_s <= 1.6, Padé(2), no exact
 polish) so that a 4-point study takes a few seconds.
@@ -23,9 +23,9 @@ import pytest
 import yaml
 
 from optune.cli import study_main
-from optune.config import load_config, parse_config
+from optune.io.config import load_config, parse_config
 from optune.errors import ConfigError
-from optune.study import (
+from optune.study.run import (
     STUDY_KEYS,
     ProgressBar,
     StudyInterrupted,
@@ -388,7 +388,7 @@ def test_infeasible_and_failed_points_are_rows(tmp_path, monkeypatch, capsys):
     assert "max_settling_time" in res.rows[0]["message"]
     assert res.exit_code == 0
     # a point whose tune raises is an "error: ..." row (exit 1), retried on resume
-    import optune.optimize as opt
+    import optune.tuning.pipeline as opt
 
     real = opt.tune
 
@@ -506,7 +506,7 @@ def test_sigint_stops_workers_and_exits_130(tmp_path):
     out = tmp_path / "out"
     code = textwrap.dedent(f"""
         import sys
-        from optune.study import study_main
+        from optune.study.run import study_main
         sys.exit(study_main({str(cfg)!r}, {str(out)!r}, [], True))
     """)
     proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
@@ -587,7 +587,7 @@ def test_dask_executor_on_a_local_cluster(base_run, tmp_path):
 
 def test_dask_unreachable_scheduler_is_bad_input(tmp_path, monkeypatch):
     _distributed()
-    monkeypatch.setattr("optune.study.DASK_CONNECT_TIMEOUT", "2s")
+    monkeypatch.setattr("optune.study.run.DASK_CONNECT_TIMEOUT", "2s")
     study = fast_raw()["study"] | {"executor": "dask", "scheduler": "tcp://127.0.0.1:9"}
     with pytest.raises(ConfigError, match=r"^study.scheduler: cannot connect to "):
         run_study(fast_cfg(study), tmp_path / "out")
@@ -596,10 +596,10 @@ def test_dask_unreachable_scheduler_is_bad_input(tmp_path, monkeypatch):
 
 # ============================================================================ the out folder
 def test_a_second_writer_of_a_study_folder_is_refused(base_run, tmp_path, capsys):
-    """The study holds the lock every optune writer takes (optune.outdir): while it is
+    """The study holds the lock every optune writer takes (optune.io.publish): while it is
     held, another study (or tune, compare, reproduce) on the folder is refused at once
     and the resumable CSV is untouched; after release the study resumes normally."""
-    from optune.outdir import OutputDir, lock_path
+    from optune.io.publish import OutputDir, lock_path
 
     res, _ = base_run
     out = tmp_path / "out"
@@ -623,7 +623,7 @@ def test_a_second_writer_of_a_study_folder_is_refused(base_run, tmp_path, capsys
 
 def test_figures_say_when_groups_are_cut():
     """More groups than a figure draws: the figure says so instead of dropping them."""
-    import optune.study_plot as sp
+    import optune.study.plot as sp
 
     rows = [{"status": "verified", "objective_exact": 1.0 + 0.01 * i, "ms": 1.5, "kp": 1.0,
              "ki": 1.0, "kd": 0.0, "constraints.max_sensitivity": 1.5 + 0.01 * i,

@@ -37,15 +37,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import minimize
 
-from .controller import PID
-from .errors import ParameterError
-from .metrics import integral_criteria, step_metrics
+from ..model.controller import PID
+from ..errors import ParameterError
+from ..analysis.metrics import integral_criteria, step_metrics
 from .nlp import FINE_MIN, MS_GRID
-from .plant import FOPTD
-from .simulate import Response, Sensitivity, simulate, simulate_sensitivity
+from ..model.plant import FOPTD
+from ..analysis.simulation import Response, Sensitivity, simulate, simulate_sensitivity
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .optimize import TuneSpec
+    from .pipeline import TuneSpec
 
 #: Overshoot samples constrained (the largest ones; the set contains the maximum) by the
 #: finite-difference polish, and blocks (the largest sample of each) by the exact one.

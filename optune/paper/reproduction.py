@@ -54,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from .baselines import (
+from ..rules.classic import (
     BASELINE_RULES,
     _pade_interval,  # cached p_gain_stability_interval, shared with zn_pade
     imc_pi,
@@ -63,19 +63,19 @@ from .baselines import (
     zn_exact,
     zn_pade,
 )
-from .controller import PID
-from .frequency import UltimatePoint, _refine_max, frequency_metrics, ultimate_point
-from .loop import (
+from ..model.controller import PID
+from ..analysis.frequency import UltimatePoint, _refine_max, frequency_metrics, ultimate_point
+from ..model.loop import (
     is_minimum_phase,
     loop_zeros,
     pade_loop,
     routh_table_p_gain,
 )
-from .metrics import Metrics, step_metrics
-from .pade import pade_tf
-from .plant import FOPTD, PAPER_PLANT
-from .report import clean_json
-from .simulate import Response, simulate, simulate_pade
+from ..analysis.metrics import Metrics, step_metrics
+from ..model.pade import pade_tf
+from ..model.plant import FOPTD, PAPER_PLANT
+from ..io.report import clean_json
+from ..analysis.simulation import Response, simulate, simulate_pade
 
 __all__ = [
     "Comparison",

@@ -39,7 +39,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import TracebackType
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 try:
     import fcntl

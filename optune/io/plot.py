@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from .controller import PID
-from .frequency import frequency_grid, loop_response
-from .plant import FOPTD
+from ..model.controller import PID
+from ..analysis.frequency import frequency_grid, loop_response
+from ..model.plant import FOPTD
 
 __all__ = ["step_figure", "nyquist_figure", "bode_figure", "figure_bytes"]
 

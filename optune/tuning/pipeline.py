@@ -33,12 +33,12 @@ from typing import Any
 
 import numpy as np
 
-from .baselines import baselines_for
-from .config import BASELINE_NAMES, Constraints, TuneConfig
-from .controller import PID, Structure
-from .errors import InfeasibleSpecError, ParameterError, require_number
-from .frequency import FrequencyMetrics, frequency_metrics
-from .metrics import CRITERIA, Metrics, step_metrics
+from ..rules.classic import baselines_for
+from ..io.config import BASELINE_NAMES, Constraints, TuneConfig
+from ..model.controller import PID, Structure
+from ..errors import InfeasibleSpecError, ParameterError, require_number
+from ..analysis.frequency import FrequencyMetrics, frequency_metrics
+from ..analysis.metrics import CRITERIA, Metrics, step_metrics
 from .multistart import basin_of
 from .nlp import (
     PARAMS,
@@ -50,10 +50,10 @@ from .nlp import (
     fine_span,
     model_values,
 )
-from .pade import check_order
-from .plant import FOPTD
-from .polish import PolishResult, polish
-from .simulate import check_work, default_horizon, simulate, simulate_pade, steady_state
+from ..model.pade import check_order
+from ..model.plant import FOPTD
+from .exact_polish import PolishResult, polish
+from ..analysis.simulation import check_work, default_horizon, simulate, simulate_pade, steady_state
 
 #: Tolerances of the exact-delay verification (what "meets the constraint" means).
 OVERSHOOT_TOL_PCT = 1e-3   # percentage points

@@ -24,7 +24,7 @@ from functools import cache
 
 import numpy as np
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 MAX_ORDER = 12
 

@@ -31,9 +31,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .config import _show  # the same rendering of given values as config errors
-from .plot import _new_figure
-from .study import _PLANT_FIELDS, StudyResult, StudySpec, _num
+from ..io.config import _show  # the same rendering of given values as config errors
+from ..io.plot import _new_figure
+from .run import _PLANT_FIELDS, StudyResult, StudySpec, _num
 
 if TYPE_CHECKING:  # matplotlib is imported only when a figure is drawn
     from matplotlib.axes import Axes

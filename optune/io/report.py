@@ -35,9 +35,9 @@ from typing import Any
 
 import numpy as np
 
-from .controller import PID
-from .errors import ParameterError
-from .plant import FOPTD
+from ..model.controller import PID
+from ..errors import ParameterError
+from ..model.plant import FOPTD
 
 __all__ = [
     "VERIFICATION_STATEMENT",
@@ -310,7 +310,7 @@ def baseline_pade_order(spec: Any, result: Any = None) -> int:
     result (tune re-evaluates them there), else the spec's (first automatic) order."""
     if result is not None:
         return int(result.pade_order)
-    from .optimize import first_order
+    from ..tuning.pipeline import first_order
 
     return first_order(spec)
 
@@ -384,7 +384,7 @@ def _objective_dict(spec: Any, plant: FOPTD, value_model: float | None,
 
 
 def _version() -> str:
-    from . import __version__
+    from .. import __version__
 
     return __version__
 
@@ -674,7 +674,7 @@ def verification_line(result: Any) -> str:
 
 
 def _tolerance_text() -> str:
-    from .optimize import OVERSHOOT_TOL_PCT, RELATIVE_TOL
+    from ..tuning.pipeline import OVERSHOOT_TOL_PCT, RELATIVE_TOL
 
     return (f"constraints are met within the verification tolerances: overshoot "
             f"+{OVERSHOOT_TOL_PCT:g} percentage points, M_s, max |u|, t_s and t_r "

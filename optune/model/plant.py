@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .errors import ParameterError, require_finite
+from ..errors import ParameterError, require_finite
 
 
 @dataclass(frozen=True)

@@ -79,8 +79,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .baselines import applicable
-from .config import (
+from ..rules.classic import applicable
+from ..io.config import (
     BASELINE_NAMES,
     TuneConfig,
     _check_keys,  # the same unknown-key message as config errors
@@ -89,9 +89,9 @@ from .config import (
     apply_overrides,
     parse_config,
 )
-from .controller import PID
-from .errors import ConfigError, InfeasibleSpecError
-from .outdir import OutputDir, atomic_write
+from ..model.controller import PID
+from ..errors import ConfigError, InfeasibleSpecError
+from ..io.publish import OutputDir, atomic_write
 
 __all__ = [
     "SWEEPABLE_FIELDS",
@@ -121,11 +121,11 @@ def __getattr__(name: str) -> Any:
     (PEP 562, lazy so that importing this module imports neither
     :mod:`optune.study_plot` nor :mod:`optune.cli`)."""
     if name in _MOVED_TO_STUDY_PLOT:
-        from . import study_plot
+        from . import plot as study_plot
 
         return getattr(study_plot, name)
     if name == "study_main":
-        from .cli import study_main
+        from ..cli import study_main
 
         return study_main
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
@@ -675,7 +675,7 @@ def _worker_cache() -> Any:
     """This process's SolverCache (one per process; CasADi objects are not shared)."""
     global _WORKER_CACHE
     if _WORKER_CACHE is None:
-        from .optimize import SolverCache
+        from ..tuning.pipeline import SolverCache
 
         _WORKER_CACHE = SolverCache()
     return _WORKER_CACHE
@@ -685,7 +685,7 @@ def _solve_point(pt: Point, opts: _Options, prev: PID | None) -> tuple[dict[str,
     """Tune one point (warm-started from ``prev`` if given); never raises except
     KeyboardInterrupt/SystemExit. Returns the row and the gains to warm-start the next
     point from."""
-    from .optimize import TuneSpec, tune
+    from ..tuning.pipeline import TuneSpec, tune
 
     t0 = time.perf_counter()
     row = _base_row(pt, None)
@@ -1518,7 +1518,7 @@ def run_study(cfg: TuneConfig, out_dir: Path, *, workers: int | None = None,
         if len(rows) == len(points) and col.computed:
             _atomic_write(csv_path, _csv_bytes(cols, rows))
         if outputs:
-            from .study_plot import write_figures  # lazily: study_plot imports this module
+            from .plot import write_figures  # lazily: study_plot imports this module
 
             result.figures = write_figures(result, study, names)
             result.md_path = out_dir / "study.md"
@@ -1530,7 +1530,7 @@ def run_study(cfg: TuneConfig, out_dir: Path, *, workers: int | None = None,
 
 # ============================================================================ markdown
 def _fmt(x: Any, sig: int = 4) -> str:
-    from .report import format_number
+    from ..io.report import format_number
 
     if isinstance(x, bool):
         return "yes" if x else "no"
@@ -1540,7 +1540,7 @@ def _fmt(x: Any, sig: int = 4) -> str:
 
 
 def _table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    from .report import markdown_table
+    from ..io.report import markdown_table
 
     return markdown_table(headers, rows)
 

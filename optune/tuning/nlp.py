@@ -39,9 +39,9 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import brentq
 
-from .controller import Structure
-from .pade import pade_coefficients, pade_ss
-from .stability import hurwitz_margins
+from ..model.controller import Structure
+from ..model.pade import pade_coefficients, pade_ss
+from ..model.stability import hurwitz_margins
 
 #: Parameter vector layout of the NLP (h is the coarse step, g its growth: grid_steps).
 PARAMS = ("tau", "theta", "h", "tf", "b", "c", "ov", "ms", "umax_r", "umax_d", "ts", "tr",
@@ -491,7 +491,7 @@ def model_values(built: BuiltNLP, x: np.ndarray, p: np.ndarray) -> tuple[float, 
     The NLP itself minimises a smoothed |e| (sqrt(e^2 + eps^2)); this is the value to
     report and to compare with a fine simulation of the same Padé loop.
     """
-    from .metrics import integrals
+    from ..analysis.metrics import integrals
 
     out = [np.asarray(v, dtype=float).ravel() for v in built.traj(x, p)]
     t = out[0]

@@ -22,7 +22,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .controller import PID
-from .errors import ParameterError
+from ..errors import ParameterError
 from .pade import check_order, pade_ss
 from .plant import FOPTD
 from .stability import routh_array

@@ -42,8 +42,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .errors import ParameterError
-from .simulate import Response
+from ..errors import ParameterError
+from .simulation import Response
 
 CRITERIA = ("ise", "iae", "itae", "itse")
 

@@ -44,9 +44,9 @@ from typing import Any
 
 import yaml
 
-from .controller import Structure
-from .errors import NUMBER_RULES, ConfigError, ParameterError
-from .plant import FOPTD
+from ..model.controller import Structure
+from ..errors import NUMBER_RULES, ConfigError, ParameterError
+from ..model.plant import FOPTD
 
 __all__ = [
     "BASELINE_NAMES",

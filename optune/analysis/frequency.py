@@ -33,9 +33,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from .controller import PID
-from .errors import ParameterError
-from .plant import FOPTD
+from ..model.controller import PID
+from ..errors import ParameterError
+from ..model.plant import FOPTD
 
 
 @dataclass(frozen=True)

@@ -47,12 +47,12 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import lru_cache
 
-from .controller import PID, Structure
-from .errors import ParameterError, require_finite
-from .frequency import ultimate_point
-from .loop import p_gain_stability_interval
-from .pade import check_order
-from .plant import FOPTD
+from ..model.controller import PID, Structure
+from ..errors import ParameterError, require_finite
+from ..analysis.frequency import ultimate_point
+from ..model.loop import p_gain_stability_interval
+from ..model.pade import check_order
+from ..model.plant import FOPTD
 
 __all__ = [
     "BASELINE_RULES",

@@ -20,12 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
-from .controller import PID
-from .errors import ParameterError
-from .frequency import frequency_metrics
-from .metrics import step_metrics
-from .plant import FOPTD
-from .simulate import simulate
+from ..model.controller import PID
+from ..errors import ParameterError
+from ..analysis.frequency import frequency_metrics
+from ..analysis.metrics import step_metrics
+from ..model.plant import FOPTD
+from ..analysis.simulation import simulate
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,7 @@ def global_search(
     penalty : float
         Weight of the squared relative constraint violations.
     """
-    from .optimize import _objective_of  # the criterion bookkeeping only
+    from .pipeline import _objective_of  # the criterion bookkeeping only
 
     st = spec.structure  # type: ignore[attr-defined]
     H = spec.horizon_for(plant)  # type: ignore[attr-defined]

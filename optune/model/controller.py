@@ -27,7 +27,7 @@ from enum import Enum
 
 import numpy as np
 
-from .errors import ParameterError, require_finite, require_number
+from ..errors import ParameterError, require_finite, require_number
 
 
 class Structure(str, Enum):

@@ -61,11 +61,11 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg as sla
 
-from .controller import PID
-from .errors import ParameterError
-from .loop import pade_loop
-from .pade import check_order
-from .plant import FOPTD
+from ..model.controller import PID
+from ..errors import ParameterError
+from ..model.loop import pade_loop
+from ..model.pade import check_order
+from ..model.plant import FOPTD
 
 #: Accuracy of the default grid, verified by tests/test_simulate.py: halving every
 #: step changes each step metric by < 0.1 % (or < 1e-4 absolute where it is near 0).
