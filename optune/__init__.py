@@ -1,24 +1,35 @@
-"""optune: optimal PID tuning for FOPTD processes, verified on the exact delay."""
+"""optune: optimal PID tuning for FOPTD processes, verified on the exact delay.
+
+The public API, by the layer it comes from (``docs/architecture.md``)::
+
+    model     FOPTD, PID, Structure, pade_loop, pade_tf, ...
+    spec      TuneSpec, Constraints
+    analysis  simulate, simulate_pade, step_metrics, frequency_metrics, verify, ...
+    rules     the classic tunings (zn_exact, simc_pid, amigo, ...), baseline_rows
+    tuning    tune, TuneResult, SolverCache, global_search
+    io        load_config, tune_config
+    errors    OptuneError, ParameterError, ConfigError, InfeasibleSpecError, SolverError
+
+Importing optune does not change the host process; :func:`limit_threads` caps the BLAS
+and OpenMP pools at one thread (what the command line does), see :mod:`optune.threads`.
+"""
 
 from __future__ import annotations
 
-import os as _os
-
-# optune's matrices are tiny (3 to 20 states): multithreaded BLAS only adds overhead, and
-# on a loaded 2-core machine its spinning threads made one simulation 10x slower. Limit
-# BLAS and OpenMP to one thread: through the environment for every library loaded from
-# now on (numpy if it is not loaded yet; CasADi's IPOPT plugin, whose MUMPS runs OpenMP
-# threads that doubled the CPU time of a solve for no gain in wall time), through
-# threadpoolctl for the pools numpy and scipy already hold. Set
-# OPTUNE_KEEP_BLAS_THREADS=1 to opt out.
-_LIMIT_BLAS = not _os.environ.get("OPTUNE_KEEP_BLAS_THREADS")
-if _LIMIT_BLAS:
-    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        _os.environ.setdefault(_var, "1")
-
 from importlib.metadata import PackageNotFoundError, version
 
-from .model.controller import PID, Structure
+from .analysis import (
+    FrequencyMetrics,
+    Metrics,
+    Response,
+    Verification,
+    frequency_metrics,
+    simulate,
+    simulate_pade,
+    step_metrics,
+    ultimate_point,
+    verify,
+)
 from .errors import (
     ConfigError,
     InfeasibleSpecError,
@@ -26,20 +37,39 @@ from .errors import (
     ParameterError,
     SolverError,
 )
-from .analysis.frequency import FrequencyMetrics, frequency_metrics, ultimate_point
-from .model.loop import p_gain_stability_interval, pade_loop
-from .analysis.metrics import Metrics, step_metrics
-from .model.pade import pade_coefficients, pade_ss, pade_tf
-from .model.plant import FOPTD, PAPER_PLANT
-from .analysis.simulation import Response, simulate, simulate_pade
-
-if _LIMIT_BLAS:
-    # numpy (and scipy, loaded by the modules above) may have been imported before us
-    # with their own BLAS thread pools: limit every pool loaded by now
-    import scipy.linalg as _scipy_linalg  # noqa: F401  (loads scipy's BLAS)
-    from threadpoolctl import threadpool_limits as _threadpool_limits
-
-    _threadpool_limits(1)
+from .io import TuneConfig, load_config, tune_config
+from .model import (
+    FOPTD,
+    PAPER_PLANT,
+    PID,
+    Structure,
+    p_gain_stability_interval,
+    pade_coefficients,
+    pade_loop,
+    pade_ss,
+    pade_tf,
+)
+from .rules import (
+    BASELINE_RULES,
+    amigo,
+    baseline,
+    baseline_rows,
+    baselines_for,
+    cohen_coon,
+    imc_pi,
+    itae_lopez,
+    itae_rovira,
+    simc_pi,
+    simc_pid,
+    simc_smooth,
+    simc_tight,
+    tyreus_luyben,
+    zn_exact,
+    zn_pade,
+)
+from .spec import Constraints, TuneSpec
+from .threads import limit_threads
+from .tuning import SolverCache, TuneResult, global_search, tune
 
 try:
     __version__ = version("optune")
@@ -47,9 +77,24 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0+unknown"
 
 __all__ = [
-    "FOPTD", "PAPER_PLANT", "PID", "Structure", "Response", "Metrics", "FrequencyMetrics",
-    "simulate", "simulate_pade", "step_metrics", "frequency_metrics", "ultimate_point",
-    "pade_loop", "p_gain_stability_interval", "pade_coefficients", "pade_ss", "pade_tf",
+    # model
+    "FOPTD", "PAPER_PLANT", "PID", "Structure", "pade_loop", "p_gain_stability_interval",
+    "pade_coefficients", "pade_ss", "pade_tf",
+    # spec
+    "TuneSpec", "Constraints",
+    # analysis
+    "Response", "Metrics", "FrequencyMetrics", "Verification", "simulate", "simulate_pade",
+    "step_metrics", "frequency_metrics", "ultimate_point", "verify",
+    # rules
+    "BASELINE_RULES", "baseline", "baselines_for", "baseline_rows", "zn_pade", "zn_exact",
+    "imc_pi", "simc_pi", "simc_tight", "simc_smooth", "simc_pid", "amigo", "cohen_coon",
+    "tyreus_luyben", "itae_rovira", "itae_lopez",
+    # tuning
+    "tune", "TuneResult", "SolverCache", "global_search",
+    # io
+    "TuneConfig", "load_config", "tune_config",
+    # errors
     "OptuneError", "ParameterError", "ConfigError", "InfeasibleSpecError", "SolverError",
-    "__version__",
+    # process
+    "limit_threads", "__version__",
 ]

@@ -57,6 +57,7 @@ from typing import Any
 
 from .errors import ConfigError, InfeasibleSpecError, ParameterError, SolverError
 from .io.publish import OutputDir
+from .threads import limit_threads
 
 __all__ = ["main", "build_parser", "TUNE_FILES", "REPRODUCE_FILES"]
 
@@ -219,12 +220,12 @@ def build_parser() -> argparse.ArgumentParser:
 # ============================================================================ helpers
 def _load(args: argparse.Namespace) -> tuple[Any, Any]:
     """(TuneConfig, TuneSpec) of the command's CONFIG and --set overrides."""
+    from .analysis import check_spec_work
     from .io.config import load_config
-    from .tuning.pipeline import TuneSpec, check_spec_work
 
     cfg = load_config(args.config, args.overrides)
     try:
-        spec = TuneSpec.from_config(cfg)
+        spec = cfg.spec()
         # a horizon beyond the simulator's limits: refused here, before any work
         check_spec_work(cfg.plant, spec)
     except ConfigError:
@@ -256,8 +257,8 @@ def _figures(plant: Any, spec: Any, controllers: Sequence[tuple[str, Any]], *,
     import matplotlib
 
     matplotlib.use("Agg")
-    from .io.plot import bode_figure, figure_bytes, nyquist_figure, step_figure
     from .analysis.simulation import simulate
+    from .io.plot import bode_figure, figure_bytes, nyquist_figure, step_figure
 
     if not controllers:
         return {}, []
@@ -311,8 +312,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from .tuning.pipeline import tune
     from .io.report import dumps_json, responses_csv, result_dict, result_markdown, summary_text
+    from .tuning import tune
 
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
@@ -345,8 +346,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from .tuning.pipeline import baseline_rows
     from .io.report import compare_dict, compare_markdown, compare_text, dumps_json, responses_csv
+    from .rules import baseline_rows
 
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
@@ -380,7 +381,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .paper.reproduction import format_report, reproduce
+    from .paper import format_report, reproduce
 
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
@@ -481,6 +482,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv : sequence of str, optional
         Arguments without the program name (default ``sys.argv[1:]``).
     """
+    limit_threads()   # the command line owns its process (optune.threads)
     parser = build_parser()
     try:
         args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))

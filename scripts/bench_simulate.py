@@ -22,6 +22,10 @@ import numpy as np
 
 from optune import FOPTD, PID, simulate, simulate_pade, step_metrics
 
+import optune  # noqa: E402
+
+optune.limit_threads()  # the benchmark owns its process, as the command line does
+
 PLANT = FOPTD(1.0, 1.0, 0.3)
 PID_PAPER = PID(3.5341, 6.5301, 0.4782, tf=0.01)
 HORIZON = 10.0

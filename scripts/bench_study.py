@@ -41,6 +41,10 @@ from optune.study.run import (  # noqa: E402
     run_study,
 )
 
+import optune  # noqa: E402
+
+optune.limit_threads()  # the benchmark owns its process, as the command line does
+
 
 def _sweep(n: int) -> str:
     return f"study.sweep=[{{field: plant.delay_ratio, logspace: {{start: 0.05, stop: 10, num: {n}}}}}]"

@@ -36,13 +36,22 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 from scipy.optimize import minimize  # noqa: E402
 
+from optune.analysis import OVERSHOOT_TOL_PCT, verify  # noqa: E402
+from optune.spec import AUTO_ORDERS  # noqa: E402
+from optune.tuning import nlp, scaling, solver, starts  # noqa: E402
 from optune.tuning import pipeline as opt  # noqa: E402
+from optune.tuning.selection import polish_candidate  # noqa: E402
 from optune.rules.classic import baseline  # noqa: E402
 from optune.io.config import load_config  # noqa: E402
 from optune.analysis.metrics import step_metrics  # noqa: E402
-from optune.tuning.pipeline import TuneSpec, tune, tune_config  # noqa: E402
+from optune.tuning.pipeline import TuneSpec, tune
+from optune.io.config import tune_config
 from optune.model.plant import FOPTD  # noqa: E402
 from optune.analysis.simulation import simulate  # noqa: E402
+
+import optune  # noqa: E402
+
+optune.limit_threads()  # the benchmark owns its process, as the command line does
 
 TARGET_TUNE_S = 0.5
 TARGET_RESOLVE_S = 0.1
@@ -71,19 +80,19 @@ def bare_ipopt(plant: FOPTD, spec: TuneSpec, pid0, order: int, repeats: int) -> 
     """One IPOPT solve on the Padé(order) model through optimize internals, with the
     grid, tolerance and scaling tune() uses for a warm start at that order."""
     try:
-        auto = spec.pade_order == "auto" and order == opt.AUTO_ORDERS[0]
+        auto = spec.pade_order == "auto" and order == AUTO_ORDERS[0]
         n_steps = max(spec.n_steps // opt.SCREEN_STEP_DIVISOR, 100) if auto else spec.n_steps
-        key = opt.nlp_key(spec, int(order), n_steps, tol=opt.SCREEN_TOL if auto else 1e-6,
+        key = solver.nlp_key(spec, int(order), n_steps, tol=opt.SCREEN_TOL if auto else 1e-6,
                           max_iter=opt.SCREEN_MAX_ITER if auto else 300, warm=True)
-        built = opt._DEFAULT_CACHE.get(key)
-        sc = opt._Scaling.of(plant)
-        lo, hi = opt._bounds(plant, spec, sc)
-        p = opt._param_vector(plant, spec, sc, n_steps=key.n_steps)
+        built = solver.DEFAULT_CACHE.get(key)
+        sc = scaling.Scaling.of(plant)
+        lo, hi = scaling.normalised_bounds(plant, spec, sc)
+        p = scaling.param_vector(plant, spec, sc, n_steps=key.n_steps)
         x0 = np.clip(sc.to_x(plant, pid0, spec.structure), lo, hi)
-        x0, _ = opt._feasible_start(built, x0, p, lo)  # as tune() does before IPOPT
+        x0, _ = starts.feasible_start(built, x0, p, lo)  # as tune() does before IPOPT
         _, obj = built.cons(x0, p)
-        p[opt.P["scale"]] = max(float(obj), 1e-12)
-        times, out = timed(lambda: opt._solve(built, x0, p, lo, hi), repeats)
+        p[nlp.P["scale"]] = max(float(obj), 1e-12)
+        times, out = timed(lambda: solver.solve(built, x0, p, lo, hi), repeats)
         return (f"{fmt(times)}; Padé({order}), {key.n_steps} steps, status {out[1]}, "
                 f"{out[3]} iterations")
     except Exception as exc:  # internals are not an API: report, do not fail
@@ -95,9 +104,9 @@ def exact_resolve(plant: FOPTD, spec: TuneSpec, pid0, repeats: int) -> str:
     optimum on the new plant, then the independent verification. No IPOPT, no baselines."""
     try:
         def run():
-            j0 = opt.verify(plant, pid0, spec).objective
-            pol = opt._polish(plant, pid0, spec, j0)
-            return pol, opt.verify(plant, pol.pid, spec)
+            j0 = verify(plant, pid0, spec).objective
+            pol = polish_candidate(plant, pid0, spec, j0)
+            return pol, verify(plant, pol.pid, spec)
 
         times, (pol, ver) = timed(run, repeats)
         return (f"{fmt(times)}; {pol.iterations} SLSQP iterations ({pol.gradients}), "
@@ -201,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
               f"({msg})")
         print(f"   time ratio scipy/tune {dt / med:.1f}x; objective ratio scipy/tune "
               f"{J / res.objective_exact:.4f}")
-        if ov > spec.constraints.max_overshoot_pct + opt.OVERSHOOT_TOL_PCT:
+        if ov > spec.constraints.max_overshoot_pct + OVERSHOOT_TOL_PCT:
             print("   (the scipy result violates the overshoot limit: its objective ratio "
                   "flatters it)")
     print(f"\nbench_tune: {load()}")

@@ -42,10 +42,15 @@ from optune.rules.classic import baselines_for  # noqa: E402
 from optune.io.config import Constraints  # noqa: E402
 from optune.model.controller import PID  # noqa: E402
 from optune.analysis.metrics import step_metrics  # noqa: E402
-from optune.tuning.pipeline import OVERSHOOT_TOL_PCT, RELATIVE_TOL, TuneSpec, tune  # noqa: E402
+from optune.tuning.pipeline import TuneSpec, tune
+from optune.analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
 from optune.model.plant import FOPTD  # noqa: E402
 from optune.tuning.reference import global_search  # noqa: E402
 from optune.analysis.simulation import simulate  # noqa: E402
+
+import optune  # noqa: E402
+
+optune.limit_threads()  # the benchmark owns its process, as the command line does
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 BOUNDS = [(0.1, 8.0), (0.0, 12.0), (0.0, 1.5)]          # kp, ki, kd (plant units)

@@ -15,8 +15,13 @@ import control as ct
 import numpy as np
 import pytest
 
+import optune
 from optune.model.controller import PID
 from optune.model.plant import FOPTD
+
+# the test process is ours: one BLAS/OpenMP thread, as the command line runs
+# (tests/test_threads.py checks the limit and that importing optune alone sets none)
+optune.limit_threads()
 
 # --------------------------------------------------------------------------- paper data
 #: The paper's plant e^(-0.3 s)/(s + 1), built here (not imported) so that a change of

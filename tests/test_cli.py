@@ -281,8 +281,8 @@ def test_tune_shipped_config(tmp_path: Path, capsys: pytest.CaptureFixture[str],
 # --------------------------------------------------------------------------- unverified, infeasible
 @pytest.fixture
 def fast_unverified_tune(monkeypatch: pytest.MonkeyPatch):
-    """Replace optimize.tune by a fast real run whose result is flagged unverified."""
-    import optune.tuning.pipeline as opt
+    """Replace optune.tuning.tune by a fast real run whose result is flagged unverified."""
+    import optune.tuning as opt
 
     real = opt.tune
 
@@ -399,12 +399,12 @@ def test_reproduce_writes_paper_json_and_figures(tmp_path: Path,
 # --------------------------------------------------------------------------- internal errors
 def test_internal_error_is_one_line_exit_3(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                            monkeypatch: pytest.MonkeyPatch) -> None:
-    import optune.tuning.pipeline as opt
+    import optune.rules.rows as rows
 
     def boom(*args, **kwargs):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(opt, "verify", boom)
+    monkeypatch.setattr(rows, "verify", boom)
     out = tmp_path / "out"
     code, stdout, err = _run(capsys, "compare", PAPER, "--out", out, "-q")
     assert code == 3 and stdout == ""
@@ -429,9 +429,10 @@ WRITERS: dict[str, list[object]] = {
 @pytest.fixture
 def no_work(monkeypatch: pytest.MonkeyPatch) -> list[str]:
     """Make every command's computation record its call and fail (exit 3 if reached)."""
-    import optune.tuning.pipeline as opt
-    import optune.paper.reproduction as rep
+    import optune.paper as rep
+    import optune.rules as rules
     import optune.study.run as st
+    import optune.tuning as opt
 
     calls: list[str] = []
 
@@ -441,7 +442,7 @@ def no_work(monkeypatch: pytest.MonkeyPatch) -> list[str]:
             raise AssertionError(f"{name} ran although --out was refused")
         return fail
 
-    for mod, name in [(opt, "tune"), (opt, "baseline_rows"), (rep, "reproduce"),
+    for mod, name in [(opt, "tune"), (rules, "baseline_rows"), (rep, "reproduce"),
                       (st, "_run_inprocess"), (st, "_run_processes"), (st, "_prepare_csv")]:
         monkeypatch.setattr(mod, name, forbid(name))
     return calls
@@ -602,7 +603,7 @@ def test_parent_folders_made_for_a_failed_run_are_removed(
 ) -> None:
     """Missing parents of --out are created before the work (to hold the lock) and
     removed again when the run writes nothing."""
-    import optune.tuning.pipeline as opt
+    import optune.tuning as opt
     from optune.errors import InfeasibleSpecError
 
     def infeasible(*args, **kwargs):

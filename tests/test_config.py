@@ -338,7 +338,8 @@ def test_unsafe_yaml_tags_refused(tmp_path: Path) -> None:
 
 
 def test_dataclasses_validate_when_built_directly() -> None:
-    with pytest.raises(ConfigError, match=r"^constraints\.max_sensitivity: must be > 1"):
+    # Constraints belongs to the spec (optune.spec): a ParameterError for Python callers
+    with pytest.raises(ParameterError, match=r"^constraints\.max_sensitivity: must be > 1"):
         Constraints(max_sensitivity=1.0)
     with pytest.raises(ConfigError, match=r"^objective\.criterion: must be one of"):
         ObjectiveSpec(criterion="mse")

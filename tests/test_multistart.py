@@ -12,6 +12,8 @@ import math
 import numpy as np
 import pytest
 
+from optune.tuning import nlp, scaling, solver, starts
+from optune.tuning import TuneResult
 from optune.tuning import pipeline as opt
 from optune.io.config import Constraints
 from optune.tuning.multistart import basin_of, same_basin
@@ -65,7 +67,7 @@ PAPER_SPEC = TuneSpec(tf=0.01, horizon=10.0, criterion="itae",
 
 
 @pytest.fixture(scope="module")
-def paper_result() -> opt.TuneResult:
+def paper_result() -> TuneResult:
     return tune(PAPER, PAPER_SPEC)
 
 
@@ -82,20 +84,20 @@ def test_skipped_starts_really_share_the_basin(paper_result) -> None:
     """IPOPT from every skipped start (the same model, scaling and options as tune's
     multi-start) ends at the gains of the run it was said to share a basin with."""
     res = paper_result
-    sc = opt._Scaling.of(PAPER)
-    lo, hi = opt._bounds(PAPER, PAPER_SPEC, sc)
+    sc = scaling.Scaling.of(PAPER)
+    lo, hi = scaling.normalised_bounds(PAPER, PAPER_SPEC, sc)
     n_steps = max(PAPER_SPEC.n_steps // opt.SCREEN_STEP_DIVISOR, 100)
-    key = opt.nlp_key(PAPER_SPEC, res.starts[0].pade_order, n_steps, tol=opt.SCREEN_TOL,
+    key = solver.nlp_key(PAPER_SPEC, res.starts[0].pade_order, n_steps, tol=opt.SCREEN_TOL,
                       max_iter=opt.SCREEN_MAX_ITER)
-    built = opt._DEFAULT_CACHE.get(key)
-    p = opt._param_vector(PAPER, PAPER_SPEC, sc, n_steps=n_steps)
-    starts = opt._starts(PAPER, PAPER_SPEC, sc, lo, hi)
-    vals = [float(built.cons(x0, p)[1]) for _, _, x0 in starts]
-    p[opt.P["scale"]] = min(v for v in vals if math.isfinite(v) and v > 0)
+    built = solver.DEFAULT_CACHE.get(key)
+    p = scaling.param_vector(PAPER, PAPER_SPEC, sc, n_steps=n_steps)
+    rule = starts.rule_starts(PAPER, PAPER_SPEC, sc, lo, hi)
+    vals = [float(built.cons(x0, p)[1]) for _, _, x0 in rule]
+    p[nlp.P["scale"]] = min(v for v in vals if math.isfinite(v) and v > 0)
     ends = {o.name: sc.to_x(PAPER, o.pid, PAPER_SPEC.structure) for o in res.starts}
-    x0s = {name: x0 for name, _, x0 in starts}
+    x0s = {name: x0 for name, _, x0 in rule}
     for s in res.skipped:
-        xs, _ = opt._feasible_start(built, x0s[s.name], p, lo)
-        x, status, ok, _, _ = opt._solve(built, xs, p, lo, hi)
+        xs, _ = starts.feasible_start(built, x0s[s.name], p, lo)
+        x, status, ok, _, _ = solver.solve(built, xs, p, lo, hi)
         assert ok, (s.name, status)
         np.testing.assert_allclose(x, ends[s.basin_of], rtol=1e-3, err_msg=s.name)

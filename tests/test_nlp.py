@@ -35,7 +35,8 @@ import numpy as np
 import pytest
 
 import optune.tuning.nlp as nlp
-from optune.tuning import pipeline as opt
+from optune.spec import TuneSpec
+from optune.tuning import scaling, solver
 from optune.rules.classic import baseline
 from optune.io.config import Constraints
 from optune.model.controller import PID, Structure
@@ -76,14 +77,14 @@ def _x_of(plant: FOPTD, pid: PID, st: Structure) -> np.ndarray:
     return np.array(x, dtype=float)
 
 
-def _model(plant: FOPTD, pid: PID, spec: opt.TuneSpec, order: int, n_steps: int | None = None):
+def _model(plant: FOPTD, pid: PID, spec: TuneSpec, order: int, n_steps: int | None = None):
     """Evaluate the NLP of ``spec`` at ``pid``: objective (plant units), overshoot (%)."""
-    key = opt.nlp_key(spec, order, n_steps)
+    key = solver.nlp_key(spec, order, n_steps)
     built = _built(key)
-    sc = opt._Scaling.of(plant)
-    p = opt._param_vector(plant, spec, sc, n_steps=key.n_steps)
+    sc = scaling.Scaling.of(plant)
+    p = scaling.param_vector(plant, spec, sc, n_steps=key.n_steps)
     x = _x_of(plant, pid, spec.structure)
-    s_r = opt._criterion_scale(spec, sc.Ts, plant.k)[0]
+    s_r = scaling.criterion_scale(spec, sc.Ts, plant.k)[0]
     g, obj = built.cons(x, p)
     g = np.asarray(g, dtype=float).ravel()
     out = SimpleNamespace(key=key, built=built, p=p, x=x, Ts=sc.Ts, s_r=s_r,
@@ -121,7 +122,7 @@ def _fine_step(plant: FOPTD, H: float) -> float:
     return min(min(plant.tau, plant.theta) / 200.0, H / 20000.0)
 
 
-def _fine(plant: FOPTD, pid: PID, spec: opt.TuneSpec, order: int, step: float | None = None):
+def _fine(plant: FOPTD, pid: PID, spec: TuneSpec, order: int, step: float | None = None):
     """Objective (plant units, weighted for 'both') and setpoint metrics of a fine simulation."""
     H = spec.horizon_for(plant)
     step = _fine_step(plant, H) if step is None else step
@@ -144,7 +145,7 @@ def _fine(plant: FOPTD, pid: PID, spec: opt.TuneSpec, order: int, step: float | 
 
 def _spec(st, crit, scen="setpoint", H=10.0, tf=0.01, N=None, ov=5.0, weights=(0.5, 0.5)):
     st = Structure.parse(st)
-    return opt.TuneSpec(structure=st, criterion=crit, scenario=scen, horizon=H,
+    return TuneSpec(structure=st, criterion=crit, scenario=scen, horizon=H,
                         tf=(tf if st.has_d and N is None else None),
                         filter_n=(N if st.has_d else None), weights=weights,
                         constraints=Constraints(max_overshoot_pct=ov))
@@ -387,34 +388,6 @@ def test_symbolic_loop_matrices_equal_pade_loop(st: Structure, order: int) -> No
         assert float(vals[5].ravel()[0]) == pytest.approx(loop.D[1, 0], rel=1e-12, abs=1e-12)
 
 
-@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs Linux /proc")
-def test_ipopt_starts_no_openmp_threads_even_after_numpy() -> None:
-    """numpy imported before optune: CasADi's IPOPT plugin (MUMPS with OpenMP) loads
-    later and must still run on one thread (OMP_NUM_THREADS set by optune's import);
-    spinning OpenMP threads doubled a solve's CPU time for nothing."""
-    code = textwrap.dedent("""
-        import numpy
-        import optune
-        from optune.tuning.pipeline import tune, TuneSpec
-        from optune.io.config import Constraints
-        def threads():
-            for line in open("/proc/self/status"):
-                if line.startswith("Threads:"):
-                    return int(line.split()[1])
-        import os
-        assert os.environ["OMP_NUM_THREADS"] == "1", os.environ.get("OMP_NUM_THREADS")
-        before = threads()
-        tune(optune.FOPTD(1.0, 1.0, 0.3), TuneSpec(tf=0.01, horizon=10.0,
-             constraints=Constraints(max_overshoot_pct=0.0), baselines=("simc-pid",)))
-        print(before, threads())
-    """)
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=env, timeout=300)
-    assert out.returncode == 0, out.stderr
-    before, after = map(int, out.stdout.split())
-    assert after == before
 
 
 @pytest.mark.parametrize("n_steps", [150, 300])

@@ -36,7 +36,8 @@ from optune.io.config import Constraints
 from optune.model.controller import PID, Structure
 from optune.errors import InfeasibleSpecError, ParameterError
 from optune.analysis.metrics import step_metrics
-from optune.tuning.pipeline import OVERSHOOT_TOL_PCT, RELATIVE_TOL, TuneSpec, tune, verify
+from optune.tuning.pipeline import TuneSpec, tune, verify
+from optune.analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
 from optune.model.plant import FOPTD
 from optune.analysis.simulation import simulate
 

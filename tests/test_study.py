@@ -388,7 +388,7 @@ def test_infeasible_and_failed_points_are_rows(tmp_path, monkeypatch, capsys):
     assert "max_settling_time" in res.rows[0]["message"]
     assert res.exit_code == 0
     # a point whose tune raises is an "error: ..." row (exit 1), retried on resume
-    import optune.tuning.pipeline as opt
+    import optune.tuning as opt
 
     real = opt.tune
 

@@ -1,1 +1,47 @@
-"""optune.analysis."""
+"""The exact-delay ground truth: simulation with the exact delay, step metrics, the exact
+frequency response, and the verdict on a specification.
+
+Never imports CasADi or the tuner: this is what every gain optune reports is checked
+against.
+"""
+
+from .frequency import (
+    FrequencyMetrics,
+    UltimatePoint,
+    frequency_grid,
+    frequency_metrics,
+    loop_response,
+    nyquist_encirclements,
+    ultimate_point,
+)
+from .metrics import Metrics, integral_criteria, integrals, step_metrics
+from .simulation import (
+    Response,
+    Sensitivity,
+    SimulationSize,
+    check_work,
+    simulate,
+    simulate_pade,
+    simulate_sensitivity,
+    simulation_size,
+    steady_state,
+)
+from .verification import (
+    OVERSHOOT_TOL_PCT,
+    RELATIVE_TOL,
+    Verification,
+    check_spec_work,
+    model_metrics,
+    objective_of,
+    steady_state_control,
+    verify,
+)
+
+__all__ = [
+    "FrequencyMetrics", "Metrics", "OVERSHOOT_TOL_PCT", "RELATIVE_TOL", "Response",
+    "Sensitivity", "SimulationSize", "UltimatePoint", "Verification", "check_spec_work",
+    "check_work", "frequency_grid", "frequency_metrics", "integral_criteria", "integrals",
+    "loop_response", "model_metrics", "nyquist_encirclements", "objective_of", "simulate",
+    "simulate_pade", "simulate_sensitivity", "simulation_size", "steady_state",
+    "steady_state_control", "step_metrics", "ultimate_point", "verify",
+]

@@ -33,8 +33,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from ..model.controller import PID
 from ..errors import ParameterError
+from ..model.controller import PID
 from ..model.plant import FOPTD
 
 

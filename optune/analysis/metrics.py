@@ -43,9 +43,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..spec import CRITERIA
 from .simulation import Response
-
-CRITERIA = ("ise", "iae", "itae", "itse")
 
 
 @dataclass(frozen=True)

@@ -61,17 +61,17 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg as sla
 
-from ..model.controller import PID
 from ..errors import ParameterError
+from ..model.controller import PID
 from ..model.loop import pade_loop
 from ..model.pade import check_order
-from ..model.plant import FOPTD
+from ..model.plant import FOPTD, default_horizon
+from ..spec import RESPONSES
 
 #: Accuracy of the default grid, verified by tests/test_simulate.py: halving every
 #: step changes each step metric by < 0.1 % (or < 1e-4 absolute where it is near 0).
 ACCURACY = "halving the step changes every metric by < 0.1 % (1e-4 absolute near 0)"
 
-SCENARIOS = ("setpoint", "disturbance")
 
 
 @dataclass(frozen=True)
@@ -185,8 +185,8 @@ def _size(size: object) -> float:
 def _check(horizon: float, scenario: str) -> None:
     if not (horizon > 0.0 and math.isfinite(horizon)):
         raise ParameterError(f"horizon: must be a finite number > 0 s, got {horizon!r}")
-    if scenario not in SCENARIOS:
-        raise ParameterError(f"scenario: must be one of {', '.join(SCENARIOS)}, got {scenario!r}")
+    if scenario not in RESPONSES:
+        raise ParameterError(f"scenario: must be one of {', '.join(RESPONSES)}, got {scenario!r}")
 
 
 def steady_state(plant: FOPTD, pid: PID, scenario: str, size: float = 1.0) -> float:
@@ -204,12 +204,6 @@ def steady_state(plant: FOPTD, pid: PID, scenario: str, size: float = 1.0) -> fl
     return (k * kp * pid.b * size if scenario == "setpoint" else k * size) / den
 
 
-def default_horizon(plant: FOPTD) -> float:
-    """A horizon (s) long enough for reasonable PID loops to settle: 10 (theta + tau) capped.
-
-    Uses 8 theta + 4 tau, at least 10 theta.
-    """
-    return float(max(8.0 * plant.theta + 4.0 * plant.tau, 10.0 * plant.theta, 1e-6))
 
 
 # ----------------------------------------------------------------------------- grids

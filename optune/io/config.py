@@ -34,7 +34,6 @@ Notes
 from __future__ import annotations
 
 import copy
-import math
 import numbers
 import os
 import re
@@ -44,16 +43,27 @@ from typing import Any
 
 import yaml
 
+from ..errors import ConfigError, ParameterError
 from ..model.controller import Structure
-from ..errors import NUMBER_RULES, ConfigError, ParameterError
 from ..model.plant import FOPTD
+from ..spec import (
+    BASELINE_NAMES,
+    CONSTRAINT_KEYS,
+    CRITERIA,
+    PADE_ORDER_MAX,
+    SCENARIOS,
+    STRUCTURES,
+    Constraints,
+    TuneSpec,
+    check_choice,
+    check_finite,
+    check_number,
+    check_optional_number,
+    show_value,
+)
+from ..tuning import TuneResult, tune
 
 __all__ = [
-    "BASELINE_NAMES",
-    "CRITERIA",
-    "SCENARIOS",
-    "PADE_ORDER_MAX",
-    "Constraints",
     "ObjectiveSpec",
     "ControllerSpec",
     "TuneConfig",
@@ -61,30 +71,9 @@ __all__ = [
     "parse_config",
     "read_yaml",
     "apply_overrides",
+    "tune_config",
 ]
 
-#: Baseline tuning rules a config may ask for.
-BASELINE_NAMES: tuple[str, ...] = (
-    "zn-pade",
-    "zn-exact",
-    "imc",
-    "simc-tight",
-    "simc-smooth",
-    "simc-pid",
-    "amigo",
-    "cohen-coon",
-    "tyreus-luyben",
-    "itae-rovira",
-    "itae-lopez",
-)
-#: Integral performance criteria.
-CRITERIA: tuple[str, ...] = ("ise", "iae", "itae", "itse")
-#: Test scenarios: setpoint step, load-disturbance step, or a weighted sum of both.
-SCENARIOS: tuple[str, ...] = ("setpoint", "disturbance", "both")
-#: Largest Padé order accepted for ``model.pade_order``.
-PADE_ORDER_MAX: int = 12
-
-_STRUCTURES: tuple[str, ...] = tuple(s.value for s in Structure)
 _TOP_KEYS = ("name", "plant", "controller", "objective", "constraints", "model", "baselines",
              "study")
 _PLANT_KEYS = ("gain", "time_constant", "delay")
@@ -93,85 +82,44 @@ _FILTER_KEYS = ("n",)
 _SETPOINT_WEIGHT_KEYS = ("b", "c")
 _OBJECTIVE_KEYS = ("criterion", "scenario", "horizon", "weights")
 _WEIGHT_KEYS = ("setpoint", "disturbance")
-_CONSTRAINT_KEYS = ("max_overshoot_pct", "max_sensitivity", "max_control", "max_settling_time",
-                    "max_rise_time")
 _MODEL_KEYS = ("pade_order",)
 _DEFAULT_FILTER_N = 10.0
 _TOP = "config"  # label of the top level in messages
 _DEFAULT_SOURCE = "<config>"
-_MAX_SHOWN = 60  # longest rendering of a given value in a message
 
 # --------------------------------------------------------------------------- value checks
-
-
-def _show(value: Any) -> str:
-    """Render a given value for an error message, YAML-like and on one line."""
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, Mapping):
-        return "mapping"
-    if isinstance(value, (list, tuple)):
-        return "list"
-    text = repr(value)
-    if len(text) > _MAX_SHOWN:
-        text = text[: _MAX_SHOWN - 3] + "..."
-    return text
-
+# the shared checks of optune.spec, raising ConfigError with the YAML path
 
 def _one_line(text: object) -> str:
     """Collapse whitespace (including newlines) of ``str(text)`` to single spaces."""
     return " ".join(str(text).split())
 
 
-_RULES = NUMBER_RULES
+def _show(value: Any) -> str:
+    return show_value(value)
 
 
 def _finite(value: Any, path: str, *, nullable: bool = False) -> float:
-    """Return ``float(value)`` for a finite real number (bools refused)."""
-    allowed = "a finite number or null" if nullable else "a finite number"
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(f"{path}: must be {allowed}, got {_show(value)}")
-    try:
-        x = float(value)
-    except (OverflowError, ValueError, TypeError):
-        raise ConfigError(f"{path}: must be {allowed}, got {_show(value)}") from None
-    if not math.isfinite(x):
-        raise ConfigError(f"{path}: must be {allowed}, got {_show(value)}")
-    return x
+    return check_finite(value, path, nullable=nullable, error=ConfigError)
 
 
 def _number(value: Any, path: str, rule: str) -> float:
-    """A finite number satisfying ``rule`` (a key of ``_RULES``)."""
-    x = _finite(value, path)
-    if not _RULES[rule](x):
-        raise ConfigError(f"{path}: must be {rule}, got {_show(value)}")
-    return x
+    return check_number(value, path, rule, error=ConfigError)
 
 
 def _optional_number(value: Any, path: str, rule: str) -> float | None:
-    """``None`` or a finite number satisfying ``rule``."""
-    if value is None:
-        return None
-    x = _finite(value, path, nullable=True)
-    if not _RULES[rule](x):
-        raise ConfigError(f"{path}: must be {rule} or null, got {_show(value)}")
-    return x
+    return check_optional_number(value, path, rule, error=ConfigError)
 
 
 def _choice(value: Any, path: str, allowed: Sequence[str]) -> str:
-    """One of ``allowed`` (case-insensitive, returned in lower case)."""
-    if isinstance(value, str) and value.strip().lower() in allowed:
-        return value.strip().lower()
-    raise ConfigError(f"{path}: must be one of {', '.join(allowed)}, got {_show(value)}")
+    return check_choice(value, path, allowed, error=ConfigError)
 
 
 def _structure(value: Any) -> Structure:
     """A :class:`Structure` from an enum member or its name (``controller.type``)."""
     if isinstance(value, Structure):
         return value
-    return Structure(_choice(value, "controller.type", _STRUCTURES))
+    return Structure(_choice(value, "controller.type", STRUCTURES))
 
 
 def _pade_order(value: Any) -> int | str:
@@ -243,50 +191,6 @@ def _study(value: Any) -> dict[str, Any] | None:
 # --------------------------------------------------------------------------- dataclasses
 
 
-@dataclass(frozen=True)
-class Constraints:
-    """Closed-loop limits; ``None`` means no limit.
-
-    Parameters
-    ----------
-    max_overshoot_pct : float or None
-        Largest setpoint-step overshoot in percent, >= 0.
-    max_sensitivity : float or None
-        Largest peak sensitivity Ms = max |1/(1 + L(jw))|, > 1.
-    max_control : float or None
-        Largest |u(t)| in plant-input units, > 0.
-    max_settling_time : float or None
-        Largest settling time in seconds, > 0.
-    max_rise_time : float or None
-        Largest rise time in seconds, > 0.
-
-    Raises
-    ------
-    ConfigError
-        If a value is not finite or out of range.
-    """
-
-    max_overshoot_pct: float | None = None
-    max_sensitivity: float | None = None
-    max_control: float | None = None
-    max_settling_time: float | None = None
-    max_rise_time: float | None = None
-
-    def __post_init__(self) -> None:
-        rules = {
-            "max_overshoot_pct": ">= 0",
-            "max_sensitivity": "> 1",
-            "max_control": "> 0",
-            "max_settling_time": "> 0",
-            "max_rise_time": "> 0",
-        }
-        for key, rule in rules.items():
-            value = _optional_number(getattr(self, key), f"constraints.{key}", rule)
-            object.__setattr__(self, key, value)
-
-    def to_dict(self) -> dict[str, float | None]:
-        """The constraints in the YAML key names."""
-        return {key: getattr(self, key) for key in _CONSTRAINT_KEYS}
 
 
 @dataclass(frozen=True)
@@ -471,6 +375,27 @@ class TuneConfig:
         if not isinstance(self.raw, Mapping):
             raise ConfigError(f"raw: must be a mapping, got {_show(self.raw)}")
 
+    def spec(self, **overrides: Any) -> TuneSpec:
+        """The :class:`~optune.spec.TuneSpec` of this config (``overrides`` replace fields).
+
+        Raises
+        ------
+        ParameterError
+            If the combination is not allowed (e.g. b = 0 without integral action).
+        """
+        o = self.objective
+        ctl = self.controller
+        kw: dict[str, Any] = dict(
+            structure=ctl.structure, criterion=o.criterion, scenario=o.scenario,
+            weights=(o.weight_setpoint, o.weight_disturbance), horizon=o.horizon,
+            tf=ctl.tf if ctl.structure.has_d else None,
+            filter_n=ctl.filter_n if ctl.structure.has_d else None,
+            b=ctl.b, c=ctl.c, constraints=self.constraints, pade_order=self.pade_order,
+            baselines=self.baselines,
+        )
+        kw.update(overrides)
+        return TuneSpec(**kw)
+
     def to_dict(self) -> dict[str, Any]:
         """Canonical, fully-defaulted dict in the YAML key names.
 
@@ -576,8 +501,13 @@ def _parse_objective(value: Any) -> ObjectiveSpec:
 
 def _parse_constraints(value: Any) -> Constraints:
     """The ``constraints`` section (all keys optional, null = no limit)."""
-    section = _mapping(value, "constraints", _CONSTRAINT_KEYS)
-    return Constraints(**{key: section.get(key) for key in _CONSTRAINT_KEYS})
+    section = _mapping(value, "constraints", CONSTRAINT_KEYS)
+    try:
+        return Constraints(**{key: section.get(key) for key in CONSTRAINT_KEYS})
+    except ConfigError:
+        raise
+    except ParameterError as exc:   # Constraints names its fields constraints.<key>
+        raise ConfigError(str(exc)) from None
 
 
 def _parse(raw: Any) -> TuneConfig:
@@ -871,3 +801,11 @@ def apply_overrides(raw: Mapping[str, Any], overrides: Sequence[str]) -> dict[st
         keys, value = _parse_override(item)
         _set_path(result, keys, value, item)
     return result
+
+
+# --------------------------------------------------------------------------- tuning
+
+
+def tune_config(cfg: TuneConfig, **kwargs: Any) -> TuneResult:
+    """:func:`tune` for a validated config (:func:`load_config`)."""
+    return tune(cfg.plant, cfg.spec(), **kwargs)

@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from ..model.controller import PID
 from ..analysis.frequency import frequency_grid, loop_response
+from ..model.controller import PID
 from ..model.plant import FOPTD
 
 __all__ = ["step_figure", "nyquist_figure", "bode_figure", "figure_bytes"]

@@ -35,8 +35,8 @@ from typing import Any
 
 import numpy as np
 
-from ..model.controller import PID
 from ..errors import ParameterError
+from ..model.controller import PID
 from ..model.plant import FOPTD
 
 __all__ = [
@@ -310,7 +310,7 @@ def baseline_pade_order(spec: Any, result: Any = None) -> int:
     result (tune re-evaluates them there), else the spec's (first automatic) order."""
     if result is not None:
         return int(result.pade_order)
-    from ..tuning.pipeline import first_order
+    from ..spec import first_order
 
     return first_order(spec)
 
@@ -674,7 +674,7 @@ def verification_line(result: Any) -> str:
 
 
 def _tolerance_text() -> str:
-    from ..tuning.pipeline import OVERSHOOT_TOL_PCT, RELATIVE_TOL
+    from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
 
     return (f"constraints are met within the verification tolerances: overshoot "
             f"+{OVERSHOOT_TOL_PCT:g} percentage points, M_s, max |u|, t_s and t_r "

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .controller import PID
 from ..errors import ParameterError
+from .controller import PID
 from .pade import check_order, pade_ss
 from .plant import FOPTD
 from .stability import routh_array

@@ -64,6 +64,14 @@ class FOPTD:
         return self.k * np.exp(-jw * self.theta) / (self.tau * jw + 1.0)
 
 
+def default_horizon(plant: FOPTD) -> float:
+    """A horizon (s) long enough for reasonable PID loops to settle: 10 (theta + tau) capped.
+
+    Uses 8 theta + 4 tau, at least 10 theta.
+    """
+    return float(max(8.0 * plant.theta + 4.0 * plant.tau, 10.0 * plant.theta, 1e-6))
+
+
 #: The paper's plant, G(s) = e^(-0.3 s)/(s + 1) (Enwerem & Okoro).
 PAPER_PLANT = FOPTD(k=1.0, tau=1.0, theta=0.3)
 

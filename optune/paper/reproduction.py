@@ -54,6 +54,19 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.frequency import UltimatePoint, _refine_max, frequency_metrics, ultimate_point
+from ..analysis.metrics import Metrics, step_metrics
+from ..analysis.simulation import Response, simulate, simulate_pade
+from ..io.report import clean_json
+from ..model.controller import PID
+from ..model.loop import (
+    is_minimum_phase,
+    loop_zeros,
+    pade_loop,
+    routh_table_p_gain,
+)
+from ..model.pade import pade_tf
+from ..model.plant import FOPTD, PAPER_PLANT
 from ..rules.classic import (
     BASELINE_RULES,
     _pade_interval,  # cached p_gain_stability_interval, shared with zn_pade
@@ -63,19 +76,6 @@ from ..rules.classic import (
     zn_exact,
     zn_pade,
 )
-from ..model.controller import PID
-from ..analysis.frequency import UltimatePoint, _refine_max, frequency_metrics, ultimate_point
-from ..model.loop import (
-    is_minimum_phase,
-    loop_zeros,
-    pade_loop,
-    routh_table_p_gain,
-)
-from ..analysis.metrics import Metrics, step_metrics
-from ..model.pade import pade_tf
-from ..model.plant import FOPTD, PAPER_PLANT
-from ..io.report import clean_json
-from ..analysis.simulation import Response, simulate, simulate_pade
 
 __all__ = [
     "Comparison",

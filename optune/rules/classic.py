@@ -47,9 +47,9 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import lru_cache
 
-from ..model.controller import PID, Structure
-from ..errors import ParameterError, require_finite
 from ..analysis.frequency import ultimate_point
+from ..errors import ParameterError, require_finite
+from ..model.controller import PID, Structure
 from ..model.loop import p_gain_stability_interval
 from ..model.pade import check_order
 from ..model.plant import FOPTD

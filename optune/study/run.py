@@ -79,7 +79,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..rules.classic import applicable
+from ..errors import ConfigError, InfeasibleSpecError
 from ..io.config import (
     BASELINE_NAMES,
     TuneConfig,
@@ -89,9 +89,10 @@ from ..io.config import (
     apply_overrides,
     parse_config,
 )
-from ..model.controller import PID
-from ..errors import ConfigError, InfeasibleSpecError
 from ..io.publish import OutputDir, atomic_write
+from ..model.controller import PID
+from ..rules.classic import applicable
+from ..threads import limit_threads
 
 __all__ = [
     "SWEEPABLE_FIELDS",
@@ -675,7 +676,7 @@ def _worker_cache() -> Any:
     """This process's SolverCache (one per process; CasADi objects are not shared)."""
     global _WORKER_CACHE
     if _WORKER_CACHE is None:
-        from ..tuning.pipeline import SolverCache
+        from ..tuning import SolverCache
 
         _WORKER_CACHE = SolverCache()
     return _WORKER_CACHE
@@ -685,7 +686,7 @@ def _solve_point(pt: Point, opts: _Options, prev: PID | None) -> tuple[dict[str,
     """Tune one point (warm-started from ``prev`` if given); never raises except
     KeyboardInterrupt/SystemExit. Returns the row and the gains to warm-start the next
     point from."""
-    from ..tuning.pipeline import TuneSpec, tune
+    from ..tuning import tune
 
     t0 = time.perf_counter()
     row = _base_row(pt, None)
@@ -693,7 +694,7 @@ def _solve_point(pt: Point, opts: _Options, prev: PID | None) -> tuple[dict[str,
     try:
         pc = parse_config(pt.raw)
         row.update(_base_row(pt, pc))
-        spec = TuneSpec.from_config(pc, polish=opts.polish)
+        spec = pc.spec(polish=opts.polish)
         cache = _worker_cache()
         res = None
         if prev is not None:
@@ -1175,6 +1176,7 @@ def _set_pdeathsig() -> None:
 
 
 def _worker_main(tasks: Any, results: Any, opts: _Options, parent: int) -> None:
+    limit_threads()   # a worker process of the study's own (optune.threads)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _set_pdeathsig()

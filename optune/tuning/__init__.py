@@ -1,1 +1,13 @@
-"""optune.tuning."""
+"""The optimiser: the CasADi/IPOPT NLP on the Padé loop, the multi-start, the exact-delay
+polish, the choice of the answer, and an independent global search to check it.
+
+The only package that imports CasADi.
+"""
+
+from .pipeline import tune
+from .reference import GlobalOptimum, global_search
+from .result import SkippedStart, StartOutcome, TuneResult
+from .solver import SolverCache
+
+__all__ = ["GlobalOptimum", "SkippedStart", "SolverCache", "StartOutcome", "TuneResult",
+           "global_search", "tune"]

@@ -37,12 +37,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import minimize
 
-from ..model.controller import PID
-from ..errors import ParameterError
 from ..analysis.metrics import integral_criteria, step_metrics
-from .nlp import FINE_MIN, MS_GRID
-from ..model.plant import FOPTD
 from ..analysis.simulation import Response, Sensitivity, simulate, simulate_sensitivity
+from ..errors import ParameterError
+from ..model.controller import PID
+from ..model.plant import FOPTD
+from .nlp import FINE_MIN, MS_GRID
 
 if TYPE_CHECKING:  # pragma: no cover
     from .pipeline import TuneSpec

@@ -20,12 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
-from ..model.controller import PID
-from ..errors import ParameterError
 from ..analysis.frequency import frequency_metrics
 from ..analysis.metrics import step_metrics
-from ..model.plant import FOPTD
 from ..analysis.simulation import simulate
+from ..errors import ParameterError
+from ..model.controller import PID
+from ..model.plant import FOPTD
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,7 @@ def global_search(
     penalty : float
         Weight of the squared relative constraint violations.
     """
-    from .pipeline import _objective_of  # the criterion bookkeeping only
+    from ..analysis.verification import objective_of  # the criterion bookkeeping only
 
     st = spec.structure  # type: ignore[attr-defined]
     H = spec.horizon_for(plant)  # type: ignore[attr-defined]
@@ -84,7 +84,7 @@ def global_search(
                 ms_ = step_metrics(simulate(plant, pid, H, scenario="setpoint"))
             if spec.scenario != "setpoint":  # type: ignore[attr-defined]
                 md = step_metrics(simulate(plant, pid, H, scenario="disturbance"))
-            J = _objective_of(spec, ms_, md)  # type: ignore[arg-type]
+            J = objective_of(spec, ms_, md)  # type: ignore[arg-type]
             pen = 0.0
             if c.max_overshoot_pct is not None and ms_ is not None:
                 pen += max(0.0, ms_.overshoot_pct - c.max_overshoot_pct) ** 2

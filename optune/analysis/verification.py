@@ -1,0 +1,164 @@
+"""The verdict on the exact delay: a controller checked against a specification.
+
+:func:`verify` simulates the loop with the *exact* delay (:mod:`optune.analysis.simulation`)
+and evaluates the exact frequency response (:mod:`optune.analysis.frequency`); it never
+uses the Padé model, CasADi or the tuner. :data:`OVERSHOOT_TOL_PCT` and
+:data:`RELATIVE_TOL` say what "meets the constraint" means.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..model.controller import PID
+from ..model.plant import FOPTD
+from ..spec import AUTO_ORDERS, TuneSpec
+from .frequency import FrequencyMetrics, frequency_metrics
+from .metrics import Metrics, step_metrics
+from .simulation import check_work, simulate, simulate_pade, steady_state
+
+#: Tolerances of the exact-delay verification (what "meets the constraint" means).
+#: Tolerances of the exact-delay verification (what "meets the constraint" means).
+OVERSHOOT_TOL_PCT = 1e-3   # percentage points
+
+
+RELATIVE_TOL = 1e-3        # M_s, max |u|, settling and rise time (relative)
+
+
+@dataclass(frozen=True)
+class Verification:
+    """A controller checked on the exact delay (independent simulator + exact e^(-jw theta)).
+
+    Attributes
+    ----------
+    model : str
+        Always "exact-delay".
+    objective : float
+        The criterion (weighted for "both") on the exact delay.
+    metrics : Metrics
+        Setpoint-step metrics (or disturbance, if that is the only scenario).
+    metrics_disturbance : Metrics or None
+        Load-step metrics when the disturbance response was simulated.
+    frequency : FrequencyMetrics
+    feasible : bool
+        Stable (Nyquist) and every constraint met within the stated tolerances.
+    violations : tuple of str
+        Human-readable list of what failed (empty when feasible).
+    """
+
+    model: str
+    objective: float
+    metrics: Metrics
+    metrics_disturbance: Metrics | None
+    frequency: FrequencyMetrics
+    feasible: bool
+    violations: tuple[str, ...]
+
+    @property
+    def stable(self) -> bool:
+        return self.frequency.stable
+
+
+def objective_of(spec: TuneSpec, ms: Metrics | None, md: Metrics | None) -> float:
+    ws, wd = spec.weights
+    if spec.scenario == "setpoint":
+        return ms.criterion(spec.criterion)  # type: ignore[union-attr]
+    if spec.scenario == "disturbance":
+        return md.criterion(spec.criterion)  # type: ignore[union-attr]
+    return ws * ms.criterion(spec.criterion) + wd * md.criterion(spec.criterion)  # type: ignore[union-attr]
+
+
+def verify(plant: FOPTD, pid: PID, spec: TuneSpec) -> Verification:
+    """Check ``pid`` on the exact delay: simulator + exact frequency response.
+
+    Tolerances: overshoot within :data:`OVERSHOOT_TOL_PCT` percentage points of its bound,
+    M_s, max |u|, settling and rise times within :data:`RELATIVE_TOL` (relative).
+    """
+    H = spec.horizon_for(plant)
+    fm = frequency_metrics(plant, pid)
+    ms_ = md = None
+    if spec.simulates_setpoint:
+        ms_ = step_metrics(simulate(plant, pid, H, scenario="setpoint"))
+    if "disturbance" in spec.scenarios:
+        md = step_metrics(simulate(plant, pid, H, scenario="disturbance"))
+    J = objective_of(spec, ms_, md)
+    c = spec.constraints
+    v: list[str] = []
+    if not fm.stable:
+        v.append(f"unstable on the exact delay ({fm.encirclements} Nyquist encirclements)")
+    main = ms_ if ms_ is not None else md
+    assert main is not None
+    if c.max_overshoot_pct is not None and ms_ is not None:
+        if not ms_.overshoot_pct <= c.max_overshoot_pct + OVERSHOOT_TOL_PCT:
+            v.append(f"max_overshoot_pct: {ms_.overshoot_pct:.4g} % > {c.max_overshoot_pct:g} %")
+    if c.max_sensitivity is not None and not fm.ms <= c.max_sensitivity * (1 + RELATIVE_TOL):
+        v.append(f"max_sensitivity: M_s = {fm.ms:.4g} > {c.max_sensitivity:g}")
+    if c.max_control is not None:
+        # |u| is bounded over the whole response: the horizon and the steady state it
+        # tends to (a controller still rejecting a load at the horizon is judged by where
+        # its u is heading, as the pre-check does)
+        umax = max(m.max_u for m in (ms_, md) if m is not None)
+        uss = steady_state_control(plant, pid, spec)
+        if not umax <= c.max_control * (1 + RELATIVE_TOL):
+            v.append(f"max_control: max |u| = {umax:.4g} > {c.max_control:g}")
+        elif not uss <= c.max_control * (1 + RELATIVE_TOL):
+            v.append(f"max_control: |u| tends to {uss:.4g} (steady state) > "
+                     f"{c.max_control:g}")
+    if c.max_settling_time is not None:
+        ts = main.settling_time
+        if not ts <= c.max_settling_time * (1 + RELATIVE_TOL):
+            v.append(f"max_settling_time: t_s = {ts:.4g} s > {c.max_settling_time:g} s")
+    if c.max_rise_time is not None and ms_ is not None:
+        tr = ms_.rise_time
+        if not tr <= c.max_rise_time * (1 + RELATIVE_TOL):
+            v.append(f"max_rise_time: t_r = {tr:.4g} s > {c.max_rise_time:g} s")
+    if not math.isfinite(J):
+        v.append("objective is not finite on the exact delay")
+    return Verification(model="exact-delay", objective=float(J), metrics=main,
+                        metrics_disturbance=md, frequency=fm, feasible=not v,
+                        violations=tuple(v))
+
+
+def steady_state_control(plant: FOPTD, pid: PID, spec: TuneSpec) -> float:
+    """Largest |u| at steady state over the responses the spec simulates.
+
+    From the loop's DC gain: y_final = k (u_final + d), so u_final = y_final/k - d; with
+    integral action |u_final| is 1/|k| after a unit setpoint step and 1 after a unit load
+    step (the :func:`_precheck` need), without it kp b r/(1 + k kp) or k kp/(1 + k kp).
+    """
+    out = 0.0
+    scen = (("setpoint",) if spec.simulates_setpoint else ()) + \
+        (("disturbance",) if "disturbance" in spec.scenarios else ())
+    for s_ in scen:
+        d = 1.0 if s_ == "disturbance" else 0.0
+        out = max(out, abs(steady_state(plant, pid, s_) / plant.k - d))
+    return out
+
+
+def model_metrics(plant: FOPTD, pid: PID, spec: TuneSpec, order: int) -> tuple[float, Metrics]:
+    """Objective and main metrics on a fine simulation of the Padé(order) loop.
+
+    Order 0 (theta = 0) is the delay-free loop.
+    """
+    H = spec.horizon_for(plant)
+    order = max(int(order), 1)
+    ms_ = md = None
+    if spec.simulates_setpoint:
+        ms_ = step_metrics(simulate_pade(plant, pid, order, H, scenario="setpoint"))
+    if "disturbance" in spec.scenarios:
+        md = step_metrics(simulate_pade(plant, pid, order, H, scenario="disturbance"))
+    main = ms_ if ms_ is not None else md
+    assert main is not None
+    return objective_of(spec, ms_, md), main
+
+
+def check_spec_work(plant: FOPTD, spec: TuneSpec) -> None:
+    """Refuse (ParameterError) a horizon whose simulations exceed the simulator's limits:
+    the exact delay with every gain's sensitivity (the polish) and the Padé loops of the
+    orders the tuner may use (the highest automatic one, or the spec's)."""
+    H = spec.horizon_for(plant)
+    check_work(plant, None, H, n_gains=len(spec.gain_names))
+    if plant.theta > 0.0:
+        check_work(plant, None, H, pade_order=max(AUTO_ORDERS) if spec.pade_order == "auto"
+                   else int(spec.pade_order))

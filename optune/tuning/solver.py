@@ -1,0 +1,99 @@
+"""IPOPT through CasADi: the built solvers (one per NLP graph), a solve, and a solve that
+continues with the exact Hessian when the limited-memory one stalls."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from ..spec import TuneSpec
+from .nlp import BuiltNLP, NLPKey, build
+
+
+class SolverCache:
+    """Built NLPs keyed by :class:`optune.nlp.NLPKey` (build once, solve many times)."""
+
+    def __init__(self) -> None:
+        self._built: dict[NLPKey, BuiltNLP] = {}
+
+    def get(self, key: NLPKey) -> BuiltNLP:
+        if key not in self._built:
+            self._built[key] = build(key)
+        return self._built[key]
+
+    def __len__(self) -> int:
+        return len(self._built)
+
+
+DEFAULT_CACHE = SolverCache()
+
+
+def nlp_key(spec: TuneSpec, order: int, n_steps: int | None = None, tol: float = 1e-6,
+            max_iter: int = 300, warm: bool = False) -> NLPKey:
+    """The NLP graph key of ``spec`` at Padé ``order``."""
+    c = spec.constraints
+    cons = []
+    if c.max_overshoot_pct is not None:
+        cons.append("overshoot")
+    if c.max_sensitivity is not None:
+        cons.append("ms")
+    if c.max_control is not None:
+        cons.append("umax")
+    if c.max_settling_time is not None:
+        cons.append("settling")
+    if c.max_rise_time is not None:
+        cons.append("rise")
+    scen = tuple(s for s in ("setpoint", "disturbance")
+                 if (s == "setpoint" and spec.simulates_setpoint) or s in spec.scenarios)
+    return NLPKey(structure=spec.structure, order=order, criterion=spec.criterion,
+                  scenarios=scen, objective_scenarios=spec.scenarios,
+                  filter_mode="n" if spec.filter_n is not None and spec.tf is None else "tf",
+                  constraints=tuple(cons), signed_error=spec.signed_error,
+                  n_steps=n_steps or spec.n_steps, tol=tol, max_iter=max_iter, warm=warm)
+
+
+def solve(built: BuiltNLP, x0: np.ndarray, p: np.ndarray, lo: np.ndarray, hi: np.ndarray
+           ) -> tuple[np.ndarray, str, bool, int, float]:
+    t0 = time.perf_counter()
+    sol = built.solver(x0=x0, p=p, lbx=lo, ubx=hi, lbg=built.g_lb, ubg=built.g_ub)
+    st = built.solver.stats()
+    x = np.array(sol["x"], dtype=float).ravel()
+    return (x, str(st.get("return_status", "unknown")), bool(st.get("success", False)),
+            int(st.get("iter_count", -1)), time.perf_counter() - t0)
+
+
+#: IPOPT statuses after which the run continues with the exact Hessian
+CONTINUE_STATUSES = ("Maximum_Iterations_Exceeded",)
+
+
+#: iteration cap of that continuation
+EXACT_MAX_ITER = 100
+
+
+def solve_start(built: BuiltNLP, cache: SolverCache, x0: np.ndarray, p: np.ndarray,
+                 lo: np.ndarray, hi: np.ndarray
+                 ) -> tuple[np.ndarray, str, bool, int, float, str | None]:
+    """IPOPT from ``x0``; if the limited-memory Hessian stalls (iteration limit), continue
+    from where it stopped with the exact Hessian.
+
+    Returns x, the last run's IPOPT status, its success flag, the iterations and wall
+    time of both runs, and the first run's status if it was continued (else None).
+
+    On long, curved constraint boundaries (an M_s limit on a lag-dominant plant) the
+    L-BFGS approximation ignores the constraints' curvature and crawls (steps of 1e-1
+    for objective changes of 1e-6); Newton steps with the exact Hessian of the
+    Lagrangian finish there in a few more iterations (7 or 8 measured at theta/tau =
+    0.06). Elsewhere L-BFGS is the faster of the two, so it stays the first choice.
+    The start's status is the continuation's; :func:`tune` names the stalled starts
+    in a note.
+    """
+    x, status, ok, iters, wt = solve(built, x0, p, lo, hi)
+    if status in CONTINUE_STATUSES and built.key.hessian != "exact":
+        exact = cache.get(replace(built.key, hessian="exact", max_iter=EXACT_MAX_ITER,
+                                  warm=True))
+        x2, status2, ok2, iters2, wt2 = solve(exact, x, p, lo, hi)
+        if np.all(np.isfinite(x2)):
+            return x2, status2, ok2, iters + iters2, wt + wt2, status
+    return x, status, ok, iters, wt, None
