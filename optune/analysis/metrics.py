@@ -44,6 +44,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..spec import CRITERIA
+from . import hermite
 from .simulation import Response
 
 
@@ -78,11 +79,7 @@ class Metrics:
 
 def _hermite(t: np.ndarray, y: np.ndarray, dy: np.ndarray, i: int, x: float) -> float:
     h = t[i + 1] - t[i]
-    s = (x - t[i]) / h
-    return float(
-        (2 * s**3 - 3 * s**2 + 1) * y[i] + (s**3 - 2 * s**2 + s) * h * dy[i]
-        + (-2 * s**3 + 3 * s**2) * y[i + 1] + (s**3 - s**2) * h * dy[i + 1]
-    )
+    return float(hermite.cubic(y[i], y[i + 1], h * dy[i], h * dy[i + 1], (x - t[i]) / h))
 
 
 def _crossing(t: np.ndarray, y: np.ndarray, dy: np.ndarray, i: int, level: float) -> float:
@@ -90,16 +87,13 @@ def _crossing(t: np.ndarray, y: np.ndarray, dy: np.ndarray, i: int, level: float
     a, b = float(t[i]), float(t[i + 1])
     if b <= a:
         return a
-    # the cubic of _hermite, on plain floats (no array indexing in the loop)
+    # the cubic on plain floats (no array indexing in the loop)
     t0, h = a, b - a
     y0, y1, hd0, hd1 = float(y[i]), float(y[i + 1]), h * float(dy[i]), h * float(dy[i + 1])
     fa = y0 - level
     for _ in range(50):
         m = 0.5 * (a + b)
-        s = (m - t0) / h
-        s2, s3 = s**2, s**3
-        fm = ((2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * hd0
-              + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * hd1) - level
+        fm = hermite.cubic(y0, y1, hd0, hd1, (m - t0) / h) - level
         if (fm >= 0) == (fa >= 0):
             a, fa = m, fm
         else:
@@ -124,10 +118,8 @@ def _segment_max(t: np.ndarray, y: np.ndarray, dy: np.ndarray, i: int) -> tuple[
     if h <= 0.0:
         return (float(max(y[i], y[i + 1])), float(t[i]))
     # y(s) = a s^3 + b s^2 + c s + d; y'(s) = 3 a s^2 + 2 b s + c
-    y0, y1, d0, d1 = y[i], y[i + 1], h * dy[i], h * dy[i + 1]
-    a = 2 * y0 + d0 - 2 * y1 + d1
-    b = -3 * y0 - 2 * d0 + 3 * y1 - d1
-    c = d0
+    y0, y1 = y[i], y[i + 1]
+    a, b, c, _ = hermite.power_coefficients(y0, y1, h * dy[i], h * dy[i + 1])
     best = (float(y0), float(t[i])) if y0 >= y1 else (float(y1), float(t[i + 1]))
     for s in _quadratic_roots(float(3 * a), float(2 * b), float(c)):
         if 0.0 < s < 1.0:

@@ -67,6 +67,7 @@ from ..model.loop import pade_loop
 from ..model.pade import check_order
 from ..model.plant import FOPTD, default_horizon
 from ..spec import RESPONSES
+from . import hermite
 
 #: Accuracy of the default grid, verified by tests/test_simulate.py: halving every
 #: step changes each step metric by < 0.1 % (or < 1e-4 absolute where it is near 0).
@@ -135,9 +136,7 @@ class Response:
         h = t[i + 1] - t[i]
         safe = np.where(h > 0, h, 1.0)
         s = np.where(h > 0, (x - t[i]) / safe, 0.0)
-        y0, y1, d0, d1 = self.y[i], self.y[i + 1], h * self.dy[i], h * self.dy[i + 1]
-        return ((2 * s**3 - 3 * s**2 + 1) * y0 + (s**3 - 2 * s**2 + s) * d0
-                + (-2 * s**3 + 3 * s**2) * y1 + (s**3 - s**2) * d1)
+        return hermite.cubic(self.y[i], self.y[i + 1], h * self.dy[i], h * self.dy[i + 1], s)
 
 
 def _check_types(plant: FOPTD, pid: PID) -> None:
@@ -979,9 +978,7 @@ def _cut(t: np.ndarray, y: np.ndarray, dy: np.ndarray, u: np.ndarray, horizon: f
     a, b = n - 1, n
     h = t[b] - t[a]
     s = (horizon - t[a]) / h
-    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-    ye = h00 * y[a] + h10 * h * dy[a] + h01 * y[b] + h11 * h * dy[b]
+    ye = hermite.cubic(y[a], y[b], h * dy[a], h * dy[b], s)
     dye = dy[a] + s * (dy[b] - dy[a])
     ue = u[a] + s * (u[b] - u[a])
     return (np.append(t[:n], horizon), np.concatenate([y[:n], [ye]]),

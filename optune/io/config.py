@@ -90,7 +90,7 @@ _DEFAULT_SOURCE = "<config>"
 # --------------------------------------------------------------------------- value checks
 # the shared checks of optune.spec, raising ConfigError with the YAML path
 
-def _one_line(text: object) -> str:
+def one_line(text: object) -> str:
     """Collapse whitespace (including newlines) of ``str(text)`` to single spaces."""
     return " ".join(str(text).split())
 
@@ -418,7 +418,7 @@ class TuneConfig:
 # --------------------------------------------------------------------------- parsing
 
 
-def _check_keys(mapping: Mapping[Any, Any], path: str, allowed: Sequence[str]) -> None:
+def check_keys(mapping: Mapping[Any, Any], path: str, allowed: Sequence[str]) -> None:
     """Refuse keys of ``mapping`` that are not in ``allowed``."""
     unknown = [key for key in mapping if key not in allowed]
     if unknown:
@@ -433,7 +433,7 @@ def _mapping(value: Any, path: str, allowed: Sequence[str]) -> Mapping[Any, Any]
         return {}
     if not isinstance(value, Mapping):
         raise ConfigError(f"{path}: must be a mapping, got {_show(value)}")
-    _check_keys(value, path, allowed)
+    check_keys(value, path, allowed)
     return value
 
 
@@ -463,7 +463,7 @@ def _parse_filter(value: Any) -> tuple[float | None, float | None]:
     """``derivative_filter``: seconds -> (tf, None); ``{n: N}`` -> (None, N)."""
     path = "controller.derivative_filter"
     if isinstance(value, Mapping):
-        _check_keys(value, path, _FILTER_KEYS)
+        check_keys(value, path, _FILTER_KEYS)
         if "n" not in value:
             raise ConfigError(f"{path}.n: required in {{n: N}} (filter factor N > 0), got nothing")
         return None, _number(value["n"], f"{path}.n", "> 0")
@@ -515,7 +515,7 @@ def _parse(raw: Any) -> TuneConfig:
     if not isinstance(raw, Mapping):
         raise ConfigError(f"{_TOP}: must be a mapping, got {_show(raw)}")
     plain: dict[Any, Any] = _plain(raw)
-    _check_keys(plain, _TOP, _TOP_KEYS)
+    check_keys(plain, _TOP, _TOP_KEYS)
     plant = _parse_plant(plain.get("plant"))
     controller = _parse_controller(plain.get("controller"))
     objective = _parse_objective(plain.get("objective"))
@@ -651,8 +651,8 @@ def _yaml_problem(exc: yaml.YAMLError) -> tuple[int | None, str]:
         problem = exc.problem or ""
         if exc.context:
             problem = f"{problem} ({exc.context})" if problem else exc.context
-        return line, _one_line(problem or str(exc))
-    return None, _one_line(str(exc))
+        return line, one_line(problem or str(exc))
+    return None, one_line(str(exc))
 
 
 def read_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:

@@ -28,7 +28,7 @@ __all__ = ["step_figure", "nyquist_figure", "bode_figure", "figure_bytes"]
 _MAX_POINTS = 40000  # plotted points per curve (the exact grid can hold 200 000)
 
 
-def _new_figure(nrows: int = 1, ncols: int = 1, *, size: tuple[float, float] = (7.5, 5.0),
+def new_figure(nrows: int = 1, ncols: int = 1, *, size: tuple[float, float] = (7.5, 5.0),
                 sharex: bool = False, height_ratios: Sequence[float] | None = None
                 ) -> tuple[Any, Any]:
     from matplotlib.figure import Figure
@@ -108,7 +108,7 @@ def step_figure(
     matplotlib.figure.Figure
     """
     if axes is None:
-        fig, grid = _new_figure(2, 1, size=(7.5, 6.0), sharex=True, height_ratios=(3, 2))
+        fig, grid = new_figure(2, 1, size=(7.5, 6.0), sharex=True, height_ratios=(3, 2))
         ax_y, ax_u = grid[0, 0], grid[1, 0]
     else:
         ax_y, ax_u = axes
@@ -178,7 +178,7 @@ def nyquist_figure(
     matplotlib.figure.Figure
     """
     if ax is None:
-        fig, grid = _new_figure(1, 1, size=(6.5, 6.0))
+        fig, grid = new_figure(1, 1, size=(6.5, 6.0))
         ax = grid[0, 0]
     else:
         fig = ax.figure
@@ -246,7 +246,7 @@ def bode_figure(
     matplotlib.figure.Figure
     """
     if axes is None:
-        fig, grid = _new_figure(2, 1, size=(7.5, 6.0), sharex=True)
+        fig, grid = new_figure(2, 1, size=(7.5, 6.0), sharex=True)
         ax_s, ax_t = grid[0, 0], grid[1, 0]
     else:
         ax_s, ax_t = axes

@@ -31,8 +31,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..io.config import _show  # the same rendering of given values as config errors
-from ..io.plot import _new_figure
+from ..io.plot import new_figure
+from ..spec import show_value  # the same rendering of given values as config errors
 from .run import _PLANT_FIELDS, StudyResult, StudySpec, _num
 
 if TYPE_CHECKING:  # matplotlib is imported only when a figure is drawn
@@ -59,7 +59,7 @@ def _groups(rows: Sequence[Mapping[str, Any]], fields: Sequence[str], exclude: S
     out: dict[tuple[Any, ...], list[Mapping[str, Any]]] = {}
     for r in rows:
         out.setdefault(tuple(r.get(k) for k in keys), []).append(r)
-    return [(", ".join(f"{k.split('.')[-1]}={_show(v)}" for k, v in zip(keys, g, strict=True)),
+    return [(", ".join(f"{k.split('.')[-1]}={show_value(v)}" for k, v in zip(keys, g, strict=True)),
              rs) for g, rs in out.items()]
 
 
@@ -80,8 +80,8 @@ def _x_of(rows: Sequence[Mapping[str, Any]], fld: str) -> tuple[np.ndarray, list
     vals = [r.get(fld) for r in rows]
     if all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in vals):
         return np.array(vals, dtype=float), None
-    cats = list(dict.fromkeys(_show(v) for v in vals))
-    return np.array([cats.index(_show(v)) for v in vals], dtype=float), cats
+    cats = list(dict.fromkeys(show_value(v) for v in vals))
+    return np.array([cats.index(show_value(v)) for v in vals], dtype=float), cats
 
 
 def _label(fld: str) -> str:
@@ -99,7 +99,7 @@ def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequenc
     """
     rows = _solved(rows)
     gains = [g for g in ("kp", "ki", "kd") if any(_num(r.get(g)) != 0.0 for r in rows)] or ["kp"]
-    fig, axes = _new_figure(len(gains), 1, size=(7.5, 2.4 * len(gains) + 0.8))
+    fig, axes = new_figure(len(gains), 1, size=(7.5, 2.4 * len(gains) + 0.8))
     groups = _groups(rows, fields, [fld])
     if len(groups) == 1:  # baselines are drawn against the single group's x
         xb, _ = _x_of(groups[0][1], fld)
@@ -194,7 +194,7 @@ def pareto_ms_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str]
     marked when the plant is the same for every point (hollow: violates constraints).
     """
     rows = _solved(rows)
-    fig, axes = _new_figure()
+    fig, axes = new_figure()
     ax = axes[0][0]
     cons = [f for f in fields if f.startswith("constraints.")]
     groups = _groups(rows, fields, cons)
@@ -220,7 +220,7 @@ def pareto_overshoot_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequen
     """Objective (exact) against the allowed overshoot; achieved overshoot and baselines
     (at their own overshoot) marked."""
     rows = _solved(rows)
-    fig, axes = _new_figure()
+    fig, axes = new_figure()
     ax = axes[0][0]
     fld = "constraints.max_overshoot_pct"
     groups = _groups(rows, fields, [fld])
@@ -247,7 +247,7 @@ def baseline_ratio_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence
     (a ratio below 1 is then possible).
     """
     rows = [r for r in _solved(rows) if r.get("status") == "verified"]
-    fig, axes = _new_figure()
+    fig, axes = new_figure()
     ax = axes[0][0]
     groups = _groups(rows, fields, list(_PLANT_FIELDS))
     styles = ["-", "--", ":", "-."]

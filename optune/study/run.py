@@ -81,17 +81,16 @@ import numpy as np
 
 from ..errors import ConfigError, InfeasibleSpecError
 from ..io.config import (
-    BASELINE_NAMES,
     TuneConfig,
-    _check_keys,  # the same unknown-key message as config errors
-    _one_line,
-    _show,  # the same rendering of given values as config errors
     apply_overrides,
+    check_keys,  # the same unknown-key message as config errors
+    one_line,
     parse_config,
 )
 from ..io.publish import OutputDir, atomic_write
 from ..model.controller import PID
 from ..rules.classic import applicable
+from ..spec import BASELINE_NAMES, show_value
 from ..threads import limit_threads
 
 __all__ = [
@@ -164,9 +163,9 @@ def _real(value: Any, path: str, rule: str = "") -> float:
         x = math.nan
     if isinstance(value, bool) or not math.isfinite(x):
         raise ConfigError(f"{path}: must be a finite number{' ' + rule if rule else ''}, "
-                          f"got {_show(value)}")
+                          f"got {show_value(value)}")
     if rule == "> 0" and not x > 0:
-        raise ConfigError(f"{path}: must be > 0, got {_show(value)}")
+        raise ConfigError(f"{path}: must be > 0, got {show_value(value)}")
     return x
 
 
@@ -219,7 +218,7 @@ class Axis:
         if self.grid in ("linspace", "logspace") and len(self.values) > 1:
             return (f"{self.field}: {self.grid} {self.values[0]:g} … {self.values[-1]:g}, "
                     f"{len(self.values)} points")
-        return f"{self.field}: {', '.join(_show(v) for v in self.values)}"
+        return f"{self.field}: {', '.join(show_value(v) for v in self.values)}"
 
 
 @dataclass(frozen=True)
@@ -248,8 +247,8 @@ class StudySpec:
 
 def _grid(value: Any, path: str, kind: str) -> tuple[float, ...]:
     if not isinstance(value, Mapping):
-        raise ConfigError(f"{path}: must be a mapping {{start, stop, num}}, got {_show(value)}")
-    _check_keys(value, path, _GRID_KEYS)
+        raise ConfigError(f"{path}: must be a mapping {{start, stop, num}}, got {show_value(value)}")
+    check_keys(value, path, _GRID_KEYS)
     for key in _GRID_KEYS:
         if key not in value:
             raise ConfigError(f"{path}.{key}: required, got nothing")
@@ -258,7 +257,7 @@ def _grid(value: Any, path: str, kind: str) -> tuple[float, ...]:
     stop = _real(value["stop"], f"{path}.stop", rule)
     num = value["num"]
     if isinstance(num, bool) or not isinstance(num, numbers.Integral) or not int(num) >= 1:
-        raise ConfigError(f"{path}.num: must be an integer >= 1, got {_show(num)}")
+        raise ConfigError(f"{path}.num: must be an integer >= 1, got {show_value(num)}")
     num = int(num)
     if num > MAX_POINTS:
         raise ConfigError(f"{path}.num: must be at most {MAX_POINTS}, got {num}")
@@ -276,15 +275,15 @@ def _grid(value: Any, path: str, kind: str) -> tuple[float, ...]:
 def _parse_axis(item: Any, path: str) -> Axis:
     if not isinstance(item, Mapping):
         raise ConfigError(f"{path}: must be a mapping with field and one of values, linspace, "
-                          f"logspace, got {_show(item)}")
-    _check_keys(item, path, _AXIS_KEYS)
+                          f"logspace, got {show_value(item)}")
+    check_keys(item, path, _AXIS_KEYS)
     if "field" not in item:
         raise ConfigError(f"{path}.field: required (a config field path such as "
                           f"plant.delay_ratio), got nothing")
     fld = item["field"]
     if not isinstance(fld, str) or fld.strip() not in SWEEPABLE_FIELDS:
         raise ConfigError(f"{path}.field: must be one of {', '.join(SWEEPABLE_FIELDS)}, "
-                          f"got {_show(fld)}")
+                          f"got {show_value(fld)}")
     fld = fld.strip()
     given = [k for k in ("values", "linspace", "logspace") if k in item]
     if len(given) != 1:
@@ -294,16 +293,16 @@ def _parse_axis(item: Any, path: str) -> Axis:
     if kind == "values":
         vals = item["values"]
         if isinstance(vals, (str, Mapping)) or not isinstance(vals, Sequence) or not vals:
-            raise ConfigError(f"{path}.values: must be a non-empty list, got {_show(vals)}")
+            raise ConfigError(f"{path}.values: must be a non-empty list, got {show_value(vals)}")
         out: list[Any] = []
         for j, v in enumerate(vals):
             if not _is_scalar(v):
                 raise ConfigError(f"{path}.values[{j}]: must be a number, string, boolean or "
-                                  f"null, got {_show(v)}")
+                                  f"null, got {show_value(v)}")
             v = _norm(v)
             if any(_same(v, w) for w in out):
                 raise ConfigError(f"{path}.values[{j}]: must not repeat a value, got "
-                                  f"{_show(v)} again")
+                                  f"{show_value(v)} again")
             out.append(v)
         if len(out) > MAX_POINTS:
             raise ConfigError(f"{path}.values: must have at most {MAX_POINTS} values, "
@@ -332,14 +331,14 @@ def parse_study(raw: Any) -> StudySpec:
         raise ConfigError("study: required section is missing (needs sweep: a list of axes), "
                           "got nothing")
     if not isinstance(raw, Mapping):
-        raise ConfigError(f"study: must be a mapping, got {_show(raw)}")
-    _check_keys(raw, "study", STUDY_KEYS)
+        raise ConfigError(f"study: must be a mapping, got {show_value(raw)}")
+    check_keys(raw, "study", STUDY_KEYS)
     sweep = raw.get("sweep")
     if isinstance(sweep, Mapping):
         sweep = [sweep]
     if isinstance(sweep, str) or not isinstance(sweep, Sequence) or not sweep:
         raise ConfigError(f"study.sweep: must be a non-empty list of axes "
-                          f"({{field: ..., values|linspace|logspace: ...}}), got {_show(sweep)}")
+                          f"({{field: ..., values|linspace|logspace: ...}}), got {show_value(sweep)}")
     axes: list[Axis] = []
     for i, item in enumerate(sweep):
         ax = _parse_axis(item, f"study.sweep[{i}]")
@@ -353,7 +352,7 @@ def parse_study(raw: Any) -> StudySpec:
         axes.append(ax)
     mode = raw.get("mode", "product")
     if not isinstance(mode, str) or mode.strip().lower() not in _MODES:
-        raise ConfigError(f"study.mode: must be one of {', '.join(_MODES)}, got {_show(mode)}")
+        raise ConfigError(f"study.mode: must be one of {', '.join(_MODES)}, got {show_value(mode)}")
     mode = mode.strip().lower()
     if mode == "zip":
         n0 = len(axes[0].values)
@@ -365,16 +364,16 @@ def parse_study(raw: Any) -> StudySpec:
     if workers is not None and (isinstance(workers, bool) or
                                 not isinstance(workers, numbers.Integral) or int(workers) < 1):
         raise ConfigError(f"study.workers: must be an integer >= 1 or null (all cores), "
-                          f"got {_show(workers)}")
+                          f"got {show_value(workers)}")
     executor = raw.get("executor", "processes")
     if not isinstance(executor, str) or executor.strip().lower() not in _EXECUTORS:
         raise ConfigError(f"study.executor: must be one of {', '.join(_EXECUTORS)}, "
-                          f"got {_show(executor)}")
+                          f"got {show_value(executor)}")
     executor = executor.strip().lower()
     scheduler = raw.get("scheduler")
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
         raise ConfigError(f"study.scheduler: must be a scheduler address such as "
-                          f"tcp://127.0.0.1:8786 or null, got {_show(scheduler)}")
+                          f"tcp://127.0.0.1:8786 or null, got {show_value(scheduler)}")
     if executor == "dask" and scheduler is None:
         raise ConfigError("study.scheduler: required with executor: dask (an address such as "
                           "tcp://127.0.0.1:8786), got nothing")
@@ -382,13 +381,13 @@ def parse_study(raw: Any) -> StudySpec:
     for key in ("baselines", "polish"):
         v = raw.get(key, True)
         if not isinstance(v, bool):
-            raise ConfigError(f"study.{key}: must be true or false, got {_show(v)}")
+            raise ConfigError(f"study.{key}: must be true or false, got {show_value(v)}")
         flags[key] = v
     chunk = raw.get("chunk_size")
     if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, numbers.Integral)
                               or int(chunk) < 1):
         raise ConfigError(f"study.chunk_size: must be an integer >= 1 or null (automatic), "
-                          f"got {_show(chunk)}")
+                          f"got {show_value(chunk)}")
     spec = StudySpec(axes=tuple(axes), mode=mode,
                      workers=None if workers is None else int(workers), executor=executor,
                      scheduler=None if scheduler is None else scheduler.strip(),
@@ -433,7 +432,7 @@ class Point:
 
 def _values_label(values: Iterable[tuple[str, Any]]) -> str:
     """``field=value, ...`` of a point's swept values (for messages)."""
-    return ", ".join(f"{f}={_show(v)}" for f, v in values)
+    return ", ".join(f"{f}={show_value(v)}" for f, v in values)
 
 
 def _grid_order(spec: StudySpec) -> list[tuple[Any, ...]]:
@@ -483,7 +482,7 @@ def _point_raw(base: Mapping[str, Any], values: Iterable[tuple[str, Any]]) -> di
             if isinstance(v, bool) or not isinstance(v, numbers.Real) or not float(v) >= 0 \
                     or not math.isfinite(float(v)):
                 raise ConfigError(f"plant.delay_ratio: must be a finite number >= 0 "
-                                  f"(theta/tau), got {_show(v)}")
+                                  f"(theta/tau), got {show_value(v)}")
             plant = raw.get("plant")
             tc = plant.get("time_constant") if isinstance(plant, dict) else None
             if isinstance(tc, numbers.Real) and not isinstance(tc, bool):
@@ -526,7 +525,7 @@ def plan_points(cfg: TuneConfig, study: StudySpec | None = None) -> list[Point]:
             except ConfigError as exc:
                 where = f"study.sweep[{i}].values[{j}]" if ax.grid == "values" else \
                     f"{_axis_path(study, i)} (value {v:g})"
-                raise ConfigError(f"{where}: {_one_line(exc)}") from None
+                raise ConfigError(f"{where}: {one_line(exc)}") from None
     points: list[Point] = []
     seen: dict[str, Point] = {}
     for k, combo in enumerate(_grid_order(study)):
@@ -536,7 +535,7 @@ def plan_points(cfg: TuneConfig, study: StudySpec | None = None) -> list[Point]:
             raw = _point_raw(base, values)
             pc = parse_config(raw)
         except ConfigError as exc:
-            raise ConfigError(f"study.sweep: point {label}: {_one_line(exc)}") from None
+            raise ConfigError(f"study.sweep: point {label}: {one_line(exc)}") from None
         pid = _fingerprint(pc, study)
         if pid in seen:
             raise ConfigError(f"study.sweep: points {seen[pid].label()} and {label} give the "
@@ -714,11 +713,11 @@ def _solve_point(pt: Point, opts: _Options, prev: PID | None) -> tuple[dict[str,
         _result_row(row, res, opts)
         nxt = res.pid if res.verified else prev
     except InfeasibleSpecError as exc:
-        row.update(status="infeasible", verified=False, message=_one_line(exc))
+        row.update(status="infeasible", verified=False, message=one_line(exc))
         nxt = prev
     except Exception as exc:  # noqa: BLE001 - a row with the error, never a lost point
-        row.update(status=f"error: {type(exc).__name__}: {_one_line(exc)}"[:500], verified=False,
-                   message=_one_line(traceback.format_exc(limit=3))[-800:])
+        row.update(status=f"error: {type(exc).__name__}: {one_line(exc)}"[:500], verified=False,
+                   message=one_line(traceback.format_exc(limit=3))[-800:])
         nxt = prev
     row["wall_time_s"] = time.perf_counter() - t0
     return row, nxt
@@ -797,7 +796,7 @@ def _cell(value: Any) -> str:
         if math.isinf(x):
             return "inf" if x > 0 else "-inf"
         return repr(x)
-    return _one_line(value)
+    return one_line(value)
 
 
 def _parse_cell(text: str, kind: str) -> Any:
@@ -1199,7 +1198,7 @@ def _worker_main(tasks: Any, results: Any, opts: _Options, parent: int) -> None:
             run_chunk(pts, opts, seed, emit=emit)
             results.put(("done", wid, cid))
     except BaseException:  # noqa: BLE001 - report and die
-        results.put(("fatal", wid, _one_line(traceback.format_exc(limit=4))[-800:]))
+        results.put(("fatal", wid, one_line(traceback.format_exc(limit=4))[-800:]))
         raise
     finally:
         results.put(("exit", wid, None))
@@ -1304,7 +1303,7 @@ def _run_dask(points: Sequence[Point], seeds: Mapping[str, dict], opts: _Options
                                     set_as_default=False)
     except (OSError, TimeoutError) as exc:
         raise ConfigError(f"study.scheduler: cannot connect to {address}: "
-                          f"{_one_line(exc)}") from None
+                          f"{one_line(exc)}") from None
     futures: dict[Any, list[Point]] = {}
     qname = f"optune-study-{os.getpid()}-{time.time_ns()}"
     try:
@@ -1335,7 +1334,7 @@ def _run_dask(points: Sequence[Point], seeds: Mapping[str, dict], opts: _Options
                         col.add(row)
                 except Exception as exc:  # noqa: BLE001 - KilledWorker, ...
                     col.error_rows(futures[f], f"error: {type(exc).__name__}: "
-                                               f"{_one_line(exc)}"[:500])
+                                               f"{one_line(exc)}"[:500])
             if not done:
                 time.sleep(0.2)
         return slots
@@ -1465,7 +1464,7 @@ def run_study(cfg: TuneConfig, out_dir: Path, *, workers: int | None = None,
     csv_path = out_dir / "study.csv"
     nworkers = workers if workers is not None else (study.workers or _default_workers())
     if not (isinstance(nworkers, int) and nworkers >= 1):
-        raise ConfigError(f"workers: must be an integer >= 1, got {_show(nworkers)}")
+        raise ConfigError(f"workers: must be an integer >= 1, got {show_value(nworkers)}")
     # checked and locked (the lock every optune writer takes, see optune.outdir) before
     # any work, and held until the last file is written
     with OutputDir(out_dir) as dest:

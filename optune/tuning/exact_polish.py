@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import minimize
 
+from ..analysis import hermite
 from ..analysis.metrics import integral_criteria, step_metrics
 from ..analysis.simulation import Response, Sensitivity, simulate, simulate_sensitivity
 from ..errors import ParameterError
@@ -113,11 +114,7 @@ def _hermite_samples(t: np.ndarray, y: np.ndarray, dy: np.ndarray) -> np.ndarray
     """y at the nodes and at the Hermite points _FRACS of every step (columns kept)."""
     h = np.diff(t).reshape((-1,) + (1,) * (y.ndim - 1))
     y0, y1, d0, d1 = y[:-1], y[1:], h * dy[:-1], h * dy[1:]
-    out = [y]
-    for s in _FRACS:
-        out.append((2 * s**3 - 3 * s**2 + 1) * y0 + (s**3 - 2 * s**2 + s) * d0
-                   + (-2 * s**3 + 3 * s**2) * y1 + (s**3 - s**2) * d1)
-    return np.concatenate(out)
+    return np.concatenate([y] + [hermite.cubic(y0, y1, d0, d1, s) for s in _FRACS])
 
 
 def _block_argmax(v: np.ndarray, n_blocks: int) -> np.ndarray:
