@@ -16,8 +16,6 @@ and OpenMP pools at one thread (what the command line does), see :mod:`optune.th
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
 from .analysis import (
     FrequencyMetrics,
     Metrics,
@@ -70,11 +68,7 @@ from .rules import (
 from .spec import Constraints, TuneSpec
 from .threads import limit_threads
 from .tuning import SolverCache, TuneResult, global_search, tune
-
-try:
-    __version__ = version("optune")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0.0.0+unknown"
+from .version import __version__
 
 __all__ = [
     # model

@@ -133,7 +133,7 @@ frequency response e^(-j w theta). Run 'optune COMMAND --help' for a command's o
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (errors raise instead of exiting; see :func:`main`)."""
-    from . import __version__
+    from .version import __version__
 
     common = _ArgumentParser(add_help=False)
     verbosity = common.add_mutually_exclusive_group()

@@ -16,6 +16,10 @@ from __future__ import annotations
 from collections.abc import Callable
 
 
+__all__ = ["OptuneError", "ParameterError", "ConfigError", "InfeasibleSpecError",
+    "SolverError", "require_finite", "NUMBER_RULES", "require_number"]
+
+
 class OptuneError(Exception):
     """Base class of optune's exceptions."""
 

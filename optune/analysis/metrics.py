@@ -48,6 +48,9 @@ from . import hermite
 from .simulation import Response
 
 
+__all__ = ["Metrics", "integrals", "integral_criteria", "step_metrics"]
+
+
 @dataclass(frozen=True)
 class Metrics:
     """Metrics of one response. Times in seconds; NaN where undefined, inf if not reached."""

@@ -69,6 +69,11 @@ from ..model.plant import FOPTD, default_horizon
 from ..spec import RESPONSES
 from . import hermite
 
+
+__all__ = ["ACCURACY", "Response", "steady_state", "GRADED_SPAN", "MAX_SAMPLES",
+    "MAX_INTERVAL_NODES", "SimulationSize", "simulation_size", "check_work", "simulate",
+    "Sensitivity", "simulate_sensitivity", "LTI_BLOCK", "LTI_GROWTH_MAX", "simulate_pade"]
+
 #: Accuracy of the default grid, verified by tests/test_simulate.py: halving every
 #: step changes each step metric by < 0.1 % (or < 1e-4 absolute where it is near 0).
 ACCURACY = "halving the step changes every metric by < 0.1 % (1e-4 absolute near 0)"

@@ -18,6 +18,10 @@ from .frequency import FrequencyMetrics, frequency_metrics
 from .metrics import Metrics, step_metrics
 from .simulation import check_work, simulate, simulate_pade, steady_state
 
+
+__all__ = ["OVERSHOOT_TOL_PCT", "RELATIVE_TOL", "Verification", "objective_of", "verify",
+    "steady_state_control", "model_metrics", "check_spec_work"]
+
 #: Tolerances of the exact-delay verification (what "meets the constraint" means).
 #: Tolerances of the exact-delay verification (what "meets the constraint" means).
 OVERSHOOT_TOL_PCT = 1e-3   # percentage points

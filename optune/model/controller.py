@@ -30,6 +30,9 @@ import numpy as np
 from ..errors import ParameterError, require_finite, require_number
 
 
+__all__ = ["Structure", "PID"]
+
+
 class Structure(str, Enum):
     """Controller structure: which of the P, I and D actions are present."""
 

@@ -14,6 +14,9 @@ from dataclasses import dataclass
 from ..errors import ParameterError, require_finite
 
 
+__all__ = ["FOPTD", "default_horizon", "PAPER_PLANT", "BENCHMARK_PLANTS"]
+
+
 @dataclass(frozen=True)
 class FOPTD:
     """A first-order-plus-time-delay process k e^(-theta s)/(tau s + 1).

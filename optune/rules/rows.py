@@ -14,6 +14,9 @@ from ..spec import TuneSpec, first_order
 from .classic import baselines_for
 
 
+__all__ = ["BaselineRow", "verified_baselines", "baseline_row", "baseline_rows"]
+
+
 @dataclass(frozen=True)
 class BaselineRow:
     """A tuning rule evaluated on the exact delay (and on the Padé(``pade_order``) model)."""

@@ -32,7 +32,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import minimize
@@ -43,10 +42,14 @@ from ..analysis.simulation import Response, Sensitivity, simulate, simulate_sens
 from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plant import FOPTD
+from ..spec import TuneSpec
 from .nlp import FINE_MIN, MS_GRID
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .pipeline import TuneSpec
+__all__ = ["N_PEAK_SAMPLES", "N_PEAK_BLOCKS", "BLOCK_SAMPLES_MAX", "N_MS_SAMPLES",
+    "N_U_SAMPLES", "MAX_ITER_EXACT", "MAX_ITER_FD", "SCALE_FLOOR", "RESTART_STATUSES",
+    "SLSQP_RESTARTS", "ABS_EPS", "OVERSHOOT_SLACK", "PolishResult",
+    "exact_gradients_available", "polish"]
+
 
 #: Overshoot samples constrained (the largest ones; the set contains the maximum) by the
 #: finite-difference polish, and blocks (the largest sample of each) by the exact one.

@@ -30,6 +30,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+__all__ = ["HILL_POINTS", "HILL_TOL", "same_basin", "basin_of"]
+
 #: Interior points of a segment at which the merit is evaluated.
 HILL_POINTS = 7
 #: A rise of the merit above both ends by less than this (relative) is not a hill.

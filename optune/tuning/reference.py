@@ -27,6 +27,8 @@ from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plant import FOPTD
 
+__all__ = ["GlobalOptimum", "global_search"]
+
 
 @dataclass(frozen=True)
 class GlobalOptimum:

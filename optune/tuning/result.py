@@ -11,6 +11,8 @@ from ..model.plant import FOPTD
 from ..rules.rows import BaselineRow
 from ..spec import TuneSpec
 
+__all__ = ["StartOutcome", "SkippedStart", "TuneResult"]
+
 
 @dataclass(frozen=True)
 class StartOutcome:

@@ -14,6 +14,9 @@ from ..model.plant import FOPTD
 from ..spec import TuneSpec
 from .nlp import PARAMS, P, coarse_grid, fine_span
 
+__all__ = ["criterion_scale", "Scaling", "param_vector", "derivative_time_max",
+    "normalised_bounds"]
+
 
 def criterion_scale(spec: TuneSpec, Ts: float, k: float) -> tuple[float, float]:
     """Factors turning normalised criteria into plant units: (setpoint, disturbance)."""

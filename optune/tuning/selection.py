@@ -19,6 +19,10 @@ from .exact_polish import PolishResult, polish
 from .result import StartOutcome
 from .scaling import Scaling, derivative_time_max, normalised_bounds
 
+__all__ = ["POLISH_STARTS", "POLISH_DISTINCT", "EDGE_BISECTIONS", "DETUNE_FACTORS",
+    "clip_to_bounds", "baseline_candidates", "detuned_candidates", "distance", "group",
+    "polish_candidate", "Candidate", "best_outcome", "select", "edge_search"]
+
 POLISH_STARTS = 2          # polish starts: the model's best point and/or the best feasible
 
 

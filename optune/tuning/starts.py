@@ -22,6 +22,9 @@ from .result import SkippedStart, StartOutcome
 from .scaling import Scaling
 from .solver import SolverCache, solve_start
 
+__all__ = ["START_BISECTIONS", "MERIT_WEIGHT", "rule_starts", "feasible_start",
+    "model_merit", "run_starts"]
+
 #: Bisections of a start's scale factor towards the edge of the model's feasible set.
 START_BISECTIONS = 6
 #: The hill-valley merit: objective/scale + this x the largest constraint violation.
