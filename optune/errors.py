@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-
 __all__ = ["OptuneError", "ParameterError", "ConfigError", "InfeasibleSpecError",
     "SolverError", "require_finite", "NUMBER_RULES", "require_number"]
 

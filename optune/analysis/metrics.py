@@ -47,7 +47,6 @@ from ..spec import CRITERIA
 from . import hermite
 from .simulation import Response
 
-
 __all__ = ["Metrics", "integrals", "integral_criteria", "step_metrics"]
 
 

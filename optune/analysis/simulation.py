@@ -69,7 +69,6 @@ from ..model.plant import FOPTD, default_horizon
 from ..spec import RESPONSES
 from . import hermite
 
-
 __all__ = ["ACCURACY", "Response", "steady_state", "GRADED_SPAN", "MAX_SAMPLES",
     "MAX_INTERVAL_NODES", "SimulationSize", "simulation_size", "check_work", "simulate",
     "Sensitivity", "simulate_sensitivity", "LTI_BLOCK", "LTI_GROWTH_MAX", "simulate_pade"]

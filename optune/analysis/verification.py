@@ -18,7 +18,6 @@ from .frequency import FrequencyMetrics, frequency_metrics
 from .metrics import Metrics, step_metrics
 from .simulation import check_work, simulate, simulate_pade, steady_state
 
-
 __all__ = ["OVERSHOOT_TOL_PCT", "RELATIVE_TOL", "Verification", "objective_of", "verify",
     "steady_state_control", "model_metrics", "check_spec_work"]
 

@@ -29,7 +29,6 @@ import numpy as np
 
 from ..errors import ParameterError, require_finite, require_number
 
-
 __all__ = ["Structure", "PID"]
 
 

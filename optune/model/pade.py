@@ -26,7 +26,6 @@ import numpy as np
 
 from ..errors import ParameterError
 
-
 __all__ = ["MAX_ORDER", "check_order", "pade_coefficients", "pade_tf", "PadeSS", "pade_ss"]
 
 MAX_ORDER = 12

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 from ..errors import ParameterError, require_finite
 
-
 __all__ = ["FOPTD", "default_horizon", "PAPER_PLANT", "BENCHMARK_PLANTS"]
 
 

@@ -13,7 +13,6 @@ from ..model.plant import FOPTD
 from ..spec import TuneSpec, first_order
 from .classic import baselines_for
 
-
 __all__ = ["BaselineRow", "verified_baselines", "baseline_row", "baseline_rows"]
 
 
