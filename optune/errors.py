@@ -76,7 +76,7 @@ def require_finite(name: str, value: float) -> float:
 
 
 #: The numeric rules a value may have to satisfy, by the words the messages use; one
-#: table for the Python API (:func:`require_number`) and the YAML layer (optune.config).
+#: table for the Python API (:func:`require_number`) and the YAML layer (optune.io.config), through optune.spec.
 NUMBER_RULES: dict[str, Callable[[float], bool]] = {
     "> 0": lambda x: x > 0.0,
     ">= 0": lambda x: x >= 0.0,

@@ -28,7 +28,7 @@ Unstable loops
 --------------
 A response that grows past the float range is not an error: from its first non-finite
 sample on, y, dy and u (and sensitivities) are NaN, without numpy warnings;
-:mod:`optune.metrics` reports such a response as unbounded (inf).
+:mod:`optune.analysis.metrics` reports such a response as unbounded (inf).
 
 Ideal derivative (tf = 0): neutral-type loop
 ------------------------------------------
@@ -401,7 +401,7 @@ def _default_step(plant: FOPTD, horizon: float, step: float | None) -> float:
 #: Largest number of time nodes one simulation may compute (``simulate``,
 #: ``simulate_sensitivity``, ``simulate_pade``). Measured peak memory per node: exact delay
 #: ~60 bytes plus ~70 per sensitivity column (<= 0.28 GB at the limit with three gains,
-#: plus ~170 bytes per node in :func:`optune.metrics.step_metrics`); the uniform grid of
+#: plus ~170 bytes per node in :func:`optune.analysis.metrics.step_metrics`); the uniform grid of
 #: the Padé/LTI path ~50 + 25 nz bytes for nz loop states (<= 0.41 GB for Padé(12) with a
 #: filtered PID). The paper case (horizon 10 s) uses ~1.8e3 nodes, a 300 s horizon on it
 #: 5.4e4, and the tuner simulates hundreds of times per call, so one simulation stays

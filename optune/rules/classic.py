@@ -1,4 +1,4 @@
-"""Classical tuning rules for FOPTD plants, each returning a :class:`~optune.controller.PID`.
+"""Classical tuning rules for FOPTD plants, each returning a :class:`~optune.model.controller.PID`.
 
 Plant G(s) = k e^(-theta s)/(tau s + 1); the rules' own symbols are K = k, T = tau,
 L = theta and r = theta/tau. Every rule is a small pure function; the registry
@@ -443,7 +443,7 @@ def tyreus_luyben(plant: FOPTD, structure: str | Structure = "pid") -> PID:
     Parameters
     ----------
     plant : FOPTD
-        Needs theta > 0 (ultimate point, see :func:`optune.frequency.ultimate_point`).
+        Needs theta > 0 (ultimate point, see :func:`optune.analysis.frequency.ultimate_point`).
     structure : {"pi", "pid"}
 
     References
@@ -563,7 +563,7 @@ _ZN_MAP = {_P: _P, _PI: _PI, _PD: _P, _PID: _PID}
 _PI_MAP = {_PI: _PI, _PID: _PI}
 _TABLE_MAP = {_PI: _PI, _PID: _PID}
 
-#: The tuning rules by config name, in the order of ``optune.config.BASELINE_NAMES``.
+#: The tuning rules by config name, in the order of ``optune.spec.BASELINE_NAMES``.
 BASELINE_RULES: dict[str, BaselineRule] = {
     r.name: r
     for r in (

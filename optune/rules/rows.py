@@ -67,7 +67,7 @@ def baseline_rows(plant: FOPTD, spec: TuneSpec, order: int | None = None
 
     Model values (objective, metrics) are computed on the Padé(``order``) loop; None
     means the spec's order, or the first automatic one. Rules that cannot be evaluated
-    for the plant are skipped (see :func:`optune.baselines.baselines_for`).
+    for the plant are skipped (see :func:`optune.rules.classic.baselines_for`).
     """
     if order is None:
         order = first_order(spec)

@@ -1,12 +1,12 @@
 """Local refinement of PID gains on the exact-delay loop (the tuner's last stage).
 
-The Padé NLP (:mod:`optune.nlp`) finds the basin; this stage moves the gains to the
+The Padé NLP (:mod:`optune.tuning.nlp`) finds the basin; this stage moves the gains to the
 optimum of the *exact* delay, where the Padé model's errors (a missed overshoot peak
 after 2 theta, the filter kick's ringing) no longer count. It runs SLSQP on the
 exact-delay simulator:
 
 - with **exact gradients** (default): the gains enter the loop only through the
-  controller's output map, so :func:`optune.simulate.simulate_sensitivity` gives the
+  controller's output map, so :func:`optune.analysis.simulation.simulate_sensitivity` gives the
   exact derivatives of the discretised response at a few times the cost of one
   simulation. Constraints: the overshoot of the largest sample in each of a fixed set
   of blocks of samples (nodes and Hermite points at 1/4, 1/2, 3/4 of every step: what
@@ -18,7 +18,7 @@ exact-delay simulator:
   settling- and rise-time limits (crossing times are not smooth in the gains),
   tf = kd/(N kp) (the filter moves with the gains) and theta = 0.
 
-Either way the result is only a proposal: :func:`optune.optimize.tune` keeps it only if
+Either way the result is only a proposal: :func:`optune.tuning.tune` keeps it only if
 the independent verification accepts it and it improves the objective.
 
 References

@@ -4,7 +4,7 @@
 polish: it runs scipy's ``differential_evolution`` on the exact-delay objective with
 quadratic penalties for the constraints, then refines the winner with Nelder-Mead on the
 same penalised function. It is slow (thousands of simulations) and meant to *check*
-:func:`optune.optimize.tune`, in a slow test or a benchmark script.
+:func:`optune.tuning.tune`, in a slow test or a benchmark script.
 
 References
 ----------
@@ -23,9 +23,11 @@ from scipy.optimize import differential_evolution, minimize
 from ..analysis.frequency import frequency_metrics
 from ..analysis.metrics import step_metrics
 from ..analysis.simulation import simulate
+from ..analysis.verification import objective_of
 from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plant import FOPTD
+from ..spec import TuneSpec
 
 __all__ = ["GlobalOptimum", "global_search"]
 
@@ -43,7 +45,7 @@ class GlobalOptimum:
 
 def global_search(
     plant: FOPTD,
-    spec: object,
+    spec: TuneSpec,
     bounds: list[tuple[float, float]],
     *,
     seed: int = 0,
@@ -56,7 +58,7 @@ def global_search(
     Parameters
     ----------
     plant : FOPTD
-    spec : optune.optimize.TuneSpec
+    spec : optune.spec.TuneSpec
         Criterion, scenario, filter, setpoint weights, horizon and the overshoot and M_s
         constraints are used (other constraints are ignored here).
     bounds : list of (lo, hi)
@@ -66,15 +68,13 @@ def global_search(
     penalty : float
         Weight of the squared relative constraint violations.
     """
-    from ..analysis.verification import objective_of  # the criterion bookkeeping only
-
-    st = spec.structure  # type: ignore[attr-defined]
-    H = spec.horizon_for(plant)  # type: ignore[attr-defined]
-    c = spec.constraints  # type: ignore[attr-defined]
+    st = spec.structure
+    H = spec.horizon_for(plant)
+    c = spec.constraints
     count = [0]
 
     def pid_of(x: np.ndarray) -> PID:
-        return spec.pid_from(float(x[0]), float(x[1]) if st.has_i else 0.0,  # type: ignore[attr-defined]
+        return spec.pid_from(float(x[0]), float(x[1]) if st.has_i else 0.0,
                              float(x[-1]) if st.has_d else 0.0)
 
     def fun(x: np.ndarray) -> float:
@@ -82,11 +82,11 @@ def global_search(
         try:
             pid = pid_of(x)
             ms_ = md = None
-            if spec.scenario != "disturbance" or c.max_overshoot_pct is not None:  # type: ignore[attr-defined]
+            if spec.scenario != "disturbance" or c.max_overshoot_pct is not None:
                 ms_ = step_metrics(simulate(plant, pid, H, scenario="setpoint"))
-            if spec.scenario != "setpoint":  # type: ignore[attr-defined]
+            if spec.scenario != "setpoint":
                 md = step_metrics(simulate(plant, pid, H, scenario="disturbance"))
-            J = objective_of(spec, ms_, md)  # type: ignore[arg-type]
+            J = objective_of(spec, ms_, md)
             pen = 0.0
             if c.max_overshoot_pct is not None and ms_ is not None:
                 pen += max(0.0, ms_.overshoot_pct - c.max_overshoot_pct) ** 2

@@ -40,7 +40,7 @@ class StartOutcome:
 
 @dataclass(frozen=True)
 class SkippedStart:
-    """A start that got no IPOPT run: the hill-valley test (:mod:`optune.multistart`)
+    """A start that got no IPOPT run: the hill-valley test (:mod:`optune.tuning.multistart`)
     placed it, after scaling into the model's feasible set (``start_scale``), in the
     basin of the optimum that the run from ``basin_of`` found on the Padé(``pade_order``)
     model."""

@@ -100,7 +100,7 @@ def group(name: str) -> str:
 
 
 def polish_candidate(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float) -> PolishResult | None:
-    """:func:`optune.polish.polish` with the tuner's gain bounds (plant units)."""
+    """:func:`optune.tuning.exact_polish.polish` with the tuner's gain bounds (plant units)."""
     sc = Scaling.of(plant)
     lo_n, hi_n = normalised_bounds(plant, spec, sc)
     st = spec.structure

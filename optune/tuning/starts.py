@@ -133,7 +133,7 @@ def run_starts(plant: FOPTD, spec: TuneSpec, sc: Scaling, built: BuiltNLP,
 
     Each start is first scaled into the model's feasible set. With ``skip_basins``
     the starts run best-first (model objective of the scaled start) and a start that
-    the hill-valley test (:mod:`optune.multistart`) places in the basin of an optimum
+    the hill-valley test (:mod:`optune.tuning.multistart`) places in the basin of an optimum
     already found is skipped. Returns the outcomes with their verifications, the
     skipped starts and the names of starts whose run was continued with the exact
     Hessian.
