@@ -312,7 +312,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from .io.report import dumps_json, responses_csv, result_dict, result_markdown, summary_text
+    from .io.format import dumps_json
+    from .io.report import responses_csv, result_dict, result_markdown, summary_text
     from .tuning import tune
 
     quiet, verbose = _flags(args)
@@ -346,7 +347,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from .io.report import compare_dict, compare_markdown, compare_text, dumps_json, responses_csv
+    from .io.format import dumps_json
+    from .io.report import compare_dict, compare_markdown, compare_text, responses_csv
     from .rules import baseline_rows
 
     quiet, verbose = _flags(args)

@@ -1,4 +1,5 @@
-"""Tests of optune.io.report: strict JSON, required keys, the comparison table, UNVERIFIED."""
+"""Tests of optune.io.report and optune.io.format: strict JSON, required keys, the comparison
+table, UNVERIFIED."""
 
 from __future__ import annotations
 
@@ -12,10 +13,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from optune.io.config import Constraints
-from optune.model.controller import PID
-from optune.tuning.pipeline import TuneResult, TuneSpec, tune
-from optune.model.plant import FOPTD
+from optune.analysis.simulation import simulate
+from optune.io.format import dumps_json, format_number, markdown_table, text_table, with_model
 from optune.io.report import (
     VERIFICATION_STATEMENT,
     compare_dict,
@@ -23,17 +22,15 @@ from optune.io.report import (
     comparison_headers,
     comparison_rows,
     comparison_table,
-    dumps_json,
-    format_number,
-    markdown_table,
     responses_csv,
     result_dict,
     result_markdown,
     summary_text,
-    text_table,
-    with_model,
 )
-from optune.analysis.simulation import simulate
+from optune.model.controller import PID
+from optune.model.plant import FOPTD
+from optune.spec import Constraints, TuneSpec
+from optune.tuning import TuneResult, tune
 
 PLANT = FOPTD(k=1.0, tau=1.0, theta=0.3)
 BASELINES = ("imc", "simc-pid", "zn-exact")

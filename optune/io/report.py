@@ -1,19 +1,17 @@
 """Reports of a tuning run: the ``result.json`` dict, the Markdown report, the CSV.
 
-Pure functions: they take a :class:`~optune.optimize.TuneResult` (or the baseline rows
+Pure functions: they take a :class:`~optune.tuning.TuneResult` (or the baseline rows
 of ``optune compare``) and return dicts and strings. Nothing is printed or written
-here; :mod:`optune.cli` writes the files.
-
-Table helpers (:func:`format_number`, :func:`markdown_table`, :func:`text_table`,
-:func:`with_model`) are generic and meant for reuse (e.g. by a study module).
+here; :mod:`optune.cli` writes the files. The generic table and JSON helpers they use
+are in :mod:`optune.io.format`.
 
 Conventions
 -----------
 * Every number in the comparison table is from the **exact-delay** verification (the
-  independent simulator of :func:`optune.simulate.simulate` and the exact frequency
-  response with e^(-jωθ) of :func:`optune.frequency.frequency_metrics`). Where the
-  Padé-model value differs *at the printed precision* it is shown beside it, as
-  ``0.1125 (Padé 0.1128)``; M_s, GM and PM come from the exact frequency response only.
+  independent simulator of :func:`optune.simulate` and the exact frequency response
+  with e^(-jωθ) of :func:`optune.frequency_metrics`). Where the Padé-model value
+  differs *at the printed precision* it is shown beside it, as ``0.1125 (Padé 0.1128)``;
+  M_s, GM and PM come from the exact frequency response only.
 * ``result.json`` is strict JSON: NaN and ±inf are written as ``null`` (an undefined
   rise time of a load response, Ti of a controller without integral action, an
   infinite gain margin, ...).
@@ -28,33 +26,35 @@ from __future__ import annotations
 import io
 import math
 import textwrap
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
 from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plant import FOPTD
+from ..spec import first_order
+from .format import clean_json, format_number, markdown_table, text_table, with_model
 
 __all__ = [
     "VERIFICATION_STATEMENT",
     "CSV_POINTS",
     "ComparisonRow",
     "COMPARISON_HEADERS",
-    "clean_json",
-    "dumps_json",
-    "format_number",
-    "with_model",
-    "markdown_table",
-    "text_table",
+    "COLUMN_FORMATS",
     "plant_dict",
     "pid_dict",
     "verification_dict",
     "baseline_dict",
     "start_dict",
+    "skipped_dict",
+    "skipped_line",
     "result_dict",
     "compare_dict",
     "comparison_rows",
@@ -80,166 +80,6 @@ VERIFICATION_STATEMENT = (
 
 #: Points of the common uniform time grid of ``responses.csv``.
 CSV_POINTS = 1001
-
-_MISSING = "-"
-
-
-# ============================================================================ JSON
-def clean_json(obj: Any) -> Any:
-    """Plain JSON types: dicts (str keys), lists, str, int, float, bool, None.
-
-    NaN and ±inf become ``None``; numpy scalars and arrays, tuples, Paths and enums
-    are converted. The result passes ``json.dumps(..., allow_nan=False)``.
-    """
-    if obj is None or isinstance(obj, str):
-        return obj
-    if isinstance(obj, Mapping):
-        return {str(k): clean_json(v) for k, v in obj.items()}
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, np.ndarray):
-        return [clean_json(v) for v in obj.tolist()]
-    if isinstance(obj, (list, tuple, set, frozenset)):
-        return [clean_json(v) for v in obj]
-    if isinstance(obj, Path):
-        return str(obj)
-    value = getattr(obj, "value", None)  # enums (Structure)
-    if isinstance(value, str):
-        return value
-    return str(obj)
-
-
-def dumps_json(obj: Any) -> str:
-    """Strict, indented JSON text of ``obj`` (cleaned by :func:`clean_json`), newline-ended.
-
-    Non-ASCII characters (ω, θ, é) are kept: write the text as UTF-8.
-    """
-    import json
-
-    return json.dumps(clean_json(obj), indent=2, allow_nan=False, ensure_ascii=False) + "\n"
-
-
-# ============================================================================ numbers
-def _finite(x: Any) -> float | None:
-    if x is None or isinstance(x, bool):
-        return None
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return None
-    return v
-
-
-def format_number(x: Any, *, sig: int | None = None, decimals: int | None = None) -> str:
-    """One number for a table cell.
-
-    Parameters
-    ----------
-    x : float or None
-        ``None`` and NaN give ``"-"``, ±inf ``"inf"`` / ``"-inf"``.
-    sig : int, optional
-        Significant digits (fixed-point notation for 1e-5 <= |x| < 1e7, else
-        scientific). Default 4 when neither ``sig`` nor ``decimals`` is given.
-    decimals : int, optional
-        Fixed number of decimals instead (``-0.000`` is written ``0.000``).
-
-    Returns
-    -------
-    str
-        Text that :func:`float` reads back (except ``"-"``).
-    """
-    v = _finite(x)
-    if v is None or math.isnan(v):
-        return _MISSING
-    if math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    if decimals is not None:
-        text = f"{v:.{decimals}f}"
-    else:
-        digits = 4 if sig is None else max(int(sig), 1)
-        if v == 0.0:
-            return "0"
-        e = math.floor(math.log10(abs(v)))
-        if -5 <= e < 7:
-            text = f"{v:.{max(digits - 1 - e, 0)}f}"
-        else:
-            text = f"{v:.{digits - 1}e}"
-    if text.startswith("-") and float(text) == 0.0:
-        text = text[1:]
-    return text
-
-
-def with_model(exact: str, model: str | None, label: str = "Padé") -> str:
-    """``exact`` alone, or ``"exact (label model)"`` where the two texts differ."""
-    if model is None or model == exact or model == _MISSING:
-        return exact
-    return f"{exact} ({label} {model})"
-
-
-# ============================================================================ tables
-def _align_of(align: Sequence[str] | str | None, n: int) -> list[str]:
-    if align is None:
-        return ["l"] + ["r"] * (n - 1)
-    if isinstance(align, str):
-        return list(align) if len(align) == n else [align] * n
-    return list(align)
-
-
-def markdown_table(headers: Sequence[str], rows: Iterable[Sequence[Any]],
-                   align: Sequence[str] | str | None = None) -> str:
-    """A GitHub-flavoured Markdown table (newline-ended).
-
-    Parameters
-    ----------
-    headers : sequence of str
-    rows : iterable of sequences
-        Cells (converted with ``str``; ``|`` is escaped, newlines become spaces).
-    align : sequence of "l"/"r"/"c", or a string of them, optional
-        Default: first column left, the others right.
-    """
-    hdr = [str(h) for h in headers]
-    al = _align_of(align, len(hdr))
-    marks = {"l": ":--", "r": "--:", "c": ":-:"}
-
-    def cell(x: Any) -> str:
-        return " ".join(str(x).split()).replace("|", "\\|")
-
-    lines = ["| " + " | ".join(cell(h) for h in hdr) + " |",
-             "|" + "|".join(marks.get(a, "---") for a in al) + "|"]
-    for row in rows:
-        cells = [cell(c) for c in row]
-        if len(cells) != len(hdr):
-            raise ParameterError(
-                f"rows: every row must have {len(hdr)} cells, got {len(cells)}")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
-def text_table(headers: Sequence[str], rows: Iterable[Sequence[Any]],
-               align: Sequence[str] | str | None = None, *, indent: str = "") -> str:
-    """A plain-text table with aligned columns (newline-ended)."""
-    hdr = [str(h) for h in headers]
-    body = [[" ".join(str(c).split()) for c in row] for row in rows]
-    for row in body:
-        if len(row) != len(hdr):
-            raise ParameterError(
-                f"rows: every row must have {len(hdr)} cells, got {len(row)}")
-    al = _align_of(align, len(hdr))
-    widths = [max([len(hdr[j])] + [len(r[j]) for r in body]) for j in range(len(hdr))]
-
-    def line(cells: Sequence[str]) -> str:
-        parts = [c.ljust(w) if a == "l" else (c.center(w) if a == "c" else c.rjust(w))
-                 for c, w, a in zip(cells, widths, al, strict=True)]
-        return (indent + "  ".join(parts)).rstrip()
-
-    out = [line(hdr), indent + "  ".join("-" * w for w in widths)]
-    out += [line(r) for r in body]
-    return "\n".join(out) + "\n"
 
 
 # ============================================================================ dicts
@@ -280,7 +120,7 @@ def verification_dict(ver: Any) -> dict[str, Any]:
     gm_db = f.gain_margin_db if f.gain_margin > 0 else math.nan
     return {
         "model": ver.model,
-        "method": "independent exact-delay simulator (optune.simulate.simulate) and "
+        "method": "independent exact-delay simulator (optune.simulate) and "
                   "exact frequency response with e^(-jωθ) (optune.frequency)",
         "stable": bool(ver.stable),
         "feasible": bool(ver.feasible),
@@ -310,8 +150,6 @@ def baseline_pade_order(spec: Any, result: Any = None) -> int:
     result (tune re-evaluates them there), else the spec's (first automatic) order."""
     if result is not None:
         return int(result.pade_order)
-    from ..spec import first_order
-
     return first_order(spec)
 
 
@@ -330,7 +168,7 @@ def baseline_dict(row: Any, pade_order: int | None = None) -> dict[str, Any]:
 
 
 def start_dict(o: Any) -> dict[str, Any]:
-    """One IPOPT start (:class:`optune.optimize.StartOutcome`)."""
+    """One IPOPT start (:class:`optune.tuning.StartOutcome`)."""
     return {
         "name": o.name,
         "pade_order": o.pade_order,
@@ -348,7 +186,7 @@ def start_dict(o: Any) -> dict[str, Any]:
 
 
 def skipped_dict(o: Any) -> dict[str, Any]:
-    """One skipped start (:class:`optune.optimize.SkippedStart`)."""
+    """One skipped start (:class:`optune.tuning.SkippedStart`)."""
     return {
         "name": o.name,
         "pade_order": o.pade_order,
@@ -383,21 +221,28 @@ def _objective_dict(spec: Any, plant: FOPTD, value_model: float | None,
     return out
 
 
+@lru_cache(maxsize=1)
 def _version() -> str:
-    from .. import __version__
+    """The installed optune's version (``optune.__version__``), for ``result.json``.
 
-    return __version__
+    Read from the package metadata here, as :mod:`optune` does, since the package
+    itself imports this module.
+    """
+    try:
+        return version("optune")
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree
+        return "0.0.0+unknown"
 
 
 def result_dict(result: Any, *, config: Mapping[str, Any] | None = None,
                 name: str | None = None) -> dict[str, Any]:
-    """The ``result.json`` content of a :class:`~optune.optimize.TuneResult`.
+    """The ``result.json`` content of a :class:`~optune.tuning.TuneResult`.
 
     Parameters
     ----------
     result : TuneResult
     config : Mapping, optional
-        The canonical config dict (:meth:`optune.config.TuneConfig.to_dict`).
+        The canonical config dict (:meth:`optune.io.TuneConfig.to_dict`).
     name : str, optional
         Name of the run (default: ``config["name"]``).
 
@@ -674,8 +519,6 @@ def verification_line(result: Any) -> str:
 
 
 def _tolerance_text() -> str:
-    from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
-
     return (f"constraints are met within the verification tolerances: overshoot "
             f"+{OVERSHOOT_TOL_PCT:g} percentage points, M_s, max |u|, t_s and t_r "
             f"{100 * RELATIVE_TOL:g} % relative; max |u| bounds u over the horizon and "
