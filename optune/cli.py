@@ -253,11 +253,15 @@ def _bytes_writer(files: Mapping[str, bytes]) -> Callable[[Path], list[str]]:
 def _figures(plant: Any, spec: Any, controllers: Sequence[tuple[str, Any]], *,
              ms_achieved: float | None, svg: bool, say: Callable[[str], None],
              optimum: bool = True) -> tuple[dict[str, bytes], list[tuple[str, Any]]]:
-    """Figures (name -> bytes) and the exact-delay responses of ``controllers``."""
+    """Figures (name -> bytes) and the exact-delay responses of ``controllers``.
+
+    Computes the data (the step responses by :func:`optune.simulate`, the loops' frequency
+    responses by :func:`optune.analysis.loop_frequency_responses`), then draws it.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
-    from .analysis.simulation import simulate
+    from .analysis import loop_frequency_responses, simulate
     from .io.plot import bode_figure, figure_bytes, nyquist_figure, step_figure
 
     if not controllers:
@@ -279,11 +283,11 @@ def _figures(plant: Any, spec: Any, controllers: Sequence[tuple[str, Any]], *,
             step_figure(curves, axes=(grid[0, j], grid[1, j]), emphasize_first=optimum)
     ms_limit = spec.constraints.max_sensitivity
     say("drawing the figures")
+    loops = loop_frequency_responses(plant, controllers)
     figs = {"step": step,
-            "nyquist": nyquist_figure(plant, controllers, ms_limit=ms_limit,
-                                      ms_achieved=ms_achieved, emphasize_first=optimum),
-            "bode": bode_figure(plant, controllers, ms_limit=ms_limit,
-                                emphasize_first=optimum)}
+            "nyquist": nyquist_figure(loops, ms_limit=ms_limit, ms_achieved=ms_achieved,
+                                      emphasize_first=optimum),
+            "bode": bode_figure(loops, ms_limit=ms_limit, emphasize_first=optimum)}
     files: dict[str, bytes] = {}
     for fmt in ("png", "svg") if svg else ("png",):
         for name, fig in figs.items():

@@ -1,4 +1,5 @@
-"""Tests of optune.analysis.frequency: ultimate point, M_s, margins, Nyquist verdict, delay margin.
+"""Tests of optune.analysis.frequency: ultimate point, M_s, margins, Nyquist verdict, delay
+margin, and the loops' frequency-response data of the figures.
 
 Oracles: the paper's Case 2 numbers, Grimholt & Skogestad's M_s = 1.59, brute-force
 evaluation of the exact L(jw) on dense grids (with their window's tail bounded here), and
@@ -16,15 +17,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from optune.model.controller import PID
-from optune.errors import ParameterError
 from optune.analysis.frequency import (
+    LoopFrequencyResponse,
+    common_frequency_grid,
     frequency_grid,
     frequency_metrics,
+    loop_frequency_responses,
     loop_response,
     nyquist_encirclements,
+    refine_max,
     ultimate_point,
 )
+from optune.errors import ParameterError
+from optune.model.controller import PID
 from optune.model.plant import BENCHMARK_PLANTS, FOPTD
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
@@ -414,3 +419,69 @@ def test_nyquist_verdict_of_lag_dominant_p_loops_vs_pade12_poles(kp: float, rhp:
     fm = frequency_metrics(plant, PID(kp))
     assert fm.encirclements == rhp and fm.stable == (rhp == 0)
     assert nyquist_encirclements(plant, PID(kp)) == rhp
+
+
+# --------------------------------------------------------------------------- figure data
+_FIG_LOOPS = (("pid", PID(kp=2.0, ki=2.5, kd=0.3, tf=0.02)), ("pi", PID(kp=0.6, ki=0.6)),
+              ("ideal-d", PID(kp=1.0, ki=1.0, kd=0.2)))
+
+
+@pytest.mark.parametrize("plant", [PAPER, FOPTD(-2.0, 5.0, 1.0), FOPTD(1.0, 1.0, 0.0)],
+                         ids=["paper", "negative-gain", "no-delay"])
+def test_loop_frequency_responses_against_the_formulas(plant: FOPTD) -> None:
+    """L, S and T of every controller on one grid, against L evaluated here from the
+    formulas and S = 1/(1 + L), T = L/(1 + L)."""
+    data = loop_frequency_responses(plant, _FIG_LOOPS)
+    assert [d.label for d in data] == [name for name, _ in _FIG_LOOPS]
+    w = data[0].w
+    assert w.ndim == 1 and w.size > 1000 and np.all(w > 0) and np.all(np.diff(w) > 0)
+    for d, (_, pid) in zip(data, _FIG_LOOPS, strict=True):
+        assert isinstance(d, LoopFrequencyResponse)
+        assert d.plant == plant and d.pid == pid
+        assert np.array_equal(d.w, w)  # one common grid
+        L = _L(plant, pid, w)
+        np.testing.assert_allclose(d.L, L, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(d.S, 1.0 / (1.0 + L), rtol=1e-10, atol=0)
+        np.testing.assert_allclose(d.T, L / (1.0 + L), rtol=1e-10, atol=0)
+        np.testing.assert_allclose(d.S + d.T, 1.0, rtol=0, atol=1e-12)
+        for a in (d.w, d.L, d.S, d.T):
+            assert not a.flags.writeable
+
+
+def test_common_grid_covers_every_controllers_grid_and_resolves_the_delay() -> None:
+    pids = [pid for _, pid in _FIG_LOOPS]
+    w = common_frequency_grid(PAPER, pids)
+    grids = [frequency_grid(PAPER, pid) for pid in pids]
+    assert w[0] == pytest.approx(min(g[0] for g in grids), rel=1e-12)
+    assert w[-1] == pytest.approx(max(g[-1] for g in grids), rel=1e-12)
+    # the delay turns the phase by at most pi/16 between neighbouring points
+    assert np.max(np.diff(w)) * PAPER.theta <= math.pi / 16 * (1 + 1e-9)
+    # the peak of |S| is sampled to within a small fraction of the exact M_s
+    for (_, pid), d in zip(_FIG_LOOPS, loop_frequency_responses(PAPER, _FIG_LOOPS),
+                           strict=True):
+        ms = frequency_metrics(PAPER, pid).ms
+        assert np.max(np.abs(d.S)) == pytest.approx(ms, rel=1e-3)
+        assert np.max(np.abs(d.S)) <= ms * (1 + 1e-9)
+
+
+def test_loop_frequency_responses_on_a_given_grid_and_of_no_controller() -> None:
+    w = np.array([0.1, 1.0, 10.0])
+    (d,) = loop_frequency_responses(PAPER, [("p", PID(kp=1.0))], w=w)
+    np.testing.assert_allclose(d.L, _L(PAPER, PID(kp=1.0), w), rtol=1e-12)
+    assert loop_frequency_responses(PAPER, []) == ()
+    assert common_frequency_grid(PAPER, []).size == 0
+
+
+def test_loop_frequency_responses_refuse_a_neutral_ideal_derivative() -> None:
+    with pytest.raises(ParameterError, match=r"^kd: "):
+        loop_frequency_responses(PAPER, [("neutral", PID(kp=1.0, ki=1.0, kd=2.0))])
+
+
+def test_refine_max_finds_the_peak_between_samples() -> None:
+    w = np.linspace(0.0, 2.0, 5)  # samples 0, 0.5, 1, 1.5, 2; the peak at 0.8
+    fun = lambda x: -((x - 0.8) ** 2)  # noqa: E731
+    m, wm = refine_max(fun, w, 2)
+    assert wm == pytest.approx(0.8, abs=1e-8) and m == pytest.approx(0.0, abs=1e-12)
+    # never below the sample it starts from
+    m, wm = refine_max(lambda x: 1.0, w, 4)
+    assert (m, wm) == (1.0, 2.0)

@@ -24,9 +24,13 @@ import pytest
 from optune.model.controller import PID
 from optune.model.plant import PAPER_PLANT
 from optune.paper.reproduction import (
+    HORIZON,
+    FigureData,
     PaperReproduction,
+    figure_data,
     format_report,
     pade_sensitivity_peak,
+    plot_responses,
     reproduce,
 )
 
@@ -311,6 +315,45 @@ def test_figures_written(rep: PaperReproduction, out_dir: Path) -> None:
         path = out_dir / name
         assert path in rep.files
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_figure_data_and_plot_responses(rep: PaperReproduction,
+                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The figures' data are computed first (the tables' responses reused); the plotting
+    function only draws the responses it is given."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import optune.paper.reproduction as repro
+
+    case1 = repro.simulate_pade(PAPER_PLANT, PID(kp=4.6, ki=11.194, kd=0.473), 1, HORIZON)
+    responses = {(c, "paper", m, tf): case1
+                 for c in ("case1", "case2", "imc", "simc-tight", "simc-smooth")
+                 for m in ("pade-1", "exact-delay") for tf in (0.0, 0.01)}
+    figs = figure_data(PAPER_PLANT, HORIZON, responses, ku_pade=rep.routh_ku,
+                       ku_exact=rep.ultimate.ku)
+    assert [f.name for f in figs] == ["oscillation_pade.png", "oscillation_exact.png",
+                                      "pade_p_gains.png", "two_cases.png", "controllers.png"]
+    assert all(isinstance(f, FigureData) for f in figs)
+    assert [f.setpoint for f in figs] == [None, None, None, 1.0, 1.0]
+    # the step responses of the tables are reused, not re-run
+    assert all(resp is case1 for f in figs[3:] for _, resp, _ in f.curves)
+    assert figs[0].curves[0][0] == f"K = k_u = {rep.routh_ku:.4g}"
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the plot simulated")
+
+    monkeypatch.setattr(repro, "simulate", refuse)
+    monkeypatch.setattr(repro, "simulate_pade", refuse)
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    ax = fig.subplots()
+    two = figs[3]
+    assert plot_responses(two.curves, title=two.title, setpoint=two.setpoint, ax=ax) is fig
+    ys = [line.get_ydata() for line in ax.get_lines()]
+    assert len(ys) == 4  # three curves and the setpoint line
+    np.testing.assert_array_equal(ys[0], case1.y)
 
 
 def test_no_files_without_out_dir(tmp_path: Path) -> None:

@@ -7,9 +7,12 @@ against.
 
 from .frequency import (
     FrequencyMetrics,
+    LoopFrequencyResponse,
     UltimatePoint,
+    common_frequency_grid,
     frequency_grid,
     frequency_metrics,
+    loop_frequency_responses,
     loop_response,
     nyquist_encirclements,
     ultimate_point,
@@ -38,9 +41,10 @@ from .verification import (
 )
 
 __all__ = [
-    "FrequencyMetrics", "Metrics", "OVERSHOOT_TOL_PCT", "RELATIVE_TOL", "Response",
-    "Sensitivity", "SimulationSize", "UltimatePoint", "Verification", "check_spec_work",
-    "check_work", "frequency_grid", "frequency_metrics", "integral_criteria", "integrals",
+    "FrequencyMetrics", "LoopFrequencyResponse", "Metrics", "OVERSHOOT_TOL_PCT",
+    "RELATIVE_TOL", "Response", "Sensitivity", "SimulationSize", "UltimatePoint",
+    "Verification", "check_spec_work", "check_work", "common_frequency_grid", "frequency_grid",
+    "frequency_metrics", "integral_criteria", "integrals", "loop_frequency_responses",
     "loop_response", "model_metrics", "nyquist_encirclements", "objective_of", "simulate",
     "simulate_pade", "simulate_sensitivity", "simulation_size", "steady_state",
     "steady_state_control", "step_metrics", "ultimate_point", "verify",

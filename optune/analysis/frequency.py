@@ -16,6 +16,9 @@ gain crossover, no Nyquist winding). M_s includes the tail's limit, so it is nev
 1 (|S| -> 1 as L -> 0) except for the delay-free loop with an ideal derivative and
 kd k > 0, where |S| -> 1/(1 + kd k/tau) < 1 is right.
 
+For figures, :func:`loop_frequency_responses` gives L, S and T of several controllers on
+one grid (:func:`common_frequency_grid`) as :class:`LoopFrequencyResponse` data.
+
 References
 ----------
 .. [1] S. Skogestad, I. Postlethwaite, *Multivariable Feedback Control*, 2nd ed.,
@@ -27,7 +30,7 @@ from __future__ import annotations
 
 import cmath
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -36,6 +39,14 @@ from scipy.optimize import brentq, minimize_scalar
 from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plant import FOPTD
+
+__all__ = [
+    "COMMON_LOG_POINTS", "FrequencyMetrics", "LINEAR_STEP_PHASE", "LoopFrequencyResponse",
+    "MAX_LINEAR_POINTS", "POINTS_PER_DECADE", "TAIL_TOL", "UltimatePoint",
+    "common_frequency_grid",
+    "frequency_grid", "frequency_metrics", "loop_frequency_responses", "loop_response",
+    "nyquist_encirclements", "refine_max", "ultimate_point",
+]
 
 
 @dataclass(frozen=True)
@@ -327,6 +338,108 @@ def frequency_grid(plant: FOPTD, pid: PID) -> np.ndarray:
     return _sampled_loop(plant, pid)[0]
 
 
+#: Points of the log part of :func:`common_frequency_grid`.
+COMMON_LOG_POINTS = 4000
+
+
+def common_frequency_grid(plant: FOPTD, pids: Sequence[PID]) -> np.ndarray:
+    """One frequency grid (rad/s) for several controllers of ``plant``.
+
+    The union of their :func:`frequency_grid` ranges [w_lo, w_hi]: :data:`COMMON_LOG_POINTS`
+    log-spaced points and, with a delay, linear points every pi/(16 theta) (resolving the
+    delay's phase rotation as :func:`frequency_grid` does; at most
+    :data:`MAX_LINEAR_POINTS`), sorted and unique. Empty for no controllers.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`frequency_grid` (an ideal derivative with |kd k/tau| >= 1).
+    """
+    if not pids:
+        return np.zeros(0)
+    grids = [frequency_grid(plant, pid) for pid in pids]
+    w_lo = min(float(g[0]) for g in grids)
+    w_hi = max(float(g[-1]) for g in grids)
+    parts = [np.logspace(math.log10(w_lo), math.log10(w_hi), COMMON_LOG_POINTS)]
+    if plant.theta > 0:
+        dw = math.pi / (16.0 * plant.theta)  # LINEAR_STEP_PHASE/theta
+        parts.append(np.linspace(w_lo, w_hi, int(min(max(w_hi / dw, 2), MAX_LINEAR_POINTS))))
+    return np.unique(np.concatenate(parts))
+
+
+@dataclass(frozen=True, eq=False)
+class LoopFrequencyResponse:
+    """The exact-delay frequency response of one loop: L, S and T on a grid.
+
+    Computed by :func:`loop_frequency_responses`; the figures of :mod:`optune.io.plot`
+    draw it. The arrays are read-only.
+
+    Attributes
+    ----------
+    label : str
+        Name of the controller (the legend entry).
+    plant : FOPTD
+    pid : PID
+    w : ndarray
+        Frequencies, rad/s (increasing; shared by the loops computed together).
+    L : ndarray of complex
+        Loop transfer L(jw) = C(jw) k e^(-jw theta)/(jw tau + 1) (:func:`loop_response`).
+    S : ndarray of complex
+        Sensitivity 1/(1 + L(jw)) (inf or nan where L = -1).
+    T : ndarray of complex
+        Complementary sensitivity L/(1 + L(jw)).
+    """
+
+    label: str
+    plant: FOPTD
+    pid: PID
+    w: np.ndarray
+    L: np.ndarray
+    S: np.ndarray
+    T: np.ndarray
+
+
+def loop_frequency_responses(plant: FOPTD, loops: Sequence[tuple[str, PID]], *,
+                             w: np.ndarray | None = None
+                             ) -> tuple[LoopFrequencyResponse, ...]:
+    """L(jw), S(jw) and T(jw) of several controllers of ``plant`` on one grid.
+
+    Parameters
+    ----------
+    plant : FOPTD
+    loops : sequence of (label, PID)
+    w : ndarray, optional
+        Frequencies (rad/s, > 0); default :func:`common_frequency_grid` of the
+        controllers.
+
+    Returns
+    -------
+    tuple of LoopFrequencyResponse
+        One per controller, in the order given, all on the same ``w``.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`frequency_grid` (an ideal derivative with |kd k/tau| >= 1), if ``w`` is
+        not given.
+    """
+    if w is None:
+        w = common_frequency_grid(plant, [pid for _, pid in loops])
+    w = np.array(w, dtype=float)
+    w.setflags(write=False)
+    out = []
+    for label, pid in loops:
+        L = loop_response(plant, pid, w)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            S = 1.0 / (1.0 + L)
+            T = L / (1.0 + L)
+        for a in (L, S, T):
+            a.setflags(write=False)
+        out.append(LoopFrequencyResponse(label=str(label), plant=plant, pid=pid, w=w,
+                                         L=L, S=S, T=T))
+    return tuple(out)
+
+
 def _winding(f: np.ndarray, ki: float, tail_closed: bool) -> int:
     ph = np.unwrap(np.angle(f))
     delta_pos = ph[-1] - ph[0]
@@ -374,7 +487,24 @@ def _loop_at(plant: FOPTD, pid: PID) -> Callable[[float], complex]:
     return L
 
 
-def _refine_max(fun, w: np.ndarray, i: int) -> tuple[float, float]:
+def refine_max(fun: Callable[[float], float], w: np.ndarray, i: int) -> tuple[float, float]:
+    """The maximum of ``fun`` near the sample ``w[i]``: a bounded scalar search between
+    the neighbours ``w[i - 1]`` and ``w[i + 1]``, never below ``fun(w[i])``.
+
+    Parameters
+    ----------
+    fun : callable
+        A scalar function of one frequency (e.g. |S(jw)|).
+    w : ndarray
+        Increasing sample points.
+    i : int
+        Index of the sampled maximum (or a local one).
+
+    Returns
+    -------
+    (float, float)
+        The maximum and where it is.
+    """
     lo = w[max(i - 1, 0)]
     hi = w[min(i + 1, w.size - 1)]
     if hi <= lo:
@@ -389,7 +519,7 @@ def _refine_max(fun, w: np.ndarray, i: int) -> tuple[float, float]:
 def _peak(fun: Callable[[float], float], w: np.ndarray, v: np.ndarray) -> tuple[float, float]:
     """max of ``fun`` sampled as ``v`` on ``w``: of the sampled local maxima, the one whose
     parabola through its neighbours peaks highest (so the right one of two humps of nearly
-    equal height) refined by :func:`_refine_max`; never below the largest sample."""
+    equal height) refined by :func:`refine_max`; never below the largest sample."""
     i = int(np.argmax(v))
     n = v.size
     if n < 3:
@@ -410,7 +540,7 @@ def _peak(fun: Callable[[float], float], w: np.ndarray, v: np.ndarray) -> tuple[
         k = int(np.argmax(a1 + rise))
         if a1[k] + rise[k] > v[i]:
             j = int(loc[k]) + 1
-    m, wm = _refine_max(fun, w, j)
+    m, wm = refine_max(fun, w, j)
     if m < v[i]:
         return float(v[i]), float(w[i])
     return m, wm
@@ -534,7 +664,8 @@ def ultimate_point(plant: FOPTD) -> UltimatePoint:
     """
     k, tau, theta = plant.k, plant.tau, plant.theta
     if theta == 0.0:
-        raise ParameterError("theta: the ultimate point needs a delay > 0 (phase never reaches -180 deg)")
+        raise ParameterError(
+            "theta: the ultimate point needs a delay > 0 (phase never reaches -180 deg)")
     f = lambda w: w * theta + math.atan(w * tau) - math.pi  # noqa: E731
     hi = math.pi / theta
     wc = brentq(f, 1e-12, hi, xtol=1e-14, rtol=1e-15)

@@ -1,5 +1,6 @@
-"""Input and output: the YAML config and its ``--set`` overrides, the report (JSON,
-markdown, text), the figures and the atomic publishing of an output folder."""
+"""Input and output: the YAML config and its ``--set`` overrides, the formatting of
+numbers, tables and JSON, the report (JSON, markdown, text, CSV), the figures (drawn
+from computed data) and the atomic publishing of an output folder."""
 
 from .config import (
     ControllerSpec,
@@ -11,7 +12,32 @@ from .config import (
     read_yaml,
     tune_config,
 )
+from .format import clean_json, dumps_json, format_number, markdown_table, text_table, with_model
+from .plot import bode_figure, figure_bytes, nyquist_figure, step_figure
 from .publish import OutputDir
+from .report import (
+    VERIFICATION_STATEMENT,
+    ComparisonRow,
+    compare_dict,
+    compare_markdown,
+    compare_text,
+    comparison_rows,
+    comparison_table,
+    describe_spec,
+    responses_csv,
+    result_dict,
+    result_markdown,
+    summary_text,
+)
 
 __all__ = ["ControllerSpec", "ObjectiveSpec", "OutputDir", "TuneConfig", "apply_overrides",
-           "load_config", "parse_config", "read_yaml", "tune_config"]
+           "load_config", "parse_config", "read_yaml", "tune_config",
+           # format
+           "clean_json", "dumps_json", "format_number", "markdown_table", "text_table",
+           "with_model",
+           # report
+           "VERIFICATION_STATEMENT", "ComparisonRow", "compare_dict", "compare_markdown",
+           "compare_text", "comparison_rows", "comparison_table", "describe_spec",
+           "responses_csv", "result_dict", "result_markdown", "summary_text",
+           # plot
+           "bode_figure", "figure_bytes", "nyquist_figure", "step_figure"]

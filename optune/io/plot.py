@@ -1,13 +1,14 @@
 """Figures of a tuning run: step responses, Nyquist plot with the M_s circle, |S| and |T|.
 
-Every function takes data (responses, or a plant and controllers), draws with
-:class:`matplotlib.figure.Figure` directly (no pyplot, no global state, never
+Every function takes computed data and simulates or evaluates nothing: step responses
+(:class:`optune.analysis.Response`, from :func:`optune.simulate`) or loop frequency
+responses (:class:`optune.analysis.LoopFrequencyResponse`, from
+:func:`optune.analysis.loop_frequency_responses`: the *exact* loop
+L(jω) = C(jω) k e^(-jωθ)/(jωτ + 1) with S and T, several controllers on one grid). It
+draws with :class:`matplotlib.figure.Figure` directly (no pyplot, no global state, never
 ``show``) and returns the Figure; pass ``ax``/``axes`` to draw on existing axes (the
 Figure of those axes is returned). The first controller of a list is the one
 emphasised (the optimum); the others are drawn thinner.
-
-All frequency data are the *exact* loop L(jω) = C(jω) k e^(-jωθ)/(jωτ + 1)
-(:func:`optune.frequency.loop_response`), on :func:`optune.frequency.frequency_grid`.
 """
 
 from __future__ import annotations
@@ -19,18 +20,24 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.frequency import frequency_grid, loop_response
-from ..model.controller import PID
-from ..model.plant import FOPTD
+from ..analysis.frequency import LoopFrequencyResponse
+from ..analysis.simulation import Response
 
-__all__ = ["step_figure", "nyquist_figure", "bode_figure", "figure_bytes"]
+__all__ = ["step_figure", "nyquist_figure", "bode_figure", "figure_bytes", "new_figure"]
 
 _MAX_POINTS = 40000  # plotted points per curve (the exact grid can hold 200 000)
 
 
 def new_figure(nrows: int = 1, ncols: int = 1, *, size: tuple[float, float] = (7.5, 5.0),
-                sharex: bool = False, height_ratios: Sequence[float] | None = None
-                ) -> tuple[Any, Any]:
+               sharex: bool = False, height_ratios: Sequence[float] | None = None
+               ) -> tuple[Any, Any]:
+    """A new :class:`~matplotlib.figure.Figure` (constrained layout) and its axes grid.
+
+    Returns
+    -------
+    (Figure, ndarray of Axes)
+        The axes as a 2-d array (``squeeze=False``).
+    """
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=size, layout="constrained")
@@ -56,19 +63,6 @@ def _style(i: int, emphasize_first: bool = True) -> dict[str, Any]:
     return {"lw": 1.2, "alpha": 0.9, "color": _COLORS[i % len(_COLORS)], "zorder": 2}
 
 
-def _common_grid(plant: FOPTD, loops: Sequence[tuple[str, PID]]) -> np.ndarray:
-    """One frequency grid (rad/s) for all ``loops``: the union of their ranges, resolving
-    the delay's phase rotation (as :func:`optune.frequency.frequency_grid`)."""
-    grids = [frequency_grid(plant, pid) for _, pid in loops]
-    w_lo = min(float(g[0]) for g in grids)
-    w_hi = max(float(g[-1]) for g in grids)
-    parts = [np.logspace(math.log10(w_lo), math.log10(w_hi), 4000)]
-    if plant.theta > 0:
-        dw = math.pi / (16.0 * plant.theta)
-        parts.append(np.linspace(w_lo, w_hi, int(min(max(w_hi / dw, 2), 200000))))
-    return np.unique(np.concatenate(parts))
-
-
 def _decimate(*arrays: np.ndarray, keep: int = _MAX_POINTS) -> tuple[np.ndarray, ...]:
     n = arrays[0].size
     if n <= keep:
@@ -79,7 +73,7 @@ def _decimate(*arrays: np.ndarray, keep: int = _MAX_POINTS) -> tuple[np.ndarray,
 
 # ============================================================================ step
 def step_figure(
-    curves: Sequence[tuple[str, Any]],
+    curves: Sequence[tuple[str, Response]],
     *,
     title: str | None = None,
     axes: Sequence[Any] | None = None,
@@ -147,8 +141,7 @@ def step_figure(
 
 # ============================================================================ Nyquist
 def nyquist_figure(
-    plant: FOPTD,
-    loops: Sequence[tuple[str, PID]],
+    loops: Sequence[LoopFrequencyResponse],
     *,
     ms_limit: float | None = None,
     ms_achieved: float | None = None,
@@ -160,9 +153,9 @@ def nyquist_figure(
 
     Parameters
     ----------
-    plant : FOPTD
-    loops : sequence of (label, PID)
-        Controllers; the first is emphasised (and its mirror image ω < 0 dashed).
+    loops : sequence of LoopFrequencyResponse
+        The loops of the controllers (:func:`optune.analysis.loop_frequency_responses`);
+        the first is emphasised (and its mirror image ω < 0 dashed).
     ms_limit : float, optional
         The M_s constraint: circle of radius 1/ms_limit around -1 (red); the curve must
         stay outside it.
@@ -182,12 +175,10 @@ def nyquist_figure(
         ax = grid[0, 0]
     else:
         fig = ax.figure
-    w_all = _common_grid(plant, loops) if loops else np.zeros(0)
-    for i, (label, pid) in enumerate(loops):
-        L = loop_response(plant, pid, w_all)
-        re, im = _decimate(L.real, L.imag)
+    for i, loop in enumerate(loops):
+        re, im = _decimate(loop.L.real, loop.L.imag)
         st = _style(i, emphasize_first)
-        ax.plot(re, im, label=label, **st)
+        ax.plot(re, im, label=loop.label, **st)
         if i == 0 and emphasize_first:
             ax.plot(re, -im, ls="--", lw=0.8, color=st["color"], alpha=0.6)
     phi = np.linspace(0.0, 2.0 * math.pi, 361)
@@ -220,8 +211,7 @@ def nyquist_figure(
 
 # ============================================================================ Bode |S|, |T|
 def bode_figure(
-    plant: FOPTD,
-    loops: Sequence[tuple[str, PID]],
+    loops: Sequence[LoopFrequencyResponse],
     *,
     ms_limit: float | None = None,
     title: str | None = None,
@@ -232,9 +222,10 @@ def bode_figure(
 
     Parameters
     ----------
-    plant : FOPTD
-    loops : sequence of (label, PID)
-        The first is emphasised.
+    loops : sequence of LoopFrequencyResponse
+        The loops of the controllers (:func:`optune.analysis.loop_frequency_responses`,
+        on one grid); the first is emphasised. The ω axis starts two decades below the
+        plant's corner 1/(τ + θ) (or at the grid's first point) and ends at its last.
     ms_limit : float, optional
         Drawn as a horizontal line on the |S| axes (in dB).
     axes : (ax_s, ax_t), optional
@@ -251,24 +242,24 @@ def bode_figure(
     else:
         ax_s, ax_t = axes
         fig = ax_s.figure
-    w_all = _common_grid(plant, loops) if loops else np.zeros(0)
-    for i, (label, pid) in enumerate(loops):
-        L = loop_response(plant, pid, w_all)
+    w_lo, w_hi, w_axis = math.inf, 0.0, math.inf
+    for i, loop in enumerate(loops):
         with np.errstate(divide="ignore", invalid="ignore"):
-            S = 20.0 * np.log10(np.abs(1.0 / (1.0 + L)))
-            T = 20.0 * np.log10(np.abs(L / (1.0 + L)))
-        w, S, T = _decimate(w_all, S, T)
+            S = 20.0 * np.log10(np.abs(loop.S))
+            T = 20.0 * np.log10(np.abs(loop.T))
+        w, S, T = _decimate(loop.w, S, T)
         st = _style(i, emphasize_first)
-        ax_s.semilogx(w, S, label=label, **st)
-        ax_t.semilogx(w, T, label=label, **st)
-    # every loop is drawn on w_all (decimation keeps its end points)
-    w_lo, w_hi = (float(w_all[0]), float(w_all[-1])) if w_all.size else (math.inf, 0.0)
+        ax_s.semilogx(w, S, label=loop.label, **st)
+        ax_t.semilogx(w, T, label=loop.label, **st)
+        if loop.w.size:  # (decimation keeps the end points)
+            w_lo, w_hi = min(w_lo, float(loop.w[0])), max(w_hi, float(loop.w[-1]))
+        w_axis = min(w_axis, 0.01 / (loop.plant.tau + loop.plant.theta))
     if ms_limit is not None and ms_limit > 0:
         ax_s.axhline(20.0 * math.log10(ms_limit), color="red", lw=1.0,
                      label=f"M_s limit {ms_limit:g}")
     if math.isfinite(w_lo) and w_hi > w_lo:
         # from two decades below the plant's corner to where |L| is small
-        ax_s.set_xlim(max(w_lo, 0.01 / (plant.tau + plant.theta)), w_hi)
+        ax_s.set_xlim(max(w_lo, w_axis), w_hi)
     for ax in (ax_s, ax_t):
         ax.grid(True, which="both", alpha=0.3)
         ax.set_ylim(-40.0, 15.0)

@@ -47,21 +47,22 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..analysis.frequency import UltimatePoint, _refine_max, frequency_metrics, ultimate_point
+from ..analysis.frequency import UltimatePoint, frequency_metrics, refine_max, ultimate_point
 from ..analysis.metrics import Metrics, step_metrics
 from ..analysis.simulation import Response, simulate, simulate_pade
-from ..io.report import clean_json
+from ..io.format import clean_json
 from ..model.controller import PID
 from ..model.loop import (
     is_minimum_phase,
     loop_zeros,
+    p_gain_stability_interval,
     pade_loop,
     routh_table_p_gain,
 )
@@ -69,7 +70,6 @@ from ..model.pade import pade_tf
 from ..model.plant import FOPTD, PAPER_PLANT
 from ..rules.classic import (
     BASELINE_RULES,
-    _pade_interval,  # cached p_gain_stability_interval, shared with zn_pade
     imc_pi,
     simc_smooth,
     simc_tight,
@@ -87,6 +87,8 @@ __all__ = [
     "format_report",
     "paper_closed_loop",
     "pade_sensitivity_peak",
+    "FigureData",
+    "figure_data",
     "plot_responses",
     "stepinfo_like",
 ]
@@ -191,13 +193,13 @@ class SimRow:
         ``case1`` (Z-N/Padé PID), ``case2`` (Z-N exact PID), ``imc``, ``simc-tight`` or
         ``simc-smooth``.
     gains : str
-        ``paper`` (the gains as printed) or ``optune`` (from :mod:`optune.baselines`).
+        ``paper`` (the gains as printed) or ``optune`` (from :mod:`optune.rules`).
     pid : PID
     model : str
         ``pade-1`` or ``exact-delay``.
     metrics : Metrics
         optune's definitions (rise 10 -> 90 % of y_final from y = 0, 2 % settling band
-        about the true final value; see :mod:`optune.metrics`).
+        about the true final value; see :mod:`optune.analysis.metrics`).
     y0_plus : float
         y(0+) (non-zero for the ideal-derivative Padé loop: its D term).
     rise_time_from_y0 : float
@@ -261,7 +263,7 @@ class PaperReproduction:
         Ultimate gain, oscillation frequency (rad/s, from the auxiliary polynomial of the
         s^2 row) and T_u = 2 pi/w_u (s) of the Padé loop.
     interval_check : (float, float, float)
-        :func:`optune.loop.p_gain_stability_interval` (lo, hi, w), an independent route.
+        :func:`optune.model.loop.p_gain_stability_interval` (lo, hi, w), an independent route.
     zn_case1_paper_tu, zn_case1_own_tu : dict
         Row (``p``, ``pi``, ``pid``) -> PID, with T_u = 0.8219 s (paper) and with T_u
         of the loop (optune).
@@ -285,7 +287,7 @@ class PaperReproduction:
     simulations : tuple of SimRow
         Every simulated row of Tables 6 and 7.
     baselines : tuple of BaselineResult
-        Every rule of :data:`optune.baselines.BASELINE_RULES` (PID structure, ideal
+        Every rule of :data:`optune.rules.BASELINE_RULES` (PID structure, ideal
         derivative) on both models.
     comparisons : tuple of Comparison
         Each paper number beside optune's.
@@ -393,7 +395,7 @@ def pade_sensitivity_peak(plant: FOPTD, pid: PID, order: int = 1) -> float:
     """M_s = max_w |1/(1 + L(jw))| of the Padé(order) loop (inf if that loop is unstable).
 
     L(jw) = C(jw) k N(jw)/D(jw)/(j w tau + 1) with the Padé approximant N/D in place of
-    e^(-j w theta); the companion of :func:`optune.frequency.frequency_metrics` for the
+    e^(-j w theta); the companion of :func:`optune.frequency_metrics` for the
     model the paper (and the optimiser) use.
     """
     if not pade_loop(plant, pid, order).stable:
@@ -412,7 +414,7 @@ def pade_sensitivity_peak(plant: FOPTD, pid: PID, order: int = 1) -> float:
         [pid.tf] if pid.tf > 0 else [])
     w = np.logspace(math.log10(1e-3 / max(scales)), math.log10(1e4 / min(scales)), 20000)
     S = sens(w)
-    return _refine_max(lambda x: float(sens(np.array([x]))[0]), w, int(np.argmax(S)))[0]
+    return refine_max(lambda x: float(sens(np.array([x]))[0]), w, int(np.argmax(S)))[0]
 
 
 def _first_crossing(t: np.ndarray, y: np.ndarray, level: float, rising: bool = True) -> float:
@@ -695,10 +697,25 @@ def plot_responses(
     setpoint: float | None = 1.0,
     ax: Any = None,
 ) -> Any:
-    """Plot (label, response, linestyle) curves; returns the matplotlib Figure.
+    """Plot computed step responses (output y); simulates nothing.
 
     Uses :class:`matplotlib.figure.Figure` directly (no pyplot, no global state, no
-    ``show``); draws on ``ax`` if given.
+    ``show``).
+
+    Parameters
+    ----------
+    curves : sequence of (label, Response, linestyle)
+    title : str
+    ylabel : str
+    setpoint : float or None
+        A dotted horizontal line at this value (None: none).
+    ax : Axes, optional
+        Axes to draw on; default: a new Figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The new Figure, or that of ``ax``.
     """
     from matplotlib.figure import Figure
 
@@ -719,52 +736,92 @@ def plot_responses(
     return fig
 
 
-def _figures(rep: dict[str, Any], responses: dict[tuple, Response], out_dir: Path,
-             plant: FOPTD, horizon: float) -> list[Path]:
-    """Write the paper's figures; the step responses of the tables are reused, not re-run.
+@dataclass(frozen=True)
+class FigureData:
+    """The data of one figure of the reproduction: what :func:`plot_responses` draws.
 
-    ``responses`` maps (controller, gains, model, tf) to the response of that
-    :class:`SimRow` (as simulated in :func:`reproduce`).
+    Attributes
+    ----------
+    name : str
+        File name, e.g. ``"two_cases.png"``.
+    title : str
+    curves : tuple of (label, Response, linestyle)
+    setpoint : float or None
+        The dotted setpoint line (None: none).
     """
-    files: list[Path] = []
 
-    def save(fig: Any, name: str) -> None:
-        path = out_dir / name
-        fig.savefig(path, dpi=120)
-        files.append(path)
+    name: str
+    title: str
+    curves: tuple[tuple[str, Response, str], ...]
+    setpoint: float | None = 1.0
 
-    ku1, ku2 = rep["routh_ku"], rep["ultimate"].ku
-    save(plot_responses(
-        [(f"K = k_u = {ku1:.4g}", simulate_pade(plant, PID(kp=ku1), 1, horizon), "-")],
-        title="Constant-amplitude oscillation, Padé(1) loop (fig:constamp)", setpoint=None),
-        "oscillation_pade.png")
-    save(plot_responses(
-        [(f"K = k_u = {ku2:.5g}", simulate(plant, PID(kp=ku2), horizon), "-")],
-        title="Constant-amplitude oscillation, exact delay (fig:constampnq)", setpoint=None),
-        "oscillation_exact.png")
-    save(plot_responses(
-        [(f"K = {K:g}", simulate_pade(plant, PID(kp=K), 1, horizon), "-")
-         for K in (4.6, 5.0, 7.67, 8.0)],
-        title="P control of the Padé(1) loop for several K (fig:piddiffgain)", setpoint=None),
-        "pade_p_gains.png")
+
+def figure_data(plant: FOPTD, horizon: float, responses: Mapping[tuple, Response], *,
+                ku_pade: float, ku_exact: float) -> tuple[FigureData, ...]:
+    """The data of the paper's figures: the step responses of the tables are reused, the
+    P-control ones are simulated here.
+
+    Parameters
+    ----------
+    plant : FOPTD
+    horizon : float
+        Simulation horizon, seconds.
+    responses : Mapping
+        (controller, gains, model, tf) -> the response of that :class:`SimRow` (as
+        simulated in :func:`reproduce`); the paper's gains of every controller are used.
+    ku_pade, ku_exact : float
+        Ultimate gains of the Padé(1) loop (Routh) and of the exact delay: the gains of
+        the two constant-amplitude oscillations.
+
+    Returns
+    -------
+    tuple of FigureData
+        Draw each with :func:`plot_responses`.
+    """
+    ku1, ku2 = ku_pade, ku_exact
+    out = [
+        FigureData("oscillation_pade.png",
+                   "Constant-amplitude oscillation, Padé(1) loop (fig:constamp)",
+                   ((f"K = k_u = {ku1:.4g}", simulate_pade(plant, PID(kp=ku1), 1, horizon),
+                     "-"),), setpoint=None),
+        FigureData("oscillation_exact.png",
+                   "Constant-amplitude oscillation, exact delay (fig:constampnq)",
+                   ((f"K = k_u = {ku2:.5g}", simulate(plant, PID(kp=ku2), horizon), "-"),),
+                   setpoint=None),
+        FigureData("pade_p_gains.png",
+                   "P control of the Padé(1) loop for several K (fig:piddiffgain)",
+                   tuple((f"K = {K:g}", simulate_pade(plant, PID(kp=K), 1, horizon), "-")
+                         for K in (4.6, 5.0, 7.67, 8.0)), setpoint=None),
+    ]
+
     def paper(controller: str, model: str, tf: float = 0.0) -> Response:
         return responses[(controller, "paper", model, tf)]
 
-    save(plot_responses(
-        [("Case 1: Z-N/Padé PID on Padé(1) loop", paper("case1", "pade-1"), "-"),
-         ("Case 2: Z-N exact PID on exact delay (ideal D)", paper("case2", "exact-delay"), "-"),
-         (f"Case 2, tf = {SIMULINK_TF:g} s", paper("case2", "exact-delay", SIMULINK_TF),
-          "--")],
-        title="The two cases (fig:twocases)"), "two_cases.png")
-    save(plot_responses(
-        [(f"Z-N/Padé PID (tf = {SIMULINK_TF:g} s), exact delay",
+    out.append(FigureData("two_cases.png", "The two cases (fig:twocases)", (
+        ("Case 1: Z-N/Padé PID on Padé(1) loop", paper("case1", "pade-1"), "-"),
+        ("Case 2: Z-N exact PID on exact delay (ideal D)", paper("case2", "exact-delay"), "-"),
+        (f"Case 2, tf = {SIMULINK_TF:g} s", paper("case2", "exact-delay", SIMULINK_TF),
+         "--"))))
+    out.append(FigureData(
+        "controllers.png",
+        "Controllers on the exact delay; dashed: Padé model of the Z-N PID (fig:imcvssimc)",
+        ((f"Z-N/Padé PID (tf = {SIMULINK_TF:g} s), exact delay",
           paper("case1", "exact-delay", SIMULINK_TF), "-"),
          ("Z-N/Padé PID, Padé(1) model", paper("case1", "pade-1", SIMULINK_TF), "--"),
          ("IMC-PI (0.555)", paper("imc", "exact-delay"), "-"),
          ("SIMC-PI tight (1.67)", paper("simc-tight", "exact-delay"), "-"),
-         ("SIMC-PI smooth (1.33)", paper("simc-smooth", "exact-delay"), "-")],
-        title="Controllers on the exact delay; dashed: Padé model of the Z-N PID "
-              "(fig:imcvssimc)"), "controllers.png")
+         ("SIMC-PI smooth (1.33)", paper("simc-smooth", "exact-delay"), "-"))))
+    return tuple(out)
+
+
+def _write_figures(figures: Sequence[FigureData], out_dir: Path) -> list[Path]:
+    """Draw each figure with :func:`plot_responses` and save it as ``out_dir/name``."""
+    files: list[Path] = []
+    for data in figures:
+        fig = plot_responses(data.curves, title=data.title, setpoint=data.setpoint)
+        path = out_dir / data.name
+        fig.savefig(path, dpi=120)
+        files.append(path)
     return files
 
 
@@ -789,7 +846,7 @@ def reproduce(out_dir: Path | None = None, *, figures: bool = True) -> PaperRepr
     horizon = HORIZON
     table, interval, ku, wu = _routh(plant)
     routh_tu = 2.0 * math.pi / wu
-    check = _pade_interval(plant, 1)
+    check = p_gain_stability_interval(plant, 1)
     zn1_paper = {s: zn_pade(plant, s, tu=PAPER_TU) for s in ("p", "pi", "pid")}
     zn1_own = {s: zn_pade(plant, s) for s in ("p", "pi", "pid")}
     up = ultimate_point(plant)
@@ -862,7 +919,8 @@ def reproduce(out_dir: Path | None = None, *, figures: bool = True) -> PaperRepr
     out_dir.mkdir(parents=True, exist_ok=True)
     files: list[Path] = []
     if figures:
-        files += _figures(parts, responses, out_dir, plant, horizon)
+        figs = figure_data(plant, horizon, responses, ku_pade=ku, ku_exact=up.ku)
+        files += _write_figures(figs, out_dir)
     json_path = out_dir / "paper.json"
     json_path.write_text(
         json.dumps(clean_json(rep.as_dict()), indent=1, allow_nan=False) + "\n",
