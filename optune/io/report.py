@@ -28,8 +28,6 @@ import math
 import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +38,7 @@ from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plant import FOPTD
 from ..spec import first_order
+from ..version import __version__
 from .format import clean_json, format_number, markdown_table, text_table, with_model
 
 __all__ = [
@@ -121,7 +120,7 @@ def verification_dict(ver: Any) -> dict[str, Any]:
     return {
         "model": ver.model,
         "method": "independent exact-delay simulator (optune.simulate) and "
-                  "exact frequency response with e^(-jωθ) (optune.frequency)",
+                  "exact frequency response with e^(-jωθ) (optune.frequency_metrics)",
         "stable": bool(ver.stable),
         "feasible": bool(ver.feasible),
         "violations": list(ver.violations),
@@ -221,17 +220,6 @@ def _objective_dict(spec: Any, plant: FOPTD, value_model: float | None,
     return out
 
 
-@lru_cache(maxsize=1)
-def _version() -> str:
-    """The installed optune's version (``optune.__version__``), for ``result.json``.
-
-    Read from the package metadata here, as :mod:`optune` does, since the package
-    itself imports this module.
-    """
-    try:
-        return version("optune")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        return "0.0.0+unknown"
 
 
 def result_dict(result: Any, *, config: Mapping[str, Any] | None = None,
@@ -257,7 +245,7 @@ def result_dict(result: Any, *, config: Mapping[str, Any] | None = None,
     spec = result.spec
     order = baseline_pade_order(spec, result)
     return clean_json({
-        "optune_version": _version(),
+        "optune_version": __version__,
         "command": "tune",
         "name": name if name is not None else (config or {}).get("name"),
         "status": "verified" if result.verified else "unverified",
@@ -298,7 +286,7 @@ def compare_dict(plant: FOPTD, spec: Any, rows: Sequence[Any], *,
     """The ``result.json`` of ``optune compare``: baselines only, ``optimum`` null."""
     order = baseline_pade_order(spec) if pade_order is None else pade_order
     return clean_json({
-        "optune_version": _version(),
+        "optune_version": __version__,
         "command": "compare",
         "name": (config or {}).get("name"),
         "status": "baselines-only",
