@@ -417,7 +417,7 @@ def study_main(config_path: str, out: str | Path | None, overrides: Sequence[str
     stderr), 130 interrupted (Ctrl-C; 143 for SIGTERM) with a valid, resumable CSV.
     """
     from .io.config import load_config
-    from .study.run import ProgressBar, StudyInterrupted, parse_study, run_study
+    from .study import ProgressBar, StudyInterrupted, parse_study, run_study
 
     def error(msg: object) -> None:
         sys.stderr.write(f"optune: error: {_one_line(msg)}\n")

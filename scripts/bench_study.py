@@ -21,6 +21,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import resource
 import sys
@@ -31,23 +32,25 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from optune.io.config import load_config  # noqa: E402
-from optune.study.run import (  # noqa: E402
-    _baseline_names,
-    _Options,
+import optune  # noqa: E402
+from optune.io import load_config, parse_config  # noqa: E402
+from optune.study import (  # noqa: E402
+    SolveOptions,
+    baseline_names,
     parse_study,
     plan_points,
     run_chunk,
     run_study,
+    worker_cache,
 )
-
-import optune  # noqa: E402
+from optune.tuning import SolverCache, tune  # noqa: E402
 
 optune.limit_threads()  # the benchmark owns its process, as the command line does
 
 
 def _sweep(n: int) -> str:
-    return f"study.sweep=[{{field: plant.delay_ratio, logspace: {{start: 0.05, stop: 10, num: {n}}}}}]"
+    return ("study.sweep=[{field: plant.delay_ratio, logspace: "
+            f"{{start: 0.05, stop: 10, num: {n}}}}}]")
 
 
 def _cfg(args: argparse.Namespace, n: int, extra: list[str] = ()):  # type: ignore[assignment]
@@ -102,21 +105,16 @@ def main() -> int:
               f"{warm}/{res.total}; tune calls {res.tune_calls}")
 
     # 2. warm-started chain vs full multi-start per point, in-process, same NLPs
-    import optune.study.run as study_mod
-    from optune.io.config import parse_config
-    from optune.tuning.pipeline import SolverCache, TuneSpec, tune
-
     sub = _cfg(args, args.subset)
     sst = parse_study(sub.study)
     pts = plan_points(sub, sst)
-    opts = _Options(polish=sst.polish, baselines=sst.baselines,
-                    baseline_names=_baseline_names(pts, sst))
-    cache = SolverCache()
-    study_mod._WORKER_CACHE = cache
+    opts = SolveOptions(polish=sst.polish, baselines=sst.baselines,
+                        baseline_names=baseline_names(pts, sst))
+    cache = worker_cache()  # the cache run_chunk uses in this process
     t0 = time.perf_counter()
     for p in (pts[0], pts[len(pts) // 2], pts[-1]):  # build the NLPs the sweep needs
         pc = parse_config(p.raw)
-        tune(pc.plant, TuneSpec.from_config(pc, polish=False), cache=cache)
+        tune(pc.plant, pc.spec(polish=False), cache=cache)
     t_build = time.perf_counter() - t0
 
     def timed(fn):
@@ -128,8 +126,7 @@ def main() -> int:
         rows = []
         for p in pts:
             pc = parse_config(p.raw)
-            rows.append(tune(pc.plant, TuneSpec.from_config(pc, polish=sst.polish),
-                             cache=cache))
+            rows.append(tune(pc.plant, pc.spec(polish=sst.polish), cache=cache))
         return rows
 
     n_before = len(cache)
@@ -138,9 +135,8 @@ def main() -> int:
     n_after = len(cache)
     speed = c_scr / c_chain if c_chain > 0 else float("nan")
     fallback = sum(1 for r in chain_rows if r.get("tune_calls", 0) > 1)
-    import math
-
-    worse = [r["objective_exact"] / s.objective_exact - 1 for r, s in zip(chain_rows, scratch_res)
+    worse = [r["objective_exact"] / s.objective_exact - 1
+             for r, s in zip(chain_rows, scratch_res, strict=True)
              if r.get("objective_exact") and math.isfinite(s.objective_exact)]
     print(f"subset of {len(pts)} points, in-process, NLPs pre-built ({n_before} NLPs, "
           f"{t_build:.1f} s; {n_after - n_before} more built during the runs):")
@@ -167,7 +163,7 @@ def main() -> int:
         t0 = time.process_time()
         for i in idx:
             pc = parse_config(pts[i].raw)
-            tune(pc.plant, TuneSpec.from_config(pc, polish=sst.polish), cache=SolverCache())
+            tune(pc.plant, pc.spec(polish=sst.polish), cache=SolverCache())
         cold = (time.process_time() - t0) / len(idx)
         print(f"  without NLP reuse (fresh cache per point, {len(idx)} points): "
               f"{cold:.2f} s CPU/point = {cold / (c_chain / len(pts)):.1f}x the warm chain")

@@ -431,7 +431,7 @@ def no_work(monkeypatch: pytest.MonkeyPatch) -> list[str]:
     """Make every command's computation record its call and fail (exit 3 if reached)."""
     import optune.paper as rep
     import optune.rules as rules
-    import optune.study.run as st
+    import optune.study.run as st  # run_study looks these up in optune.study.run
     import optune.tuning as opt
 
     calls: list[str] = []
@@ -443,7 +443,7 @@ def no_work(monkeypatch: pytest.MonkeyPatch) -> list[str]:
         return fail
 
     for mod, name in [(opt, "tune"), (rules, "baseline_rows"), (rep, "reproduce"),
-                      (st, "_run_inprocess"), (st, "_run_processes"), (st, "_prepare_csv")]:
+                      (st, "run_inprocess"), (st, "run_processes"), (st, "prepare_csv")]:
         monkeypatch.setattr(mod, name, forbid(name))
     return calls
 

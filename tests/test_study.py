@@ -1,4 +1,4 @@
-"""Design studies (optune.study.run): schema, grids, runs, resumability, parallel and Dask.
+"""Design studies (optune.study): schema, grids, runs, resumability, parallel and Dask.
 
 The runs use a cheap problem (PI, IAE setpoint step, M_s <= 1.6, Padé(2), no exact
 polish) so that a 4-point study takes a few seconds.
@@ -23,13 +23,14 @@ import pytest
 import yaml
 
 from optune.cli import study_main
-from optune.io.config import load_config, parse_config
 from optune.errors import ConfigError
-from optune.study.run import (
+from optune.io.config import load_config, parse_config
+from optune.study import (
     STUDY_KEYS,
     ProgressBar,
     StudyInterrupted,
     StudyProgress,
+    pareto_ms_figure,
     parse_study,
     plan_points,
     read_study_csv,
@@ -388,16 +389,16 @@ def test_infeasible_and_failed_points_are_rows(tmp_path, monkeypatch, capsys):
     assert "max_settling_time" in res.rows[0]["message"]
     assert res.exit_code == 0
     # a point whose tune raises is an "error: ..." row (exit 1), retried on resume
-    import optune.tuning as opt
+    import optune.study.solve as solve  # the module that looks tune up
 
-    real = opt.tune
+    real = solve.tune
 
     def flaky(plant, spec, **kw):
         if abs(plant.theta - 0.5) < 1e-12:
             raise RuntimeError("boom")
         return real(plant, spec, **kw)
 
-    monkeypatch.setattr(opt, "tune", flaky)
+    monkeypatch.setattr(solve, "tune", flaky)
     path = tmp_path / "c.yaml"
     path.write_text(yaml.safe_dump(fast_raw({"sweep": [{"field": "plant.delay",
                                                         "values": [0.3, 0.5]}],
@@ -405,7 +406,7 @@ def test_infeasible_and_failed_points_are_rows(tmp_path, monkeypatch, capsys):
     assert study_main(str(path), str(tmp_path / "b"), [], True) == 1
     rows = csv_rows(tmp_path / "b" / "study.csv")
     assert [r["status"] for r in rows] == ["verified", "error: RuntimeError: boom"]
-    monkeypatch.setattr(opt, "tune", real)
+    monkeypatch.setattr(solve, "tune", real)
     assert study_main(str(path), str(tmp_path / "b"), [], False) == 0
     out = capsys.readouterr().out
     assert "OK: 2/2 points" in out and "resumed 1" in out
@@ -506,7 +507,7 @@ def test_sigint_stops_workers_and_exits_130(tmp_path):
     out = tmp_path / "out"
     code = textwrap.dedent(f"""
         import sys
-        from optune.study.run import study_main
+        from optune.cli import study_main
         sys.exit(study_main({str(cfg)!r}, {str(out)!r}, [], True))
     """)
     proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
@@ -587,7 +588,7 @@ def test_dask_executor_on_a_local_cluster(base_run, tmp_path):
 
 def test_dask_unreachable_scheduler_is_bad_input(tmp_path, monkeypatch):
     _distributed()
-    monkeypatch.setattr("optune.study.run.DASK_CONNECT_TIMEOUT", "2s")
+    monkeypatch.setattr("optune.study.execute.DASK_CONNECT_TIMEOUT", "2s")
     study = fast_raw()["study"] | {"executor": "dask", "scheduler": "tcp://127.0.0.1:9"}
     with pytest.raises(ConfigError, match=r"^study.scheduler: cannot connect to "):
         run_study(fast_cfg(study), tmp_path / "out")
@@ -623,16 +624,14 @@ def test_a_second_writer_of_a_study_folder_is_refused(base_run, tmp_path, capsys
 
 def test_figures_say_when_groups_are_cut():
     """More groups than a figure draws: the figure says so instead of dropping them."""
-    import optune.study.plot as sp
-
     rows = [{"status": "verified", "objective_exact": 1.0 + 0.01 * i, "ms": 1.5, "kp": 1.0,
              "ki": 1.0, "kd": 0.0, "constraints.max_sensitivity": 1.5 + 0.01 * i,
              "constraints.max_overshoot_pct": float(i % 3), "g": i // 3}
             for i in range(36)]
-    fig = sp.pareto_ms_figure(rows, fields=["constraints.max_sensitivity", "g"])
+    fig = pareto_ms_figure(rows, fields=["constraints.max_sensitivity", "g"])
     texts = [t.get_text() for ax in fig.axes for t in ax.texts]
     assert any("first 8 of 12 groups" in t for t in texts), texts
-    fig = sp.pareto_ms_figure(rows[:6], fields=["constraints.max_sensitivity", "g"])
+    fig = pareto_ms_figure(rows[:6], fields=["constraints.max_sensitivity", "g"])
     assert not any("groups drawn" in t.get_text() for ax in fig.axes for t in ax.texts)
 
 

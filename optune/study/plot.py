@@ -1,7 +1,8 @@
 """Figures of a design study: gains against the swept value, Pareto fronts, baselines.
 
-The figures :func:`optune.study.run_study` writes into its ``out_dir`` (see
-:func:`write_figures`):
+The figures :func:`optune.study.run.run_study` writes into its ``out_dir`` (see
+:func:`write_figures`), drawn from the study's rows (:mod:`optune.study.rows`; nothing
+is simulated here):
 
 ``gains_vs_<field>.png``
     kp, ki, kd of the optimum (and of the baselines, dashed) against each swept axis
@@ -33,7 +34,9 @@ import numpy as np
 
 from ..io.plot import new_figure
 from ..spec import show_value  # the same rendering of given values as config errors
-from .run import _PLANT_FIELDS, StudyResult, StudySpec, _num
+from .result import StudyResult
+from .rows import float_or_nan
+from .schema import PLANT_FIELDS, StudySpec
 
 if TYPE_CHECKING:  # matplotlib is imported only when a figure is drawn
     from matplotlib.axes import Axes
@@ -50,7 +53,7 @@ __all__ = [
 
 def _solved(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
     return [r for r in rows if r.get("status") in ("verified", "unverified")
-            and math.isfinite(_num(r.get("objective_exact")))]
+            and math.isfinite(float_or_nan(r.get("objective_exact")))]
 
 
 def _groups(rows: Sequence[Mapping[str, Any]], fields: Sequence[str], exclude: Sequence[str]
@@ -98,7 +101,8 @@ def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequenc
     when there is a single such line.
     """
     rows = _solved(rows)
-    gains = [g for g in ("kp", "ki", "kd") if any(_num(r.get(g)) != 0.0 for r in rows)] or ["kp"]
+    gains = [g for g in ("kp", "ki", "kd")
+             if any(float_or_nan(r.get(g)) != 0.0 for r in rows)] or ["kp"]
     fig, axes = new_figure(len(gains), 1, size=(7.5, 2.4 * len(gains) + 0.8))
     groups = _groups(rows, fields, [fld])
     if len(groups) == 1:  # baselines are drawn against the single group's x
@@ -111,7 +115,7 @@ def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequenc
             x, cats = _x_of(rs, fld)
             order = np.argsort(x, kind="stable")
             x = x[order]
-            y = np.array([_num(rs[i].get(g)) for i in order])
+            y = np.array([float_or_nan(rs[i].get(g)) for i in order])
             ok = np.array([rs[i].get("status") == "verified" for i in order])
             ax.plot(x, y, "-", color=f"C{k}", lw=1.8,
                     label=f"optimum{' (' + name + ')' if name else ''}")
@@ -122,14 +126,14 @@ def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequenc
         if len(groups) == 1:
             rs = groups[0][1]
             for bi, b in enumerate(baselines):
-                yb = np.array([_num(r.get(f"{b}.{g}")) for r in rs])
+                yb = np.array([float_or_nan(r.get(f"{b}.{g}")) for r in rs])
                 if not np.isfinite(yb).any():
                     continue
                 ax.plot(xb[ob], yb[ob], "--", lw=1.0, color=f"C{bi + 1}", label=b)
         ax.set_ylabel(g)
         if log:
             ax.set_xscale("log")
-        ys = np.array([_num(r.get(g)) for r in rows])
+        ys = np.array([float_or_nan(r.get(g)) for r in rows])
         ys = ys[np.isfinite(ys)]
         if ys.size and ys.min() > 0 and ys.max() / ys.min() > 20:
             ax.set_yscale("log")
@@ -150,7 +154,8 @@ def _plant_fixed(rows: Sequence[Mapping[str, Any]]) -> bool:
 
 def _baseline_points(rows: Sequence[Mapping[str, Any]], b: str, xkey: str
                      ) -> list[tuple[float, float]]:
-    pts = {(_num(r.get(f"{b}.{xkey}")), _num(r.get(f"{b}.objective"))) for r in rows}
+    pts = {(float_or_nan(r.get(f"{b}.{xkey}")), float_or_nan(r.get(f"{b}.objective")))
+           for r in rows}
     return sorted(p for p in pts if math.isfinite(p[0]) and math.isfinite(p[1]))
 
 
@@ -200,16 +205,16 @@ def pareto_ms_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str]
     groups = _groups(rows, fields, cons)
     _note_cut(ax, MAX_GROUPS, len(groups))
     for k, (name, rs) in enumerate(groups[:MAX_GROUPS]):
-        rs = sorted(rs, key=lambda r: _num(r.get("ms")))
-        x = np.array([_num(r.get("ms")) for r in rs])
-        y = np.array([_num(r.get("objective_exact")) for r in rs])
+        rs = sorted(rs, key=lambda r: float_or_nan(r.get("ms")))
+        x = np.array([float_or_nan(r.get("ms")) for r in rs])
+        y = np.array([float_or_nan(r.get("objective_exact")) for r in rs])
         ax.plot(x, y, "o-", color=f"C{k}" if k else "C0", lw=2, ms=5,
                 label=f"optimum{' (' + name + ')' if name else ''}")
         if "constraints.max_sensitivity" in fields:
             for r, xi, yi in zip(rs, x, y, strict=True):
                 ms_max = r.get("constraints.max_sensitivity")
                 if ms_max is not None:
-                    ax.annotate(f"{_num(ms_max):g}", (xi, yi), textcoords="offset points",
+                    ax.annotate(f"{float_or_nan(ms_max):g}", (xi, yi), textcoords="offset points",
                                 xytext=(4, 4), fontsize=7, color="0.35")
     _finish_pareto(ax, rows, baselines, "ms", "M_s (exact)", "performance vs robustness")
     return fig
@@ -226,10 +231,10 @@ def pareto_overshoot_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequen
     groups = _groups(rows, fields, [fld])
     _note_cut(ax, MAX_GROUPS, len(groups))
     for k, (name, rs) in enumerate(groups[:MAX_GROUPS]):
-        rs = sorted(rs, key=lambda r: _num(r.get(fld)))
-        x = np.array([_num(r.get(fld)) for r in rs])
-        xa = np.array([_num(r.get("overshoot_pct")) for r in rs])
-        y = np.array([_num(r.get("objective_exact")) for r in rs])
+        rs = sorted(rs, key=lambda r: float_or_nan(r.get(fld)))
+        x = np.array([float_or_nan(r.get(fld)) for r in rs])
+        xa = np.array([float_or_nan(r.get("overshoot_pct")) for r in rs])
+        y = np.array([float_or_nan(r.get("objective_exact")) for r in rs])
         ax.plot(x, y, "o-", color=f"C{k}" if k else "C0", lw=2, ms=5,
                 label=f"optimum vs allowed overshoot{' (' + name + ')' if name else ''}")
         ax.plot(xa, y, "x", color=f"C{k}" if k else "C0", ms=6,
@@ -249,14 +254,14 @@ def baseline_ratio_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence
     rows = [r for r in _solved(rows) if r.get("status") == "verified"]
     fig, axes = new_figure()
     ax = axes[0][0]
-    groups = _groups(rows, fields, list(_PLANT_FIELDS))
+    groups = _groups(rows, fields, list(PLANT_FIELDS))
     styles = ["-", "--", ":", "-."]
     _note_cut(ax, MAX_RATIO_GROUPS, len(groups))
     for gi, (name, rs) in enumerate(groups[:MAX_RATIO_GROUPS]):
-        rs = sorted(rs, key=lambda r: _num(r.get("delay_ratio")))
-        x = np.array([_num(r.get("delay_ratio")) for r in rs])
+        rs = sorted(rs, key=lambda r: float_or_nan(r.get("delay_ratio")))
+        x = np.array([float_or_nan(r.get("delay_ratio")) for r in rs])
         for bi, b in enumerate(baselines):
-            y = np.array([_num(r.get(f"{b}.ratio")) for r in rs])
+            y = np.array([float_or_nan(r.get(f"{b}.ratio")) for r in rs])
             if not np.isfinite(y).any():
                 continue
             feas = np.array([bool(r.get(f"{b}.feasible")) for r in rs])
@@ -266,7 +271,7 @@ def baseline_ratio_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence
             ax.plot(x[feas], y[feas], "o", color=c, ms=4)
             ax.plot(x[~feas], y[~feas], "o", color=c, mfc="none", ms=4)
     ax.axhline(1.0, color="C0", lw=2, label="optimum")
-    if len(rows) and np.nanmin([_num(r.get("delay_ratio")) for r in rows]) > 0:
+    if len(rows) and np.nanmin([float_or_nan(r.get("delay_ratio")) for r in rows]) > 0:
         ax.set_xscale("log")
     ax.set_xlabel("θ/τ")
     ax.set_ylabel("J(baseline) / J(optimum), exact delay")
@@ -302,7 +307,7 @@ def write_figures(result: StudyResult, study: StudySpec, baselines: Sequence[str
     if "constraints.max_overshoot_pct" in fields:
         out.append(("pareto_overshoot.png", pareto_overshoot_figure(rows, fields=fields,
                                                                     baselines=baselines)))
-    if baselines and any(f in fields for f in _PLANT_FIELDS):
+    if baselines and any(f in fields for f in PLANT_FIELDS):
         out.append(("baseline_ratio.png", baseline_ratio_figure(rows, fields=fields,
                                                                 baselines=baselines)))
     paths = []

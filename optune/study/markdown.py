@@ -1,0 +1,138 @@
+"""``study.md``: the markdown summary of a design study (:func:`study_markdown`).
+
+Numbers and tables are rendered by :mod:`optune.io.report` (the same formatting as
+``report.md``); objectives and metrics are the exact-delay values of the rows.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..io import TuneConfig
+from ..io.report import format_number, markdown_table
+from .result import StudyResult
+from .rows import float_or_nan
+from .schema import DELAY_RATIO, StudySpec
+
+__all__ = ["study_markdown"]
+
+
+def _fmt(x: Any, sig: int = 4) -> str:
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, str):
+        return x
+    return format_number(x, sig=sig)
+
+
+def _describe_config(cfg: TuneConfig, study: StudySpec) -> list[str]:
+    p = cfg.plant
+    ctl = cfg.controller
+    o = cfg.objective
+    swept = set(study.fields)
+    plant = (f"k = {p.k:g}" + ("" if "plant.gain" not in swept else " (swept)")
+             + f", τ = {p.tau:g} s" + (" (swept)" if "plant.time_constant" in swept else "")
+             + (", θ swept" if swept & {"plant.delay", DELAY_RATIO} else f", θ = {p.theta:g} s"))
+    cons = [f"{k} = {v:g}" for k, v in cfg.constraints.to_dict().items() if v is not None]
+    scen = o.scenario + (f" (weights {o.weight_setpoint:g}/{o.weight_disturbance:g})"
+                         if o.scenario == "both" else "")
+    return [
+        f"- Plant: G(s) = k e^(-θs)/(τs + 1), {plant}",
+        f"- Controller: {ctl.structure.value.upper()}"
+        + (f", derivative filter {f'tf = {ctl.tf:g} s' if ctl.tf else f'N = {ctl.filter_n:g}'}"
+           if ctl.structure.has_d else ""),
+        f"- Objective: {o.criterion.upper()}, scenario {scen}, horizon "
+        f"{'automatic' if o.horizon is None else f'{o.horizon:g} s'}",
+        f"- Constraints (base): {', '.join(cons) if cons else 'none'}",
+        f"- Padé order: {cfg.pade_order}; exact-delay polish: "
+        f"{'on' if study.polish else 'off'}",
+        "- Sweep (" + study.mode + "): " + "; ".join(a.describe() for a in study.axes)
+        + f" → {study.size} points",
+    ]
+
+
+def study_markdown(result: StudyResult, cfg: TuneConfig, study: StudySpec,
+                   baselines: Sequence[str], figures: Sequence[Path] = ()) -> str:
+    """The study.md summary: the study, the counts, the baselines against the optimum,
+    every point and the points not verified.
+
+    Parameters
+    ----------
+    result : StudyResult
+    cfg : TuneConfig
+        The study's base config.
+    study : StudySpec
+    baselines : sequence of str
+        The baselines with columns (:func:`optune.study.plan.baseline_names`).
+    figures : sequence of Path
+        The figures written beside it (linked).
+    """
+    name = cfg.name or result.out_dir.name
+    c = result.counts()
+    rows = result.rows
+    lines = [f"# Design study: {name}", ""]
+    lines += _describe_config(cfg, study)
+    warm = sum(1 for r in rows if r.get("warm_started"))
+    lines += [
+        "",
+        f"**Points:** {result.done}/{result.total} done — {c['verified']} verified, "
+        f"{c['unverified']} unverified, {c['infeasible']} infeasible, {c['error']} errors. "
+        f"This run computed {result.computed} ({result.tune_calls} tune calls), resumed "
+        f"{result.resumed}; {warm} of all points were warm-started from their neighbour.",
+        "",
+        "Every optimum was re-checked on the exact delay (independent simulator and exact "
+        "frequency response e^(-jωθ)); objectives and metrics below are exact-delay values "
+        "unless marked Padé.",
+        "",
+    ]
+    if figures:
+        lines += ["## Figures", ""]
+        lines += [f"![{p.stem}]({p.name})" for p in figures]
+        lines.append("")
+    solved = [r for r in rows if r.get("status") == "verified"]
+    if baselines and solved:
+        lines += ["## Baselines against the optimum", "",
+                  "Ratio = J(baseline) / J(optimum) on the exact delay. A baseline that "
+                  "violates the constraints can score below 1.", ""]
+        body = []
+        for b in baselines:
+            rs = [r for r in solved if math.isfinite(float_or_nan(r.get(f"{b}.ratio")))]
+            if not rs:
+                continue
+            ratios = np.array([float_or_nan(r[f"{b}.ratio"]) for r in rs])
+            worst = rs[int(np.argmax(ratios))]
+            where = ", ".join(f"{f.split('.')[-1]}={_fmt(worst.get(f))}" for f in study.fields)
+            feas = sum(bool(r.get(f"{b}.feasible")) for r in rs)
+            body.append([b, _fmt(float(ratios.min())), _fmt(float(np.median(ratios))),
+                         _fmt(float(ratios.max())), where, f"{feas}/{len(rs)}"])
+        if body:
+            lines.append(markdown_table(["baseline", "min ratio", "median", "max ratio",
+                                 "worst at", "meets constraints"], body))
+    lines += ["## Points", ""]
+    head = [f.split(".")[-1] for f in study.fields] + \
+        ["kp", "ki", "kd", "J exact", "J Padé", "M_s", "overshoot %", "status", "warm"]
+    body = []
+    for r in rows:
+        status = str(r.get("status"))
+        body.append([_fmt(r.get(f)) for f in study.fields] +
+                    [_fmt(r.get(k)) for k in ("kp", "ki", "kd", "objective_exact",
+                                              "objective_model", "ms", "overshoot_pct")] +
+                    [status if len(status) < 60 else status[:57] + "...",
+                     "yes" if r.get("warm_started") else "no"])
+    lines.append(markdown_table(head, body))
+    bad = [r for r in rows if r.get("status") != "verified"]
+    if bad:
+        lines += ["## Points not verified", ""]
+        lines += [f"- {', '.join(f'{f}={_fmt(r.get(f))}' for f in study.fields)}: "
+                  f"{r.get('status')} — {r.get('message') or ''}".rstrip(" —") for r in bad]
+        lines.append("")
+    lines += ["## Files", "", "- `study.csv`: one row per point (resumable; see the columns "
+              "for gains, objectives, exact metrics, M_s, baselines and status)",
+              "- `study.md`: this summary"]
+    lines += [f"- `{p.name}`" for p in figures]
+    return "\n".join(lines) + "\n"
