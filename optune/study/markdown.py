@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..io import TuneConfig
-from ..io.report import format_number, markdown_table
+from ..io.format import format_number, markdown_table
 from .result import StudyResult
 from .rows import float_or_nan
 from .schema import DELAY_RATIO, StudySpec
