@@ -221,20 +221,15 @@ def build_parser() -> argparse.ArgumentParser:
 def _load(args: argparse.Namespace) -> tuple[Any, Any]:
     """(TuneConfig, TuneSpec) of the command's CONFIG and --set overrides."""
     from .analysis import check_spec_work
-    from .io.config import load_config
+    from .io.config import config_error, load_config
 
-    cfg = load_config(args.config, args.overrides)
+    cfg = load_config(args.config, args.overrides)  # the spec's rules, by YAML path
     try:
         spec = cfg.spec()
         # a horizon beyond the simulator's limits: refused here, before any work
         check_spec_work(cfg.plant, spec)
-    except ConfigError:
-        raise
-    except ParameterError as exc:
-        msg = str(exc)
-        if msg.startswith("horizon:"):
-            msg = "objective." + msg
-        raise ConfigError(f"{msg} (in {args.config})") from None
+    except ParameterError as exc:  # `horizon: ...` -> `objective.horizon: ...`
+        raise config_error(exc, source=str(args.config)) from None
     return cfg, spec
 
 

@@ -1,14 +1,17 @@
 """What to optimise: the vocabularies, the constraints and the tuning specification.
 
 One place for each word of the problem (criteria, scenarios, structures, baseline rules,
-Padé orders) and one validation of each field: :class:`TuneSpec` and
-:class:`Constraints` check their values on construction and raise
-:class:`~optune.errors.ParameterError` naming the field; the YAML layer
-(:mod:`optune.io.config`) maps its paths onto these and reports a
-:class:`~optune.errors.ConfigError` naming the YAML path.
+Padé orders) and one table of what each field allows (:data:`FIELDS`): its Python name,
+its YAML path and its rule. :class:`TuneSpec` and :class:`Constraints` validate against
+the table on construction and raise :class:`~optune.errors.ParameterError` naming the
+field (``b: must be in [0, 1], got -3``); the YAML layer (:mod:`optune.io.config`) reads
+the same table with :data:`YAML` naming and reports a :class:`~optune.errors.ConfigError`
+naming the YAML path (``controller.setpoint_weights.b: must be in [0, 1], got 2``).
 
-The value checks (:func:`check_number` and friends) are shared by both layers, so a
-value is refused with the same words wherever it comes from.
+:func:`check_field` validates one value for one field; the cross-field rules
+(:func:`check_weights`, :func:`check_filter`, :func:`check_setpoint_weight`,
+:func:`check_gain_bounds`) and the whole specification (:func:`check_spec`) are written
+here once, and name their fields through the same table.
 """
 
 from __future__ import annotations
@@ -16,18 +19,22 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from types import MappingProxyType
 from typing import Any
 
-from .errors import NUMBER_RULES, ParameterError, require_number
+from .errors import NUMBER_RULES, ConfigError, ParameterError, require_number
 from .model.controller import PID, Structure
-from .model.pade import MAX_ORDER, check_order
+from .model.pade import MAX_ORDER
 from .model.plant import FOPTD, default_horizon
 
 __all__ = [
-    "AUTO_ORDERS", "BASELINE_NAMES", "CONSTRAINT_KEYS", "CRITERIA", "PADE_ORDER_MAX",
-    "RESPONSES", "SCENARIOS", "STRUCTURES", "Constraints", "TuneSpec", "check_choice",
-    "check_finite", "check_number", "check_optional_number", "show_value",
+    "AUTO_ORDERS", "BASELINE_NAMES", "CONSTRAINT_KEYS", "CRITERIA", "DEFAULT_FILTER_N", "FIELD",
+    "FIELDS", "KINDS", "PADE_ORDER_MAX", "PYTHON", "RESPONSES", "SCENARIOS", "STRUCTURES", "YAML",
+    "Constraints", "Field", "Naming", "TuneSpec", "check_choice", "check_field", "check_filter",
+    "check_finite", "check_gain_bounds", "check_number", "check_optional_number",
+    "check_setpoint_weight", "check_spec", "check_weights", "field_named", "first_order",
+    "gains_of", "setpoint_counts", "show_value", "yaml_keys",
 ]
 
 # ============================================================================ vocabularies
@@ -52,6 +59,8 @@ AUTO_ORDERS: tuple[int, ...] = (2, 6)
 #: The constraints, in their YAML (and Python) names.
 CONSTRAINT_KEYS: tuple[str, ...] = ("max_overshoot_pct", "max_sensitivity", "max_control",
                                     "max_settling_time", "max_rise_time")
+#: Filter factor N (tf = kd/(N kp)) of a PD/PID when no derivative filter is given.
+DEFAULT_FILTER_N: float = 10.0
 
 # ============================================================================ value checks
 #: Longest rendering of a given value in a message.
@@ -116,6 +125,365 @@ def check_choice(value: Any, path: str, allowed: Sequence[str],
         return value.strip().lower()
     raise error(f"{path}: must be one of {', '.join(allowed)}, got {show_value(value)}")
 
+# ============================================================================ the table
+#: What a field's value may be (the ``kind`` of a :class:`Field`).
+KINDS: tuple[str, ...] = ("number", "choice", "structure", "pade_order", "names", "pair",
+                          "bounds", "flag", "count")
+
+
+@dataclass(frozen=True)
+class Field:
+    """What one field of the specification allows, under its two names.
+
+    Parameters
+    ----------
+    key : str
+        The field's identifier: the :class:`TuneSpec` / :class:`Constraints` attribute,
+        or ``weights.setpoint`` / ``weights.disturbance`` for the parts of ``weights``.
+    path : str or None
+        Its YAML path (``controller.setpoint_weights.b``); None = no YAML key.
+    kind : str
+        One of :data:`KINDS`: ``number`` (a finite number satisfying ``rule``),
+        ``choice`` (one of ``choices``, case-insensitive), ``structure`` (a
+        :class:`Structure` or its name), ``pade_order`` (1..PADE_ORDER_MAX or "auto"),
+        ``names`` (a list of distinct ``choices``), ``pair`` (two numbers, the fields
+        ``parts``), ``bounds`` (gain bounds, checked with the structure), ``flag``
+        (True or False), ``count`` (an integer >= ``minimum``).
+    rule : str or None
+        For ``number``: a key of :data:`~optune.errors.NUMBER_RULES` (``"> 0"``).
+    choices : tuple of str
+        For ``choice``, ``structure`` and ``names``: the allowed words.
+    nullable : bool
+        None (YAML ``null``) is an allowed value; messages say "or null".
+    optional : bool
+        None means "not given" (another rule decides, e.g. ``tf`` or ``filter_n``);
+        messages do not offer it.
+    default : object
+        The value when the field is not given (``TuneSpec``'s and the YAML layer's).
+    name : str
+        The field's name in Python messages; defaults to ``key``.
+    parts : tuple of str
+        For ``pair``: the keys of its two fields.
+    minimum : int or None
+        For ``count``.
+    """
+
+    key: str
+    path: str | None
+    kind: str
+    rule: str | None = None
+    choices: tuple[str, ...] = ()
+    nullable: bool = False
+    optional: bool = False
+    default: Any = None
+    name: str = ""
+    parts: tuple[str, ...] = ()
+    minimum: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"kind: must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.kind == "number" and self.rule not in NUMBER_RULES:
+            raise ValueError(f"rule: must be one of {', '.join(NUMBER_RULES)}, got {self.rule!r}")
+        if not self.name:
+            object.__setattr__(self, "name", self.key)
+
+
+#: Every field of :class:`TuneSpec` and :class:`Constraints`: its Python name, its YAML
+#: path and what it allows. In YAML order: the keys under a YAML section, in the order the
+#: messages list them, are read off this table (:func:`yaml_keys`).
+FIELDS: tuple[Field, ...] = (
+    Field("structure", "controller.type", "structure", choices=STRUCTURES,
+          default=Structure.PID),
+    Field("tf", "controller.derivative_filter", "number", rule="> 0", optional=True),
+    Field("filter_n", "controller.derivative_filter.n", "number", rule="> 0", optional=True),
+    Field("b", "controller.setpoint_weights.b", "number", rule="in [0, 1]", default=1.0),
+    Field("c", "controller.setpoint_weights.c", "number", rule="in [0, 1]", default=1.0),
+    Field("criterion", "objective.criterion", "choice", choices=CRITERIA, default="itae"),
+    Field("scenario", "objective.scenario", "choice", choices=SCENARIOS, default="setpoint"),
+    Field("horizon", "objective.horizon", "number", rule="> 0", nullable=True),
+    Field("weights", "objective.weights", "pair", parts=("weights.setpoint",
+                                                         "weights.disturbance"),
+          default=(0.5, 0.5)),
+    Field("weights.setpoint", "objective.weights.setpoint", "number", rule=">= 0",
+          default=0.5, name="weights[0] (setpoint)"),
+    Field("weights.disturbance", "objective.weights.disturbance", "number", rule=">= 0",
+          default=0.5, name="weights[1] (disturbance)"),
+    Field("max_overshoot_pct", "constraints.max_overshoot_pct", "number", rule=">= 0",
+          nullable=True, name="constraints.max_overshoot_pct"),
+    Field("max_sensitivity", "constraints.max_sensitivity", "number", rule="> 1",
+          nullable=True, name="constraints.max_sensitivity"),
+    Field("max_control", "constraints.max_control", "number", rule="> 0",
+          nullable=True, name="constraints.max_control"),
+    Field("max_settling_time", "constraints.max_settling_time", "number", rule="> 0",
+          nullable=True, name="constraints.max_settling_time"),
+    Field("max_rise_time", "constraints.max_rise_time", "number", rule="> 0",
+          nullable=True, name="constraints.max_rise_time"),
+    Field("pade_order", "model.pade_order", "pade_order", default="auto"),
+    Field("baselines", "baselines", "names", choices=BASELINE_NAMES, nullable=True),
+    Field("gain_bounds", None, "bounds", optional=True),
+    Field("polish", None, "flag", default=True),
+    Field("n_steps", None, "count", minimum=100, default=300),
+)
+#: The fields by key.
+FIELD: Mapping[str, Field] = MappingProxyType({f.key: f for f in FIELDS})
+_BY_NAME: Mapping[str, Field] = MappingProxyType({f.name: f for f in FIELDS})
+
+
+def field_named(name: str) -> Field | None:
+    """The field whose Python name is ``name`` (None if there is none)."""
+    return _BY_NAME.get(name)
+
+
+def yaml_keys(section: str) -> tuple[str, ...]:
+    """The keys directly under the YAML path ``section`` that name fields, in table order.
+
+    ``yaml_keys("controller")`` is ``("type", "derivative_filter", "setpoint_weights")``;
+    ``section=""`` gives the top-level keys of the table's fields.
+    """
+    prefix = f"{section}." if section else ""
+    keys: list[str] = []
+    for f in FIELDS:
+        if f.path is None or not f.path.startswith(prefix) or f.path == section:
+            continue
+        key = f.path[len(prefix):].split(".", 1)[0]
+        if key not in keys:
+            keys.append(key)
+    return tuple(keys)
+
+
+@dataclass(frozen=True)
+class Naming:
+    """How messages name the fields, and the error they raise.
+
+    Parameters
+    ----------
+    column : {"name", "path"}
+        The :class:`Field` attribute that names a field (a field without a YAML path is
+        named by its Python name).
+    error : type
+        :class:`~optune.errors.ParameterError` or a subclass.
+    """
+
+    column: str
+    error: type[ParameterError]
+
+    def __call__(self, key: str) -> str:
+        """The name of field ``key`` in messages."""
+        f = FIELD[key]
+        return getattr(f, self.column) or f.name
+
+
+#: The Python API: field names, :class:`~optune.errors.ParameterError`.
+PYTHON = Naming("name", ParameterError)
+#: The YAML layer: YAML paths, :class:`~optune.errors.ConfigError`.
+YAML = Naming("path", ConfigError)
+
+
+def check_field(key: str, value: Any, names: Naming = PYTHON, *, written: bool = False) -> Any:
+    """``value`` checked (and normalised) against what field ``key`` allows.
+
+    Parameters
+    ----------
+    key : str
+        A key of :data:`FIELD`.
+    value : object
+        The given value.
+    names : Naming, optional
+        :data:`PYTHON` (default) or :data:`YAML`.
+    written : bool, optional
+        The value was written out (a YAML key given as ``null``): None then counts as a
+        value, refused unless the field is nullable. Otherwise None for an optional field
+        means "not given" (a Python keyword left at its default).
+
+    Returns
+    -------
+    object
+        The value as the specification keeps it: a float, a lower-case word, a
+        :class:`Structure`, an int or "auto", a tuple of names, a (float, float) pair;
+        None for an absent optional or a null nullable field.
+
+    Raises
+    ------
+    ParameterError
+        Of class ``names.error``: ``NAME: must be ..., got VALUE`` naming the field as
+        ``names`` does.
+    """
+    f = FIELD[key]
+    name, error = names(key), names.error
+    if value is None and (f.nullable or (f.optional and not written)):
+        return None
+    if f.kind == "number":
+        if f.nullable:
+            return check_optional_number(value, name, str(f.rule), error)
+        return check_number(value, name, str(f.rule), error)
+    if f.kind == "choice":
+        return check_choice(value, name, f.choices, error)
+    if f.kind == "structure":
+        if isinstance(value, Structure):
+            return value
+        return Structure(check_choice(value, name, f.choices, error))
+    if f.kind == "pade_order":
+        if isinstance(value, str) and value.strip().lower() == "auto":
+            return "auto"
+        if (isinstance(value, numbers.Integral) and not isinstance(value, bool)
+                and 1 <= int(value) <= PADE_ORDER_MAX):
+            return int(value)
+        raise error(f"{name}: must be an integer 1..{PADE_ORDER_MAX} or 'auto', "
+                    f"got {show_value(value)}")
+    if f.kind == "names":
+        if isinstance(value, str) or not isinstance(value, Sequence):
+            raise error(f"{name}: must be a list of names (or null for all that apply), "
+                        f"got {show_value(value)}")
+        chosen: list[str] = []
+        for i, item in enumerate(value):
+            word = check_choice(item, f"{name}[{i}]", f.choices, error)
+            if word in chosen:
+                raise error(f"{name}[{i}]: must not repeat a name, got {show_value(item)} again")
+            chosen.append(word)
+        return tuple(chosen)
+    if f.kind == "pair":
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
+            raise error(f"{name}: must be (setpoint, disturbance), got {value!r}")
+        first, second = (check_field(part, v, names) for part, v in zip(f.parts, value,
+                                                                        strict=True))
+        check_weights(first, second, names, shown=repr(value))
+        return first, second
+    if f.kind == "flag":
+        if not isinstance(value, bool):
+            raise error(f"{name}: must be True or False, got {value!r}")
+        return value
+    if f.kind == "count":
+        if not (isinstance(value, int) and value >= int(f.minimum or 0)):
+            raise error(f"{name}: must be an integer >= {f.minimum}, got {value!r}")
+        return value
+    raise TypeError(f"{key}: a {f.kind} field depends on other fields; "
+                    "check it with its rule (check_gain_bounds)")
+
+
+# ============================================================================ cross-field rules
+def check_weights(setpoint: float, disturbance: float, names: Naming = PYTHON, *,
+                  shown: str) -> None:
+    """The two scenario weights (each already checked) are not both 0; ``shown`` renders
+    the given pair in the caller's form."""
+    if setpoint == 0.0 and disturbance == 0.0:
+        raise names.error(f"{names('weights')}: must not both be 0, got {shown}")
+
+
+def check_filter(tf: Any, filter_n: Any, names: Naming = PYTHON, *,
+                 default_n: float | None = None) -> tuple[float | None, float | None]:
+    """The derivative filter of a PD/PID: exactly one of ``tf`` and ``filter_n``.
+
+    A given ``tf`` takes precedence (``filter_n`` becomes None); with neither, the filter
+    factor is ``default_n`` if given, else the filter is refused.
+
+    Returns
+    -------
+    (tf, filter_n) : (float, None) or (None, float)
+    """
+    if tf is not None:
+        return check_field("tf", tf, names), None
+    if filter_n is not None:
+        return None, check_field("filter_n", filter_n, names)
+    if default_n is not None:
+        return None, float(default_n)
+    raise names.error(f"{names('tf')}: must be a time constant in seconds > 0 or {{n: N}}, "
+                      "got neither tf nor filter_n")
+
+
+def setpoint_counts(scenario: str, constraints: Constraints) -> bool:
+    """True if the setpoint response is needed: in the objective, or for an overshoot or
+    rise-time limit."""
+    return (scenario != "disturbance" or constraints.max_overshoot_pct is not None
+            or constraints.max_rise_time is not None)
+
+
+def check_setpoint_weight(structure: Structure, b: float, counts: bool,
+                          names: Naming = PYTHON) -> None:
+    """Refuse b = 0 without integral action when the setpoint step counts (``counts``):
+    u = -kp y (+ derivative), so the output never moves towards the setpoint."""
+    if not structure.has_i and b == 0.0 and counts:
+        raise names.error(
+            f"{names('b')}: must be > 0 for a {structure.value.upper()} controller when the "
+            "setpoint step counts (objective or overshoot/rise-time limit): without "
+            "integral action and with b = 0 the output never moves towards the setpoint")
+
+
+def gains_of(structure: Structure) -> tuple[str, ...]:
+    """The structure's gains in the solver's order: kp, then ki and kd if present."""
+    return ("kp",) + (("ki",) if structure.has_i else ()) + (("kd",) if structure.has_d else ())
+
+
+def check_gain_bounds(bounds: Any, structure: Structure) -> dict[str, tuple[float, float]]:
+    """``gain_bounds`` (Python only) as {gain: (lo, hi)} of finite floats, lo < hi, gains
+    of the structure only."""
+    if not isinstance(bounds, dict):
+        raise ParameterError(
+            f"gain_bounds: must be a dict {{gain: (lo, hi)}}, got {type(bounds).__name__}")
+    out: dict[str, tuple[float, float]] = {}
+    names = gains_of(structure)
+    for n, pair in bounds.items():
+        if n not in names:
+            raise ParameterError(
+                f"gain_bounds: keys must be among {', '.join(names)} for a "
+                f"{structure.value.upper()}, got {n!r}")
+        if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
+            raise ParameterError(f"gain_bounds.{n}: must be (lo, hi), got {pair!r}")
+        lo = require_number(f"gain_bounds.{n}[0]", pair[0])
+        hi = require_number(f"gain_bounds.{n}[1]", pair[1])
+        if not lo < hi:
+            raise ParameterError(f"gain_bounds.{n}: must have lo < hi, got {pair!r}")
+        out[n] = (lo, hi)
+    return out
+
+
+def check_spec(values: Mapping[str, Any], names: Naming = PYTHON) -> dict[str, Any]:
+    """The fields of a :class:`TuneSpec` checked field by field, then across fields.
+
+    Parameters
+    ----------
+    values : Mapping
+        Field name -> given value; a missing field takes its default.
+    names : Naming, optional
+        :data:`PYTHON` (TuneSpec) or :data:`YAML` (a config's spec, named by YAML path).
+
+    Returns
+    -------
+    dict
+        Every field, normalised (the derivative filter of a PD/PID resolved by
+        :func:`check_filter`).
+
+    Raises
+    ------
+    ParameterError
+        Of class ``names.error``, for the first field (or combination) not allowed.
+    """
+    def given(key: str) -> Any:
+        return values.get(key, FIELD[key].default)
+
+    out: dict[str, Any] = {}
+    structure = out["structure"] = check_field("structure", given("structure"), names)
+    constraints = values.get("constraints", Constraints())
+    if not isinstance(constraints, Constraints):
+        raise names.error(
+            f"constraints: must be a Constraints, got {type(constraints).__name__}")
+    out["constraints"] = constraints
+    for key in ("weights", "b", "c", "tf", "filter_n", "horizon", "polish", "baselines"):
+        out[key] = check_field(key, given(key), names)
+    bounds = given("gain_bounds")
+    out["gain_bounds"] = None if bounds is None else check_gain_bounds(bounds, structure)
+    for key in ("criterion", "scenario", "pade_order"):
+        out[key] = check_field(key, given(key), names)
+    if structure.has_d:
+        out["tf"], out["filter_n"] = check_filter(out["tf"], out["filter_n"], names,
+                                                  default_n=DEFAULT_FILTER_N)
+    check_setpoint_weight(structure, out["b"], setpoint_counts(out["scenario"], constraints),
+                          names)
+    out["n_steps"] = check_field("n_steps", given("n_steps"), names)
+    return out
+
+
+# ============================================================================ the spec
 
 @dataclass(frozen=True)
 class Constraints:
@@ -148,16 +516,8 @@ class Constraints:
     max_rise_time: float | None = None
 
     def __post_init__(self) -> None:
-        rules = {
-            "max_overshoot_pct": ">= 0",
-            "max_sensitivity": "> 1",
-            "max_control": "> 0",
-            "max_settling_time": "> 0",
-            "max_rise_time": "> 0",
-        }
-        for key, rule in rules.items():
-            value = check_optional_number(getattr(self, key), f"constraints.{key}", rule)
-            object.__setattr__(self, key, value)
+        for key in CONSTRAINT_KEYS:
+            object.__setattr__(self, key, check_field(key, getattr(self, key)))
 
     def to_dict(self) -> dict[str, float | None]:
         """The constraints in the YAML key names."""
@@ -181,11 +541,12 @@ class TuneSpec:
         Seconds; None = automatic (:func:`optune.simulate.default_horizon`, at least
         the paper's 10 s for tau + theta ~ 1).
     tf : float or None
-        Derivative filter time constant in seconds (fixed) ...
+        Derivative filter time constant in seconds, > 0 (fixed) ...
     filter_n : float or None
-        ... or filter factor N with tf = kd/(N kp). Exactly one for PD/PID.
+        ... or filter factor N > 0 with tf = kd/(N kp). Exactly one for PD/PID: a
+        given ``tf`` takes precedence (``filter_n`` becomes None), neither means N = 10.
     b, c : float
-        Setpoint weights.
+        Setpoint weights, in [0, 1]; b > 0 for P/PD when the setpoint step counts.
     constraints : Constraints
         Overshoot (%), M_s, max |u|, settling and rise time (s); None = no limit.
     pade_order : int or "auto"
@@ -196,106 +557,35 @@ class TuneSpec:
     polish : bool
         Polish the best verified candidate on the exact-delay simulator.
     n_steps : int
-        Base steps of the NLP discretisation over the horizon.
+        Base steps of the NLP discretisation over the horizon, >= 100.
+
+    Raises
+    ------
+    ParameterError
+        ``FIELD: must be ..., got VALUE`` for the first value (or combination) the table
+        :data:`FIELDS` does not allow (:func:`check_spec`).
     """
 
-    structure: Structure = Structure.PID
-    criterion: str = "itae"
-    scenario: str = "setpoint"
-    weights: tuple[float, float] = (0.5, 0.5)
-    horizon: float | None = None
-    tf: float | None = None
-    filter_n: float | None = None
-    b: float = 1.0
-    c: float = 1.0
+    structure: Structure = FIELD["structure"].default
+    criterion: str = FIELD["criterion"].default
+    scenario: str = FIELD["scenario"].default
+    weights: tuple[float, float] = FIELD["weights"].default
+    horizon: float | None = FIELD["horizon"].default
+    tf: float | None = FIELD["tf"].default
+    filter_n: float | None = FIELD["filter_n"].default
+    b: float = FIELD["b"].default
+    c: float = FIELD["c"].default
     constraints: Constraints = field(default_factory=Constraints)
-    pade_order: int | str = "auto"
-    baselines: tuple[str, ...] | None = None
-    gain_bounds: dict[str, tuple[float, float]] | None = None
-    polish: bool = True
-    n_steps: int = 300
+    pade_order: int | str = FIELD["pade_order"].default
+    baselines: tuple[str, ...] | None = FIELD["baselines"].default
+    gain_bounds: dict[str, tuple[float, float]] | None = FIELD["gain_bounds"].default
+    polish: bool = FIELD["polish"].default
+    n_steps: int = FIELD["n_steps"].default
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "structure", Structure.parse(self.structure))
-        if not isinstance(self.constraints, Constraints):
-            raise ParameterError(
-                f"constraints: must be a Constraints, got {type(self.constraints).__name__}")
-        w = self.weights
-        if isinstance(w, (str, bytes)) or not hasattr(w, "__len__") or len(w) != 2:
-            raise ParameterError(f"weights: must be (setpoint, disturbance), got {w!r}")
-        ws = require_number("weights[0] (setpoint)", w[0], ">= 0")
-        wd = require_number("weights[1] (disturbance)", w[1], ">= 0")
-        if ws == 0.0 and wd == 0.0:
-            raise ParameterError(f"weights: must not both be 0, got {w!r}")
-        object.__setattr__(self, "weights", (ws, wd))
-        object.__setattr__(self, "b", require_number("b", self.b, "in [0, 1]"))
-        object.__setattr__(self, "c", require_number("c", self.c, "in [0, 1]"))
-        if self.tf is not None:
-            object.__setattr__(self, "tf", require_number("tf", self.tf))
-        if self.filter_n is not None:
-            object.__setattr__(self, "filter_n", require_number("filter_n", self.filter_n, "> 0"))
-        if self.horizon is not None:
-            object.__setattr__(self, "horizon", require_number("horizon", self.horizon, "> 0"))
-        if not isinstance(self.polish, bool):
-            raise ParameterError(f"polish: must be True or False, got {self.polish!r}")
-        if self.baselines is not None:
-            if isinstance(self.baselines, str):
-                raise ParameterError(
-                    f"baselines: must be a sequence of rule names, got {self.baselines!r}")
-            names = tuple(self.baselines)
-            for n in names:
-                if n not in BASELINE_NAMES:
-                    raise ParameterError(
-                        f"baselines: must be among {', '.join(BASELINE_NAMES)}, got {n!r}")
-            object.__setattr__(self, "baselines", names)
-        if self.gain_bounds is not None:
-            object.__setattr__(self, "gain_bounds", self._checked_bounds(self.gain_bounds))
-        if self.criterion not in CRITERIA:
-            raise ParameterError(
-                f"criterion: must be one of {', '.join(CRITERIA)}, got {self.criterion!r}")
-        if self.scenario not in SCENARIOS:
-            raise ParameterError(
-                f"scenario: must be one of {', '.join(SCENARIOS)}, got {self.scenario!r}")
-        if self.pade_order != "auto":
-            check_order(self.pade_order)
-        if self.structure.has_d:
-            if self.tf is None and self.filter_n is None:
-                object.__setattr__(self, "filter_n", 10.0)
-            if self.tf is not None and not self.tf > 0.0:
-                raise ParameterError(
-                    f"derivative_filter: the tuner needs tf > 0 s (an ideal derivative makes "
-                    f"the exact-delay loop neutral), got {self.tf!r}")
-        if not self.structure.has_i and self.b == 0.0 and self.simulates_setpoint:
-            raise ParameterError(
-                f"b: must be > 0 for a {self.structure.value.upper()} controller when the "
-                "setpoint step counts (objective or overshoot/rise-time limit): without "
-                "integral action and with b = 0 the output never moves towards the setpoint")
-        if self.horizon is not None and not (self.horizon > 0 and math.isfinite(self.horizon)):
-            raise ParameterError(f"horizon: must be a finite number > 0 s, got {self.horizon!r}")
-        if not (isinstance(self.n_steps, int) and self.n_steps >= 100):
-            raise ParameterError(f"n_steps: must be an integer >= 100, got {self.n_steps!r}")
-
-    def _checked_bounds(self, bounds: Any) -> dict[str, tuple[float, float]]:
-        """``gain_bounds`` as {gain: (lo, hi)} of finite floats, lo < hi, gains of the
-        structure only."""
-        if not isinstance(bounds, dict):
-            raise ParameterError(
-                f"gain_bounds: must be a dict {{gain: (lo, hi)}}, got {type(bounds).__name__}")
-        out: dict[str, tuple[float, float]] = {}
-        names = self.gain_names
-        for n, pair in bounds.items():
-            if n not in names:
-                raise ParameterError(
-                    f"gain_bounds: keys must be among {', '.join(names)} for a "
-                    f"{self.structure.value.upper()}, got {n!r}")
-            if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
-                raise ParameterError(f"gain_bounds.{n}: must be (lo, hi), got {pair!r}")
-            lo = require_number(f"gain_bounds.{n}[0]", pair[0])
-            hi = require_number(f"gain_bounds.{n}[1]", pair[1])
-            if not lo < hi:
-                raise ParameterError(f"gain_bounds.{n}: must have lo < hi, got {pair!r}")
-            out[n] = (lo, hi)
-        return out
+        for key, value in check_spec({f.name: getattr(self, f.name)
+                                      for f in fields(self)}).items():
+            object.__setattr__(self, key, value)
 
     def horizon_for(self, plant: FOPTD) -> float:
         """The horizon in seconds for ``plant``."""
@@ -319,9 +609,7 @@ class TuneSpec:
     @property
     def simulates_setpoint(self) -> bool:
         """True if the setpoint response is needed (objective or a setpoint constraint)."""
-        c = self.constraints
-        return self.scenario != "disturbance" or c.max_overshoot_pct is not None or \
-            c.max_rise_time is not None
+        return setpoint_counts(self.scenario, self.constraints)
 
     @property
     def scenarios(self) -> tuple[str, ...]:
@@ -331,8 +619,7 @@ class TuneSpec:
     @property
     def gain_names(self) -> tuple[str, ...]:
         """The structure's gains in the solver's order: kp, then ki and kd if present."""
-        st = self.structure
-        return ("kp",) + (("ki",) if st.has_i else ()) + (("kd",) if st.has_d else ())
+        return gains_of(self.structure)
 
     @property
     def signed_error(self) -> bool:

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import re
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 import yaml
 
+from optune.cli import main
+from optune.errors import ConfigError, ParameterError
 from optune.io.config import (
     BASELINE_NAMES,
     Constraints,
@@ -15,13 +20,14 @@ from optune.io.config import (
     ObjectiveSpec,
     TuneConfig,
     apply_overrides,
+    config_error,
     load_config,
     parse_config,
     read_yaml,
 )
 from optune.model.controller import Structure
-from optune.errors import ConfigError, ParameterError
 from optune.model.plant import FOPTD
+from optune.spec import CONSTRAINT_KEYS, FIELD, FIELDS, YAML, TuneSpec, check_field, yaml_keys
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 SHIPPED = sorted(CONFIG_DIR.glob("*.yaml"))
@@ -490,3 +496,235 @@ def test_to_dict_is_fully_defaulted() -> None:
         "study": None,
     }
     assert not any(isinstance(v, float) and math.isnan(v) for v in canon["plant"].values())
+
+
+# --------------------------------------------------------------------------- one table
+# optune.spec.FIELDS is the one table of what each spec field allows: the Python API
+# (TuneSpec, Constraints: ParameterError naming the field) and the YAML layer
+# (ConfigError naming the YAML path) read it alike.
+
+#: (table key, the Python call with a bad value, the same value as --set overrides)
+SAME_RULE: list[tuple[str, Callable[[], object], list[str]]] = [
+    ("structure", lambda: TuneSpec(structure="pidd"), ["controller.type=pidd"]),
+    ("tf", lambda: TuneSpec(tf=0), ["controller.derivative_filter=0"]),
+    ("filter_n", lambda: TuneSpec(filter_n=-1), ["controller.derivative_filter={n: -1}"]),
+    ("b", lambda: TuneSpec(b=2), ["controller.setpoint_weights.b=2"]),
+    ("c", lambda: TuneSpec(c=-0.5), ["controller.setpoint_weights.c=-0.5"]),
+    ("criterion", lambda: TuneSpec(criterion="foo"), ["objective.criterion=foo"]),
+    ("scenario", lambda: TuneSpec(scenario="sideways"), ["objective.scenario=sideways"]),
+    ("horizon", lambda: TuneSpec(horizon=0), ["objective.horizon=0"]),
+    ("horizon", lambda: TuneSpec(horizon="10"), ["objective.horizon='10'"]),
+    ("weights", lambda: TuneSpec(scenario="both", weights=(0, 0)),
+     ["objective.scenario=both", "objective.weights={setpoint: 0, disturbance: 0}"]),
+    ("weights.setpoint", lambda: TuneSpec(weights=(-1, 0.5)),
+     ["objective.weights.setpoint=-1"]),
+    ("weights.disturbance", lambda: TuneSpec(weights=(0.5, True)),
+     ["objective.weights.disturbance=true"]),
+    ("max_overshoot_pct", lambda: Constraints(max_overshoot_pct=-1),
+     ["constraints.max_overshoot_pct=-1"]),
+    ("max_sensitivity", lambda: Constraints(max_sensitivity=0.9),
+     ["constraints.max_sensitivity=0.9"]),
+    ("max_control", lambda: Constraints(max_control=0), ["constraints.max_control=0"]),
+    ("max_settling_time", lambda: Constraints(max_settling_time="x"),
+     ["constraints.max_settling_time=x"]),
+    ("max_rise_time", lambda: Constraints(max_rise_time=-2), ["constraints.max_rise_time=-2"]),
+    ("pade_order", lambda: TuneSpec(pade_order=13), ["model.pade_order=13"]),
+    ("pade_order", lambda: TuneSpec(pade_order=2.5), ["model.pade_order=2.5"]),
+    ("baselines", lambda: TuneSpec(baselines="imc"), ["baselines=imc"]),
+    ("baselines", lambda: TuneSpec(baselines=["imc", "ziegler"]), ["baselines=[imc, ziegler]"]),
+    ("baselines", lambda: TuneSpec(baselines=["imc", "imc"]), ["baselines=[imc, imc]"]),
+    # cross-field rules name their field the same way
+    ("b", lambda: TuneSpec(structure="p", b=0),
+     ["controller.type=p", "controller.setpoint_weights.b=0"]),
+    ("b", lambda: TuneSpec(structure="pd", b=0, scenario="disturbance",
+                           constraints=Constraints(max_rise_time=2.0)),
+     ["controller.type=pd", "controller.setpoint_weights.b=0", "objective.scenario=disturbance",
+      "constraints.max_rise_time=2"]),
+]
+
+
+def _after_name(message: str, name: str) -> str:
+    """The message without the field's name: its rule and the given value."""
+    assert message.startswith((f"{name}:", f"{name}[")), (message, name)
+    return message[len(name):]
+
+
+@pytest.mark.parametrize(("key", "python", "overrides"), SAME_RULE,
+                         ids=[f"{c[0]}-{i}" for i, c in enumerate(SAME_RULE)])
+def test_python_and_yaml_give_the_same_rule(key: str, python: Callable[[], object],
+                                            overrides: list[str]) -> None:
+    field = FIELD[key]
+    with pytest.raises(ParameterError) as py:
+        python()
+    assert type(py.value) is ParameterError  # not a ConfigError: no YAML in sight
+    with pytest.raises(ConfigError) as cfg:
+        parse_config(apply_overrides(yaml.safe_load(PLANT), overrides))
+    py_rule = _after_name(str(py.value), field.name)
+    yaml_rule = _after_name(str(cfg.value), str(field.path))
+    if field.kind == "pair":  # the given pair shows as given: a tuple, or a mapping
+        py_rule, yaml_rule = py_rule.rsplit(", got ", 1)[0], yaml_rule.rsplit(", got ", 1)[0]
+    assert py_rule == yaml_rule
+
+
+def test_same_rule_covers_every_yaml_field() -> None:
+    assert {c[0] for c in SAME_RULE} == {f.key for f in FIELDS if f.path is not None}
+
+
+def test_python_names_and_yaml_paths_of_the_table() -> None:
+    paths = {f.key: f.path for f in FIELDS}
+    assert paths["b"] == "controller.setpoint_weights.b"
+    assert paths["criterion"] == "objective.criterion"
+    assert paths["weights.setpoint"] == "objective.weights.setpoint"
+    assert paths["weights.disturbance"] == "objective.weights.disturbance"
+    assert paths["horizon"] == "objective.horizon"
+    assert paths["tf"] == "controller.derivative_filter"
+    assert paths["filter_n"] == "controller.derivative_filter.n"
+    assert paths["structure"] == "controller.type"
+    assert paths["pade_order"] == "model.pade_order"
+    assert paths["baselines"] == "baselines"
+    assert all(paths[k] == f"constraints.{k}" for k in CONSTRAINT_KEYS)
+    assert {f.key for f in FIELDS if f.path is None} == {"gain_bounds", "polish", "n_steps"}
+    spec_fields = {f.name for f in dataclasses.fields(TuneSpec)} - {"constraints"}
+    assert spec_fields <= set(FIELD)
+    names = [f.name for f in FIELDS]
+    yaml_paths = [f.path for f in FIELDS if f.path is not None]
+    assert len(set(names)) == len(names) and len(set(yaml_paths)) == len(yaml_paths)
+
+
+def _leaves(tree: object, prefix: str = "") -> set[str]:
+    if not isinstance(tree, dict):
+        return {prefix}
+    return set().union(*(_leaves(v, f"{prefix}.{k}" if prefix else str(k))
+                         for k, v in tree.items()))
+
+
+def test_table_paths_are_exactly_the_keys_the_parser_accepts() -> None:
+    # every key a fully-defaulted config writes (both filter forms, both weights) ...
+    written: set[str] = set()
+    for extra in ("controller: {derivative_filter: 0.01}\nobjective: {scenario: both}\n",
+                  "controller: {derivative_filter: {n: 5}}\n"):
+        written |= _leaves(parse_config(yaml.safe_load(PLANT + extra)).to_dict())
+    written -= {"name", "study", "plant.gain", "plant.time_constant", "plant.delay"}
+    # ... is a leaf path of the table, and the other way round
+    pairs = {f.path for f in FIELDS if f.kind == "pair"}
+    assert written == {f.path for f in FIELDS if f.path is not None} - pairs
+    # the keys each section accepts are the table's, in the messages' order
+    sections = {"controller": "type, derivative_filter, setpoint_weights",
+                "controller.setpoint_weights": "b, c",
+                "controller.derivative_filter": "n",
+                "objective": "criterion, scenario, horizon, weights",
+                "objective.weights": "setpoint, disturbance",
+                "constraints": ", ".join(CONSTRAINT_KEYS),
+                "model": "pade_order"}
+    for section, listed in sections.items():
+        assert ", ".join(yaml_keys(section)) == listed
+        with pytest.raises(ConfigError, match=rf"^{re.escape(section)}: unknown key 'zz'; "
+                                              rf"valid keys are: {re.escape(listed)}$"):
+            parse_config(apply_overrides(yaml.safe_load(PLANT), [f"{section}.zz=1"]))
+    assert set(yaml_keys("")) <= {"name", "plant", "controller", "objective", "constraints",
+                                  "model", "baselines", "study"}
+
+
+#: (table key, --set overrides giving it a value, where that value lands in the TuneSpec)
+MAPPED: list[tuple[str, list[str], Callable[[TuneSpec], object], object]] = [
+    ("structure", ["controller.type=PD"], lambda s: s.structure, Structure.PD),
+    ("tf", ["controller.derivative_filter=0.02"], lambda s: s.tf, 0.02),
+    ("filter_n", ["controller.derivative_filter={n: 5}"], lambda s: s.filter_n, 5.0),
+    ("b", ["controller.setpoint_weights.b=0.25"], lambda s: s.b, 0.25),
+    ("c", ["controller.setpoint_weights.c=0"], lambda s: s.c, 0.0),
+    ("criterion", ["objective.criterion=ISE"], lambda s: s.criterion, "ise"),
+    ("scenario", ["objective.scenario=both"], lambda s: s.scenario, "both"),
+    ("horizon", ["objective.horizon=7"], lambda s: s.horizon, 7.0),
+    ("weights", ["objective.scenario=both", "objective.weights={setpoint: 1, disturbance: 3}"],
+     lambda s: s.weights, (1.0, 3.0)),
+    ("weights.setpoint", ["objective.scenario=both", "objective.weights.setpoint=0.2"],
+     lambda s: s.weights, (0.2, 0.5)),
+    ("weights.disturbance", ["objective.scenario=both", "objective.weights.disturbance=0.8"],
+     lambda s: s.weights, (0.5, 0.8)),
+    *((key, [f"constraints.{key}={value}"], (lambda s, k=key: getattr(s.constraints, k)),
+       float(value)) for key, value in zip(CONSTRAINT_KEYS, (5, 1.4, 10, 6, 2), strict=True)),
+    ("pade_order", ["model.pade_order=7"], lambda s: s.pade_order, 7),
+    ("baselines", ["baselines=[IMC, amigo]"], lambda s: s.baselines, ("imc", "amigo")),
+]
+
+
+@pytest.mark.parametrize(("key", "overrides", "get", "expected"), MAPPED,
+                         ids=[f"{c[0]}-{i}" for i, c in enumerate(MAPPED)])
+def test_each_yaml_path_maps_onto_its_spec_field(key: str, overrides: list[str],
+                                                 get: Callable[[TuneSpec], object],
+                                                 expected: object) -> None:
+    spec = parse_config(apply_overrides(yaml.safe_load(PLANT), overrides)).spec()
+    assert get(spec) == expected
+
+
+def test_mapped_covers_every_yaml_field() -> None:
+    assert {c[0] for c in MAPPED} == {f.key for f in FIELDS if f.path is not None}
+
+
+def test_check_field_names_the_field_as_asked() -> None:
+    assert check_field("b", 0.5) == 0.5
+    with pytest.raises(ParameterError, match=r"^b: must be in \[0, 1\], got -3$") as info:
+        check_field("b", -3)
+    assert type(info.value) is ParameterError
+    with pytest.raises(ConfigError,
+                       match=r"^controller\.setpoint_weights\.b: must be in \[0, 1\], got 2$"):
+        check_field("b", 2, YAML)
+    with pytest.raises(ParameterError, match=r"^horizon: must be > 0 or null, got 0$"):
+        check_field("horizon", 0)
+    assert check_field("horizon", None) is None
+
+
+def test_the_python_api_normalises_like_the_yaml() -> None:
+    spec = TuneSpec(structure="PD", criterion=" ISE ", scenario="Both", pade_order="AUTO",
+                    baselines=["IMC"], tf=0.02, filter_n=5.0)
+    assert (spec.structure, spec.criterion, spec.scenario) == (Structure.PD, "ise", "both")
+    assert (spec.pade_order, spec.baselines) == ("auto", ("imc",))
+    assert (spec.tf, spec.filter_n) == (0.02, None)  # a given tf takes precedence
+    assert TuneSpec(structure="pid").filter_n == 10.0
+    assert TuneSpec(structure="pi", filter_n=None).filter_n is None
+
+
+def test_config_error_maps_python_names_onto_yaml_paths() -> None:
+    cases = {
+        "horizon: 1e+06 s at a step of 0.001 s exceeds": "objective.horizon: 1e+06 s at a "
+                                                         "step of 0.001 s exceeds",
+        "weights[0] (setpoint): must be >= 0, got -1": "objective.weights.setpoint: must be "
+                                                       ">= 0, got -1",
+        "baselines[1]: must be one of imc, got 'x'": "baselines[1]: must be one of imc, got 'x'",
+        "tf: must be > 0, got 0": "controller.derivative_filter: must be > 0, got 0",
+        "step: 1e-05 s is too small": "step: 1e-05 s is too small",  # not a field: kept
+        "polish: must be True or False, got 1": "polish: must be True or False, got 1",
+    }
+    for given, expected in cases.items():
+        exc = config_error(ParameterError(given))
+        assert isinstance(exc, ConfigError) and str(exc) == expected
+    assert str(config_error(ParameterError("b: x"), source="a.yaml")) == \
+        "controller.setpoint_weights.b: x (in a.yaml)"
+    same = ConfigError("plant.gain: must be non-zero, got 0")
+    assert config_error(same, source="a.yaml") is same
+
+
+B_ZERO = ("controller.setpoint_weights.b: must be > 0 for a P controller when the setpoint "
+          "step counts (objective or overshoot/rise-time limit): without integral action "
+          "and with b = 0 the output never moves towards the setpoint")
+
+
+def test_b_zero_on_a_p_controller_is_refused_when_the_config_is_parsed() -> None:
+    raw = yaml.safe_load(PLANT + "controller: {type: p, setpoint_weights: {b: 0}}\n")
+    with pytest.raises(ConfigError) as info:
+        parse_config(raw)
+    assert str(info.value) == B_ZERO
+    with pytest.raises(ConfigError, match=r"^controller\.setpoint_weights\.b: must be > 0"):
+        TuneConfig(FOPTD(1, 1, 0.3), ControllerSpec("p", b=0.0), ObjectiveSpec(), Constraints())
+    # the load step alone does not need the setpoint to move
+    raw["objective"] = {"scenario": "disturbance"}
+    assert parse_config(raw).spec().b == 0.0
+
+
+def test_validate_refuses_b_zero_on_a_p_controller(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _write(tmp_path, PLANT + "controller: {type: p, setpoint_weights: {b: 0}}\n")
+    assert main(["validate", str(path)]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert err == f"optune: error: {B_ZERO} (in {path})\n"

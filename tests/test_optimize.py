@@ -4,7 +4,8 @@ Every check of a returned controller is made here, independently of the tuner's 
 verification:
 
 * overshoot, criteria, max |u| and settling time from this file's own call of the
-  exact-delay simulator :func:`optune.analysis.simulation.simulate` + :func:`optune.analysis.metrics.step_metrics`;
+  exact-delay simulator :func:`optune.analysis.simulation.simulate` +
+  :func:`optune.analysis.metrics.step_metrics`;
 * a second simulator: the Padé(10) LTI loop assembled with python-control
   (tests/conftest.py ``build_ct_loop``), its step response and its poles;
 * M_s from this file's own evaluation of |1/(1 + C(jw) G(jw))| on a dense grid with
@@ -31,15 +32,15 @@ from conftest import build_ct_loop
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as hs
 
-from optune.rules.classic import baselines_for
+from optune.analysis.metrics import step_metrics
+from optune.analysis.simulation import simulate
+from optune.analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
+from optune.errors import InfeasibleSpecError, ParameterError
 from optune.io.config import Constraints
 from optune.model.controller import PID, Structure
-from optune.errors import InfeasibleSpecError, ParameterError
-from optune.analysis.metrics import step_metrics
-from optune.tuning.pipeline import TuneSpec, tune, verify
-from optune.analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
 from optune.model.plant import FOPTD
-from optune.analysis.simulation import simulate
+from optune.rules.classic import baselines_for
+from optune.tuning.pipeline import TuneSpec, tune, verify
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 NAN = math.nan
@@ -691,13 +692,24 @@ def test_baseline_answers_respect_gain_bounds() -> None:
     (dict(baselines="imc"), "baselines"),
     (dict(polish="yes"), "polish"),
     (dict(constraints={"max_overshoot_pct": 0}), "constraints"),
+    # the rest of what the YAML refuses (the one table of optune.spec.FIELDS)
+    (dict(tf=0.0), "tf: must be > 0, got 0.0$"),
+    (dict(tf=-1.0, structure="pi"), "tf: must be > 0"),
+    (dict(horizon=0.0), r"horizon: must be > 0 or null, got 0\.0$"),
+    (dict(criterion="mse"), "criterion: must be one of ise, iae, itae, itse, got 'mse'$"),
+    (dict(scenario="ramp"), "scenario: must be one of"),
+    (dict(structure="pidd"), "structure: must be one of p, pi, pd, pid, got 'pidd'$"),
+    (dict(pade_order=0), r"pade_order: must be an integer 1\.\.12 or 'auto', got 0$"),
+    (dict(baselines=("imc", "imc")), r"baselines\[1\]: must not repeat a name"),
+    (dict(n_steps=50), "n_steps: must be an integer >= 100, got 50$"),
 ])
 def test_tune_spec_refuses_what_the_yaml_refuses(kwargs: dict, field: str) -> None:
     """One line naming the field, a ParameterError (nan weights used to give a nan
     objective, negative weights a 'VERIFIED' negative objective, a nan bound was
     ignored)."""
-    with pytest.raises(ParameterError, match=rf"^{field}"):
+    with pytest.raises(ParameterError, match=rf"^{field}") as info:
         TuneSpec(**kwargs)
+    assert type(info.value) is ParameterError and "\n" not in str(info.value)
 
 
 def test_a_horizon_beyond_the_simulator_limits_is_refused_before_solving() -> None:

@@ -17,7 +17,10 @@ to compare against. The YAML key names are a public contract::
     study: {...}                                  # optional, kept raw
 
 Every error is a :class:`~optune.errors.ConfigError` with a one-line message
-``path.to.field: <what is allowed>, got <given>``.
+``path.to.field: <what is allowed>, got <given>``. What each field of the spec allows is
+not written here: this module maps the YAML paths onto the fields of the one table,
+:data:`optune.spec.FIELDS`, and checks them there with YAML naming (:data:`optune.spec.YAML`),
+so the Python API and the YAML refuse a value with the same words.
 
 Notes
 -----
@@ -46,20 +49,22 @@ import yaml
 from ..errors import ConfigError, ParameterError
 from ..model.controller import Structure
 from ..model.plant import FOPTD
-from ..spec import (
+from ..spec import (  # noqa: F401 - BASELINE_NAMES: also read from here by older imports
     BASELINE_NAMES,
     CONSTRAINT_KEYS,
-    CRITERIA,
-    PADE_ORDER_MAX,
-    SCENARIOS,
-    STRUCTURES,
+    DEFAULT_FILTER_N,
+    FIELD,
+    YAML,
     Constraints,
     TuneSpec,
-    check_choice,
-    check_finite,
+    check_field,
+    check_filter,
     check_number,
-    check_optional_number,
+    check_spec,
+    check_weights,
+    field_named,
     show_value,
+    yaml_keys,
 )
 from ..tuning import TuneResult, tune
 
@@ -67,7 +72,10 @@ __all__ = [
     "ObjectiveSpec",
     "ControllerSpec",
     "TuneConfig",
+    "check_keys",
+    "config_error",
     "load_config",
+    "one_line",
     "parse_config",
     "read_yaml",
     "apply_overrides",
@@ -77,18 +85,18 @@ __all__ = [
 _TOP_KEYS = ("name", "plant", "controller", "objective", "constraints", "model", "baselines",
              "study")
 _PLANT_KEYS = ("gain", "time_constant", "delay")
-_CONTROLLER_KEYS = ("type", "derivative_filter", "setpoint_weights")
-_FILTER_KEYS = ("n",)
-_SETPOINT_WEIGHT_KEYS = ("b", "c")
-_OBJECTIVE_KEYS = ("criterion", "scenario", "horizon", "weights")
-_WEIGHT_KEYS = ("setpoint", "disturbance")
-_MODEL_KEYS = ("pade_order",)
-_DEFAULT_FILTER_N = 10.0
+# the keys of the spec's sections: the YAML paths of optune.spec.FIELDS
+_CONTROLLER_KEYS = yaml_keys("controller")
+_FILTER_KEYS = yaml_keys("controller.derivative_filter")
+_SETPOINT_WEIGHT_KEYS = yaml_keys("controller.setpoint_weights")
+_OBJECTIVE_KEYS = yaml_keys("objective")
+_WEIGHT_KEYS = yaml_keys("objective.weights")
+_MODEL_KEYS = yaml_keys("model")
 _TOP = "config"  # label of the top level in messages
 _DEFAULT_SOURCE = "<config>"
 
 # --------------------------------------------------------------------------- value checks
-# the shared checks of optune.spec, raising ConfigError with the YAML path
+# the spec's table (optune.spec.FIELDS) read with YAML naming: ConfigError, YAML path
 
 def one_line(text: object) -> str:
     """Collapse whitespace (including newlines) of ``str(text)`` to single spaces."""
@@ -99,56 +107,41 @@ def _show(value: Any) -> str:
     return show_value(value)
 
 
-def _finite(value: Any, path: str, *, nullable: bool = False) -> float:
-    return check_finite(value, path, nullable=nullable, error=ConfigError)
-
-
 def _number(value: Any, path: str, rule: str) -> float:
     return check_number(value, path, rule, error=ConfigError)
 
 
-def _optional_number(value: Any, path: str, rule: str) -> float | None:
-    return check_optional_number(value, path, rule, error=ConfigError)
+def _check(key: str, value: Any) -> Any:
+    """A value written in the YAML for spec field ``key``, checked against what the field
+    allows, named by its YAML path."""
+    return check_field(key, value, YAML, written=True)
 
 
-def _choice(value: Any, path: str, allowed: Sequence[str]) -> str:
-    return check_choice(value, path, allowed, error=ConfigError)
+def _leaf(key: str) -> str:
+    """The YAML key of spec field ``key`` inside its section."""
+    return str(FIELD[key].path).rsplit(".", 1)[-1]
 
 
-def _structure(value: Any) -> Structure:
-    """A :class:`Structure` from an enum member or its name (``controller.type``)."""
-    if isinstance(value, Structure):
-        return value
-    return Structure(_choice(value, "controller.type", STRUCTURES))
+def config_error(exc: ParameterError, source: str | None = None) -> ConfigError:
+    """``exc`` as a :class:`ConfigError` naming the YAML path of the field it names.
 
-
-def _pade_order(value: Any) -> int | str:
-    """``"auto"`` or an integer 1..PADE_ORDER_MAX (``model.pade_order``)."""
-    if isinstance(value, str) and value.strip().lower() == "auto":
-        return "auto"
-    if (isinstance(value, numbers.Integral) and not isinstance(value, bool)
-            and 1 <= int(value) <= PADE_ORDER_MAX):
-        return int(value)
-    raise ConfigError(
-        f"model.pade_order: must be an integer 1..{PADE_ORDER_MAX} or 'auto', got {_show(value)}"
-    )
-
-
-def _baselines(value: Any) -> tuple[str, ...] | None:
-    """``None`` (all that apply) or a tuple of distinct names from BASELINE_NAMES."""
-    if value is None:
-        return None
-    if isinstance(value, str) or not isinstance(value, Sequence):
-        raise ConfigError(
-            f"baselines: must be a list of names (or null for all that apply), got {_show(value)}"
-        )
-    names: list[str] = []
-    for i, item in enumerate(value):
-        name = _choice(item, f"baselines[{i}]", BASELINE_NAMES)
-        if name in names:
-            raise ConfigError(f"baselines[{i}]: must not repeat a name, got {_show(item)} again")
-        names.append(name)
-    return tuple(names)
+    For errors raised in Python names below the spec (the simulator's work limit names
+    ``horizon``): a message starting with a field's Python name (``horizon: ...``, or an
+    item of it, ``baselines[1]: ...``) is given that field's YAML path, from the same
+    table (:data:`optune.spec.FIELDS`); other messages are kept. A ConfigError is
+    returned unchanged. ``source`` adds `` (in SOURCE)``.
+    """
+    if isinstance(exc, ConfigError):
+        return exc
+    msg = str(exc)
+    head, sep, rest = msg.partition(":")
+    base, bracket, index = head.partition("[")
+    for name, item in ((head, ""), (base, bracket + index)):
+        f = field_named(name)
+        if sep and f is not None and f.path is not None:
+            msg = f"{f.path}{item}{sep}{rest}"
+            break
+    return ConfigError(msg if source is None else f"{msg} (in {source})")
 
 
 def _name(value: Any) -> str | None:
@@ -189,8 +182,8 @@ def _study(value: Any) -> dict[str, Any] | None:
 
 
 # --------------------------------------------------------------------------- dataclasses
-
-
+# The config's sections in the YAML layout. They keep no rule of their own: every value is
+# checked by optune.spec (check_field and the cross-field rules) with YAML naming.
 
 
 @dataclass(frozen=True)
@@ -213,27 +206,23 @@ class ObjectiveSpec:
     Raises
     ------
     ConfigError
-        If a value is not allowed.
+        If a value is not allowed (the message names the YAML path).
     """
 
-    criterion: str = "itae"
-    scenario: str = "setpoint"
-    horizon: float | None = None
-    weight_setpoint: float = 0.5
-    weight_disturbance: float = 0.5
+    criterion: str = FIELD["criterion"].default
+    scenario: str = FIELD["scenario"].default
+    horizon: float | None = FIELD["horizon"].default
+    weight_setpoint: float = FIELD["weights.setpoint"].default
+    weight_disturbance: float = FIELD["weights.disturbance"].default
 
     def __post_init__(self) -> None:
-        criterion = _choice(self.criterion, "objective.criterion", CRITERIA)
-        scenario = _choice(self.scenario, "objective.scenario", SCENARIOS)
-        horizon = _optional_number(self.horizon, "objective.horizon", "> 0")
-        ws = _number(self.weight_setpoint, "objective.weights.setpoint", ">= 0")
-        wd = _number(self.weight_disturbance, "objective.weights.disturbance", ">= 0")
-        if ws == 0.0 and wd == 0.0:
-            raise ConfigError(
-                "objective.weights: must not both be 0, got "
-                f"{{setpoint: {_show(self.weight_setpoint)}, "
-                f"disturbance: {_show(self.weight_disturbance)}}}"
-            )
+        criterion = _check("criterion", self.criterion)
+        scenario = _check("scenario", self.scenario)
+        horizon = _check("horizon", self.horizon)
+        ws = _check("weights.setpoint", self.weight_setpoint)
+        wd = _check("weights.disturbance", self.weight_disturbance)
+        check_weights(ws, wd, YAML, shown=f"{{setpoint: {_show(self.weight_setpoint)}, "
+                                          f"disturbance: {_show(self.weight_disturbance)}}}")
         if scenario == "setpoint":
             ws, wd = 1.0, 0.0
         elif scenario == "disturbance":
@@ -277,33 +266,24 @@ class ControllerSpec:
     Raises
     ------
     ConfigError
-        If a value is not allowed or neither ``tf`` nor ``filter_n`` is given.
+        If a value is not allowed or neither ``tf`` nor ``filter_n`` is given (the
+        message names the YAML path).
     """
 
-    structure: Structure = Structure.PID
-    tf: float | None = None
-    filter_n: float | None = _DEFAULT_FILTER_N
-    b: float = 1.0
-    c: float = 1.0
+    structure: Structure = FIELD["structure"].default
+    tf: float | None = FIELD["tf"].default
+    filter_n: float | None = DEFAULT_FILTER_N
+    b: float = FIELD["b"].default
+    c: float = FIELD["c"].default
 
     def __post_init__(self) -> None:
-        structure = _structure(self.structure)
-        tf: float | None = None
-        n: float | None = None
-        if self.tf is not None:
-            tf = _number(self.tf, "controller.derivative_filter", "> 0")
-        elif self.filter_n is not None:
-            n = _number(self.filter_n, "controller.derivative_filter.n", "> 0")
-        else:
-            raise ConfigError(
-                "controller.derivative_filter: must be a time constant in seconds > 0 "
-                "or {n: N}, got neither tf nor filter_n"
-            )
+        structure = _check("structure", self.structure)
+        tf, n = check_filter(self.tf, self.filter_n, YAML)
         object.__setattr__(self, "structure", structure)
         object.__setattr__(self, "tf", tf)
         object.__setattr__(self, "filter_n", n)
-        object.__setattr__(self, "b", _number(self.b, "controller.setpoint_weights.b", "in [0, 1]"))
-        object.__setattr__(self, "c", _number(self.c, "controller.setpoint_weights.c", "in [0, 1]"))
+        object.__setattr__(self, "b", _check("b", self.b))
+        object.__setattr__(self, "c", _check("c", self.c))
 
     def to_dict(self) -> dict[str, Any]:
         """The controller section in the YAML key names."""
@@ -347,7 +327,8 @@ class TuneConfig:
     Raises
     ------
     ConfigError
-        If a value is not allowed.
+        If a value, or a combination of the spec (b = 0 without integral action when the
+        setpoint step counts), is not allowed; the message names the YAML path.
     """
 
     plant: FOPTD
@@ -368,24 +349,19 @@ class TuneConfig:
                 raise ConfigError(
                     f"{key}: must be a {cls.__name__}, got {type(getattr(self, key)).__name__}"
                 )
-        object.__setattr__(self, "pade_order", _pade_order(self.pade_order))
-        object.__setattr__(self, "baselines", _baselines(self.baselines))
+        object.__setattr__(self, "pade_order", _check("pade_order", self.pade_order))
+        object.__setattr__(self, "baselines", _check("baselines", self.baselines))
         object.__setattr__(self, "name", _name(self.name))
         object.__setattr__(self, "study", _study(self.study))
         if not isinstance(self.raw, Mapping):
             raise ConfigError(f"raw: must be a mapping, got {_show(self.raw)}")
+        check_spec(self._spec_fields(), YAML)  # the cross-field rules, by YAML path
 
-    def spec(self, **overrides: Any) -> TuneSpec:
-        """The :class:`~optune.spec.TuneSpec` of this config (``overrides`` replace fields).
-
-        Raises
-        ------
-        ParameterError
-            If the combination is not allowed (e.g. b = 0 without integral action).
-        """
+    def _spec_fields(self) -> dict[str, Any]:
+        """The :class:`~optune.spec.TuneSpec` fields this config gives."""
         o = self.objective
         ctl = self.controller
-        kw: dict[str, Any] = dict(
+        return dict(
             structure=ctl.structure, criterion=o.criterion, scenario=o.scenario,
             weights=(o.weight_setpoint, o.weight_disturbance), horizon=o.horizon,
             tf=ctl.tf if ctl.structure.has_d else None,
@@ -393,8 +369,17 @@ class TuneConfig:
             b=ctl.b, c=ctl.c, constraints=self.constraints, pade_order=self.pade_order,
             baselines=self.baselines,
         )
-        kw.update(overrides)
-        return TuneSpec(**kw)
+
+    def spec(self, **overrides: Any) -> TuneSpec:
+        """The :class:`~optune.spec.TuneSpec` of this config (``overrides`` replace fields).
+
+        Raises
+        ------
+        ParameterError
+            If ``overrides`` make a value or combination that is not allowed (the config
+            itself was checked on construction).
+        """
+        return TuneSpec(**{**self._spec_fields(), **overrides})
 
     def to_dict(self) -> dict[str, Any]:
         """Canonical, fully-defaulted dict in the YAML key names.
@@ -461,53 +446,53 @@ def _parse_plant(value: Any) -> FOPTD:
 
 def _parse_filter(value: Any) -> tuple[float | None, float | None]:
     """``derivative_filter``: seconds -> (tf, None); ``{n: N}`` -> (None, N)."""
-    path = "controller.derivative_filter"
+    path, n_path = FIELD["tf"].path, FIELD["filter_n"].path
     if isinstance(value, Mapping):
-        check_keys(value, path, _FILTER_KEYS)
-        if "n" not in value:
-            raise ConfigError(f"{path}.n: required in {{n: N}} (filter factor N > 0), got nothing")
-        return None, _number(value["n"], f"{path}.n", "> 0")
+        check_keys(value, str(path), _FILTER_KEYS)
+        if _leaf("filter_n") not in value:
+            raise ConfigError(f"{n_path}: required in {{n: N}} (filter factor N > 0), "
+                              "got nothing")
+        return None, _check("filter_n", value[_leaf("filter_n")])
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ConfigError(
             f"{path}: must be a time constant in seconds > 0 or {{n: N}}, got {_show(value)}"
         )
-    return _number(value, path, "> 0"), None
+    return _check("tf", value), None
 
 
 def _parse_controller(value: Any) -> ControllerSpec:
     """The ``controller`` section (all keys optional)."""
     section = _mapping(value, "controller", _CONTROLLER_KEYS)
-    structure = _structure(section.get("type", Structure.PID.value))
-    dfilter = section.get("derivative_filter", {"n": _DEFAULT_FILTER_N})
+    structure = _check("structure", section.get(_leaf("structure"), FIELD["structure"].default))
+    dfilter = section.get(_leaf("tf"), {_leaf("filter_n"): DEFAULT_FILTER_N})
     tf, n = _parse_filter(dfilter)
     weights = _mapping(section.get("setpoint_weights"), "controller.setpoint_weights",
                        _SETPOINT_WEIGHT_KEYS)
     return ControllerSpec(structure=structure, tf=tf, filter_n=n,
-                          b=weights.get("b", 1.0), c=weights.get("c", 1.0))
+                          b=weights.get(_leaf("b"), FIELD["b"].default),
+                          c=weights.get(_leaf("c"), FIELD["c"].default))
 
 
 def _parse_objective(value: Any) -> ObjectiveSpec:
     """The ``objective`` section (all keys optional)."""
     section = _mapping(value, "objective", _OBJECTIVE_KEYS)
-    weights = _mapping(section.get("weights"), "objective.weights", _WEIGHT_KEYS)
+    weights = _mapping(section.get(_leaf("weights")), str(FIELD["weights"].path), _WEIGHT_KEYS)
+    def given(mapping: Mapping[Any, Any], key: str) -> Any:
+        return mapping.get(_leaf(key), FIELD[key].default)
+
     return ObjectiveSpec(
-        criterion=section.get("criterion", "itae"),
-        scenario=section.get("scenario", "setpoint"),
-        horizon=section.get("horizon"),
-        weight_setpoint=weights.get("setpoint", 0.5),
-        weight_disturbance=weights.get("disturbance", 0.5),
+        criterion=given(section, "criterion"),
+        scenario=given(section, "scenario"),
+        horizon=given(section, "horizon"),
+        weight_setpoint=given(weights, "weights.setpoint"),
+        weight_disturbance=given(weights, "weights.disturbance"),
     )
 
 
 def _parse_constraints(value: Any) -> Constraints:
     """The ``constraints`` section (all keys optional, null = no limit)."""
     section = _mapping(value, "constraints", CONSTRAINT_KEYS)
-    try:
-        return Constraints(**{key: section.get(key) for key in CONSTRAINT_KEYS})
-    except ConfigError:
-        raise
-    except ParameterError as exc:   # Constraints names its fields constraints.<key>
-        raise ConfigError(str(exc)) from None
+    return Constraints(**{key: _check(key, section.get(key)) for key in CONSTRAINT_KEYS})
 
 
 def _parse(raw: Any) -> TuneConfig:
@@ -526,8 +511,8 @@ def _parse(raw: Any) -> TuneConfig:
         controller=controller,
         objective=objective,
         constraints=constraints,
-        pade_order=model.get("pade_order", "auto"),
-        baselines=plain.get("baselines"),
+        pade_order=model.get(_leaf("pade_order"), FIELD["pade_order"].default),
+        baselines=plain.get(_leaf("baselines"), FIELD["baselines"].default),
         name=plain.get("name"),
         study=plain.get("study"),
         raw=plain,
