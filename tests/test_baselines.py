@@ -10,6 +10,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from optune.analysis.frequency import frequency_metrics
+from optune.errors import ParameterError
+from optune.model.controller import PID
+from optune.model.plant import FOPTD, PAPER_PLANT
 from optune.rules.classic import (
     BASELINE_RULES,
     amigo,
@@ -28,11 +32,7 @@ from optune.rules.classic import (
     zn_exact,
     zn_pade,
 )
-from optune.io.config import BASELINE_NAMES
-from optune.model.controller import PID
-from optune.errors import ParameterError
-from optune.analysis.frequency import frequency_metrics
-from optune.model.plant import FOPTD, PAPER_PLANT
+from optune.spec import BASELINE_NAMES
 
 PAPER = PAPER_PLANT                      # k = 1, tau = 1, theta = 0.3 (r = 0.3)
 OTHER = FOPTD(k=2.0, tau=3.0, theta=0.6)  # r = 0.2, inside every correlation's range

@@ -14,8 +14,6 @@ import yaml
 from optune.cli import main
 from optune.errors import ConfigError, ParameterError
 from optune.io.config import (
-    BASELINE_NAMES,
-    Constraints,
     ControllerSpec,
     ObjectiveSpec,
     TuneConfig,
@@ -27,7 +25,17 @@ from optune.io.config import (
 )
 from optune.model.controller import Structure
 from optune.model.plant import FOPTD
-from optune.spec import CONSTRAINT_KEYS, FIELD, FIELDS, YAML, TuneSpec, check_field, yaml_keys
+from optune.spec import (
+    BASELINE_NAMES,
+    CONSTRAINT_KEYS,
+    FIELD,
+    FIELDS,
+    YAML,
+    Constraints,
+    TuneSpec,
+    check_field,
+    yaml_keys,
+)
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 SHIPPED = sorted(CONFIG_DIR.glob("*.yaml"))

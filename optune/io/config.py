@@ -49,8 +49,7 @@ import yaml
 from ..errors import ConfigError, ParameterError
 from ..model.controller import Structure
 from ..model.plant import FOPTD
-from ..spec import (  # noqa: F401 - BASELINE_NAMES: also read from here by older imports
-    BASELINE_NAMES,
+from ..spec import (
     CONSTRAINT_KEYS,
     DEFAULT_FILTER_N,
     FIELD,
