@@ -156,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     print(f"bench_tune: {load()}")
     cfg = load_config(a.config)
-    spec = TuneSpec.from_config(cfg)
+    spec = cfg.spec()
 
     # 1. tune() of the paper config, verification included
     t0 = time.perf_counter()
