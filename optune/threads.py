@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import os
 
+from .errors import ParameterError
+
 __all__ = ["THREAD_VARIABLES", "limit_threads"]
 
 #: Environment variables read by OpenBLAS, OpenMP (libgomp, MUMPS) and MKL when they load.
@@ -45,11 +47,11 @@ def limit_threads(n: int = 1) -> bool:
 
     Raises
     ------
-    ValueError
+    ParameterError
         If ``n`` is not an integer >= 1.
     """
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValueError(f"n: must be an integer >= 1, got {n!r}")
+        raise ParameterError(f"n: must be an integer >= 1, got {n!r}")
     if os.environ.get("OPTUNE_KEEP_BLAS_THREADS"):
         return False
     for var in THREAD_VARIABLES:

@@ -13,8 +13,9 @@ import control as ct
 import numpy as np
 import pytest
 
-from optune.model.controller import PID
+from optune.analysis.simulation import simulate_pade
 from optune.errors import ParameterError
+from optune.model.controller import PID
 from optune.model.loop import (
     characteristic_polynomial,
     is_minimum_phase,
@@ -25,13 +26,13 @@ from optune.model.loop import (
     routh_table_p_gain,
 )
 from optune.model.plant import FOPTD
-from optune.analysis.simulation import simulate_pade
 from optune.model.stability import (
     hurwitz_margins,
     is_hurwitz,
     rhp_roots_by_routh,
     routh_array,
     routh_first_column,
+    routh_rows,
 )
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
@@ -87,8 +88,8 @@ def test_routh_table_of_the_p_loop_is_paper_table1() -> None:
     optune's polynomial is monic, i.e. the paper's divided by 0.3)."""
     tab = routh_table_p_gain(PAPER, 1)
     paper = [[(0.3, 0.0), (2.0, 2.0)], [(2.3, -0.3), (0.0, 0.0)], [(2.0, 2.0), (0.0, 0.0)]]
-    for row, prow in zip(tab, paper):
-        for (a, b), (pa, pb) in zip(row, prow):
+    for row, prow in zip(tab, paper, strict=True):
+        for (a, b), (pa, pb) in zip(row, prow, strict=True):
             assert a * 0.3 == pytest.approx(pa, abs=1e-12)
             assert b * 0.3 == pytest.approx(pb, abs=1e-12)
 
@@ -137,7 +138,7 @@ def test_p_gain_interval_converges_monotonically_from_above(exact_ultimate_point
     his = [p_gain_stability_interval(PAPER, n)[1] for n in range(1, 7)]
     errs = [h - ku for h in his]
     assert all(e > -1e-9 for e in errs)
-    assert all(b < a for a, b in zip(errs, errs[1:]))
+    assert all(b < a for a, b in zip(errs, errs[1:], strict=False))
 
 
 def test_p_gain_interval_without_delay() -> None:
@@ -378,8 +379,8 @@ def _random_polynomials(seed: int, count: int):
         re = rng.uniform(-3.0, 1.0, size=n - n_cplx)
         re = np.where(np.abs(re) < 0.05, -0.5, re)  # keep away from the axis
         im = rng.uniform(0.1, 5.0, size=n_cplx)
-        roots = list(re[n_cplx:]) + [complex(a, b) for a, b in zip(re[:n_cplx], im)]
-        roots += [complex(a, -b) for a, b in zip(re[:n_cplx], im)]
+        roots = list(re[n_cplx:]) + [complex(a, b) for a, b in zip(re[:n_cplx], im, strict=True)]
+        roots += [complex(a, -b) for a, b in zip(re[:n_cplx], im, strict=True)]
         coeffs = np.real(np.poly(roots)) * rng.uniform(0.2, 5.0)
         yield coeffs, np.asarray(roots)
 
@@ -420,3 +421,46 @@ def test_is_hurwitz_rejects_imaginary_axis_roots(coeffs) -> None:
                                               ([-1.0, -2.0], True), ([1.0, -2.0], False)])
 def test_is_hurwitz_edge_cases(coeffs, expected) -> None:
     assert is_hurwitz(coeffs) is expected
+
+
+# --------------------------------------------------------------------------- one recursion
+@pytest.mark.parametrize("seed", range(3))
+def test_routh_array_and_is_hurwitz_share_the_recursion(seed: int) -> None:
+    """routh_rows is the one recursion: without singular rows it is routh_array, and
+    is_hurwitz is 'every first-column entry of the normalised array > 0'."""
+    rng = np.random.default_rng(200 + seed)
+    for _ in range(200):
+        c = list(rng.uniform(0.1, 3.0, size=int(rng.integers(1, 9))))
+        rows = list(routh_rows(c))
+        if any(r[0] == 0.0 for r in rows[:-1]):
+            continue
+        assert rows == routh_array(c)
+        c_n = [x / c[0] for x in c]
+        assert is_hurwitz(c) == all(r[0] > 0.0 for r in routh_rows(c_n))
+
+
+def test_is_hurwitz_stops_at_a_zero_pivot_without_dividing_by_it() -> None:
+    """s^4 + s^3 + s^2 + s + 2: the s^2 row starts with 0; strict: not Hurwitz (the
+    epsilon method of routh_array then counts its two right-half-plane roots)."""
+    c = [1.0, 1.0, 1.0, 1.0, 2.0]
+    assert not is_hurwitz(c)
+    assert rhp_roots_by_routh(c) == int(np.sum(np.roots(c).real > 0)) == 2
+
+
+@pytest.mark.parametrize("pid", [PID(1.2), PID(1.2, 0.8), PID(1.2, 0.8, 0.2),
+                                 PID(1.2, 0.8, 0.2, tf=0.02), PID(1.2, 0.0, 0.2, tf=0.02),
+                                 PID(1.2, 0.0, 0.2)], ids=str)
+@pytest.mark.parametrize("plant", [PAPER, FOPTD(2.0, 1.0, 0.0)], ids=["paper", "no-delay"])
+def test_characteristic_polynomial_is_numpy_polymul_of_its_factors(plant, pid) -> None:
+    """The one characteristic polynomial (characteristic_coefficients) against numpy's
+    polynomial arithmetic on the factors: (tau s + 1) D C_den + k N C_num."""
+    from optune.model.pade import pade_tf
+
+    cn, cd = pid.feedback_tf()
+    pn, pd = pade_tf(plant.theta, 3) if plant.theta > 0 else (np.ones(1), np.ones(1))
+    ref = np.polyadd(np.polymul(np.polymul([plant.tau, 1.0], pd), cd),
+                     np.polymul(plant.k * pn, cn))
+    got = characteristic_polynomial(plant, pid, 3)
+    np.testing.assert_allclose(got, ref, rtol=1e-14, atol=0)
+    loop = pade_loop(plant, pid, 3)
+    np.testing.assert_allclose(np.sort_complex(np.roots(got)), loop.poles, rtol=1e-8)

@@ -5,13 +5,15 @@ simulation of the same Padé loop within 0.5 % and 0.05 percentage points".
 
 Oracles (none of them is the NLP under test):
 
-* :func:`optune.analysis.simulation.simulate_pade` on a fine uniform grid (matrix-exponential
-  discretisation of the LTI Padé loop: exact at the nodes) + :func:`optune.analysis.metrics.step_metrics`
-  (criteria by the Hermite trapezoid split at zero crossings, interpolated peak); the
-  fine grid is itself checked by halving its step;
+* :func:`optune.analysis.simulation.simulate_pade` on a fine uniform grid
+  (matrix-exponential discretisation of the LTI Padé loop: exact at the nodes) +
+  :func:`optune.analysis.metrics.step_metrics` (criteria by the Hermite trapezoid split
+  at zero crossings, interpolated peak); the fine grid is itself checked by halving its
+  step;
 * numpy roots of :func:`optune.model.loop.characteristic_polynomial` and the eigenvalues of
   :func:`optune.model.loop.pade_loop`'s A for the Routh-Hurwitz constraints;
-* :func:`optune.model.loop.pade_loop` (numeric, k = 1) for the symbolic loop matrices.
+* :func:`optune.model.loop.pade_loop` (numeric, k = 1) for the symbolic loop matrices
+  (:func:`optune.tuning.nlp.loop_sym`).
 
 The NLP is built in normalised units (nlp module docstring): time in T_s = tau + theta,
 kp' = k kp, ki' = k ki T_s, kd' = k kd / T_s. The gains x are computed here from that
@@ -24,10 +26,6 @@ comparison in plant units would fail).
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
-import textwrap
 from types import SimpleNamespace
 
 import casadi as ca
@@ -35,16 +33,17 @@ import numpy as np
 import pytest
 
 import optune.tuning.nlp as nlp
-from optune.spec import TuneSpec
-from optune.tuning import scaling, solver
-from optune.rules.classic import baseline
+from optune.analysis.metrics import step_metrics
+from optune.analysis.simulation import simulate_pade
+from optune.errors import ParameterError, SolverError
 from optune.io.config import Constraints
 from optune.model.controller import PID, Structure
-from optune.model.loop import characteristic_polynomial, pade_loop
-from optune.analysis.metrics import step_metrics
+from optune.model.loop import NUMPY, characteristic_polynomial, loop_matrices, pade_loop
 from optune.model.plant import FOPTD
-from optune.analysis.simulation import simulate_pade
 from optune.model.stability import hurwitz_margins
+from optune.rules.classic import baseline
+from optune.spec import TuneSpec
+from optune.tuning import scaling, solver
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 OBJ_RTOL = 0.005        # 0.5 %  (the issue)
@@ -188,7 +187,8 @@ OBJECTIVE_CASES = [
     ("k100-ise-dist-n2", FOPTD(100.0, 1.0, 0.3),
      PID(kp=NEAR_OPT.kp / 100, ki=NEAR_OPT.ki / 100, kd=NEAR_OPT.kd / 100, tf=0.01),
      _spec("pid", "ise", "disturbance"), 2),
-    ("lag-itae-n4", LAG, baseline("simc-pid", LAG, "pid", tf=0.01), _spec("pid", "itae", H=20.0), 4),
+    ("lag-itae-n4", LAG, baseline("simc-pid", LAG, "pid", tf=0.01),
+     _spec("pid", "itae", H=20.0), 4),
     ("lag-N-iae-n4", LAG, baseline("amigo", LAG, "pid", filter_n=10),
      _spec("pid", "iae", H=20.0, N=10.0), 4),
     ("delaydom-itae-n6", DELAY_DOM, baseline("simc-tight", DELAY_DOM, "pi"),
@@ -361,13 +361,13 @@ def test_symbolic_routh_margins_match_numeric_roots(st: Structure, order: int) -
 @pytest.mark.parametrize("order", [1, 2, 4, 7])
 @pytest.mark.parametrize("st", list(Structure), ids=lambda s: s.value)
 def test_symbolic_loop_matrices_equal_pade_loop(st: Structure, order: int) -> None:
-    """loop_matrices_sym evaluated numerically = pade_loop (k = 1): A, both input columns,
+    """loop_sym evaluated numerically = pade_loop (k = 1): A, both input columns,
     y and u rows and the setpoint feedthrough of u."""
     s = ca.SX.sym("s", 8)
     tau, theta, kp, ki, kd, tf, b, c = (s[i] for i in range(8))
-    A, Br, Bd, Cy, Cu, Dur, _ = nlp.loop_matrices_sym(
-        st, order, tau, theta, kp, ki if st.has_i else 0.0, kd if st.has_d else 0.0,
-        tf if st.has_d else 1.0, b, c)
+    m = nlp.loop_sym(st, order, tau, theta, kp, ki if st.has_i else 0.0,
+                     kd if st.has_d else 0.0, tf if st.has_d else 1.0, b, c)
+    A, Br, Bd, Cy, Cu, Dur = m.A, m.Br, m.Bd, m.Cy, m.Cu, m.Dur
     f = ca.Function("lm", [s], [A, Br, Bd, Cy, Cu, ca.SX(Dur) if not isinstance(Dur, ca.SX)
                                 else Dur])
     rng = np.random.default_rng(7 * order + list(Structure).index(st))
@@ -388,6 +388,148 @@ def test_symbolic_loop_matrices_equal_pade_loop(st: Structure, order: int) -> No
         assert float(vals[5].ravel()[0]) == pytest.approx(loop.D[1, 0], rel=1e-12, abs=1e-12)
 
 
+
+
+# --------------------------------------------------------------------------- one assembly
+@pytest.mark.parametrize("order", [0, 1, 3, 8])
+@pytest.mark.parametrize("derivative", ["none", "filter"])
+@pytest.mark.parametrize("integral", [False, True])
+def test_symbolic_and_numeric_assembly_agree_bit_for_bit(order: int, derivative: str,
+                                                         integral: bool) -> None:
+    """loop_matrices written once: in CasADi SX (the NLP's arithmetic, any k) evaluated on
+    random numbers it gives the numpy assembly's matrices exactly (same operations, same
+    order), and pade_loop's."""
+    s = ca.SX.sym("s", 9)
+    sym = loop_matrices(nlp.SX, order, *(s[i] for i in range(9)), integral=integral,
+                        derivative=derivative)
+    f = ca.Function("lm", [s], [sym.A, sym.Br, sym.Bd, sym.Cy, sym.Cu, sym.Dur, sym.Dud])
+    rng = np.random.default_rng(100 * order + 10 * integral + (derivative == "filter"))
+    for _ in range(5):
+        k, tau, theta = rng.choice([-2.0, 0.5, 3.0]), 10 ** rng.uniform(-1, 1), \
+            10 ** rng.uniform(-1, 1)
+        kp, ki, kd = 10 ** rng.uniform(-1, 1), 10 ** rng.uniform(-1, 1), 10 ** rng.uniform(-2, 0)
+        tf, b, c = 10 ** rng.uniform(-3, -1), rng.uniform(0, 1), rng.uniform(0, 1)
+        vals = [k, tau, theta, kp, ki, kd, tf, b, c]
+        got = [np.asarray(v, dtype=float) for v in f(vals)]
+        num = loop_matrices(NUMPY, order, *vals, integral=integral, derivative=derivative)
+        assert num.Jr is None
+        for name, g, n in zip(sym._fields[:7], got, num[:7], strict=True):
+            np.testing.assert_array_equal(g.reshape(np.shape(n)), n, err_msg=name)
+        if order:
+            pid = PID(kp, ki if integral else 0.0, kd if derivative != "none" else 0.0,
+                      tf, b, c)
+            loop = pade_loop(FOPTD(k, tau, theta), pid, order)
+            np.testing.assert_array_equal(num.A, loop.A)
+            np.testing.assert_array_equal(np.hstack([num.Br, num.Bd]), loop.B)
+
+
+@pytest.mark.parametrize("order", [1, 2, 4, 6])
+@pytest.mark.parametrize("st", list(Structure), ids=lambda s: s.value)
+def test_the_characteristic_polynomial_has_the_loop_poles_as_roots(st: Structure,
+                                                                   order: int) -> None:
+    """The one characteristic polynomial, symbolic (the NLP's char_poly_sym evaluated by
+    CasADi) and numeric (loop.characteristic_polynomial): its roots are the eigenvalues
+    of pade_loop(...).A (numpy oracle)."""
+    f = _sym_margins(st, order)
+    rng = np.random.default_rng(31 * order + list(Structure).index(st))
+    for _ in range(10):
+        tau = rng.uniform(0.1, 0.9)
+        kp = 10 ** rng.uniform(-1, 0.5)
+        ki = 10 ** rng.uniform(-1, 0.5) if st.has_i else 0.0
+        kd = 10 ** rng.uniform(-2, -0.5) if st.has_d else 0.0
+        tf = 10 ** rng.uniform(-2, -1) if st.has_d else 0.0
+        plant, pid = FOPTD(1.0, tau, 1.0 - tau), PID(kp=kp, ki=ki, kd=kd, tf=tf)
+        cp_sym = np.asarray(f([tau, 1.0 - tau, kp, ki, kd, tf if st.has_d else 1.0])[0],
+                            dtype=float).ravel()
+        eig = np.sort_complex(np.linalg.eigvals(pade_loop(plant, pid, order).A))
+        scale = max(1.0, float(np.max(np.abs(eig))))
+        for cp in (cp_sym, characteristic_polynomial(plant, pid, order)):
+            roots = np.sort_complex(np.roots(cp))
+            assert roots.size == eig.size
+            # each eigenvalue has a root next to it (and the counts agree)
+            d = np.abs(roots[:, None] - eig[None, :])
+            assert np.max(np.min(d, axis=0)) < 1e-6 * scale, (roots, eig)
+            assert np.max(np.min(d, axis=1)) < 1e-6 * scale, (roots, eig)
+
+
+# --------------------------------------------------------------------------- SolverError
+SMALL_KEY = nlp.NLPKey(structure=Structure.PI, order=1, criterion="iae",
+                       scenarios=("setpoint",), objective_scenarios=("setpoint",),
+                       filter_mode="tf", constraints=(), signed_error=False, n_steps=60)
+
+
+def _small_problem():
+    plant = FOPTD(1.0, 1.0, 0.3)
+    spec = TuneSpec(structure="pi", criterion="iae", n_steps=100)
+    sc = scaling.Scaling.of(plant)
+    lo, hi = scaling.normalised_bounds(plant, spec, sc)
+    p = scaling.param_vector(plant, spec, sc, n_steps=SMALL_KEY.n_steps)
+    return _built(SMALL_KEY), p, lo, hi
+
+
+def test_solver_error_when_casadi_cannot_create_the_solver() -> None:
+    with pytest.raises(SolverError, match="could not be created") as info:
+        nlp.build(SMALL_KEY, ipopt_options={"ipopt.no_such_option": 1})
+    assert info.value.status == "nlpsol_failed"
+
+
+def test_solver_error_when_ipopt_ends_on_non_finite_gains() -> None:
+    """A NaN start: IPOPT stops at once (Invalid_Number_Detected) on a NaN x, which the
+    tuner could neither verify nor start from; an ordinary status is returned as is."""
+    built, p, lo, hi = _small_problem()
+    with pytest.raises(SolverError, match="non-finite") as info:
+        solver.solve(built, np.array([np.nan, 1.0]), p, lo, hi)
+    assert info.value.status == "Invalid_Number_Detected"
+    x, status, ok, _, _ = solver.solve(built, np.array([1.0, 1.0]), p, lo, hi)
+    assert np.all(np.isfinite(x)) and isinstance(status, str) and isinstance(ok, bool)
+
+
+def test_solver_error_when_the_solve_raises_in_casadi() -> None:
+    built, p, lo, hi = _small_problem()
+
+    def broken(**kwargs):
+        raise RuntimeError("MUMPS: out of memory")
+
+    fake = SimpleNamespace(solver=broken, g_lb=built.g_lb, g_ub=built.g_ub)
+    with pytest.raises(SolverError, match="MUMPS") as info:
+        solver.solve(fake, np.array([1.0, 1.0]), p, lo, hi)
+    assert info.value.status == "casadi_error"
+
+
+def test_a_failed_exact_hessian_continuation_leaves_the_first_run() -> None:
+    """solve_start: the limited-memory run stalls, its exact-Hessian continuation raises
+    SolverError: the first run's x and status stand (not continued)."""
+    x1 = np.array([0.7, 0.4])
+
+    class Stats:
+        def __init__(self, x, status):
+            self.x, self.status = x, status
+            self.solver = self
+
+        def __call__(self, **kwargs):
+            return {"x": self.x}
+
+        def stats(self):
+            return {"return_status": self.status, "success": False, "iter_count": 3}
+
+    first = Stats(x1, "Maximum_Iterations_Exceeded")
+    first.key, first.g_lb, first.g_ub = SMALL_KEY, [], []
+    cont = Stats(np.array([np.nan, 0.0]), "Invalid_Number_Detected")
+    cont.g_lb, cont.g_ub = [], []
+    cache = SimpleNamespace(get=lambda key: cont)
+    x, status, ok, iters, _, stalled = solver.solve_start(first, cache, x1, np.zeros(3),
+                                                          x1 * 0, x1 * 9)
+    np.testing.assert_array_equal(x, x1)
+    assert (status, ok, iters, stalled) == ("Maximum_Iterations_Exceeded", False, 3, None)
+
+
+def test_build_refuses_an_objective_without_a_simulated_scenario() -> None:
+    from dataclasses import replace
+
+    with pytest.raises(ParameterError, match=r"^objective_scenarios: "):
+        nlp.build(replace(SMALL_KEY, objective_scenarios=("disturbance",)))
+    with pytest.raises(ParameterError, match=r"^n_steps: must be >= 50"):
+        nlp.grid_steps(49)
 
 
 @pytest.mark.parametrize("n_steps", [150, 300])

@@ -14,6 +14,8 @@ import textwrap
 
 import pytest
 
+from optune.errors import ParameterError
+
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
@@ -78,5 +80,5 @@ def test_limit_threads_respects_the_opt_out_and_refuses_bad_counts(monkeypatch) 
     monkeypatch.setenv("OPTUNE_KEEP_BLAS_THREADS", "1")
     assert optune.limit_threads() is False
     for bad in (0, -1, 1.5, True):
-        with pytest.raises(ValueError, match=r"^n: must be an integer >= 1"):
+        with pytest.raises(ParameterError, match=r"^n: must be an integer >= 1"):
             optune.limit_threads(bad)

@@ -4,11 +4,16 @@ the Padé closed loop and its Routh-Hurwitz stability.
 Imports only :mod:`optune.errors` (and numpy/scipy): everything above builds on it.
 """
 
-from .controller import PID, Structure
+from .controller import DERIVATIVES, PID, Structure, derivative_kind, feedback_polynomials
 from .loop import (
+    NUMPY,
+    Arithmetic,
+    LoopMatrices,
     LoopSS,
+    characteristic_coefficients,
     characteristic_polynomial,
     is_minimum_phase,
+    loop_matrices,
     loop_tf,
     loop_zeros,
     p_gain_stability_interval,
@@ -23,12 +28,16 @@ from .stability import (
     rhp_roots_by_routh,
     routh_array,
     routh_first_column,
+    routh_rows,
 )
 
 __all__ = [
-    "BENCHMARK_PLANTS", "FOPTD", "LoopSS", "MAX_ORDER", "PAPER_PLANT", "PID", "PadeSS",
-    "Structure", "characteristic_polynomial", "check_order", "default_horizon",
-    "hurwitz_margins", "is_hurwitz", "is_minimum_phase", "loop_tf", "loop_zeros",
+    "BENCHMARK_PLANTS", "DERIVATIVES", "FOPTD", "MAX_ORDER", "NUMPY", "PAPER_PLANT", "PID",
+    "Arithmetic", "LoopMatrices", "LoopSS", "PadeSS", "Structure",
+    "characteristic_coefficients", "characteristic_polynomial", "check_order",
+    "default_horizon", "derivative_kind", "feedback_polynomials", "hurwitz_margins",
+    "is_hurwitz", "is_minimum_phase", "loop_matrices", "loop_tf", "loop_zeros",
     "p_gain_stability_interval", "pade_coefficients", "pade_loop", "pade_ss", "pade_tf",
-    "rhp_roots_by_routh", "routh_array", "routh_first_column", "routh_table_p_gain",
+    "rhp_roots_by_routh", "routh_array", "routh_first_column", "routh_rows",
+    "routh_table_p_gain",
 ]

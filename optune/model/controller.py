@@ -24,10 +24,44 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from enum import Enum
+from typing import Any
 
 import numpy as np
 
 from ..errors import ParameterError, require_finite, require_number
+
+__all__ = ["DERIVATIVES", "PID", "Structure", "derivative_kind", "feedback_polynomials"]
+
+#: How a PID's derivative acts: absent, unfiltered (tf = 0) or through the filter.
+DERIVATIVES = ("none", "ideal", "filter")
+
+
+def derivative_kind(kd: float, tf: float) -> str:
+    """"none" if kd = 0, "ideal" if tf = 0, else "filter" (numeric gains)."""
+    if kd == 0.0:
+        return "none"
+    return "ideal" if tf == 0.0 else "filter"
+
+
+def feedback_polynomials(kp: Any, ki: Any, kd: Any, tf: Any, *, integral: bool,
+                         derivative: str) -> tuple[list[Any], list[Any]]:
+    """Numerator and denominator (descending powers) of C(s) = kp + ki/s + kd s/(tf s + 1),
+    the feedback path, for numbers or symbolic scalars alike.
+
+    ``integral`` and ``derivative`` (one of :data:`DERIVATIVES`) say which actions are
+    present, so that gains may be symbolic; absent actions' gains are not used.
+    """
+    if derivative == "none":
+        if not integral:
+            return [kp], [1.0]
+        return [kp, ki], [1.0, 0.0]
+    if not integral:
+        if derivative == "ideal":
+            return [kd, kp], [1.0]
+        return [kp * tf + kd, kp], [tf, 1.0]
+    if derivative == "ideal":
+        return [kd, kp, ki], [1.0, 0.0]
+    return [kp * tf + kd, kp + ki * tf, ki], [tf, 1.0, 0.0]
 
 
 class Structure(str, Enum):
@@ -199,18 +233,10 @@ class PID:
 
         This is the feedback path (from -Y to U); setpoint weights do not enter it.
         """
-        kp, ki, kd, tf = self.kp, self.ki, self.kd, self.tf
-        if kd == 0.0:
-            if ki == 0.0:
-                return np.array([kp]), np.array([1.0])
-            return np.array([kp, ki]), np.array([1.0, 0.0])
-        if ki == 0.0:
-            if tf == 0.0:
-                return np.array([kd, kp]), np.array([1.0])
-            return np.array([kp * tf + kd, kp]), np.array([tf, 1.0])
-        if tf == 0.0:
-            return np.array([kd, kp, ki]), np.array([1.0, 0.0])
-        return np.array([kp * tf + kd, kp + ki * tf, ki]), np.array([tf, 1.0, 0.0])
+        num, den = feedback_polynomials(self.kp, self.ki, self.kd, self.tf,
+                                        integral=self.ki != 0.0,
+                                        derivative=derivative_kind(self.kd, self.tf))
+        return np.array(num), np.array(den)
 
     def frequency_response(self, w: np.ndarray) -> np.ndarray:
         """C(jw) of the feedback path, w in rad/s."""

@@ -8,6 +8,11 @@ With an ideal derivative (tf = 0) the loop has an algebraic path u -> Padé feed
 kd c r0 delta(t) in u; the state is shifted by the jump it causes (xi = z - J r), so the
 returned (A, B, C, D) describe y and the impulse-free part of u exactly.
 
+The assembly (:func:`loop_matrices`) and the characteristic polynomial
+(:func:`characteristic_coefficients`) are written once, generic over the arithmetic:
+:func:`pade_loop` runs them on numpy arrays, the tuner (:mod:`optune.tuning.nlp`) on
+CasADi SX, handing in its own :class:`Arithmetic` (this layer does not import CasADi).
+
 References
 ----------
 .. [1] C. Enwerem, I. Okoro, "Optimal Controller Tuning Technique for a First-Order
@@ -16,16 +21,188 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import scipy.linalg as sla
 
 from ..errors import ParameterError
-from .controller import PID
+from .controller import PID, derivative_kind
 from .pade import check_order, pade_ss
 from .plant import FOPTD
 from .stability import routh_array
+
+__all__ = ["NUMPY", "Arithmetic", "LoopMatrices", "LoopSS", "NumpyArithmetic",
+           "characteristic_coefficients", "characteristic_polynomial", "is_minimum_phase",
+           "loop_matrices", "loop_tf", "loop_zeros", "p_gain_stability_interval", "pade_loop",
+           "polyadd", "polymul", "routh_table_p_gain"]
+
+
+# ============================================================================ arithmetic
+class Arithmetic(Protocol):
+    """The matrix arithmetic :func:`loop_matrices` is written on: 2-D matrices that support
+    ``M[i, j]`` and slice reads and writes, + - with matrices, * / with scalars; scalars
+    are floats or symbols. :data:`NUMPY` is numpy's; the tuner hands in CasADi's (SX)."""
+
+    def zeros(self, rows: int, cols: int) -> Any:
+        """A rows x cols matrix of zeros."""
+        ...
+
+    def constant(self, values: np.ndarray) -> Any:
+        """A 2-D float array as a matrix of this arithmetic."""
+        ...
+
+    def outer(self, col: Any, row: Any) -> Any:
+        """The product of an n x 1 and a 1 x m matrix (n x m)."""
+        ...
+
+
+class NumpyArithmetic:
+    """:class:`Arithmetic` on numpy float arrays."""
+
+    def zeros(self, rows: int, cols: int) -> np.ndarray:
+        return np.zeros((rows, cols))
+
+    def constant(self, values: np.ndarray) -> np.ndarray:
+        return np.asarray(values, dtype=float)
+
+    def outer(self, col: np.ndarray, row: np.ndarray) -> np.ndarray:
+        return np.outer(col, row)
+
+
+NUMPY = NumpyArithmetic()
+
+
+# ============================================================================ the loop
+class LoopMatrices(NamedTuple):
+    """The Padé closed loop in one arithmetic: z' = A z + Br r + Bd d, y = Cy z,
+    u = Cu z + Dur r + Dud d (column matrices B, row matrices C, scalars D).
+
+    ``Jr`` (ideal derivative only, else None) is the state jump per unit setpoint step
+    that the impulse kd c r0 delta(t) in u causes (an n_z x 1 matrix).
+    """
+
+    A: Any
+    Br: Any
+    Bd: Any
+    Cy: Any
+    Cu: Any
+    Dur: Any
+    Dud: Any
+    Jr: Any = None
+
+
+def loop_matrices(ops: Arithmetic, order: int, k: Any, tau: Any, theta: Any, kp: Any, ki: Any,
+                  kd: Any, tf: Any, b: Any, c: Any, *, integral: bool,
+                  derivative: str) -> LoopMatrices:
+    """The closed loop of k e^(-theta s)/(tau s + 1), the delay replaced by Padé(``order``)
+    (``order`` = 0: no delay states), with a PID, written once for every arithmetic.
+
+    State z = [x_pade (order), x (plant lag), I (if ``integral``), F (if ``derivative``
+    is "filter")]. The control law is u = Ku z + Kr r + Kw w with w = Cp x_pade +
+    Dp (u + d) the delayed plant input; with an ideal derivative (Kw != 0: -kd dy/dt =
+    -kd (-x + k w)/tau) the algebraic loop u -> w -> u is solved in closed form, which
+    needs numbers (1 - Kw Dp != 0 is checked). The gains may be symbolic for "none" and
+    "filter".
+
+    Parameters
+    ----------
+    ops : Arithmetic
+        :data:`NUMPY`, or the tuner's CasADi arithmetic.
+    order : int
+        Padé states (0..12).
+    k, tau, theta, kp, ki, kd, tf, b, c : scalar
+        Plant and controller (gains of absent actions are not used).
+    integral : bool
+        Integral state present.
+    derivative : str
+        "none", "filter" (state F) or "ideal" (tf = 0, numbers only).
+
+    Raises
+    ------
+    ParameterError
+        If the ideal-derivative loop is singular (1 + kd k D_pade / tau = 0).
+    """
+    n = order
+    filt = derivative == "filter"
+    ideal = derivative == "ideal"
+    nz = n + 1 + int(integral) + int(filt)
+    ix, ii, iF = n, n + 1, n + 1 + int(integral)
+    if n:
+        ss = pade_ss(n)
+        Ap = ops.constant(ss.A) / theta
+        Bp = ops.constant(ss.B.reshape(-1, 1)) / theta
+        Cp = ops.constant(ss.C.reshape(1, -1))
+        Dp = ss.D
+    else:  # no delay: the plant input is u + d itself
+        Dp = 1.0
+    # u = Ku z + Kr r + Kw w
+    Ku = ops.zeros(1, nz)
+    Ku[0, ix] = -kp
+    Kr = kp * b
+    if integral:
+        Ku[0, ii] = ki
+    Kw = 0.0
+    if filt:
+        Ku[0, ix] = Ku[0, ix] - kd / tf
+        Ku[0, iF] = -kd / tf
+        Kr = Kr + kd * c / tf
+    elif ideal:
+        Ku[0, ix] = Ku[0, ix] + kd / tau
+        Kw = -kd * k / tau
+    Cw = ops.zeros(1, nz)
+    if n:
+        Cw[0, :n] = Cp
+    if ideal:
+        # eliminate the algebraic loop: u (1 - Kw Dp) = Ku z + Kr r + Kw (Cw z + Dp d)
+        den = 1.0 - Kw * Dp
+        if abs(den) < 1e-12:
+            raise ParameterError("kd: the ideal-derivative loop is singular (kd k D/tau = -1)")
+        Uz = (Ku + Kw * Cw) / den
+        Ur = Kr / den
+        Ud = Kw * Dp / den
+        Wd = Dp * (Ud + 1.0)
+    else:
+        Uz, Ur, Ud, Wd = Ku, Kr, 0.0, Dp
+    # w = Cw z + Dp (u + d)
+    Wz = Cw + Dp * Uz
+    Wr = Dp * Ur
+    A = ops.zeros(nz, nz)
+    Br = ops.zeros(nz, 1)
+    Bd = ops.zeros(nz, 1)
+    # Padé states: xp' = Ap xp + Bp (u + d)
+    if n:
+        A[:n, :n] = Ap
+        A[:n, :] = A[:n, :] + ops.outer(Bp, Uz)
+        Br[:n, :] = Bp * Ur
+        Bd[:n, :] = Bp * (Ud + 1.0) if ideal else Bp
+    # plant lag: x' = (-x + k w)/tau
+    A[ix, :] = A[ix, :] + k * Wz / tau
+    A[ix, ix] = A[ix, ix] - 1.0 / tau
+    Br[ix, 0] = k * Wr / tau
+    Bd[ix, 0] = k * Wd / tau
+    # integral: I' = r - x
+    if integral:
+        A[ii, ix] = -1.0
+        Br[ii, 0] = 1.0
+    # filter: F' = (c r - x - F)/tf
+    if filt:
+        A[iF, ix] = -1.0 / tf
+        A[iF, iF] = -1.0 / tf
+        Br[iF, 0] = c / tf
+    Cy = ops.zeros(1, nz)
+    Cy[0, ix] = 1.0
+    Jr = None
+    if ideal:
+        # impulse kd c r0 delta(t) in u (amplified by the loop) -> state jump Jr r0
+        a = kd * c / den
+        Jr = ops.zeros(nz, 1)
+        if n:
+            Jr[:n, :] = Bp * a
+        Jr[ix, 0] = k / tau * Dp * a
+    return LoopMatrices(A=A, Br=Br, Bd=Bd, Cy=Cy, Cu=Uz, Dur=Ur, Dud=Ud, Jr=Jr)
 
 
 @dataclass(frozen=True)
@@ -55,7 +232,8 @@ class LoopSS:
 
 
 def pade_loop(plant: FOPTD, pid: PID, order: int = 1) -> LoopSS:
-    """Closed loop of ``plant`` (delay -> Padé(order)) with ``pid``.
+    """Closed loop of ``plant`` (delay -> Padé(order)) with ``pid`` (:func:`loop_matrices`
+    in numpy).
 
     Parameters
     ----------
@@ -72,81 +250,17 @@ def pade_loop(plant: FOPTD, pid: PID, order: int = 1) -> LoopSS:
         If the ideal-derivative loop is singular (1 + kd k D_pade / tau = 0).
     """
     order = check_order(order)
-    k, tau, theta = plant.k, plant.tau, plant.theta
-    kp, ki, kd, tf, b, c = pid.kp, pid.ki, pid.kd, pid.tf, pid.b, pid.c
-    if theta > 0.0:
-        Ap, Bp, Cp, Dp = pade_ss(order).scaled(theta)
-        n = order
-    else:
-        Ap, Bp, Cp, Dp = np.zeros((0, 0)), np.zeros(0), np.zeros(0), 1.0
-        n = 0
-    filt = kd != 0.0 and tf > 0.0
-    integ = ki != 0.0
-    nz = n + 1 + int(integ) + int(filt)
-    ix = n
-    ii = n + 1 if integ else -1
-    iF = n + 1 + int(integ) if filt else -1
-    # u = Ku z + Kr r + Kd d + Kw * w, with w = Cp xp + Dp (u + d)
-    Ku = np.zeros(nz)
-    Ku[ix] = -kp
-    if integ:
-        Ku[ii] = ki
-    Kr = kp * b
-    Kw = 0.0
-    if filt:
-        Ku[ix] += -kd / tf
-        Ku[iF] = -kd / tf
-        Kr += kd * c / tf
-    elif kd != 0.0:
-        # ideal derivative: -kd dy/dt = -kd (-x + k w)/tau
-        Ku[ix] += kd / tau
-        Kw = -kd * k / tau
-    # eliminate the algebraic loop: u (1 - Kw Dp) = Ku z + Kr r + Kw (Cp xp + Dp d)
-    den = 1.0 - Kw * Dp
-    if abs(den) < 1e-12:
-        raise ParameterError("kd: the ideal-derivative loop is singular (kd k D/tau = -1)")
-    Cw = np.zeros(nz)
-    Cw[:n] = Cp
-    Uz = (Ku + Kw * Cw) / den
-    Ur = Kr / den
-    Ud = Kw * Dp / den
-    # w = Cw z + Dp (u + d)
-    Wz = Cw + Dp * Uz
-    Wr = Dp * Ur
-    Wd = Dp * (Ud + 1.0)
-    A = np.zeros((nz, nz))
-    B = np.zeros((nz, 2))
-    # Padé states: xp' = Ap xp + Bp (u + d)
-    if n:
-        A[:n, :n] = Ap
-        A[:n, :] += np.outer(Bp, Uz)
-        B[:n, 0] = Bp * Ur
-        B[:n, 1] = Bp * (Ud + 1.0)
-    # plant lag: x' = (-x + k w)/tau
-    A[ix, ix] += -1.0 / tau
-    A[ix, :] += k / tau * Wz
-    B[ix, 0] = k / tau * Wr
-    B[ix, 1] = k / tau * Wd
-    # integral: I' = r - x
-    if integ:
-        A[ii, ix] = -1.0
-        B[ii, 0] = 1.0
-    if filt:
-        A[iF, ix] = -1.0 / tf
-        A[iF, iF] = -1.0 / tf
-        B[iF, 0] = c / tf
-    C = np.zeros((2, nz))
-    D = np.zeros((2, 2))
-    C[0, ix] = 1.0
-    C[1, :] = Uz
-    D[1, 0] = Ur
-    D[1, 1] = Ud
-    if not filt and kd != 0.0 and c != 0.0:
-        # impulse kd c r0 delta(t) in u (amplified by the loop) -> state jump J r0
-        a = kd * c / den
-        J = np.zeros(nz)
-        J[:n] = Bp * a
-        J[ix] = k / tau * Dp * a
+    m = loop_matrices(NUMPY, order if plant.theta > 0.0 else 0, plant.k, plant.tau,
+                      plant.theta, pid.kp, pid.ki, pid.kd, pid.tf, pid.b, pid.c,
+                      integral=pid.ki != 0.0, derivative=derivative_kind(pid.kd, pid.tf))
+    A = m.A
+    B = np.concatenate((m.Br, m.Bd), axis=1)
+    C = np.concatenate((m.Cy, m.Cu), axis=0)
+    D = np.array([[0.0, 0.0], [m.Dur, m.Dud]])
+    if m.Jr is not None and pid.c != 0.0:
+        # the setpoint impulse: xi = z - Jr r, so that (A, B, C, D) describe y and the
+        # impulse-free part of u
+        J = m.Jr[:, 0]
         B[:, 0] = B[:, 0] + A @ J
         D[:, 0] = D[:, 0] + C @ J
     return LoopSS(A=A, B=B, C=C, D=D, order=order)
@@ -183,11 +297,45 @@ def is_minimum_phase(loop: LoopSS, input: str = "r", output: str = "y") -> bool:
     return bool(loop.stable and np.all(z.real < 0.0))
 
 
+def polymul(a: Sequence[Any], b: Sequence[Any]) -> list[Any]:
+    """Product of two polynomials (descending coefficients, numbers or symbols)."""
+    out: list[Any] = [0] * (len(a) + len(b) - 1)
+    for i, ai in enumerate(a):
+        for j, bj in enumerate(b):
+            out[i + j] = out[i + j] + ai * bj
+    return out
+
+
+def polyadd(a: Sequence[Any], b: Sequence[Any]) -> list[Any]:
+    """Sum of two polynomials (descending coefficients, numbers or symbols)."""
+    n = max(len(a), len(b))
+    a = [0] * (n - len(a)) + list(a)
+    b = [0] * (n - len(b)) + list(b)
+    return [x + y for x, y in zip(a, b, strict=True)]
+
+
+def characteristic_coefficients(k: Any, tau: Any, pade_num: Sequence[Any],
+                                pade_den: Sequence[Any], c_num: Sequence[Any],
+                                c_den: Sequence[Any]) -> list[Any]:
+    """The closed loop's characteristic polynomial (descending), numbers or symbols:
+
+        (tau s + 1) D(s) C_den(s) + k N(s) C_num(s)
+
+    with N/D the Padé approximant ([1], [1] without delay) and C_num/C_den the feedback
+    path (:func:`optune.model.controller.feedback_polynomials`). Its roots are the poles
+    of :func:`loop_matrices` (up to factors that cancel).
+    """
+    gd = polymul([tau, 1.0], pade_den)
+    gn = [k * x for x in pade_num]
+    return polyadd(polymul(gd, c_den), polymul(gn, c_num))
+
+
 def characteristic_polynomial(plant: FOPTD, pid: PID, order: int = 1) -> np.ndarray:
     """Closed-loop characteristic polynomial (descending), polynomial form.
 
     s (tf s + 1)(tau s + 1) D(theta s) + k N(theta s) [(kp tf + kd) s^2 + (kp + ki tf) s + ki]
-    (factors that cancel for P/PD structures are dropped). Ill-conditioned above order ~8;
+    (factors that cancel for P/PD structures are dropped; the Padé polynomials in s are
+    scaled monic, as :func:`optune.model.pade.pade_tf`). Ill-conditioned above order ~8;
     use :func:`pade_loop` poles for numbers.
     """
     from .pade import pade_tf
@@ -197,9 +345,8 @@ def characteristic_polynomial(plant: FOPTD, pid: PID, order: int = 1) -> np.ndar
         pn, pd = pade_tf(plant.theta, order)
     else:
         pn, pd = np.array([1.0]), np.array([1.0])
-    gd = np.polymul([plant.tau, 1.0], pd)
-    gn = plant.k * pn
-    return np.polyadd(np.polymul(gd, cd), np.polymul(gn, cn))
+    return np.array(characteristic_coefficients(plant.k, plant.tau, list(pn), list(pd),
+                                                list(cn), list(cd)), dtype=float)
 
 
 def p_gain_stability_interval(plant: FOPTD, order: int = 1) -> tuple[float, float, float]:
@@ -253,4 +400,5 @@ def routh_table_p_gain(plant: FOPTD, order: int = 1) -> list[list[tuple[float, f
         return routh_array(list(characteristic_polynomial(plant, PID(kp=K), order)))
 
     a0, a1 = arr(0.0), arr(1.0)
-    return [[(x0, x1 - x0) for x0, x1 in zip(r0, r1)] for r0, r1 in zip(a0, a1)]
+    return [[(x0, x1 - x0) for x0, x1 in zip(r0, r1, strict=True)]
+            for r0, r1 in zip(a0, a1, strict=True)]

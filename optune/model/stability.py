@@ -4,6 +4,10 @@ The Routh array of a_n s^n + ... + a_0 has first-column entries whose signs give
 number of right-half-plane roots (sign changes). All entries positive (with a_n > 0)
 is necessary and sufficient for stability (Routh–Hurwitz).
 
+One recursion (:func:`routh_rows`) serves every use: the full array (numeric, with the
+epsilon method and the auxiliary polynomial for the singular cases, or symbolic), the
+tuner's symbolic stability margins and the strict numeric test :func:`is_hurwitz`.
+
 References
 ----------
 .. [1] E. J. Routh, *A Treatise on the Stability of a Given State of Motion*, 1877.
@@ -12,10 +16,66 @@ References
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
+
+__all__ = ["hurwitz_margins", "is_hurwitz", "rhp_roots_by_routh", "routh_array",
+           "routh_first_column", "routh_rows"]
+
+#: Rewrites the row ``cur`` before it is used as a pivot row: (row above, row, degree of
+#: the row above) -> row.
+RowRepair = Callable[[list[Any], list[Any], int], list[Any]]
+
+
+def routh_rows(coeffs: Sequence[Any], repair: RowRepair | None = None) -> Iterator[list[Any]]:
+    """The rows of the Routh array of a polynomial in *descending* powers, one at a time.
+
+    Row i (of s^(n-i)) is yielded before row i + 1, which divides by its first entry, is
+    computed: a caller that stops at a zero pivot never divides by it. Entries are floats
+    or symbolic scalars (anything with + - * /); rows are padded with zeros to equal
+    length.
+
+    Parameters
+    ----------
+    coeffs : sequence
+        a_n, ..., a_0.
+    repair : callable, optional
+        Applied to every row from the second to the last-but-one before it becomes a
+        pivot row (the numeric singular cases of :func:`routh_array`).
+    """
+    a = list(coeffs)
+    n = len(a) - 1
+    width = n // 2 + 1
+    prev = a[0::2] + [0.0] * (width - len(a[0::2]))
+    cur = a[1::2] + [0.0] * (width - len(a[1::2]))
+    yield prev
+    if n < 1:
+        return
+    for i in range(2, n + 1):
+        if repair is not None:
+            cur = repair(prev, cur, n - (i - 2))
+        yield cur
+        new = [
+            (cur[0] * prev[j + 1] - prev[0] * cur[j + 1]) / cur[0] for j in range(width - 1)
+        ] + [0.0]
+        prev, cur = cur, new
+    yield cur
+
+
+def _epsilon_repair(eps: float) -> RowRepair:
+    """The numeric singular cases: an all-zero row becomes the derivative of the auxiliary
+    polynomial of the row above, a zero pivot becomes ``eps``."""
+
+    def repair(prev: list[Any], cur: list[Any], deg: int) -> list[Any]:
+        if all(abs(x) == 0.0 for x in cur):
+            cur = [prev[j] * (deg - 2 * j) for j in range(len(prev))]
+        if cur[0] == 0.0:
+            cur = [eps] + list(cur[1:])
+        return cur
+
+    return repair
 
 
 def routh_array(coeffs: Sequence[Any], *, eps: float = 1e-12) -> list[list[Any]]:
@@ -37,28 +97,8 @@ def routh_array(coeffs: Sequence[Any], *, eps: float = 1e-12) -> list[list[Any]]
     list of rows
         Row i corresponds to s^(n-i); each row is padded with zeros to equal length.
     """
-    a = list(coeffs)
-    n = len(a) - 1
-    width = n // 2 + 1
-    rows = [a[0::2], a[1::2]]
-    rows = [r + [0.0] * (width - len(r)) for r in rows]
-    numeric = all(isinstance(x, (int, float, np.floating, np.integer)) for x in a)
-    for i in range(2, n + 1):
-        prev, cur = rows[i - 2], rows[i - 1]
-        if numeric:
-            if all(abs(x) == 0.0 for x in cur):
-                # auxiliary polynomial from the row above: derivative
-                deg = n - (i - 2)
-                cur = [prev[j] * (deg - 2 * j) for j in range(width)]
-                rows[i - 1] = cur
-            if cur[0] == 0.0:
-                cur = [eps] + list(cur[1:])
-                rows[i - 1] = cur
-        new = [
-            (cur[0] * prev[j + 1] - prev[0] * cur[j + 1]) / cur[0] for j in range(width - 1)
-        ] + [0.0]
-        rows.append(new)
-    return rows[: n + 1]
+    numeric = all(isinstance(x, (int, float, np.floating, np.integer)) for x in coeffs)
+    return list(routh_rows(coeffs, _epsilon_repair(eps) if numeric else None))
 
 
 def routh_first_column(coeffs: Sequence[Any]) -> list[Any]:
@@ -96,14 +136,5 @@ def is_hurwitz(coeffs: Sequence[float]) -> bool:
     c = c / c[0]
     if np.any(c <= 0.0):
         return False  # necessary condition: all coefficients of one sign
-    n = c.size - 1
-    width = n // 2 + 1
-    prev = list(c[0::2]) + [0.0] * (width - len(c[0::2]))
-    cur = list(c[1::2]) + [0.0] * (width - len(c[1::2]))
-    for _ in range(n - 1):
-        if not cur[0] > 0.0:
-            return False
-        new = [(cur[0] * prev[j + 1] - prev[0] * cur[j + 1]) / cur[0]
-               for j in range(width - 1)] + [0.0]
-        prev, cur = cur, new
-    return bool(cur[0] > 0.0)
+    # the recursion stops at the first non-positive pivot, before dividing by it
+    return all(row[0] > 0.0 for row in routh_rows(list(c)))

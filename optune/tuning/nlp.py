@@ -16,6 +16,10 @@ Padé model rings near t = theta'), the rest by equal steps. Integral criteria u
 trapezoid rule with the Hermite end correction (dy/dt = C A z is known), 4th order on
 smooth stretches.
 
+The closed loop and its characteristic polynomial are :mod:`optune.model.loop`'s, run
+on CasADi SX (:data:`SX`); :func:`build` assembles the NLP from small builders in
+CasADi's order: variables, grid, loop and responses, objective, constraints, solver.
+
 Constraints: overshoot y_i <= 1 + OV at every node; Routh-Hurwitz first-column entries
 of the Padé loop's characteristic polynomial >= delta (symbolic, any order); M_s from
 the *exact* e^(-j w theta') on a frequency grid, |1 + L(j w_i)|^2 >= 1/M_s^2; |u_i| <=
@@ -32,16 +36,27 @@ References
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
 import numpy as np
 from scipy.optimize import brentq
 
-from ..model.controller import Structure
-from ..model.pade import pade_coefficients, pade_ss
+from ..analysis.hermite import midpoint
+from ..analysis.metrics import integrals
+from ..errors import ParameterError, SolverError
+from ..model.controller import Structure, feedback_polynomials
+from ..model.loop import LoopMatrices, characteristic_coefficients, loop_matrices
+from ..model.pade import pade_coefficients
 from ..model.stability import hurwitz_margins
+
+__all__ = ["ABS_EPS", "BARRIER_TOL_FACTOR", "FINE_MIN", "FINE_PER_THETA", "GROWTH_BLOCKS",
+           "MS_GRID", "MUMPS_PIVOT_ORDER", "PARAMS", "ROUTH_DELTA", "SX", "UNIFORM_SPAN",
+           "WARM_MU_INIT", "BuiltNLP", "CasadiArithmetic", "NLPKey", "P", "build",
+           "char_poly_sym", "coarse_grid", "coarse_steps", "fine_span", "grid_steps",
+           "loop_sym", "model_values"]
 
 #: Parameter vector layout of the NLP (h is the coarse step, g its growth: grid_steps).
 PARAMS = ("tau", "theta", "h", "tf", "b", "c", "ov", "ms", "umax_r", "umax_d", "ts", "tr",
@@ -132,7 +147,7 @@ def grid_steps(n_steps: int) -> list[tuple[str, float]]:
     fine = [("theta", f) for f in graded] + [("theta", 1.0)] * (2 * FINE_PER_THETA - 3)
     n_h = coarse_steps(n_steps)
     if n_h < 10:
-        raise ValueError(f"n_steps: must be >= {2 * FINE_PER_THETA + 10}, got {n_steps}")
+        raise ParameterError(f"n_steps: must be >= {2 * FINE_PER_THETA + 10}, got {n_steps}")
     blocks = _coarse_blocks(n_h)
     coarse = [("h", 0.0)] * (n_h - sum(blocks))
     for j, m in enumerate(blocks):
@@ -180,23 +195,35 @@ def coarse_steps(n_steps: int) -> int:
     return n_steps - 2 * FINE_PER_THETA
 
 
-def _polymul(a: list, b: list) -> list:
-    out = [0] * (len(a) + len(b) - 1)
-    for i, ai in enumerate(a):
-        for j, bj in enumerate(b):
-            out[i + j] = out[i + j] + ai * bj
-    return out
+class CasadiArithmetic:
+    """:class:`optune.model.loop.Arithmetic` on CasADi SX matrices (the NLP's graph)."""
+
+    def zeros(self, rows: int, cols: int) -> ca.SX:
+        return ca.SX.zeros(rows, cols)
+
+    def constant(self, values: np.ndarray) -> ca.DM:
+        return ca.DM(values)
+
+    def outer(self, col: Any, row: Any) -> ca.SX:
+        return ca.mtimes(col, row)
 
 
-def _polyadd(a: list, b: list) -> list:
-    n = max(len(a), len(b))
-    a = [0] * (n - len(a)) + list(a)
-    b = [0] * (n - len(b)) + list(b)
-    return [x + y for x, y in zip(a, b, strict=True)]
+SX = CasadiArithmetic()
+
+
+def loop_sym(structure: Structure, order: int, tau, theta, kp, ki, kd, tf, b, c
+             ) -> LoopMatrices:
+    """Normalised Padé closed loop, symbolic: :func:`optune.model.loop.loop_matrices` in
+    CasADi SX with k = 1 and a filtered derivative (tf > 0)."""
+    return loop_matrices(SX, order, 1.0, tau, theta, kp, ki, kd, tf, b, c,
+                         integral=structure.has_i,
+                         derivative="filter" if structure.has_d else "none")
 
 
 def char_poly_sym(structure: Structure, order: int, tau, theta, kp, ki, kd, tf) -> list:
-    """Characteristic polynomial (descending) of the normalised Padé loop, symbolic."""
+    """Characteristic polynomial (descending) of the normalised Padé loop, symbolic:
+    :func:`optune.model.loop.characteristic_coefficients` with k = 1 and the Padé
+    polynomials D(theta s), N(theta s) as they stand (not scaled monic)."""
     if order == 0:  # no delay: no Padé factor
         D, N = [1.0], [1.0]
     else:
@@ -204,72 +231,9 @@ def char_poly_sym(structure: Structure, order: int, tau, theta, kp, ki, kd, tf) 
         # ascending in theta s -> descending in s
         D = [float(den[i]) * theta**i for i in range(order, -1, -1)]
         N = [float(num[i]) * theta**i for i in range(order, -1, -1)]
-    G_den = _polymul([tau, 1.0], D)
-    if structure is Structure.P:
-        c_num, c_den = [kp], [1.0]
-    elif structure is Structure.PI:
-        c_num, c_den = [kp, ki], [1.0, 0.0]
-    elif structure is Structure.PD:
-        c_num, c_den = [kp * tf + kd, kp], [tf, 1.0]
-    else:
-        c_num, c_den = [kp * tf + kd, kp + ki * tf, ki], [tf, 1.0, 0.0]
-    return _polyadd(_polymul(G_den, c_den), _polymul(N, c_num))
-
-
-def loop_matrices_sym(structure: Structure, order: int, tau, theta, kp, ki, kd, tf, b, c):
-    """Normalised Padé closed loop, symbolic: (A, Br, Bd, Cy, Cu, Dur, Dud).
-
-    Same equations as :func:`optune.loop.pade_loop` with k = 1 and tf > 0.
-    """
-    n = order
-    has_i = structure.has_i
-    has_d = structure.has_d
-    nz = n + 1 + int(has_i) + int(has_d)
-    ix, ii, iF = n, n + 1, n + 1 + int(has_i)
-    if n:
-        ss = pade_ss(order)
-        Ap = ca.DM(ss.A) / theta
-        Bp = ca.DM(ss.B) / theta
-        Cp = ca.DM(ss.C).T
-        Dp = ss.D
-    else:  # theta = 0: the plant input is u + d itself
-        Dp = 1.0
-    Ku = ca.SX.zeros(1, nz)
-    Ku[0, ix] = -kp
-    Kr = kp * b
-    if has_i:
-        Ku[0, ii] = ki
-    if has_d:
-        Ku[0, ix] = Ku[0, ix] - kd / tf
-        Ku[0, iF] = -kd / tf
-        Kr = Kr + kd * c / tf
-    A = ca.SX.zeros(nz, nz)
-    Br = ca.SX.zeros(nz, 1)
-    Bd = ca.SX.zeros(nz, 1)
-    # Padé: xp' = Ap xp + Bp (u + d)
-    Wz = ca.SX.zeros(1, nz)
-    if n:
-        A[:n, :n] = Ap
-        A[:n, :] = A[:n, :] + ca.mtimes(Bp, Ku)
-        Br[:n, 0] = Bp * Kr
-        Bd[:n, 0] = Bp
-        Wz[0, :n] = Cp
-    # w = Cp xp + Dp (u + d); x' = (-x + w)/tau
-    Wz = Wz + Dp * Ku
-    A[ix, :] = A[ix, :] + Wz / tau
-    A[ix, ix] = A[ix, ix] - 1.0 / tau
-    Br[ix, 0] = Dp * Kr / tau
-    Bd[ix, 0] = Dp / tau
-    if has_i:
-        A[ii, ix] = -1.0
-        Br[ii, 0] = 1.0
-    if has_d:
-        A[iF, ix] = -1.0 / tf
-        A[iF, iF] = -1.0 / tf
-        Br[iF, 0] = c / tf
-    Cy = ca.SX.zeros(1, nz)
-    Cy[0, ix] = 1.0
-    return A, Br, Bd, Cy, Ku, Kr, 0.0
+    c_num, c_den = feedback_polynomials(kp, ki, kd, tf, integral=structure.has_i,
+                                        derivative="filter" if structure.has_d else "none")
+    return characteristic_coefficients(1.0, tau, N, D, c_num, c_den)
 
 
 def _radau_map(Aaug, h, q: int):
@@ -337,11 +301,30 @@ def _integral(criterion: str, tt, es, des, signed: bool):
     return total
 
 
-def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltNLP:
-    """Build the NLP and its IPOPT solver for ``key`` (a few hundred ms)."""
-    import time
+# ============================================================================ the builders
+# build() assembles the NLP in CasADi's order: variables, grid, (loop, responses),
+# objective, constraints, solver. The constraint builders append to g in the order IPOPT
+# has always seen (per scenario: overshoot, max control, settling, rise; then derivative
+# time, Routh, M_s): the order fixes the KKT matrix and with it IPOPT's iterates.
 
-    t0 = time.perf_counter()
+
+@dataclass(frozen=True)
+class _Variables:
+    """The unknowns x (normalised gains), the parameters p and the gains as expressions."""
+
+    x: ca.SX
+    p: ca.SX
+    kp: Any
+    ki: Any
+    kd: Any
+    tf: Any
+
+    def __getitem__(self, name: str) -> Any:
+        """The parameter ``name`` (a member of :data:`PARAMS`)."""
+        return self.p[P[name]]
+
+
+def _variables(key: NLPKey) -> _Variables:
     st = key.structure
     nx = 1 + int(st.has_i) + int(st.has_d)
     x = ca.SX.sym("x", nx)
@@ -349,115 +332,216 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
     kp = x[0]
     ki = x[1] if st.has_i else 0.0
     kd = x[nx - 1] if st.has_d else 0.0
-    tau, theta, h, growth = p[P["tau"]], p[P["theta"]], p[P["h"]], p[P["g"]]
     if st.has_d:
         tf = p[P["tf"]] if key.filter_mode == "tf" else kd / (p[P["tf"]] * kp)
     else:
         tf = 1.0
-    A, Br, Bd, Cy, Cu, Dur, _ = loop_matrices_sym(
-        st, key.order, tau, theta, kp, ki, kd, tf, p[P["b"]], p[P["c"]])
-    dth = fine_span(theta) / (2 * FINE_PER_THETA)
-    step_sizes = [((u, f), dth * f if u == "theta" else h * 1.0 if f == 0.0 else h * growth**f)
-                  for u, f in grid_steps(key.n_steps)]
-    tt = [0.0]
-    for _, hs in step_sizes:
-        tt.append(tt[-1] + hs)
-    g, names, lb, ub = [], [], [], []
+    return _Variables(x=x, p=p, kp=kp, ki=ki, kd=kd, tf=tf)
 
-    def add(expr, name, lo, hi):
-        g.append(expr)
-        names.append(name)
-        lb.append(lo)
-        ub.append(hi)
 
-    obj = 0
-    traj_out = [ca.vertcat(*tt)]
+@dataclass(frozen=True)
+class _Grid:
+    """The time grid: (Radau map key, symbolic size) per step, and the node times."""
+
+    steps: list[tuple[Any, Any]]
+    t: list[Any]
+
+
+def _grid(key: NLPKey, v: _Variables) -> _Grid:
+    dth = fine_span(v["theta"]) / (2 * FINE_PER_THETA)
+    h, growth = v["h"], v["g"]
+    steps = [((u, f), dth * f if u == "theta" else h if f == 0.0 else h * growth**f)
+             for u, f in grid_steps(key.n_steps)]
+    t = [0.0]
+    for _, hs in steps:
+        t.append(t[-1] + hs)
+    return _Grid(steps=steps, t=t)
+
+
+@dataclass(frozen=True)
+class _Response:
+    """One simulated unit step (setpoint or load): y, dy/dt and u at the nodes, final y."""
+
+    scenario: str
+    y: list[Any]
+    dy: list[Any]
+    u: list[Any]
+    y_final: Any
+
+
+def _responses(key: NLPKey, v: _Variables, grid: _Grid, loop: LoopMatrices
+               ) -> list[_Response]:
+    st = key.structure
+    out = []
     for scen in ("setpoint", "disturbance"):
         if scen not in key.scenarios:
-            traj_out += [ca.SX.zeros(len(tt), 1)] * 3
             continue
-        Bin = Br if scen == "setpoint" else Bd
-        Du = Dur if scen == "setpoint" else 0.0
-        ys, dys, us = _simulate_sym(A, Bin, Cy, Cu, Du, step_sizes, key.substeps)
-        traj_out += [ca.vertcat(*ys), ca.vertcat(*dys), ca.vertcat(*us)]
-        r = 1.0 if scen == "setpoint" else 0.0
+        Bin = loop.Br if scen == "setpoint" else loop.Bd
+        Du = loop.Dur if scen == "setpoint" else loop.Dud
+        ys, dys, us = _simulate_sym(loop.A, Bin, loop.Cy, loop.Cu, Du, grid.steps,
+                                    key.substeps)
         # final value of y: r with integral action, else the P loop's offset
         if scen == "setpoint":
-            yfin = 1.0 if st.has_i else kp * p[P["b"]] / (1 + kp)
+            yfin = 1.0 if st.has_i else v.kp * v["b"] / (1 + v.kp)
         else:
-            yfin = 0.0 if st.has_i else 1.0 / (1.0 + kp)
-        es = [r - y for y in ys]
-        des = [-d for d in dys]
-        if scen in key.objective_scenarios:
-            w = p[P["w_r"]] if scen == "setpoint" else p[P["w_d"]]
-            signed = key.signed_error and scen == "setpoint"
-            obj = obj + w * _integral(key.criterion, tt, es, des, signed)
-        if scen == "setpoint" and "overshoot" in key.constraints:
-            # at every node and at the Hermite midpoint of every step (the peak falls
-            # between nodes; the midpoint cuts the sampling error of the max ~16-fold)
-            for i, y in enumerate(ys):
-                add(y - (1.0 + p[P["ov"]]) * yfin, f"overshoot[{i}]", -ca.inf, 0.0)
-                if i + 1 < len(ys):
-                    hh = tt[i + 1] - tt[i]
-                    ymid = 0.5 * (y + ys[i + 1]) + hh * (dys[i] - dys[i + 1]) / 8.0
-                    add(ymid - (1.0 + p[P["ov"]]) * yfin, f"overshoot[{i}+1/2]", -ca.inf, 0.0)
-        if "umax" in key.constraints:
-            um = p[P["umax_r"]] if scen == "setpoint" else p[P["umax_d"]]
-            for i, u in enumerate(us):
-                add(u / um, f"max_control[{scen},{i}]", -1.0, 1.0)
-        if "settling" in key.constraints and (scen == "setpoint"
-                                              or "setpoint" not in key.scenarios):
-            # the verification's band: 2 % of |y_final| after a setpoint step (y_final
-            # = kp' b/(1 + kp') without integral action), 2 % of |k d| (1 here, k being
-            # folded into the gains) after a load step
-            band = 0.02 * (ca.fabs(yfin) if scen == "setpoint" else 1.0)
-            for i, y in enumerate(ys):
-                # active only after t_s: smooth gate would be non-smooth; use a big-M via
-                # a parameter-dependent weight computed numerically at solve time instead
-                gate = ca.if_else(tt[i] >= p[P["ts"]], 1.0, 0.0)
-                add(gate * (y - yfin) / band, f"settling_time[{i}]", -1.0, 1.0)
-        if scen == "setpoint" and "rise" in key.constraints:
-            for i, y in enumerate(ys):
-                gate = ca.if_else(tt[i] >= p[P["tr"]], 1.0, 0.0)
-                add(gate * (0.9 * yfin - y), f"rise_time[{i}]", -ca.inf, 0.0)
-    # derivative time Td = kd/kp <= Td_max (keeps the derivative a derivative: with
-    # tf = kd/(N kp) an unbounded kd turns the D term into a slow lead-lag)
-    if st.has_d:
-        add(kd - p[P["tdmax"]] * kp, "derivative_time", -ca.inf, 0.0)
-        if key.filter_mode == "n":
-            # tf = kd/(N kp) -> 0 with kd: keep the filter pole finite (Td >= Td_min)
-            add(kd - p[P["tdmin"]] * kp, "derivative_time_min", 0.0, ca.inf)
-    # Routh-Hurwitz on the characteristic polynomial of the Padé loop
-    cp = char_poly_sym(st, key.order, tau, theta, kp, ki, kd, tf)
-    for i, m in enumerate(hurwitz_margins(cp)):
-        add(m, f"routh[{i}]", ROUTH_DELTA, ca.inf)
-    # M_s from the exact delay
-    if "ms" in key.constraints:
-        for gi in MS_GRID:
-            wv = gi / ca.fmax(theta, FINE_MIN)
-            cre, cim = kp, 0.0
-            if st.has_i:
-                cim = cim - ki / wv
-            if st.has_d:
-                # kd jw/(tf jw + 1) = kd w (w tf + j)/(1 + w^2 tf^2)
-                den = 1.0 + (wv * tf) ** 2
-                cre = cre + kd * wv * wv * tf / den
-                cim = cim + kd * wv / den
-            # G = e^{-j g}/(1 + j w tau)
-            gre0, gim0 = ca.cos(wv * theta), -ca.sin(wv * theta)
-            dd = 1.0 + (wv * tau) ** 2
-            # (a + jb)/(1 + jc) = (a + jb)(1 - jc)/(1 + c^2)
-            c_ = wv * tau
-            gre = (gre0 + gim0 * c_) / dd
-            gim = (gim0 - gre0 * c_) / dd
-            lre = cre * gre - cim * gim
-            lim = cre * gim + cim * gre
-            add(((1.0 + lre) ** 2 + lim**2) * p[P["ms"]] ** 2, f"max_sensitivity[{gi:.4g}]",
-                1.0, ca.inf)
+            yfin = 0.0 if st.has_i else 1.0 / (1.0 + v.kp)
+        out.append(_Response(scenario=scen, y=ys, dy=dys, u=us, y_final=yfin))
+    return out
+
+
+def _trajectories(grid: _Grid, responses: list[_Response]) -> list[Any]:
+    """Outputs of :attr:`BuiltNLP.traj`: t, then y, dy, u of each scenario (zeros if it is
+    not simulated)."""
+    out = [ca.vertcat(*grid.t)]
+    by_name = {r.scenario: r for r in responses}
+    for scen in ("setpoint", "disturbance"):
+        r = by_name.get(scen)
+        if r is None:
+            out += [ca.SX.zeros(len(grid.t), 1)] * 3
+        else:
+            out += [ca.vertcat(*r.y), ca.vertcat(*r.dy), ca.vertcat(*r.u)]
+    return out
+
+
+def _objective(key: NLPKey, v: _Variables, grid: _Grid, responses: list[_Response]) -> Any:
+    """The weighted criterion of the objective's scenarios (unscaled)."""
+    obj = 0
+    for r in responses:
+        if r.scenario not in key.objective_scenarios:
+            continue
+        ref = 1.0 if r.scenario == "setpoint" else 0.0
+        es = [ref - y for y in r.y]
+        des = [-d for d in r.dy]
+        w = v["w_r"] if r.scenario == "setpoint" else v["w_d"]
+        signed = key.signed_error and r.scenario == "setpoint"
+        obj = obj + w * _integral(key.criterion, grid.t, es, des, signed)
     if isinstance(obj, (int, float)):
-        raise ValueError("objective: no scenario selected")
-    f = obj / p[P["scale"]]
-    gvec = ca.vertcat(*g)
+        raise ParameterError(
+            f"objective_scenarios: none of {list(key.objective_scenarios)} is simulated "
+            f"(scenarios {list(key.scenarios)})")
+    return obj
+
+
+@dataclass
+class _Constraints:
+    """g with its names and bounds, in the order the builders add them."""
+
+    g: list[Any] = field(default_factory=list)
+    names: list[str] = field(default_factory=list)
+    lb: list[float] = field(default_factory=list)
+    ub: list[float] = field(default_factory=list)
+
+    def add(self, expr: Any, name: str, lo: float, hi: float) -> None:
+        self.g.append(expr)
+        self.names.append(name)
+        self.lb.append(lo)
+        self.ub.append(hi)
+
+
+def _overshoot(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> None:
+    """y <= (1 + OV) y_final at every node and at the Hermite midpoint of every step (the
+    peak falls between nodes; the midpoint cuts the sampling error of the max ~16-fold)."""
+    ys, dys, tt = r.y, r.dy, grid.t
+    for i, y in enumerate(ys):
+        g.add(y - (1.0 + v["ov"]) * r.y_final, f"overshoot[{i}]", -ca.inf, 0.0)
+        if i + 1 < len(ys):
+            hh = tt[i + 1] - tt[i]
+            # the cubic's midpoint needs its slopes only as h (y0' - y1')
+            ymid = midpoint(y, ys[i + 1], hh * (dys[i] - dys[i + 1]), 0.0)
+            g.add(ymid - (1.0 + v["ov"]) * r.y_final, f"overshoot[{i}+1/2]", -ca.inf, 0.0)
+
+
+def _max_control(g: _Constraints, v: _Variables, r: _Response) -> None:
+    """|u| <= u_max of the scenario at every node."""
+    um = v["umax_r"] if r.scenario == "setpoint" else v["umax_d"]
+    for i, u in enumerate(r.u):
+        g.add(u / um, f"max_control[{r.scenario},{i}]", -1.0, 1.0)
+
+
+def _settling(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> None:
+    """|y - y_final| <= the verification's band for t >= t_s: 2 % of |y_final| after a
+    setpoint step (y_final = kp' b/(1 + kp') without integral action), 2 % of |k d| (1
+    here, k being folded into the gains) after a load step."""
+    band = 0.02 * (ca.fabs(r.y_final) if r.scenario == "setpoint" else 1.0)
+    for i, y in enumerate(r.y):
+        # active only after t_s: the gate switches with the parameter t_s, not with x
+        gate = ca.if_else(grid.t[i] >= v["ts"], 1.0, 0.0)
+        g.add(gate * (y - r.y_final) / band, f"settling_time[{i}]", -1.0, 1.0)
+
+
+def _rise(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> None:
+    """y >= 0.9 y_final for t >= t_r (sufficient for t_90 - t_10 <= t_r)."""
+    for i, y in enumerate(r.y):
+        gate = ca.if_else(grid.t[i] >= v["tr"], 1.0, 0.0)
+        g.add(gate * (0.9 * r.y_final - y), f"rise_time[{i}]", -ca.inf, 0.0)
+
+
+def _derivative_time(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """Td = kd/kp <= Td_max (keeps the derivative a derivative: with tf = kd/(N kp) an
+    unbounded kd turns the D term into a slow lead-lag); with tf = kd/(N kp), which goes
+    to 0 with kd, also Td >= Td_min (a finite filter pole)."""
+    if not key.structure.has_d:
+        return
+    g.add(v.kd - v["tdmax"] * v.kp, "derivative_time", -ca.inf, 0.0)
+    if key.filter_mode == "n":
+        g.add(v.kd - v["tdmin"] * v.kp, "derivative_time_min", 0.0, ca.inf)
+
+
+def _routh(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """Routh-Hurwitz margins of the Padé loop's characteristic polynomial >= delta."""
+    cp = char_poly_sym(key.structure, key.order, v["tau"], v["theta"], v.kp, v.ki, v.kd, v.tf)
+    for i, m in enumerate(hurwitz_margins(cp)):
+        g.add(m, f"routh[{i}]", ROUTH_DELTA, ca.inf)
+
+
+def _max_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """|1 + L(j w_i)|^2 M_s^2 >= 1 on :data:`MS_GRID`, L with the *exact* e^(-j w theta')."""
+    st = key.structure
+    kp, ki, kd, tf, tau, theta = v.kp, v.ki, v.kd, v.tf, v["tau"], v["theta"]
+    for gi in MS_GRID:
+        wv = gi / ca.fmax(theta, FINE_MIN)
+        cre, cim = kp, 0.0
+        if st.has_i:
+            cim = cim - ki / wv
+        if st.has_d:
+            # kd jw/(tf jw + 1) = kd w (w tf + j)/(1 + w^2 tf^2)
+            den = 1.0 + (wv * tf) ** 2
+            cre = cre + kd * wv * wv * tf / den
+            cim = cim + kd * wv / den
+        # G = e^{-j g}/(1 + j w tau)
+        gre0, gim0 = ca.cos(wv * theta), -ca.sin(wv * theta)
+        dd = 1.0 + (wv * tau) ** 2
+        # (a + jb)/(1 + jc) = (a + jb)(1 - jc)/(1 + c^2)
+        c_ = wv * tau
+        gre = (gre0 + gim0 * c_) / dd
+        gim = (gim0 - gre0 * c_) / dd
+        lre = cre * gre - cim * gim
+        lim = cre * gim + cim * gre
+        g.add(((1.0 + lre) ** 2 + lim**2) * v["ms"] ** 2, f"max_sensitivity[{gi:.4g}]",
+              1.0, ca.inf)
+
+
+def _constraints(key: NLPKey, v: _Variables, grid: _Grid, responses: list[_Response]
+                 ) -> _Constraints:
+    g = _Constraints()
+    for r in responses:
+        if r.scenario == "setpoint" and "overshoot" in key.constraints:
+            _overshoot(g, v, grid, r)
+        if "umax" in key.constraints:
+            _max_control(g, v, r)
+        if "settling" in key.constraints and (r.scenario == "setpoint"
+                                              or "setpoint" not in key.scenarios):
+            _settling(g, v, grid, r)
+        if r.scenario == "setpoint" and "rise" in key.constraints:
+            _rise(g, v, grid, r)
+    _derivative_time(g, key, v)
+    _routh(g, key, v)
+    if "ms" in key.constraints:
+        _max_sensitivity(g, key, v)
+    return g
+
+
+def _ipopt_options(key: NLPKey, extra: dict[str, Any] | None) -> dict[str, Any]:
     opts = {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
         "ipopt.max_iter": key.max_iter, "ipopt.tol": key.tol, "ipopt.acceptable_tol": 100 * key.tol,
@@ -475,13 +559,53 @@ def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltN
         # a small initial barrier parameter saves up to half of IPOPT's iterations
         # there (not always); from the rules' starts it costs iterations
         opts["ipopt.mu_init"] = WARM_MU_INIT
-    if ipopt_options:
-        opts.update(ipopt_options)
-    solver = ca.nlpsol("optune", "ipopt", {"x": x, "p": p, "f": f, "g": gvec}, opts)
-    traj = ca.Function("traj", [x, p], traj_out)
-    cons = ca.Function("cons", [x, p], [gvec, obj])
-    return BuiltNLP(key=key, solver=solver, traj=traj, cons=cons, g_names=names, g_lb=lb,
-                    g_ub=ub, nx=nx, build_time_s=time.perf_counter() - t0)
+    if extra:
+        opts.update(extra)
+    return opts
+
+
+def _solver(key: NLPKey, v: _Variables, f: Any, gvec: Any,
+            ipopt_options: dict[str, Any] | None) -> Any:
+    """The IPOPT solver of the NLP.
+
+    Raises
+    ------
+    SolverError
+        If CasADi cannot create it (e.g. an option IPOPT does not know).
+    """
+    try:
+        return ca.nlpsol("optune", "ipopt", {"x": v.x, "p": v.p, "f": f, "g": gvec},
+                         _ipopt_options(key, ipopt_options))
+    except RuntimeError as exc:
+        raise SolverError(f"IPOPT: the solver could not be created: {exc}",
+                          status="nlpsol_failed") from exc
+
+
+def build(key: NLPKey, *, ipopt_options: dict[str, Any] | None = None) -> BuiltNLP:
+    """Build the NLP and its IPOPT solver for ``key`` (a few hundred ms).
+
+    Raises
+    ------
+    ParameterError
+        If ``key`` has too few steps or no objective scenario that it simulates.
+    SolverError
+        If CasADi cannot create the IPOPT solver.
+    """
+    t0 = time.perf_counter()
+    v = _variables(key)
+    grid = _grid(key, v)
+    loop = loop_sym(key.structure, key.order, v["tau"], v["theta"], v.kp, v.ki, v.kd, v.tf,
+                    v["b"], v["c"])
+    responses = _responses(key, v, grid, loop)
+    obj = _objective(key, v, grid, responses)
+    g = _constraints(key, v, grid, responses)
+    gvec = ca.vertcat(*g.g)
+    solver = _solver(key, v, obj / v["scale"], gvec, ipopt_options)
+    traj = ca.Function("traj", [v.x, v.p], _trajectories(grid, responses))
+    cons = ca.Function("cons", [v.x, v.p], [gvec, obj])
+    return BuiltNLP(key=key, solver=solver, traj=traj, cons=cons, g_names=g.names,
+                    g_lb=g.lb, g_ub=g.ub, nx=v.x.shape[0],
+                    build_time_s=time.perf_counter() - t0)
 
 
 def model_values(built: BuiltNLP, x: np.ndarray, p: np.ndarray) -> tuple[float, float]:
@@ -491,8 +615,6 @@ def model_values(built: BuiltNLP, x: np.ndarray, p: np.ndarray) -> tuple[float, 
     The NLP itself minimises a smoothed |e| (sqrt(e^2 + eps^2)); this is the value to
     report and to compare with a fine simulation of the same Padé loop.
     """
-    from ..analysis.metrics import integrals
-
     out = [np.asarray(v, dtype=float).ravel() for v in built.traj(x, p)]
     t = out[0]
     key = built.key
@@ -508,6 +630,6 @@ def model_values(built: BuiltNLP, x: np.ndarray, p: np.ndarray) -> tuple[float, 
             total += float(w) * integrals(t, r - y, -dy)[key.criterion]
         if scen == "setpoint":
             h = np.diff(t)
-            mid = 0.5 * (y[:-1] + y[1:]) + h * (dy[:-1] - dy[1:]) / 8.0
+            mid = midpoint(y[:-1], y[1:], h * (dy[:-1] - dy[1:]), 0.0)
             ymax = float(max(np.max(y), np.max(mid)))
     return total, ymax

@@ -433,6 +433,10 @@ def tune(
         of IPOPT ends in an infeasibility status.
     ParameterError
         For invalid arguments.
+    SolverError
+        If CasADi/IPOPT fail in a way no result can come from: a solver cannot be
+        created, a solve raises, or IPOPT ends on non-finite gains (IPOPT's statuses
+        themselves, infeasible or stalled, are reported in the result instead).
 
     Notes
     -----

@@ -8,8 +8,12 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..errors import SolverError
 from ..spec import TuneSpec
 from .nlp import BuiltNLP, NLPKey, build
+
+__all__ = ["CONTINUE_STATUSES", "DEFAULT_CACHE", "EXACT_MAX_ITER", "SolverCache", "nlp_key",
+           "solve", "solve_start"]
 
 
 class SolverCache:
@@ -19,6 +23,8 @@ class SolverCache:
         self._built: dict[NLPKey, BuiltNLP] = {}
 
     def get(self, key: NLPKey) -> BuiltNLP:
+        """The built NLP of ``key``, built on first use (:class:`SolverError` if CasADi
+        cannot create its solver)."""
         if key not in self._built:
             self._built[key] = build(key)
         return self._built[key]
@@ -56,12 +62,31 @@ def nlp_key(spec: TuneSpec, order: int, n_steps: int | None = None, tol: float =
 
 def solve(built: BuiltNLP, x0: np.ndarray, p: np.ndarray, lo: np.ndarray, hi: np.ndarray
            ) -> tuple[np.ndarray, str, bool, int, float]:
+    """One IPOPT run from ``x0``: x, IPOPT's status, its success flag, the iterations and
+    the wall time.
+
+    Every IPOPT status is returned as it is (an infeasible or stalled run is the tuner's
+    to judge and report).
+
+    Raises
+    ------
+    SolverError
+        If CasADi raises during the solve, or IPOPT ends on a non-finite x (nothing the
+        tuner could verify or start from); ``status`` is IPOPT's, or "casadi_error".
+    """
     t0 = time.perf_counter()
-    sol = built.solver(x0=x0, p=p, lbx=lo, ubx=hi, lbg=built.g_lb, ubg=built.g_ub)
+    try:
+        sol = built.solver(x0=x0, p=p, lbx=lo, ubx=hi, lbg=built.g_lb, ubg=built.g_ub)
+    except RuntimeError as exc:
+        raise SolverError(f"IPOPT: the solve failed in CasADi: {exc}",
+                          status="casadi_error") from exc
     st = built.solver.stats()
+    status = str(st.get("return_status", "unknown"))
     x = np.array(sol["x"], dtype=float).ravel()
-    return (x, str(st.get("return_status", "unknown")), bool(st.get("success", False)),
-            int(st.get("iter_count", -1)), time.perf_counter() - t0)
+    if not np.all(np.isfinite(x)):
+        raise SolverError(f"IPOPT ended on non-finite gains (status {status})", status=status)
+    return (x, status, bool(st.get("success", False)), int(st.get("iter_count", -1)),
+            time.perf_counter() - t0)
 
 
 #: IPOPT statuses after which the run continues with the exact Hessian
@@ -87,13 +112,21 @@ def solve_start(built: BuiltNLP, cache: SolverCache, x0: np.ndarray, p: np.ndarr
     Lagrangian finish there in a few more iterations (7 or 8 measured at theta/tau =
     0.06). Elsewhere L-BFGS is the faster of the two, so it stays the first choice.
     The start's status is the continuation's; :func:`tune` names the stalled starts
-    in a note.
+    in a note. A continuation that fails (:class:`SolverError`) leaves the first run's
+    result.
+
+    Raises
+    ------
+    SolverError
+        From the first run (:func:`solve`).
     """
     x, status, ok, iters, wt = solve(built, x0, p, lo, hi)
     if status in CONTINUE_STATUSES and built.key.hessian != "exact":
         exact = cache.get(replace(built.key, hessian="exact", max_iter=EXACT_MAX_ITER,
                                   warm=True))
-        x2, status2, ok2, iters2, wt2 = solve(exact, x, p, lo, hi)
-        if np.all(np.isfinite(x2)):
-            return x2, status2, ok2, iters + iters2, wt + wt2, status
+        try:
+            x2, status2, ok2, iters2, wt2 = solve(exact, x, p, lo, hi)
+        except SolverError:
+            return x, status, ok, iters, wt, None
+        return x2, status2, ok2, iters + iters2, wt + wt2, status
     return x, status, ok, iters, wt, None
