@@ -75,8 +75,9 @@ def require_finite(name: str, value: float) -> float:
     return x
 
 
-#: The numeric rules a value may have to satisfy, by the words the messages use; one
-#: table for the Python API (:func:`require_number`) and the YAML layer (optune.io.config), through optune.spec.
+#: The numeric rules a value may have to satisfy, by the words the messages use: one
+#: table, read by :func:`require_number` and by the field table of :mod:`optune.spec`
+#: (the Python API and the YAML layer alike).
 NUMBER_RULES: dict[str, Callable[[float], bool]] = {
     "> 0": lambda x: x > 0.0,
     ">= 0": lambda x: x >= 0.0,
