@@ -12,7 +12,7 @@ Commands
 ``optune validate CONFIG [--set ...]``
     ``OK: <summary>`` (exit 0) or the error line (exit 2).
 ``optune reproduce [--out DIR]``
-    The paper's reproduction: prints :func:`optune.reproduce.format_report`, writes
+    The paper's reproduction: prints :func:`optune.paper.reproduction.format_report`, writes
     ``paper.json``, ``report.txt`` and the figures to DIR (default ``out/reproduce``).
 
 Exit codes: 0 success; 1 infeasible specification or unverified result; 2 bad input
@@ -22,7 +22,7 @@ bug: one line ``optune: internal error: ...``, the traceback with ``-v``). Error
 one line on stderr (``optune: error: ...``), without a traceback.
 
 Writing (the same for ``tune``, ``compare --out``, ``reproduce`` and ``study``; see
-:mod:`optune.outdir`): before any computation DIR is checked and locked. It must be a
+:mod:`optune.io.publish`): before any computation DIR is checked and locked. It must be a
 folder or not exist, its missing parent folders must be creatable (they are created,
 and removed again if nothing is published), and an existing DIR must be writable;
 otherwise the run stops at once with ``optune: error: --out: ...`` and exit 2. The lock
@@ -250,7 +250,7 @@ def _figures(plant: Any, spec: Any, controllers: Sequence[tuple[str, Any]], *,
              optimum: bool = True) -> tuple[dict[str, bytes], list[tuple[str, Any]]]:
     """Figures (name -> bytes) and the exact-delay responses of ``controllers``.
 
-    Computes the data (the step responses by :func:`optune.simulate`, the loops' frequency
+    Computes the data (the step responses by :func:`optune.analysis.simulation`, the loops' frequency
     responses by :func:`optune.analysis.loop_frequency_responses`), then draws it.
     """
     import matplotlib

@@ -182,9 +182,9 @@ class Field:
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
-            raise ValueError(f"kind: must be one of {', '.join(KINDS)}, got {self.kind!r}")
+            raise ParameterError(f"kind: must be one of {', '.join(KINDS)}, got {self.kind!r}")
         if self.kind == "number" and self.rule not in NUMBER_RULES:
-            raise ValueError(f"rule: must be one of {', '.join(NUMBER_RULES)}, got {self.rule!r}")
+            raise ParameterError(f"rule: must be one of {', '.join(NUMBER_RULES)}, got {self.rule!r}")
         if not self.name:
             object.__setattr__(self, "name", self.key)
 
@@ -538,7 +538,7 @@ class TuneSpec:
     weights : (float, float)
         (setpoint, disturbance) weights for "both".
     horizon : float or None
-        Seconds; None = automatic (:func:`optune.simulate.default_horizon`, at least
+        Seconds; None = automatic (:func:`optune.model.plant.default_horizon`, at least
         the paper's 10 s for tau + theta ~ 1).
     tf : float or None
         Derivative filter time constant in seconds, > 0 (fixed) ...

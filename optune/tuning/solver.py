@@ -17,7 +17,7 @@ __all__ = ["CONTINUE_STATUSES", "DEFAULT_CACHE", "EXACT_MAX_ITER", "SolverCache"
 
 
 class SolverCache:
-    """Built NLPs keyed by :class:`optune.nlp.NLPKey` (build once, solve many times)."""
+    """Built NLPs keyed by :class:`optune.tuning.nlp.NLPKey` (build once, solve many times)."""
 
     def __init__(self) -> None:
         self._built: dict[NLPKey, BuiltNLP] = {}
