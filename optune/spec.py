@@ -184,7 +184,8 @@ class Field:
         if self.kind not in KINDS:
             raise ParameterError(f"kind: must be one of {', '.join(KINDS)}, got {self.kind!r}")
         if self.kind == "number" and self.rule not in NUMBER_RULES:
-            raise ParameterError(f"rule: must be one of {', '.join(NUMBER_RULES)}, got {self.rule!r}")
+            raise ParameterError(
+                f"rule: must be one of {', '.join(NUMBER_RULES)}, got {self.rule!r}")
         if not self.name:
             object.__setattr__(self, "name", self.key)
 

@@ -1,7 +1,7 @@
 """Figures of a tuning run: step responses, Nyquist plot with the M_s circle, |S| and |T|.
 
 Every function takes computed data and simulates or evaluates nothing: step responses
-(:class:`optune.analysis.Response`, from :func:`optune.analysis.simulation`) or loop frequency
+(:class:`optune.analysis.Response`, from :func:`optune.simulate`) or loop frequency
 responses (:class:`optune.analysis.LoopFrequencyResponse`, from
 :func:`optune.analysis.loop_frequency_responses`: the *exact* loop
 L(jω) = C(jω) k e^(-jωθ)/(jωτ + 1) with S and T, several controllers on one grid). It

@@ -8,7 +8,7 @@ are in :mod:`optune.io.format`.
 Conventions
 -----------
 * Every number in the comparison table is from the **exact-delay** verification (the
-  independent simulator of :func:`optune.analysis.simulation` and the exact frequency response
+  independent simulator of :func:`optune.simulate` and the exact frequency response
   with e^(-jωθ) of :func:`optune.frequency_metrics`). Where the Padé-model value
   differs *at the printed precision* it is shown beside it, as ``0.1125 (Padé 0.1128)``;
   M_s, GM and PM come from the exact frequency response only.
@@ -119,7 +119,7 @@ def verification_dict(ver: Any) -> dict[str, Any]:
     gm_db = f.gain_margin_db if f.gain_margin > 0 else math.nan
     return {
         "model": ver.model,
-        "method": "independent exact-delay simulator (optune.analysis.simulation) and "
+        "method": "independent exact-delay simulator (optune.simulate) and "
                   "exact frequency response with e^(-jωθ) (optune.frequency_metrics)",
         "stable": bool(ver.stable),
         "feasible": bool(ver.feasible),
