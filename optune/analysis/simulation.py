@@ -73,7 +73,7 @@ __all__ = ["ACCURACY", "Response", "steady_state", "GRADED_SPAN", "MAX_SAMPLES",
     "MAX_INTERVAL_NODES", "SimulationSize", "simulation_size", "check_work", "simulate",
     "Sensitivity", "simulate_sensitivity", "LTI_BLOCK", "LTI_GROWTH_MAX", "simulate_pade"]
 
-#: Accuracy of the default grid, verified by tests/test_simulate.py: halving every
+#: Accuracy of the default grid, verified by tests/analysis/test_simulation.py: halving every
 #: step changes each step metric by < 0.1 % (or < 1e-4 absolute where it is near 0).
 ACCURACY = "halving the step changes every metric by < 0.1 % (1e-4 absolute near 0)"
 
@@ -1007,7 +1007,7 @@ def _lti_response(
     z_(bm+j) = z_j + Phi^j z_(bm) (z_j the first block's response from rest), one
     matrix product per block. The blocks are used only where the powers show little
     transient growth (max ||Phi^j||_F <= :data:`LTI_GROWTH_MAX`): there they agree
-    with the step-by-step recursion to about 1e-13 (tests/test_simulate.py); a
+    with the step-by-step recursion to about 1e-13 (tests/analysis/test_simulation.py); a
     strongly non-normal Phi (high Padé orders, unstable loops) would amplify rounding
     in the powers (1e-2 lost on a Padé(12) loop), so it is stepped one step at a time.
     """

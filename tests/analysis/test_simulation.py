@@ -801,7 +801,7 @@ def test_shipped_configs_are_far_below_the_limits() -> None:
     from optune.analysis.simulation import default_horizon
 
     sim = _sim_module()
-    root = os.path.join(os.path.dirname(__file__), os.pardir, "configs")
+    root = os.path.join(os.path.dirname(__file__), os.pardir, os.pardir, "configs")
     paths = sorted(glob.glob(os.path.join(root, "*.yaml")))
     assert paths
     checked = 0

@@ -37,7 +37,7 @@ from optune.study import (
     run_study,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
 SHIPPED = ("study_theta_ratio", "study_pareto_ms", "study_overshoot")
 

@@ -15,7 +15,7 @@ verification:
 Speed is not asserted here (see scripts/bench_tune.py). To keep the default run short,
 only the paper case uses the full multi-start; the other specs run with
 ``baseline_starts=False`` (the baselines are still evaluated, reported and compared with;
-tests/test_optimality.py runs the full multi-start against a global search).
+tests/tuning/test_reference.py runs the full multi-start against a global search).
 """
 
 from __future__ import annotations
@@ -200,7 +200,7 @@ def test_paper_case_is_verified_with_zero_overshoot(paper_result) -> None:
     # delayed derivative kick (time scale tf = 0.01 s << theta) makes even Padé(10) ring
     # (measured 0.045 pp for the optimum), so the bound is 0.1 pp, not the 0.001 pp of
     # the exact check; the exact simulator itself is validated against an independent
-    # LSODA method-of-steps solver in tests/test_simulate.py.
+    # LSODA method-of-steps solver in tests/analysis/test_simulation.py.
     assert pade10_overshoot(PAPER, res.pid, 10.0) <= 0.1
     assert res.pid.tf == 0.01 and res.pid.kd > 0 and res.pid.ki > 0
     # the ITAE is a real number of the right size (ITAE of a first-order response with

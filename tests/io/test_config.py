@@ -37,7 +37,7 @@ from optune.spec import (
     yaml_keys,
 )
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 SHIPPED = sorted(CONFIG_DIR.glob("*.yaml"))
 PLANT = "plant: {gain: 1, time_constant: 1, delay: 0.3}\n"
 

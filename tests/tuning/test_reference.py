@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-_PATH = Path(__file__).resolve().parents[1] / "scripts" / "check_optimality.py"
+_PATH = Path(__file__).resolve().parents[2] / "scripts" / "check_optimality.py"
 _spec = importlib.util.spec_from_file_location("check_optimality", _PATH)
 check = importlib.util.module_from_spec(_spec)
 sys.modules.setdefault("check_optimality", check)   # dataclasses look the module up
