@@ -30,7 +30,7 @@ import scipy.linalg as sla
 
 from ..errors import ParameterError
 from .controller import PID, derivative_kind
-from .pade import check_order, pade_ss
+from .pade import check_order, pade_ss, pade_tf
 from .plant import FOPTD
 from .stability import routh_array
 
@@ -338,8 +338,6 @@ def characteristic_polynomial(plant: FOPTD, pid: PID, order: int = 1) -> np.ndar
     scaled monic, as :func:`optune.model.pade.pade_tf`). Ill-conditioned above order ~8;
     use :func:`pade_loop` poles for numbers.
     """
-    from .pade import pade_tf
-
     cn, cd = pid.feedback_tf()
     if plant.theta > 0.0:
         pn, pd = pade_tf(plant.theta, order)

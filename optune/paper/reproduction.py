@@ -60,6 +60,7 @@ from ..analysis.simulation import Response, simulate, simulate_pade
 from ..io.format import clean_json
 from ..model.controller import PID
 from ..model.loop import (
+    characteristic_coefficients,
     is_minimum_phase,
     loop_zeros,
     p_gain_stability_interval,
@@ -385,10 +386,10 @@ def paper_closed_loop(plant: FOPTD, pid: PID) -> tuple[np.ndarray, np.ndarray]:
     num = k (2 - theta s)(kd s^2 + kp s + ki), den = s (tau s + 1)(theta s + 2) + num.
     """
     k, tau, theta = plant.k, plant.tau, plant.theta
-    c = np.array([pid.kd, pid.kp, pid.ki])
+    c = [pid.kd, pid.kp, pid.ki]
     num = k * np.polymul([-theta, 2.0], c)
-    den = np.polyadd(np.polymul([1.0, 0.0], np.polymul([tau, 1.0], [theta, 2.0])), num)
-    return num, den
+    den = characteristic_coefficients(k, tau, [-theta, 2.0], [theta, 2.0], c, [1.0, 0.0])
+    return num, np.array(den, dtype=float)
 
 
 def pade_sensitivity_peak(plant: FOPTD, pid: PID, order: int = 1) -> float:
