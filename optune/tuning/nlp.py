@@ -55,7 +55,7 @@ from ..model.stability import hurwitz_margins
 __all__ = ["ABS_EPS", "BARRIER_TOL_FACTOR", "FINE_MIN", "FINE_PER_THETA", "GROWTH_BLOCKS",
            "MS_GRID", "MUMPS_PIVOT_ORDER", "PARAMS", "ROUTH_DELTA", "SX", "UNIFORM_SPAN",
            "WARM_MU_INIT", "BuiltNLP", "CasadiArithmetic", "NLPKey", "P", "build",
-           "char_poly_sym", "coarse_grid", "coarse_steps", "fine_span", "grid_steps",
+           "char_poly_sym", "coarse_grid", "coarse_steps", "fine_span", "grid_steps", "needs_growth",
            "loop_sym", "model_values"]
 
 #: Parameter vector layout of the NLP (h is the coarse step, g its growth: grid_steps).
@@ -94,6 +94,7 @@ class NLPKey:
     max_iter: int = 300                 # IPOPT iteration cap (screening runs use fewer)
     warm: bool = False                  # started near the optimum: small initial barrier
     hessian: str = "limited-memory"     # IPOPT Hessian: "limited-memory" or "exact"
+    graded: bool = False                # growing coarse steps (a horizon beyond UNIFORM_SPAN)
 
 
 @dataclass
@@ -131,7 +132,7 @@ def _coarse_blocks(n_h: int) -> list[int]:
     return [base + (1 if j >= GROWTH_BLOCKS - extra else 0) for j in range(GROWTH_BLOCKS)]
 
 
-def grid_steps(n_steps: int) -> list[tuple[str, float]]:
+def grid_steps(n_steps: int, graded: bool = True) -> list[tuple[str, float]]:
     """The step pattern: (unit, index) with unit "theta" (theta'/FINE_PER_THETA times the
     index) or "h" (h g^index, index 0 for the uniform steps).
 
@@ -141,13 +142,17 @@ def grid_steps(n_steps: int) -> list[tuple[str, float]]:
     (H' - 2 theta')/(n_steps - 2 FINE_PER_THETA) and g = 1; beyond it the first half keeps
     the step of that span and the second half grows in :data:`GROWTH_BLOCKS` blocks (steps
     h g, h g^2, ...), so that a long horizon does not coarsen the transient (h and g are
-    parameters: :func:`coarse_grid`).
+    parameters: :func:`coarse_grid`). With ``graded`` False every coarse step is h (the
+    graph of a horizon within :data:`UNIFORM_SPAN`: one Radau map fewer per block, a third
+    of the evaluation time of a Padé(2) NLP; :func:`needs_growth` decides).
     """
-    graded = [1 / 16] * 8 + [1 / 8] * 4 + [1 / 4] * 4 + [1 / 2] * 2   # = 3 fine steps
-    fine = [("theta", f) for f in graded] + [("theta", 1.0)] * (2 * FINE_PER_THETA - 3)
+    kick = [1 / 16] * 8 + [1 / 8] * 4 + [1 / 4] * 4 + [1 / 2] * 2   # = 3 fine steps
+    fine = [("theta", f) for f in kick] + [("theta", 1.0)] * (2 * FINE_PER_THETA - 3)
     n_h = coarse_steps(n_steps)
     if n_h < 10:
         raise ParameterError(f"n_steps: must be >= {2 * FINE_PER_THETA + 10}, got {n_steps}")
+    if not graded:
+        return fine + [("h", 0.0)] * n_h
     blocks = _coarse_blocks(n_h)
     coarse = [("h", 0.0)] * (n_h - sum(blocks))
     for j, m in enumerate(blocks):
@@ -155,15 +160,21 @@ def grid_steps(n_steps: int) -> list[tuple[str, float]]:
     return fine + coarse
 
 
-def coarse_grid(span: float, n_steps: int) -> tuple[float, float]:
+def needs_growth(span: float) -> bool:
+    """True if a normalised coarse ``span`` (H' - 2 theta') needs the growing steps."""
+    return span > UNIFORM_SPAN
+
+
+def coarse_grid(span: float, n_steps: int, graded: bool = True) -> tuple[float, float]:
     """The coarse step h and growth factor g covering a normalised ``span`` (H' - 2 theta').
 
-    g = 1 (equal steps span/n_h) when ``span`` <= :data:`UNIFORM_SPAN`; otherwise h =
+    g = 1 (equal steps span/n_h) when ``span`` <= :data:`UNIFORM_SPAN` or the grid is not
+    ``graded`` (the graph of :func:`grid_steps` without growing steps); otherwise h =
     UNIFORM_SPAN/n_h and g > 1 solves n_u h + h sum_j m_j g^j = span (n_u uniform steps,
     m_j steps in block j).
     """
     n_h = coarse_steps(n_steps)
-    if span <= UNIFORM_SPAN:
+    if not (graded and needs_growth(span)):
         return span / n_h, 1.0
     h = UNIFORM_SPAN / n_h
     blocks = _coarse_blocks(n_h)
@@ -351,7 +362,7 @@ def _grid(key: NLPKey, v: _Variables) -> _Grid:
     dth = fine_span(v["theta"]) / (2 * FINE_PER_THETA)
     h, growth = v["h"], v["g"]
     steps = [((u, f), dth * f if u == "theta" else h if f == 0.0 else h * growth**f)
-             for u, f in grid_steps(key.n_steps)]
+             for u, f in grid_steps(key.n_steps, key.graded)]
     t = [0.0]
     for _, hs in steps:
         t.append(t[-1] + hs)

@@ -43,7 +43,7 @@ from ..rules.rows import baseline_row, verified_baselines
 from ..spec import AUTO_ORDERS, TuneSpec
 from .nlp import P, model_values
 from .result import SkippedStart, StartOutcome, TuneResult
-from .scaling import Scaling, criterion_scale, normalised_bounds, param_vector
+from .scaling import Scaling, criterion_scale, graded_grid, normalised_bounds, param_vector
 from .selection import (
     DETUNE_FACTORS,
     POLISH_STARTS,
@@ -203,7 +203,8 @@ class Tuner:
         # from its neighbour's optimum: both are warm starts (small initial barrier)
         warm = oi > 0 or (bool(self.warm_starts) and not self.baseline_starts)
         key = nlp_key(spec, order, n_steps, tol=SCREEN_TOL if screening else 1e-6,
-                      max_iter=SCREEN_MAX_ITER if screening else 300, warm=warm)
+                      max_iter=SCREEN_MAX_ITER if screening else 300, warm=warm,
+                      graded=graded_grid(plant, spec, sc))
         self.say(f"building/solving Padé({order}) NLP ({n_steps} steps)")
         built = self.cache.get(key)
         if oi == 0:
@@ -313,7 +314,8 @@ class Tuner:
         plant, spec, sc = self.plant, self.spec, self.sc
         start, order = self.model_best, self.order_used
         assert start is not None
-        built = self.cache.get(nlp_key(spec, order, warm=True))
+        built = self.cache.get(nlp_key(spec, order, warm=True,
+                                       graded=graded_grid(plant, spec, sc)))
         ver0 = self.model_best_ver if self.model_best_ver is not None else \
             verify(plant, start.pid, spec)
         excess = ver0.metrics.overshoot_pct - \

@@ -12,9 +12,9 @@ from ..errors import ParameterError
 from ..model.controller import PID, Structure
 from ..model.plant import FOPTD
 from ..spec import TuneSpec
-from .nlp import PARAMS, P, coarse_grid, fine_span
+from .nlp import PARAMS, P, coarse_grid, fine_span, needs_growth
 
-__all__ = ["criterion_scale", "Scaling", "param_vector", "derivative_time_max",
+__all__ = ["criterion_scale", "Scaling", "graded_grid", "param_vector", "derivative_time_max",
     "normalised_bounds"]
 
 
@@ -56,8 +56,18 @@ class Scaling:
         return spec.pid_from(kp, ki, kd)
 
 
+def graded_grid(plant: FOPTD, spec: TuneSpec, sc: Scaling | None = None) -> bool:
+    """True if the spec's horizon on ``plant`` needs the NLP's growing coarse steps."""
+    sc = Scaling.of(plant) if sc is None else sc
+    return needs_growth(spec.horizon_for(plant) / sc.Ts - fine_span(sc.theta_n))
+
+
 def param_vector(plant: FOPTD, spec: TuneSpec, sc: Scaling, *, ov_margin: float = 0.0,
-                  n_steps: int | None = None) -> np.ndarray:
+                  n_steps: int | None = None, graded: bool | None = None) -> np.ndarray:
+    """The NLP's parameter vector for ``plant`` and ``spec`` (``graded``: the NLP key's
+    flag, default :func:`graded_grid`; the two must agree)."""
+    if graded is None:
+        graded = graded_grid(plant, spec, sc)
     c = spec.constraints
     H = spec.horizon_for(plant)
     p = np.zeros(len(PARAMS))
@@ -66,7 +76,8 @@ def param_vector(plant: FOPTD, spec: TuneSpec, sc: Scaling, *, ov_margin: float 
     if not H > 1.25 * fine_span(sc.theta_n) * sc.Ts:
         raise ParameterError(
             f"horizon: must exceed 2.5 theta = {2.5 * plant.theta:g} s, got {H:g}")
-    p[P["h"]], p[P["g"]] = coarse_grid(H / sc.Ts - fine_span(sc.theta_n), n_steps or spec.n_steps)
+    p[P["h"]], p[P["g"]] = coarse_grid(H / sc.Ts - fine_span(sc.theta_n),
+                                       n_steps or spec.n_steps, graded)
     if not p[P["h"]] > 0:
         raise ParameterError(f"horizon: too short for the grid, got {H:g} s")
     if spec.structure.has_d:

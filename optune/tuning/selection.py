@@ -183,10 +183,13 @@ def select(plant: FOPTD, spec: TuneSpec, cands: Sequence[Candidate],
         done.append(pol.pid)
         ver = verify(plant, pol.pid, spec)
         pid_p, how = pol.pid, f"{pol.iterations} SLSQP iterations, {pol.gradients}"
-        if ver.feasible and not c.feasible:
-            # the polish restored feasibility from an infeasible start; where a limit is
-            # discontinuous in the gains (settling or rise time) it may have gone far past
-            # the edge: the best feasible point on the segment back to the start
+        timed = spec.constraints.max_settling_time is not None or \
+            spec.constraints.max_rise_time is not None
+        if ver.feasible and not c.feasible and timed:
+            # the polish restored feasibility from an infeasible start; a settling or rise
+            # time limit is discontinuous in the gains (a peak leaving the band makes t_s
+            # jump), and the finite-difference polish may have gone far past the edge:
+            # the best feasible point on the segment back to the start
             pid_e, ver_e, n_e = edge_search(plant, spec, pol.pid, ver, c.pid)
             if ver_e.objective < ver.objective:
                 pid_p, ver, how = pid_e, ver_e, f"{how}, then {n_e} bisections to the edge"

@@ -37,8 +37,9 @@ DEFAULT_CACHE = SolverCache()
 
 
 def nlp_key(spec: TuneSpec, order: int, n_steps: int | None = None, tol: float = 1e-6,
-            max_iter: int = 300, warm: bool = False) -> NLPKey:
-    """The NLP graph key of ``spec`` at Padé ``order``."""
+            max_iter: int = 300, warm: bool = False, graded: bool = False) -> NLPKey:
+    """The NLP graph key of ``spec`` at Padé ``order`` (``graded``: growing coarse steps,
+    :func:`optune.tuning.scaling.graded_grid`)."""
     c = spec.constraints
     cons = []
     if c.max_overshoot_pct is not None:
@@ -57,7 +58,8 @@ def nlp_key(spec: TuneSpec, order: int, n_steps: int | None = None, tol: float =
                   scenarios=scen, objective_scenarios=spec.scenarios,
                   filter_mode="n" if spec.filter_n is not None and spec.tf is None else "tf",
                   constraints=tuple(cons), signed_error=spec.signed_error,
-                  n_steps=n_steps or spec.n_steps, tol=tol, max_iter=max_iter, warm=warm)
+                  n_steps=n_steps or spec.n_steps, tol=tol, max_iter=max_iter, warm=warm,
+                  graded=graded)
 
 
 def solve(built: BuiltNLP, x0: np.ndarray, p: np.ndarray, lo: np.ndarray, hi: np.ndarray

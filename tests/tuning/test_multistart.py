@@ -12,13 +12,12 @@ import math
 import numpy as np
 import pytest
 
-from optune.tuning import nlp, scaling, solver, starts
-from optune.tuning import TuneResult
-from optune.tuning import pipeline as opt
 from optune.io.config import Constraints
+from optune.model.plant import FOPTD
+from optune.tuning import TuneResult, nlp, scaling, solver, starts
+from optune.tuning import pipeline as opt
 from optune.tuning.multistart import basin_of, same_basin
 from optune.tuning.pipeline import TuneSpec, tune
-from optune.model.plant import FOPTD
 
 
 def double_well(x: np.ndarray) -> float:

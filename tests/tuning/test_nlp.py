@@ -78,7 +78,7 @@ def _x_of(plant: FOPTD, pid: PID, st: Structure) -> np.ndarray:
 
 def _model(plant: FOPTD, pid: PID, spec: TuneSpec, order: int, n_steps: int | None = None):
     """Evaluate the NLP of ``spec`` at ``pid``: objective (plant units), overshoot (%)."""
-    key = solver.nlp_key(spec, order, n_steps)
+    key = solver.nlp_key(spec, order, n_steps, graded=scaling.graded_grid(plant, spec))
     built = _built(key)
     sc = scaling.Scaling.of(plant)
     p = scaling.param_vector(plant, spec, sc, n_steps=key.n_steps)
@@ -538,7 +538,7 @@ def test_coarse_grid_is_uniform_up_to_its_span_and_grows_beyond(n_steps: int) ->
     their grids are unchanged); beyond it the first half keeps the step of that span,
     the steps never shrink, and they add up to the span (continuous at the switch)."""
     n_h = nlp.coarse_steps(n_steps)
-    pattern = [f for u, f in nlp.grid_steps(n_steps) if u == "h"]
+    pattern = [f for u, f in nlp.grid_steps(n_steps, graded=True) if u == "h"]
     assert len(pattern) == n_h
     for span in (0.5 * nlp.UNIFORM_SPAN, nlp.UNIFORM_SPAN, 1.0001 * nlp.UNIFORM_SPAN, 40.0, 230.0):
         h, g = nlp.coarse_grid(span, n_steps)
