@@ -46,7 +46,7 @@ from ..spec import TuneSpec
 from .nlp import FINE_MIN, MS_GRID
 
 __all__ = ["N_PEAK_SAMPLES", "N_PEAK_BLOCKS", "BLOCK_SAMPLES_MAX", "N_MS_SAMPLES",
-    "N_U_SAMPLES", "MAX_ITER_EXACT", "MAX_ITER_FD", "SCALE_FLOOR", "RESTART_STATUSES",
+    "N_U_SAMPLES", "MAX_ITER_EXACT", "MAX_ITER_FD", "SCALE_FLOOR", "AT_LOWER", "RESTART_STATUSES",
     "SLSQP_RESTARTS", "ABS_EPS", "OVERSHOOT_SLACK", "PolishResult",
     "exact_gradients_available", "polish"]
 
@@ -64,8 +64,10 @@ N_U_SAMPLES = 32
 #: SLSQP iteration caps: exact gradients converge in tens; finite differences are slower.
 MAX_ITER_EXACT = 100
 MAX_ITER_FD = 40
-#: Smallest |scale| of a non-zero start gain, as a fraction of its upper bound.
+#: The |scale| of a start gain on its lower bound (within AT_LOWER times it), as a
+#: fraction of its upper bound; any other non-zero start gain is its own scale.
 SCALE_FLOOR = 1e-3
+AT_LOWER = 10.0
 #: SLSQP statuses after which the polish restarts from where it stopped (4: inequality
 #: constraints incompatible, 8: positive directional derivative in the line search), and
 #: how many times at most.
@@ -282,8 +284,8 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
     # instead, or SLSQP would see a domain of a million units and crawl
     sgn = math.copysign(1.0, plant.k)
     floor = SCALE_FLOOR * np.asarray(upper, dtype=float)
-    scale = np.where(x0 == 0, sgn * 1e-3,
-                     np.where(np.abs(x0) < floor, sgn * floor, x0))
+    at_lower = (np.abs(x0) <= AT_LOWER * np.asarray(lower, dtype=float)) & (np.abs(x0) < floor)
+    scale = np.where(x0 == 0, sgn * 1e-3, np.where(at_lower, sgn * floor, x0))
     H = spec.horizon_for(plant)
     c = spec.constraints
     exact = exact_gradients_available(plant, spec)
