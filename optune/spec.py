@@ -19,16 +19,17 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from types import MappingProxyType
 from typing import Any
 
 from .errors import NUMBER_RULES, ConfigError, ParameterError, require_number
 from .model.controller import PID, Structure
 from .model.pade import MAX_ORDER
-from .model.plant import FOPTD, default_horizon
+from .model.plant import FOPTD, PlantBox, default_horizon
 
 __all__ = [
+    "GRID_POINTS", "MAX_GRID_POINTS", "ROBUST_MODES", "UNCERTAIN", "Uncertainty",
     "AUTO_ORDERS", "BASELINE_NAMES", "CONSTRAINT_KEYS", "CRITERIA", "DEFAULT_FILTER_N", "FIELD",
     "FIELDS", "KINDS", "PADE_ORDER_MAX", "PYTHON", "RESPONSES", "SCENARIOS", "STRUCTURES", "YAML",
     "Constraints", "Field", "Naming", "TuneSpec", "check_choice", "check_field", "check_filter",
@@ -61,6 +62,18 @@ CONSTRAINT_KEYS: tuple[str, ...] = ("max_overshoot_pct", "max_sensitivity", "max
                                     "max_settling_time", "max_rise_time")
 #: Filter factor N (tf = kd/(N kp)) of a PD/PID when no derivative filter is given.
 DEFAULT_FILTER_N: float = 10.0
+#: The objective over a set of plants: the nominal plant's, the worst over the set, or
+#: the mean over the set's centre, vertices, extra plants and nominal plant.
+ROBUST_MODES: tuple[str, ...] = ("nominal", "worst", "mean")
+#: The uncertain plant parameters, YAML name -> :class:`~optune.model.plant.FOPTD`
+#: attribute.
+UNCERTAIN: Mapping[str, str] = MappingProxyType(
+    {"gain": "k", "time_constant": "tau", "delay": "theta"})
+#: Points per uncertain parameter of the box's grid (searched for the worst plant), by
+#: default and at least.
+GRID_POINTS: int = 5
+#: Largest grid of a box: grid ** (uncertain parameters).
+MAX_GRID_POINTS: int = 1000
 
 # ============================================================================ value checks
 #: Longest rendering of a given value in a message.
@@ -128,7 +141,7 @@ def check_choice(value: Any, path: str, allowed: Sequence[str],
 # ============================================================================ the table
 #: What a field's value may be (the ``kind`` of a :class:`Field`).
 KINDS: tuple[str, ...] = ("number", "choice", "structure", "pade_order", "names", "pair",
-                          "bounds", "flag", "count")
+                          "bounds", "flag", "count", "range", "uncertainty", "plants")
 
 
 @dataclass(frozen=True)
@@ -222,6 +235,15 @@ FIELDS: tuple[Field, ...] = (
           nullable=True, name="constraints.max_rise_time"),
     Field("pade_order", "model.pade_order", "pade_order", default="auto"),
     Field("baselines", "baselines", "names", choices=BASELINE_NAMES, nullable=True),
+    Field("robust", "objective.robust", "choice", choices=ROBUST_MODES, default="nominal"),
+    Field("uncertainty", "plant.uncertainty", "uncertainty", optional=True),
+    Field("uncertainty.gain", "plant.uncertainty.gain", "range", optional=True),
+    Field("uncertainty.time_constant", "plant.uncertainty.time_constant", "range",
+          optional=True),
+    Field("uncertainty.delay", "plant.uncertainty.delay", "range", optional=True),
+    Field("uncertainty.grid", "plant.uncertainty.grid", "count", minimum=GRID_POINTS,
+          default=GRID_POINTS),
+    Field("plants", "plants", "plants", default=()),
     Field("gain_bounds", None, "bounds", optional=True),
     Field("polish", None, "flag", default=True),
     Field("n_steps", None, "count", minimum=100, default=300),
@@ -358,8 +380,77 @@ def check_field(key: str, value: Any, names: Naming = PYTHON, *, written: bool =
         if not (isinstance(value, int) and value >= int(f.minimum or 0)):
             raise error(f"{name}: must be an integer >= {f.minimum}, got {value!r}")
         return value
+    if f.kind == "range":
+        return _check_range(value, name, error)
+    if f.kind == "uncertainty":
+        return _check_uncertainty(value, names)
+    if f.kind == "plants":
+        return _check_plants(value, name, error)
     raise TypeError(f"{key}: a {f.kind} field depends on other fields; "
                     "check it with its rule (check_gain_bounds)")
+
+
+def _check_range(value: Any, name: str, error: type[ParameterError]
+                 ) -> float | tuple[float, float]:
+    """An uncertainty of one parameter: a relative +- r, 0 <= r < 1, or an absolute
+    [lo, hi] with lo <= hi (checked against the nominal value by
+    :meth:`Uncertainty.box`)."""
+    allowed = "a relative +- in [0, 1) or an absolute [lo, hi]"
+    if isinstance(value, (str, bytes, bool)) or value is None:
+        raise error(f"{name}: must be {allowed}, got {show_value(value)}")
+    if isinstance(value, numbers.Real):
+        r = check_finite(value, name, error=error)
+        if not 0.0 <= r < 1.0:
+            raise error(f"{name}: must be {allowed}, got {show_value(value)}")
+        return r
+    if not hasattr(value, "__len__") or len(value) != 2:
+        raise error(f"{name}: must be {allowed}, got {show_value(value)}")
+    lo, hi = (check_finite(v, f"{name}[{i}]", error=error) for i, v in enumerate(value))
+    if not lo <= hi:
+        raise error(f"{name}: an absolute range must have lo <= hi, got [{lo:g}, {hi:g}]")
+    return (lo, hi)
+
+
+def _check_uncertainty(value: Any, names: Naming) -> Uncertainty:
+    """An :class:`Uncertainty` (or a mapping of its fields)."""
+    if isinstance(value, Uncertainty):
+        return value
+    if not isinstance(value, Mapping):
+        raise names.error(f"{names('uncertainty')}: must be a mapping of gain, "
+                          f"time_constant, delay (and grid), got {show_value(value)}")
+    unknown = [k for k in value if k not in (*UNCERTAIN, "grid")]
+    if unknown:
+        raise names.error(f"{names('uncertainty')}: unknown key {show_value(unknown[0])}; "
+                          f"valid keys are: {', '.join((*UNCERTAIN, 'grid'))}")
+    return Uncertainty(**dict(value), names=names)
+
+
+def _check_plants(value: Any, name: str, error: type[ParameterError]) -> tuple[FOPTD, ...]:
+    """Extra plants (operating points): FOPTDs or mappings {gain, time_constant, delay}."""
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence):
+        raise error(f"{name}: must be a list of plants {{gain, time_constant, delay}}, "
+                    f"got {show_value(value)}")
+    out = []
+    rules = {"gain": "non-zero", "time_constant": "> 0", "delay": ">= 0"}
+    for i, item in enumerate(value):
+        where = f"{name}[{i}]"
+        if isinstance(item, FOPTD):
+            out.append(item)
+            continue
+        if not isinstance(item, Mapping):
+            raise error(f"{where}: must be a plant {{gain, time_constant, delay}}, "
+                        f"got {show_value(item)}")
+        unknown = [k for k in item if k not in rules]
+        if unknown:
+            raise error(f"{where}: unknown key {show_value(unknown[0])}; valid keys are: "
+                        f"{', '.join(rules)}")
+        got = {}
+        for key, rule in rules.items():
+            if key not in item:
+                raise error(f"{where}.{key}: required, got nothing")
+            got[key] = check_number(item[key], f"{where}.{key}", rule, error)
+        out.append(FOPTD(k=got["gain"], tau=got["time_constant"], theta=got["delay"]))
+    return tuple(out)
 
 
 # ============================================================================ cross-field rules
@@ -481,10 +572,111 @@ def check_spec(values: Mapping[str, Any], names: Naming = PYTHON) -> dict[str, A
     check_setpoint_weight(structure, out["b"], setpoint_counts(out["scenario"], constraints),
                           names)
     out["n_steps"] = check_field("n_steps", given("n_steps"), names)
+    for key in ("robust", "uncertainty", "plants"):
+        out[key] = check_field(key, given(key), names)
     return out
 
 
 # ============================================================================ the spec
+
+@dataclass(frozen=True, init=False)
+class Uncertainty:
+    """How far the real plant may be from the model: an interval per parameter.
+
+    Parameters
+    ----------
+    gain, time_constant, delay : float, (float, float) or None
+        A relative +- r (0 <= r < 1: the parameter in [x (1 - r), x (1 + r)] of the
+        nominal value x, by magnitude for a negative gain), an absolute [lo, hi] (in the
+        parameter's units, containing the nominal value) or None (certain).
+    grid : int
+        Points per uncertain parameter of the grid searched for the worst plant, >= 5;
+        the grid has at most :data:`MAX_GRID_POINTS` plants.
+
+    Raises
+    ------
+    ParameterError
+        ``uncertainty.<name>: ...`` (``plant.uncertainty.<name>`` from a config) for a
+        value that is not allowed; :meth:`box` checks the intervals against the plant.
+    """
+
+    gain: float | tuple[float, float] | None
+    time_constant: float | tuple[float, float] | None
+    delay: float | tuple[float, float] | None
+    grid: int
+
+    def __init__(self, gain: float | Sequence[float] | None = None,
+                 time_constant: float | Sequence[float] | None = None,
+                 delay: float | Sequence[float] | None = None, grid: int = GRID_POINTS, *,
+                 names: Naming | None = None) -> None:
+        names = PYTHON if names is None else names
+        given = {"gain": gain, "time_constant": time_constant, "delay": delay}
+        for key, value in given.items():
+            object.__setattr__(self, key,
+                               check_field(f"uncertainty.{key}", value, names))
+        object.__setattr__(self, "grid", check_field("uncertainty.grid", grid, names))
+        m = len(self.uncertain)
+        if self.grid ** m > MAX_GRID_POINTS:
+            raise names.error(
+                f"{names('uncertainty.grid')}: {self.grid} points per parameter over {m} "
+                f"uncertain parameters make {self.grid ** m} plants, above the limit of "
+                f"{MAX_GRID_POINTS}; use grid <= {int(MAX_GRID_POINTS ** (1 / m) + 1e-9)}")
+
+    @property
+    def uncertain(self) -> tuple[str, ...]:
+        """The parameters (YAML names) with a non-degenerate interval."""
+        out = []
+        for key in UNCERTAIN:
+            v = getattr(self, key)
+            if v is None or v == 0.0 or (isinstance(v, tuple) and v[0] == v[1]):
+                continue
+            out.append(key)
+        return tuple(out)
+
+    def box(self, plant: FOPTD, names: Naming | None = None) -> PlantBox:
+        """The box of plants around ``plant`` (its nominal model).
+
+        Raises
+        ------
+        ParameterError
+            An absolute range that does not contain the nominal value, a gain range that
+            contains 0, a time constant range reaching 0 or a delay range below 0 (named
+            as ``names`` names the field).
+        """
+        names = PYTHON if names is None else names
+        iv: dict[str, tuple[float, float]] = {}
+        for key, attr in UNCERTAIN.items():
+            x = getattr(plant, attr)
+            v = getattr(self, key)
+            where = names(f"uncertainty.{key}")
+            if v is None:
+                lo = hi = x
+            elif isinstance(v, tuple):
+                lo, hi = v
+                if not lo <= x <= hi:
+                    raise names.error(f"{where}: the range [{lo:g}, {hi:g}] must contain the "
+                                      f"nominal value {x:g}")
+            else:
+                lo, hi = x - v * abs(x), x + v * abs(x)
+            if key == "gain" and lo <= 0.0 <= hi and lo < hi:
+                raise names.error(f"{where}: the range [{lo:g}, {hi:g}] must not contain 0 "
+                                  "(the loop would change sign)")
+            if key == "time_constant" and not lo > 0.0:
+                raise names.error(f"{where}: the range must stay > 0 s, got lo = {lo:g}")
+            if key == "delay" and not lo >= 0.0:
+                raise names.error(f"{where}: the range must stay >= 0 s, got lo = {lo:g}")
+            iv[attr] = (lo, hi)
+        return PlantBox(plant, k=iv["k"], tau=iv["tau"], theta=iv["theta"])
+
+    def to_dict(self) -> dict[str, Any]:
+        """In the YAML names (absolute ranges as lists)."""
+        out: dict[str, Any] = {}
+        for key in UNCERTAIN:
+            v = getattr(self, key)
+            out[key] = list(v) if isinstance(v, tuple) else v
+        out["grid"] = self.grid
+        return out
+
 
 @dataclass(frozen=True)
 class Constraints:
@@ -559,6 +751,14 @@ class TuneSpec:
         Polish the best verified candidate on the exact-delay simulator.
     n_steps : int
         Base steps of the NLP discretisation over the horizon, >= 100.
+    uncertainty : Uncertainty or None
+        The box of plants around the nominal one on which every constraint must hold
+        (robust tuning, :mod:`optune.tuning.robust`); None = the nominal plant only.
+    plants : tuple of FOPTD
+        Extra plants (operating points) on which every constraint must hold as well.
+    robust : {"nominal", "worst", "mean"}
+        The objective over the set: the nominal plant's, the worst over the set, or the
+        mean over the box's centre and vertices, the extra plants and the nominal plant.
 
     Raises
     ------
@@ -582,6 +782,9 @@ class TuneSpec:
     gain_bounds: dict[str, tuple[float, float]] | None = FIELD["gain_bounds"].default
     polish: bool = FIELD["polish"].default
     n_steps: int = FIELD["n_steps"].default
+    uncertainty: Uncertainty | None = FIELD["uncertainty"].default
+    plants: tuple[FOPTD, ...] = FIELD["plants"].default
+    robust: str = FIELD["robust"].default
 
     def __post_init__(self) -> None:
         for key, value in check_spec({f.name: getattr(self, f.name)
@@ -621,6 +824,28 @@ class TuneSpec:
     def gain_names(self) -> tuple[str, ...]:
         """The structure's gains in the solver's order: kp, then ki and kd if present."""
         return gains_of(self.structure)
+
+    def plant_box(self, plant: FOPTD) -> PlantBox | None:
+        """The uncertainty box around ``plant``, or None (no uncertain parameter).
+
+        Raises
+        ------
+        ParameterError
+            An interval that does not fit the plant (:meth:`Uncertainty.box`).
+        """
+        if self.uncertainty is None or not self.uncertainty.uncertain:
+            return None
+        return self.uncertainty.box(plant)
+
+    @property
+    def is_robust(self) -> bool:
+        """True if the spec is about a set of plants (an uncertainty box or extra plants)."""
+        return bool(self.plants) or (self.uncertainty is not None
+                                     and bool(self.uncertainty.uncertain))
+
+    def nominal(self) -> TuneSpec:
+        """This spec on the nominal plant alone (no uncertainty, no extra plants)."""
+        return replace(self, uncertainty=None, plants=(), robust="nominal")
 
     @property
     def signed_error(self) -> bool:

@@ -56,6 +56,7 @@ from ..spec import (
     YAML,
     Constraints,
     TuneSpec,
+    Uncertainty,
     check_field,
     check_filter,
     check_number,
@@ -82,8 +83,8 @@ __all__ = [
 ]
 
 _TOP_KEYS = ("name", "plant", "controller", "objective", "constraints", "model", "baselines",
-             "study")
-_PLANT_KEYS = ("gain", "time_constant", "delay")
+             "plants", "study")
+_PLANT_KEYS = ("gain", "time_constant", "delay", "uncertainty")
 # the keys of the spec's sections: the YAML paths of optune.spec.FIELDS
 _CONTROLLER_KEYS = yaml_keys("controller")
 _FILTER_KEYS = yaml_keys("controller.derivative_filter")
@@ -201,6 +202,8 @@ class ObjectiveSpec:
         Weights of the two scenarios when ``scenario == "both"`` (>= 0, not both
         0). For the other scenarios they are set to 1/0 (setpoint) or 0/1
         (disturbance) whatever is passed (after validation).
+    robust : {"nominal", "worst", "mean"}
+        The objective over a set of plants (``plant.uncertainty``, ``plants``).
 
     Raises
     ------
@@ -213,8 +216,10 @@ class ObjectiveSpec:
     horizon: float | None = FIELD["horizon"].default
     weight_setpoint: float = FIELD["weights.setpoint"].default
     weight_disturbance: float = FIELD["weights.disturbance"].default
+    robust: str = FIELD["robust"].default
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "robust", _check("robust", self.robust))
         criterion = _check("criterion", self.criterion)
         scenario = _check("scenario", self.scenario)
         horizon = _check("horizon", self.horizon)
@@ -238,6 +243,7 @@ class ObjectiveSpec:
             "criterion": self.criterion,
             "scenario": self.scenario,
             "horizon": self.horizon,
+            "robust": self.robust,
         }
         if self.scenario == "both":
             out["weights"] = {"setpoint": self.weight_setpoint,
@@ -317,6 +323,11 @@ class TuneConfig:
         ``None`` = all that apply.
     name : str or None
         Optional name of the configuration.
+    uncertainty : Uncertainty or None
+        ``plant.uncertainty``: the box around the plant where every constraint must
+        hold (checked against the plant on construction).
+    plants : tuple of FOPTD
+        ``plants``: extra plants (operating points) where every constraint must hold.
     study : Mapping or None
         The raw ``study:`` section (deep-copied; validated by the study module).
     raw : Mapping
@@ -337,6 +348,8 @@ class TuneConfig:
     pade_order: int | str = "auto"
     baselines: tuple[str, ...] | None = None
     name: str | None = None
+    uncertainty: Uncertainty | None = None
+    plants: tuple[FOPTD, ...] = ()
     study: Mapping[str, Any] | None = field(default=None, hash=False)
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
@@ -351,6 +364,11 @@ class TuneConfig:
         object.__setattr__(self, "pade_order", _check("pade_order", self.pade_order))
         object.__setattr__(self, "baselines", _check("baselines", self.baselines))
         object.__setattr__(self, "name", _name(self.name))
+        object.__setattr__(self, "uncertainty", check_field("uncertainty", self.uncertainty,
+                                                            YAML))
+        object.__setattr__(self, "plants", _check("plants", self.plants))
+        if self.uncertainty is not None:
+            self.uncertainty.box(self.plant, YAML)   # the intervals fit the plant
         object.__setattr__(self, "study", _study(self.study))
         if not isinstance(self.raw, Mapping):
             raise ConfigError(f"raw: must be a mapping, got {_show(self.raw)}")
@@ -366,7 +384,8 @@ class TuneConfig:
             tf=ctl.tf if ctl.structure.has_d else None,
             filter_n=ctl.filter_n if ctl.structure.has_d else None,
             b=ctl.b, c=ctl.c, constraints=self.constraints, pade_order=self.pade_order,
-            baselines=self.baselines,
+            baselines=self.baselines, robust=o.robust, uncertainty=self.uncertainty,
+            plants=self.plants,
         )
 
     def spec(self, **overrides: Any) -> TuneSpec:
@@ -389,7 +408,11 @@ class TuneConfig:
         return {
             "name": self.name,
             "plant": {"gain": self.plant.k, "time_constant": self.plant.tau,
-                      "delay": self.plant.theta},
+                      "delay": self.plant.theta,
+                      "uncertainty": None if self.uncertainty is None
+                      else self.uncertainty.to_dict()},
+            "plants": [{"gain": q.k, "time_constant": q.tau, "delay": q.theta}
+                       for q in self.plants],
             "controller": self.controller.to_dict(),
             "objective": self.objective.to_dict(),
             "constraints": self.constraints.to_dict(),
@@ -485,6 +508,7 @@ def _parse_objective(value: Any) -> ObjectiveSpec:
         horizon=given(section, "horizon"),
         weight_setpoint=given(weights, "weights.setpoint"),
         weight_disturbance=given(weights, "weights.disturbance"),
+        robust=given(section, "robust"),
     )
 
 
@@ -501,6 +525,7 @@ def _parse(raw: Any) -> TuneConfig:
     plain: dict[Any, Any] = _plain(raw)
     check_keys(plain, _TOP, _TOP_KEYS)
     plant = _parse_plant(plain.get("plant"))
+    uncertainty = (plain.get("plant") or {}).get("uncertainty")
     controller = _parse_controller(plain.get("controller"))
     objective = _parse_objective(plain.get("objective"))
     constraints = _parse_constraints(plain.get("constraints"))
@@ -513,6 +538,8 @@ def _parse(raw: Any) -> TuneConfig:
         pade_order=model.get(_leaf("pade_order"), FIELD["pade_order"].default),
         baselines=plain.get(_leaf("baselines"), FIELD["baselines"].default),
         name=plain.get("name"),
+        uncertainty=uncertainty,
+        plants=FIELD["plants"].default if plain.get("plants") is None else plain["plants"],
         study=plain.get("study"),
         raw=plain,
     )

@@ -21,7 +21,7 @@ from .loop import (
     routh_table_p_gain,
 )
 from .pade import MAX_ORDER, PadeSS, check_order, pade_coefficients, pade_ss, pade_tf
-from .plant import BENCHMARK_PLANTS, FOPTD, PAPER_PLANT, default_horizon
+from .plant import BENCHMARK_PLANTS, FOPTD, PAPER_PLANT, PlantBox, default_horizon
 from .stability import (
     hurwitz_margins,
     is_hurwitz,

@@ -33,6 +33,7 @@ from optune.spec import (
     YAML,
     Constraints,
     TuneSpec,
+    Uncertainty,
     check_field,
     yaml_keys,
 )
@@ -492,10 +493,12 @@ def test_to_dict_is_fully_defaulted() -> None:
     canon = parse_config(yaml.safe_load(PLANT)).to_dict()
     assert canon == {
         "name": None,
-        "plant": {"gain": 1.0, "time_constant": 1.0, "delay": 0.3},
+        "plant": {"gain": 1.0, "time_constant": 1.0, "delay": 0.3, "uncertainty": None},
+        "plants": [],
         "controller": {"type": "pid", "derivative_filter": {"n": 10.0},
                        "setpoint_weights": {"b": 1.0, "c": 1.0}},
-        "objective": {"criterion": "itae", "scenario": "setpoint", "horizon": None},
+        "objective": {"criterion": "itae", "scenario": "setpoint", "horizon": None,
+                      "robust": "nominal"},
         "constraints": {"max_overshoot_pct": None, "max_sensitivity": None,
                         "max_control": None, "max_settling_time": None,
                         "max_rise_time": None},
@@ -541,6 +544,16 @@ SAME_RULE: list[tuple[str, Callable[[], object], list[str]]] = [
     ("baselines", lambda: TuneSpec(baselines="imc"), ["baselines=imc"]),
     ("baselines", lambda: TuneSpec(baselines=["imc", "ziegler"]), ["baselines=[imc, ziegler]"]),
     ("baselines", lambda: TuneSpec(baselines=["imc", "imc"]), ["baselines=[imc, imc]"]),
+    ("robust", lambda: TuneSpec(robust="best"), ["objective.robust=best"]),
+    ("uncertainty", lambda: TuneSpec(uncertainty=3), ["plant.uncertainty=3"]),
+    ("uncertainty.gain", lambda: Uncertainty(gain=1.5), ["plant.uncertainty.gain=1.5"]),
+    ("uncertainty.time_constant", lambda: Uncertainty(time_constant=[1.2, 0.8]),
+     ["plant.uncertainty.time_constant=[1.2, 0.8]"]),
+    ("uncertainty.delay", lambda: Uncertainty(delay="x"), ["plant.uncertainty.delay=x"]),
+    ("uncertainty.grid", lambda: Uncertainty(gain=0.1, grid=3),
+     ["plant.uncertainty={gain: 0.1, grid: 3}"]),
+    ("plants", lambda: TuneSpec(plants=[{"gain": 0, "time_constant": 1, "delay": 1}]),
+     ["plants=[{gain: 0, time_constant: 1, delay: 1}]"]),
     # cross-field rules name their field the same way
     ("b", lambda: TuneSpec(structure="p", b=0),
      ["controller.type=p", "controller.setpoint_weights.b=0"]),
@@ -612,6 +625,9 @@ def test_table_paths_are_exactly_the_keys_the_parser_accepts() -> None:
     for extra in ("controller: {derivative_filter: 0.01}\nobjective: {scenario: both}\n",
                   "controller: {derivative_filter: {n: 5}}\n"):
         written |= _leaves(parse_config(yaml.safe_load(PLANT + extra)).to_dict())
+    raw = yaml.safe_load(PLANT)
+    raw["plant"]["uncertainty"] = {"gain": 0.1}     # the uncertainty's own keys
+    written |= _leaves(parse_config(raw).to_dict())
     written -= {"name", "study", "plant.gain", "plant.time_constant", "plant.delay"}
     # ... is a leaf path of the table, and the other way round
     pairs = {f.path for f in FIELDS if f.kind == "pair"}
@@ -620,7 +636,7 @@ def test_table_paths_are_exactly_the_keys_the_parser_accepts() -> None:
     sections = {"controller": "type, derivative_filter, setpoint_weights",
                 "controller.setpoint_weights": "b, c",
                 "controller.derivative_filter": "n",
-                "objective": "criterion, scenario, horizon, weights",
+                "objective": "criterion, scenario, horizon, weights, robust",
                 "objective.weights": "setpoint, disturbance",
                 "constraints": ", ".join(CONSTRAINT_KEYS),
                 "model": "pade_order"}
@@ -630,7 +646,7 @@ def test_table_paths_are_exactly_the_keys_the_parser_accepts() -> None:
                                               rf"valid keys are: {re.escape(listed)}$"):
             parse_config(apply_overrides(yaml.safe_load(PLANT), [f"{section}.zz=1"]))
     assert set(yaml_keys("")) <= {"name", "plant", "controller", "objective", "constraints",
-                                  "model", "baselines", "study"}
+                                  "model", "baselines", "plants", "study"}
 
 
 #: (table key, --set overrides giving it a value, where that value lands in the TuneSpec)
@@ -653,6 +669,18 @@ MAPPED: list[tuple[str, list[str], Callable[[TuneSpec], object], object]] = [
        float(value)) for key, value in zip(CONSTRAINT_KEYS, (5, 1.4, 10, 6, 2), strict=True)),
     ("pade_order", ["model.pade_order=7"], lambda s: s.pade_order, 7),
     ("baselines", ["baselines=[IMC, amigo]"], lambda s: s.baselines, ("imc", "amigo")),
+    ("robust", ["objective.robust=Worst"], lambda s: s.robust, "worst"),
+    ("uncertainty", ["plant.uncertainty={delay: 0.1}"], lambda s: s.uncertainty,
+     Uncertainty(delay=0.1)),
+    ("uncertainty.gain", ["plant.uncertainty.gain=[0.8, 1.3]"],
+     lambda s: s.uncertainty.gain, (0.8, 1.3)),
+    ("uncertainty.time_constant", ["plant.uncertainty.time_constant=0.2"],
+     lambda s: s.uncertainty.time_constant, 0.2),
+    ("uncertainty.delay", ["plant.uncertainty.delay=0.1"], lambda s: s.uncertainty.delay, 0.1),
+    ("uncertainty.grid", ["plant.uncertainty={gain: 0.1, grid: 7}"],
+     lambda s: s.uncertainty.grid, 7),
+    ("plants", ["plants=[{gain: 2, time_constant: 1, delay: 0.5}]"], lambda s: s.plants,
+     (FOPTD(2.0, 1.0, 0.5),)),
 ]
 
 
