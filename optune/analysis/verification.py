@@ -22,10 +22,7 @@ __all__ = ["OVERSHOOT_TOL_PCT", "RELATIVE_TOL", "Verification", "objective_of", 
     "steady_state_control", "model_metrics", "check_spec_work"]
 
 #: Tolerances of the exact-delay verification (what "meets the constraint" means).
-#: Tolerances of the exact-delay verification (what "meets the constraint" means).
 OVERSHOOT_TOL_PCT = 1e-3   # percentage points
-
-
 RELATIVE_TOL = 1e-3        # M_s, max |u|, settling and rise time (relative)
 
 

@@ -124,6 +124,14 @@ def _fingerprint(point_cfg: TuneConfig, study: StudySpec) -> str:
     d = point_cfg.to_dict()
     d.pop("name", None)
     d.pop("study", None)
+    # the robust keys at their defaults leave the id of a point as it was before they
+    # existed (a study.csv written then still resumes)
+    if d["plant"].get("uncertainty") is None:
+        d["plant"].pop("uncertainty", None)
+    if not d.get("plants"):
+        d.pop("plants", None)
+    if d["objective"].get("robust") == "nominal":
+        d["objective"].pop("robust", None)
     d["_study"] = {"baselines": study.baselines, "polish": study.polish}
     text = json.dumps(d, sort_keys=True, default=str)
     return hashlib.sha1(text.encode()).hexdigest()[:16]

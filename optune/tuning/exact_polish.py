@@ -30,7 +30,7 @@ References
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -261,7 +261,9 @@ def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.n
 
 def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
            lower: np.ndarray, upper: np.ndarray, td_max: float,
-           relative_tol: float = 1e-3) -> PolishResult | None:
+           relative_tol: float = 1e-3, others: Sequence[FOPTD] = (),
+           weights: Sequence[float] | None = None, worst: bool = False
+           ) -> PolishResult | None:
     """Refine ``pid0`` on the exact delay (SLSQP); None if it could not run.
 
     Parameters
@@ -276,6 +278,15 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
         Upper bound on the derivative time kd/kp in seconds.
     relative_tol : float
         The verification's relative tolerance; the M_s limit is tightened by half of it.
+    others : sequence of FOPTD
+        More plants on which every constraint must hold too (robust tuning: the design
+        set; ``plant`` is the nominal one). They share the spec's horizon.
+    weights : sequence of float, optional
+        The objective's weight of ``plant`` and each of ``others`` (default: 1 for
+        ``plant``, 0 for the others); ignored with ``worst``.
+    worst : bool
+        Minimise the largest objective over the plants (an epigraph variable t with
+        t >= J_p for every plant).
     """
     gains = spec.gain_names
     x0 = np.array([getattr(pid0, n) for n in gains], dtype=float)
@@ -288,17 +299,22 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
     scale = np.where(x0 == 0, sgn * 1e-3, np.where(at_lower, sgn * floor, x0))
     H = spec.horizon_for(plant)
     c = spec.constraints
-    exact = exact_gradients_available(plant, spec)
+    plants = (plant, *others)
+    exact = all(exact_gradients_available(q, spec) for q in plants)
+    w = np.array([1.0] + [0.0] * len(others) if weights is None else weights, dtype=float)
+    if w.size != len(plants):
+        raise ParameterError(f"weights: must have one per plant ({len(plants)}), got {w.size}")
     # a grid 10x finer than the NLP's (its 5 % spacing misses the peak by up to 0.3 %)
-    w_ms = np.geomspace(MS_GRID[0], MS_GRID[-1], 10 * MS_GRID.size) / max(
-        plant.theta, FINE_MIN * (plant.tau + plant.theta))
+    w_ms = [np.geomspace(MS_GRID[0], MS_GRID[-1], 10 * MS_GRID.size) / max(
+        q.theta, FINE_MIN * (q.tau + q.theta)) for q in plants]
     ms_lim = None if c.max_sensitivity is None else c.max_sensitivity * (1.0 - 0.5 * relative_tol)
     J0 = max(J0, 1e-12) if math.isfinite(J0) else 1.0
     cache: dict[bytes, tuple[float, np.ndarray, np.ndarray, np.ndarray]] = {}
-    failed = (1e6, np.zeros(x0.size), -np.ones(1), np.zeros((1, x0.size)))
+    n_v = x0.size + int(worst)      # the gains (scaled), then t for ``worst``
+    failed = (1e6, np.zeros(n_v), -np.ones(1), np.zeros((1, n_v)))
 
     def pid_of(v: np.ndarray) -> PID:
-        x = v * scale
+        x = v[:x0.size] * scale
         d = dict(zip(gains, (float(a) for a in x), strict=True))
         return spec.pid_from(d["kp"], d.get("ki", 0.0), d.get("kd", 0.0))
 
@@ -314,27 +330,46 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
             # SLSQP may step into unstable gains: the responses then overflow, which is
             # handled below (non-finite values), so numpy's warnings are noise here
             with np.errstate(all="ignore"):
-                out = _evaluate(model_pid(v))
+                out = _evaluate(model_pid(v), float(v[-1]) if worst else 0.0)
         except (ParameterError, ValueError, FloatingPointError):
             out = failed
         cache[key] = out
         return out
 
-    def _evaluate(pid: PID) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    def _evaluate(pid: PID, t: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         if exact:
-            J, dJ, g, G = _exact_terms(plant, pid, spec, H, w_ms, ms_lim)
-            out = (J / J0, dJ * scale / J0, g, G * scale[None, :])
+            terms = [_exact_terms(q, pid, spec, H, wq, ms_lim) for q, wq in zip(
+                plants, w_ms, strict=True)]
         else:
-            J, g = _fd_terms(plant, pid, spec, H, w_ms, ms_lim)
-            out = (J / J0, np.zeros(x0.size), g, np.zeros((g.size, x0.size)))
+            terms = [(J_, np.zeros(x0.size), g_, np.zeros((g_.size, x0.size)))
+                     for J_, g_ in (_fd_terms(q, pid, spec, H, wq, ms_lim)
+                                    for q, wq in zip(plants, w_ms, strict=True))]
+        g = np.concatenate([tm[2] for tm in terms])
+        G = np.concatenate([tm[3] for tm in terms]) * scale[None, :]
+        if worst:
+            # min t s.t. t - J_p/J0 >= 0 for every plant (t in units of J0)
+            J, dJ = t, np.concatenate([np.zeros(x0.size), [1.0]])
+            g = np.concatenate([g, [t - tm[0] / J0 for tm in terms]])
+            G = np.vstack([np.hstack([G, np.zeros((G.shape[0], 1))]),
+                           np.hstack([np.array([-tm[1] * scale / J0 for tm in terms]),
+                                      np.ones((len(terms), 1))])])
+        else:
+            J = sum(wp * tm[0] for wp, tm in zip(w, terms, strict=True)) / J0
+            dJ = sum(wp * tm[1] for wp, tm in zip(w, terms, strict=True)) * scale / J0
+        out = (J, dJ, g, G)
         if not (math.isfinite(out[0]) and np.all(np.isfinite(out[2]))
                 and np.all(np.isfinite(out[1])) and np.all(np.isfinite(out[3]))):
             # unstable or overflowing: a fixed-size "infeasible, bad" answer
             out = failed if out[2].size <= 1 else (
-                1e6, np.zeros(x0.size), -np.ones(out[2].size), np.zeros_like(out[3]))
+                1e6, np.zeros(n_v), -np.ones(out[2].size), np.zeros_like(out[3]))
         return out
 
-    v1 = np.ones_like(x0)
+    v1 = np.ones(n_v)
+    if worst:   # t starts just above the largest objective of the start
+        v1[-1] = 1.0
+        starts = _evaluate(model_pid(v1), 0.0)[2][-len(plants):]
+        v1[-1] = (1.0 + 1e-6) * float(np.max(-starts)) if np.all(np.isfinite(starts)) \
+            else 1.0
     n_g = evaluate(v1)[2].size
     fun: Callable[[np.ndarray], object]
     cons: list[dict[str, object]] = []
@@ -351,14 +386,15 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
         # Td = kd/kp <= td_max, i.e. sign(kp) (td_max kp - kd) >= 0: linear in v, and
         # divided by td_max kp at the start (signed: kp < 0 for a reverse-acting plant,
         # where the inequality turns round), so that it reads td_max v_p - v_d Td0/td_max
-        a = np.zeros(x0.size)
-        a[0], a[-1] = td_max * scale[0], -scale[-1]
+        a = np.zeros(n_v)
+        a[0], a[x0.size - 1] = td_max * scale[0], -scale[-1]
         a /= math.copysign(max(abs(td_max * scale[0]), 1e-12), scale[0])
         cons.append({"type": "ineq", "fun": lambda v: np.array([a @ v]),
                      "jac": lambda v: a[None, :]})
     bounds = [(max(lower[i] / abs(scale[i]), 0.0), upper[i] / abs(scale[i]))
-              for i in range(x0.size)]
-    v1 = np.clip(v1, [b[0] for b in bounds], [b[1] for b in bounds])
+              for i in range(x0.size)] + ([(None, None)] if worst else [])
+    v1[:x0.size] = np.clip(v1[:x0.size], [b[0] for b in bounds[:x0.size]],
+                           [b[1] for b in bounds[:x0.size]])
     iterations = 0
     for _ in range(1 + SLSQP_RESTARTS):
         try:

@@ -1,0 +1,344 @@
+"""The verdict on a set of plants: a controller checked on every plant of an uncertainty
+box, the extra plants and the nominal one, on the exact delay.
+
+A box's interior is not covered by its vertices: overshoot, M_s and the criteria are not
+monotone in (k, tau, theta). :func:`verify_set` therefore checks a regular grid of the box
+(at least 5 points per uncertain parameter), the vertices, the centre, the extra plants
+and any design plants, and then maximises each violated or nearly active quantity
+locally (bounded Nelder-Mead in the box's unit coordinates, from the worst grid points).
+Every plant it checked is in the result, with how it was found. It never imports CasADi
+or the tuner.
+
+Quantities (each normalised so that > 0 is a violation, :func:`excesses`)::
+
+    stable              1 if unstable on the exact delay (Nyquist), else -1
+    max_overshoot_pct   overshoot - limit - tolerance (percentage points)
+    max_sensitivity     M_s / (limit (1 + tol)) - 1
+    max_control         max(max |u|, |u_final|) / (limit (1 + tol)) - 1
+    max_settling_time   t_s / (limit (1 + tol)) - 1
+    max_rise_time       t_r / (limit (1 + tol)) - 1
+
+The robust objective (``spec.robust``): ``nominal`` - the nominal plant's; ``mean`` - the
+average over :meth:`PlantSet.objective_plants` (the box's centre and vertices, the extra
+plants, the nominal plant: a fixed set, the same one the tuner minimises); ``worst`` - the
+largest over every plant checked, the objective being maximised by the local search too.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..errors import ParameterError
+from ..model.controller import PID
+from ..model.plant import FOPTD, PlantBox
+from ..spec import TuneSpec
+from .verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL, Verification, steady_state_control, verify
+
+__all__ = ["NEAR", "SEARCH_STARTS", "SEARCH_EVALUATIONS", "PlantCheck", "PlantSet",
+           "QUANTITIES", "RobustVerification", "excesses", "verify_set"]
+
+#: The constraint quantities, in the order reports list them.
+QUANTITIES: tuple[str, ...] = ("stable", "max_overshoot_pct", "max_sensitivity",
+                               "max_control", "max_settling_time", "max_rise_time")
+#: A quantity within this normalised margin of its limit on the grid is searched locally.
+NEAR = 0.05
+#: Local searches per quantity (from its worst grid points) and evaluations per search.
+SEARCH_STARTS = 2
+SEARCH_EVALUATIONS = 40
+#: Plants closer than this (relative, every parameter) count as the same plant.
+SAME_PLANT = 1e-9
+
+
+def _same(a: FOPTD, b: FOPTD) -> bool:
+    return all(abs(getattr(a, x) - getattr(b, x)) <= SAME_PLANT * max(1.0, abs(getattr(a, x)))
+               for x in ("k", "tau", "theta"))
+
+
+def _unique(plants: Sequence[tuple[FOPTD, str]]) -> tuple[tuple[FOPTD, str], ...]:
+    out: list[tuple[FOPTD, str]] = []
+    for p, how in plants:
+        if not any(_same(p, q) for q, _ in out):
+            out.append((p, how))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class PlantSet:
+    """The plants a robust specification is about.
+
+    Parameters
+    ----------
+    nominal : FOPTD
+        The model (the objective's plant for ``robust: nominal``).
+    box : PlantBox or None
+        The uncertainty box (None: no uncertain parameter).
+    extras : tuple of FOPTD
+        Extra plants (operating points).
+    grid : int
+        Points per uncertain parameter of the search grid.
+    """
+
+    nominal: FOPTD
+    box: PlantBox | None
+    extras: tuple[FOPTD, ...]
+    grid: int
+
+    @classmethod
+    def of(cls, plant: FOPTD, spec: TuneSpec) -> PlantSet:
+        """The set of ``spec`` around ``plant``.
+
+        Raises
+        ------
+        ParameterError
+            An uncertainty interval that does not fit the plant.
+        """
+        grid = spec.uncertainty.grid if spec.uncertainty is not None else 0
+        return cls(nominal=plant, box=spec.plant_box(plant), extras=tuple(spec.plants),
+                   grid=grid)
+
+    def base_plants(self) -> tuple[tuple[FOPTD, str], ...]:
+        """(plant, role): the nominal plant, the extra plants, the box's vertices and
+        centre - the tuner's first design set."""
+        out = [(self.nominal, "nominal")] + [(p, "extra") for p in self.extras]
+        if self.box is not None:
+            out += [(p, "vertex") for p in self.box.vertices()]
+            out.append((self.box.centre(), "centre"))
+        return _unique(out)
+
+    def objective_plants(self) -> tuple[FOPTD, ...]:
+        """The plants the ``mean`` objective averages: the base plants."""
+        return tuple(p for p, _ in self.base_plants())
+
+    def grid_plants(self) -> tuple[FOPTD, ...]:
+        """The box's search grid (empty without a box)."""
+        return () if self.box is None else self.box.grid(self.grid)
+
+    def horizon(self, spec: TuneSpec) -> float:
+        """One horizon for every plant: the spec's, or the longest automatic one of the
+        base plants (so that the objectives of different plants are comparable)."""
+        return max(spec.horizon_for(p) for p, _ in self.base_plants())
+
+    def as_dict(self) -> dict[str, object]:
+        """The box and the extra plants in the YAML names."""
+        box = None
+        if self.box is not None:
+            b = self.box
+            box = {"gain": list(b.k), "time_constant": list(b.tau), "delay": list(b.theta),
+                   "uncertain": [{"k": "gain", "tau": "time_constant", "theta": "delay"}[a]
+                                 for a in b.axes]}
+        return {"nominal": _plant_dict(self.nominal), "box": box,
+                "plants": [_plant_dict(p) for p in self.extras], "grid": self.grid}
+
+
+def _plant_dict(p: FOPTD) -> dict[str, float]:
+    return {"gain": p.k, "time_constant": p.tau, "delay": p.theta}
+
+
+def excesses(plant: FOPTD, pid: PID, spec: TuneSpec, ver: Verification) -> dict[str, float]:
+    """Each constrained quantity's normalised excess over its limit (> 0: violated)."""
+    c = spec.constraints
+    out = {"stable": -1.0 if ver.stable else 1.0}
+    ms = ver.metrics if spec.simulates_setpoint else None
+    main = ver.metrics
+    rel = 1.0 + RELATIVE_TOL
+
+    def finite(x: float) -> float:
+        return x if math.isfinite(x) else 1e6
+
+    if c.max_overshoot_pct is not None and ms is not None:
+        out["max_overshoot_pct"] = finite(ms.overshoot_pct - c.max_overshoot_pct
+                                          - OVERSHOOT_TOL_PCT)
+    if c.max_sensitivity is not None:
+        out["max_sensitivity"] = finite(ver.frequency.ms / (c.max_sensitivity * rel) - 1.0)
+    if c.max_control is not None:
+        umax = max(m.max_u for m in (ver.metrics, ver.metrics_disturbance) if m is not None)
+        umax = max(umax, steady_state_control(plant, pid, spec))
+        out["max_control"] = finite(umax / (c.max_control * rel) - 1.0)
+    if c.max_settling_time is not None:
+        out["max_settling_time"] = finite(main.settling_time / (c.max_settling_time * rel)
+                                          - 1.0)
+    if c.max_rise_time is not None and ms is not None:
+        out["max_rise_time"] = finite(ms.rise_time / (c.max_rise_time * rel) - 1.0)
+    return out
+
+
+@dataclass(frozen=True)
+class PlantCheck:
+    """One plant checked on the exact delay.
+
+    Attributes
+    ----------
+    plant : FOPTD
+    how : str
+        How it was chosen: ``nominal``, ``extra``, ``vertex``, ``centre``, ``design`` (a
+        plant the tuner added), ``grid`` or ``search`` (a local maximisation).
+    verification : Verification
+    excess : dict
+        :func:`excesses` of the plant.
+    """
+
+    plant: FOPTD
+    how: str
+    verification: Verification
+    excess: dict[str, float]
+
+    @property
+    def feasible(self) -> bool:
+        return self.verification.feasible
+
+
+@dataclass(frozen=True)
+class RobustVerification:
+    """A controller checked on a set of plants on the exact delay.
+
+    Attributes
+    ----------
+    verified : bool
+        Every plant checked meets every constraint within the verification tolerances.
+    objective : float
+        The robust objective of ``spec.robust`` (see the module docstring).
+    nominal_objective, mean_objective, worst_objective : float
+        The nominal plant's objective, the mean over the objective plants, the largest
+        over every plant checked.
+    checks : tuple of PlantCheck
+        Every plant checked (grid, searches, base and design plants).
+    worst : dict
+        Quantity (and ``objective``) -> (value, the check where it is largest): for a
+        constraint its excess, for the objective its value.
+    violations : tuple of str
+        What failed, each with its plant.
+    grid_size, searches, search_evaluations : int
+        Grid plants, local searches run and their plant evaluations.
+    """
+
+    verified: bool
+    objective: float
+    nominal_objective: float
+    mean_objective: float
+    worst_objective: float
+    checks: tuple[PlantCheck, ...]
+    worst: dict[str, tuple[float, PlantCheck]]
+    violations: tuple[str, ...]
+    grid_size: int
+    searches: int
+    search_evaluations: int
+
+    def binding(self) -> PlantCheck | None:
+        """The check of the largest constraint excess (None without constraints)."""
+        cons = [(v, c) for q, (v, c) in self.worst.items() if q != "objective"]
+        return max(cons, key=lambda vc: vc[0])[1] if cons else None
+
+
+def _check(plant: FOPTD, how: str, pid: PID, spec: TuneSpec) -> PlantCheck:
+    try:
+        ver = verify(plant, pid, spec)
+    except ParameterError as exc:     # e.g. a neutral ideal-derivative loop
+        raise ParameterError(f"{exc} (plant k = {plant.k:g}, tau = {plant.tau:g}, "
+                             f"theta = {plant.theta:g})") from None
+    return PlantCheck(plant, how, ver, excesses(plant, pid, spec, ver))
+
+
+def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
+               design: Sequence[FOPTD] = (), search: bool = True,
+               progress: Callable[[str], None] | None = None) -> RobustVerification:
+    """Check ``pid`` on every plant of ``pset`` (and ``design``) on the exact delay.
+
+    Parameters
+    ----------
+    pset : PlantSet
+    pid : PID
+    spec : TuneSpec
+        The constraints and the objective (its horizon is used for every plant: give the
+        set's, :meth:`PlantSet.horizon`).
+    design : sequence of FOPTD
+        Plants checked besides the set's base plants and grid (e.g. the tuner's cuts).
+    search : bool
+        Run the local maximisations from the worst grid points (of each quantity within
+        :data:`NEAR` of its limit, and of the objective for ``robust: worst``). Without
+        them the result may only be used as an intermediate check: it is never
+        ``verified`` when a box is present.
+
+    Returns
+    -------
+    RobustVerification
+    """
+    plants = list(pset.base_plants()) + [(p, "design") for p in design] + \
+        [(p, "grid") for p in pset.grid_plants()]
+    checks = [_check(p, how, pid, spec) for p, how in _unique(plants)]
+    n_searches = n_evals = 0
+    box = pset.box
+    if search and box is not None:
+        targets = [q for q in QUANTITIES if any(q in c.excess for c in checks)]
+        targets = [q for q in targets
+                   if max(c.excess[q] for c in checks if q in c.excess) > -NEAR]
+        if spec.robust == "worst":
+            targets.append("objective")
+        for q in targets:
+            def value(c: PlantCheck, q: str = q) -> float:
+                return c.verification.objective if q == "objective" else c.excess.get(q, -1e9)
+
+            ranked = sorted((c for c in checks if c.how == "grid" or c.how == "vertex"),
+                            key=value, reverse=True)[:SEARCH_STARTS]
+            for start in ranked:
+                found, evals = _maximise(box, start.plant, pid, spec, value)
+                n_searches += 1
+                n_evals += evals
+                checks += found
+    checks_t = tuple(checks)
+    worst: dict[str, tuple[float, PlantCheck]] = {}
+    for q in QUANTITIES:
+        rows = [(c.excess[q], c) for c in checks_t if q in c.excess]
+        if rows:
+            worst[q] = max(rows, key=lambda vc: vc[0])
+    worst["objective"] = max(((c.verification.objective, c) for c in checks_t),
+                             key=lambda vc: vc[0])
+    nominal = next(c for c in checks_t if c.how == "nominal")
+    mean = float(np.mean([next(c for c in checks_t if _same(c.plant, p)).verification.objective
+                          for p in pset.objective_plants()]))
+    objective = {"nominal": nominal.verification.objective, "mean": mean,
+                 "worst": worst["objective"][0]}[spec.robust]
+    violations = tuple(f"{v} (plant k = {c.plant.k:.4g}, tau = {c.plant.tau:.4g}, "
+                       f"theta = {c.plant.theta:.4g}, {c.how})"
+                       for c in checks_t for v in c.verification.violations)
+    verified = not violations and (search or box is None)
+    if progress is not None:
+        progress(f"checked {len(checks_t)} plants on the exact delay "
+                 f"({n_searches} local searches)")
+    return RobustVerification(
+        verified=verified, objective=float(objective),
+        nominal_objective=float(nominal.verification.objective), mean_objective=mean,
+        worst_objective=float(worst["objective"][0]), checks=checks_t, worst=worst,
+        violations=violations, grid_size=len(pset.grid_plants()), searches=n_searches,
+        search_evaluations=n_evals)
+
+
+def _maximise(box: PlantBox, start: FOPTD, pid: PID, spec: TuneSpec,
+              value: Callable[[PlantCheck], float]) -> tuple[list[PlantCheck], int]:
+    """Bounded Nelder-Mead on -value over the box's unit cube, from ``start``: the best
+    plant found and every failing plant met, as ``search`` checks, and the evaluations."""
+    seen: list[PlantCheck] = []
+
+    def f(u: np.ndarray) -> float:
+        c = _check(box.at(u), "search", pid, spec)
+        seen.append(c)
+        v = value(c)
+        return -v if math.isfinite(v) else -1e12
+
+    u0 = np.array(box.unit(start), dtype=float)
+    n = u0.size
+    # a simplex of a tenth of the box around the start, kept inside it
+    simplex = [u0] + [np.clip(u0 + 0.1 * np.where(np.arange(n) == i, np.where(
+        u0[i] > 0.5, -1.0, 1.0), 0.0), 0.0, 1.0) for i in range(n)]
+    minimize(f, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * n,
+             options={"maxfev": SEARCH_EVALUATIONS, "initial_simplex": np.array(simplex),
+                      "xatol": 1e-4, "fatol": 1e-9})
+    if not seen:
+        return [], 0
+    best = max(seen, key=value)
+    # the best plant of the search, and every plant it met that fails a constraint
+    return [best] + [c for c in seen if not c.feasible and c is not best], len(seen)
