@@ -250,7 +250,7 @@ def _figures(plant: Any, spec: Any, controllers: Sequence[tuple[str, Any]], *,
              optimum: bool = True) -> tuple[dict[str, bytes], list[tuple[str, Any]]]:
     """Figures (name -> bytes) and the exact-delay responses of ``controllers``.
 
-    Computes the data (the step responses by :func:`optune.analysis.simulation`, the loops' frequency
+    Computes the data (the step responses by :func:`optune.simulate`, the loops' frequency
     responses by :func:`optune.analysis.loop_frequency_responses`), then draws it.
     """
     import matplotlib

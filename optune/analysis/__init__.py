@@ -18,6 +18,7 @@ from .frequency import (
     ultimate_point,
 )
 from .metrics import Metrics, integral_criteria, integrals, step_metrics
+from .robust import PlantCheck, PlantSet, RobustVerification, verify_set
 from .simulation import (
     Response,
     Sensitivity,
@@ -36,11 +37,13 @@ from .verification import (
     check_spec_work,
     model_metrics,
     objective_of,
+    precheck,
     steady_state_control,
     verify,
 )
 
 __all__ = [
+    "PlantCheck", "PlantSet", "RobustVerification", "verify_set", "precheck",
     "FrequencyMetrics", "LoopFrequencyResponse", "Metrics", "OVERSHOOT_TOL_PCT",
     "RELATIVE_TOL", "Response", "Sensitivity", "SimulationSize", "UltimatePoint",
     "Verification", "check_spec_work", "check_work", "common_frequency_grid", "frequency_grid",

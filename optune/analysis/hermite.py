@@ -19,7 +19,9 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["cubic", "midpoint", "power_coefficients"]
+import numpy as np
+
+__all__ = ["cubic", "midpoint", "power_coefficients", "segment_maxima"]
 
 
 def cubic(y0: Any, y1: Any, d0: Any, d1: Any, s: Any) -> Any:
@@ -39,3 +41,32 @@ def power_coefficients(y0: Any, y1: Any, d0: Any, d1: Any) -> tuple[Any, Any, An
     a = 2 * y0 + d0 - 2 * y1 + d1
     b = -3 * y0 - 2 * d0 + 3 * y1 - d1
     return a, b, d0, y0
+
+
+def segment_maxima(y0: np.ndarray, y1: np.ndarray, d0: np.ndarray, d1: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The largest value of the cubic on each step, and the fraction s where it is.
+
+    Arrays of one entry per step. The maximum is an end (s = 0 or 1) or the interior
+    root of y'(s) = 3 a s^2 + 2 b s + c with y'' < 0 (:func:`power_coefficients`): the
+    peak of the interpolant itself, not of samples of it. At that s the derivative of
+    the maximum with respect to anything the cubic depends on is the cubic of the
+    derivatives (y'(s) = 0 there).
+    """
+    y0, y1, d0, d1 = (np.asarray(v, dtype=float) for v in (y0, y1, d0, d1))
+    a, b, c, _ = power_coefficients(y0, y1, d0, d1)
+    best = np.where(y1 > y0, y1, y0)
+    at = np.where(y1 > y0, 1.0, 0.0)
+    qa, qb, qc = 3.0 * a, 2.0 * b, c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = qb * qb - 4.0 * qa * qc
+        root = np.sqrt(np.where(disc >= 0.0, disc, 0.0))
+        # the root where y'' = 2 qa s + qb = -sqrt(disc) < 0 (a maximum); y' linear
+        # where a = 0
+        quad = np.where(qa != 0.0, (-qb - root) / (2.0 * np.where(qa != 0.0, qa, 1.0)),
+                        np.where(qb != 0.0, -qc / np.where(qb != 0.0, qb, 1.0), -1.0))
+    ok = (disc >= 0.0) & (quad > 0.0) & (quad < 1.0) & (6.0 * a * quad + 2.0 * b < 0.0)
+    s = np.where(ok, quad, 0.5)
+    val = cubic(y0, y1, d0, d1, s)
+    take = ok & (val > best)
+    return np.where(take, val, best), np.where(take, s, at)

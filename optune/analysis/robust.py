@@ -12,7 +12,7 @@ or the tuner.
 Quantities (each normalised so that > 0 is a violation, :func:`excesses`)::
 
     stable              1 if unstable on the exact delay (Nyquist), else -1
-    max_overshoot_pct   overshoot - limit - tolerance (percentage points)
+    max_overshoot_pct   (overshoot - limit - tolerance) / 100 (fractions of y_final)
     max_sensitivity     M_s / (limit (1 + tol)) - 1
     max_control         max(max |u|, |u_final|) / (limit (1 + tol)) - 1
     max_settling_time   t_s / (limit (1 + tol)) - 1
@@ -37,7 +37,13 @@ from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plant import FOPTD, PlantBox
 from ..spec import TuneSpec
-from .verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL, Verification, steady_state_control, verify
+from .verification import (
+    OVERSHOOT_TOL_PCT,
+    RELATIVE_TOL,
+    Verification,
+    steady_state_control,
+    verify,
+)
 
 __all__ = ["NEAR", "SEARCH_STARTS", "SEARCH_EVALUATIONS", "PlantCheck", "PlantSet",
            "QUANTITIES", "RobustVerification", "excesses", "verify_set"]
@@ -151,8 +157,9 @@ def excesses(plant: FOPTD, pid: PID, spec: TuneSpec, ver: Verification) -> dict[
         return x if math.isfinite(x) else 1e6
 
     if c.max_overshoot_pct is not None and ms is not None:
-        out["max_overshoot_pct"] = finite(ms.overshoot_pct - c.max_overshoot_pct
-                                          - OVERSHOOT_TOL_PCT)
+        # in fractions of the final value, as the others are relative
+        out["max_overshoot_pct"] = finite((ms.overshoot_pct - c.max_overshoot_pct
+                                           - OVERSHOOT_TOL_PCT) / 100.0)
     if c.max_sensitivity is not None:
         out["max_sensitivity"] = finite(ver.frequency.ms / (c.max_sensitivity * rel) - 1.0)
     if c.max_control is not None:
@@ -244,7 +251,7 @@ def _check(plant: FOPTD, how: str, pid: PID, spec: TuneSpec) -> PlantCheck:
 
 
 def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
-               design: Sequence[FOPTD] = (), search: bool = True,
+               design: Sequence[FOPTD] = (), search: bool | str = True,
                progress: Callable[[str], None] | None = None) -> RobustVerification:
     """Check ``pid`` on every plant of ``pset`` (and ``design``) on the exact delay.
 
@@ -257,11 +264,12 @@ def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
         set's, :meth:`PlantSet.horizon`).
     design : sequence of FOPTD
         Plants checked besides the set's base plants and grid (e.g. the tuner's cuts).
-    search : bool
+    search : bool or "clean"
         Run the local maximisations from the worst grid points (of each quantity within
-        :data:`NEAR` of its limit, and of the objective for ``robust: worst``). Without
-        them the result may only be used as an intermediate check: it is never
-        ``verified`` when a box is present.
+        :data:`NEAR` of its limit, and of the objective for ``robust: worst``); "clean":
+        only if no plant of the grid fails (a failing grid already gives the tuner its
+        cuts). Without them the result may only be used as an intermediate check: it is
+        never ``verified`` when a box is present.
 
     Returns
     -------
@@ -272,6 +280,8 @@ def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
     checks = [_check(p, how, pid, spec) for p, how in _unique(plants)]
     n_searches = n_evals = 0
     box = pset.box
+    if search == "clean":
+        search = all(c.feasible for c in checks)
     if search and box is not None:
         targets = [q for q in QUANTITIES if any(q in c.excess for c in checks)]
         targets = [q for q in targets

@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -348,7 +349,8 @@ def _interval_operators(A: np.ndarray, Bw: np.ndarray, Br: np.ndarray, hs: np.nd
     return TW, tr, deriv(T0), DTW, dtr
 
 
-_LOOP_CACHE: dict[tuple[float, ...], _DelayLoop] = {}
+_LOOP_CACHE: OrderedDict[tuple[float, ...], _DelayLoop] = OrderedDict()
+_LOOP_CACHE_USED = 0    # bytes held by _LOOP_CACHE
 #: The cache holds the propagators of the last few plants/grids, at most this many bytes
 #: (a delay-dominant plant has hundreds of nodes per interval: TW alone is then MBs).
 _LOOP_CACHE_BYTES = 64 * 2**20
@@ -360,6 +362,7 @@ def _delay_loop(k: float, tau: float, theta: float, tf: float, c: float, filt: b
     key = (k, tau, theta, tf if filt else -1.0, c if filt else 0.0, step)
     hit = _LOOP_CACHE.get(key)
     if hit is not None:
+        _LOOP_CACHE.move_to_end(key)       # least recently used first out
         return hit
     A = np.zeros((3, 3))
     Bw = np.array([k / tau, 0.0, 0.0])
@@ -379,10 +382,11 @@ def _delay_loop(k: float, tau: float, theta: float, tf: float, c: float, filt: b
     T0, T1 = _interval_maps(Phi)
     TW, tr, DT0, DTW, dtr = _interval_operators(A, Bw, Br, hs, Gam, gr, T0, T1)
     out = _DelayLoop(sig=sig, T0=T0, TW=TW, tr=tr, DT0=DT0, DTW=DTW, dtr=dtr)
+    global _LOOP_CACHE_USED
     _LOOP_CACHE[key] = out
-    while len(_LOOP_CACHE) > 1 and sum(v.nbytes for v in _LOOP_CACHE.values()) \
-            > _LOOP_CACHE_BYTES:
-        _LOOP_CACHE.pop(next(iter(_LOOP_CACHE)))  # oldest first
+    _LOOP_CACHE_USED += out.nbytes
+    while len(_LOOP_CACHE) > 1 and _LOOP_CACHE_USED > _LOOP_CACHE_BYTES:
+        _LOOP_CACHE_USED -= _LOOP_CACHE.popitem(last=False)[1].nbytes
     return out
 
 

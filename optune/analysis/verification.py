@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..errors import InfeasibleSpecError
 from ..model.controller import PID
 from ..model.plant import FOPTD
 from ..spec import AUTO_ORDERS, TuneSpec
@@ -19,7 +20,7 @@ from .metrics import Metrics, step_metrics
 from .simulation import check_work, simulate, simulate_pade, steady_state
 
 __all__ = ["OVERSHOOT_TOL_PCT", "RELATIVE_TOL", "Verification", "objective_of", "verify",
-    "steady_state_control", "model_metrics", "check_spec_work"]
+    "steady_state_control", "model_metrics", "check_spec_work", "precheck"]
 
 #: Tolerances of the exact-delay verification (what "meets the constraint" means).
 OVERSHOOT_TOL_PCT = 1e-3   # percentage points
@@ -162,3 +163,40 @@ def check_spec_work(plant: FOPTD, spec: TuneSpec) -> None:
     if plant.theta > 0.0:
         check_work(plant, None, H, pade_order=max(AUTO_ORDERS) if spec.pade_order == "auto"
                    else int(spec.pade_order))
+
+
+def precheck(plant: FOPTD, spec: TuneSpec) -> None:
+    """Specifications that no controller can meet, and work beyond the simulator's
+    limits (:func:`check_spec_work`), found before solving.
+
+    Raises
+    ------
+    InfeasibleSpecError
+        A settling time within the delay, a time limit beyond the horizon, a
+        ``max_control`` below the steady state's need (integral action).
+    ParameterError
+        A horizon whose simulations exceed the simulator's limits.
+    """
+    c = spec.constraints
+    H = spec.horizon_for(plant)
+    check_spec_work(plant, spec)
+    if c.max_settling_time is not None and spec.scenario != "disturbance":
+        if c.max_settling_time <= plant.theta:
+            raise InfeasibleSpecError(
+                f"constraints.max_settling_time: {c.max_settling_time:g} s cannot be met: "
+                f"the output cannot move before the delay theta = {plant.theta:g} s",
+                constraint="max_settling_time")
+    for name, val in (("max_settling_time", c.max_settling_time),
+                      ("max_rise_time", c.max_rise_time)):
+        if val is not None and val >= H:
+            raise InfeasibleSpecError(
+                f"constraints.{name}: {val:g} s is not below the horizon {H:g} s",
+                constraint=name)
+    if c.max_control is not None and spec.structure.has_i:
+        # steady state of every simulated response, the same rule as verify(): |u| ->
+        # r/|k| after a setpoint step, -> d = 1 after a load step, whatever the gains
+        need = steady_state_control(plant, PID(kp=1.0, ki=1.0), spec)
+        if c.max_control < need * (1 - 1e-9):
+            raise InfeasibleSpecError(
+                f"constraints.max_control: {c.max_control:g} cannot be met: the steady state "
+                f"alone needs |u| = {need:g}", constraint="max_control")

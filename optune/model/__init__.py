@@ -33,6 +33,7 @@ from .stability import (
 
 __all__ = [
     "BENCHMARK_PLANTS", "DERIVATIVES", "FOPTD", "MAX_ORDER", "NUMPY", "PAPER_PLANT", "PID",
+    "PlantBox",
     "Arithmetic", "LoopMatrices", "LoopSS", "PadeSS", "Structure",
     "characteristic_coefficients", "characteristic_polynomial", "check_order",
     "default_horizon", "derivative_kind", "feedback_polynomials", "hurwitz_margins",

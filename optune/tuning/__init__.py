@@ -6,8 +6,15 @@ The only package that imports CasADi.
 
 from .pipeline import tune
 from .reference import GlobalOptimum, global_search
-from .result import SkippedStart, StartOutcome, TuneResult
+from .result import (
+    RobustBaseline,
+    RobustResult,
+    RobustRound,
+    SkippedStart,
+    StartOutcome,
+    TuneResult,
+)
 from .solver import SolverCache
 
-__all__ = ["GlobalOptimum", "SkippedStart", "SolverCache", "StartOutcome", "TuneResult",
-           "global_search", "tune"]
+__all__ = ["GlobalOptimum", "RobustBaseline", "RobustResult", "RobustRound", "SkippedStart",
+           "SolverCache", "StartOutcome", "TuneResult", "global_search", "tune"]

@@ -8,9 +8,9 @@ exact-delay simulator:
 - with **exact gradients** (default): the gains enter the loop only through the
   controller's output map, so :func:`optune.analysis.simulation.simulate_sensitivity` gives the
   exact derivatives of the discretised response at a few times the cost of one
-  simulation. Constraints: the overshoot of the largest sample in each of a fixed set
-  of blocks of samples (nodes and Hermite points at 1/4, 1/2, 3/4 of every step: what
-  the verification's interpolated peak sees), the K smallest |1 + L(j w)| on a
+  simulation. Constraints: the overshoot of the largest step peak in each of a fixed
+  set of blocks of steps (the peak of the Hermite interpolant on the step, the one the
+  verification's metrics see), the K smallest |1 + L(j w)| on a
   frequency grid 10 times finer than the NLP's, the K largest |u| samples and the
   derivative-time bound. The objective is the trapezoid rule of the criterion on the
   simulator's nodes (|e| smoothed as sqrt(e^2 + eps^2) - eps).
@@ -51,13 +51,13 @@ __all__ = ["N_PEAK_SAMPLES", "N_PEAK_BLOCKS", "BLOCK_SAMPLES_MAX", "N_MS_SAMPLES
     "exact_gradients_available", "polish"]
 
 
-#: Overshoot samples constrained (the largest ones; the set contains the maximum) by the
-#: finite-difference polish, and blocks (the largest sample of each) by the exact one.
+#: Overshoot: the step peaks constrained (the largest ones) by the finite-difference
+#: polish, and blocks of steps (the largest peak of each) by the exact one.
 N_PEAK_SAMPLES = 400
 N_PEAK_BLOCKS = 256
-#: ... and at least one block per this many samples: on a long horizon 256 blocks would
+#: ... and at least one block per this many steps: on a long horizon 256 blocks would
 #: leave a few blocks (each a non-smooth max) for the whole transient.
-BLOCK_SAMPLES_MAX = 32
+BLOCK_SAMPLES_MAX = 8
 #: |1 + L| samples (the smallest) and |u| samples (the largest) constrained.
 N_MS_SAMPLES = 64
 N_U_SAMPLES = 32
@@ -81,8 +81,6 @@ ABS_EPS = 1e-6
 #: rounding noise makes every late block "active", with noise for a Jacobian, and SLSQP
 #: stalls ("inequality constraints incompatible") on long horizons.
 OVERSHOOT_SLACK = 1e-9
-#: Hermite fractions sampled inside every step for the overshoot constraint.
-_FRACS = (0.25, 0.5, 0.75)
 
 
 @dataclass(frozen=True)
@@ -115,11 +113,20 @@ def _with_filter(spec: TuneSpec, pid: PID) -> PID:
     return pid
 
 
-def _hermite_samples(t: np.ndarray, y: np.ndarray, dy: np.ndarray) -> np.ndarray:
-    """y at the nodes and at the Hermite points _FRACS of every step (columns kept)."""
-    h = np.diff(t).reshape((-1,) + (1,) * (y.ndim - 1))
-    y0, y1, d0, d1 = y[:-1], y[1:], h * dy[:-1], h * dy[1:]
-    return np.concatenate([y] + [hermite.cubic(y0, y1, d0, d1, s) for s in _FRACS])
+def _segment_peaks(t: np.ndarray, y: np.ndarray, dy: np.ndarray, sy: np.ndarray | None = None,
+                   sdy: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """The largest value of the Hermite interpolant of y on every step (the peak the
+    verification's metrics see, not a sample of it) and, given the sensitivities ``sy``,
+    ``sdy`` (columns: gains), its derivatives: the sensitivities' cubic at the peak's s
+    (there y'(s) = 0, so s's own motion does not count)."""
+    h = np.diff(t)
+    peak, s = hermite.segment_maxima(y[:-1], y[1:], h * dy[:-1], h * dy[1:])
+    if sy is None or sdy is None:
+        return peak, None
+    hc, sc = h[:, None], s[:, None]
+    return peak, hermite.cubic(sy[:-1], sy[1:], hc * sdy[:-1], hc * sdy[1:], sc)
+
+
 
 
 def _block_argmax(v: np.ndarray, n_blocks: int) -> np.ndarray:
@@ -182,8 +189,7 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
         sgn = math.copysign(1.0, r.y_final)
         yf = abs(r.y_final)
         dyf = sgn * S.dy_final
-        ys = sgn * _hermite_samples(r.t, r.y, r.dy)
-        dys = sgn * _hermite_samples(r.t, S.dy, S.ddy)
+        ys, dys = _segment_peaks(r.t, sgn * r.y, sgn * r.dy, sgn * S.dy, sgn * S.ddy)
         top = _block_argmax(ys, max(N_PEAK_BLOCKS, -(-ys.shape[0] // BLOCK_SAMPLES_MAX)))
         g.append(100.0 * (c.max_overshoot_pct / 100.0 + OVERSHOOT_SLACK + 1.0 - ys[top] / yf))
         G.append(-100.0 * (dys[top] / yf - np.outer(ys[top], dyf) / yf**2))
@@ -240,7 +246,8 @@ def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.n
         # one smooth inequality per sample; with tf = kd/(N kp) the node set moves with
         # the gains, so the K largest samples form a vector of fixed length
         yf = abs(rs.y_final)
-        ys = math.copysign(1.0, rs.y_final) * _hermite_samples(rs.t, rs.y, rs.dy)
+        sgn = math.copysign(1.0, rs.y_final)
+        ys = _segment_peaks(rs.t, sgn * rs.y, sgn * rs.dy)[0]
         top = np.sort(ys)[-N_PEAK_SAMPLES:]
         g.extend(list(100.0 * (c.max_overshoot_pct / 100.0 + OVERSHOOT_SLACK
                                - (top - yf) / yf)))

@@ -55,8 +55,8 @@ from ..model.stability import hurwitz_margins
 __all__ = ["ABS_EPS", "BARRIER_TOL_FACTOR", "FINE_MIN", "FINE_PER_THETA", "GROWTH_BLOCKS",
            "MS_GRID", "MUMPS_PIVOT_ORDER", "PARAMS", "ROUTH_DELTA", "SX", "UNIFORM_SPAN",
            "WARM_MU_INIT", "BuiltNLP", "CasadiArithmetic", "NLPKey", "P", "build",
-           "char_poly_sym", "coarse_grid", "coarse_steps", "fine_span", "grid_steps", "needs_growth",
-           "loop_sym", "model_values"]
+           "char_poly_sym", "coarse_grid", "coarse_steps", "fine_span", "grid_steps",
+           "loop_sym", "model_values", "needs_growth", "solver_options"]
 
 #: Parameter vector layout of the NLP (h is the coarse step, g its growth: grid_steps).
 PARAMS = ("tau", "theta", "h", "tf", "b", "c", "ov", "ms", "umax_r", "umax_d", "ts", "tr",
@@ -552,7 +552,8 @@ def _constraints(key: NLPKey, v: _Variables, grid: _Grid, responses: list[_Respo
     return g
 
 
-def _ipopt_options(key: NLPKey, extra: dict[str, Any] | None) -> dict[str, Any]:
+def solver_options(key: NLPKey, extra: dict[str, Any] | None) -> dict[str, Any]:
+    """The IPOPT options of ``key``'s solver (``extra`` added last)."""
     opts = {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
         "ipopt.max_iter": key.max_iter, "ipopt.tol": key.tol, "ipopt.acceptable_tol": 100 * key.tol,
@@ -586,7 +587,7 @@ def _solver(key: NLPKey, v: _Variables, f: Any, gvec: Any,
     """
     try:
         return ca.nlpsol("optune", "ipopt", {"x": v.x, "p": v.p, "f": f, "g": gvec},
-                         _ipopt_options(key, ipopt_options))
+                         solver_options(key, ipopt_options))
     except RuntimeError as exc:
         raise SolverError(f"IPOPT: the solver could not be created: {exc}",
                           status="nlpsol_failed") from exc

@@ -31,9 +31,8 @@ import numpy as np
 from ..analysis.metrics import Metrics
 from ..analysis.verification import (
     Verification,
-    check_spec_work,
     model_metrics,
-    steady_state_control,
+    precheck,
     verify,
 )
 from ..errors import InfeasibleSpecError, ParameterError
@@ -43,6 +42,7 @@ from ..rules.rows import baseline_row, verified_baselines
 from ..spec import AUTO_ORDERS, TuneSpec
 from .nlp import P, model_values
 from .result import SkippedStart, StartOutcome, TuneResult
+from .robust import tune_robust
 from .scaling import Scaling, criterion_scale, graded_grid, normalised_bounds, param_vector
 from .selection import (
     DETUNE_FACTORS,
@@ -58,7 +58,7 @@ from .solver import DEFAULT_CACHE, SolverCache, nlp_key, solve
 from .starts import rule_starts, run_starts
 
 __all__ = ["MODEL_GAP", "SCREEN_MAX_ITER", "SCREEN_STEP_DIVISOR", "SCREEN_TOL", "Tuner",
-           "precheck", "tune"]
+           "tune"]
 
 #: Auto Padé order: |J_model - J_exact| / J_exact below this at the answer.
 MODEL_GAP = 0.01
@@ -72,41 +72,6 @@ SCREEN_TOL = 1e-6
 Start = tuple[str, PID, np.ndarray]    # (name, its PID, normalised gains)
 
 
-def precheck(plant: FOPTD, spec: TuneSpec) -> None:
-    """Specifications that no controller can meet, and work beyond the simulator's
-    limits (:func:`optune.analysis.check_spec_work`), found before solving.
-
-    Raises
-    ------
-    InfeasibleSpecError
-        A settling time within the delay, a time limit beyond the horizon, a
-        ``max_control`` below the steady state's need (integral action).
-    ParameterError
-        A horizon whose simulations exceed the simulator's limits.
-    """
-    c = spec.constraints
-    H = spec.horizon_for(plant)
-    check_spec_work(plant, spec)
-    if c.max_settling_time is not None and spec.scenario != "disturbance":
-        if c.max_settling_time <= plant.theta:
-            raise InfeasibleSpecError(
-                f"constraints.max_settling_time: {c.max_settling_time:g} s cannot be met: "
-                f"the output cannot move before the delay theta = {plant.theta:g} s",
-                constraint="max_settling_time")
-    for name, val in (("max_settling_time", c.max_settling_time),
-                      ("max_rise_time", c.max_rise_time)):
-        if val is not None and val >= H:
-            raise InfeasibleSpecError(
-                f"constraints.{name}: {val:g} s is not below the horizon {H:g} s",
-                constraint=name)
-    if c.max_control is not None and spec.structure.has_i:
-        # steady state of every simulated response, the same rule as verify(): |u| ->
-        # r/|k| after a setpoint step, -> d = 1 after a load step, whatever the gains
-        need = steady_state_control(plant, PID(kp=1.0, ki=1.0), spec)
-        if c.max_control < need * (1 - 1e-9):
-            raise InfeasibleSpecError(
-                f"constraints.max_control: {c.max_control:g} cannot be met: the steady state "
-                f"alone needs |u| = {need:g}", constraint="max_control")
 
 
 class Tuner:
@@ -454,6 +419,14 @@ def tune(
         spec = replace(spec, **kwargs)
     if not isinstance(plant, FOPTD):
         raise ParameterError(f"plant: must be an FOPTD, got {type(plant).__name__}")
-    return Tuner(plant, spec, cache=DEFAULT_CACHE if cache is None else cache,
-                 progress=progress, warm_starts=warm_starts, baseline_starts=baseline_starts,
-                 start_order=start_order).run()
+    cache = DEFAULT_CACHE if cache is None else cache
+    if spec.is_robust:
+        # a set of plants: the cutting-plane tuner, starting from this function's
+        # nominal optimum (optune.tuning.robust)
+        def nominal(p: FOPTD, s: TuneSpec, **kw: Any) -> TuneResult:
+            return tune(p, s, warm_starts=warm_starts, baseline_starts=baseline_starts,
+                        start_order=start_order, **kw)
+
+        return tune_robust(plant, spec, cache=cache, progress=progress, tune_nominal=nominal)
+    return Tuner(plant, spec, cache=cache, progress=progress, warm_starts=warm_starts,
+                 baseline_starts=baseline_starts, start_order=start_order).run()

@@ -5,13 +5,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..analysis.metrics import Metrics
+from ..analysis.robust import PlantSet, RobustVerification
 from ..analysis.verification import Verification
 from ..model.controller import PID
 from ..model.plant import FOPTD
 from ..rules.rows import BaselineRow
 from ..spec import TuneSpec
 
-__all__ = ["StartOutcome", "SkippedStart", "TuneResult"]
+__all__ = ["RobustBaseline", "RobustResult", "RobustRound", "SkippedStart", "StartOutcome",
+           "TuneResult"]
 
 
 @dataclass(frozen=True)
@@ -91,6 +93,11 @@ class TuneResult:
     skipped : tuple of SkippedStart
         Starts of the multi-start that got no IPOPT run, with the run whose basin
         they share.
+    robust : RobustResult or None
+        Robust tuning (a spec with a set of plants): the set, the checks, the design
+        set, the rounds, the nominal optimum and the price of robustness
+        (:class:`optune.tuning.robust.RobustResult`); ``verified`` is then the verdict
+        on the whole set and ``objective_exact`` the robust objective.
     """
 
     plant: FOPTD
@@ -112,8 +119,101 @@ class TuneResult:
     polished: bool
     notes: tuple[str, ...]
     skipped: tuple[SkippedStart, ...] = ()
+    robust: RobustResult | None = None
 
     @property
     def ideal(self) -> tuple[float, float, float]:
         """(Kc, Ti, Td) of the result."""
         return self.pid.ideal()
+
+
+@dataclass(frozen=True)
+class RobustRound:
+    """One round of the cutting-plane loop.
+
+    Attributes
+    ----------
+    index : int
+        1, 2, ...
+    design_size : int
+        Plants in the design set of this round's NLP.
+    pid : PID
+        The round's answer (after the exact polish).
+    objective : float
+        Its robust objective on the exact delay (over the plants checked).
+    worst_excess : float
+        The largest normalised constraint excess found by the checks (<= 0: all met).
+    verified : bool
+        The round's answer passed every check (grid, searches, design plants).
+    added : tuple of (FOPTD, str)
+        The plants this round added to the design set, with the quantity that chose them.
+    status : str
+        IPOPT's status of the round's best run.
+    iterations : int
+        IPOPT iterations of the round.
+    wall_time_s : float
+    """
+
+    index: int
+    design_size: int
+    pid: PID
+    objective: float
+    worst_excess: float
+    verified: bool
+    added: tuple[tuple[FOPTD, str], ...]
+    status: str
+    iterations: int
+    wall_time_s: float
+
+
+@dataclass(frozen=True)
+class RobustBaseline:
+    """A rule checked on the set: ``verification`` is over the base plants only when the
+    rule already fails there (``full`` False), else over the grid and the searches too."""
+
+    name: str
+    pid: PID
+    verification: RobustVerification
+    full: bool
+
+    @property
+    def robustly_feasible(self) -> bool:
+        return self.full and self.verification.verified
+
+
+@dataclass(frozen=True)
+class RobustResult:
+    """What robust tuning found, beside the answer in :class:`~optune.tuning.TuneResult`.
+
+    Attributes
+    ----------
+    plants : PlantSet
+        The box, the extra plants and the nominal plant.
+    verification : RobustVerification
+        The answer checked on the set (every plant checked and how).
+    design : tuple of (FOPTD, str)
+        The final design set with each plant's role (nominal, extra, vertex, centre, or
+        the quantity that made it a cut).
+    rounds : tuple of RobustRound
+    horizon : float
+        The horizon every plant was simulated over, seconds.
+    nominal : TuneResult
+        The nominal optimum (the nominal plant alone).
+    nominal_on_set : RobustVerification
+        The nominal optimum checked on the set.
+    price : float
+        The price of robustness: the nominal objective of the answer over the nominal
+        objective of the nominal optimum, both on the exact delay.
+    baselines : tuple of RobustBaseline
+        The rules checked on the set.
+    """
+
+    plants: PlantSet
+    verification: RobustVerification
+    design: tuple[tuple[FOPTD, str], ...]
+    rounds: tuple[RobustRound, ...]
+    horizon: float
+    nominal: TuneResult
+    nominal_on_set: RobustVerification
+    price: float
+    baselines: tuple[RobustBaseline, ...]

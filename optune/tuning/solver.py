@@ -4,7 +4,9 @@ continues with the exact Hessian when the limited-memory one stalls."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Hashable
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -21,6 +23,14 @@ class SolverCache:
 
     def __init__(self) -> None:
         self._built: dict[NLPKey, BuiltNLP] = {}
+        self._other: dict[Hashable, Any] = {}
+
+    def other(self, key: Hashable, make: Callable[[], Any]) -> Any:
+        """Another built object (a robust NLP over a design set) under ``key``, made by
+        ``make()`` on first use."""
+        if key not in self._other:
+            self._other[key] = make()
+        return self._other[key]
 
     def get(self, key: NLPKey) -> BuiltNLP:
         """The built NLP of ``key``, built on first use (:class:`SolverError` if CasADi

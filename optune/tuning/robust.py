@@ -1,0 +1,513 @@
+"""Robust tuning: the best gains that meet every constraint on every plant of a set.
+
+A set is an uncertainty box around the nominal plant (``TuneSpec.uncertainty``), extra
+plants (``TuneSpec.plants``) and the nominal plant itself; its interior is not covered by
+its vertices (overshoot is not monotone in k, tau, theta). The tuner solves the
+semi-infinite problem by cutting planes:
+
+1. the nominal optimum (:func:`optune.tuning.tune` on the nominal plant alone): the
+   first start, and the reference of the *price of robustness*;
+2. a design set D: the nominal plant, the extra plants, the box's vertices and centre;
+3. round r: one IPOPT solve of the Padé NLP over D with shared gains (every plant's NLP
+   is the nominal tuner's, evaluated side by side with CasADi's ``map``: the cost grows
+   linearly with D), from the previous round's answer (round 1: the nominal optimum
+   and every rule, each scaled into the model's feasible set on D); the best outcome is
+   polished on the exact delay over D (:func:`optune.tuning.exact_polish.polish` with
+   the other plants);
+4. the answer is checked on the exact delay on the set's grid and by local worst-case
+   searches (:func:`optune.analysis.robust.verify_set`); the worst plant of each
+   violated quantity (and, for ``robust: worst``, the plant of the largest objective)
+   joins D, and the next round starts from the answer;
+5. it stops when the checks meet every constraint (VERIFIED, robust) - for ``worst``
+   also when no plant of the searches has an objective above the design set's largest -
+   or when a round adds no new plant or :data:`MAX_ROUNDS` are done (UNVERIFIED: the
+   least-violating answer, with the binding plant).
+
+The objective of ``robust: nominal`` is the nominal plant's, of ``mean`` the average over
+the box's centre and vertices, the extra and the nominal plant (a fixed set, in D from
+the start), of ``worst`` the largest over D (an epigraph variable t >= J_p).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import casadi as ca
+import numpy as np
+
+from ..analysis.robust import PlantCheck, PlantSet, RobustVerification, verify_set
+from ..analysis.verification import RELATIVE_TOL, precheck, verify
+from ..errors import InfeasibleSpecError, ParameterError, SolverError
+from ..model.controller import PID
+from ..model.plant import FOPTD
+from ..spec import TuneSpec
+from .exact_polish import polish
+from .nlp import PARAMS, BuiltNLP, P, solver_options
+from .result import RobustBaseline, RobustResult, RobustRound, StartOutcome, TuneResult
+from .scaling import (
+    Scaling,
+    criterion_scale,
+    derivative_time_max,
+    graded_grid,
+    normalised_bounds,
+    param_vector,
+)
+from .solver import SolverCache, nlp_key
+
+__all__ = ["CUTS_PER_ROUND", "FIRST_ROUND_STARTS", "MAX_ROUNDS", "START_BISECTIONS",
+           "WORST_GAP", "RobustNLP", "tune_robust"]
+
+#: Rounds of the cutting-plane loop at most.
+MAX_ROUNDS = 8
+#: Plants added to the design set per round at most (the worst of each violated quantity).
+CUTS_PER_ROUND = 3
+#: Starts of the first round's IPOPT runs at most (the best by the model's merit).
+FIRST_ROUND_STARTS = 1
+#: ``robust: worst`` has converged when no plant checked has an objective above the
+#: design set's largest by more than this (relative).
+WORST_GAP = 1e-3
+#: Bisections scaling a start into the model's feasible set on the design set.
+START_BISECTIONS = 6
+
+
+# ============================================================================ the NLP
+class RobustNLP:
+    """The Padé NLP of one plant (``base``), evaluated on ``n`` plants with shared gains.
+
+    Unknowns: the gains y normalised by the *nominal* plant (the nominal tuner's x), and
+    t for ``worst``. Plant j sees x_j = R_j * y (its own normalisation) and its own
+    parameter vector; its objective, in plant units over the scale, is C_j obj_j.
+
+    Parameters
+    ----------
+    base : BuiltNLP
+        The single-plant NLP (its ``cons`` Function, bounds and key).
+    n : int
+        Plants in the design set.
+    worst : bool
+        Minimise t subject to C_j obj_j <= t (else the sum of C_j obj_j).
+    """
+
+    def __init__(self, base: BuiltNLP, n: int, worst: bool) -> None:
+        nx = base.nx
+        self.base, self.n, self.worst, self.nx = base, n, worst, nx
+        y = ca.SX.sym("y", nx)
+        t = ca.SX.sym("t", 1) if worst else ca.SX(0, 1)
+        Pm = ca.SX.sym("P", len(PARAMS), n)
+        R = ca.SX.sym("R", nx, n)
+        C = ca.SX.sym("C", 1, n)
+        X = R * ca.repmat(y, 1, n)
+        G, obj = base.cons.map(n)(X, Pm)
+        J = obj * C
+        g = [ca.vec(G)]
+        lbg = list(base.g_lb) * n
+        ubg = list(base.g_ub) * n
+        if worst:
+            g.append(ca.vec(J - t))
+            lbg += [-math.inf] * n
+            ubg += [0.0] * n
+            f = t
+        else:
+            f = ca.sum2(J)
+        z = ca.vertcat(y, t)
+        pvec = ca.vertcat(ca.vec(Pm), ca.vec(R), ca.vec(C))
+        gvec = ca.vertcat(*g)
+        self.lbg, self.ubg = np.array(lbg), np.array(ubg)
+        try:
+            self.solver = ca.nlpsol("optune_robust", "ipopt",
+                                    {"x": z, "p": pvec, "f": f, "g": gvec},
+                                    solver_options(base.key, None))
+        except RuntimeError as exc:
+            raise SolverError(f"IPOPT: the robust solver could not be created: {exc}",
+                              status="nlpsol_failed") from exc
+        self.terms = ca.Function("terms", [z, pvec], [gvec, f, J])
+
+    def violation(self, z: np.ndarray, p: np.ndarray) -> float:
+        """The largest constraint violation at ``z`` (inf where not finite)."""
+        g = np.asarray(self.terms(z, p)[0], dtype=float).ravel()
+        if not np.all(np.isfinite(g)):
+            return math.inf
+        return float(np.max(np.concatenate([[0.0], self.lbg - g, g - self.ubg])))
+
+    def objectives(self, z: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """C_j obj_j of every plant at ``z``."""
+        return np.asarray(self.terms(z, p)[2], dtype=float).ravel()
+
+
+@dataclass(frozen=True)
+class _Design:
+    """The design set's plants and the NLP parameters that describe them."""
+
+    plants: tuple[FOPTD, ...]
+    roles: tuple[str, ...]
+    p: np.ndarray          # vec(P), vec(R), vec(C)
+
+
+def _design(nominal: FOPTD, spec: TuneSpec, plants: Sequence[tuple[FOPTD, str]],
+            weights: Sequence[float], n_steps: int, graded: bool, scale: float) -> _Design:
+    """Parameters of the robust NLP for ``plants`` (``weights``: objective weights)."""
+    sc0 = Scaling.of(nominal)
+    d0 = sc0.to_x(nominal, PID(kp=1.0, ki=1.0, kd=1.0), spec.structure)
+    s0 = criterion_scale(spec, sc0.Ts, nominal.k)[0]
+    td = derivative_time_max(nominal)
+    cols_p, cols_r, cols_c = [], [], []
+    for (q, _), w in zip(plants, weights, strict=True):
+        sc = Scaling.of(q)
+        p = param_vector(q, spec, sc, n_steps=n_steps, graded=graded)
+        p[P["tdmax"]] = td / sc.Ts        # one physical Td limit for every plant
+        cols_p.append(p)
+        cols_r.append(sc.to_x(q, PID(kp=1.0, ki=1.0, kd=1.0), spec.structure) / d0)
+        cols_c.append(w * criterion_scale(spec, sc.Ts, q.k)[0] / s0 / scale)
+    Pm = np.array(cols_p).T
+    R = np.array(cols_r).T
+    return _Design(plants=tuple(q for q, _ in plants), roles=tuple(r for _, r in plants),
+                   p=np.concatenate([Pm.ravel(order="F"), R.ravel(order="F"),
+                                     np.array(cols_c)]))
+
+
+
+
+
+
+# ============================================================================ the tuner
+def _weights(roles: Sequence[str], mode: str) -> list[float]:
+    """Objective weights over the design set: the nominal plant's (``nominal``), the mean
+    over the base plants (``mean``, cuts weigh 0), all 1 (``worst``: the epigraph)."""
+    if mode == "nominal":
+        return [1.0 if r == "nominal" else 0.0 for r in roles]
+    if mode == "mean":
+        base = [r in ("nominal", "extra", "vertex", "centre") for r in roles]
+        return [1.0 / sum(base) if b else 0.0 for b in base]
+    return [1.0] * len(roles)
+
+
+class _RobustTuner:
+    """One call of :func:`tune_robust` (see the module docstring for the stages)."""
+
+    def __init__(self, plant: FOPTD, spec: TuneSpec, cache: SolverCache,
+                 progress: Callable[[str], None] | None, tune_nominal: Callable[..., TuneResult]
+                 ) -> None:
+        self.t0 = time.perf_counter()
+        self.plant, self.cache = plant, cache
+        self.say = progress or (lambda msg: None)
+        self.tune_nominal = tune_nominal
+        pset = PlantSet.of(plant, spec)
+        # one horizon for every plant, so that their objectives compare
+        self.spec = replace(spec, horizon=pset.horizon(spec))
+        self.pset = PlantSet.of(plant, self.spec)
+        self.notes: list[str] = []
+        self.outcomes: list[StartOutcome] = []
+
+    # ------------------------------------------------------------------ stages
+    def run(self) -> TuneResult:
+        spec, plant = self.spec, self.plant
+        base = list(self.pset.base_plants())
+        self.say(f"robust tuning over {len(base)} base plants, a grid of "
+                 f"{len(self.pset.grid_plants())} and local searches")
+        nominal = self.tune_nominal(plant, spec.nominal(), cache=self.cache,
+                                    progress=self.say)
+        nom_on_set = self._screened(nominal.pid)[0]
+        order = nominal.pade_order
+        graded = graded_grid(plant, spec.nominal())
+        n_steps = max(spec.n_steps // 2, 100)
+        key = nlp_key(spec.nominal(), order, n_steps, warm=True, graded=graded)
+        self.base_nlp = self.cache.get(key)
+        self.sc = Scaling.of(plant)
+        lo, hi = normalised_bounds(plant, spec.nominal(), self.sc)
+        self.lo, self.hi = lo, hi
+        self.scale = max(abs(nominal.objective_exact), 1e-12)
+        design: list[tuple[FOPTD, str]] = base
+        starts = [("nominal optimum", nominal.pid)] + [
+            (f"rule {row.name}", row.pid) for row in nominal.baselines]
+        rounds: list[RobustRound] = []
+        best: tuple[PID, RobustVerification] | None = None      # verified
+        least: tuple[PID, RobustVerification] | None = None     # least violating
+        prev: PID | None = None
+        for r in range(1, MAX_ROUNDS + 1):
+            t_r = time.perf_counter()
+            self.say(f"robust round {r}: IPOPT over {len(design)} plants")
+            pid, status, iters = self._solve_round(design, starts if r == 1 else
+                                                   [("previous round", prev)], n_steps, graded)
+            pid = self._polish(design, pid)
+            rv = verify_set(self.pset, pid, spec, design=[q for q, _ in design],
+                            search="clean")
+            excess = max((v for q, (v, _) in rv.worst.items() if q != "objective"),
+                         default=-math.inf)
+            cuts = self._cuts(rv, design)
+            converged = rv.verified and not any(q == "objective" for _, q in cuts)
+            if rv.verified and (best is None or rv.objective < best[1].objective):
+                best = (pid, rv)
+            if least is None or excess < _excess(least[1]):
+                least = (pid, rv)
+            rounds.append(RobustRound(
+                index=r, design_size=len(design), pid=pid, objective=rv.objective,
+                worst_excess=excess, verified=rv.verified, added=tuple(cuts), status=status,
+                iterations=iters, wall_time_s=time.perf_counter() - t_r))
+            if converged:
+                break
+            if not cuts:
+                self.notes.append(f"robust round {r}: the checks fail only on plants of the "
+                                  "design set; no cut can be added")
+                break
+            design = design + [(q, f"cut {quantity}") for q, quantity in cuts]
+            prev = pid
+        else:
+            self.notes.append(f"robust tuning stopped after {MAX_ROUNDS} rounds")
+        final = best if best is not None else least
+        assert final is not None
+        return self._result(final[0], final[1], nominal, nom_on_set, design, rounds)
+
+    def _solve_round(self, design: Sequence[tuple[FOPTD, str]],
+                     starts: Sequence[tuple[str, PID | None]], n_steps: int, graded: bool
+                     ) -> tuple[PID, str, int]:
+        """IPOPT on the robust NLP over ``design`` from the best ``starts``."""
+        spec = self.spec.nominal()
+        worst = self.spec.robust == "worst"
+        weights = _weights([role for _, role in design], self.spec.robust)
+        d = _design(self.plant, spec, design, weights, n_steps, graded, self.scale)
+        nlp = self._nlp(len(design), worst)
+        lo = np.concatenate([self.lo, [-math.inf] if worst else []])
+        hi = np.concatenate([self.hi, [math.inf] if worst else []])
+        prepared = []
+        for name, pid in starts:
+            if pid is None:
+                continue
+            y = np.clip(self.sc.to_x(self.plant, pid, spec.structure), self.lo, self.hi)
+            y, shrink = self._feasible(nlp, d, y, worst)
+            z = self._with_t(nlp, d, y, worst)
+            merit = float(np.sum(nlp.objectives(z, d.p)) if not worst
+                          else np.max(nlp.objectives(z, d.p)))
+            merit += 100.0 * nlp.violation(z, d.p)
+            prepared.append((merit, name, pid, z, shrink))
+        prepared.sort(key=lambda s: s[0])
+        best: tuple[float, PID, str] | None = None
+        iters_total = 0
+        for _, name, pid0, z0, shrink in prepared[:FIRST_ROUND_STARTS]:
+            t1 = time.perf_counter()
+            sol = nlp.solver(x0=z0, p=d.p, lbx=lo, ubx=hi, lbg=nlp.lbg, ubg=nlp.ubg)
+            st = nlp.solver.stats()
+            z = np.array(sol["x"], dtype=float).ravel()
+            if not np.all(np.isfinite(z)):
+                continue
+            run_status = str(st.get("return_status", "unknown"))
+            iters = int(st.get("iter_count", -1))
+            iters_total += iters
+            pid = self.sc.from_x(self.plant, z[:nlp.nx], spec)
+            f = float(np.sum(nlp.objectives(z, d.p))) if not worst else \
+                float(np.max(nlp.objectives(z, d.p)))
+            viol = nlp.violation(z, d.p)
+            self.outcomes.append(StartOutcome(
+                name=f"{name}@robust{len(design)}", start=pid0, start_scale=shrink,
+                pade_order=self.base_nlp.key.order, status=run_status,
+                success=bool(st.get("success", False)), iterations=iters,
+                wall_time_s=time.perf_counter() - t1, pid=pid,
+                objective_model=f * self.scale, objective_exact=math.nan,
+                feasible_exact=False, violations=()))
+            score = f + 100.0 * viol
+            if best is None or score < best[0]:
+                best = (score, pid, run_status)
+        if best is None:
+            raise SolverError("IPOPT: no robust run ended on finite gains", status="no_run")
+        return best[1], best[2], iters_total
+
+    def _nlp(self, n: int, worst: bool) -> RobustNLP:
+        return self.cache.other(("robust", self.base_nlp.key, n, worst),
+                                lambda: RobustNLP(self.base_nlp, n, worst))
+
+    def _with_t(self, nlp: RobustNLP, d: _Design, y: np.ndarray, worst: bool) -> np.ndarray:
+        if not worst:
+            return y
+        z = np.concatenate([y, [0.0]])
+        js = nlp.objectives(z, d.p)
+        return np.concatenate([y, [float(np.max(js)) * (1.0 + 1e-6) if np.all(
+            np.isfinite(js)) else 1.0]])
+
+    def _feasible(self, nlp: RobustNLP, d: _Design, y0: np.ndarray, worst: bool
+                  ) -> tuple[np.ndarray, float]:
+        """``y0`` scaled down (all gains by one factor) into the model's feasible set on
+        the design set, then bisected back to its edge."""
+        def viol(a: float) -> float:
+            y = np.maximum(y0 * a, self.lo)
+            return nlp.violation(self._with_t(nlp, d, y, worst), d.p)
+
+        if viol(1.0) == 0.0:
+            return y0, 1.0
+        a, ok = 1.0, None
+        while a > 0.05:
+            a *= 0.75
+            if viol(a) == 0.0:
+                ok = a
+                break
+        if ok is None:
+            return y0, 1.0
+        lo_a, hi_a = ok, ok / 0.75
+        for _ in range(START_BISECTIONS):
+            mid = 0.5 * (lo_a + hi_a)
+            if viol(mid) == 0.0:
+                lo_a = mid
+            else:
+                hi_a = mid
+        return np.maximum(y0 * lo_a, self.lo), lo_a
+
+    def _polish(self, design: Sequence[tuple[FOPTD, str]], pid: PID) -> PID:
+        """The exact-delay polish over the design set; the start if it does not help
+        (judged on the design set's exact objective and constraints)."""
+        spec = self.spec
+        if not spec.polish:
+            return pid
+        plants = [q for q, _ in design]
+        roles = [r for _, r in design]
+        nominal_i = roles.index("nominal")
+        order = [nominal_i] + [i for i in range(len(plants)) if i != nominal_i]
+        weights = _weights([roles[i] for i in order], spec.robust)
+        sc = self.sc
+        fac = np.array([1.0] + ([sc.Ts] if spec.structure.has_i else [])
+                       + ([1.0 / sc.Ts] if spec.structure.has_d else []))
+        k = abs(self.plant.k)
+        res = polish(plants[order[0]], pid, spec, self.scale,
+                     lower=self.lo / (k * fac), upper=self.hi / (k * fac),
+                     td_max=derivative_time_max(self.plant), relative_tol=RELATIVE_TOL,
+                     others=[plants[i] for i in order[1:]], weights=weights,
+                     worst=spec.robust == "worst")
+        if res is None:
+            return pid
+        before, after = (self._design_score(design, q) for q in (pid, res.pid))
+        return res.pid if after < before else pid
+
+    def _design_score(self, design: Sequence[tuple[FOPTD, str]], pid: PID
+                      ) -> tuple[int, float]:
+        """(failing design plants, robust objective over the design set) on the exact
+        delay: the order in which two answers of a round compare."""
+        spec = self.spec
+        try:
+            vers = [verify(q, pid, spec) for q, _ in design]
+        except ParameterError:
+            return (len(design) + 1, math.inf)
+        fails = sum(not v.feasible for v in vers)
+        js = np.array([v.objective for v in vers])
+        w = np.array(_weights([r for _, r in design], spec.robust))
+        obj = float(np.max(js)) if spec.robust == "worst" else float(w @ js)
+        return (fails, obj if math.isfinite(obj) else math.inf)
+
+    def _cuts(self, rv: RobustVerification, design: Sequence[tuple[FOPTD, str]]
+              ) -> list[tuple[FOPTD, str]]:
+        """The plants to add: the worst check of each violated quantity not yet in the
+        design set, and for ``worst`` the largest objective if above the design set's."""
+        in_design = [q for q, _ in design]
+        cuts: list[tuple[float, FOPTD, str]] = []
+        for quantity, (value, check) in rv.worst.items():
+            if quantity == "objective" or value <= 0.0:
+                continue
+            cuts += self._cut_of(check, quantity, value, in_design)
+        if self.spec.robust == "worst":
+            value, check = rv.worst["objective"]
+            design_max = max((c.verification.objective for c in rv.checks
+                              if any(_same(c.plant, q) for q in in_design)), default=-math.inf)
+            if value > design_max * (1.0 + WORST_GAP):
+                cuts += self._cut_of(check, "objective", value, in_design)
+        cuts.sort(key=lambda c: -c[0])
+        out: list[tuple[FOPTD, str]] = []
+        for _, q, why in cuts:
+            if not any(_same(q, o) for o, _ in out):
+                out.append((q, why))
+        return out[:CUTS_PER_ROUND]
+
+    @staticmethod
+    def _cut_of(check: PlantCheck, quantity: str, value: float, in_design: Sequence[FOPTD]
+                ) -> list[tuple[float, FOPTD, str]]:
+        if any(_same(check.plant, q) for q in in_design):
+            return []
+        return [(value, check.plant, quantity)]
+
+    def _result(self, pid: PID, rv: RobustVerification, nominal: TuneResult,
+                nom_on_set: RobustVerification, design: Sequence[tuple[FOPTD, str]],
+                rounds: Sequence[RobustRound]) -> TuneResult:
+        spec, plant = self.spec, self.plant
+        notes = list(self.notes)
+        nom_check = next(c for c in rv.checks if c.how == "nominal")
+        price = nom_check.verification.objective / nominal.objective_exact \
+            if nominal.objective_exact > 0 else math.nan
+        baselines = self._baselines(nominal)
+        if not rv.verified:
+            binding = rv.binding()
+            where = "" if binding is None else (
+                f"; binding plant k = {binding.plant.k:.4g}, tau = {binding.plant.tau:.4g}, "
+                f"theta = {binding.plant.theta:.4g} ({binding.how})")
+            notes.append("UNVERIFIED (robust): the best answer found fails on the set"
+                         f"{where}: " + "; ".join(rv.violations[:3]))
+        robust = RobustResult(
+            plants=self.pset, verification=rv, design=tuple(design), rounds=tuple(rounds),
+            horizon=float(spec.horizon), nominal=nominal, nominal_on_set=nom_on_set,
+            price=float(price), baselines=baselines)
+        ver = nom_check.verification
+        j_model = rounds[-1].objective if rounds else math.nan
+        ipopt_ok = any(o.success for o in self.outcomes)
+        return TuneResult(
+            plant=plant, spec=spec, pid=pid, verified=rv.verified,
+            success=rv.verified and ipopt_ok,
+            status=(rounds[-1].status if rounds else "not solved"),
+            objective_model=j_model, objective_exact=rv.objective, verification=ver,
+            metrics_pade=nominal.metrics_pade, pade_order=nominal.pade_order,
+            warm_start="nominal optimum", iterations=sum(r.iterations for r in rounds),
+            wall_time_s=time.perf_counter() - self.t0, starts=tuple(self.outcomes),
+            baselines=nominal.baselines, polished=spec.polish, notes=tuple(notes),
+            robust=robust)
+
+    def _screened(self, pid: PID) -> tuple[RobustVerification, bool]:
+        """``pid`` on the set's base plants (nominal, extras, vertices, centre); where it
+        passes there, on the whole set (grid and searches). Returns the checks and True
+        if the whole set was checked: a controller that fails a base plant is known not
+        to be robustly feasible without the grid."""
+        base_only = replace(self.pset, box=None)
+        rv = verify_set(base_only, pid, self.spec,
+                        design=[q for q, _ in self.pset.base_plants()], search=False)
+        if rv.violations or self.pset.box is None:
+            return rv, self.pset.box is None
+        return verify_set(self.pset, pid, self.spec, search=True), True
+
+    def _baselines(self, nominal: TuneResult) -> tuple[RobustBaseline, ...]:
+        """Every rule on the set (:meth:`_screened`)."""
+        out = []
+        for row in nominal.baselines:
+            try:
+                rv, full = self._screened(row.pid)
+            except ParameterError:
+                continue
+            out.append(RobustBaseline(row.name, row.pid, rv, full))
+        return tuple(out)
+
+
+def _excess(rv: RobustVerification) -> float:
+    return max((v for q, (v, _) in rv.worst.items() if q != "objective"), default=-math.inf)
+
+
+def _same(a: FOPTD, b: FOPTD) -> bool:
+    return all(abs(getattr(a, x) - getattr(b, x)) <= 1e-9 * max(1.0, abs(getattr(a, x)))
+               for x in ("k", "tau", "theta"))
+
+
+def tune_robust(plant: FOPTD, spec: TuneSpec, *, cache: SolverCache,
+                progress: Callable[[str], None] | None,
+                tune_nominal: Callable[..., TuneResult]) -> TuneResult:
+    """Robust tuning of ``spec`` (``spec.is_robust``) around ``plant`` (see the module
+    docstring); ``tune_nominal`` is :func:`optune.tuning.tune` for the nominal optimum.
+
+    Raises
+    ------
+    InfeasibleSpecError
+        If a base plant provably cannot meet the specification (the nominal tuner's
+        pre-check on every vertex, extra and nominal plant).
+    ParameterError
+        An uncertainty interval that does not fit the plant.
+    """
+    for q, role in PlantSet.of(plant, spec).base_plants():
+        try:
+            precheck(q, spec.nominal())
+        except InfeasibleSpecError as exc:
+            raise InfeasibleSpecError(
+                f"{exc} (on the {role} plant k = {q.k:g}, tau = {q.tau:g}, theta = {q.theta:g})",
+                constraint=exc.constraint) from None
+    return _RobustTuner(plant, spec, cache, progress, tune_nominal).run()
