@@ -232,6 +232,12 @@ class _RobustTuner:
             pid, status, iters = self._solve_round(design, starts if r == 1 else
                                                    [("previous round", prev)], n_steps, graded)
             pid = self._polish(design, pid)
+            if self._design_score(design, pid)[0] > 0:
+                # the model's answer fails on a design plant and the polish did not
+                # repair it (the Padé model misses a delay-dominant loop's instability,
+                # say): the answer, the previous round's and the nominal optimum scaled
+                # down into the exact feasible set of the design set, then polished
+                pid = self._rescue(design, [pid, prev, nominal.pid], pid)
             rv = verify_set(self.pset, pid, spec, design=[q for q, _ in design],
                             search="clean")
             excess = max((v for q, (v, _) in rv.worst.items() if q != "objective"),
@@ -376,6 +382,57 @@ class _RobustTuner:
             return pid
         before, after = (self._design_score(design, q) for q in (pid, res.pid))
         return res.pid if after < before else pid
+
+    def _rescue(self, design: Sequence[tuple[FOPTD, str]], candidates: Sequence[PID | None],
+                fallback: PID) -> PID:
+        """The best of ``candidates`` scaled (all gains by one factor, bisected towards
+        1) into the set of gains that verify on every design plant, polished from there;
+        ``fallback`` if none can be scaled in."""
+        found: list[tuple[tuple[int, float], PID]] = []
+        for pid in candidates:
+            if pid is None:
+                continue
+            scaled = self._scale_in(design, pid)
+            if scaled is not None:
+                found.append((self._design_score(design, scaled), scaled))
+        if not found:
+            self.notes.append("robust: no answer could be scaled into the design set's "
+                              "feasible gains")
+            return fallback
+        start = min(found, key=lambda f: f[0])[1]
+        polished = self._polish(design, start)
+        self.notes.append("robust: the round's answer failed on a design plant; scaled down "
+                          "into the design set's feasible gains and polished there")
+        return polished
+
+    def _scale_in(self, design: Sequence[tuple[FOPTD, str]], pid: PID) -> PID | None:
+        """``pid`` times the largest factor a (0.75^j, then bisected) with which every
+        design plant verifies; None below a = 0.05."""
+        spec = self.spec
+
+        def at(a: float) -> PID:
+            return spec.pid_from(a * pid.kp, a * pid.ki, a * pid.kd)
+
+        def ok(a: float) -> bool:
+            return self._design_score(design, at(a))[0] == 0
+
+        if ok(1.0):
+            return pid
+        a = 1.0
+        while a > 0.05:
+            a *= 0.75
+            if ok(a):
+                break
+        else:
+            return None
+        lo_a, hi_a = a, a / 0.75
+        for _ in range(START_BISECTIONS):
+            mid = 0.5 * (lo_a + hi_a)
+            if ok(mid):
+                lo_a = mid
+            else:
+                hi_a = mid
+        return at(lo_a)
 
     def _design_score(self, design: Sequence[tuple[FOPTD, str]], pid: PID
                       ) -> tuple[int, float]:
