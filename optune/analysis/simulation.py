@@ -27,15 +27,30 @@ coarser). The FOPTD's grid is the one it has always had.
 :func:`~optune.model.plant.default_horizon` scales with the plant (integrating loops
 are slow: tens of theta).
 
+One delay interval is one matrix product: its start state and the delayed input's
+Hermite data at its nodes map to the states at every node through dense interval
+operators, O(n^2) memory for n nodes per interval. Up to :data:`DENSE_INTERVAL_NODES`
+nodes (an FOPTD up to theta/tau = 31.9 at the default step; fewer for a plant with more
+states, at the same memory) that is how the interval is marched. A longer interval (a
+delay far above the fastest time scale: theta/tau = 50, or a fast lag beside a long
+delay) is cut into blocks of :data:`BLOCK_STEPS` steps with the same nodes and one-step
+maps, each block a short interval with dense operators of its own (shared by blocks with
+the same steps: the uniform ones all share one set), chained through their start states:
+the same piecewise-exact discretisation (the two agree to rounding,
+tests/analysis/test_simulation.py), in O(n) memory.
+
 Work limits
 -----------
 The work of a simulation is known before anything is allocated: the delay intervals
-times the nodes per interval (exact delay; the interval operators are dense, O(n^2)
-memory in the nodes per interval) or horizon/step (the uniform grid of the Padé and
-delay-free paths). :func:`simulation_size` predicts it, :func:`check_work` refuses
-a simulation above :data:`MAX_SAMPLES` time nodes or :data:`MAX_INTERVAL_NODES` nodes
-per delay interval with a one-line :class:`~optune.errors.ParameterError` that names
-the limit and a horizon or step under it; every simulator calls it first.
+times the nodes per interval (exact delay) or horizon/step (the uniform grid of the
+Padé and delay-free paths). :func:`simulation_size` predicts it and its memory,
+:func:`check_work` refuses a simulation above :data:`MAX_SAMPLES` time nodes with a
+one-line :class:`~optune.errors.ParameterError` that names the limit and a horizon or
+step under it (or the plant, when one delay interval alone needs more at the default
+step: theta/T above ~33 000); every simulator calls it first. On the Padé model's grid a
+derivative filter is resolved down to horizon/MAX_SAMPLES at most (the filter of tf =
+kd/(N kp) goes to 0 with kd): the grid is refused only when the plant's own time scales
+need more samples.
 
 Unstable loops
 --------------
@@ -98,8 +113,9 @@ from ..spec import RESPONSES
 from . import hermite
 
 __all__ = ["ACCURACY", "Response", "steady_state", "steady_input", "GRADED_SPAN", "MAX_SAMPLES",
-    "MAX_INTERVAL_NODES", "SimulationSize", "simulation_size", "check_work", "simulate",
-    "Sensitivity", "simulate_sensitivity", "LTI_BLOCK", "LTI_GROWTH_MAX", "simulate_pade"]
+    "DENSE_INTERVAL_NODES", "BLOCK_STEPS", "SimulationSize", "simulation_size", "check_work",
+    "simulate", "Sensitivity", "simulate_sensitivity", "LTI_BLOCK", "LTI_GROWTH_MAX",
+    "simulate_pade"]
 
 #: Accuracy of the default grid, verified by tests/analysis/test_simulation.py: halving every
 #: step changes each step metric by < 0.1 % (or < 1e-4 absolute where it is near 0).
@@ -286,12 +302,17 @@ def steady_input(plant: Plant, pid: PID, scenario: str, size: float = 1.0) -> fl
 GRADED_SPAN = 300.0
 
 
+def _uniform_count(theta: float, h: float) -> int:
+    """Uniform steps of a delay interval at the target step ``h`` (at least 8)."""
+    return max(8, math.ceil(theta / h))
+
+
 def _interval_nodes(theta: float, fast: float, h: float) -> np.ndarray:
     """Node offsets in [0, theta]: uniform step <= h, plus a geometric refinement (ratio
     2^(1/4)) from fast/4 up to :data:`GRADED_SPAN` fast, so the derivative filter's (or
     the plant's) fast transients (time constant ``fast``) are resolved until they have
     died out."""
-    m = max(8, math.ceil(theta / h))
+    m = _uniform_count(theta, h)
     uni = np.linspace(0.0, theta, m + 1)
     graded = []
     s = fast / 4.0
@@ -457,7 +478,97 @@ def _feedthrough(Y: np.ndarray, D: float, col: int) -> np.ndarray:
     return Y
 
 
-_LOOP_CACHE: OrderedDict[tuple[float, ...], _DelayLoop] = OrderedDict()
+def _grid_operators(A: np.ndarray, Bw: np.ndarray, Br: np.ndarray, C: np.ndarray, D: float,
+                    sig: np.ndarray, hs: np.ndarray, n: int) -> _DelayLoop:
+    """The dense operators of :class:`_DelayLoop` on the nodes ``sig`` (steps ``hs``) for
+    z' = A z + Bw w + Br r, y = C x + D w (x the first ``n`` states)."""
+    nz = A.shape[0]
+    Phi, Gam, gr = _hermite_propagators(A, Bw, Br, hs)
+    T0, T1 = _interval_maps(Phi)
+    TW, tr, DT0, DTW, dtr = _interval_operators(A, Bw, Br, hs, Gam, gr, T0, T1)
+    n1 = sig.size
+    Ymap, ytr = _output_maps(C, T0, TW, tr, n1)
+    DYmap, dytr = _output_maps(C, DT0, DTW, dtr, n1)
+    return _DelayLoop(sig=sig, T0=T0, TW=TW, tr=tr, DT0=DT0, DTW=DTW, dtr=dtr,
+                      Ymap=_feedthrough(Ymap, D, nz), ytr=ytr,
+                      DYmap=_feedthrough(DYmap, D, nz + n1), dytr=dytr, jump=Bw[:n].copy())
+
+
+#: Steps per block of a long delay interval (:class:`_BlockedLoop`).
+BLOCK_STEPS = 64
+#: Blocks the blocked march handles in one matrix product (its temporaries, ~100 bytes
+#: per node and column, stay below ~30 MB however long the interval).
+_CHUNK_BLOCKS = 1024
+
+
+@dataclass(frozen=True)
+class _BlockedLoop:
+    """A long delay interval as a chain of blocks of :data:`BLOCK_STEPS` steps.
+
+    The interval's nodes and the one-step maps are those of :class:`_DelayLoop`, but the
+    interval is cut into blocks; each block is a short interval with dense operators of
+    its own (a :class:`_DelayLoop` on its nodes, mapping its start state and the delayed
+    input's Hermite data at its nodes to its nodes' states and outputs). Blocks with the
+    same steps share one set of operators: the graded start of the interval gives a few
+    distinct blocks, the uniform rest one. Within an interval the delayed input is
+    known (the previous interval's u), so a march computes every block's response to
+    it at once and chains only the blocks' start states (an nz x nz map per block):
+    memory O(nodes) instead of O(nodes^2), the same piecewise-exact discretisation.
+
+    The uniform steps share one propagator, of the uniform step theta/m (``np.linspace``
+    gives them with errors of a few ulp of theta).
+    """
+
+    sig: np.ndarray                 # node offsets in [0, theta] (the interval's)
+    parts: tuple[_DelayLoop, ...]   # operators of each distinct block
+    kind: np.ndarray                # (blocks,) index into parts
+    start: np.ndarray               # (blocks,) node index where each block starts
+    jump: np.ndarray                # (n,)
+
+    @property
+    def nz(self) -> int:
+        """States of the delay-free part (plant + integral + filter)."""
+        return self.parts[0].nz
+
+    @property
+    def nbytes(self) -> int:
+        return sum(p.nbytes for p in self.parts)
+
+
+def _step_classes(hs: np.ndarray, uniform: float, theta: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Class of each step and each class's length: the uniform steps of
+    :func:`_interval_nodes` (``np.linspace`` gives them with rounding errors of a few ulp of
+    theta) are one class of length ``uniform``; every other step is its own length."""
+    is_u = np.abs(hs - uniform) <= 16.0 * np.finfo(float).eps * theta
+    rest, inv = np.unique(hs[~is_u], return_inverse=True)
+    ids = np.full(hs.size, rest.size, dtype=np.intp)
+    ids[~is_u] = inv
+    return ids, np.append(rest, uniform)
+
+
+def _blocked_operators(A: np.ndarray, Bw: np.ndarray, Br: np.ndarray, C: np.ndarray, D: float,
+                       sig: np.ndarray, n: int, uniform: float) -> _BlockedLoop:
+    """:class:`_BlockedLoop` on the interval's nodes ``sig`` (uniform step ``uniform``)."""
+    ids, rep = _step_classes(np.diff(sig), uniform, float(sig[-1]))
+    parts: list[_DelayLoop] = []
+    seen: dict[bytes, int] = {}
+    kind, start = [], []
+    for a in range(0, ids.size, BLOCK_STEPS):
+        blk = ids[a:a + BLOCK_STEPS]
+        p = seen.get(blk.tobytes())
+        if p is None:
+            p = seen[blk.tobytes()] = len(parts)
+            hs = rep[blk]
+            parts.append(_grid_operators(A, Bw, Br, C, D, np.concatenate([[0.0], np.cumsum(hs)]),
+                                         hs, n))
+        kind.append(p)
+        start.append(a)
+    return _BlockedLoop(sig=sig, parts=tuple(parts), kind=np.array(kind, dtype=np.intp),
+                        start=np.array(start, dtype=np.intp), jump=Bw[:n].copy())
+
+
+_LOOP_CACHE: OrderedDict[tuple[float, ...], _DelayLoop | _BlockedLoop] = OrderedDict()
 _LOOP_CACHE_USED = 0    # bytes held by _LOOP_CACHE
 #: The cache holds the propagators of the last few plants/grids, at most this many bytes
 #: (a delay-dominant plant has hundreds of nodes per interval: TW alone is then MBs).
@@ -474,8 +585,11 @@ def _plant_data(plant: Plant) -> tuple[Realisation, tuple[float, ...]]:
 
 
 def _delay_loop(plant: Plant, theta: float, tf: float, c: float, filt: bool, step: float
-                ) -> _DelayLoop:
-    """Propagators of the delay-free part (cached: a tuner evaluates one plant many times)."""
+                ) -> _DelayLoop | _BlockedLoop:
+    """Propagators of the delay-free part (cached: a tuner evaluates one plant many times):
+    dense interval operators (:class:`_DelayLoop`) up to :data:`DENSE_INTERVAL_NODES`
+    nodes per delay interval (fewer for a plant with more states, :func:`_dense`), blocks
+    of :data:`BLOCK_STEPS` steps (:class:`_BlockedLoop`) beyond."""
     real, numbers_ = _plant_data(plant)
     key = (theta, tf if filt else -1.0, c if filt else 0.0, step, *numbers_)
     hit = _LOOP_CACHE.get(key)
@@ -507,16 +621,11 @@ def _delay_loop(plant: Plant, theta: float, tf: float, c: float, filt: bool, ste
         A[iF, iF] = -1.0  # unused state, kept for a fixed shape
     fast = _fast(plant, tf if filt else None, step)
     sig = _interval_nodes(theta, fast, step)
-    hs = np.diff(sig)
-    Phi, Gam, gr = _hermite_propagators(A, Bw, Br, hs)
-    T0, T1 = _interval_maps(Phi)
-    TW, tr, DT0, DTW, dtr = _interval_operators(A, Bw, Br, hs, Gam, gr, T0, T1)
-    n1 = sig.size
-    Ymap, ytr = _output_maps(C_, T0, TW, tr, n1)
-    DYmap, dytr = _output_maps(C_, DT0, DTW, dtr, n1)
-    out = _DelayLoop(sig=sig, T0=T0, TW=TW, tr=tr, DT0=DT0, DTW=DTW, dtr=dtr,
-                     Ymap=_feedthrough(Ymap, D_, nz), ytr=ytr,
-                     DYmap=_feedthrough(DYmap, D_, nz + n1), dytr=dytr, jump=Bw[:n].copy())
+    if _dense(sig.size, nz):
+        out: _DelayLoop | _BlockedLoop = _grid_operators(A, Bw, Br, C_, D_, sig, np.diff(sig),
+                                                         n)
+    else:
+        out = _blocked_operators(A, Bw, Br, C_, D_, sig, n, theta / _uniform_count(theta, step))
     global _LOOP_CACHE_USED
     _LOOP_CACHE[key] = out
     _LOOP_CACHE_USED += out.nbytes
@@ -543,33 +652,46 @@ def _default_step(plant: Plant, horizon: float, step: float | None) -> float:
 #: Largest number of time nodes one simulation may compute (``simulate``,
 #: ``simulate_sensitivity``, ``simulate_pade``). Measured peak memory per node: exact delay
 #: ~60 bytes plus ~70 per sensitivity column (<= 0.28 GB at the limit with three gains,
-#: plus ~170 bytes per node in :func:`optune.analysis.metrics.step_metrics`); the uniform grid of
+#: plus ~170 bytes per node in :func:`optune.analysis.metrics.step_metrics`; a long delay
+#: interval marched in blocks <= 0.25 GB at the limit with three gains, all of it one
+#: interval); the uniform grid of
 #: the Padé/LTI path ~50 + 25 nz bytes for nz loop states (<= 0.41 GB for Padé(12) with a
 #: filtered PID). The paper case (horizon 10 s) uses ~1.8e3 nodes, a 300 s horizon on it
 #: 5.4e4, and the tuner simulates hundreds of times per call, so one simulation stays
 #: well below a second and a few hundred MB.
 MAX_SAMPLES = 1_000_000
 
-#: Largest number of nodes in one delay interval of the exact-delay grid. The interval
-#: operators are dense, (3 n) x (2 n) and (3 n) x (3 n) for n nodes (3 = the FOPTD's
-#: states plus I and F; nz for a plant with nz - 2 states): peak memory
-#: ~312 n^2 bytes while they are built and ~(200 + 96 g) n^2 bytes while the loop is
-#: marched with g sensitivity columns (measured), i.e. 0.3-0.5 GB at the limit, and
+#: Largest number of nodes in one delay interval for the dense interval operators (an
+#: FOPTD; fewer for a plant with more states, at the same memory: :func:`_dense`); a
+#: longer interval is marched in blocks (:class:`_BlockedLoop`), whose memory grows only
+#: linearly with the nodes, so the only limit on a long delay interval is
+#: :data:`MAX_SAMPLES`. The dense operators are (3 n) x (2 n) and (3 n) x (3 n) for n
+#: nodes (3 = the FOPTD's states plus I and F; nz for a plant with nz - 2 states): peak
+#: memory ~312 n^2 bytes while they are built and ~(200 + 96 g) n^2 bytes while the loop
+#: is marched with g sensitivity columns (measured), i.e. 0.3-0.5 GB at n = 1000, and
 #: their construction takes O(n^3) time (1.5 s at n = 1000). The default step
-#: min(theta, tau)/30 gives ~30 max(1, theta/tau) + 41 nodes: theta/tau <= 31 fits.
-#: With nz states the build grows to ~(312 + 168 (nz - 3)) n^2 bytes: ~1 GB at the
-#: limit for a fifth-order plant (nz = 7).
-MAX_INTERVAL_NODES = 1_000
+#: min(theta, tau)/30 gives ~30 max(1, theta/tau) + 41 nodes: up to theta/tau = 31.9 an
+#: FOPTD is marched with dense operators (the grid and the numbers it has always had).
+#: With nz states the build grows to ~(312 + 168 (nz - 3)) n^2 bytes; :func:`_dense`
+#: keeps it at the FOPTD's 0.31 GB (n <= 806 for nz = 4, 563 for nz = 7).
+DENSE_INTERVAL_NODES = 1_000
 
 #: Upper bound of the graded nodes :func:`_interval_nodes` adds to an interval
 #: (fast/4 .. GRADED_SPAN fast at ratio 2^(1/4): ceil(4 log2(1200)) = 41).
 _GRADED_MAX = math.ceil(4.0 * math.log2(4.0 * GRADED_SPAN))
-#: Measured memory models (bytes), see :data:`MAX_SAMPLES` and :data:`MAX_INTERVAL_NODES`.
+#: Measured memory models (bytes), see :data:`MAX_SAMPLES` and :data:`DENSE_INTERVAL_NODES`.
 _BYTES_PER_SAMPLE, _BYTES_PER_SAMPLE_GAIN = 64, 72
 _BYTES_PER_NODE2_BUILD, _BYTES_PER_NODE2_MARCH, _BYTES_PER_NODE2_GAIN = 312, 200, 96
 #: ... and the build's growth per state beyond the FOPTD's nz = 3 (measured 448 at
 #: nz = 4, 953 at nz = 7).
 _BYTES_PER_NODE2_STATE = 168
+#: The blocked march (:class:`_BlockedLoop`), measured (upper bounds): bytes per node
+#: computed, per node of one delay interval (its grid and the input data of the interval
+#: being marched) and per distinct block and state (its operators), each plus so much per
+#: sensitivity column.
+_BLOCKED_BYTES_PER_SAMPLE, _BLOCKED_BYTES_PER_SAMPLE_GAIN = 40, 24
+_BLOCKED_BYTES_PER_NODE, _BLOCKED_BYTES_PER_NODE_GAIN = 64, 32
+_BLOCKED_BYTES_PER_PART_STATE, _BLOCKED_BYTES_PER_PART_STATE_GAIN = 200_000, 50_000
 _LTI_BYTES_PER_SAMPLE, _LTI_BYTES_PER_STATE = 48, 24
 
 
@@ -610,13 +732,13 @@ def _fast(plant: Plant, tf: float | None, step: float) -> float:
 def _exact_nodes(plant: Plant, pid: PID | None, step: float) -> tuple[float, bool]:
     """Nodes per delay interval at ``step`` and whether that count is exact.
 
-    Exact (from :func:`_interval_nodes` itself) when it is cheap to build; an upper bound
+    Exact (from :func:`_interval_nodes` itself) for a given ``pid``; an upper bound
     (uniform + :data:`_GRADED_MAX`) for ``pid=None``; a lower bound (the uniform nodes)
-    when it is far above :data:`MAX_INTERVAL_NODES`.
+    when it is above :data:`MAX_SAMPLES` (not built).
     """
     theta = plant.theta
     m = max(8.0, math.ceil(theta / step)) if math.isfinite(theta / step) else math.inf
-    if m > 4 * MAX_INTERVAL_NODES:
+    if m > MAX_SAMPLES:
         return m + 1.0, False
     if pid is None:
         return m + 1.0 + _GRADED_MAX, False
@@ -625,24 +747,52 @@ def _exact_nodes(plant: Plant, pid: PID | None, step: float) -> tuple[float, boo
                                  step).size), True
 
 
+def _build_bytes_per_node2(nz: int) -> int:
+    """Peak bytes per (node per interval)^2 while the dense operators are built."""
+    return _BYTES_PER_NODE2_BUILD + _BYTES_PER_NODE2_STATE * (nz - 3)
+
+
+def _dense(n1: float, nz: int) -> bool:
+    """True if a delay interval of ``n1`` nodes is marched with dense operators: at most
+    :data:`DENSE_INTERVAL_NODES` nodes, and the operators of a plant with more states than
+    the FOPTD's (``nz`` > 3) no larger than the FOPTD's at that limit."""
+    return n1 <= DENSE_INTERVAL_NODES and \
+        n1 * n1 * _build_bytes_per_node2(nz) <= _build_bytes_per_node2(3) * DENSE_INTERVAL_NODES**2
+
+
+#: Upper bound of the distinct blocks of a :class:`_BlockedLoop`: the graded start of an
+#: interval (at most GRADED_SPAN uniform steps plus the graded nodes), the block across
+#: its end, the uniform blocks and the last, shorter one.
+_BLOCK_PARTS_MAX = math.ceil((GRADED_SPAN + _GRADED_MAX) / BLOCK_STEPS) + 3
+
+
 def _lti_step(plant: Plant, pid: PID | None, A: np.ndarray | None, horizon: float,
-              step: float | None) -> float:
+              step: float | None, tf_min: float | None = None) -> float:
     """Step of the uniform grid of the Padé/LTI simulation (``step`` or the default).
 
     With T the plant's fastest time scale (:func:`~optune.model.plants.time_scales`; tau
     for the FOPTD), the default resolves min(T, theta)/30, a derivative filter (tf, at
-    least T/3000) and, without a delay, the loop's fastest mode |lambda| of ``A``
-    (0.5/|lambda|, at least horizon/200000 s), with at least 400 steps. ``pid=None``:
-    the smallest of these over all gains (tf -> 0, |lambda| -> inf).
+    least T/3000 and, on the Padé model (theta > 0), at least horizon/(MAX_SAMPLES - 1):
+    a filter faster than that is not resolved further, where the grid would otherwise
+    exceed :data:`MAX_SAMPLES`) and, without a delay, the loop's fastest mode |lambda| of
+    ``A`` (0.5/|lambda|, at least horizon/200000 s), with at least 400 steps.
+    ``pid=None``: the smallest of these over all gains (|lambda| -> inf) and every filter
+    tf >= ``tf_min`` (None: tf -> 0; inf: no filtered derivative).
     """
     if step is not None:
         return step
     fast = time_scales(plant)[0]
     h = (min(fast, plant.theta) if plant.theta > 0 else fast) / 30.0
+    floor = fast / 3000.0
+    if plant.theta > 0.0:
+        # the largest step with at most MAX_SAMPLES samples (1e-12 above it for the rounding)
+        floor = max(floor, horizon / (MAX_SAMPLES - 1) * (1.0 + 1e-12))
     if pid is None:
-        h = min(h, fast / 3000.0)
+        tf = 0.0 if tf_min is None else tf_min
+        if tf < math.inf:
+            h = min(h, max(tf, floor))
     elif pid.kd != 0.0 and pid.tf > 0.0:
-        h = min(h, max(pid.tf, fast / 3000.0))
+        h = min(h, max(pid.tf, floor))
     if plant.theta == 0.0:
         if pid is None:
             h = min(h, horizon / 200000.0)
@@ -677,8 +827,8 @@ def _fmt_down(x: float) -> str:
 
 
 def _work(plant: Plant, pid: PID | None, horizon: float, step: float | None, n_gains: int,
-          pade_order: int | None, A: np.ndarray | None = None, check: bool = False
-          ) -> SimulationSize:
+          pade_order: int | None, A: np.ndarray | None = None, check: bool = False,
+          tf_min: float | None = None) -> SimulationSize:
     """:func:`simulation_size` on validated arguments; with ``check``, raise above a limit."""
     if pade_order is None and plant.theta > 0.0:
         return _exact_work(plant, pid, horizon, step, n_gains, check)
@@ -688,15 +838,15 @@ def _work(plant: Plant, pid: PID | None, horizon: float, step: float | None, n_g
         nz = A.shape[0]
     else:  # bound over the gains: delay states + plant + integral + filter
         nz = (pade_order or 0) * (plant.theta > 0.0) + plant.order + 2
-    h = _lti_step(plant, pid, A, horizon, step)
+    h = _lti_step(plant, pid, A, horizon, step, tf_min)
     samples = _lti_samples(horizon, h)
     out = SimulationSize(_count(samples), _count(samples * (
         _LTI_BYTES_PER_SAMPLE + _LTI_BYTES_PER_STATE * nz)), 0)
     if check and samples > MAX_SAMPLES:
         need = f"needs {samples:.2g} samples, above the limit of {MAX_SAMPLES:,}"
         h_min = horizon / (MAX_SAMPLES - 2)
-        if step is not None and _lti_samples(horizon, _lti_step(plant, pid, A, horizon, None)) \
-                <= MAX_SAMPLES:
+        if step is not None and _lti_samples(
+                horizon, _lti_step(plant, pid, A, horizon, None, tf_min)) <= MAX_SAMPLES:
             raise ParameterError(f"step: {h:.3g} s over a horizon of {horizon:g} s {need}; "
                                  f"use a step >= {_fmt_up(h_min)} s")
         raise ParameterError(
@@ -715,43 +865,46 @@ def _exact_work(plant: Plant, pid: PID | None, horizon: float, step: float | Non
     samples = n_int * n1
     # nz = n + 2 states: both grow with nz (measured for nz = 3, 4 and 7; upper bounds)
     nz = plant.order + 2
-    build = _BYTES_PER_NODE2_BUILD + _BYTES_PER_NODE2_STATE * (nz - 3)
-    node_bytes = n1 * n1 * max(build, (_BYTES_PER_NODE2_MARCH + _BYTES_PER_NODE2_GAIN
-                                       * n_gains) * (nz / 3.0))
-    nbytes = node_bytes + samples * (_BYTES_PER_SAMPLE + _BYTES_PER_SAMPLE_GAIN * n_gains)
+    if _dense(n1, nz):
+        node_bytes = n1 * n1 * max(_build_bytes_per_node2(nz), (
+            _BYTES_PER_NODE2_MARCH + _BYTES_PER_NODE2_GAIN * n_gains) * (nz / 3.0))
+        nbytes = node_bytes + samples * (_BYTES_PER_SAMPLE + _BYTES_PER_SAMPLE_GAIN * n_gains)
+    else:
+        node_bytes = _BLOCK_PARTS_MAX * nz * (
+            _BLOCKED_BYTES_PER_PART_STATE + _BLOCKED_BYTES_PER_PART_STATE_GAIN * n_gains) \
+            + n1 * (_BLOCKED_BYTES_PER_NODE + _BLOCKED_BYTES_PER_NODE_GAIN * n_gains)
+        nbytes = node_bytes + samples * (_BLOCKED_BYTES_PER_SAMPLE
+                                         + _BLOCKED_BYTES_PER_SAMPLE_GAIN * n_gains)
     out = SimulationSize(_count(samples), _count(nbytes), _count(n1))
-    if not check:
+    if not check or samples <= MAX_SAMPLES:
         return out
-    if n1 > MAX_INTERVAL_NODES:
-        # the step that gives the largest uniform count that fits with every graded node
-        h_min = _fmt_up(theta / (MAX_INTERVAL_NODES - 1 - _GRADED_MAX))
+    # a step that fits: at most MAX_SAMPLES / n_int nodes per interval, graded included
+    m_max = (math.floor(MAX_SAMPLES / n_int) - 1 - _GRADED_MAX if n_int <= MAX_SAMPLES
+             else 0)
+    larger = f"a step >= {_fmt_up(theta / m_max)} s" if m_max >= 8 else ""
+    if n1 > MAX_SAMPLES:
+        # one delay interval alone is too long: no horizon helps
         need = (f"needs {_fmt_count(n1)} nodes per delay interval of {theta:g} s, above the "
-                f"limit of {MAX_INTERVAL_NODES:,} (~{node_bytes:.1e} bytes of dense interval "
-                f"operators)")
+                f"limit of {MAX_SAMPLES:,} samples")
         if step is not None:
-            raise ParameterError(f"step: {h:.3g} s {need}; use a step >= {h_min} s")
-        r_max = (MAX_INTERVAL_NODES - 1 - _GRADED_MAX) / 30.0
+            raise ParameterError(f"step: {h:.3g} s {need}; use {larger or 'a larger step'}")
         fast = time_scales(plant)[0]
         T = "tau" if isinstance(plant, FOPTD) else "T"
         which = "" if isinstance(plant, FOPTD) else f" (T = {fast:g} s, its fastest time scale)"
+        r_max = (MAX_SAMPLES - 1 - _GRADED_MAX) / 30.0
         raise ParameterError(
             f"plant: theta/{T} = {theta / fast:.3g}{which} at the default step {T}/30 = "
-            f"{h:.3g} s {need}; use theta/{T} <= {r_max:.3g} or pass a step >= {h_min} s")
-    if samples > MAX_SAMPLES:
-        need = (f"needs {samples:.2g} samples ({n_int:.3g} delay intervals of {n1:.0f} "
-                f"nodes), above the limit of {MAX_SAMPLES:,}")
-        h_max = _fmt_down(math.floor(MAX_SAMPLES / n1) * theta)
-        # a step that fits: at most MAX_SAMPLES / n_int nodes per interval, graded included
-        m_max = (math.floor(MAX_SAMPLES / n_int) - 1 - _GRADED_MAX if n_int <= MAX_SAMPLES
-                 else 0)
-        larger = f"a step >= {_fmt_up(theta / m_max)} s" if m_max >= 8 else ""
-        if step is not None and n_int * _exact_nodes(
-                plant, pid, _default_step(plant, horizon, None))[0] <= MAX_SAMPLES:
-            raise ParameterError(f"step: {h:.3g} s over a horizon of {horizon:g} s {need}; "
-                                 f"use {larger or 'the default step'}")
-        raise ParameterError(f"horizon: {horizon:g} s at a step of {h:.3g} s {need}; use a "
-                             f"horizon <= {h_max} s" + (f" or {larger}" if larger else ""))
-    return out
+            f"{h:.3g} s {need}; use theta/{T} <= {r_max:.4g}"
+            + (f" or pass {larger}" if larger else ""))
+    need = (f"needs {samples:.2g} samples ({n_int:.3g} delay intervals of {n1:.0f} "
+            f"nodes), above the limit of {MAX_SAMPLES:,}")
+    h_max = _fmt_down(math.floor(MAX_SAMPLES / n1) * theta)
+    if step is not None and n_int * _exact_nodes(
+            plant, pid, _default_step(plant, horizon, None))[0] <= MAX_SAMPLES:
+        raise ParameterError(f"step: {h:.3g} s over a horizon of {horizon:g} s {need}; "
+                             f"use {larger or 'the default step'}")
+    raise ParameterError(f"horizon: {horizon:g} s at a step of {h:.3g} s {need}; use a "
+                         f"horizon <= {h_max} s" + (f" or {larger}" if larger else ""))
 
 
 def _gain_count(n_gains: object) -> int:
@@ -769,6 +922,7 @@ def simulation_size(
     step: float | None = None,
     n_gains: int = 0,
     pade_order: int | None = None,
+    tf_min: float | None = None,
 ) -> SimulationSize:
     """Predict the work of one simulation before anything is allocated.
 
@@ -777,8 +931,10 @@ def simulation_size(
     plant : FOPTD, SOPTD, IPTD or RationalPlant
     pid : PID or None
         The controller. The exact-delay grid depends on it only through tf (a filtered
-        derivative adds at most 41 graded nodes per delay interval) and the θ = 0 grid
-        through the loop's fastest mode; ``None`` gives a bound valid for every PID.
+        derivative adds at most 41 graded nodes per delay interval), the uniform grid of
+        the Padé model through tf, and the θ = 0 grid through tf and the loop's fastest
+        mode; ``None`` gives a bound valid for every PID whose filter is ``tf_min`` or
+        slower.
     horizon : float, optional
         End time in seconds (default :func:`default_horizon`).
     step : float, optional
@@ -789,22 +945,26 @@ def simulation_size(
     pade_order : int, optional
         None: :func:`simulate` / :func:`simulate_sensitivity` (the exact delay; the
         uniform LTI grid for θ = 0); an order 1..12: :func:`simulate_pade`.
+    tf_min : float, optional
+        With ``pid=None``: the smallest derivative-filter time constant (s) of the PIDs
+        the bound covers; ``math.inf`` for PIDs without a filtered derivative (P, PI, or
+        kd = 0), None (the default) for any filter tf > 0. Ignored with a ``pid``.
 
     Returns
     -------
     SimulationSize
-        ``(samples, nbytes, interval_nodes)``; compare with :data:`MAX_SAMPLES` and
-        :data:`MAX_INTERVAL_NODES`, or call :func:`check_work`.
+        ``(samples, nbytes, interval_nodes)``; compare with :data:`MAX_SAMPLES`, or call
+        :func:`check_work`.
 
     Raises
     ------
     ParameterError
         If an argument is not allowed (wrong type, horizon or step not a finite number
-        > 0, n_gains not 0..3, pade_order not 1..12).
+        > 0, n_gains not 0..3, pade_order not 1..12, tf_min not a number >= 0).
     """
     _check_size_args(plant, pid, pade_order)
     return _work(plant, pid, _horizon(plant, horizon), _step(step), _gain_count(n_gains),
-                 pade_order)
+                 pade_order, tf_min=_tf_min(tf_min))
 
 
 def check_work(
@@ -815,11 +975,13 @@ def check_work(
     step: float | None = None,
     n_gains: int = 0,
     pade_order: int | None = None,
+    tf_min: float | None = None,
 ) -> SimulationSize:
-    """:func:`simulation_size`, refusing a simulation above the work limits.
+    """:func:`simulation_size`, refusing a simulation above the work limit.
 
     The simulators call this before allocating; a caller that simulates many times
-    (a tuner) can call it once up front with ``pid=None`` (a bound over all gains).
+    (a tuner) can call it once up front with ``pid=None`` (a bound over all gains, and
+    with ``tf_min`` over the filters its PIDs may have).
     Arguments as :func:`simulation_size`.
 
     Returns
@@ -830,15 +992,25 @@ def check_work(
     ------
     ParameterError
         If an argument is not allowed, or if the simulation would need more than
-        :data:`MAX_INTERVAL_NODES` nodes per delay interval (naming ``step``, or
-        ``plant`` for the default step of a delay-dominant plant) or more than
-        :data:`MAX_SAMPLES` time nodes (naming ``horizon``, or ``step`` when the
-        default step would fit). The one-line message gives the limit and a horizon
-        or step that stays under it.
+        :data:`MAX_SAMPLES` time nodes (naming ``horizon``, or ``step`` when the default
+        step would fit, or ``plant`` when one delay interval alone would need more at
+        the default step). The one-line message gives the limit and a horizon or step
+        that stays under it.
     """
     _check_size_args(plant, pid, pade_order)
     return _work(plant, pid, _horizon(plant, horizon), _step(step), _gain_count(n_gains),
-                 pade_order, check=True)
+                 pade_order, check=True, tf_min=_tf_min(tf_min))
+
+
+def _tf_min(tf_min: object) -> float | None:
+    """None, or a real number >= 0 (inf allowed)."""
+    if tf_min is None:
+        return None
+    x = _real(tf_min)
+    if x is None or not x >= 0.0:
+        raise ParameterError(f"tf_min: must be a number >= 0 s (inf: no filter), got "
+                             f"{tf_min!r}")
+    return x
 
 
 def _check_size_args(plant: Plant, pid: PID | None, pade_order: int | None) -> None:
@@ -966,11 +1138,103 @@ def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, E
         v = states[:, :, 0].T                           # (dim, n_int)
         for i, (Ui, uri, _, _) in enumerate(rows):
             Uo[:, 1 + i] += (Ui @ v).T.ravel() + np.tile(uri * r0, n_int)
-    t = np.arange(n_int)[:, None] * theta + L.sig[None, :]
+    return _node_times(L.sig, n_int, theta), Y, DY, Uo, impulses
+
+
+def _node_times(sig: np.ndarray, n_int: int, theta: float) -> np.ndarray:
+    """The times of every node of ``n_int`` delay intervals with node offsets ``sig``."""
+    t = np.arange(n_int)[:, None] * theta + sig[None, :]
     t[:, 0] = np.arange(n_int) * theta        # joints exactly equal to the next start
     t[:, -1] = (np.arange(n_int) + 1) * theta
     # j theta + sigma can lose one ulp against (j+1) theta: keep t non-decreasing
-    return np.maximum.accumulate(t.ravel()), Y, DY, Uo, impulses
+    return np.maximum.accumulate(t.ravel())
+
+
+def _march_blocked(L: _BlockedLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float,
+                   Ew: float, r0: float, d0: float, dCu: np.ndarray | None = None,
+                   dDr: np.ndarray | None = None, dEw: np.ndarray | None = None,
+                   imp: float = 0.0):
+    """:func:`_march` on a :class:`_BlockedLoop`: the same recursion, block by block.
+
+    On each interval the delayed input's Hermite data W = [w; dw] at the nodes is known
+    (the previous interval's u and du/dt, plus d). Each block's end state is its
+    operators' T0 (nz x nz) times its start state plus a known term from its share of W,
+    so the blocks' start states follow in one short chain; then u, du/dt, y and dy/dt at
+    every node of every block with the same operators come from one matrix product.
+    """
+    n1 = L.sig.size
+    nz = L.nz
+    n = nz - 2
+    ng = 0 if dCu is None else dCu.shape[0]
+    nc = 1 + ng
+    dEw = np.zeros(ng) if dEw is None else dEw
+    nb = L.kind.size
+    groups = []
+    for p, P in enumerate(L.parts):
+        m1 = P.sig.size
+        U, ur, DU, dur = _output_rows(P, Cu, Dr, Ew)
+        out = np.vstack([U, DU, P.Ymap, P.DYmap])                # (4 m1, nz + 2 m1)
+        out_r = np.concatenate([ur, dur, P.ytr, P.dytr]) * r0
+        R = rc = None
+        if ng:
+            rows = [_output_rows(P, dCu[i], float(dDr[i]), float(dEw[i])) for i in range(ng)]
+            R = np.concatenate([np.vstack([Ui, DUi]) for Ui, _, DUi, _ in rows])
+            rc = np.stack([np.concatenate([uri, duri]) * r0 for _, uri, _, duri in rows],
+                          axis=1)                                 # (2 m1, ng)
+        # the blocks of p, in chunks (bounded temporaries on a very long interval)
+        kp = np.nonzero(L.kind == p)[0]
+        for ks in np.split(kp, range(_CHUNK_BLOCKS, kp.size, _CHUNK_BLOCKS)):
+            nodes = L.start[ks][None, :] + np.arange(m1)[:, None]    # (m1, blocks)
+            groups.append((ks, nodes, out, out_r, R, rc, P.TW[-nz:], P.tr[-nz:] * r0))
+    T0e = np.stack([P.T0[-nz:] for P in L.parts])
+    Y = np.empty((n_int, n1, nc))
+    DY = np.empty((n_int, n1, nc))
+    Uo = np.empty((n_int, n1, nc))
+    z = np.zeros((nz, nc))
+    w = np.zeros((n1, nc))
+    dw = np.zeros((n1, nc))
+    E = np.empty((nb, nz, nc))
+    zs = np.empty((nb + 1, nz, nc))
+    impulses: list[tuple[float, float]] = []
+    rho = Ew
+    if imp != 0.0:
+        impulses.append((0.0, imp))
+    for j in range(n_int):
+        if j >= 1 and imp != 0.0:
+            z[:n, 0] += L.jump * imp
+            imp = rho * imp
+            if abs(imp) > 1e-300:
+                impulses.append((j * theta, imp))
+        for ks, nodes, _, _, _, _, TWe, tre in groups:
+            W = np.concatenate([w[nodes], dw[nodes]])             # (2 m1, blocks, nc)
+            e = (TWe @ W.reshape(W.shape[0], -1)).reshape(nz, ks.size, nc)
+            e[:, :, 0] += tre[:, None]
+            E[ks] = e.transpose(1, 0, 2)
+        zs[0] = z
+        for k in range(nb):
+            zs[k + 1] = T0e[L.kind[k]] @ zs[k] + E[k]
+        z = zs[nb].copy()
+        du = np.empty((n1, nc))
+        for ks, nodes, out, out_r, R, rc, _, _ in groups:
+            m1 = nodes.shape[0]
+            S = np.concatenate([zs[ks].transpose(1, 0, 2), w[nodes], dw[nodes]])  # [z; W]
+            res = (out @ S.reshape(S.shape[0], -1)).reshape(4, m1, ks.size, nc)
+            res[:, :, :, 0] += out_r.reshape(4, m1)[:, :, None]
+            if ng:
+                res[:2, :, :, 1:] += (R @ S[:, :, 0]).reshape(ng, 2, m1, ks.size
+                                                           ).transpose(1, 2, 3, 0) \
+                    + rc.reshape(2, m1, 1, ng)
+            # a block's end node is the next block's start: each block writes its nodes
+            # but the last; the interval's last block writes that too
+            for dst, o in ((Uo[j], res[0]), (du, res[1]), (Y[j], res[2]), (DY[j], res[3])):
+                dst[nodes[:-1]] = o[:-1]
+                if ks[-1] == nb - 1:
+                    dst[n1 - 1] = o[-1, -1]
+        w = Uo[j].copy()
+        w[:, 0] += d0
+        dw = du
+    return (_node_times(L.sig, n_int, theta), Y.reshape(n_int * n1, nc),
+            DY.reshape(n_int * n1, nc), Uo.reshape(n_int * n1, nc), impulses)
 
 
 def simulate(
@@ -1055,8 +1319,9 @@ def _exact_run(plant: Plant, pid: PID, horizon: float, r0: float, d0: float,
     # an unstable loop may leave the float range: that is expected here, and the
     # samples from there on are marked NaN (see Response)
     with np.errstate(over="ignore", invalid="ignore"):
-        t, Y, DY, U, impulses = _march(L, n_int, theta, Cu, Dr, Ew, r0, d0, dCu=dCu,
-                                       dDr=dDr, dEw=dEw, imp=imp)
+        march = _march if isinstance(L, _DelayLoop) else _march_blocked
+        t, Y, DY, U, impulses = march(L, n_int, theta, Cu, Dr, Ew, r0, d0,  # type: ignore[arg-type]
+                                      dCu=dCu, dDr=dDr, dEw=dEw, imp=imp)
         # interval joints appear twice: the left limit (end of interval j) then the right
         # limit (start of interval j+1); dy (and, for tf = 0, y and u) jump there.
         t, Y, DY, U = _cut(t, Y, DY, U, horizon)

@@ -168,12 +168,20 @@ def model_metrics(plant: Plant, pid: PID, spec: TuneSpec, order: int) -> tuple[f
 def check_spec_work(plant: Plant, spec: TuneSpec) -> None:
     """Refuse (ParameterError) a horizon whose simulations exceed the simulator's limits:
     the exact delay with every gain's sensitivity (the polish) and the Padé loops of the
-    orders the tuner may use (the highest automatic one, or the spec's)."""
+    orders the tuner may use (the highest automatic one, or the spec's).
+
+    The bound is over every controller the spec's tuner may simulate
+    (:meth:`~optune.spec.TuneSpec.pid_from`): any gains, and the spec's derivative filter:
+    none for a P or PI (or kd = 0), the given ``tf``, or any tf > 0 for tf = kd/(N kp),
+    which goes to 0 with kd (the Padé model's grid then stops refining at its sample
+    limit, :func:`~optune.analysis.simulation.simulate_pade`).
+    """
     H = spec.horizon_for(plant)
-    check_work(plant, None, H, n_gains=len(spec.gain_names))
+    tf_min = math.inf if not spec.structure.has_d else spec.tf
+    check_work(plant, None, H, n_gains=len(spec.gain_names), tf_min=tf_min)
     if plant.theta > 0.0:
         check_work(plant, None, H, pade_order=max(AUTO_ORDERS) if spec.pade_order == "auto"
-                   else int(spec.pade_order))
+                   else int(spec.pade_order), tf_min=tf_min)
 
 
 def precheck(plant: Plant, spec: TuneSpec) -> None:
