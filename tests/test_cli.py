@@ -332,6 +332,68 @@ def test_tune_shipped_config(tmp_path: Path, capsys: pytest.CaptureFixture[str],
     print(f"\n[timing] tune {path.name}: {_TIMES[path.name]:.1f} s", file=sys.__stderr__)
 
 
+# --------------------------------------------------------------------------- work limits
+#: Issue 24 items 17, 18 and 20: valid configs the simulation work check refused (exit 2
+#: "objective.horizon: ... needs 1.2e+06 samples" for a horizon the user never set, or
+#: "plant: theta/T = 50 ... use theta/T <= 31.9").
+WIDE_SCALES = {
+    "17-lags-100x-apart": "plant: {type: soptd, gain: 1, time_constants: [100, 1], delay: 1}\n"
+                          "controller: {type: pi}\n"
+                          "objective: {criterion: iae, scenario: setpoint}\n",
+    "18-fast-lag-long-delay": "plant: {type: soptd, gain: 1, time_constants: [10, 0.1], "
+                              "delay: 5}\ncontroller: {type: pi}\n"
+                              "objective: {criterion: iae, scenario: setpoint}\n",
+    "20-delay-15-horizon-400": "plant: {gain: 1, time_constant: 1, delay: 15}\n"
+                               "controller: {type: pi}\n"
+                               "objective: {criterion: iae, scenario: setpoint, horizon: 400}\n"
+                               "constraints: {max_sensitivity: 1.6}\n",
+}
+
+
+@pytest.mark.parametrize("name", WIDE_SCALES)
+def test_wide_time_scales_validate(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                   name: str) -> None:
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(WIDE_SCALES[name], encoding="utf-8")
+    code, stdout, err = _run(capsys, "validate", cfg)
+    assert code == 0, err
+    assert stdout.startswith("OK: ")
+
+
+@pytest.mark.parametrize("name", WIDE_SCALES)
+def test_wide_time_scales_tune_to_verified(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                           name: str) -> None:
+    """Each tunes to a verified PI (a few seconds each)."""
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(WIDE_SCALES[name], encoding="utf-8")
+    code, stdout, err = _run(capsys, "tune", cfg, "--out", tmp_path / "run", "-q")
+    assert code == 0, err
+    d = json.loads((tmp_path / "run" / "result.json").read_text(encoding="utf-8"))
+    assert d["verified"] is True and d["verification"]["model"] == "exact-delay"
+    assert "VERIFIED on the exact delay" in stdout
+
+
+@pytest.mark.parametrize("text, needle", [
+    (WIDE_SCALES["20-delay-15-horizon-400"].replace("horizon: 400", "horizon: 1.0e+6"),
+     "objective.horizon: 1e+06 s at a step of 0.0333 s needs 3.3e+07 samples"),
+    ("plant: {gain: 1, time_constant: 1, delay: 50000}\ncontroller: {type: pi}\n",
+     "plant: theta/tau = 5e+04 "),
+], ids=["horizon", "delay"])
+def test_a_genuinely_too_large_simulation_is_bad_input(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str],
+                                                       text: str, needle: str) -> None:
+    """Still refused before any work: one line naming the field to change and a value
+    that fits; nothing written."""
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(text, encoding="utf-8")
+    for command in ("validate", "tune"):
+        code, stdout, err = _run(capsys, command, cfg, *(["--out", tmp_path / "run"]
+                                                         if command == "tune" else []))
+        assert code == 2 and stdout == ""
+        _assert_one_line_error(err, needle, "above the limit of 1,000,000")
+    assert not (tmp_path / "run").exists()
+
+
 # --------------------------------------------------------------------------- unverified, infeasible
 @pytest.fixture
 def fast_unverified_tune(monkeypatch: pytest.MonkeyPatch):

@@ -895,7 +895,7 @@ def _exact_work(plant: Plant, pid: PID | None, horizon: float, step: float | Non
         raise ParameterError(
             f"plant: theta/{T} = {theta / fast:.3g}{which} at the default step {T}/30 = "
             f"{h:.3g} s {need}; use theta/{T} <= {r_max:.4g}"
-            + (f" or pass {larger}" if larger else ""))
+            + (f" or, calling the simulator, {larger}" if larger else ""))
     need = (f"needs {samples:.2g} samples ({n_int:.3g} delay intervals of {n1:.0f} "
             f"nodes), above the limit of {MAX_SAMPLES:,}")
     h_max = _fmt_down(math.floor(MAX_SAMPLES / n1) * theta)

@@ -561,21 +561,18 @@ def test_tiny_step_is_refused_before_allocating(which: str) -> None:
     pid = PID(**ZN, tf=0.01)
     if which == "simulate":
         msg = _one_line_error(simulate, PAPER, pid, 10.0, step=1e-7)
-        limit = f"{sim.MAX_INTERVAL_NODES:,}"
     elif which == "sensitivity":
         msg = _one_line_error(sim.simulate_sensitivity, PAPER, pid, ("kp", "ki", "kd"), 10.0,
                               step=1e-7)
-        limit = f"{sim.MAX_INTERVAL_NODES:,}"
     else:
         msg = _one_line_error(simulate_pade, PAPER, pid, 2, 10.0, step=1e-7)
-        limit = f"{sim.MAX_SAMPLES:,}"
-    assert msg.startswith("step: 1e-07 s ") and f"above the limit of {limit}" in msg
+    assert msg.startswith("step: 1e-07 s ") and f"above the limit of {sim.MAX_SAMPLES:,}" in msg
     suggested = float(msg.split("use a step >= ")[1].split(" s")[0])
     # the suggested step is within the limits (checked by the simulator's own node builder)
     order = 2 if which == "pade" else None
     size = sim.check_work(PAPER, pid, 10.0, step=suggested, n_gains=3 if order is None else 0,
                           pade_order=order)
-    assert size.interval_nodes <= sim.MAX_INTERVAL_NODES and size.samples <= sim.MAX_SAMPLES
+    assert size.samples <= sim.MAX_SAMPLES
 
 
 @pytest.mark.parametrize("horizon", [1e4, 1e6])
@@ -597,17 +594,56 @@ def test_huge_horizon_is_refused_naming_horizon_and_a_horizon_that_works(horizon
 
 
 def test_delay_dominant_plant_at_the_default_step() -> None:
-    """theta/tau = 20 (~620 nodes per delay interval) works; theta/tau = 50 (~1500) is
-    refused naming the plant, and the step the message suggests works."""
+    """theta/tau = 20 (~640 nodes per delay interval, dense operators) and theta/tau = 50
+    (~1530, marched in blocks; refused before issue 24) work; one delay interval above
+    MAX_SAMPLES nodes (theta/tau = 5e4) is refused naming the plant, and the step the
+    message suggests works."""
     sim = _sim_module()
     r = simulate(FOPTD(1.0, 1.0, 20.0), PID(0.2, 0.05), 60.0)
     assert np.all(np.isfinite(r.y))
-    msg = _one_line_error(simulate, FOPTD(1.0, 1.0, 50.0), PID(0.1, 0.05), 100.0)
-    assert msg.startswith("plant: theta/tau = 50 ") and "nodes per delay interval" in msg
-    assert f"above the limit of {sim.MAX_INTERVAL_NODES:,}" in msg
-    step = float(msg.split("pass a step >= ")[1].split(" s")[0])
-    assert sim.check_work(FOPTD(1.0, 1.0, 50.0), None, 100.0, step=step,
-                          n_gains=3).interval_nodes <= sim.MAX_INTERVAL_NODES
+    r = simulate(FOPTD(1.0, 1.0, 50.0), PID(0.2, 0.005), 300.0)
+    assert np.all(np.isfinite(r.y))
+    assert sim.simulation_size(FOPTD(1.0, 1.0, 50.0), None, 300.0).interval_nodes \
+        > sim.DENSE_INTERVAL_NODES
+    msg = _one_line_error(simulate, FOPTD(1.0, 1.0, 5e4), PID(0.1, 0.05))
+    assert msg.startswith("plant: theta/tau = 5e+04 ") and "nodes per delay interval" in msg
+    assert f"above the limit of {sim.MAX_SAMPLES:,} samples" in msg
+    step = float(msg.split("calling the simulator, a step >= ")[1].split(" s")[0])
+    assert sim.check_work(FOPTD(1.0, 1.0, 5e4), None, step=step,
+                          n_gains=3).samples <= sim.MAX_SAMPLES
+
+
+@pytest.mark.parametrize("name", list(CASES) + ["paper-ideal-PID"])
+def test_the_blocked_march_of_an_foptd_is_the_dense_one_to_rounding(
+        name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Issue 24: a delay interval longer than the dense operators take is marched in
+    blocks with the same nodes and one-step maps. Forced onto every FOPTD case (and the
+    ideal derivative's recurrent jumps and impulses), the blocked march gives the dense
+    one's response to rounding (observed <= 2e-14 of the scale) at the same times."""
+    from collections import OrderedDict
+
+    sim = _sim_module()
+    plant, pid, scenario, horizon = CASES.get(name, (PAPER, PID(**ZN), "setpoint", 10.0))
+    dense = simulate(plant, pid, horizon, scenario=scenario)
+    monkeypatch.setattr(sim, "_dense", lambda n1, nz: False)
+    monkeypatch.setattr(sim, "_LOOP_CACHE", OrderedDict())
+    blocked = simulate(plant, pid, horizon, scenario=scenario)
+    np.testing.assert_array_equal(blocked.t, dense.t)
+    assert len(blocked.impulses) == len(dense.impulses)
+    for (ta, wa), (tb, wb) in zip(blocked.impulses, dense.impulses, strict=True):
+        assert ta == tb and wa == pytest.approx(wb, rel=1e-12)
+    for a, b in ((blocked.y, dense.y), (blocked.dy, dense.dy), (blocked.u, dense.u)):
+        assert np.max(np.abs(a - b)) < 1e-12 * max(1.0, float(np.max(np.abs(b))))
+
+
+def test_a_delay_of_50_tau_matches_the_method_of_steps() -> None:
+    """Issue 24 item 18 on an FOPTD: theta/tau = 50 (refused before: 1533 nodes per
+    delay interval) against tests/oracles.py's LSODA method of steps."""
+    plant, pid = FOPTD(1.0, 1.0, 50.0), PID(0.193222, 0.0123428)
+    r = simulate(plant, pid, 500.0)
+    t = np.linspace(1.0, 499.0, 61) * 0.9973
+    y = mos_reference(plant, pid, 500.0)(t)
+    assert np.max(np.abs(r.y_at(t) - y)) < 1e-5
 
 
 def test_a_300_s_horizon_works() -> None:
@@ -635,7 +671,7 @@ def test_tf_1e9_still_works() -> None:
         r = simulate(PAPER, pid, 10.0)
     assert np.all(np.isfinite(r.y)) and r.t[-1] == pytest.approx(10.0)
     size = sim.check_work(PAPER, pid, 10.0, n_gains=3)
-    assert size.interval_nodes < sim.MAX_INTERVAL_NODES / 10
+    assert size.interval_nodes < sim.DENSE_INTERVAL_NODES / 10
     assert len(r.t) <= size.samples + 1
 
 
@@ -754,7 +790,7 @@ def test_shipped_configs_are_far_below_the_limits() -> None:
         exact = sim.check_work(plant, None, horizon, n_gains=3)
         pade = sim.check_work(plant, None, horizon, pade_order=12)
         assert exact.samples <= sim.MAX_SAMPLES / 20, path
-        assert exact.interval_nodes <= sim.MAX_INTERVAL_NODES / 4, path
+        assert exact.interval_nodes <= sim.DENSE_INTERVAL_NODES / 4, path
         assert pade.samples <= sim.MAX_SAMPLES / 4, path
         checked += 1
     assert checked >= 5

@@ -458,8 +458,8 @@ def test_predicted_samples_match_the_actual_simulation(plant) -> None:
 
 
 def test_work_limit_names_the_time_scale_of_a_non_foptd() -> None:
-    plant = SOPTD(1.0, (1.0, 0.02), delay=1.0)    # theta/T = 50 at the default step
-    with pytest.raises(ParameterError, match=r"^plant: theta/T = 50 \(T = 0.02 s, its "
+    plant = SOPTD(1.0, (1.0, 1e-6), delay=1.0)    # theta/T = 1e6 at the default step
+    with pytest.raises(ParameterError, match=r"^plant: theta/T = 1e\+06 \(T = 1e-06 s, its "
                                              r"fastest time scale\) at the default step"):
         simulate(plant, PID(1.0, 0.5))
 
@@ -498,3 +498,258 @@ def test_simc_loops_settle_within_the_default_horizon(plant, pid: PID) -> None:
         ref = 1.0 if scenario == "setpoint" else float(np.max(np.abs(r.y)))
         late = r.t >= 0.95 * H
         assert np.max(np.abs(r.y[late] - r.y_final)) < 0.02 * ref
+
+
+# --------------------------------------------------------------------------- long delay intervals
+#: Issue 24 item 18: a lag of 0.1 s beside a delay of 5 s (theta/T = 50 at the default
+#: step T/30: ~1530 nodes per delay interval, refused before); the PI and PID the tuner
+#: finds for the issue's IAE setpoint config.
+FAST_LAG = SOPTD(1.0, (10.0, 0.1), delay=5.0)
+LONG_CASES = {
+    "fast-lag-PI": (FAST_LAG, PID(1.30139, 0.109939), "setpoint"),
+    "fast-lag-PI-disturbance": (FAST_LAG, PID(1.30139, 0.109939), "disturbance"),
+    "fast-lag-PID": (FAST_LAG, PID(1.73141, 0.144060, 3.18350, tf=0.1839), "setpoint"),
+    "fast-lag-ideal-PD": (FAST_LAG, PID(1.0, 0.0, 0.5), "setpoint"),
+}
+
+
+def _sim():
+    import importlib
+
+    return importlib.import_module("optune.analysis.simulation")
+
+
+@pytest.mark.parametrize("name", LONG_CASES)
+def test_a_fast_lag_beside_a_long_delay_matches_the_stacked_method_of_steps(name: str
+                                                                            ) -> None:
+    """Issue 24 item 18: theta/T = 50 is simulated (in blocks: more nodes per interval
+    than the dense operators take) and agrees with the independent solver to 1e-5 of
+    the response's scale (observed <= 6e-10), as the dense grid does on the other
+    plants."""
+    plant, pid, scenario = LONG_CASES[name]
+    assert simulation_size(plant, pid, 40.0).interval_nodes > _sim().DENSE_INTERVAL_NODES
+    times = np.linspace(0.0, 40.0, 41)[1:] * 0.9973
+    y_ref = stacked_mos(plant, pid, 40.0, times, scenario=scenario)
+    r = simulate(plant, pid, 40.0, scenario=scenario)
+    scale = max(1.0, float(np.max(np.abs(y_ref))))
+    assert np.max(np.abs(r.y_at(times) - y_ref)) < 1e-5 * scale
+
+
+@pytest.mark.parametrize("name", ["fast-lag-PI", "fast-lag-PID"])
+def test_halving_the_step_of_a_long_delay_interval_changes_metrics_by_less_than_accuracy(
+        name: str) -> None:
+    plant, pid, scenario = LONG_CASES[name]
+    H = default_horizon(plant)
+    r1 = simulate(plant, pid, H, scenario=scenario)
+    r2 = simulate(plant, pid, H, scenario=scenario, step=_default_step(plant, H) / 2)
+    m1, m2 = step_metrics(r1).as_dict(), step_metrics(r2).as_dict()
+    assert not {k: (m1[k], m2[k]) for k in m1 if _changed(m1[k], m2[k])}
+    assert r2.t.size > 1.5 * r1.t.size
+
+
+def _blocked(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every delay interval marched in blocks, with a cache of its own."""
+    from collections import OrderedDict
+
+    sim = _sim()
+    monkeypatch.setattr(sim, "_dense", lambda n1, nz: False)
+    monkeypatch.setattr(sim, "_LOOP_CACHE", OrderedDict())
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_the_blocked_march_is_the_dense_one_to_rounding(name: str,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The blocks keep the nodes, the one-step maps and the Hermite data of the dense
+    interval operators: on every plant class (a feedthrough, an integrator, an ideal
+    derivative's jumps) the two marches differ only by rounding (observed <= 3e-14 of
+    the scale), the node times not at all, and so do the gain sensitivities."""
+    plant, pid, scenario, horizon = CASES[name]
+    gains = ("kp", "ki") + (("kd",) if pid.kd and pid.tf > 0 else ())
+    dense = simulate(plant, pid, horizon, scenario=scenario)
+    sens = pid.tf > 0 or pid.kd == 0
+    if sens:
+        _, ds = simulate_sensitivity(plant, pid, gains, horizon, scenario=scenario)
+    _blocked(monkeypatch)
+    blocked = simulate(plant, pid, horizon, scenario=scenario)
+    np.testing.assert_array_equal(blocked.t, dense.t)
+    assert blocked.impulses == pytest.approx(dense.impulses, rel=1e-12)
+    for a, b in ((blocked.y, dense.y), (blocked.dy, dense.dy), (blocked.u, dense.u)):
+        assert np.max(np.abs(a - b)) < 1e-12 * max(1.0, float(np.max(np.abs(b))))
+    if sens:
+        _, bs = simulate_sensitivity(plant, pid, gains, horizon, scenario=scenario)
+        for a, b in ((bs.dy, ds.dy), (bs.ddy, ds.ddy), (bs.du, ds.du)):
+            assert np.max(np.abs(a - b)) < 1e-12 * max(1.0, float(np.max(np.abs(b))))
+
+
+def test_a_long_delay_interval_keeps_few_distinct_blocks() -> None:
+    """theta/T = 1000 (~30 000 nodes per delay interval): the graded start gives a few
+    distinct blocks, every uniform one shares one set of operators, so the operators
+    stay O(1) in the interval's length (the dense ones would be ~2.8e11 bytes)."""
+    sim = _sim()
+    plant = SOPTD(1.0, (2.0, 0.01), delay=10.0)
+    L = sim._delay_loop(plant, plant.theta, 0.05, 1.0, True,
+                        sim._default_step(plant, 100.0, None))
+    assert L.sig.size > 29_000 and len(L.parts) <= sim._BLOCK_PARTS_MAX
+    assert L.nbytes < 10e6
+
+
+@pytest.mark.parametrize("plant, horizon, n_gains", [
+    (FOPTD(1.0, 1.0, 300.0), 300.0, 0), (FOPTD(1.0, 1.0, 300.0), 300.0, 3),
+    (FOPTD(1.0, 1.0, 50.0), 2000.0, 2),
+    (RationalPlant([1.0], np.poly([-1.0, -0.5, -0.3, -0.2, -0.1]).tolist(), 50.0), 600.0, 3),
+], ids=["one-interval", "one-interval-3-gains", "40-intervals", "fifth-order"])
+def test_the_blocked_march_stays_within_its_predicted_memory(plant, horizon: float,
+                                                             n_gains: int) -> None:
+    """Peak memory allocated by the blocked march (tracemalloc: numpy's buffers included)
+    is below :func:`simulation_size`'s nbytes, the response included."""
+    import tracemalloc
+
+    sim = _sim()
+    pid = PID(0.1, 0.0005, 0.1, tf=0.5)
+    pred = simulation_size(plant, pid, horizon, n_gains=n_gains)
+    assert pred.interval_nodes > sim.DENSE_INTERVAL_NODES
+    sim._LOOP_CACHE.clear()
+    tracemalloc.start()
+    try:
+        if n_gains:
+            simulate_sensitivity(plant, pid, ("kp", "ki", "kd")[:n_gains], horizon)
+        else:
+            simulate(plant, pid, horizon)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < pred.nbytes
+
+
+def test_a_fifth_order_plant_no_longer_needs_a_gigabyte_at_1000_nodes() -> None:
+    """The dense operators of a plant with nz = 7 states cost ~950 bytes per node^2
+    (~0.95 GB at 1000 nodes per interval, the old limit); such an interval is now
+    marched in blocks: the dense operators are used only as long as they cost no more
+    than an FOPTD's at 1000 nodes (0.31 GB)."""
+    sim = _sim()
+    plant = RationalPlant([1.0], np.poly([-1.0, -0.5, -0.3, -0.2, -0.1]).tolist(), 31.0)
+    size = simulation_size(plant, PID(0.1, 0.01), 310.0, n_gains=3)
+    assert 900 < size.interval_nodes <= sim.DENSE_INTERVAL_NODES
+    assert size.nbytes < 0.1e9
+    fo = simulation_size(FOPTD(1.0, 1.0, 31.0), PID(0.1, 0.01), 310.0, n_gains=3)
+    assert 900 < fo.interval_nodes and fo.nbytes < 0.6e9     # still dense, as before
+
+
+# --------------------------------------------------------------------------- sizing by the spec
+#: Issue 24 items 17 and 20: a PI needs no filter step on the Padé model's grid, yet the
+#: work check sized it for a filter tf -> 0 (T/3000) and refused the automatic horizon
+#: of time scales 100x apart, and a 400 s horizon on theta/tau = 15.
+WIDE = SOPTD(1.0, (100.0, 1.0), delay=1.0)
+DELAY_15 = FOPTD(1.0, 1.0, 15.0)
+
+
+def _issue_spec(structure: str, **kw):
+    from optune.model.controller import Structure
+    from optune.spec import Constraints, TuneSpec
+
+    cons = kw.pop("constraints", {})
+    return TuneSpec(structure=Structure(structure), criterion="iae", scenario="setpoint",
+                    constraints=Constraints(**cons), **kw)
+
+
+@pytest.mark.parametrize("plant, structure, kw", [
+    (WIDE, "pi", {}),                                                        # item 17
+    (WIDE, "pid", {}),                                                       # N = 10
+    (WIDE, "pid", dict(tf=0.01)),
+    (DELAY_15, "pi", dict(horizon=400.0, constraints=dict(max_sensitivity=1.6))),  # item 20
+    (FAST_LAG, "pi", {}),                                                    # item 18
+    (FAST_LAG, "pid", {}),
+], ids=["17-pi", "17-pid-n", "17-pid-tf", "20-pi-400s", "18-pi", "18-pid-n"])
+def test_the_issues_specs_pass_the_work_check(plant, structure: str, kw: dict) -> None:
+    from optune.analysis.verification import check_spec_work
+
+    spec = _issue_spec(structure, **kw)
+    check_spec_work(plant, spec)       # raised "horizon: ... needs 1.2e+06 samples" before
+
+
+def test_a_genuinely_too_long_horizon_is_still_refused_naming_the_horizon() -> None:
+    from optune.analysis.verification import check_spec_work
+
+    spec = _issue_spec("pi", horizon=1e6, constraints=dict(max_sensitivity=1.6))
+    with pytest.raises(ParameterError, match=r"^horizon: 1e\+06 s at a step of 0\.0333 s "
+                                             r"needs .* above the limit of 1,000,000; use a "
+                                             r"horizon <= [0-9.e+]+ s") as exc:
+        check_spec_work(DELAY_15, spec)
+    assert "\n" not in str(exc.value)
+
+
+def test_tf_min_bounds_the_padé_grid_of_the_pids_it_names() -> None:
+    """pid=None with tf_min: inf is a PI's grid, a number the grid of that filter, None
+    (any filter) at least as fine as both; tf_min must be a number >= 0."""
+    H = default_horizon(WIDE)
+    pi = simulation_size(WIDE, PID(35.6, 0.36), H, pade_order=2).samples
+    assert simulation_size(WIDE, None, H, pade_order=2, tf_min=math.inf).samples == pi
+    assert pi == math.ceil(H / (1.0 / 30.0)) + 1          # min(T, theta)/30
+    tf = simulation_size(WIDE, PID(35.6, 0.36, 60.0, tf=0.01), H, pade_order=2).samples
+    assert simulation_size(WIDE, None, H, pade_order=2, tf_min=0.01).samples == tf
+    assert simulation_size(WIDE, None, H, pade_order=2).samples >= max(pi, tf)
+    with pytest.raises(ParameterError, match=r"^tf_min: must be a number >= 0"):
+        check_work(WIDE, None, H, tf_min=-1.0)
+
+
+@pytest.mark.parametrize("plant, pid, horizon", [
+    (WIDE, PID(35.5594, 0.355591), 412.0),
+    (DELAY_15, PID(0.212569, 0.0395620), 400.0),
+], ids=["17", "20"])
+@pytest.mark.parametrize("order", [2, 6])
+def test_the_issues_padé_loops_are_python_controls(plant, pid: PID, horizon: float,
+                                                   order: int) -> None:
+    """The Padé model of the PI the tuner finds for each config, over the config's
+    horizon: the grid of a PI (min(T, theta)/30) and python-control's loop agree."""
+    r = simulate_pade(plant, pid, order, horizon)
+    assert r.t[-1] == pytest.approx(horizon) and r.t.size < 20_000
+    y = ct.forced_response(_ct_loop(plant, pid, order, "setpoint"), T=r.t,
+                           U=np.ones_like(r.t)).outputs
+    assert np.max(np.abs(r.y[1:] - y[1:])) < 1e-8
+
+
+def test_the_exact_response_of_issue_20_matches_the_method_of_steps() -> None:
+    """theta/tau = 15 over 400 s (27 delay intervals): the PI the tuner finds, against
+    tests/oracles.py's LSODA method of steps (an FOPTD oracle)."""
+    from oracles import mos_reference
+
+    pid = PID(0.212569, 0.0395620)
+    r = simulate(DELAY_15, pid, 400.0)
+    t = np.linspace(1.0, 399.0, 57) * 0.9973
+    y = mos_reference(DELAY_15, pid, 400.0)(t)
+    assert np.max(np.abs(r.y_at(t) - y)) < 1e-5
+
+
+def _step_response_at(sys_ss, times: np.ndarray) -> np.ndarray:
+    """y(t) = C (int_0^t e^(A s) ds) B + D of a unit step, by the matrix exponential of
+    [[A, B], [0, 0]] t (Van Loan), from python-control's state space."""
+    import scipy.linalg as sla
+
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (sys_ss.A, sys_ss.B, sys_ss.C,
+                                                       sys_ss.D))
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n], M[:n, n] = A, B[:, 0]
+    return np.array([float(C[0] @ sla.expm(M * t)[:n, n] + D[0, 0]) for t in times])
+
+
+def test_a_fast_filter_on_a_long_horizon_stops_refining_at_the_sample_limit() -> None:
+    """tf = kd/(N kp) goes to 0 with kd: a filter of 1e-4 s on the 412 s horizon of
+    issue 17's plant used to need T/3000 = 3.3e-4 s (1.2e6 samples, refused). The Padé
+    grid now stops at MAX_SAMPLES samples; the response there is still the exact
+    discretisation of the loop (independent closed form at 60 grid times)."""
+    sim = _sim()
+    pid = PID(51.9, 0.513, 64.06, tf=1e-4)
+    r = simulate_pade(WIDE, pid, 2, 412.0)
+    assert r.t.size <= sim.MAX_SAMPLES
+    assert r.t[1] - r.t[0] > 1.0 / 3000.0
+    idx = np.unique(np.geomspace(1, r.t.size - 1, 60).astype(int))
+    y = _step_response_at(ct.ss(_ct_loop(WIDE, pid, 2, "setpoint")), r.t[idx])
+    assert np.max(np.abs(r.y[idx] - y)) < 1e-7 * max(1.0, float(np.max(np.abs(y))))
+
+
+def test_a_grid_that_fits_keeps_its_step() -> None:
+    """Below the sample limit the Padé grid is the one it has always been: a filter of
+    1e-6 s on the paper plant resolved at T/3000 (300 s: 900 001 samples)."""
+    r = simulate_pade(FOPTD(1.0, 1.0, 0.3), PID(3.5341, 6.5301, 0.4782, tf=1e-6), 2, 300.0)
+    assert r.t.size == math.ceil(300.0 * 3000.0) + 1
