@@ -1072,6 +1072,26 @@ def _output_rows(L: _DelayLoop, cu: np.ndarray, dr: float, ew: float
     return U, contract(L.tr[:, None])[:, 0] + dr, DU, contract(L.dtr[:, None])[:, 0]
 
 
+def _kicks(imp: float, rho: float, n_int: int, theta: float
+           ) -> tuple[list[float], list[tuple[float, float]]]:
+    """An ideal derivative's impulses: the weight arriving at the start of each delay
+    interval (x jumps by B/T times it; 0 on the first) and u's impulses (time, weight).
+
+    The impulse ``imp`` in v at (j-1) theta arrives at j theta: x jumps by B/T imp (y by
+    C B/T imp) and u gets rho imp, rho the neutral coefficient of u(t) = ... + rho w(t)
+    (0 for a relative degree >= 2)."""
+    arrive = [0.0] * n_int
+    impulses = [(0.0, imp)] if imp != 0.0 else []
+    for j in range(1, n_int):
+        if imp == 0.0:
+            break
+        arrive[j] = imp
+        imp = rho * imp
+        if abs(imp) > 1e-300:
+            impulses.append((j * theta, imp))
+    return arrive, impulses
+
+
 def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, Ew: float,
            r0: float, d0: float, dCu: np.ndarray | None = None, dDr: np.ndarray | None = None,
            dEw: np.ndarray | None = None, imp: float = 0.0):
@@ -1106,18 +1126,10 @@ def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, E
         rc = np.stack([np.concatenate([uri, duri]) * r0 for _, uri, _, duri in rows], axis=1)
     states = np.empty((n_int, dim, nc))
     s = np.zeros((dim, nc))
-    impulses: list[tuple[float, float]] = []
-    rho = Ew  # neutral coefficient: u(t) = ... + rho w(t)
-    if imp != 0.0:
-        impulses.append((0.0, imp))
+    arrive, impulses = _kicks(imp, Ew, n_int, theta)
     for j in range(n_int):
-        if j >= 1 and imp != 0.0:
-            # impulse imp in v at (j-1) theta arrives now: x jumps by B/T imp (y by
-            # C B/T imp), u gets rho * imp (0 for a relative degree >= 2)
-            s[:n, 0] += L.jump * imp
-            imp = rho * imp
-            if abs(imp) > 1e-300:
-                impulses.append((j * theta, imp))
+        if arrive[j] != 0.0:
+            s[:n, 0] += L.jump * arrive[j]
         states[j] = s
         new = S @ s
         new[:, 0] += c
@@ -1195,16 +1207,10 @@ def _march_blocked(L: _BlockedLoop, n_int: int, theta: float, Cu: np.ndarray, Dr
     dw = np.zeros((n1, nc))
     E = np.empty((nb, nz, nc))
     zs = np.empty((nb + 1, nz, nc))
-    impulses: list[tuple[float, float]] = []
-    rho = Ew
-    if imp != 0.0:
-        impulses.append((0.0, imp))
+    arrive, impulses = _kicks(imp, Ew, n_int, theta)
     for j in range(n_int):
-        if j >= 1 and imp != 0.0:
-            z[:n, 0] += L.jump * imp
-            imp = rho * imp
-            if abs(imp) > 1e-300:
-                impulses.append((j * theta, imp))
+        if arrive[j] != 0.0:
+            z[:n, 0] += L.jump * arrive[j]
         for ks, nodes, _, _, _, _, TWe, tre in groups:
             W = np.concatenate([w[nodes], dw[nodes]])             # (2 m1, blocks, nc)
             e = (TWe @ W.reshape(W.shape[0], -1)).reshape(nz, ks.size, nc)
@@ -1547,6 +1553,13 @@ def simulate_pade(
 
     This is the *model* the paper (Case 1) and the tuner use, not the real plant.
     Arguments as :func:`simulate`; ``order`` is 1..12.
+
+    The default step resolves min(T, theta)/30 (T the plant's fastest time scale) and a
+    derivative filter tf down to T/3000, and down to horizon/(MAX_SAMPLES - 1) at most:
+    a filter faster than that on a long horizon is not resolved further (the samples
+    are still those of the exact discretisation; the kick's peak is the sample at
+    t = 0), so the default grid is refused only when the plant's time scales alone need
+    more than :data:`MAX_SAMPLES` samples.
 
     Raises
     ------
