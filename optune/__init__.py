@@ -4,7 +4,7 @@ The public API, by the layer it comes from (``docs/architecture.md``)::
 
     model     FOPTD, SOPTD, IPTD, RationalPlant, PID, half_rule, pade_loop, pade_tf, ...
     spec      TuneSpec, Constraints, Uncertainty
-    analysis  simulate, simulate_pade, step_metrics, frequency_metrics, verify, ...
+    analysis  simulate, simulate_pade, step_metrics, step_info, frequency_metrics, verify, ...
     identification  fit_foptd, fit_soptd, fit_iptd, fit_model (models from step tests)
     rules     the classic tunings (zn_exact, simc_pid, amigo, ...), baseline_rows
     tuning    tune, TuneResult, SolverCache, global_search
@@ -25,6 +25,7 @@ from .analysis import (
     frequency_metrics,
     simulate,
     simulate_pade,
+    step_info,
     step_metrics,
     ultimate_point,
     verify,
@@ -88,7 +89,7 @@ __all__ = [
     "TuneSpec", "Constraints", "Uncertainty",
     # analysis
     "Response", "Metrics", "FrequencyMetrics", "Verification", "simulate", "simulate_pade",
-    "step_metrics", "frequency_metrics", "ultimate_point", "verify",
+    "step_metrics", "step_info", "frequency_metrics", "ultimate_point", "verify",
     # identification
     "fit_foptd", "FOPTDFit", "fit_soptd", "SOPTDFit", "fit_iptd", "IPTDFit", "fit_model",
     # rules

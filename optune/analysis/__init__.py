@@ -18,7 +18,7 @@ from .frequency import (
     nyquist_encirclements,
     ultimate_point,
 )
-from .metrics import Metrics, integral_criteria, integrals, step_metrics
+from .metrics import Metrics, integral_criteria, integrals, step_info, step_metrics
 from .robust import PlantCheck, PlantSet, RobustVerification, screen_set, verify_set
 from .simulation import (
     Response,
@@ -52,5 +52,5 @@ __all__ = [
     "frequency_metrics", "integral_criteria", "integrals", "loop_frequency_responses",
     "loop_response", "model_metrics", "nyquist_encirclements", "objective_of", "simulate",
     "simulate_pade", "simulate_sensitivity", "simulation_size", "steady_state",
-    "steady_state_control", "step_metrics", "ultimate_point", "verify",
+    "steady_state_control", "step_info", "step_metrics", "ultimate_point", "verify",
 ]

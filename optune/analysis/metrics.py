@@ -53,7 +53,7 @@ from ..spec import CRITERIA
 from . import hermite
 from .simulation import Response
 
-__all__ = ["Metrics", "integrals", "integral_criteria", "step_metrics"]
+__all__ = ["Metrics", "integrals", "integral_criteria", "step_info", "step_metrics"]
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,9 @@ class Metrics:
 
     def as_step_info(self, response: Response) -> dict[str, float]:
         """The step metrics under python-control's ``step_info`` keys and definitions.
+
+        :func:`step_info` (``optune.step_info(response)``) is the same without naming the
+        response twice.
 
         Parameters
         ----------
@@ -295,6 +298,31 @@ def _integrals(t: np.ndarray, e: np.ndarray, de: np.ndarray) -> dict[str, float]
 def integral_criteria(resp: Response) -> dict[str, float]:
     """ISE, IAE, ITAE, ITSE of e = r - y over the response's horizon."""
     return integrals(resp.t, resp.r - resp.y, -resp.dy)
+
+
+def step_info(response: Response) -> dict[str, float]:
+    """python-control's ``step_info`` of a setpoint response: its keys, in its order
+    (RiseTime, SettlingTime, SettlingMin, SettlingMax, Overshoot, Undershoot, Peak,
+    PeakTime, SteadyStateValue), and its definitions.
+
+    ``step_metrics(response).as_step_info(response)`` in one call; see
+    :meth:`Metrics.as_step_info` for the definitions and what is refused.
+
+    Parameters
+    ----------
+    response : Response
+        A setpoint response (:func:`optune.simulate`).
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    ParameterError
+        For a disturbance response, or a final value 0 or not finite.
+    """
+    return step_metrics(response).as_step_info(response)
 
 
 def step_metrics(resp: Response, *, integrating: bool = False) -> Metrics:

@@ -15,6 +15,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
+import optune
 from optune.analysis.metrics import CRITERIA, Metrics, integral_criteria, integrals, step_metrics
 from optune.analysis.simulation import Response, simulate, simulate_pade
 from optune.errors import ParameterError
@@ -428,7 +429,8 @@ def test_as_step_info_matches_python_controls_step_info(plant: FOPTD, pid: PID,
     here), optune's are interpolated: they agree within a few sampling steps."""
     H, dt = 10.0, 1e-4
     resp = simulate(plant, pid, H, size=size, step=1e-3)
-    info = step_metrics(resp).as_step_info(resp)
+    info = optune.step_info(resp)     # issue 24 (14): the response once
+    assert info == step_metrics(resp).as_step_info(resp)   # the old form still works
     t = np.linspace(0.0, H, int(round(H / dt)) + 1)
     ref = ct.step_info(size * _ct_setpoint_loop(plant, pid), t)
     assert list(info) == list(ref) == STEP_INFO_KEYS
@@ -460,6 +462,14 @@ def test_as_step_info_peak_is_the_largest_magnitude_against_the_final_sign() -> 
     assert step_metrics(resp).peak < 1.0   # optune's own peak: in the direction of y_f
     assert info["PeakTime"] == pytest.approx(ref["PeakTime"], abs=0.01)
     assert info["Undershoot"] == pytest.approx(ref["Undershoot"], rel=1e-4)
+
+
+def test_step_info_is_exported_where_step_metrics_is() -> None:
+    from optune.analysis import step_info
+
+    assert step_info is optune.step_info and "step_info" in optune.__all__
+    resp = simulate(FOPTD(1.0, 1.0, 0.0), PID(2.0, 3.0), 10.0)
+    assert list(step_info(resp)) == STEP_INFO_KEYS
 
 
 @pytest.mark.parametrize("change, message", [
