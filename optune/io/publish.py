@@ -6,8 +6,10 @@ a folder DIR through one :class:`OutputDir`:
 1. **Claim, before any computation** (:meth:`OutputDir.acquire`, or ``with``). DIR is
    resolved (absolute, symlinks followed). It is refused if it exists and is not a
    folder, if a missing parent folder cannot be created (e.g. a path under a regular
-   file) or if DIR exists and is not writable. Missing parent folders are created;
-   they are removed again if the run publishes nothing.
+   file) or if DIR or the folder it goes in is not writable (``--out: ... not
+   writable``: tried by creating a file, as the permission bits do not tell for root,
+   a read-only mount or a virtual file system such as ``/proc``). Missing parent
+   folders are created; they are removed again if the run publishes nothing.
 2. **Lock.** An exclusive, non-blocking :func:`fcntl.flock` is taken on the lock file
    ``.DIR.lock`` beside DIR (in DIR's parent folder, so that it works before DIR
    exists and never appears among the results). A second writer of the same DIR is
@@ -166,7 +168,7 @@ class OutputDir:
         self._made = self._make_parents()
         try:
             self._fd = self._lock()
-            if p.is_dir() and not os.access(p, os.W_OK | os.X_OK):
+            if p.is_dir() and not (os.access(p, os.W_OK | os.X_OK) and _can_create(p)):
                 raise self._error(f"must be a folder optune can write, got {self.given} "
                                   f"(not writable)")
         except BaseException:
@@ -197,7 +199,10 @@ class OutputDir:
                                   f"folder") from None
             except OSError as exc:
                 self._rmdirs(made)
-                raise self._error(f"cannot create {self.given}: {_reason(exc)}") from None
+                # ENOENT with the parent there: a virtual file system (/proc/x/y)
+                why = "not writable" if isinstance(exc, FileNotFoundError) and \
+                    d.parent.is_dir() else _reason(exc)
+                raise self._error(f"cannot create {self.given}: {why}") from None
             made.append(d)
         return made
 
@@ -206,8 +211,13 @@ class OutputDir:
         for _ in range(100):
             try:
                 fd = os.open(self.lock_file, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
-            except FileNotFoundError:  # a parent was removed meanwhile: create it again
-                self._made += self._make_parents()
+            except FileNotFoundError:
+                if self.path.parent.is_dir():
+                    # the folder is there but refuses a new file with ENOENT, as /proc
+                    # and other virtual file systems do: it cannot be written
+                    raise self._error(f"cannot write in {self.path.parent} (the folder "
+                                      f"of {self.given}): not writable") from None
+                self._made += self._make_parents()   # removed meanwhile: create it again
                 continue
             except OSError as exc:
                 raise self._error(f"cannot write in {self.path.parent} (the folder of "
@@ -351,6 +361,22 @@ class OutputDir:
             raise self._error(f"cannot write {self.given}: {_reason(exc)}") from None
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _can_create(folder: Path) -> bool:
+    """Whether a file can be created in ``folder`` (tried: the permission bits do not tell
+    for root, nor on a read-only mount or a virtual file system such as /proc)."""
+    probe = folder / f".optune-probe-{os.getpid()}-{secrets.token_hex(4)}"
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o600)
+    except OSError:
+        return False
+    os.close(fd)
+    try:
+        os.unlink(probe)
+    except OSError:   # pragma: no cover - created a moment ago
+        pass
+    return True
 
 
 def _read_pid(fd: int) -> int | None:
