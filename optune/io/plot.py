@@ -12,12 +12,16 @@ draws with :class:`matplotlib.figure.Figure` directly (no pyplot, no global stat
 Figure of those axes is returned). The first controller of a list is the one
 emphasised (the optimum); the others are drawn thinner.
 
-Every controller curve takes its colour and line style from :func:`controller_style`
-(one place for all of optune's figures): :data:`PALETTE`'s 12 colours with
-:data:`LINESTYLES` cycling alongside, so 12 controllers are 12 distinct (colour, line
-style) pairs (48 before a pair repeats). Limits (the M_s circle and line) are drawn in
-:data:`LIMIT_COLOR` and references (setpoint, 0 dB, -180°) in :data:`REFERENCE_COLOR`;
-no controller uses either.
+Every controller curve takes its colour and line style from :func:`curve_styles` (one
+place for all of optune's figures, the study's included): a baseline rule by its name,
+from :data:`RULE_STYLES` (``imc`` and ``imc (half rule)`` look the same in every figure
+of every run, and the 11 rules are 11 distinct colours and (colour, line style) pairs,
+none the optimum's blue); any other curve (the optimum first) takes the first
+:func:`controller_style` pair that no other curve of the figure has: the optimum is
+blue and solid. Limits (the M_s circle and line) are drawn in :data:`LIMIT_COLOR` and
+references (setpoint, 0 dB, -180°) in :data:`REFERENCE_COLOR`; no controller uses
+either. Annotations stay off the curves: the margins of ``bode.png`` are a legend
+beside the axes, a clipped u axis says in its label whose kick was clipped.
 """
 
 from __future__ import annotations
@@ -36,7 +40,8 @@ from ..model.plant import FOPTD
 from ..model.plants import time_scales
 
 __all__ = ["step_figure", "nyquist_figure", "bode_figure", "sensitivity_figure",
-           "envelope_figure", "figure_bytes", "new_figure", "controller_style", "PALETTE",
+           "envelope_figure", "figure_bytes", "new_figure", "controller_style",
+           "curve_styles", "rule_style", "RULE_STYLES", "PALETTE",
            "LINESTYLES", "LIMIT_COLOR", "REFERENCE_COLOR", "MARGIN_COLOR",
            "NYQUIST_MIN_GAIN", "NYQUIST_TURNS", "place_labels"]
 
@@ -78,9 +83,76 @@ REFERENCE_COLOR = "0.45"
 MARGIN_COLOR = "black"
 
 
+#: (colour, line style) of each baseline rule (:data:`optune.spec.BASELINE_NAMES`), the
+#: same in every figure: 11 distinct colours of :data:`PALETTE` (none the optimum's
+#: blue), and where two colours are alike (blue and navy, purple and magenta, olive and
+#: dark olive, brown and gold, pink and magenta) different line styles.
+RULE_STYLES: dict[str, tuple[str, str]] = {
+    "zn-pade": (PALETTE[1], "--"),
+    "zn-exact": (PALETTE[2], "-."),
+    "imc": (PALETTE[3], ":"),
+    "simc-tight": (PALETTE[4], "-"),
+    "simc-smooth": (PALETTE[5], "--"),
+    "simc-pid": (PALETTE[6], "-."),
+    "amigo": (PALETTE[7], ":"),
+    "cohen-coon": (PALETTE[8], "--"),
+    "tyreus-luyben": (PALETTE[9], "-."),
+    "itae-rovira": (PALETTE[10], ":"),
+    "itae-lopez": (PALETTE[11], "-"),
+}
+
+
+def rule_style(label: str) -> tuple[str, str] | None:
+    """(colour, line style) of the baseline rule a curve's label names (its first word:
+    ``"imc (half rule)"`` is ``imc``), None for any other label."""
+    return RULE_STYLES.get(str(label).split(" ", 1)[0])
+
+
+def _width(i: int, emphasize_first: bool) -> dict[str, Any]:
+    if emphasize_first and i == 0:
+        return {"lw": 2.4, "zorder": 5}
+    return {"lw": 1.3, "alpha": 0.9, "zorder": 2}
+
+
+def curve_styles(labels: Sequence[str], emphasize_first: bool = True) -> list[dict[str, Any]]:
+    """Colour, line style and width of each curve of one figure (``Axes.plot`` keywords).
+
+    A baseline rule keeps its :data:`RULE_STYLES` pair (in every figure); every other
+    label takes, in order, the first pair of :func:`controller_style` (0, 1, 2, ...)
+    that no curve of this figure has yet, so the optimum is blue and solid and the
+    figure's pairs are distinct (up to 48 curves). Curve 0 is drawn thick and on top if
+    ``emphasize_first``.
+    """
+    fixed = [rule_style(label) for label in labels]
+    seen: set[str] = set()
+    for k, (label, pair) in enumerate(zip(labels, fixed, strict=True)):
+        name = str(label).split(" ", 1)[0]
+        if pair is not None and name in seen:   # a rule twice: the second is "other"
+            fixed[k] = None
+        seen.add(name)
+    used = {pair for pair in fixed if pair is not None}
+    j = 0
+    out = []
+    for i, given in enumerate(fixed):
+        pair = given
+        if pair is None:
+            pair = _pair(j)
+            while pair in used and j < 4 * len(PALETTE):
+                j += 1
+                pair = _pair(j)
+            used.add(pair)
+        color, ls = pair
+        out.append({"color": color, "ls": ls, **_width(i, emphasize_first)})
+    return out
+
+
+def _pair(j: int) -> tuple[str, str]:
+    return PALETTE[j % len(PALETTE)], LINESTYLES[(j + j // len(PALETTE)) % len(LINESTYLES)]
+
+
 def controller_style(i: int, emphasize_first: bool = True) -> dict[str, Any]:
-    """Colour, line style and width of controller curve ``i`` (keyword arguments of
-    ``Axes.plot``).
+    """Colour, line style and width of curve ``i`` by its index alone (keyword arguments
+    of ``Axes.plot``); the figures use :func:`curve_styles`, which keeps a rule's style.
 
     Curve ``i`` takes ``PALETTE[i % 12]`` and ``LINESTYLES[(i + i // 12) % 4]``: the pairs
     of the first 48 curves are distinct, and neighbours differ in both.
@@ -97,14 +169,8 @@ def controller_style(i: int, emphasize_first: bool = True) -> dict[str, Any]:
     dict
         ``color``, ``ls``, ``lw``, ``zorder`` (and ``alpha`` for the thin curves).
     """
-    st: dict[str, Any] = {"color": PALETTE[i % len(PALETTE)],
-                          "ls": LINESTYLES[(i + i // len(PALETTE)) % len(LINESTYLES)]}
-    if emphasize_first and i == 0:
-        return {**st, "lw": 2.4, "zorder": 5}
-    return {**st, "lw": 1.3, "alpha": 0.9, "zorder": 2}
-
-
-_style = controller_style
+    color, ls = _pair(i)
+    return {"color": color, "ls": ls, **_width(i, emphasize_first)}
 
 
 def _decimate(*arrays: np.ndarray, keep: int = _MAX_POINTS) -> tuple[np.ndarray, ...]:
@@ -153,8 +219,8 @@ def step_figure(
         fig = ax_y.figure
     scenario = curves[0][1].scenario if curves else "setpoint"
     u_all: list[np.ndarray] = []
-    for i, (label, resp) in enumerate(curves):
-        st = _style(i, emphasize_first)
+    styles = curve_styles([label for label, _ in curves], emphasize_first)
+    for (label, resp), st in zip(curves, styles, strict=True):
         ax_y.plot(resp.t, resp.y, label=label, **st)
         ax_u.plot(resp.t, resp.u, label=label, **st)
         u_all.append(np.abs(np.asarray(resp.u, dtype=float)))
@@ -172,7 +238,8 @@ def step_figure(
         if bulk > 0 and peak > kick_ratio * bulk:
             lo = min(float(np.min(np.concatenate([np.asarray(r.u) for _, r in curves]))), 0.0)
             ax_u.set_ylim(max(lo, -2.0 * bulk) - 0.1 * bulk, 2.0 * bulk)
-            ulabel += f"\n(clipped; kicks up to |u| = {peak:.3g})"
+            ulabel += " (clipped)"
+            _note_kick(ax_u, curves[int(np.argmax([_max(a) for a in u_all]))][0], peak)
     ax_u.set_ylabel(ulabel)
     ax_u.set_xlabel("t [s]")
     for ax in (ax_y, ax_u):
@@ -181,6 +248,20 @@ def step_figure(
     ax_y.set_title(title or ("Setpoint step on the exact delay" if scenario == "setpoint"
                              else "Load-disturbance step on the exact delay"), fontsize=10)
     return fig
+
+
+def _max(a: np.ndarray) -> float:
+    """Largest finite value of ``a`` (-inf if none)."""
+    a = a[np.isfinite(a)]
+    return float(np.max(a)) if a.size else -math.inf
+
+
+def _note_kick(ax: Any, label: str | None, peak: float) -> None:
+    """Say above a clipped u axis what the clipping hides: whose kick, how high (``label``
+    None: only the scale is another column's)."""
+    text = (f"u axis clipped: {label} kicks to |u| = {peak:.3g}" if label is not None
+            else "u axis clipped to the columns' common scale")
+    ax.set_title(text, fontsize=8, loc="right", color=REFERENCE_COLOR)
 
 
 # ============================================================================ Nyquist
@@ -263,10 +344,10 @@ def nyquist_figure(
         ax = grid[0, 0]
     else:
         fig = ax.figure
-    for i, loop in enumerate(loops):
+    styles = curve_styles([loop.label for loop in loops], emphasize_first)
+    for i, (loop, st) in enumerate(zip(loops, styles, strict=True)):
         end = _nyquist_end(loop, min_gain, turns)
         re, im = _decimate(loop.L.real[:end], loop.L.imag[:end])
-        st = controller_style(i, emphasize_first)
         ax.plot(re, im, label=loop.label, **st)
         if i == 0 and mirror:
             ax.plot(re, -im, ls=(0, (2, 2)), lw=0.8, color=st["color"], alpha=0.6,
@@ -352,8 +433,9 @@ def bode_figure(
         (:func:`optune.analysis.frequency_metrics`, or a result's
         ``verification.frequency``): the gain margin is marked at the phase crossover
         ω_pc (a vertical line and a bar from |L(jω_pc)| up to 0 dB), the phase margin at
-        the gain crossover ω_gc (a bar from -180° up to the phase), each annotated
-        with its value. An infinite margin is stated in the annotation, not drawn.
+        the gain crossover ω_gc (a bar from -180° up to the phase); their values, and
+        an infinite margin (not drawn), are in a legend beside the phase axes, titled
+        with the first loop's label, so that no text covers a curve.
     title : str, optional
     axes : (ax_mag, ax_phase), optional
     emphasize_first : bool
@@ -367,7 +449,9 @@ def bode_figure(
     rng = _w_range(loops)
     w_gc_last = 0.0
     mags, phases = [], []
-    for i, loop in enumerate(loops):
+    handles: list[Any] = []     # the controllers' legend (the margins have their own)
+    styles = curve_styles([loop.label for loop in loops], emphasize_first)
+    for loop, st in zip(loops, styles, strict=True):
         with np.errstate(divide="ignore", invalid="ignore"):
             mag = 20.0 * np.log10(np.abs(loop.L))
         phase = loop.phase_deg
@@ -375,8 +459,7 @@ def bode_figure(
         if above.size:
             w_gc_last = max(w_gc_last, float(loop.w[above[-1]]))
         w, mag, phase = _decimate(loop.w, mag, phase)
-        st = controller_style(i, emphasize_first)
-        ax_m.semilogx(w, mag, label=loop.label, **st)
+        handles += ax_m.semilogx(w, mag, label=loop.label, **st)
         ax_p.semilogx(w, phase, label=loop.label, **st)
         mags.append((w, mag))
         phases.append((w, phase))
@@ -390,7 +473,7 @@ def bode_figure(
         _fit_y(ax_m, mags, lo, hi, floor=-60.0, pad=5.0)
         _fit_y(ax_p, phases, lo, hi, floor=-540.0, pad=20.0)
     if margins is not None:
-        _mark_margins(ax_m, ax_p, margins)
+        _mark_margins(ax_m, ax_p, margins, loops[0].label if loops else "")
     from matplotlib.ticker import MultipleLocator
 
     p_lo, p_hi = ax_p.get_ylim()
@@ -400,7 +483,9 @@ def bode_figure(
     ax_m.set_ylabel("magnitude [dB]")
     ax_p.set_ylabel("phase [deg]")
     ax_p.set_xlabel("ω [rad/s]")
-    ax_m.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    if handles:
+        ax_m.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                    borderaxespad=0.0)
     ax_m.set_title(title or "Bode diagram of the loop L(jω), exact delay", fontsize=10)
     return fig
 
@@ -416,45 +501,36 @@ def _fit_y(ax: Any, curves: Sequence[tuple[np.ndarray, np.ndarray]], lo: float, 
     ax.set_ylim(max(float(v.min()), floor) - pad, float(v.max()) + pad)
 
 
-def _beside(ax: Any, w: float) -> dict[str, Any]:
-    """Offset of a margin's annotation: right of its line, or left of it when the line is
-    in the right 40 % of the (log) ω axis, so that the text stays in the axes."""
-    lo, hi = ax.get_xlim()
-    frac = (math.log(w / lo) / math.log(hi / lo)) if 0 < lo < hi and w > 0 else 0.0
-    if frac > 0.6:
-        return {"xytext": (-8, 0), "textcoords": "offset points", "ha": "right"}
-    return {"xytext": (8, 0), "textcoords": "offset points", "ha": "left"}
+def _mark_margins(ax_m: Any, ax_p: Any, m: FrequencyMetrics, owner: str) -> None:
+    """GM and PM marks (see :func:`bode_figure`): bars and crossover lines on the axes,
+    the values in a legend beside the phase axes, off the curves."""
+    from matplotlib.lines import Line2D
 
-
-def _mark_margins(ax_m: Any, ax_p: Any, m: FrequencyMetrics) -> None:
-    """GM and PM marks (see :func:`bode_figure`)."""
-    box = {"boxstyle": "round,pad=0.25", "fc": "white", "ec": MARGIN_COLOR, "lw": 0.6,
-           "alpha": 0.9}
+    handles: list[Any] = []
     if math.isfinite(m.gain_margin) and m.gain_margin > 0 and m.w_pc > 0:
         gm_db = m.gain_margin_db
         for ax in (ax_m, ax_p):
             ax.axvline(m.w_pc, color=MARGIN_COLOR, lw=0.8, ls="--", zorder=7)
-        ax_m.plot([m.w_pc, m.w_pc], [-gm_db, 0.0], color=MARGIN_COLOR, lw=2.5,
-                  solid_capstyle="butt", zorder=8,
-                  label=f"GM = {gm_db:.3g} dB ({m.gain_margin:.3g}×)")
-        ax_m.annotate(f"GM = {gm_db:.3g} dB\nat ω_pc = {m.w_pc:.3g} rad/s",
-                      (m.w_pc, -0.5 * gm_db), fontsize=8, va="center", bbox=box, zorder=9,
-                      **_beside(ax_m, m.w_pc))
+        handles.append(ax_m.plot(
+            [m.w_pc, m.w_pc], [-gm_db, 0.0], color=MARGIN_COLOR, lw=2.5,
+            solid_capstyle="butt", zorder=8,
+            label=f"GM = {gm_db:.3g} dB ({m.gain_margin:.3g}×)\nat ω_pc = {m.w_pc:.3g} rad/s "
+                  "(dashed)")[0])
     else:
-        ax_m.annotate("GM = ∞ (no phase crossover)", (0.02, 0.04), xycoords="axes fraction",
-                      fontsize=8, bbox=box)
+        handles.append(Line2D([], [], ls="none", label="GM = ∞ (no phase crossover)"))
     if math.isfinite(m.phase_margin) and m.w_gc > 0:
         for ax in (ax_m, ax_p):
             ax.axvline(m.w_gc, color=MARGIN_COLOR, lw=0.8, ls="-.", zorder=7)
-        ax_p.plot([m.w_gc, m.w_gc], [-180.0, -180.0 + m.phase_margin], color=MARGIN_COLOR,
-                  lw=2.5, solid_capstyle="butt", zorder=8,
-                  label=f"PM = {m.phase_margin:.3g}°")
-        ax_p.annotate(f"PM = {m.phase_margin:.3g}°\nat ω_gc = {m.w_gc:.3g} rad/s",
-                      (m.w_gc, -180.0 + 0.5 * m.phase_margin), fontsize=8, va="center",
-                      bbox=box, zorder=9, **_beside(ax_p, m.w_gc))
+        handles.append(ax_p.plot(
+            [m.w_gc, m.w_gc], [-180.0, -180.0 + m.phase_margin], color=MARGIN_COLOR,
+            lw=2.5, solid_capstyle="butt", zorder=8,
+            label=f"PM = {m.phase_margin:.3g}°\nat ω_gc = {m.w_gc:.3g} rad/s "
+                  "(dash-dot)")[0])
     else:
-        ax_p.annotate("PM = ∞ (no gain crossover)", (0.02, 0.04), xycoords="axes fraction",
-                      fontsize=8, bbox=box)
+        handles.append(Line2D([], [], ls="none", label="PM = ∞ (no gain crossover)"))
+    ax_p.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                borderaxespad=0.0, title=f"margins of {owner}" if owner else "margins",
+                title_fontsize=7)
 
 
 # ============================================================================ |S|, |T|
@@ -487,12 +563,12 @@ def sensitivity_figure(
     matplotlib.figure.Figure
     """
     fig, ax_s, ax_t = _two_panels(axes, (8.5, 6.0))
-    for i, loop in enumerate(loops):
+    styles = curve_styles([loop.label for loop in loops], emphasize_first)
+    for loop, st in zip(loops, styles, strict=True):
         with np.errstate(divide="ignore", invalid="ignore"):
             S = 20.0 * np.log10(np.abs(loop.S))
             T = 20.0 * np.log10(np.abs(loop.T))
         w, S, T = _decimate(loop.w, S, T)
-        st = controller_style(i, emphasize_first)
         ax_s.semilogx(w, S, label=loop.label, **st)
         ax_t.semilogx(w, T, label=loop.label, **st)
     if ms_limit is not None and ms_limit > 0:
@@ -590,7 +666,9 @@ def envelope_figure(
         ulabel = "control u"
         if clip is not None:
             ax_u.set_ylim(clip[0], clip[1])
-            ulabel += f"\n(clipped; kicks up to |u| = {clip[2]:.3g})"
+            own = _max(np.abs(np.concatenate([env.u_lo, env.u_hi])))
+            ulabel += " (clipped)"
+            _note_kick(ax_u, env.label if own > clip[1] else None, own)
         ax_u.set_ylabel(ulabel)
         ax_u.set_xlabel("t [s]")
         for ax in (ax_y, ax_u):

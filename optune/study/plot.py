@@ -5,8 +5,8 @@ The figures :func:`optune.study.run.run_study` writes into its ``out_dir`` (see
 is simulated here):
 
 ``gains_vs_<field>.png``
-    kp, ki, kd of the optimum (and of the baselines, dashed) against each swept axis
-    (:func:`gains_figure`).
+    kp, ki, kd of the optimum (and of the baselines, thin, in their own styles) against
+    each swept axis (:func:`gains_figure`).
 ``pareto_ms.png``
     Exact objective against the achieved M_s, baselines marked; drawn when M_s is swept
     or the plant is fixed (:func:`pareto_ms_figure`).
@@ -22,6 +22,17 @@ is simulated here):
     line per set of uncertain parameters; drawn when the rows have the robust columns
     and the box is swept (:func:`robustness_figure`).
 
+Groups: one line per combination of the other swept fields (a product study). In a zip
+study (``mode: zip``) the other fields move with the swept one, and each combination is
+one point: its lines are instead its sub-sweeps (:func:`zip_runs`, the runs of
+consecutive points along which every field keeps moving the same way), and a one-point
+run is not drawn as a line of its own (the figure says how many points it leaves out).
+
+A baseline rule has its colour and line style of every optune figure
+(:data:`optune.io.plot.RULE_STYLES`; the baseline-ratio figure with several groups gives
+each group a line style instead); the optimum's lines take the palette's colours that no
+baseline of the figure has.
+
 The figure functions return :class:`matplotlib.figure.Figure` objects built without
 ``pyplot`` (nothing is shown); matplotlib is imported only when a figure is drawn.
 """
@@ -36,7 +47,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..io.plot import LINESTYLES, PALETTE, REFERENCE_COLOR, new_figure, place_labels
+from ..io.plot import (
+    LINESTYLES,
+    PALETTE,
+    REFERENCE_COLOR,
+    new_figure,
+    place_labels,
+    rule_style,
+)
 from ..spec import show_value  # the same rendering of given values as config errors
 from .result import StudyResult
 from .rows import float_or_nan
@@ -53,13 +71,33 @@ __all__ = [
     "baseline_ratio_figure",
     "robustness_figure",
     "write_figures",
+    "zip_runs",
 ]
 
 
-def _color(i: int) -> str:
-    """Colour of controller ``i`` (0: the optimum, 1 + j: baseline j), as in every optune
-    figure (:data:`optune.io.plot.PALETTE`)."""
-    return PALETTE[i % len(PALETTE)]
+def _rule_color(name: str) -> str:
+    """A baseline rule's colour, the same as in every optune figure."""
+    style = rule_style(name)
+    return style[0] if style is not None else REFERENCE_COLOR
+
+
+def _rule_ls(name: str) -> str:
+    """A baseline rule's line style, the same as in every optune figure."""
+    style = rule_style(name)
+    return style[1] if style is not None else "--"
+
+
+def _group_colors(baselines: Sequence[str] = ()) -> list[str]:
+    """Colours of the optimum's lines (group k: the k-th, cycling): the palette's, the
+    optimum's blue first, without those of the ``baselines`` drawn beside them."""
+    taken = {_rule_color(b) for b in baselines}
+    free = [c for c in PALETTE if c not in taken]
+    return free or list(PALETTE)
+
+
+def _color(k: int, baselines: Sequence[str] = ()) -> str:
+    colors = _group_colors(baselines)
+    return colors[k % len(colors)]
 
 
 def _solved(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
@@ -75,6 +113,80 @@ def _groups(rows: Sequence[Mapping[str, Any]], fields: Sequence[str], exclude: S
         out.setdefault(tuple(r.get(k) for k in keys), []).append(r)
     return [(", ".join(f"{short_name(k)}={show_value(v)}" for k, v in zip(keys, g, strict=True)),
              rs) for g, rs in out.items()]
+
+
+def zip_runs(rows: Sequence[Mapping[str, Any]], fields: Sequence[str]
+             ) -> list[tuple[str, list[Mapping[str, Any]]]]:
+    """The sub-sweeps of a zip study: its points in order (``index``) cut into runs along
+    which every swept field keeps moving the same way (up, down or not at all) from one
+    point to the next; a point where any field turns starts a new run.
+
+    ``[0, .05, .1]`` of the delay's box with the gain's held at 0, then ``[.05, .1]`` of
+    both: two runs, ``gain=0`` and ``gain=0.05..0.1``. Returns (label, rows) per run: the
+    fields held in it as ``name=value``, those that move as ``name=first..last``.
+    """
+    ordered = sorted(rows, key=lambda r: float_or_nan(r.get("index")))
+
+    def way(a: Mapping[str, Any], b: Mapping[str, Any]) -> tuple[int, ...]:
+        out = []
+        for f in fields:
+            x, y = float_or_nan(a.get(f)), float_or_nan(b.get(f))
+            if math.isfinite(x) and math.isfinite(y):
+                out.append((y > x) - (y < x))
+            else:   # a category: moves or not
+                out.append(int(show_value(a.get(f)) != show_value(b.get(f))))
+        return tuple(out)
+
+    runs: list[list[Mapping[str, Any]]] = []
+    signature: tuple[int, ...] | None = None
+    for r in ordered:
+        if runs and (signature is None or way(runs[-1][-1], r) == signature):
+            if signature is None:
+                signature = way(runs[-1][-1], r)
+            runs[-1].append(r)
+        else:
+            runs.append([r])
+            signature = None
+    return [(_run_label(rs, fields), rs) for rs in runs]
+
+
+def _run_label(rs: Sequence[Mapping[str, Any]], fields: Sequence[str]) -> str:
+    parts = []
+    for f in fields:
+        first, last = show_value(rs[0].get(f)), show_value(rs[-1].get(f))
+        parts.append(f"{short_name(f)}={first}" if first == last
+                     else f"{short_name(f)}={first}..{last}")
+    return ", ".join(parts)
+
+
+def _lines(rows: Sequence[Mapping[str, Any]], fields: Sequence[str], exclude: Sequence[str],
+           zipped: bool, along: str | None = None
+           ) -> tuple[list[tuple[str, list[Mapping[str, Any]]]], int]:
+    """The groups a figure draws as lines, and how many points it leaves out: a product's
+    groups (:func:`_groups`), or a zip's runs (:func:`zip_runs`) of two points or more
+    (and along which ``along``, the x axis' field, moves), labelled by the fields not
+    in ``exclude``."""
+    if not zipped:
+        return _groups(rows, fields, exclude), 0
+    keep = [f for f in fields if f not in exclude]
+    out, left = [], 0
+    for _, rs in zip_runs(rows, fields):
+        moves = along is None or len({show_value(r.get(along)) for r in rs}) > 1
+        if len(rs) < 2 or not moves:
+            left += len(rs)
+            continue
+        out.append((_run_label(rs, keep), rs))
+    return out, left
+
+
+def _note_left(ax: Axes, left: int, along: str | None = None) -> None:
+    """Say at the foot of the figure how many points of a zip study are on no line."""
+    if left:
+        s = "s" if left != 1 else ""
+        why = f"{along} is constant on their run, or it is one point" if along \
+            else "their run is one point"
+        ax.figure.supxlabel(f"{left} point{s} not drawn ({why}); all are in study.csv",
+                            fontsize=7, color="0.35")
 
 
 #: Groups (combinations of the other swept fields) drawn per figure, and for the
@@ -105,17 +217,20 @@ def _label(fld: str) -> str:
 
 
 def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequence[str] = (),
-                 baselines: Sequence[str] = (), log: bool = False) -> Figure:
-    """kp, ki, kd of the optimum (and of the baselines, dashed) against swept ``fld``.
+                 baselines: Sequence[str] = (), log: bool = False,
+                 zipped: bool = False) -> Figure:
+    """kp, ki, kd of the optimum (and of the baselines, thin) against swept ``fld``.
 
-    One line per combination of the other swept ``fields``; baselines are drawn only
-    when there is a single such line.
+    One line per combination of the other swept ``fields`` (``zipped``: per run of the
+    zip along which ``fld`` moves, :func:`zip_runs`); baselines are drawn only when
+    there is a single such line.
     """
     rows = _solved(rows)
     gains = [g for g in ("kp", "ki", "kd")
              if any(float_or_nan(r.get(g)) != 0.0 for r in rows)] or ["kp"]
     fig, axes = new_figure(len(gains), 1, size=(9.0, 2.4 * len(gains) + 0.8))
-    groups = _groups(rows, fields, [fld])
+    groups, left = _lines(rows, fields, [fld], zipped, along=fld)
+    shown = baselines if len(groups) == 1 else ()
     if len(groups) == 1:  # baselines are drawn against the single group's x
         xb, _ = _x_of(groups[0][1], fld)
         ob = np.argsort(xb)
@@ -128,19 +243,19 @@ def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequenc
             x = x[order]
             y = np.array([float_or_nan(rs[i].get(g)) for i in order])
             ok = np.array([rs[i].get("status") == "verified" for i in order])
-            ax.plot(x, y, "-", color=_color(k), lw=1.8,
+            ax.plot(x, y, "-", color=_color(k, shown), lw=1.8,
                     label=f"optimum{' (' + name + ')' if name else ''}")
-            ax.plot(x[ok], y[ok], "o", color=_color(k), ms=3.5)
+            ax.plot(x[ok], y[ok], "o", color=_color(k, shown), ms=3.5)
             if (~ok).any():
                 ax.plot(x[~ok], y[~ok], "x", color="k", ms=6,
                         label="unverified" if gi == 0 and k == 0 else None)
         if len(groups) == 1:
             rs = groups[0][1]
-            for bi, b in enumerate(baselines):
+            for b in baselines:
                 yb = np.array([float_or_nan(r.get(f"{b}.{g}")) for r in rs])
                 if not np.isfinite(yb).any():
                     continue
-                ax.plot(xb[ob], yb[ob], "--", lw=1.0, color=_color(bi + 1), label=b)
+                ax.plot(xb[ob], yb[ob], _rule_ls(b), lw=1.0, color=_rule_color(b), label=b)
         ax.set_ylabel(g)
         if log:
             ax.set_xscale("log")
@@ -151,10 +266,12 @@ def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequenc
         ax.grid(True, which="both", alpha=0.3)
         if cats is not None:
             ax.set_xticks(range(len(cats)), cats)
-    axes[0][0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
-                      borderaxespad=0.0)   # outside: the baselines span the data
+    if axes[0][0].get_legend_handles_labels()[0]:
+        axes[0][0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                          borderaxespad=0.0)   # outside: the baselines span the data
     _note_cut(axes[-1][0], MAX_GROUPS, len(groups))
     axes[-1][0].set_xlabel(_label(fld))
+    _note_left(axes[-1][0], left, short_name(fld))
     axes[0][0].set_title(f"Optimal gains vs {fld}")
     return fig
 
@@ -183,7 +300,7 @@ def _baseline_markers(ax: Axes, rows: Sequence[Mapping[str, Any]], baselines: Se
     markers = "sD^v<>ph*"
     for bi, b in enumerate(baselines):
         for k, (x, y) in enumerate(_baseline_points(rows, b, xkey)):
-            ax.plot([x], [y], markers[bi % len(markers)], ms=7, color=_color(bi + 1),
+            ax.plot([x], [y], markers[bi % len(markers)], ms=7, color=_rule_color(b),
                     label=b if k == 0 else None, zorder=6)
 
 
@@ -209,24 +326,26 @@ def _finish_pareto(ax: Axes, rows: Sequence[Mapping[str, Any]], baselines: Seque
 
 
 def pareto_ms_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str] = (),
-                     baselines: Sequence[str] = ()) -> Figure:
+                     baselines: Sequence[str] = (), zipped: bool = False) -> Figure:
     """Objective (exact) against the achieved M_s of each optimum, baselines marked.
 
-    Points are grouped by the swept fields other than the constraints; baselines are
-    marked when the plant is the same for every point (hollow: violates constraints).
+    Points are grouped by the swept fields other than the constraints (``zipped``: by the
+    runs of the zip, :func:`zip_runs`); baselines are marked when the plant is the same
+    for every point (hollow: violates constraints).
     """
     rows = _solved(rows)
     fig, axes = new_figure()
     ax = axes[0][0]
     cons = [f for f in fields if f.startswith("constraints.")]
-    groups = _groups(rows, fields, cons)
+    groups, left = _lines(rows, fields, cons, zipped)
+    shown = baselines if _plant_fixed(rows) else ()
     _note_cut(ax, MAX_GROUPS, len(groups))
     labels: list[tuple[tuple[float, float], str]] = []
     for k, (name, rs) in enumerate(groups[:MAX_GROUPS]):
         rs = sorted(rs, key=lambda r: float_or_nan(r.get("ms")))
         x = np.array([float_or_nan(r.get("ms")) for r in rs])
         y = np.array([float_or_nan(r.get("objective_exact")) for r in rs])
-        ax.plot(x, y, "o-", color=_color(k), lw=2, ms=5,
+        ax.plot(x, y, "o-", color=_color(k, shown), lw=2, ms=5,
                 label=f"optimum{' (' + name + ')' if name else ''}")
         if "constraints.max_sensitivity" in fields:
             for r, xi, yi in zip(rs, x, y, strict=True):
@@ -234,6 +353,7 @@ def pareto_ms_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str]
                 if ms_max is not None:
                     labels.append(((float(xi), float(yi)), f"{float_or_nan(ms_max):g}"))
     _finish_pareto(ax, rows, baselines, "ms", "M_s (exact)", "performance vs robustness")
+    _note_left(ax, left)
     if labels:   # after the limits are final; a label that would collide is left out
         place_labels(ax, [p for p, _ in labels], [t for _, t in labels])
         ax.text(0.99, 0.99, "labels: the M_s limit of the point", transform=ax.transAxes,
@@ -242,59 +362,66 @@ def pareto_ms_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str]
 
 
 def pareto_overshoot_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str] = (),
-                            baselines: Sequence[str] = ()) -> Figure:
+                            baselines: Sequence[str] = (), zipped: bool = False) -> Figure:
     """Objective (exact) against the allowed overshoot; achieved overshoot and baselines
-    (at their own overshoot) marked."""
+    (at their own overshoot) marked (``zipped``: a line per run of the zip along which the
+    allowed overshoot moves, :func:`zip_runs`)."""
     rows = _solved(rows)
     fig, axes = new_figure()
     ax = axes[0][0]
     fld = "constraints.max_overshoot_pct"
-    groups = _groups(rows, fields, [fld])
+    groups, left = _lines(rows, fields, [fld], zipped, along=fld)
+    shown = baselines if _plant_fixed(rows) else ()
     _note_cut(ax, MAX_GROUPS, len(groups))
     for k, (name, rs) in enumerate(groups[:MAX_GROUPS]):
         rs = sorted(rs, key=lambda r: float_or_nan(r.get(fld)))
         x = np.array([float_or_nan(r.get(fld)) for r in rs])
         xa = np.array([float_or_nan(r.get("overshoot_pct")) for r in rs])
         y = np.array([float_or_nan(r.get("objective_exact")) for r in rs])
-        ax.plot(x, y, "o-", color=_color(k), lw=2, ms=5,
+        ax.plot(x, y, "o-", color=_color(k, shown), lw=2, ms=5,
                 label=f"optimum vs allowed overshoot{' (' + name + ')' if name else ''}")
-        ax.plot(xa, y, "x", color=_color(k), ms=6,
+        ax.plot(xa, y, "x", color=_color(k, shown), ms=6,
                 label="optimum at its achieved overshoot" if k == 0 else None)
     _finish_pareto(ax, rows, baselines, "overshoot_pct", "overshoot (%)",
                    "performance vs overshoot")
+    _note_left(ax, left, short_name(fld))
     return fig
 
 
 def baseline_ratio_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str] = (),
-                          baselines: Sequence[str] = ()) -> Figure:
+                          baselines: Sequence[str] = (), zipped: bool = False) -> Figure:
     """Each baseline's exact objective divided by the optimum's, against θ/τ.
 
     Filled markers: the baseline meets the config's constraints; hollow: it does not
-    (a ratio below 1 is then possible).
+    (a ratio below 1 is then possible). ``zipped``: a line style per run of the zip along
+    which θ/τ moves (:func:`zip_runs`).
     """
     rows = [r for r in _solved(rows) if r.get("status") == "verified"]
     fig, axes = new_figure()
     ax = axes[0][0]
-    groups = _groups(rows, fields, list(PLANT_FIELDS))
+    groups, left = _lines(rows, fields, list(PLANT_FIELDS), zipped, along="delay_ratio")
     styles = LINESTYLES
     _note_cut(ax, MAX_RATIO_GROUPS, len(groups))
     for gi, (name, rs) in enumerate(groups[:MAX_RATIO_GROUPS]):
         rs = sorted(rs, key=lambda r: float_or_nan(r.get("delay_ratio")))
         x = np.array([float_or_nan(r.get("delay_ratio")) for r in rs])
-        for bi, b in enumerate(baselines):
+        for b in baselines:
             y = np.array([float_or_nan(r.get(f"{b}.ratio")) for r in rs])
             if not np.isfinite(y).any():
                 continue
             feas = np.array([bool(r.get(f"{b}.feasible")) for r in rs])
-            c = _color(bi + 1)
-            ax.plot(x, y, styles[gi % 4], color=c, lw=1.5,
+            c = _rule_color(b)
+            # one group: the rule's own line style; more: a style per group
+            ls = _rule_ls(b) if len(groups) == 1 else styles[gi % len(styles)]
+            ax.plot(x, y, ls, color=c, lw=1.5,
                     label=f"{b}{' (' + name + ')' if name else ''}")
             ax.plot(x[feas], y[feas], "o", color=c, ms=4)
             ax.plot(x[~feas], y[~feas], "o", color=c, mfc="none", ms=4)
-    ax.axhline(1.0, color=_color(0), lw=2, label="optimum")
+    ax.axhline(1.0, color=PALETTE[0], lw=2, label="optimum")
     if len(rows) and np.nanmin([float_or_nan(r.get("delay_ratio")) for r in rows]) > 0:
         ax.set_xscale("log")
     ax.set_xlabel("θ/τ")
+    _note_left(ax, left, "θ/τ")
     ax.set_ylabel("J(baseline) / J(optimum), exact delay")
     ax.set_title("Baselines normalised by the optimum (hollow: violates constraints)")
     ax.grid(True, which="both", alpha=0.3)
@@ -305,18 +432,19 @@ def baseline_ratio_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence
 _PARAM_LABELS = {"gain": "k", "time_constant": "τ", "delay": "θ"}
 
 
-def robustness_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str] = ()
-                      ) -> Figure:
+def robustness_figure(rows: Sequence[Mapping[str, Any]], *, fields: Sequence[str] = (),
+                      zipped: bool = False) -> Figure:
     """The price of robustness (top) and the worst M_s over the box (bottom) against the
     box's largest relative half-width, in %.
 
     One line per set of uncertain parameters (the ``uncertain`` column) and combination
     of the other swept fields; a point without a box (size 0, price 1) starts every line
-    of its combination. Crosses: not verified on the set.
+    of its combination (``zipped``: the other fields move with the box, so there is one
+    combination). Crosses: not verified on the set.
     """
     rows = [r for r in _solved(rows) if math.isfinite(float_or_nan(r.get("box_size")))]
     fig, axes = new_figure(2, 1, size=(7.5, 6.4))
-    others = [f for f in fields if f not in UNCERTAINTY_FIELDS]
+    others = [] if zipped else [f for f in fields if f not in UNCERTAINTY_FIELDS]
     groups = _groups(rows, others, ())
     lines: list[tuple[str, list[Mapping[str, Any]]]] = []
     for name, rs in groups:
@@ -365,22 +493,21 @@ def write_figures(result: StudyResult, study: StudySpec, baselines: Sequence[str
     if not solved:
         return []
     fields = study.fields
+    kw: dict[str, Any] = {"fields": fields, "zipped": study.mode == "zip"}
     out: list[tuple[str, Figure]] = []
     for ax in study.axes:
         out.append((_fig_name(ax.field, fields),
-                    gains_figure(rows, ax.field, fields=fields, baselines=baselines,
-                                 log=ax.log)))
+                    gains_figure(rows, ax.field, baselines=baselines, log=ax.log, **kw)))
     if "constraints.max_sensitivity" in fields or (_plant_fixed(solved) and len(solved) > 1):
-        out.append(("pareto_ms.png", pareto_ms_figure(rows, fields=fields,
-                                                      baselines=baselines)))
+        out.append(("pareto_ms.png", pareto_ms_figure(rows, baselines=baselines, **kw)))
     if "constraints.max_overshoot_pct" in fields:
-        out.append(("pareto_overshoot.png", pareto_overshoot_figure(rows, fields=fields,
-                                                                    baselines=baselines)))
+        out.append(("pareto_overshoot.png", pareto_overshoot_figure(rows, baselines=baselines,
+                                                                    **kw)))
     if baselines and any(f in fields for f in PLANT_FIELDS):
-        out.append(("baseline_ratio.png", baseline_ratio_figure(rows, fields=fields,
-                                                                baselines=baselines)))
+        out.append(("baseline_ratio.png", baseline_ratio_figure(rows, baselines=baselines,
+                                                                **kw)))
     if any(f in fields for f in UNCERTAINTY_FIELDS) and any("box_size" in r for r in solved):
-        out.append(("robustness.png", robustness_figure(rows, fields=fields)))
+        out.append(("robustness.png", robustness_figure(rows, **kw)))
     paths = []
     for name, fig in out:
         p = result.out_dir / name

@@ -166,6 +166,12 @@ def test_twelve_controllers_are_twelve_distinct_styles(twelve, twelve_steps,
     styles = {(plot.controller_style(i)["color"], plot.controller_style(i)["ls"])
               for i in range(48)}
     assert len(styles) == 48
+    assert len({_pair(st) for st in plot.curve_styles([f"c{i}" for i in range(48)])}) == 48
+
+
+def _margins_legend(ax_p):
+    legend = ax_p.get_legend()
+    return legend, [t.get_text() for t in legend.get_texts()]
 
 
 def test_bode_is_the_loop_with_margins_marked(loops, no_computation) -> None:
@@ -181,7 +187,8 @@ def test_bode_is_the_loop_with_margins_marked(loops, no_computation) -> None:
         x, y = _labelled(ax_p)[d.label].get_data()
         np.testing.assert_allclose(y, d.phase_deg, rtol=1e-15)
         assert y[0] == pytest.approx(-90.0, abs=2.0)     # the integrator at low ω
-    texts = [t.get_text() for t in ax_m.texts] + [t.get_text() for t in ax_p.texts]
+    legend, texts = _margins_legend(ax_p)
+    assert legend.get_title().get_text() == "margins of optimum"
     gm = f"GM = {m.gain_margin_db:.3g} dB"
     pm = f"PM = {m.phase_margin:.3g}°"
     assert any(t.startswith(gm) and f"{m.w_pc:.3g} rad/s" in t for t in texts), texts
@@ -201,12 +208,28 @@ def test_bode_is_the_loop_with_margins_marked(loops, no_computation) -> None:
     assert ax_m.get_xlim()[0] <= m.w_gc < m.w_pc <= ax_m.get_xlim()[1]
 
 
+def test_bode_margins_cover_no_curve(loops, twelve, no_computation) -> None:
+    """Issue 24 (15): the GM/PM boxes sat on the curves near the crossovers. No text is
+    drawn inside the axes; the values are a legend right of the phase axes, and the
+    controllers' legend (right of the magnitude axes) lists the controllers only."""
+    for data in (loops, twelve):
+        fig = bode_figure(data, margins=MARGINS)
+        fig.canvas.draw()
+        ax_m, ax_p = fig.axes
+        assert not ax_m.texts and not ax_p.texts
+        for ax in (ax_m, ax_p):
+            assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1
+        controllers = [t.get_text() for t in ax_m.get_legend().get_texts()]
+        assert controllers == [d.label for d in data]
+
+
 def test_bode_states_infinite_margins(loops, no_computation) -> None:
     m = replace(MARGINS, gain_margin=math.inf, phase_margin=math.inf)
     ax_m, ax_p = bode_figure(loops, margins=m).axes
-    assert any("GM = ∞" in t.get_text() for t in ax_m.texts)
-    assert any("PM = ∞" in t.get_text() for t in ax_p.texts)
-    assert not bode_figure(loops).axes[0].texts           # no margins given: no marks
+    _, texts = _margins_legend(ax_p)
+    assert "GM = ∞ (no phase crossover)" in texts and "PM = ∞ (no gain crossover)" in texts
+    assert not ax_m.texts and not ax_p.texts
+    assert bode_figure(loops).axes[1].get_legend() is None   # no margins given: no marks
 
 
 def test_sensitivity_draws_the_given_loops(loops, no_computation) -> None:
@@ -227,6 +250,79 @@ def test_sensitivity_draws_the_given_loops(loops, no_computation) -> None:
                                                 for d in loops}
     assert not [line for line in sensitivity_figure(loops).axes[0].get_lines()
                 if line.get_label().startswith("M_s limit")]
+
+
+# --------------------------------------------------------------------------- styles
+#: soptd.yaml's figure labels (issue 24, 15: imc and itae-lopez looked alike there)
+SOPTD_LABELS = ["optimum", "zn-pade", "zn-exact", "imc (half rule)", "simc-tight (half rule)",
+                "simc-smooth (half rule)", "simc-pid", "amigo (half rule)",
+                "cohen-coon (half rule)", "tyreus-luyben", "itae-rovira (half rule)",
+                "itae-lopez (half rule)"]
+
+
+def _pair(style: dict) -> tuple[str, str]:
+    return to_hex(style["color"]), style["ls"]
+
+
+def test_every_rule_has_its_own_colour_and_style() -> None:
+    from optune.spec import BASELINE_NAMES
+
+    pairs = [plot.rule_style(name) for name in BASELINE_NAMES]
+    assert None not in pairs
+    colours = [to_hex(c) for c, _ in pairs]
+    assert len(set(colours)) == len(BASELINE_NAMES)         # 11 rules, 11 colours
+    reserved = {to_hex(c) for c in (plot.PALETTE[0], plot.LIMIT_COLOR, plot.REFERENCE_COLOR)}
+    assert not reserved & set(colours)                        # none is the optimum's
+    assert set(plot.RULE_STYLES) == set(BASELINE_NAMES)
+
+
+def test_a_rule_keeps_its_style_in_every_figure() -> None:
+    """The style follows the rule's name, not its place in the list."""
+    full = plot.curve_styles(SOPTD_LABELS)
+    imc, lopez = full[3], full[11]
+    assert imc["color"] != lopez["color"] and imc["ls"] != lopez["ls"]
+    assert len({_pair(st) for st in full}) == len(SOPTD_LABELS)
+    for labels in (["optimum", "imc", "itae-lopez"], ["itae-lopez", "imc"],
+                   ["robust optimum", "amigo", "imc (half rule)", "itae-lopez"]):
+        styles = dict(zip(labels, plot.curve_styles(labels, emphasize_first=False),
+                          strict=True))
+        assert _pair(styles[next(x for x in labels if x.startswith("imc"))]) == _pair(imc)
+        assert _pair(styles["itae-lopez"]) == _pair(lopez)
+    # the optimum (any label that is not a rule) is blue and solid, and thick when first
+    opt = plot.curve_styles(["optimum", "zn-pade"])[0]
+    assert _pair(opt) == (to_hex(plot.PALETTE[0]), "-") and opt["lw"] > full[1]["lw"]
+
+
+def test_labels_that_are_not_rules_stay_apart_from_the_rules(no_computation) -> None:
+    labels = ["mine", "yours", "zn-pade", "imc", "theirs"]
+    styles = plot.curve_styles(labels)
+    assert len({_pair(st) for st in styles}) == len(labels)
+
+
+def test_the_soptd_step_figure_draws_imc_and_itae_lopez_apart(no_computation) -> None:
+    resp = simulate(PLANT, LOOPS[1][1], 5.0)
+    fig = step_figure([(label, resp) for label in SOPTD_LABELS])
+    lines = _labelled(fig.axes[0])
+    imc, lopez = lines["imc (half rule)"], lines["itae-lopez (half rule)"]
+    assert (to_hex(imc.get_color()), imc.get_linestyle()) != (
+        to_hex(lopez.get_color()), lopez.get_linestyle())
+    assert to_hex(imc.get_color()) != to_hex(lopez.get_color())
+    assert imc.get_linestyle() != lopez.get_linestyle()
+
+
+def test_a_clipped_u_axis_names_whose_kick_it_clips(no_computation) -> None:
+    """Issue 24 (15): "kicks up to |u| = ..." named no controller; the largest kick here is
+    the second curve's (an ideal-ish derivative), which the title must name."""
+    calm = ("calm", simulate(PLANT, PID(kp=1.0, ki=1.0), 5.0))
+    kick = ("kicker", simulate(PLANT, PID(kp=1.0, ki=1.0, kd=0.5, tf=0.005), 5.0))
+    peak = float(np.max(np.abs(kick[1].u)))
+    assert peak > 8 * float(np.max(np.abs(calm[1].u)))      # a kick the axis clips
+    fig = step_figure([calm, kick])
+    ax_u = fig.axes[1]
+    assert ax_u.get_ylim()[1] < peak
+    title = ax_u.get_title(loc="right")
+    assert title == f"u axis clipped: kicker kicks to |u| = {peak:.3g}"
+    assert ax_u.get_ylabel() == "control u (clipped)"
 
 
 def test_step_draws_the_given_responses(curves, no_computation) -> None:
@@ -314,3 +410,17 @@ def test_envelope_names_a_worst_plant_of_any_class(envelopes, no_computation) ->
     lines = _labelled(envelope_figure([env]).get_axes()[0])
     label = next(k for k in lines if k.startswith("worst plant"))
     assert p.describe() in label and "worst overshoot" in label
+
+
+def test_envelope_columns_name_their_own_kick(envelopes, no_computation) -> None:
+    """The u axes of the columns share a clipped scale; each says whose kick it clips (its
+    own controller's, with that controller's own largest |u|), or that the scale is the
+    other column's (issue 24, 15: both said the larger column's kick)."""
+    axes = envelope_figure(envelopes).get_axes()
+    u_opt, u_pi = axes[2], axes[3]
+    own = float(np.max(np.abs(np.concatenate([envelopes[0].u_lo, envelopes[0].u_hi]))))
+    assert u_opt.get_ylim()[1] < own
+    assert u_opt.get_title(loc="right") == f"u axis clipped: optimum kicks to |u| = {own:.3g}"
+    pi_peak = float(np.max(np.abs(np.concatenate([envelopes[1].u_lo, envelopes[1].u_hi]))))
+    assert pi_peak < u_pi.get_ylim()[1]
+    assert u_pi.get_title(loc="right") == "u axis clipped to the columns' common scale"
