@@ -47,7 +47,7 @@ import copy
 import numbers
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -755,7 +755,8 @@ def read_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     return raw
 
 
-def load_config(path: str | os.PathLike[str], overrides: Sequence[str] = ()) -> TuneConfig:
+def load_config(path: str | os.PathLike[str], overrides: Sequence[str] = (), *,
+                check: Callable[[TuneConfig], object] | None = None) -> TuneConfig:
     """Read, override and validate a YAML config file.
 
     Parameters
@@ -764,6 +765,10 @@ def load_config(path: str | os.PathLike[str], overrides: Sequence[str] = ()) -> 
         The YAML file.
     overrides : sequence of str, optional
         ``PATH=VALUE`` overrides (see :func:`apply_overrides`), applied in order.
+    check : callable, optional
+        More validation of the config (``check(cfg)`` raises a ParameterError, e.g. the
+        simulator's work limit for the spec); its messages are attributed like the
+        parser's.
 
     Returns
     -------
@@ -773,10 +778,48 @@ def load_config(path: str | os.PathLike[str], overrides: Sequence[str] = ()) -> 
     Raises
     ------
     ConfigError
-        On any problem; validation messages end with ``(in PATH)``.
+        On any problem. A validation message ends with where the offending value came
+        from: `` (in PATH)`` for the file, `` (in --set ITEM)`` for the override that
+        caused it (the file alone does not give that message, and without that override
+        the message changes).
     """
-    raw = apply_overrides(read_yaml(path), overrides)
-    return parse_config(raw, source=os.fsdecode(path))
+    source = os.fsdecode(path)
+    raw_file = read_yaml(path)
+    items: Sequence[str] = (overrides,) if isinstance(overrides, str) else overrides
+
+    def problem(raw: Mapping[str, Any]) -> tuple[TuneConfig | None, str | None]:
+        """(config, None) if ``raw`` is valid, else (None, its message)."""
+        try:
+            cfg = _parse(raw)
+            if check is not None:
+                check(cfg)
+        except ParameterError as exc:   # ConfigError included
+            return None, str(config_error(exc))
+        return cfg, None
+
+    cfg, message = problem(apply_overrides(raw_file, items))
+    if message is None:
+        assert cfg is not None
+        return cfg
+    raise ConfigError(f"{message} (in {_origin(raw_file, items, message, problem, source)})")
+
+
+def _origin(raw_file: Mapping[str, Any], items: Sequence[str], message: str,
+            problem: Callable[[Mapping[str, Any]], tuple[Any, str | None]],
+            source: str) -> str:
+    """Where the config's error ``message`` comes from: ``source`` (the file) if the file
+    alone gives it; else the last ``--set ITEM`` without which the message changes; else
+    every ``--set`` (they cause it together)."""
+    if not items or problem(raw_file)[1] == message:
+        return source
+    for i in reversed(range(len(items))):
+        try:
+            rest = apply_overrides(raw_file, [*items[:i], *items[i + 1:]])
+        except ConfigError:   # pragma: no cover - every item applied once already
+            continue
+        if problem(rest)[1] != message:
+            return f"--set {items[i]}"
+    return ", ".join(f"--set {item}" for item in items)
 
 
 # --------------------------------------------------------------------------- overrides

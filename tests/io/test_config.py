@@ -459,6 +459,52 @@ def test_override_producing_invalid_value_names_field(tmp_path: Path) -> None:
         load_config(path, ["objective.horizn=10"])
 
 
+def test_an_error_from_a_set_is_attributed_to_that_set() -> None:
+    """Issue 24 (9): ``--set plant.gian=2`` was reported "(in paper.yaml)". The error
+    names the override that caused it; an error of the file itself still names the
+    file, whatever else is overridden."""
+    paper = CONFIG_DIR / "paper.yaml"
+    with pytest.raises(ConfigError) as info:
+        load_config(paper, ["plant.gian=2"])
+    msg = str(info.value)
+    assert msg.startswith("plant: unknown key 'gian'") and msg.endswith(
+        "(in --set plant.gian=2)") and "paper.yaml" not in msg
+    # the culprit among several overrides (the others are fine, before or after it)
+    with pytest.raises(ConfigError) as info:
+        load_config(paper, ["plant.delay=0.5", "plant.gain=abc", "constraints.max_sensitivity=2"])
+    assert str(info.value) == ("plant.gain: must be a finite number, got 'abc' "
+                               "(in --set plant.gain=abc)")
+    # an override that a later one replaces is not the culprit
+    with pytest.raises(ConfigError, match=r"\(in --set plant\.delay=-2\)$"):
+        load_config(paper, ["plant.delay=-1", "plant.delay=-2"])
+    # a type switch without its keys: the type's --set
+    with pytest.raises(ConfigError, match=r"^plant: unknown key 'time_constant'.*"
+                                          r"\(in --set plant\.type=soptd\)$"):
+        load_config(paper, ["plant.type=soptd"])
+    # a check beyond the parser (the simulator's work limit) is attributed the same way
+    from optune.analysis import check_spec_work
+
+    with pytest.raises(ConfigError, match=r"^objective\.horizon: 1e\+06 s .*"
+                                          r"\(in --set objective\.horizon=1e6\)$"):
+        load_config(paper, ["objective.horizon=1e6"],
+                    check=lambda c: check_spec_work(c.plant, c.spec()))
+
+
+def test_an_error_of_the_file_still_names_the_file(tmp_path: Path) -> None:
+    path = _write(tmp_path, PLANT.replace("gain: 1", "gian: 1"))
+    with pytest.raises(ConfigError) as info:
+        load_config(path, ["plant.delay=0.5"])
+    assert str(info.value).endswith(f"(in {path})")
+    # an override that repairs the file's error and another that breaks something else
+    bad = _write(tmp_path, PLANT.replace("delay: 0.3", "delay: -0.3"), "bad.yaml")
+    with pytest.raises(ConfigError) as info:
+        load_config(bad, ["plant.delay=0.3", "plant.gain=0"])
+    assert str(info.value).startswith("plant.gain: ") and str(info.value).endswith(
+        "(in --set plant.gain=0)")
+    cfg = load_config(bad, ["plant.delay=0.3"])
+    assert cfg.plant.theta == 0.3
+
+
 def test_load_config_with_overrides_keeps_raw(tmp_path: Path) -> None:
     cfg = load_config(CONFIG_DIR / "paper.yaml", ["constraints.max_sensitivity=1.6"])
     assert cfg.constraints.max_sensitivity == 1.6
