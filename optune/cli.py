@@ -4,9 +4,10 @@ Commands
 --------
 ``optune tune CONFIG [--out DIR] [--set PATH=VALUE ...] [--svg] [--wide]``
     Optimise, verify on the exact delay, print a summary and write DIR (default
-    ``out/<config stem>``): ``result.json``, ``report.md``, ``responses.csv``,
-    ``step.png``, ``nyquist.png``, ``bode.png``, ``sensitivity.png`` (and ``.svg`` with
-    ``--svg``).
+    :func:`default_out`: ``out/<config stem>``, or for a file named ``config.yaml``, as
+    ``optune fit`` writes it, ``out/<its folder>``): ``result.json``, ``report.md``,
+    ``responses.csv``, ``step.png``, ``nyquist.png``, ``bode.png``, ``sensitivity.png``
+    (and ``.svg`` with ``--svg``).
 ``optune compare CONFIG [--out DIR] [--set ...] [--svg]``
     The baseline rules only (no optimisation), checked on the exact delay; prints the
     table; with ``--out`` writes the same files (``optimum`` null in result.json).
@@ -32,13 +33,16 @@ cannot be written or that another optune run is writing); 3 internal error (a
 bug: one line ``optune: internal error: ...``, the traceback with ``-v``); 141 stdout was
 closed early (``optune tune CONFIG | head -2``: quiet, no traceback, as a process killed by
 SIGPIPE). Errors are
-one line on stderr (``optune: error: ...``), without a traceback.
+one line on stderr (``optune: error: ...``), without a traceback; an invalid value ends
+with where it came from: ``(in CONFIG)``, or ``(in --set PATH=VALUE)`` for the override
+that caused it.
 
 Writing (the same for ``tune``, ``compare --out``, ``reproduce`` and ``study``; see
 :mod:`optune.io.publish`): before any computation DIR is checked and locked. It must be a
 folder or not exist, its missing parent folders must be creatable (they are created,
 and removed again if nothing is published), and an existing DIR must be writable;
-otherwise the run stops at once with ``optune: error: --out: ...`` and exit 2. The lock
+otherwise the run stops at once with ``optune: error: --out: ...`` and exit 2 (``not
+writable`` where a file cannot be created there, e.g. on ``/proc``). The lock
 is an exclusive ``flock`` on ``.DIR.lock`` beside DIR, held until the last file is in
 place; a second optune run on the same DIR is refused at once (``--out: DIR is in use
 by another optune run (pid N) ...``, exit 2) and writes nothing. The lock file holds
@@ -55,7 +59,9 @@ DIR (if DIR does not exist: one atomic step) or each file is moved into DIR with
 into DIR, under the same lock.
 
 The comparison table on stdout fits 100 columns (the Padé values, e_ss, peak, t_r and GM
-are left out as needed, and a line says which); ``--wide`` prints every column.
+are left out as needed, and a line says which); ``--wide`` prints every column. Every
+line of prose (the spec, the verdict, warnings, the solver, ``wrote ...``) is wrapped at
+100 columns, continuation lines indented by two spaces.
 
 Progress goes to stderr (``-q`` silences it, ``-v`` adds elapsed times and prints the
 table of every IPOPT start and the notes); results go to stdout.
@@ -76,7 +82,8 @@ from .errors import ConfigError, InfeasibleSpecError, ParameterError, SolverErro
 from .io.publish import OutputDir
 from .threads import limit_threads
 
-__all__ = ["main", "build_parser", "TUNE_FILES", "REPRODUCE_FILES", "FIT_FILES"]
+__all__ = ["main", "build_parser", "default_out", "GENERIC_STEMS", "TUNE_FILES",
+           "REPRODUCE_FILES", "FIT_FILES"]
 
 PROG = "optune"
 #: Every file ``tune`` / ``compare`` may write (the "optune files" of a DIR).
@@ -198,7 +205,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="writes DIR/result.json, report.md, responses.csv, step.png, nyquist.png, "
                "bode.png, sensitivity.png (+ .svg with --svg). Exit 0 verified, "
                "1 infeasible/UNVERIFIED, 2 bad input.")
-    config_args(p, out=True, out_help="output folder (default: out/<config stem>)")
+    config_args(p, out=True, out_help="output folder (default: out/<config stem>; for a "
+                                      "file named config.yaml, out/<its folder>)")
     p.set_defaults(func=_cmd_tune)
 
     p = sub.add_parser(
@@ -228,7 +236,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="PATH=VALUE", help="override a config field (repeatable)")
     p.add_argument("--out", metavar="DIR", type=Path, default=None,
-                   help="output folder (default: out/<config stem>)")
+                   help="output folder (default: out/<config stem>; for a file named "
+                        "config.yaml, out/<its folder>)")
     p.add_argument("--workers", metavar="N", type=int, default=None,
                    help="worker processes (default: the config's study.workers, or all "
                         "cores)")
@@ -283,19 +292,42 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # ============================================================================ helpers
-def _load(args: argparse.Namespace) -> tuple[Any, Any]:
-    """(TuneConfig, TuneSpec) of the command's CONFIG and --set overrides."""
-    from .analysis import check_spec_work
-    from .io.config import config_error, load_config
+def _load(args: argparse.Namespace, *, plan: bool = False) -> tuple[Any, Any]:
+    """(TuneConfig, TuneSpec) of the command's CONFIG and --set overrides.
 
-    cfg = load_config(args.config, args.overrides)  # the spec's rules, by YAML path
-    try:
-        spec = cfg.spec()
-        # a horizon beyond the simulator's limits: refused here, before any work
-        check_spec_work(cfg.plant, spec)
-    except ParameterError as exc:  # `horizon: ...` -> `objective.horizon: ...`
-        raise config_error(exc, source=str(args.config)) from None
-    return cfg, spec
+    Beyond the parser, the spec is built and the simulator's work limit checked (a
+    horizon beyond it is refused here, before any work); with ``plan`` a study block is
+    parsed and its points planned. Every message names where the value came from: the
+    file or the ``--set`` that caused it (:func:`optune.io.config.load_config`).
+    """
+    from .analysis import check_spec_work
+    from .io.config import load_config
+
+    def check(cfg: Any) -> None:
+        check_spec_work(cfg.plant, cfg.spec())
+        if plan and cfg.study is not None:
+            from .study import parse_study, plan_points
+
+            plan_points(cfg, parse_study(cfg.study))
+
+    cfg = load_config(args.config, args.overrides, check=check)
+    return cfg, cfg.spec()
+
+
+#: Config file names (without extension) too generic to name an output folder by.
+GENERIC_STEMS: tuple[str, ...] = ("config",)
+
+
+def default_out(config_path: str | os.PathLike[str]) -> Path:
+    """The default output folder of a config file: ``out/<stem>``, or for a file with a
+    generic name (:data:`GENERIC_STEMS`: ``config.yaml``, as ``optune fit`` writes it)
+    ``out/<name of its folder>``: ``optune tune out/lab1/config.yaml`` writes
+    ``out/lab1``, so that configs of different experiments never share a folder."""
+    path = Path(config_path)
+    if path.stem.lower() not in GENERIC_STEMS:
+        return Path("out") / path.stem
+    folder = path.resolve().parent.name
+    return Path("out") / (folder or path.stem)
 
 
 def _title(cfg: Any, config_path: str) -> str:
@@ -413,28 +445,33 @@ def _flags(args: argparse.Namespace) -> tuple[bool, bool]:
 
 
 def _wrote(out: Path, paths: Sequence[Path]) -> str:
-    return f"wrote {out}: " + ", ".join(p.name for p in paths)
+    return _wrapped(f"wrote {out}: " + ", ".join(p.name for p in paths))
+
+
+def _wrapped(text: str) -> str:
+    """``text`` wrapped at 100 columns, continuation lines indented (as every prose line
+    of stdout: :func:`optune.io.format.wrap_line`)."""
+    from .io.format import wrap_line
+
+    return "\n".join(wrap_line(text))
 
 
 # ============================================================================ commands
 def _cmd_validate(args: argparse.Namespace) -> int:
     from .io.report import describe_spec
 
-    cfg, spec = _load(args)
+    cfg, spec = _load(args, plan=True)   # a study: every point planned and validated
     base = "all that apply" if cfg.baselines is None else (", ".join(cfg.baselines) or "none")
     study = ""
-    if cfg.study is not None:   # a study: every point planned and validated
+    if cfg.study is not None:
         from .study import parse_study, plan_points
 
-        try:
-            st = parse_study(cfg.study)
-            points = plan_points(cfg, st)
-        except ConfigError as exc:
-            raise ConfigError(f"{exc} (in {args.config})") from None
+        st = parse_study(cfg.study)
+        points = plan_points(cfg, st)
         study = (f"; study: {len(points)} point{'s' if len(points) != 1 else ''} "
                  f"({st.mode} of {', '.join(st.fields)})")
-    _out(f"OK: {args.config}: {_title(cfg, args.config)}: {describe_spec(cfg.plant, spec)}; "
-         f"baselines: {base}{study}")
+    _out(_wrapped(f"OK: {args.config}: {_title(cfg, args.config)}: "
+                  f"{describe_spec(cfg.plant, spec)}; baselines: {base}{study}"))
     return EXIT_OK
 
 
@@ -452,7 +489,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
     cfg, spec = _load(args)
-    out = args.out if args.out is not None else Path("out") / Path(args.config).stem
+    out = args.out if args.out is not None else default_out(args.config)
     with OutputDir(out) as dest:  # checked and locked before the tune, until written
         title = _title(cfg, args.config)
         say(f"tuning {title}: {cfg.plant.describe()}")
@@ -617,7 +654,8 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
 def study_main(config_path: str, out: str | Path | None, overrides: Sequence[str] = (),
                quiet: bool = False, *, workers: int | None = None) -> int:
-    """``optune study CONFIG [--out DIR] [--set PATH=VALUE ...]``.
+    """``optune study CONFIG [--out DIR] [--set PATH=VALUE ...]`` (DIR default:
+    :func:`default_out`).
 
     Returns the exit code: 0 every point done (infeasible points are results), 1 any
     point errored or is unverified, 2 bad input (one line ``optune: error: ...`` on
@@ -632,12 +670,8 @@ def study_main(config_path: str, out: str | Path | None, overrides: Sequence[str
 
     bar = None if quiet else ProgressBar(sys.stderr)
     try:
-        cfg = load_config(config_path, overrides)
-        try:
-            parse_study(cfg.study)
-        except ConfigError as exc:
-            raise ConfigError(f"{exc} (in {config_path})") from None
-        out_dir = Path(out) if out else Path("out") / Path(config_path).stem
+        cfg = load_config(config_path, overrides, check=lambda c: parse_study(c.study))
+        out_dir = Path(out) if out else default_out(config_path)
         result = run_study(cfg, out_dir, workers=workers, progress=bar)
     except StudyInterrupted as exc:
         if bar is not None:
@@ -661,15 +695,16 @@ def study_main(config_path: str, out: str | Path | None, overrides: Sequence[str
     if not quiet:
         c = result.counts()
         rate = result.computed / result.wall_time_s if result.wall_time_s > 0 else 0.0
-        print(f"{'OK' if result.exit_code == 0 else 'DONE WITH PROBLEMS'}: "
-              f"{result.done}/{result.total} points — {c['verified']} verified, "
-              f"{c['unverified']} unverified, {c['infeasible']} infeasible, "
-              f"{c['error']} errors; computed {result.computed} "
-              f"in {result.wall_time_s:.1f} s ({rate:.2f} pt/s, {result.workers} worker"
-              f"{'s' if result.workers != 1 else ''}), resumed {result.resumed}")
+        _out(_wrapped(f"{'OK' if result.exit_code == 0 else 'DONE WITH PROBLEMS'}: "
+                      f"{result.done}/{result.total} points — {c['verified']} verified, "
+                      f"{c['unverified']} unverified, {c['infeasible']} infeasible, "
+                      f"{c['error']} errors; computed {result.computed} "
+                      f"in {result.wall_time_s:.1f} s ({rate:.2f} pt/s, {result.workers} "
+                      f"worker{'s' if result.workers != 1 else ''}), resumed "
+                      f"{result.resumed}"))
         files = [result.csv_path] + ([result.md_path] if result.md_path else []) + \
             list(result.figures)
-        print("wrote " + ", ".join(str(p) for p in files))
+        _out(_wrapped("wrote " + ", ".join(str(p) for p in files)))
     return result.exit_code
 
 

@@ -52,6 +52,12 @@ def _run(capsys: pytest.CaptureFixture[str], *argv: object) -> tuple[int, str, s
     return code, cap.out, cap.err
 
 
+def _flat(text: str) -> str:
+    """``text`` with its line breaks as single spaces: stdout's prose is wrapped at 100
+    columns (issue 24, 12), a sentence may span lines."""
+    return " ".join(text.split())
+
+
 def _assert_one_line_error(err: str, *needles: str) -> None:
     lines = err.strip("\n").splitlines()
     assert len(lines) == 1, err
@@ -258,7 +264,10 @@ def test_help_lists_commands(capsys: pytest.CaptureFixture[str]) -> None:
 def test_validate_shipped_configs(capsys: pytest.CaptureFixture[str], path: Path) -> None:
     code, out, err = _run(capsys, "validate", path)
     assert code == 0, err
-    assert out.startswith("OK: ") and out.count("\n") == 1
+    # one line, wrapped at 100 columns (issue 24, 12): continuation lines indented
+    lines = out.splitlines()
+    assert lines[0].startswith("OK: ") and all(ln.startswith("  ") for ln in lines[1:])
+    assert max(map(len, lines)) <= 100
     assert "plant G(s)" in out
 
 
@@ -273,6 +282,7 @@ def test_validate_describes_every_plant_class(capsys: pytest.CaptureFixture[str]
     # for the integrator; 8 (theta + 1/2) + 4 (2 + 1) for the RHP zero at s = 2
     code, out, err = _run(capsys, "validate", CONFIG_DIR / f"{name}.yaml")
     assert code == 0, err
+    out = _flat(out)
     assert f": plant G(s) = {plant}; " in out and f" over {horizon} s; " in out
 
 
@@ -280,7 +290,7 @@ def test_the_paper_plant_reads_as_it_always_did(capsys: pytest.CaptureFixture[st
     code, out, _ = _run(capsys, "validate", PAPER)
     assert code == 0
     assert "paper: plant G(s) = 1 e^(-0.3 s)/(1 s + 1); PID, tf = 0.01 s; minimise ITAE " \
-           "of the setpoint step over 10 s; constraints: overshoot <= 0 %" in out
+           "of the setpoint step over 10 s; constraints: overshoot <= 0 %" in _flat(out)
 
 
 def test_validate_applies_overrides(capsys: pytest.CaptureFixture[str]) -> None:
@@ -323,6 +333,8 @@ def test_tune_shipped_config(tmp_path: Path, capsys: pytest.CaptureFixture[str],
     assert ("UNVERIFIED" in md) == (not d["verified"])
     assert "independent simulator" in stdout and "e^(-jωθ)" in stdout
     assert "kp = " in stdout and "Kc = " in stdout
+    # issue 24 (12): no line beyond 100 columns (they reached 326 characters)
+    assert max(map(len, stdout.splitlines())) <= 100, max(stdout.splitlines(), key=len)
     _no_leftovers(tmp_path)
     if path.name == "paper.yaml":
         assert code == 0
@@ -476,6 +488,77 @@ def test_internal_error_is_one_line_exit_3(tmp_path: Path, capsys: pytest.Captur
     code, _, err = _run(capsys, "compare", PAPER, "--out", out, "-v")
     assert code == 3 and "Traceback" in err
     assert not out.exists()
+
+
+# --------------------------------------------------------------------------- issue 24
+def test_an_error_from_set_is_attributed_to_the_set(capsys: pytest.CaptureFixture[str]
+                                                    ) -> None:
+    """Issue 24 (9): ``--set plant.gian=2`` → "... (in paper.yaml)"."""
+    for command in ("validate", "tune", "compare"):
+        code, out, err = _run(capsys, command, PAPER, "--set", "plant.gian=2")
+        assert code == 2 and out == ""
+        _assert_one_line_error(err, "plant: unknown key 'gian'")
+        assert err.rstrip().endswith("(in --set plant.gian=2)") and "paper.yaml" not in err
+    # beyond the parser: the simulator's work limit, a study block
+    code, _, err = _run(capsys, "validate", PAPER, "--set", "objective.horizon=1e6")
+    assert code == 2 and err.rstrip().endswith("(in --set objective.horizon=1e6)")
+    code, _, err = _run(capsys, "validate", STUDY, "--set", "study.mode=zipp")
+    assert code == 2 and err.rstrip().endswith("(in --set study.mode=zipp)")
+    assert cli.study_main(str(STUDY), None, ["study.mode=zipp"], True) == 2
+    assert capsys.readouterr().err.rstrip().endswith("(in --set study.mode=zipp)")
+    # the file's own error still names the file
+    code, _, err = _run(capsys, "study", PAPER, "--set", "plant.delay=0.5")
+    assert code == 2 and err.rstrip().endswith(f"(in {PAPER})")
+
+
+@pytest.mark.parametrize(("config", "expected"), [
+    ("configs/paper.yaml", "out/paper"),
+    ("experiments/boiler/config.yaml", "out/boiler"),
+    ("out/thermal_lab/config.yml", "out/thermal_lab"),
+    ("lab/CONFIG.yaml", "out/lab"),
+    ("lab/config_2.yaml", "out/config_2"),
+])
+def test_default_out_folder(config: str, expected: str) -> None:
+    """Issue 24 (5): out/<stem>, and for a generic config.yaml (as optune fit writes it)
+    out/<its folder>, so that two experiments never share a folder."""
+    assert cli.default_out(config) == Path(expected)
+
+
+def test_tune_of_two_fitted_configs_writes_two_folders(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 24 (5): ``optune tune out/X/config.yaml`` wrote out/config for every X: a
+    second experiment replaced the first. Each now writes out/X."""
+    monkeypatch.chdir(tmp_path)
+    fast = GOOD.replace("type: pid, derivative_filter: 0.01", "type: pi") \
+        .replace("baselines: [imc, simc-pid]", "baselines: [imc]")
+    for name, delay in (("lab1", "0.3"), ("lab2", "0.5")):
+        (tmp_path / "out" / name).mkdir(parents=True)
+        (tmp_path / "out" / name / "config.yaml").write_text(
+            fast.replace("delay: 0.3", f"delay: {delay}") + "name: fitted\n", encoding="utf-8")
+    for name in ("lab1", "lab2"):
+        code, out, err = _run(capsys, "tune", f"out/{name}/config.yaml", "-q")
+        assert code == 0, err
+        assert f"wrote {Path('out') / name}: result.json" in out
+    assert not (tmp_path / "out" / "config").exists()
+    delays = [json.loads((tmp_path / "out" / n / "result.json").read_text())["plant"]["delay"]
+              for n in ("lab1", "lab2")]
+    assert delays == [0.3, 0.5]
+    assert (tmp_path / "out" / "lab1" / "config.yaml").exists()   # the fit's files stay
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc")
+@pytest.mark.parametrize("out", ["/proc/optune", "/proc/optune/sub", "/proc"])
+def test_out_on_a_virtual_file_system_is_not_writable(
+        capsys: pytest.CaptureFixture[str], no_work: list[str], out: str) -> None:
+    """Issue 24 (13): ``--out /proc/optune`` said "its lock file keeps changing" (and
+    ``--out /proc`` as root ran the whole tune before failing to move the files)."""
+    for command in ("tune", "compare"):
+        code, stdout, err = _run(capsys, command, PAPER, "--out", out, "-q")
+        assert code == 2 and stdout == ""
+        _assert_one_line_error(err, "--out", "not writable")
+        assert "keeps changing" not in err
+    assert no_work == []
 
 
 # --------------------------------------------------------------------------- --out: check, lock

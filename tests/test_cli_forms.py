@@ -67,12 +67,22 @@ def tuned(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, str, Path]:
     return proc.returncode, proc.stdout, out
 
 
+def _after(lines: list[str], start: int) -> int:
+    """The line after the prose line ``start`` and its continuation lines (wrapped at 100
+    columns, continued indented)."""
+    i = start + 1
+    while i < len(lines) and lines[i].startswith("  "):
+        i += 1
+    return i
+
+
 def _table(text: str) -> list[str]:
     lines = text.splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith("comparison on the"))
-    end = next((i for i in range(start + 1, len(lines))
+    start = _after(lines, next(i for i, line in enumerate(lines)
+                               if line.startswith("comparison on the")))
+    end = next((i for i in range(start, len(lines))
                 if not lines[i].strip() or lines[i].startswith(("(", "wrote"))), len(lines))
-    return lines[start + 1:end]
+    return lines[start:end]
 
 
 def test_tune_table_fits_100_columns(tuned: tuple[int, str, Path]) -> None:
@@ -140,7 +150,7 @@ def test_validate_counts_a_studys_points(config: str, points: int,
                                          capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = _run(capsys, "validate", ROOT / "configs" / f"{config}.yaml")
     assert code == 0 and out.startswith("OK: ")
-    assert f"; study: {points} points (" in out
+    assert f"; study: {points} points (" in " ".join(out.split())   # wrapped at 100 columns
     code, out, _ = _run(capsys, "validate", PAPER)
     assert code == 0 and "study:" not in out
 
@@ -195,10 +205,12 @@ def test_robust_compare_tables_fit_100_columns(capsys: pytest.CaptureFixture[str
     code, out, _ = _run(capsys, "compare", ROOT / "configs" / "robust_box.yaml", "-q")
     assert code == 0
     lines = out.splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith("the rules on the set"))
-    table = lines[start + 1:-1]                  # up to "rules robustly feasible: ..."
+    start = _after(lines, next(i for i, line in enumerate(lines)
+                               if line.startswith("the rules on the set")))
+    table = lines[start:-1]                      # up to "rules robustly feasible: ..."
     assert table[0].split()[:2] == ["controller", "checked"] and len(table) > 3
     assert max(len(line) for line in _table(out) + table) <= TEXT_WIDTH
+    assert max(len(line) for line in lines) <= TEXT_WIDTH     # and so does every prose line
     code, wide, _ = _run(capsys, "compare", ROOT / "configs" / "robust_box.yaml", "-q",
                          "--wide")
     assert code == 0 and "robustly feasible" in wide.split("the rules on the set")[1]

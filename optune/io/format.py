@@ -1,5 +1,5 @@
-"""Generic formatting: strict JSON, numbers for table cells, Markdown and text tables, and
-the JSON forms of a plant and of a controller.
+"""Generic formatting: strict JSON, numbers for table cells, Markdown and text tables, prose
+wrapped for a terminal, and the JSON forms of a plant and of a controller.
 
 Pure functions returning strings (or JSON-ready objects); nothing is printed or written.
 Used by the report (:mod:`optune.io.report`), the study (:mod:`optune.study`) and the
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import textwrap
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -29,12 +30,71 @@ __all__ = [
     "with_model",
     "markdown_table",
     "text_table",
+    "TEXT_WIDTH",
+    "wrap_line",
+    "wrap_lines",
     "plant_dict",
     "pid_dict",
 ]
 
 #: The text of a missing or undefined number (None, NaN) in a table cell.
 MISSING = "-"
+
+
+#: Columns of the terminal output: the tables fit it (unless ``--wide``), prose is wrapped
+#: to it (:func:`wrap_line`).
+TEXT_WIDTH = 100
+
+
+# ============================================================================ prose
+def wrap_line(text: str, width: int = TEXT_WIDTH, *, indent: str = "  ") -> list[str]:
+    """One line of prose as lines of at most ``width`` columns.
+
+    The first line keeps the text's own start (``warning: ...``, a leading indent);
+    continuation lines are indented by that indent plus ``indent``. Words are never
+    broken (nor at hyphens: ``zn-pade``, ``e^(-jωθ)``), so a single word longer than the
+    width, such as a long path, stays whole on its line.
+    """
+    lead = text[:len(text) - len(text.lstrip(" "))]
+    if len(text) <= width:
+        return [text]
+    lines = textwrap.wrap(_bind(text), width=width, initial_indent="",
+                          subsequent_indent=lead + indent, break_long_words=False,
+                          break_on_hyphens=False) or [text]
+    return [ln.replace(_NBSP, " ") for ln in lines]
+
+
+_NBSP = "\u00a0"   # not a break point for textwrap (it breaks at ASCII whitespace only)
+#: Parenthesised groups up to this long are kept on one line: ``(1 s + 1)``,
+#: ``((10 s + 1)(2 s + 1))``, ``(finite differences)``; longer ones may break.
+_BIND_GROUP = 24
+
+
+def _bind(text: str) -> str:
+    """``text`` with the spaces that must not end a line made non-breaking: around ``=``
+    (``kp = 2.5``) and inside short parenthesised groups (a transfer function's factors)."""
+    text = text.replace(" = ", f"{_NBSP}={_NBSP}")
+    chars, opened = list(text), []
+    for i, c in enumerate(chars):
+        if c == "(":
+            opened.append(i)
+        elif c == ")" and opened:
+            start = opened.pop()
+            if i - start + 1 <= _BIND_GROUP:
+                for j in range(start, i):
+                    if chars[j] == " ":
+                        chars[j] = _NBSP
+    return "".join(chars)
+
+
+def wrap_lines(lines: Iterable[str], width: int = TEXT_WIDTH, *, indent: str = "  "
+               ) -> list[str]:
+    """:func:`wrap_line` of each of ``lines`` (each may hold newlines: wrapped one by one)."""
+    out: list[str] = []
+    for line in lines:
+        for part in str(line).split("\n"):
+            out += wrap_line(part, width, indent=indent)
+    return out
 
 
 # ============================================================================ JSON

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import io
 import math
-import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +40,7 @@ from ..spec import DisplayUnits, first_order
 from ..tuning.advice import is_warning
 from ..version import __version__
 from .format import (
+    TEXT_WIDTH,
     clean_json,
     format_number,
     markdown_table,
@@ -48,6 +48,7 @@ from .format import (
     plant_dict,
     text_table,
     with_model,
+    wrap_lines,
 )
 from .robust import (
     robust_compare_dict,
@@ -84,6 +85,7 @@ __all__ = [
     "forms_lines",
     "warning_notes",
     "solver_line",
+    "polish_note",
     "starts_table",
     "verification_line",
     "nominal_line",
@@ -106,8 +108,8 @@ VERIFICATION_STATEMENT = (
 #: Points of the common uniform time grid of ``responses.csv``.
 CSV_POINTS = 1001
 
-#: Width of the plain-text comparison table unless ``wide`` (columns dropped to fit).
-TEXT_WIDTH = 100
+#: Width of the plain-text comparison table unless ``wide`` (columns dropped to fit) and
+#: of every prose line of the stdout texts (wrapped): :data:`optune.io.format.TEXT_WIDTH`.
 #: The table's columns dropped first to fit :data:`TEXT_WIDTH` (after the Padé values).
 _DROP_ORDER = ("e_ss", "peak", "t_r [s]", "GM")
 
@@ -709,6 +711,39 @@ def solver_line(result: Any) -> str:
             f"iterations){polish_text}{tail}")
 
 
+#: The end of SLSQP's message when its convergence test passed.
+_SLSQP_CONVERGED = "terminated successfully"
+
+
+def polish_note(result: Any) -> str | None:
+    """Why a result stands whose exact-delay polish stopped short of SLSQP's convergence
+    test (its iteration limit, a failed line search, ...); None otherwise.
+
+    What the tuner does (:func:`optune.tuning.selection.select`): the gains where SLSQP
+    stopped (or the best verified point bisected from them towards the start, under a
+    settling or rise time limit) are verified on the exact delay by
+    :func:`optune.verify`, which knows nothing of the polish, and replace the best
+    verified candidate only if they verify and lower its objective. A robust run keeps
+    the polish only if it scores better on the design set, and its verdict is the check
+    on the whole set.
+    """
+    _, _, polish = str(result.status).partition(_POLISHED)
+    if not polish or _SLSQP_CONVERGED in polish:
+        return None
+    why = polish.strip().removeprefix("(").removesuffix(")").rpartition(": ")[2]
+    crit = result.spec.criterion.upper()
+    if result.robust is not None:
+        kept = ("they were kept only because they score better on the design set, and the "
+                "verdict is their check on the whole set")
+    else:
+        kept = (f"they replaced the best verified candidate only because they verify with a "
+                f"lower {crit}")
+    return (f"polish: SLSQP stopped before its convergence test ({why}). The result stands: "
+            "the verdict is the exact-delay verification of the polished gains, which is "
+            f"independent of the polish and of its status, and {kept}. A longer polish might "
+            f"lower the {crit} a little further.")
+
+
 def _files_line(files: Sequence[str | Path]) -> list[str]:
     if not files:
         return []
@@ -768,6 +803,8 @@ def result_markdown(result: Any, *, title: str | None = None,
         L += [""] + robust_markdown(result)
     L += ["", "## Solver", ""]
     L.append(f"- {solver_line(result)}")
+    if (note := polish_note(result)) is not None:
+        L.append(f"- {note}")
     L.append(f"- status: {result.status}")
     L.append(f"- iterations: {result.iterations}")
     L.append(f"- Padé order: {result.pade_order}")
@@ -818,7 +855,9 @@ def summary_text(result: Any, *, title: str | None = None, verbose: bool = False
     """The short stdout summary of ``optune tune``.
 
     ``units``: how the faceplate shows the controller; ``wide``: the comparison table
-    with every column (by default it fits :data:`TEXT_WIDTH` columns).
+    with every column (by default it fits :data:`TEXT_WIDTH` columns). Every prose line
+    is wrapped at :data:`TEXT_WIDTH` columns, continuation lines indented
+    (:func:`optune.io.format.wrap_line`).
     """
     spec, plant = result.spec, result.plant
     L = [f"optune tune: {title}" if title else "optune tune", describe_spec(plant, spec), ""]
@@ -834,20 +873,23 @@ def summary_text(result: Any, *, title: str | None = None, verbose: bool = False
         L.append("warning: the solver did not report success; the gains are verified but "
                  "may not be optimal")
     L.append(solver_line(result))
+    if (note := polish_note(result)) is not None:
+        L.append(note)
+    L = wrap_lines(L)
     L.append("")
     rows = comparison_rows(result)
     L += _text_comparison(rows, spec, wide)
     if result.robust is not None:
-        L += ["", "on the set (exact delay; checked: set = grid, searches, base and design "
-              "plants; base = the base plants only, where it already fails):",
+        L += ["", *wrap_lines(["on the set (exact delay; checked: set = grid, searches, base "
+                               "and design plants; base = the base plants only, where it "
+                               "already fails):"]),
               robust_rows_table(result, markdown=False, narrow=not wide).rstrip("\n")]
     if verbose:
         L += ["", "starts:", starts_table(result.starts, markdown=False).rstrip("\n")]
         if (line := skipped_line(result)) is not None:
-            L.append(textwrap.fill(line, width=100, initial_indent="  ",
-                                   subsequent_indent="    "))
+            L += wrap_lines([f"  {line}"])
         if result.notes:
-            L += ["", "notes:"] + [f"  - {n}" for n in result.notes]
+            L += ["", "notes:"] + wrap_lines(f"  - {n}" for n in result.notes)
     return "\n".join(L) + "\n"
 
 
@@ -858,8 +900,9 @@ def _text_comparison(rows: Sequence[ComparisonRow], spec: Any, wide: bool) -> li
     note = "" if wide else narrow_note(rows, spec)
     caption = (f"comparison on the exact delay, {_main_scenario(rows)}"
                + ("" if "Padé values" in note else f" ({_pade_footnote(rows)})") + ":")
-    out = [caption, comparison_table(rows, spec, markdown=False, width=width).rstrip("\n")]
-    return out + ([note] if note else [])
+    out = [*wrap_lines([caption]),
+           comparison_table(rows, spec, markdown=False, width=width).rstrip("\n")]
+    return out + wrap_lines([note] if note else [])
 
 
 def compare_text(plant: Plant, spec: Any, baselines: Sequence[Any], *,
@@ -868,9 +911,10 @@ def compare_text(plant: Plant, spec: Any, baselines: Sequence[Any], *,
     """The stdout table of ``optune compare``; with ``plant_set`` the rules on the set
     (``robust_rows``); ``wide``: every column (by default :data:`TEXT_WIDTH`)."""
     rows = comparison_rows(None, baselines, spec=spec)
-    L = [f"optune compare: {title}" if title else "optune compare",
-         describe_spec(plant, spec),
-         "no optimisation: baseline tuning rules only", VERIFICATION_STATEMENT, ""]
+    L = [*wrap_lines([f"optune compare: {title}" if title else "optune compare",
+                      describe_spec(plant, spec),
+                      "no optimisation: baseline tuning rules only", VERIFICATION_STATEMENT]),
+         ""]
     if rows:
         L += _text_comparison(rows, spec, wide)
     else:

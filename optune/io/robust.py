@@ -26,7 +26,14 @@ from ..model.controller import PID
 from ..model.plant import FOPTD
 from ..spec import UNCERTAIN, TuneSpec
 from ..tuning.result import RobustBaseline, RobustResult, TuneResult
-from .format import format_number, markdown_table, pid_dict, plant_dict, text_table
+from .format import (
+    format_number,
+    markdown_table,
+    pid_dict,
+    plant_dict,
+    text_table,
+    wrap_line,
+)
 
 __all__ = [
     "BASE_ROLES",
@@ -44,6 +51,8 @@ __all__ = [
     "robust_verdict_line",
     "set_text",
     "set_worst",
+    "unstable_checks",
+    "UNSTABLE",
     "worst_case_dict",
     "worst_plant",
 ]
@@ -56,6 +65,8 @@ QUANTITY_LABELS: dict[str, str] = {
     "max_control": "max |u|", "max_settling_time": "t_s", "max_rise_time": "t_r",
     "objective": "objective",
 }
+#: What the tables print for a worst overshoot or M_s over a set with an unstable loop.
+UNSTABLE = "unstable"
 _PARAM_WORDS = {"gain": "gain", "time_constant": "time constant", "delay": "delay"}
 _UNITS = {"gain": "", "time_constant": " s", "delay": " s"}
 
@@ -191,18 +202,34 @@ def _finite_max(values: Sequence[float | None]) -> float:
 
 def set_worst(rv: RobustVerification, pid: PID, spec: TuneSpec) -> dict[str, Any]:
     """The largest overshoot (%), M_s and t_s over every plant checked, each with its
-    plant (overshoot None without a setpoint step)."""
+    plant (overshoot None without a setpoint step) and whether that plant's loop is
+    stable (an unstable loop's overshoot is only how far it grew within the horizon)."""
     out: dict[str, Any] = {}
     for key, q in (("overshoot_pct", "max_overshoot_pct"), ("ms", "max_sensitivity"),
                    ("settling_time", "max_settling_time")):
         values = [(quantity_value(c, q, pid, spec), c) for c in rv.checks]
         rows = [(v, c) for v, c in values if v is not None and not math.isnan(v)]
         if not rows:
-            out[key] = {"value": None, "plant": None, "how": None}
+            out[key] = {"value": None, "plant": None, "how": None, "stable": None}
             continue
         v, c = max(rows, key=lambda vc: vc[0])
-        out[key] = {"value": v, "plant": plant_dict(c.plant), "how": c.how}
+        out[key] = {"value": v, "plant": plant_dict(c.plant), "how": c.how,
+                    "stable": bool(c.verification.stable)}
     return out
+
+
+def unstable_checks(rv: RobustVerification) -> list[PlantCheck]:
+    """The plants of ``rv`` on which the controller's loop is unstable (exact delay), the
+    most unstable (most Nyquist encirclements) first."""
+    bad = [c for c in rv.checks if not c.verification.stable]
+    return sorted(bad, key=lambda c: -c.verification.frequency.encirclements)
+
+
+def _stability_dict(rv: RobustVerification) -> dict[str, Any]:
+    """``stable_on_set`` (every plant checked gives a stable loop) and the number of
+    ``unstable_plants``: beside the worst values, which are then not bounds."""
+    n = len(unstable_checks(rv))
+    return {"stable_on_set": n == 0, "unstable_plants": n}
 
 
 def _objectives(rv: RobustVerification) -> dict[str, float]:
@@ -229,6 +256,7 @@ def robust_baseline_dict(row: RobustBaseline, spec: TuneSpec) -> dict[str, Any]:
         "worst_overshoot_pct": worst["overshoot_pct"]["value"],
         "worst_ms": worst["ms"]["value"],
         "worst_settling_time": worst["settling_time"]["value"],
+        **_stability_dict(rv),
         "objective": rv.objective,
         "objectives": _objectives(rv),
         "counts": checked_counts(rv),
@@ -264,6 +292,7 @@ def robust_dict(result: TuneResult) -> dict[str, Any]:
         } for r in rr.rounds],
         "worst_case": worst_case_dict(rv, result.pid, spec),
         "worst_on_set": set_worst(rv, result.pid, spec),
+        **_stability_dict(rv),
         "binding_plant": None if binding is None else {
             "plant": plant_dict(binding.plant), "how": binding.how,
             "violations": list(binding.verification.violations)},
@@ -295,6 +324,7 @@ def robust_dict(result: TuneResult) -> dict[str, Any]:
             "worst_overshoot_pct": nom_worst["overshoot_pct"]["value"],
             "worst_ms": nom_worst["ms"]["value"],
             "worst_on_set": nom_worst,
+            **_stability_dict(nom_rv),
             "objectives": _objectives(nom_rv),
             "counts": checked_counts(nom_rv),
             "worst_case": worst_case_dict(nom_rv, nominal.pid, spec),
@@ -344,7 +374,23 @@ def robust_verdict_line(result: TuneResult) -> str:
             f"({binding.how}): {viol}")
 
 
-def _worst_text(worst: dict[str, Any]) -> str:
+def _unstable_text(rv: RobustVerification) -> str | None:
+    """``unstable on N of M plants checked (the most: k = ..., tau = ..., theta = ...,
+    how)``, or None if every loop checked is stable."""
+    bad = unstable_checks(rv)
+    if not bad:
+        return None
+    c = bad[0]
+    return (f"unstable on {len(bad)} of {len(rv.checks)} plants checked (the most: "
+            f"{_plant_text(c.plant)}, {c.how})")
+
+
+def _worst_text(worst: dict[str, Any], rv: RobustVerification | None = None) -> str:
+    """The worst overshoot, M_s and t_s with their plants; "unstable on N of M plants"
+    instead where a loop checked is unstable (its overshoot and t_s are then only how far
+    it grew within the horizon, and M_s is not defined)."""
+    if rv is not None and (text := _unstable_text(rv)) is not None:
+        return text
     parts = []
     for key, label, fmt, unit in (("overshoot_pct", "overshoot", {"decimals": 3}, " %"),
                                   ("ms", "M_s", {"decimals": 3}, ""),
@@ -392,9 +438,10 @@ def robust_summary_lines(result: TuneResult) -> list[str]:
     ok, _ = _feasible_names(rr.baselines)
     return [f"set: {set_text(spec)}; horizon {rr.horizon:g} s",
          _objectives_text(rv, spec),
-         f"worst case on the set: {_worst_text(set_worst(rv, result.pid, spec))}",
+         f"worst case on the set: {_worst_text(set_worst(rv, result.pid, spec), rv)}",
          _price_text(result),
-         f"nominal optimum on the set: {_worst_text(set_worst(nom_rv, rr.nominal.pid, spec))}"
+         "nominal optimum on the set: "
+         f"{_worst_text(set_worst(nom_rv, rr.nominal.pid, spec), nom_rv)}"
          f"; robustly feasible: {'yes' if nominal_ok else 'NO'}"
          + ("" if nom_full else " (fails on a base plant)"),
          f"robust rounds: {len(rr.rounds)}; design set {len(rr.design)} plants; "
@@ -431,11 +478,14 @@ def robust_rows_table(result: TuneResult | None = None,
     body = []
     for name, pid, rv, full in entries:
         worst = set_worst(rv, pid, spec)
+        # on a set with an unstable loop the worst OV and M_s are not bounds: "unstable"
+        unstable = bool(unstable_checks(rv))
         body.append([
             name, format_number(pid.kp), format_number(pid.ki), format_number(pid.kd),
             f"{_checked_scope(full)} ({len(rv.checks)})",
-            format_number(worst["overshoot_pct"]["value"], decimals=3),
-            format_number(worst["ms"]["value"], decimals=3),
+            UNSTABLE if unstable and worst["overshoot_pct"]["value"] is not None
+            else format_number(worst["overshoot_pct"]["value"], decimals=3),
+            UNSTABLE if unstable else format_number(worst["ms"]["value"], decimals=3),
             format_number(rv.nominal_objective, sig=4),
             format_number(rv.mean_objective, sig=4),
             format_number(rv.worst_objective, sig=4),
@@ -461,9 +511,12 @@ _CHECKED_NOTE = (
 def _check_row(check: PlantCheck, label: str, pid: PID, spec: TuneSpec) -> list[str]:
     ver = check.verification
     ov = quantity_value(check, "max_overshoot_pct", pid, spec)
+    ov_text, ms_text = format_number(ov, decimals=3), format_number(ver.frequency.ms,
+                                                                     decimals=3)
+    if not ver.stable:   # the loop diverges: no overshoot or M_s to speak of
+        ov_text, ms_text = (UNSTABLE if ov is not None else ov_text), UNSTABLE
     return [label, format_number(check.plant.k, sig=4), format_number(check.plant.tau, sig=4),
-            format_number(check.plant.theta, sig=4),
-            format_number(ov, decimals=3), format_number(ver.frequency.ms, decimals=3),
+            format_number(check.plant.theta, sig=4), ov_text, ms_text,
             format_number(ver.metrics.settling_time, decimals=3),
             format_number(ver.objective, sig=4), "yes" if check.feasible else "NO"]
 
@@ -498,7 +551,8 @@ def robust_markdown(result: TuneResult) -> list[str]:
     L.append(f"- nominal optimum (kp = {format_number(rr.nominal.pid.kp, sig=6)}, ki = "
              f"{format_number(rr.nominal.pid.ki, sig=6)}, kd = "
              f"{format_number(rr.nominal.pid.kd, sig=6)}) on the set: "
-             f"{_worst_text(set_worst(nom_rv, rr.nominal.pid, spec))}; robustly feasible: "
+             f"{_worst_text(set_worst(nom_rv, rr.nominal.pid, spec), nom_rv)}; robustly "
+             "feasible: "
              f"{'yes' if nom_full and nom_rv.verified else 'NO'}"
              + ("" if nom_full else " (it fails on a base plant; the grid was not checked)"))
     L += ["", "### Base plants and worst plants (robust optimum, exact delay)", ""]
@@ -548,4 +602,4 @@ def robust_compare_lines(pset: PlantSet, spec: TuneSpec, rows: Sequence[RobustBa
     if markdown:
         return ["## Robustness", "", head[0].upper() + head[1:], "", table, "",
                 tail[0].upper() + tail[1:] + ". " + _CHECKED_NOTE]
-    return [head, table, tail]
+    return [*wrap_line(head), table, *wrap_line(tail)]

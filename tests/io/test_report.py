@@ -14,17 +14,27 @@ import numpy as np
 import pytest
 
 from optune.analysis.simulation import simulate
-from optune.io.format import dumps_json, format_number, markdown_table, text_table, with_model
+from optune.io.format import (
+    dumps_json,
+    format_number,
+    markdown_table,
+    text_table,
+    with_model,
+    wrap_line,
+)
 from optune.io.report import (
     VERIFICATION_STATEMENT,
     compare_dict,
     compare_markdown,
+    compare_text,
     comparison_headers,
     comparison_rows,
     comparison_table,
+    polish_note,
     responses_csv,
     result_dict,
     result_markdown,
+    solver_line,
     summary_text,
 )
 from optune.model.controller import PID
@@ -62,6 +72,12 @@ def _table_rows(markdown: str) -> list[list[str]]:
 def _split(cell: str) -> tuple[str, str | None]:
     m = re.fullmatch(r"(\S+) \(Padé (\S+)\)", cell)
     return (m.group(1), m.group(2)) if m else (cell, None)
+
+
+def _flat(text: str) -> str:
+    """``text`` with its line breaks (and wrapping indents) as single spaces: for finding a
+    sentence of prose that stdout wraps at 100 columns."""
+    return " ".join(text.split())
 
 
 def _close(text: str, value: float) -> bool:
@@ -204,7 +220,7 @@ def test_unverified_is_marked(result: TuneResult) -> None:
     assert rows[1][0] == "optimum (UNVERIFIED)"
     assert rows[1][-1] == "NO"
     text = summary_text(bad, title="bad")
-    assert "UNVERIFIED" in text and VERIFICATION_STATEMENT in text
+    assert "UNVERIFIED" in text and VERIFICATION_STATEMENT in _flat(text)
     d = result_dict(bad)
     assert d["verified"] is False and d["status"] == "unverified"
 
@@ -213,10 +229,113 @@ def test_summary_text(result: TuneResult) -> None:
     text = summary_text(result, title="t", verbose=True)
     assert "kp = " in text and "Kc = " in text and "Ti = " in text
     assert "on the exact delay" in text and "Padé(4) model" in text
-    assert VERIFICATION_STATEMENT in text
+    assert VERIFICATION_STATEMENT in _flat(text)
     for b in result.baselines:
         assert b.name in text
     assert "starts:" in text
+
+
+# --------------------------------------------------------------------------- 100 columns
+def test_wrap_line_keeps_the_start_and_indents_the_rest() -> None:
+    text = "warning: " + " ".join(f"word{i}" for i in range(40))
+    lines = wrap_line(text)
+    assert lines[0].startswith("warning: word0 ") and len(lines) > 1
+    assert all(len(ln) <= 100 for ln in lines)
+    assert all(ln.startswith("  ") and not ln.startswith("   ") for ln in lines[1:])
+    assert _flat("\n".join(lines)) == text
+    assert wrap_line("  - " + "x " * 60)[1].startswith("    x")   # an indented note
+    assert wrap_line("short") == ["short"]
+    # words stay whole: no break at a hyphen, a long path on a line of its own
+    path = "/a/" + "b" * 120
+    assert any(f"{path}:" in ln for ln in wrap_line(f"wrote {path}: result.json"))
+    assert all("zn-" not in ln[-3:] for ln in wrap_line("zn-pade, " * 30))
+
+
+def test_stdout_prose_fits_100_columns(result: TuneResult) -> None:
+    """Issue 24 (12): description, warning, statement and solver lines of up to 326
+    characters. Every line of tune's and compare's stdout fits 100 columns now, and the
+    wrapped text says what the long lines said."""
+    long_spec = replace(result.spec, constraints=Constraints(
+        max_overshoot_pct=0.0, max_sensitivity=1.9, max_control=80.0, max_settling_time=9.0))
+    res = replace(result, spec=long_spec, notes=result.notes + (
+        "warning: " + "a long warning that goes on " * 12,))
+    for text in (summary_text(res, title="t"),
+                 compare_text(PLANT, long_spec, result.baselines, title="t")):
+        lines = text.splitlines()
+        assert max(map(len, lines)) <= 100, max(lines, key=len)
+    # -v adds the table of the IPOPT starts (wider) and the notes, wrapped
+    verbose = summary_text(res, title="t", verbose=True).split("\nnotes:\n")[1]
+    assert max(map(len, verbose.splitlines())) <= 100
+    text = summary_text(res, title="t")
+    assert VERIFICATION_STATEMENT in _flat(text) and solver_line(res) in _flat(text)
+    warning = next(ln for ln in text.splitlines() if ln.startswith("warning: a long"))
+    following = text.splitlines()[text.splitlines().index(warning) + 1]
+    assert following.startswith("  ") and "goes on" in following     # continued, indented
+
+
+# --------------------------------------------------------------------------- polish note
+POLISHED = "Solve_Succeeded; polished on the exact delay (SLSQP (finite differences): {})"
+
+
+def test_a_polish_stopped_by_its_iteration_limit_says_why_the_result_stands(
+        result: TuneResult) -> None:
+    """Issue 24 (11): "SLSQP (finite differences): Iteration limit reached" beside
+    VERIFIED. The note says the verdict does not rest on the polish."""
+    res = replace(result, status=POLISHED.format("Iteration limit reached"), polished=True)
+    note = polish_note(res)
+    assert note is not None
+    assert note.startswith("polish: SLSQP stopped before its convergence test (Iteration "
+                           "limit reached). The result stands")
+    assert "independent of the polish and of its status" in note
+    assert "only because they verify with a lower ITAE" in note
+    assert note in _flat(summary_text(res, title="t"))
+    assert f"- {note}" in result_markdown(res, title="t")
+    ok = replace(res, status=POLISHED.format("Optimization terminated successfully"))
+    assert polish_note(ok) is None and polish_note(result) is None
+    assert "polish: SLSQP" not in summary_text(ok, title="t")
+
+
+def test_what_the_polish_note_says_is_what_the_tuner_does(monkeypatch) -> None:
+    """The note's claims, checked on the tuner: a polish that stops at its iteration limit
+    is kept only if its gains verify on the exact delay (by optune.verify, which knows
+    nothing of the polish) with a lower objective; gains that fail the verification are
+    dropped whatever the polish's status."""
+    import optune.tuning.selection as selection
+    from optune.analysis import verify
+    from optune.tuning.exact_polish import PolishResult
+    from optune.tuning.selection import Candidate, best_outcome
+
+    spec = TuneSpec(structure="pi", criterion="iae", horizon=10.0,
+                    constraints=Constraints(max_overshoot_pct=0.0))
+    start = PID(kp=0.6, ki=0.6)
+    ver0 = verify(PLANT, start, spec)
+    assert ver0.feasible
+    cand = Candidate("start", start, ver0.objective, True, "Solve_Succeeded", 10,
+                     verification=ver0)
+
+    def run(pid: PID) -> Candidate:
+        monkeypatch.setattr(selection, "polish_candidate", lambda *a, **k: PolishResult(
+            pid=pid, message="SLSQP (finite differences): Iteration limit reached",
+            converged=False, iterations=40, gradients="finite differences"))
+        outcome = type("O", (), {"feasible_exact": True, "pid": start, "name": "start",
+                                 "objective_exact": ver0.objective, "status": "ok",
+                                 "iterations": 10})()
+        best = selection.select(PLANT, spec, [cand], outcome, n_polish=1, first_only=True,
+                                notes=[], done=[])
+        assert best is not None
+        return best
+
+    better = PID(kp=0.9, ki=0.8)          # verifies with a lower IAE
+    ver = verify(PLANT, better, spec)
+    assert ver.feasible and ver.objective < ver0.objective
+    best = run(better)
+    assert best.pid == better and best.polished
+    assert "Iteration limit reached" in best.status
+    fails = PID(kp=3.0, ki=6.0)           # overshoots: fails the exact check
+    assert not verify(PLANT, fails, spec).feasible
+    best = run(fails)
+    assert best.pid == start and not best.polished
+    assert best_outcome is not None
 
 
 def test_compare_markdown(result: TuneResult) -> None:

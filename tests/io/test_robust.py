@@ -5,7 +5,9 @@ stdout lines. One small real robust run (PI, a gain and delay box, an extra plan
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from optune.io.format import dumps_json
@@ -18,6 +20,7 @@ from optune.io.robust import (
     set_text,
     worst_plant,
 )
+from optune.model.controller import PID
 from optune.model.plant import FOPTD
 from optune.spec import Constraints, TuneSpec, Uncertainty
 from optune.tuning import TuneResult, tune
@@ -173,3 +176,94 @@ def test_unverified_verdict_names_the_binding_plant(result: TuneResult) -> None:
     assert "overshoot 9 % > 5 %" in line
     assert worst_plant(rv2) == (bad, "max_overshoot_pct")
     assert "UNVERIFIED" in result_markdown(res2)
+
+
+# --------------------------------------------------------------------------- unstable rules
+def _closed_loop_poles(plant: FOPTD, pid: PID) -> np.ndarray:
+    """Poles of the loop with the delay as a Padé(10) approximant, by python-control only
+    (an oracle independent of optune's Nyquist count)."""
+    import control as ct
+
+    s = ct.tf("s")
+    num, den = ct.pade(plant.theta, 10)
+    G = plant.k / (plant.tau * s + 1) * ct.tf(num, den)
+    C = pid.kp + pid.ki / s + pid.kd * s / (pid.tf * s + 1)
+    return ct.poles(ct.feedback(G * C, 1))
+
+
+def test_a_rule_unstable_on_the_set_reads_unstable_not_a_huge_overshoot() -> None:
+    """Issue 24 (10): ``optune compare`` on a robust config printed ``worst OV
+    6532850188.017 %`` for a rule that destabilises a plant of the set. The tables say
+    "unstable" (text and Markdown) and result.json keeps its numbers beside
+    stable_on_set: false; a rule stable on every plant keeps its figures."""
+    from optune.analysis import PlantSet, screen_set
+    from optune.io.robust import (
+        UNSTABLE,
+        robust_compare_dict,
+        robust_compare_lines,
+        robust_rows_table,
+        unstable_checks,
+    )
+    from optune.rules import baseline_rows
+    from optune.tuning import RobustBaseline
+
+    spec = TuneSpec(structure="pid", tf=0.01, criterion="itae", horizon=10.0,
+                    constraints=Constraints(max_overshoot_pct=0.0),
+                    uncertainty=Uncertainty(gain=0.1, time_constant=0.1, delay=0.5),
+                    baselines=("zn-pade", "imc"))
+    pset = PlantSet.of(PLANT, spec)
+    spec = replace(spec, horizon=pset.horizon(spec))   # as optune compare checks a set
+    rows = []
+    for row in baseline_rows(PLANT, spec.nominal()):
+        rv, full = screen_set(pset, row.pid, spec)
+        rows.append(RobustBaseline(row.name, row.pid, rv, full))
+    zn, imc = rows
+    bad = unstable_checks(zn.verification)
+    assert bad and not unstable_checks(imc.verification)
+    # the oracle: the loop of zn-pade on that plant has a pole in the right half plane,
+    # imc's on every plant it was checked on has none
+    assert np.max(_closed_loop_poles(bad[0].plant, zn.pid).real) > 0
+    assert all(np.max(_closed_loop_poles(c.plant, imc.pid).real) < 0
+               for c in imc.verification.checks)
+    for markdown in (False, True):
+        table = robust_rows_table(None, rows, spec=spec, markdown=markdown,
+                                  narrow=not markdown)
+        zn_line = next(ln for ln in table.splitlines() if "zn-pade" in ln)
+        imc_line = next(ln for ln in table.splitlines() if "imc" in ln)
+        assert zn_line.count(UNSTABLE) == 2, zn_line          # worst OV and worst M_s
+        assert UNSTABLE not in imc_line and "%" not in zn_line
+        assert max(len(c) for c in zn_line.replace("|", " ").split()) < 12  # no 10-digit %
+    text = "\n".join(robust_compare_lines(pset, spec, rows, markdown=False, narrow=True))
+    assert max(map(len, text.splitlines())) <= 100
+    d = json.loads(dumps_json(robust_compare_dict(pset, spec, rows)))
+    by = {b["name"]: b for b in d["baselines"]}
+    assert by["zn-pade"]["stable_on_set"] is False
+    assert by["zn-pade"]["unstable_plants"] == len(bad)
+    assert by["zn-pade"]["worst_overshoot_pct"] > 100.0     # the number is kept
+    assert by["imc"]["stable_on_set"] is True and by["imc"]["unstable_plants"] == 0
+    assert by["imc"]["worst_overshoot_pct"] == pytest.approx(
+        max(c.verification.metrics.overshoot_pct for c in imc.verification.checks))
+
+
+def test_the_summary_says_unstable_where_the_nominal_optimum_destabilises_the_set(
+        result: TuneResult) -> None:
+    """The tune's lines on the set: "unstable on N of M plants" instead of the worst
+    overshoot, M_s and t_s when the controller destabilises a plant checked."""
+    from optune.io.robust import robust_summary_lines, unstable_checks
+
+    rr = result.robust
+    assert not unstable_checks(rr.verification)
+    lines = robust_summary_lines(result)
+    assert "unstable" not in lines[2] and "overshoot" in lines[2]
+    # the robust optimum's own checks with one plant's loop made unstable
+    check = rr.verification.checks[0]
+    freq = replace(check.verification.frequency, stable=False, encirclements=2)
+    bad = replace(check, verification=replace(check.verification, frequency=freq))
+    assert not bad.verification.stable
+    rv = replace(rr.verification, checks=(bad,) + rr.verification.checks[1:])
+    res = replace(result, robust=replace(rr, verification=rv))
+    line = robust_summary_lines(res)[2]
+    n = len(rv.checks)
+    assert line.startswith(f"worst case on the set: unstable on 1 of {n} plants checked "
+                           "(the most: k = ")
+    assert robust_dict(res)["stable_on_set"] is False

@@ -32,12 +32,14 @@ from optune.study import (
     ProgressBar,
     StudyInterrupted,
     StudyProgress,
+    gains_figure,
     pareto_ms_figure,
     parse_study,
     plan_points,
     read_study_csv,
     run_study,
 )
+from optune.study.plot import robustness_figure, zip_runs
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
@@ -719,6 +721,94 @@ def test_robust_study_rows_hold_the_price_of_robustness(tmp_path):
     assert "## Robustness" in md and "robustness.png" in md
 
 
+# ============================================================================ zip figures
+#: study_robustness.yaml's zip: the delay's box alone, then all three together
+ZIP_FIELDS = ["plant.uncertainty.delay", "plant.uncertainty.gain",
+              "plant.uncertainty.time_constant"]
+ZIP_DELAY = [0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.05, 0.1, 0.15, 0.2, 0.3]
+ZIP_GAIN = [0, 0, 0, 0, 0, 0, 0.05, 0.1, 0.15, 0.2, 0.3]
+
+
+def _zip_rows() -> list[dict]:
+    rows = []
+    for i, (d, g) in enumerate(zip(ZIP_DELAY, ZIP_GAIN, strict=True)):
+        rows.append({"index": i, "status": "verified", "objective_exact": 0.1 + d + 2 * g,
+                     "ms": 1.8 - d - g, "kp": 2.6 - d - 3 * g, "ki": 2.3 - d, "kd": 0.29,
+                     ZIP_FIELDS[0]: d, ZIP_FIELDS[1]: g, ZIP_FIELDS[2]: g,
+                     "gain": 1.0, "time_constant": 1.0, "delay": 0.3,
+                     "imc.objective": 2.7, "imc.ms": 1.16})
+    # the rows come back in the order the workers finished them
+    return rows[5:] + rows[:5]
+
+
+def _optimum_lines(ax) -> list:
+    return [ln for ln in ax.get_lines() if ln.get_label().startswith("optimum")]
+
+
+def test_zip_runs_are_the_sub_sweeps_of_a_zip() -> None:
+    runs = zip_runs(_zip_rows(), ZIP_FIELDS)
+    assert [[r["index"] for r in rs] for _, rs in runs] == [list(range(6)), list(range(6, 11))]
+    assert [label for label, _ in runs] == [
+        "delay=0..0.3, gain=0, time_constant=0",
+        "delay=0.05..0.3, gain=0.05..0.3, time_constant=0.05..0.3"]
+
+
+def test_a_zip_study_draws_no_one_point_groups() -> None:
+    """Issue 24 (15): the zip of study_robustness.yaml drew each point as a group of its
+    own (11 legend entries of one point, "first 8 of 11 groups drawn"). Its lines are
+    its two sub-sweeps; points on no line are counted at the figure's foot."""
+    rows = _zip_rows()
+    before = pareto_ms_figure(rows, fields=ZIP_FIELDS)           # grouped as a product
+    assert all(len(ln.get_xdata()) == 1 for ln in _optimum_lines(before.axes[0]))
+    fig = pareto_ms_figure(rows, fields=ZIP_FIELDS, baselines=["imc"], zipped=True)
+    lines = _optimum_lines(fig.axes[0])
+    assert [len(ln.get_xdata()) for ln in lines] == [6, 5]
+    fig = gains_figure(rows, ZIP_FIELDS[0], fields=ZIP_FIELDS, zipped=True)
+    for ax in fig.axes:
+        assert [len(ln.get_xdata()) for ln in _optimum_lines(ax)] == [6, 5]
+    # along the gain, the delay's sub-sweep does not move: not drawn, and said so
+    fig = gains_figure(rows, ZIP_FIELDS[1], fields=ZIP_FIELDS, baselines=["imc"],
+                       zipped=True)
+    (line,) = _optimum_lines(fig.axes[0])
+    assert list(line.get_xdata()) == ZIP_GAIN[6:]
+    assert fig.get_supxlabel().startswith("6 points not drawn (gain is constant on their run")
+    fig = robustness_figure([{**r, "box_size": max(r[f] for f in ZIP_FIELDS),
+                              "uncertain": " ".join(k for k, f in zip(
+                                  ("delay", "gain", "time_constant"), ZIP_FIELDS, strict=True)
+                                  if r[f]), "price_of_robustness": 1.0, "worst_ms": 1.8,
+                              "verified_robust": True} for r in rows],
+                            fields=ZIP_FIELDS, zipped=True)
+    assert sorted(len(ln.get_xdata()) for ln in fig.axes[0].get_lines()
+                  if ln.get_label().startswith("uncertain")) == [6, 6]
+
+
+def test_a_rule_has_its_colour_of_every_figure_in_the_study_figures() -> None:
+    from matplotlib.colors import to_hex
+
+    from optune.io.plot import PALETTE, rule_style
+
+    rows = _pareto_rows([1.4, 1.6, 1.8], [0.3, 0.2, 0.1])
+    for r in rows:
+        r.update({"gain": 1.0, "time_constant": 1.0, "delay": 0.3, "imc.ms": 1.16,
+                  "imc.objective": 2.7, "amigo.ms": 1.43, "amigo.objective": 0.49})
+    ax = pareto_ms_figure(rows, fields=["constraints.max_sensitivity"],
+                          baselines=["amigo", "imc"]).axes[0]
+    by = {ln.get_label(): to_hex(ln.get_color()) for ln in ax.get_lines()}
+    assert by["imc"] == to_hex(rule_style("imc")[0])
+    assert by["amigo"] == to_hex(rule_style("amigo")[0])
+    assert by["optimum"] == to_hex(PALETTE[0]) not in (by["imc"], by["amigo"])
+    # the gains against a swept field: the rule's colour and line style of every figure
+    for r in rows:
+        r.update({"imc.kp": 0.56, "amigo.kp": 1.7})
+    ax = gains_figure(rows, "constraints.max_sensitivity",
+                      fields=["constraints.max_sensitivity"], baselines=["amigo", "imc"]).axes[0]
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    for name in ("imc", "amigo"):
+        color, ls = rule_style(name)
+        assert (to_hex(lines[name].get_color()), lines[name].get_linestyle()) == (
+            to_hex(color), ls)
+
+
 def _pareto_rows(ms_values, objectives):
     return [{"status": "verified", "objective_exact": j, "ms": ms, "kp": 1.0, "ki": 1.0,
              "kd": 0.0, "constraints.max_sensitivity": round(ms, 3)}
@@ -882,7 +972,8 @@ def test_validate_counts_the_points_of_an_soptd_study(tmp_path, capsys):
     path.write_text(yaml.safe_dump(raw), encoding="utf-8")
     assert main(["validate", str(path)]) == 0
     out = capsys.readouterr().out
-    assert "; study: 6 points (product of plant.time_constants.1, plant.delay_ratio)" in out
+    assert "; study: 6 points (product of plant.time_constants.1, plant.delay_ratio)" in \
+        " ".join(out.split())     # wrapped at 100 columns
 
 
 def test_a_soptd_study_sweeps_a_list_item_and_keeps_the_half_rule_baselines(tmp_path):
