@@ -3,6 +3,10 @@
 Each ``python`` block of the section is fed line by line to an interactive console (what
 pasting into the REPL does); the plain block that follows it is what it must print (a
 trailing ``...`` line: the rest is left out).
+
+The text must match exactly and every number to :data:`REL_TOL` or one unit of its last
+shown digit (issue 24: the 11th digit of a gain moves with the machine's BLAS kernel, e.g.
+``OPENBLAS_CORETYPE``; the tuner guarantees far fewer digits than a ``repr`` shows).
 """
 
 from __future__ import annotations
@@ -16,6 +20,40 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Relative agreement of a number shown in the README with the one printed (the golden
+#: files' tolerance, tests/test_golden.py).
+REL_TOL = 1e-6
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def _last_digit(token: str) -> float:
+    """The value of one unit in the last digit of the number written as ``token``."""
+    mantissa, _, exponent = token.lower().partition("e")
+    decimals = len(mantissa.partition(".")[2])
+    return 10.0 ** (int(exponent or 0) - decimals)
+
+
+def _mismatch(shown: str, printed: str) -> str | None:
+    """None if ``printed`` reads as ``shown`` (numbers to their tolerance), else why not."""
+    s_parts, p_parts = _NUMBER.split(shown), _NUMBER.split(printed)
+    if s_parts != p_parts:
+        return "the text differs"
+    for a, b in zip(_NUMBER.findall(shown), _NUMBER.findall(printed), strict=True):
+        tol = max(REL_TOL * abs(float(a)), _last_digit(a))
+        if not abs(float(a) - float(b)) <= tol * (1.0 + 1e-9):
+            return f"{b} is not {a} (to {tol:.1g})"
+    return None
+
+
+@pytest.mark.parametrize(("shown", "printed", "same"), [
+    ("kp=2.5981890894400785", "kp=2.5981890894094697", True),   # the issue's two machines
+    ("kp = 2.59819,", "kp = 2.59820,", True),                   # one unit of the last digit
+    ("kp = 2.59819,", "kp = 2.59822,", False),
+    ("ITAE 0.112129 on", "ITAE 0.112129 in", False),
+    ("VERIFIED (0.1)", "UNVERIFIED (0.1)", False),
+])
+def test_numbers_compare_to_their_tolerance(shown: str, printed: str, same: bool) -> None:
+    assert (_mismatch(shown, printed) is None) == same
 
 
 def _section(text: str, heading: str) -> str:
@@ -50,7 +88,9 @@ def test_python_section_runs_as_shown(tmp_path: Path, monkeypatch: pytest.Monkey
         if i + 1 < len(blocks) and blocks[i + 1][0] == "":
             shown = blocks[i + 1][1]
             if shown.rstrip("\n").endswith("\n..."):
-                assert printed.startswith(shown.rstrip("\n")[:-3]), (shown, printed)
-            else:
-                assert printed == shown, (shown, printed)
+                head = shown.rstrip("\n")[:-3]
+                printed = "".join(printed.splitlines(keepends=True)[:head.count("\n")])
+                shown = head
+            why = _mismatch(shown, printed)
+            assert why is None, (why, shown, printed)
     assert (tmp_path / "step.png").stat().st_size > 0

@@ -1191,6 +1191,20 @@ LTI_BLOCK = 32
 LTI_GROWTH_MAX = 100.0
 
 
+def _expm_schur(M: np.ndarray) -> np.ndarray:
+    """e^M of a real matrix through its complex Schur form, M = Q T Q^H.
+
+    Q is unitary, so the similarity amplifies no error, and scipy's expm of the
+    triangular T recomputes its diagonal and first superdiagonal exactly (Al-Mohy &
+    Higham 2009). On the strongly non-normal loop matrices of high Padé orders this is
+    far more accurate than expm(M) itself (issue 24: e^(A h) of the Padé(12) loop with
+    a PI, ||A h|| ~ 440: element errors 4e-9 -> 2e-9 and y 4.2e-6 -> 5e-8 against a
+    50-digit mpmath reference; with tf = 0.01 y 3e-4 -> 1.6e-6).
+    """
+    T, Q = sla.schur(M.astype(complex), output="complex")
+    return (Q @ sla.expm(T) @ Q.conj().T).real
+
+
 def _lti_response(
     A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -1212,7 +1226,7 @@ def _lti_response(
     M = np.zeros((nz + 1, nz + 1))
     M[:nz, :nz] = A * h
     M[:nz, nz] = B * h
-    E = sla.expm(M)
+    E = _expm_schur(M)
     Phi, g = E[:nz, :nz], E[:nz, nz]
     n = t.size
     Z = np.zeros((n, nz))
