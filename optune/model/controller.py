@@ -182,6 +182,21 @@ class PID:
         return replace(self, tf=tf)
 
     # ------------------------------------------------------------------ properties
+    def time_scaled(self, factor: float) -> PID:
+        """The same controller in a time unit ``factor`` times shorter: C(factor s).
+
+        ``factor`` is the old time unit in the new one: 60 turns a controller in minutes
+        (ki in 1/min, kd and tf in min) into seconds, 1/60 turns it back. kp and the
+        setpoint weights are unchanged; ki/factor, kd factor, tf factor.
+
+        Raises
+        ------
+        ParameterError
+            ``factor`` not a finite number > 0.
+        """
+        f = require_number("factor", factor, "> 0")
+        return replace(self, ki=self.ki / f, kd=self.kd * f, tf=self.tf * f)
+
     @property
     def structure(self) -> Structure:
         """P, PI, PD or PID, from which gains are non-zero."""

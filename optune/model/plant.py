@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import ParameterError, require_finite
+from ..errors import ParameterError, require_finite, require_number
 
 __all__ = ["FOPTD", "NAMES", "PlantBox", "as_foptd", "default_horizon", "PAPER_PLANT",
            "BENCHMARK_PLANTS"]
@@ -136,6 +136,20 @@ class FOPTD:
     def to_config(self) -> dict[str, Any]:
         """The YAML mapping (``gain``, ``time_constant``, ``delay``)."""
         return {"gain": self.k, "time_constant": self.tau, "delay": self.theta}
+
+    def time_scaled(self, factor: float) -> FOPTD:
+        """The same plant in a time unit ``factor`` times shorter: G(factor s).
+
+        ``factor`` is the old time unit in the new one (60: minutes to seconds): tau and
+        theta are multiplied by it, k is unchanged.
+
+        Raises
+        ------
+        ParameterError
+            ``factor`` not a finite number > 0.
+        """
+        f = require_number("factor", factor, "> 0")
+        return FOPTD(self.k, self.tau * f, self.theta * f)
 
     def describe(self) -> str:
         """The transfer function in one line."""

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError, require_finite
+from ..errors import ParameterError, require_finite, require_number
 from .plant import FOPTD
 from .realisation import Realisation, proper_realisation
 
@@ -112,6 +112,24 @@ class _DelayedRational:
         num, den = self.rational()
         jw = 1j * w
         return np.polyval(num, jw) / np.polyval(den, jw) * np.exp(-jw * self.theta)
+
+    def time_scaled(self, factor: float) -> Any:
+        """The same plant in a time unit ``factor`` times shorter: G(factor s).
+
+        ``factor`` is the old time unit in the new one (60: minutes to seconds): every
+        time constant, period and the delay are multiplied by it, an integrating plant's
+        velocity gain is divided by it, and a rational plant's coefficient of s^n is
+        multiplied by factor^n; the class and its parametrisation are kept.
+
+        Raises
+        ------
+        ParameterError
+            ``factor`` not a finite number > 0.
+        """
+        return self._scaled(require_number("factor", factor, "> 0"))
+
+    def _scaled(self, f: float) -> Any:  # pragma: no cover - abstract
+        raise NotImplementedError
 
     def to_control(self, pade: int | None = None) -> Any:
         """G0 as a python-control ``TransferFunction``, the delay by a Padé [n/n] approximant
@@ -240,6 +258,14 @@ class SOPTD(_DelayedRational):
         return Realisation(A=np.array([[0.0, 1.0], [-1.0, -2.0 * z]]), B=np.array([0.0, self.k]),
                            C=np.array([1.0, 0.0]), D=0.0, T=np.array([t0, t0]))
 
+    def _scaled(self, f: float) -> SOPTD:
+        if self.time_constants is not None:
+            t1, t2 = self.time_constants
+            return SOPTD(self.k, (t1 * f, t2 * f), delay=self.theta * f)
+        assert self.natural_period is not None
+        return SOPTD(self.k, natural_period=self.natural_period * f, damping=self.damping,
+                     delay=self.theta * f)
+
     def to_config(self) -> dict[str, Any]:
         """The YAML mapping (``type: soptd``)."""
         out: dict[str, Any] = {"type": "soptd", "gain": self.k}
@@ -339,6 +365,10 @@ class IPTD(_DelayedRational):
         return Realisation(A=np.array([[-1.0, 0.0], [1.0, 0.0]]), B=np.array([self.k, 0.0]),
                            C=np.array([0.0, 1.0]), D=0.0, T=np.array([self.time_constant, 1.0]))
 
+    def _scaled(self, f: float) -> IPTD:
+        return IPTD(self.k / f, self.theta * f, time_constant=None
+                    if self.time_constant is None else self.time_constant * f)
+
     def to_config(self) -> dict[str, Any]:
         out: dict[str, Any] = {"type": "iptd", "gain": self.k, "delay": self.theta}
         if self.time_constant is not None:
@@ -429,6 +459,13 @@ class RationalPlant(_DelayedRational):
     def realisation(self) -> Realisation:
         """A balanced controllable-canonical realisation (T = 1)."""
         return proper_realisation(np.array(self.num), np.array(self.den))
+
+    def _scaled(self, f: float) -> RationalPlant:
+        def scaled(c: tuple[float, ...]) -> list[float]:   # descending: c_i s^(n - i)
+            n = len(c) - 1
+            return [x * f ** (n - i) for i, x in enumerate(c)]
+
+        return RationalPlant(scaled(self.num), scaled(self.den), self.theta * f)
 
     def to_config(self) -> dict[str, Any]:
         return {"type": "tf", "num": list(self.num), "den": list(self.den),

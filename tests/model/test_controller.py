@@ -258,3 +258,17 @@ def test_setpoint_weights_outside_0_1_are_refused(params: dict, field: str) -> N
 def test_tf_from_n_refuses_non_finite_gains(kp: float, kd: float) -> None:
     with pytest.raises(ParameterError, match=r"^k[pd]: must be a finite number"):
         PID.tf_from_n(kp, kd, 10.0)
+
+
+@pytest.mark.parametrize("pid", [PID(2.0, 0.5, 0.3, tf=0.05, b=0.5, c=0.0), PID(1.0, 2.0),
+                                 PID(3.0, 1.0, 0.4)])
+@pytest.mark.parametrize("factor", [60.0, 1.0 / 3600.0])
+def test_time_scaled_pid_is_c_of_factor_s(pid: PID, factor: float) -> None:
+    """C_f(j w) = C(j f w): the controller in a time unit factor times shorter."""
+    scaled = pid.time_scaled(factor)
+    w = np.logspace(-2, 2, 21) / factor
+    assert np.allclose(scaled.frequency_response(w), pid.frequency_response(w * factor),
+                       rtol=1e-12)
+    assert (scaled.kp, scaled.b, scaled.c) == (pid.kp, pid.b, pid.c)
+    with pytest.raises(ParameterError, match="^factor: must be > 0"):
+        pid.time_scaled(0.0)

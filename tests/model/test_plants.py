@@ -177,3 +177,37 @@ def test_the_pade_loop_of_any_plant_is_python_controls_feedback(plant, num, den,
         return   # the setpoint impulse is taken out of (A, B, C, D); y/d still checked below
     np.testing.assert_allclose(H[:, 0, 1], yd, rtol=1e-7)
     np.testing.assert_allclose(H[:, 0, 0], yr, rtol=1e-7)
+
+
+# --------------------------------------------------------------------------- time units
+TIME_SCALED = [
+    FOPTD(2.0, 5.0, 1.0),
+    SOPTD(1.5, (10.0, 2.0), delay=1.0),
+    SOPTD(-0.5, natural_period=4.0, damping=0.4, delay=0.5),
+    IPTD(0.2, 3.0),
+    IPTD(0.2, 3.0, time_constant=2.0),
+    RationalPlant([-2.0, 1.0], [6.0, 5.0, 1.0], 0.7),
+    RationalPlant([0.5, 1.0], [2.0, 1.0, 0.0], 0.25),
+]
+
+
+@pytest.mark.parametrize("plant", TIME_SCALED, ids=lambda p: p.describe())
+@pytest.mark.parametrize("factor", [60.0, 1.0 / 60.0, 3600.0])
+def test_time_scaled_plant_is_g_of_factor_s(plant, factor: float) -> None:
+    """G_f(j w) = G(j f w) on the exact delay (the definition), the class kept."""
+    scaled = plant.time_scaled(factor)
+    assert type(scaled) is type(plant)
+    w = np.logspace(-3, 2, 41) / factor
+    assert np.allclose(scaled.frequency_response(w), plant.frequency_response(w * factor),
+                       rtol=1e-12, atol=0.0)
+    assert scaled.theta == pytest.approx(plant.theta * factor, rel=1e-15)
+    back = scaled.time_scaled(1.0 / factor)
+    assert np.allclose(back.frequency_response(w), plant.frequency_response(w), rtol=1e-12)
+
+
+@pytest.mark.parametrize("factor", [0.0, -60.0, float("nan"), float("inf"), "60", True])
+def test_time_scaled_refuses_a_bad_factor(factor) -> None:
+    with pytest.raises(ParameterError, match="^factor: must be > 0|^factor: must be a finite"):
+        FOPTD(1.0, 1.0, 0.3).time_scaled(factor)
+    with pytest.raises(ParameterError, match="^factor: "):
+        IPTD(1.0, 1.0).time_scaled(factor)
