@@ -177,7 +177,7 @@ def check_choice(value: Any, path: str, allowed: Sequence[str],
         return value.strip().lower()
     raise error(f"{path}: must be one of {', '.join(allowed)}, got {show_value(value)}")
 
-#: The display units of time (``units.time``).
+#: The units of time a problem may be stated in (``units.time``, :attr:`TuneSpec.time_unit`).
 TIME_UNIT_NAMES: tuple[str, ...] = tuple(TIME_UNITS)
 
 # ============================================================================ the table
@@ -319,11 +319,12 @@ FIELDS: tuple[Field, ...] = (
     Field("uncertainty.grid", "plant.uncertainty.grid", "count", minimum=GRID_POINTS,
           default=GRID_POINTS),
     Field("plants", "plants", "plants", default=()),
-    # display only (DisplayUnits): how reports show times and the proportional band
+    # the unit of every time of the problem (TuneSpec.time_unit; the config's units.time)
+    Field("time_unit", "units.time", "choice", choices=TIME_UNIT_NAMES, default="s"),
+    # display only (DisplayUnits): the spans of the proportional band
     Field("units.output_span", "plant.units.output_span", "number", rule="> 0",
           nullable=True),
     Field("units.input_span", "plant.units.input_span", "number", rule="> 0", nullable=True),
-    Field("units.time", "units.time", "choice", choices=TIME_UNIT_NAMES, default="s"),
     Field("gain_bounds", None, "bounds", optional=True),
     Field("polish", None, "flag", default=True),
     Field("n_steps", None, "count", minimum=100, default=300),
@@ -806,7 +807,7 @@ def check_spec(values: Mapping[str, Any], names: Naming = PYTHON) -> dict[str, A
     check_setpoint_weight(structure, out["b"], setpoint_counts(out["scenario"], constraints),
                           names)
     out["n_steps"] = check_field("n_steps", given("n_steps"), names)
-    for key in ("robust", "uncertainty", "plants"):
+    for key in ("robust", "uncertainty", "plants", "time_unit"):
         out[key] = check_field(key, given(key), names)
     return out
 
@@ -923,9 +924,9 @@ def check_units(time: Any, output_span: Any, input_span: Any, names: Naming = PY
     ------
     ParameterError
         Of class ``names.error``, naming the field as ``names`` does: a time unit other
-        than s or min, a span that is not a number > 0, one span without the other.
+        than s, min or h, a span that is not a number > 0, one span without the other.
     """
-    unit = check_field("units.time", time, names)
+    unit = check_field("time_unit", time, names)
     out_span = check_field("units.output_span", output_span, names)
     in_span = check_field("units.input_span", input_span, names)
     if (out_span is None) != (in_span is None):
@@ -938,21 +939,23 @@ def check_units(time: Any, output_span: Any, input_span: Any, names: Naming = PY
 
 @dataclass(frozen=True)
 class DisplayUnits:
-    """How reports show a controller: display only, never part of the optimisation.
+    """A config's units: its time unit and the spans of the proportional band.
 
     Parameters
     ----------
-    time : {"s", "min"}
-        Unit of the times shown (Ti, Td, tf; ki and kd follow); computations stay in s.
+    time : {"s", "min", "h"}
+        The unit of every time of the config (YAML ``units.time``): the config's
+        :class:`TuneSpec` carries it as :attr:`TuneSpec.time_unit`, and every time of the
+        result and the reports is in it.
     output_span, input_span : float, optional
         Ranges of the measurement (plant output) and of the controller output (plant
-        input), both > 0 and given together: the proportional band uses them; without
-        them it assumes unit spans (YAML ``plant.units``).
+        input), both > 0 and given together: the proportional band uses them (display
+        only); without them it assumes unit spans (YAML ``plant.units``).
 
     Raises
     ------
     ParameterError
-        A time unit other than s or min, a span that is not a number > 0, or one span
+        A time unit other than s, min or h, a span that is not a number > 0, or one span
         without the other.
     """
 
@@ -1053,6 +1056,13 @@ class TuneSpec:
     robust : {"nominal", "worst", "mean"}
         The objective over the set: the nominal plant's, the worst over the set, or the
         mean over the box's centre and vertices, the extra plants and the nominal plant.
+    time_unit : {"s", "min", "h"}
+        The unit of every time of the problem: the plant's time constants and delay (an
+        integrating plant's velocity gain per unit), the horizon, the derivative filter,
+        the time constraints, ki (1/unit) and kd, and so of every time of the result and
+        the reports (default seconds). The tuner is invariant under a change of time
+        unit, so a problem stated in minutes has the answer of the same problem in
+        seconds, expressed in minutes (YAML ``units.time``).
 
     Notes
     -----
@@ -1084,6 +1094,7 @@ class TuneSpec:
     uncertainty: Uncertainty | None = FIELD["uncertainty"].default
     plants: tuple[FOPTD, ...] = FIELD["plants"].default
     robust: str = FIELD["robust"].default
+    time_unit: str = FIELD["time_unit"].default
 
     def __post_init__(self) -> None:
         for key, value in check_spec({f.name: getattr(self, f.name)

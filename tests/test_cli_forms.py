@@ -146,7 +146,7 @@ def test_validate_counts_a_studys_points(config: str, points: int,
 
 
 @pytest.mark.parametrize(("override", "message"), [
-    ("units.time=hours", "units.time: must be one of s, min, got 'hours'"),
+    ("units.time=hours", "units.time: must be one of s, min, h, got 'hours'"),
     ("units={time: s, width: 3}", "units: unknown key 'width'; valid keys are: time"),
     ("plant.units.output_span=-1", "plant.units.output_span: must be > 0 or null, got -1"),
     ("plant.units.output_span=2", "plant.units.input_span: required with output_span"),

@@ -417,7 +417,7 @@ class TuneConfig:
             filter_n=ctl.filter_n if ctl.structure.has_d else None,
             b=ctl.b, c=ctl.c, constraints=self.constraints, pade_order=self.pade_order,
             baselines=self.baselines, robust=o.robust, uncertainty=self.uncertainty,
-            plants=self.plants,
+            plants=self.plants, time_unit=self.units.time,
         )
 
     def spec(self, **overrides: Any) -> TuneSpec:
@@ -554,7 +554,7 @@ def _parse_units(units: Any, spans: Any) -> DisplayUnits:
     """``units: {time}`` and ``plant.units: {output_span, input_span}`` (display only)."""
     top = _mapping(units, "units", _UNITS_KEYS)
     plant_units = _mapping(spans, "plant.units", _SPAN_KEYS)
-    time = top.get(_leaf("units.time"), FIELD["units.time"].default)
+    time = top.get(_leaf("time_unit"), FIELD["time_unit"].default)
     values = check_units(time, plant_units.get("output_span"), plant_units.get("input_span"),
                          YAML)
     return DisplayUnits(*values)

@@ -15,7 +15,7 @@ band            of input span per percent of output span), Kc in input units per
                 unit; without spans PB = 100/Kc assumes unit spans
 reset rate      60 / Ti[s] repeats per minute
 
-Times are kept in seconds; ``time_unit`` ("s" or "min") only says how to show them.
+Times are kept in seconds; ``time_unit`` ("s", "min" or "h") only says how to show them.
 Pure functions of numbers: no printing, no I/O.
 
 References
@@ -34,14 +34,15 @@ from .controller import PID
 
 __all__ = ["TIME_UNITS", "Forms", "proportional_band", "repeats_per_minute", "time_in"]
 
-#: Display units of time and seconds per unit.
-TIME_UNITS: dict[str, float] = {"s": 1.0, "min": 60.0}
+#: The units of time and seconds per unit.
+TIME_UNITS: dict[str, float] = {"s": 1.0, "min": 60.0, "h": 3600.0}
 
 
 def time_in(seconds: float, unit: str) -> float:
-    """``seconds`` expressed in ``unit`` ("s" or "min")."""
+    """``seconds`` expressed in ``unit`` (a key of :data:`TIME_UNITS`)."""
     if unit not in TIME_UNITS:
-        raise ParameterError(f"units.time: must be one of s, min, got {unit!r}")
+        raise ParameterError(f"units.time: must be one of {', '.join(TIME_UNITS)}, got "
+                             f"{unit!r}")
     return seconds / TIME_UNITS[unit]
 
 
@@ -90,7 +91,7 @@ class Forms:
     repeats_per_min : float or None
         Reset rate 60/Ti in repeats per minute.
     time_unit : str
-        "s" or "min": how times are shown.
+        "s", "min" or "h": how times are shown.
     """
 
     kp: float
@@ -116,7 +117,7 @@ class Forms:
         Parameters
         ----------
         pid : PID
-        time_unit : {"s", "min"}
+        time_unit : {"s", "min", "h"}
             How times are shown (they are stored in seconds).
         output_span, input_span : float, optional
             Ranges of the measurement and the controller output (both or neither) for
@@ -125,7 +126,8 @@ class Forms:
         Raises
         ------
         ParameterError
-            A time unit other than s or min, a span that is not > 0, or one span alone.
+            A time unit not in :data:`TIME_UNITS`, a span that is not > 0, or one span
+            alone.
         """
         time_in(1.0, time_unit)
         if (output_span is None) != (input_span is None):
@@ -144,7 +146,9 @@ class Forms:
             note = ""
         except ParameterError:
             series = None
-            note = (f"no series (interacting) form: Ti = {Ti:.4g} s < 4 Td = {4 * Td:.4g} s "
+            u = time_unit
+            note = (f"no series (interacting) form: Ti = {time_in(Ti, u):.4g} {u} < 4 Td = "
+                    f"{4 * time_in(Td, u):.4g} {u} "
                     "(complex zeros)")
         pb = proportional_band(Kc, output_span or 1.0, input_span or 1.0)
         return cls(pid.kp, pid.ki, pid.kd, pid.tf, Kc, Ti, Td, N, series, note, pb, spans,

@@ -560,8 +560,9 @@ SAME_RULE: list[tuple[str, Callable[[], object], list[str]]] = [
      ["plant.uncertainty={gain: 0.1, grid: 3}"]),
     ("plants", lambda: TuneSpec(plants=[{"gain": 0, "time_constant": 1, "delay": 1}]),
      ["plants=[{gain: 0, time_constant: 1, delay: 1}]"]),
-    # the display units (optune.spec.DisplayUnits)
-    ("units.time", lambda: DisplayUnits(time="h"), ["units.time=h"]),
+    # the time unit (TuneSpec.time_unit, the config's units.time) and the display units
+    ("time_unit", lambda: TuneSpec(time_unit="d"), ["units.time=d"]),
+    ("time_unit", lambda: DisplayUnits(time="ms"), ["units.time=ms"]),
     ("units.output_span", lambda: DisplayUnits(output_span=0, input_span=1),
      ["plant.units={output_span: 0, input_span: 1}"]),
     ("units.input_span", lambda: DisplayUnits(output_span=1, input_span="x"),
@@ -707,7 +708,7 @@ MAPPED: list[tuple[str, list[str], Callable[[TuneSpec], object], object]] = [
 
 #: (table key, --set overrides, where the value lands in the TuneConfig's display units)
 DISPLAY: list[tuple[str, list[str], Callable[[DisplayUnits], object], object]] = [
-    ("units.time", ["units.time=MIN"], lambda u: u.time, "min"),
+    ("time_unit", ["units.time=MIN"], lambda u: u.time, "min"),
     ("units.output_span", ["plant.units={output_span: 200, input_span: 100}"],
      lambda u: u.output_span, 200.0),
     ("units.input_span", ["plant.units={output_span: 200, input_span: 100}"],
