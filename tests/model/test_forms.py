@@ -127,7 +127,7 @@ def test_forms_refuse_bad_units(kwargs: dict[str, object], match: str) -> None:
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
-        (dict(time="hours"), r"^time_unit: must be one of s, min, h, got 'hours'$"),
+    (dict(time="hours"), r"^time_unit: must be one of s, min, h, got 'hours'$"),
     (dict(output_span=0, input_span=1), r"^units\.output_span: must be > 0 or null, got 0$"),
     (dict(input_span=1), r"^units\.output_span: required with input_span"),
 ])
