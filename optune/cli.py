@@ -366,30 +366,32 @@ def _figures(plant: Any, spec: Any, controllers: Sequence[tuple[str, Any]], *,
 
     if not controllers:
         return {}, []
-    H = spec.horizon_for(plant)
+    H, tu = spec.horizon_for(plant), spec.time_unit
     say(f"simulating {len(controllers)} controller(s) on the exact delay for the figures")
     by_scenario = {scen: [(label, simulate(plant, pid, H, scenario=scen))
                           for label, pid in controllers]
                    for scen in spec.scenarios}
     if len(by_scenario) == 1:
         (curves,) = by_scenario.values()
-        step = step_figure(curves, emphasize_first=optimum)
+        step = step_figure(curves, emphasize_first=optimum, time_unit=tu)
     else:
         from matplotlib.figure import Figure
 
         step = Figure(figsize=(12.0, 6.0), layout="constrained")
         grid = step.subplots(2, 2, sharex="col", gridspec_kw={"height_ratios": [3, 2]})
         for j, curves in enumerate(by_scenario.values()):
-            step_figure(curves, axes=(grid[0, j], grid[1, j]), emphasize_first=optimum)
+            step_figure(curves, axes=(grid[0, j], grid[1, j]), emphasize_first=optimum,
+                        time_unit=tu)
     ms_limit = spec.constraints.max_sensitivity
     say("drawing the figures")
     loops = loop_frequency_responses(plant, controllers)
     figs = {"step": step,
             "nyquist": nyquist_figure(loops, ms_limit=ms_limit, ms_achieved=ms_achieved,
                                       emphasize_first=optimum),
-            "bode": bode_figure(loops, margins=margins, emphasize_first=optimum),
+            "bode": bode_figure(loops, margins=margins, emphasize_first=optimum,
+                                time_unit=tu),
             "sensitivity": sensitivity_figure(loops, ms_limit=ms_limit,
-                                              emphasize_first=optimum)}
+                                              emphasize_first=optimum, time_unit=tu)}
     files: dict[str, bytes] = {}
     for fmt in ("png", "svg") if svg else ("png",):
         for name, fig in figs.items():
@@ -418,7 +420,7 @@ def _envelope_files(result: Any, *, svg: bool, say: Callable[[str], None]
         check, why = worst_plant(rv)
         envs.append(set_envelope(pset, pid, result.spec, label=label, worst=check.plant,
                                  worst_why=f"worst {QUANTITY_LABELS.get(why, why)}"))
-    fig = envelope_figure(envs)
+    fig = envelope_figure(envs, time_unit=result.spec.time_unit)
     return {f"envelope.{fmt}": figure_bytes(fig, fmt)
             for fmt in (("png", "svg") if svg else ("png",))}
 

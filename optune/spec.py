@@ -228,7 +228,7 @@ class Field:
         For ``numbers``: the number of items (None: any, at least one).
     what : str
         What the value is, for the message of a required key left out
-        (``plant.delay: required (seconds, >= 0), got nothing``).
+        (``plant.delay: required (a time in units.time (s by default), >= 0), got nothing``).
     """
 
     key: str
@@ -298,13 +298,13 @@ FIELDS: tuple[Field, ...] = (
     Field("plant.gain", "plant.gain", "number", rule="non-zero", name="gain",
           what="gain k, non-zero"),
     Field("plant.time_constant", "plant.time_constant", "number", rule="> 0",
-          name="time_constant", what="seconds, > 0"),
+          name="time_constant", what="a time in units.time (s by default), > 0"),
     Field("plant.delay", "plant.delay", "number", rule=">= 0", name="delay",
-          what="seconds, >= 0"),
+          what="a time in units.time (s by default), >= 0"),
     Field("plant.time_constants", "plant.time_constants", "numbers", rule="> 0", length=2,
-          name="time_constants", what="two lags [tau1, tau2] in seconds, > 0"),
+          name="time_constants", what="two lags [tau1, tau2] in units.time (s by default), > 0"),
     Field("plant.natural_period", "plant.natural_period", "number", rule="> 0",
-          name="natural_period", what="tau0 in seconds, > 0"),
+          name="natural_period", what="tau0 in units.time (s by default), > 0"),
     Field("plant.damping", "plant.damping", "number", rule="> 0", name="damping",
           what="zeta, > 0"),
     Field("plant.num", "plant.num", "numbers", name="num",
@@ -714,8 +714,8 @@ def check_filter(tf: Any, filter_n: Any, names: Naming = PYTHON, *,
         return None, check_field("filter_n", filter_n, names)
     if default_n is not None:
         return None, float(default_n)
-    raise names.error(f"{names('tf')}: must be a time constant in seconds > 0 or {{n: N}}, "
-                      "got neither tf nor filter_n")
+    raise names.error(f"{names('tf')}: must be a time constant > 0 (in units.time, s by "
+                      "default) or {n: N}, got neither tf nor filter_n")
 
 
 def setpoint_counts(scenario: str, constraints: Constraints) -> bool:
@@ -1207,7 +1207,8 @@ def plant_horizon(plant: Plant) -> float:
     roots = [*plant.poles(), *plant.zeros()]
     if plant.theta == 0.0 and not any(abs(r) > 0.0 for r in roots):
         raise ParameterError(f"horizon: the plant {plant.describe()} has no time scale (no "
-                             "delay, no lag): give a horizon in seconds, got null")
+                             "delay, no lag): give a horizon (in units.time, s by default), "
+                             "got null")
     return default_horizon(plant)
 
 

@@ -828,10 +828,11 @@ def _fmt_down(x: float) -> str:
 
 def _work(plant: Plant, pid: PID | None, horizon: float, step: float | None, n_gains: int,
           pade_order: int | None, A: np.ndarray | None = None, check: bool = False,
-          tf_min: float | None = None) -> SimulationSize:
-    """:func:`simulation_size` on validated arguments; with ``check``, raise above a limit."""
+          tf_min: float | None = None, unit: str = "s") -> SimulationSize:
+    """:func:`simulation_size` on validated arguments; with ``check``, raise above a limit
+    (the message's times labelled ``unit``)."""
     if pade_order is None and plant.theta > 0.0:
-        return _exact_work(plant, pid, horizon, step, n_gains, check)
+        return _exact_work(plant, pid, horizon, step, n_gains, check, unit)
     if A is None and pid is not None:
         A = pade_loop(plant, pid, pade_order or 1).A
     if A is not None:
@@ -847,16 +848,16 @@ def _work(plant: Plant, pid: PID | None, horizon: float, step: float | None, n_g
         h_min = horizon / (MAX_SAMPLES - 2)
         if step is not None and _lti_samples(
                 horizon, _lti_step(plant, pid, A, horizon, None, tf_min)) <= MAX_SAMPLES:
-            raise ParameterError(f"step: {h:.3g} s over a horizon of {horizon:g} s {need}; "
-                                 f"use a step >= {_fmt_up(h_min)} s")
+            raise ParameterError(f"step: {h:.3g} {unit} over a horizon of {horizon:g} {unit} "
+                                 f"{need}; use a step >= {_fmt_up(h_min)} {unit}")
         raise ParameterError(
-            f"horizon: {horizon:g} s at a step of {h:.3g} s {need}; use a horizon <= "
-            f"{_fmt_down((MAX_SAMPLES - 2) * h)} s or a step >= {_fmt_up(h_min)} s")
+            f"horizon: {horizon:g} {unit} at a step of {h:.3g} {unit} {need}; use a horizon "
+            f"<= {_fmt_down((MAX_SAMPLES - 2) * h)} {unit} or a step >= {_fmt_up(h_min)} {unit}")
     return out
 
 
 def _exact_work(plant: Plant, pid: PID | None, horizon: float, step: float | None,
-                n_gains: int, check: bool) -> SimulationSize:
+                n_gains: int, check: bool, unit: str = "s") -> SimulationSize:
     theta = plant.theta
     h = _default_step(plant, horizon, step)
     n1, _ = _exact_nodes(plant, pid, h)
@@ -881,30 +882,32 @@ def _exact_work(plant: Plant, pid: PID | None, horizon: float, step: float | Non
     # a step that fits: at most MAX_SAMPLES / n_int nodes per interval, graded included
     m_max = (math.floor(MAX_SAMPLES / n_int) - 1 - _GRADED_MAX if n_int <= MAX_SAMPLES
              else 0)
-    larger = f"a step >= {_fmt_up(theta / m_max)} s" if m_max >= 8 else ""
+    larger = f"a step >= {_fmt_up(theta / m_max)} {unit}" if m_max >= 8 else ""
     if n1 > MAX_SAMPLES:
         # one delay interval alone is too long: no horizon helps
-        need = (f"needs {_fmt_count(n1)} nodes per delay interval of {theta:g} s, above the "
-                f"limit of {MAX_SAMPLES:,} samples")
+        need = (f"needs {_fmt_count(n1)} nodes per delay interval of {theta:g} {unit}, above "
+                f"the limit of {MAX_SAMPLES:,} samples")
         if step is not None:
-            raise ParameterError(f"step: {h:.3g} s {need}; use {larger or 'a larger step'}")
+            raise ParameterError(f"step: {h:.3g} {unit} {need}; use "
+                                 f"{larger or 'a larger step'}")
         fast = time_scales(plant)[0]
         T = "tau" if isinstance(plant, FOPTD) else "T"
-        which = "" if isinstance(plant, FOPTD) else f" (T = {fast:g} s, its fastest time scale)"
+        which = ("" if isinstance(plant, FOPTD)
+                 else f" (T = {fast:g} {unit}, its fastest time scale)")
         r_max = (MAX_SAMPLES - 1 - _GRADED_MAX) / 30.0
         raise ParameterError(
             f"plant: theta/{T} = {theta / fast:.3g}{which} at the default step {T}/30 = "
-            f"{h:.3g} s {need}; use theta/{T} <= {r_max:.4g}"
+            f"{h:.3g} {unit} {need}; use theta/{T} <= {r_max:.4g}"
             + (f" or, calling the simulator, {larger}" if larger else ""))
     need = (f"needs {samples:.2g} samples ({n_int:.3g} delay intervals of {n1:.0f} "
             f"nodes), above the limit of {MAX_SAMPLES:,}")
     h_max = _fmt_down(math.floor(MAX_SAMPLES / n1) * theta)
     if step is not None and n_int * _exact_nodes(
             plant, pid, _default_step(plant, horizon, None))[0] <= MAX_SAMPLES:
-        raise ParameterError(f"step: {h:.3g} s over a horizon of {horizon:g} s {need}; "
-                             f"use {larger or 'the default step'}")
-    raise ParameterError(f"horizon: {horizon:g} s at a step of {h:.3g} s {need}; use a "
-                         f"horizon <= {h_max} s" + (f" or {larger}" if larger else ""))
+        raise ParameterError(f"step: {h:.3g} {unit} over a horizon of {horizon:g} {unit} "
+                             f"{need}; use {larger or 'the default step'}")
+    raise ParameterError(f"horizon: {horizon:g} {unit} at a step of {h:.3g} {unit} {need}; use "
+                         f"a horizon <= {h_max} {unit}" + (f" or {larger}" if larger else ""))
 
 
 def _gain_count(n_gains: object) -> int:
@@ -976,13 +979,15 @@ def check_work(
     n_gains: int = 0,
     pade_order: int | None = None,
     tf_min: float | None = None,
+    time_unit: str = "s",
 ) -> SimulationSize:
     """:func:`simulation_size`, refusing a simulation above the work limit.
 
     The simulators call this before allocating; a caller that simulates many times
     (a tuner) can call it once up front with ``pid=None`` (a bound over all gains, and
     with ``tf_min`` over the filters its PIDs may have).
-    Arguments as :func:`simulation_size`.
+    Arguments as :func:`simulation_size`; ``time_unit`` labels the times of a refusal (the
+    problem's unit, :attr:`optune.TuneSpec.time_unit`; the simulator itself has none).
 
     Returns
     -------
@@ -999,7 +1004,7 @@ def check_work(
     """
     _check_size_args(plant, pid, pade_order)
     return _work(plant, pid, _horizon(plant, horizon), _step(step), _gain_count(n_gains),
-                 pade_order, check=True, tf_min=_tf_min(tf_min))
+                 pade_order, check=True, tf_min=_tf_min(tf_min), unit=str(time_unit))
 
 
 def _tf_min(tf_min: object) -> float | None:

@@ -178,10 +178,11 @@ def check_spec_work(plant: Plant, spec: TuneSpec) -> None:
     """
     H = spec.horizon_for(plant)
     tf_min = math.inf if not spec.structure.has_d else spec.tf
-    check_work(plant, None, H, n_gains=len(spec.gain_names), tf_min=tf_min)
+    unit = spec.time_unit
+    check_work(plant, None, H, n_gains=len(spec.gain_names), tf_min=tf_min, time_unit=unit)
     if plant.theta > 0.0:
         check_work(plant, None, H, pade_order=max(AUTO_ORDERS) if spec.pade_order == "auto"
-                   else int(spec.pade_order), tf_min=tf_min)
+                   else int(spec.pade_order), tf_min=tf_min, time_unit=unit)
 
 
 def precheck(plant: Plant, spec: TuneSpec) -> None:

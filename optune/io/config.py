@@ -509,7 +509,8 @@ def _parse_filter(value: Any) -> tuple[float | None, float | None]:
         return None, _check("filter_n", value[_leaf("filter_n")])
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ConfigError(
-            f"{path}: must be a time constant in seconds > 0 or {{n: N}}, got {_show(value)}"
+            f"{path}: must be a time constant > 0 (in units.time, s by default) or {{n: N}}, "
+            f"got {_show(value)}"
         )
     return _check("tf", value), None
 

@@ -189,6 +189,7 @@ def step_figure(
     axes: Sequence[Any] | None = None,
     kick_ratio: float = 8.0,
     emphasize_first: bool = True,
+    time_unit: str = "s",
 ) -> Any:
     """Step responses (output above, control signal below) of several controllers.
 
@@ -206,6 +207,8 @@ def step_figure(
         clipping is stated in the axis label.
     emphasize_first : bool
         Draw the first curve thick (the optimum); False: all alike (baselines only).
+    time_unit : str
+        The unit of the times (the problem's, :attr:`optune.TuneSpec.time_unit`) on the axes.
 
     Returns
     -------
@@ -241,7 +244,7 @@ def step_figure(
             ulabel += " (clipped)"
             _note_kick(ax_u, curves[int(np.argmax([_max(a) for a in u_all]))][0], peak)
     ax_u.set_ylabel(ulabel)
-    ax_u.set_xlabel("t [s]")
+    ax_u.set_xlabel(f"t [{time_unit}]")
     for ax in (ax_y, ax_u):
         ax.grid(True, alpha=0.3)
     ax_y.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
@@ -416,6 +419,7 @@ def bode_figure(
     title: str | None = None,
     axes: Sequence[Any] | None = None,
     emphasize_first: bool = True,
+    time_unit: str = "s",
 ) -> Any:
     """Bode diagram of the exact loop L(jω): magnitude [dB] above, phase [deg] below,
     with the gain and phase margins of the first loop marked.
@@ -440,6 +444,8 @@ def bode_figure(
     axes : (ax_mag, ax_phase), optional
     emphasize_first : bool
         Draw the first loop thick; False: all alike.
+    time_unit : str
+        The unit of the times (the problem's, :attr:`optune.TuneSpec.time_unit`) on the axes.
 
     Returns
     -------
@@ -473,7 +479,7 @@ def bode_figure(
         _fit_y(ax_m, mags, lo, hi, floor=-60.0, pad=5.0)
         _fit_y(ax_p, phases, lo, hi, floor=-540.0, pad=20.0)
     if margins is not None:
-        _mark_margins(ax_m, ax_p, margins, loops[0].label if loops else "")
+        _mark_margins(ax_m, ax_p, margins, loops[0].label if loops else "", time_unit)
     from matplotlib.ticker import MultipleLocator
 
     p_lo, p_hi = ax_p.get_ylim()
@@ -482,7 +488,7 @@ def bode_figure(
         ax.grid(True, which="both", alpha=0.3)
     ax_m.set_ylabel("magnitude [dB]")
     ax_p.set_ylabel("phase [deg]")
-    ax_p.set_xlabel("ω [rad/s]")
+    ax_p.set_xlabel(f"ω [rad/{time_unit}]")
     if handles:
         ax_m.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
                     borderaxespad=0.0)
@@ -501,7 +507,8 @@ def _fit_y(ax: Any, curves: Sequence[tuple[np.ndarray, np.ndarray]], lo: float, 
     ax.set_ylim(max(float(v.min()), floor) - pad, float(v.max()) + pad)
 
 
-def _mark_margins(ax_m: Any, ax_p: Any, m: FrequencyMetrics, owner: str) -> None:
+def _mark_margins(ax_m: Any, ax_p: Any, m: FrequencyMetrics, owner: str,
+                  time_unit: str = "s") -> None:
     """GM and PM marks (see :func:`bode_figure`): bars and crossover lines on the axes,
     the values in a legend beside the phase axes, off the curves."""
     from matplotlib.lines import Line2D
@@ -514,7 +521,8 @@ def _mark_margins(ax_m: Any, ax_p: Any, m: FrequencyMetrics, owner: str) -> None
         handles.append(ax_m.plot(
             [m.w_pc, m.w_pc], [-gm_db, 0.0], color=MARGIN_COLOR, lw=2.5,
             solid_capstyle="butt", zorder=8,
-            label=f"GM = {gm_db:.3g} dB ({m.gain_margin:.3g}×)\nat ω_pc = {m.w_pc:.3g} rad/s "
+            label=f"GM = {gm_db:.3g} dB ({m.gain_margin:.3g}×)\nat ω_pc = {m.w_pc:.3g} "
+                  f"rad/{time_unit} "
                   "(dashed)")[0])
     else:
         handles.append(Line2D([], [], ls="none", label="GM = ∞ (no phase crossover)"))
@@ -524,7 +532,7 @@ def _mark_margins(ax_m: Any, ax_p: Any, m: FrequencyMetrics, owner: str) -> None
         handles.append(ax_p.plot(
             [m.w_gc, m.w_gc], [-180.0, -180.0 + m.phase_margin], color=MARGIN_COLOR,
             lw=2.5, solid_capstyle="butt", zorder=8,
-            label=f"PM = {m.phase_margin:.3g}°\nat ω_gc = {m.w_gc:.3g} rad/s "
+            label=f"PM = {m.phase_margin:.3g}°\nat ω_gc = {m.w_gc:.3g} rad/{time_unit} "
                   "(dash-dot)")[0])
     else:
         handles.append(Line2D([], [], ls="none", label="PM = ∞ (no gain crossover)"))
@@ -541,6 +549,7 @@ def sensitivity_figure(
     title: str | None = None,
     axes: Sequence[Any] | None = None,
     emphasize_first: bool = True,
+    time_unit: str = "s",
 ) -> Any:
     """Magnitude of S = 1/(1 + L) (top) and T = L/(1 + L) (bottom), exact delay.
 
@@ -557,6 +566,8 @@ def sensitivity_figure(
     axes : (ax_s, ax_t), optional
     emphasize_first : bool
         Draw the first loop thick; False: all alike.
+    time_unit : str
+        The unit of the times (the problem's, :attr:`optune.TuneSpec.time_unit`) on the axes.
 
     Returns
     -------
@@ -583,7 +594,7 @@ def sensitivity_figure(
         ax.axhline(0.0, color=REFERENCE_COLOR, lw=0.8, ls=":")
     ax_s.set_ylabel("|S(jω)| [dB]")
     ax_t.set_ylabel("|T(jω)| [dB]")
-    ax_t.set_xlabel("ω [rad/s]")
+    ax_t.set_xlabel(f"ω [rad/{time_unit}]")
     ax_s.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax_s.set_title(title or "Sensitivity |S| and complementary sensitivity |T|, exact delay",
                    fontsize=10)
@@ -597,6 +608,7 @@ def envelope_figure(
     title: str | None = None,
     axes: Any = None,
     kick_ratio: float = 8.0,
+    time_unit: str = "s",
 ) -> Any:
     """The band of step responses over a set of plants, one column per controller.
 
@@ -614,6 +626,8 @@ def envelope_figure(
     kick_ratio : float
         As :func:`step_figure`: a derivative kick above ``kick_ratio`` times the 98th
         percentile of |u| clips the u axes (stated in the axis label).
+    time_unit : str
+        The unit of the times (the problem's, :attr:`optune.TuneSpec.time_unit`) on the axes.
 
     Returns
     -------
@@ -670,7 +684,7 @@ def envelope_figure(
             ulabel += " (clipped)"
             _note_kick(ax_u, env.label if own > clip[1] else None, own)
         ax_u.set_ylabel(ulabel)
-        ax_u.set_xlabel("t [s]")
+        ax_u.set_xlabel(f"t [{time_unit}]")
         for ax in (ax_y, ax_u):
             ax.grid(True, alpha=0.3)
             ax.set_xlim(0.0, float(env.t[-1]))

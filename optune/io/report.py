@@ -34,7 +34,7 @@ import numpy as np
 
 from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
 from ..model.controller import PID
-from ..model.forms import Forms
+from ..model.forms import TIME_UNITS, Forms
 from ..model.plants import Plant
 from ..spec import DisplayUnits, first_order
 from ..tuning.advice import is_warning
@@ -111,24 +111,28 @@ CSV_POINTS = 1001
 #: Width of the plain-text comparison table unless ``wide`` (columns dropped to fit) and
 #: of every prose line of the stdout texts (wrapped): :data:`optune.io.format.TEXT_WIDTH`.
 #: The table's columns dropped first to fit :data:`TEXT_WIDTH` (after the Padé values).
-_DROP_ORDER = ("e_ss", "peak", "t_r [s]", "GM")
+_DROP_ORDER = ("e_ss", "peak", "t_r [{t}]", "GM")
 
 
 # ============================================================================ forms
-def forms_of(pid: PID, units: DisplayUnits | None = None) -> Forms:
-    """The industrial forms of ``pid`` (:class:`optune.model.Forms`) in ``units``."""
+def forms_of(pid: PID, units: DisplayUnits | None = None, time_unit: str = "s") -> Forms:
+    """The industrial forms (:class:`optune.model.Forms`) of ``pid``, whose times are in
+    ``time_unit`` (the problem's, :attr:`optune.TuneSpec.time_unit`), shown in that unit;
+    the proportional band from the spans of ``units``."""
     u = units if units is not None else DisplayUnits()
-    return Forms.of(pid, time_unit=u.time, output_span=u.output_span,
-                    input_span=u.input_span)
+    return Forms.of(pid.time_scaled(TIME_UNITS[time_unit]), time_unit=time_unit,
+                    output_span=u.output_span, input_span=u.input_span)
 
 
-def forms_lines(pid: PID, units: DisplayUnits | None = None) -> list[str]:
-    """The controller faceplate: parallel, ideal (ISA), series, PB and reset, one a line."""
-    f = forms_of(pid, units)
+def forms_lines(pid: PID, units: DisplayUnits | None = None, time_unit: str = "s"
+                ) -> list[str]:
+    """The controller faceplate: parallel, ideal (ISA), series, PB and reset, one a line
+    (``pid``'s times in ``time_unit``, as :func:`forms_of`)."""
+    f = forms_of(pid, units, time_unit)
     tu = f.time_unit
     g6 = {"sig": 6}
     lines = [f"parallel:    kp = {format_number(f.kp, **g6)}, ki = "
-             f"{format_number(f.ki * (60.0 if tu == 'min' else 1.0), **g6)} 1/{tu}, kd = "
+             f"{format_number(f.ki * TIME_UNITS[tu], **g6)} 1/{tu}, kd = "
              f"{format_number(f.t(f.kd), **g6)} {tu} (tf = {format_number(f.t(f.tf), sig=4)} "
              f"{tu}, b = {pid.b:g}, c = {pid.c:g})"]
     if f.Kc is None or f.Ti is None or f.Td is None:
@@ -293,8 +297,8 @@ def result_dict(result: Any, *, config: Mapping[str, Any] | None = None,
     name : str, optional
         Name of the run (default: ``config["name"]``).
     units : DisplayUnits, optional
-        How ``forms`` shows times and the proportional band (default seconds, unit
-        spans).
+        The spans of the proportional band in ``forms`` (default unit spans). Every time
+        is in the spec's :attr:`~optune.TuneSpec.time_unit`, named by ``time_unit``.
 
     Returns
     -------
@@ -316,11 +320,12 @@ def result_dict(result: Any, *, config: Mapping[str, Any] | None = None,
         "verified": bool(result.verified),
         "success": bool(result.success),
         "statement": VERIFICATION_STATEMENT,
+        "time_unit": spec.time_unit,
         "plant": plant_dict(result.plant),
         "structure": spec.structure.value,
         "constraints": spec.constraints.to_dict(),
         "optimum": pid_dict(result.pid),
-        "forms": forms_of(result.pid, units).as_dict(),
+        "forms": forms_of(result.pid, units, spec.time_unit).as_dict(),
         "objective": _objective_dict(spec, result.plant, result.objective_model,
                                      result.objective_exact, result.pade_order),
         "verification": verification_dict(result.verification),
@@ -363,6 +368,7 @@ def compare_dict(plant: Plant, spec: Any, rows: Sequence[Any], *,
         "verified": None,
         "success": None,
         "statement": VERIFICATION_STATEMENT,
+        "time_unit": spec.time_unit,
         "plant": plant_dict(plant),
         "structure": spec.structure.value,
         "constraints": spec.constraints.to_dict(),
@@ -447,8 +453,8 @@ _COLS: tuple[tuple[str, str, dict[str, int]], ...] = (
     ("kp", "kp", _GAIN_FMT),
     ("ki", "ki", _GAIN_FMT),
     ("kd", "kd", _GAIN_FMT),
-    ("t_s [s]", "settling_time", {"decimals": 3}),
-    ("t_r [s]", "rise_time", {"decimals": 3}),
+    ("t_s [{t}]", "settling_time", {"decimals": 3}),
+    ("t_r [{t}]", "rise_time", {"decimals": 3}),
     ("OV [%]", "overshoot_pct", {"decimals": 3}),
     ("peak", "peak", {"decimals": 4}),
     ("e_ss", "ess", {"decimals": 4}),
@@ -457,7 +463,8 @@ _COLS: tuple[tuple[str, str, dict[str, int]], ...] = (
     ("GM", "gain_margin", {"decimals": 3}),
     ("PM [deg]", "phase_margin", {"decimals": 1}),
 )
-#: Static headers of the comparison table ("{criterion}" is replaced by the criterion).
+#: Static headers of the comparison table ("{criterion}" is replaced by the criterion,
+#: "{t}" by the time unit).
 COMPARISON_HEADERS: tuple[str, ...] = ("controller",) + tuple(c[0] for c in _COLS) + (
     "meets constraints",)
 #: Formatting of each numeric column, by the key used in :func:`verification_dict`.
@@ -465,9 +472,11 @@ COLUMN_FORMATS: dict[str, dict[str, int]] = {c[1]: c[2] for c in _COLS}
 
 
 def comparison_headers(spec: Any) -> list[str]:
-    """Headers of the comparison table for ``spec`` (the criterion column named)."""
+    """Headers of the comparison table for ``spec`` (the criterion column named, the
+    times in the spec's unit)."""
     crit = spec.criterion.upper() + (" (weighted)" if spec.scenario == "both" else "")
-    return [h.replace("{criterion}", crit) for h in COMPARISON_HEADERS]
+    return [h.replace("{criterion}", crit).replace("{t}", spec.time_unit)
+            for h in COMPARISON_HEADERS]
 
 
 def comparison_cells(row: ComparisonRow, *, model: bool = True) -> list[str]:
@@ -530,7 +539,7 @@ def _narrowed(rows: Sequence[ComparisonRow], spec: Any, width: int, indent: str 
         body = [comparison_cells(r, model=False) for r in rows]
         dropped.append("the Padé values")
     headers = [h if h != "meets constraints" else "meets" for h in headers]
-    for col in _DROP_ORDER:
+    for col in (c.replace("{t}", spec.time_unit) for c in _DROP_ORDER):
         if _table_width(headers, body, indent) <= width:
             break
         j = headers.index(col)
@@ -581,7 +590,7 @@ def starts_table(starts: Sequence[Any], *, markdown: bool = True, indent: str = 
 
 # ============================================================================ text pieces
 def _constraint_text(spec: Any) -> str:
-    c = spec.constraints
+    c, t = spec.constraints, spec.time_unit
     parts = []
     if c.max_overshoot_pct is not None:
         parts.append(f"overshoot <= {c.max_overshoot_pct:g} %")
@@ -590,18 +599,18 @@ def _constraint_text(spec: Any) -> str:
     if c.max_control is not None:
         parts.append(f"|u| <= {c.max_control:g}")
     if c.max_settling_time is not None:
-        parts.append(f"t_s <= {c.max_settling_time:g} s")
+        parts.append(f"t_s <= {c.max_settling_time:g} {t}")
     if c.max_rise_time is not None:
-        parts.append(f"t_r <= {c.max_rise_time:g} s")
+        parts.append(f"t_r <= {c.max_rise_time:g} {t}")
     return ", ".join(parts) if parts else "none"
 
 
 def describe_spec(plant: Plant, spec: Any) -> str:
     """One line: plant, controller, objective, constraints, Padé order."""
-    st = spec.structure
+    st, t = spec.structure, spec.time_unit
     ctl = st.value.upper()
     if st.has_d:
-        ctl += (f", tf = {spec.tf:g} s" if spec.tf is not None
+        ctl += (f", tf = {spec.tf:g} {t}" if spec.tf is not None
                 else f", tf = kd/({spec.filter_n:g} kp)")
     if spec.b != 1.0 or spec.c != 1.0:
         ctl += f", b = {spec.b:g}, c = {spec.c:g}"
@@ -610,7 +619,7 @@ def describe_spec(plant: Plant, spec: Any) -> str:
     # FOPTD.describe() is k e^(-theta s)/(tau s + 1) in %g, the line as it always was
     return (f"plant G(s) = {plant.describe()}; "
             f"{ctl}; minimise {spec.criterion.upper()} of the {scen[spec.scenario]} over "
-            f"{spec.horizon_for(plant):g} s; constraints: {_constraint_text(spec)}; "
+            f"{spec.horizon_for(plant):g} {t}; constraints: {_constraint_text(spec)}; "
             f"Padé order {spec.pade_order}"
             + (f"; robust over {set_text(spec)}" if spec.is_robust else ""))
 
@@ -630,7 +639,7 @@ def nominal_line(result: Any) -> str:
     m, f = ver.metrics, ver.frequency
     figures = (f"stable: {'yes' if ver.stable else 'NO'}, "
                f"overshoot {format_number(m.overshoot_pct, decimals=3)} %, "
-               f"t_s {format_number(m.settling_time, decimals=3)} s, "
+               f"t_s {format_number(m.settling_time, decimals=3)} {result.spec.time_unit}, "
                f"M_s {format_number(f.ms, decimals=3)}, "
                f"max |u| {format_number(_max_control(ver))}")
     if result.robust is not None:
@@ -783,12 +792,12 @@ def result_markdown(result: Any, *, title: str | None = None,
     L += ["", "## Optimum", ""]
     L.append(f"- {_objective_line(result)}")
     L += ["", "## Controller faceplate", "", "```"]
-    L += forms_lines(result.pid, units)
+    L += forms_lines(result.pid, units, spec.time_unit)
     L += ["```", "",
           "Ideal (ISA): Kc (1 + 1/(Ti s) + Td s/(Td/N s + 1)); series (interacting): "
           "Kc' (1 + 1/(Ti' s)) (1 + Td' s), where Ti >= 4 Td; PB = 100/(Kc output_span/"
           "input_span) %; reset = 60/Ti[s] repeats/min. Times in "
-          f"{forms_of(result.pid, units).time_unit} (units.time)."]
+          f"{spec.time_unit} (units.time)."]
     L += ["", "## Comparison on the exact delay", ""]
     L.append(comparison_table(rows, spec).rstrip("\n"))
     L.append("")
@@ -861,7 +870,7 @@ def summary_text(result: Any, *, title: str | None = None, verbose: bool = False
     """
     spec, plant = result.spec, result.plant
     L = [f"optune tune: {title}" if title else "optune tune", describe_spec(plant, spec), ""]
-    L += forms_lines(result.pid, units)
+    L += forms_lines(result.pid, units, spec.time_unit)
     L.append(_objective_line(result))
     L.append(verification_line(result))
     L += warning_notes(result)

@@ -68,7 +68,8 @@ QUANTITY_LABELS: dict[str, str] = {
 #: What the tables print for a worst overshoot or M_s over a set with an unstable loop.
 UNSTABLE = "unstable"
 _PARAM_WORDS = {"gain": "gain", "time_constant": "time constant", "delay": "delay"}
-_UNITS = {"gain": "", "time_constant": " s", "delay": " s"}
+#: Which parameters are times (shown in the spec's time unit).
+_TIMES = ("time_constant", "delay")
 
 
 def _robust(result: TuneResult) -> RobustResult:
@@ -89,7 +90,8 @@ def set_text(spec: TuneSpec) -> str:
             if key not in unc.uncertain:
                 continue
             if isinstance(v, tuple):
-                parts.append(f"{_PARAM_WORDS[key]} in [{v[0]:g}, {v[1]:g}]{_UNITS[key]}")
+                unit = f" {spec.time_unit}" if key in _TIMES else ""
+                parts.append(f"{_PARAM_WORDS[key]} in [{v[0]:g}, {v[1]:g}]{unit}")
             else:
                 parts.append(f"±{100 * v:g} % {_PARAM_WORDS[key]}")
     n = len(spec.plants)
@@ -385,7 +387,8 @@ def _unstable_text(rv: RobustVerification) -> str | None:
             f"{_plant_text(c.plant)}, {c.how})")
 
 
-def _worst_text(worst: dict[str, Any], rv: RobustVerification | None = None) -> str:
+def _worst_text(worst: dict[str, Any], rv: RobustVerification | None = None,
+                time_unit: str = "s") -> str:
     """The worst overshoot, M_s and t_s with their plants; "unstable on N of M plants"
     instead where a loop checked is unstable (its overshoot and t_s are then only how far
     it grew within the horizon, and M_s is not defined)."""
@@ -394,7 +397,8 @@ def _worst_text(worst: dict[str, Any], rv: RobustVerification | None = None) -> 
     parts = []
     for key, label, fmt, unit in (("overshoot_pct", "overshoot", {"decimals": 3}, " %"),
                                   ("ms", "M_s", {"decimals": 3}, ""),
-                                  ("settling_time", "t_s", {"decimals": 3}, " s")):
+                                  ("settling_time", "t_s", {"decimals": 3},
+                                   f" {time_unit}")):
         w = worst[key]
         if w["value"] is None:
             continue
@@ -436,12 +440,13 @@ def robust_summary_lines(result: TuneResult) -> list[str]:
     nom_full = _full(rr.plants, nom_rv)
     nominal_ok = nom_full and nom_rv.verified
     ok, _ = _feasible_names(rr.baselines)
-    return [f"set: {set_text(spec)}; horizon {rr.horizon:g} s",
+    t = spec.time_unit
+    return [f"set: {set_text(spec)}; horizon {rr.horizon:g} {t}",
          _objectives_text(rv, spec),
-         f"worst case on the set: {_worst_text(set_worst(rv, result.pid, spec), rv)}",
+         f"worst case on the set: {_worst_text(set_worst(rv, result.pid, spec), rv, t)}",
          _price_text(result),
          "nominal optimum on the set: "
-         f"{_worst_text(set_worst(nom_rv, rr.nominal.pid, spec), nom_rv)}"
+         f"{_worst_text(set_worst(nom_rv, rr.nominal.pid, spec), nom_rv, t)}"
          f"; robustly feasible: {'yes' if nominal_ok else 'NO'}"
          + ("" if nom_full else " (fails on a base plant)"),
          f"robust rounds: {len(rr.rounds)}; design set {len(rr.design)} plants; "
@@ -525,15 +530,15 @@ def robust_markdown(result: TuneResult) -> list[str]:
     """The Robustness section of report.md (its lines, heading included)."""
     rr, spec = _robust(result), result.spec
     rv = rr.verification
-    crit = spec.criterion.upper()
+    crit, t = spec.criterion.upper(), spec.time_unit
     L = ["## Robustness", ""]
     L.append(f"**{robust_verdict_line(result)}**")
     L.append("")
-    L.append(f"- set: {set_text(spec)}; every plant simulated over {rr.horizon:g} s")
+    L.append(f"- set: {set_text(spec)}; every plant simulated over {rr.horizon:g} {t}")
     box = rr.plants.box
     if box is not None:
         L.append(f"- box: k in [{box.k[0]:.4g}, {box.k[1]:.4g}], tau in [{box.tau[0]:.4g}, "
-                 f"{box.tau[1]:.4g}] s, theta in [{box.theta[0]:.4g}, {box.theta[1]:.4g}] s "
+                 f"{box.tau[1]:.4g}] {t}, theta in [{box.theta[0]:.4g}, {box.theta[1]:.4g}] {t} "
                  f"around the nominal plant; a grid of {rv.grid_size} plants "
                  f"({rr.plants.grid} per uncertain parameter)")
     for i, p in enumerate(rr.plants.extras):
@@ -551,12 +556,12 @@ def robust_markdown(result: TuneResult) -> list[str]:
     L.append(f"- nominal optimum (kp = {format_number(rr.nominal.pid.kp, sig=6)}, ki = "
              f"{format_number(rr.nominal.pid.ki, sig=6)}, kd = "
              f"{format_number(rr.nominal.pid.kd, sig=6)}) on the set: "
-             f"{_worst_text(set_worst(nom_rv, rr.nominal.pid, spec), nom_rv)}; robustly "
+             f"{_worst_text(set_worst(nom_rv, rr.nominal.pid, spec), nom_rv, t)}; robustly "
              "feasible: "
              f"{'yes' if nom_full and nom_rv.verified else 'NO'}"
              + ("" if nom_full else " (it fails on a base plant; the grid was not checked)"))
     L += ["", "### Base plants and worst plants (robust optimum, exact delay)", ""]
-    headers = ["plant", "k", "tau [s]", "theta [s]", "OV [%]", "M_s", "t_s [s]", crit,
+    headers = ["plant", "k", f"tau [{t}]", f"theta [{t}]", "OV [%]", "M_s", f"t_s [{t}]", crit,
                "meets"]
     body = [_check_row(c, c.how, result.pid, spec) for c in rv.checks if c.how in BASE_ROLES]
     for q, (v, c) in rv.worst.items():
@@ -595,7 +600,7 @@ def robust_compare_lines(pset: PlantSet, spec: TuneSpec, rows: Sequence[RobustBa
     ok, _ = _feasible_names(rows)
     grid = len(pset.grid_plants())
     head = (f"the rules on the set ({set_text(spec)}; grid of {grid} plants, horizon "
-            f"{pset.horizon(spec):g} s), exact delay:")
+            f"{pset.horizon(spec):g} {spec.time_unit}), exact delay:")
     table = robust_rows_table(None, rows, spec=spec, markdown=markdown,
                               narrow=narrow).rstrip("\n")
     tail = "rules robustly feasible: " + (", ".join(ok) if ok else "none")

@@ -35,13 +35,14 @@ def _describe_config(cfg: TuneConfig, study: StudySpec) -> list[str]:
     p = cfg.plant
     ctl = cfg.controller
     o = cfg.objective
+    t = cfg.units.time
     swept = set(study.fields)
     if isinstance(p, FOPTD):
         plant = ("G(s) = k e^(-θs)/(τs + 1), "
                  f"k = {p.k:g}" + ("" if "plant.gain" not in swept else " (swept)")
-                 + f", τ = {p.tau:g} s" + (" (swept)" if "plant.time_constant" in swept else "")
+                 + f", τ = {p.tau:g} {t}" + (" (swept)" if "plant.time_constant" in swept else "")
                  + (", θ swept" if swept & {"plant.delay", DELAY_RATIO}
-                    else f", θ = {p.theta:g} s"))
+                    else f", θ = {p.theta:g} {t}"))
     else:
         moved = [f for f in study.fields if f.startswith("plant.")
                  and not f.startswith("plant.uncertainty.")]
@@ -53,10 +54,11 @@ def _describe_config(cfg: TuneConfig, study: StudySpec) -> list[str]:
     return [
         f"- Plant: {plant}",
         f"- Controller: {ctl.structure.value.upper()}"
-        + (f", derivative filter {f'tf = {ctl.tf:g} s' if ctl.tf else f'N = {ctl.filter_n:g}'}"
+        + (f", derivative filter {f'tf = {ctl.tf:g} {t}' if ctl.tf else f'N = {ctl.filter_n:g}'}"
            if ctl.structure.has_d else ""),
         f"- Objective: {o.criterion.upper()}, scenario {scen}, horizon "
-        f"{'automatic' if o.horizon is None else f'{o.horizon:g} s'}",
+        f"{'automatic' if o.horizon is None else f'{o.horizon:g} {t}'}"
+        + ("" if t == "s" else f" (every time in {t}: units.time)"),
         f"- Constraints (base): {', '.join(cons) if cons else 'none'}",
         f"- Padé order: {cfg.pade_order}; exact-delay polish: "
         f"{'on' if study.polish else 'off'}",

@@ -152,7 +152,8 @@ def _fingerprint(point_cfg: TuneConfig, study: StudySpec) -> str:
         d.pop("plants", None)
     if d["objective"].get("robust") == "nominal":
         d["objective"].pop("robust", None)
-    # the display units change no number of a point: never part of its id
+    # the units change no number of a point (the spans are display only, and the tuner is
+    # invariant under a change of time unit): never part of its id
     d.pop("units", None)
     d["plant"].pop("units", None)
     d["_study"] = {"baselines": study.baselines, "polish": study.polish}

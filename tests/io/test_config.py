@@ -227,7 +227,8 @@ BAD = [
     ("filter-n-negative", PLANT + "controller: {derivative_filter: {n: -1}}",
      r"^controller\.derivative_filter\.n: must be > 0, got -1"),
     ("filter-string", PLANT + "controller: {derivative_filter: abc}",
-     r"^controller\.derivative_filter: must be a time constant in seconds > 0 or \{n: N\}, "
+     r"^controller\.derivative_filter: must be a time constant > 0 \(in units\.time, s by "
+     r"default\) or \{n: N\}, "
      r"got 'abc'"),
     ("filter-zero", PLANT + "controller: {derivative_filter: 0}",
      r"^controller\.derivative_filter: must be > 0, got 0"),
@@ -989,7 +990,7 @@ PLANT_BAD: list[tuple[str, str, str, str]] = [
     ("tf-num-item", "plant.num", "plant: {type: tf, num: [1, true], den: [1, 1], delay: 1}",
      "plant.num.1: must be a finite number, got true"),
     ("tf-delay-missing", "plant.delay", "plant: {type: tf, num: [1], den: [1, 1]}",
-     "plant.delay: required (seconds, >= 0), got nothing"),
+     "plant.delay: required (a time in units.time (s by default), >= 0), got nothing"),
     ("soptd-negative-lag", "plant.time_constants",
      "plant: {type: soptd, gain: 1, time_constants: [10, -2], delay: 1}",
      "plant.time_constants.1: must be > 0, got -2"),
@@ -1019,7 +1020,8 @@ PLANT_BAD: list[tuple[str, str, str, str]] = [
      "plant: give time_constants or natural_period and damping, not both, got "
      "time_constants, damping"),
     ("soptd-no-shape", "plant.time_constants", "plant: {type: soptd, gain: 1, delay: 1}",
-     "plant.time_constants: required (two lags [tau1, tau2] in seconds, > 0; or "
+     "plant.time_constants: required (two lags [tau1, tau2] in units.time (s by default), "
+     "> 0; or "
      "natural_period and damping), got nothing"),
     ("soptd-half-shape", "plant.damping",
      "plant: {type: soptd, gain: 1, natural_period: 4, delay: 1}",
@@ -1034,7 +1036,7 @@ PLANT_BAD: list[tuple[str, str, str, str]] = [
     ("iptd-no-time-scale", "plant",
      "plant: {type: iptd, gain: 0.2, delay: 0}",
      "objective.horizon: the plant 0.2/s has no time scale (no delay, no lag): give a "
-     "horizon in seconds, got null"),
+     "horizon (in units.time, s by default), got null"),
     ("soptd-uncertainty", "plant",
      "plant: {type: soptd, gain: 1, time_constants: [10, 2], delay: 1, "
      "uncertainty: {gain: 0.1}}", f"plant.uncertainty: {ROBUST_SOPTD}"),
