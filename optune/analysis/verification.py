@@ -3,7 +3,8 @@
 :func:`verify` simulates the loop with the *exact* delay (:mod:`optune.analysis.simulation`)
 and evaluates the exact frequency response (:mod:`optune.analysis.frequency`); it never
 uses the Padé model, CasADi or the tuner. :data:`OVERSHOOT_TOL_PCT` and
-:data:`RELATIVE_TOL` say what "meets the constraint" means.
+:data:`RELATIVE_TOL` say what "meets the constraint" means; :func:`within_limit` is the
+one rule of the relative limits, for :func:`verify` and :func:`precheck` alike.
 """
 
 from __future__ import annotations
@@ -19,13 +20,21 @@ from .frequency import FrequencyMetrics, frequency_metrics
 from .metrics import Metrics, step_metrics
 from .simulation import check_work, simulate, simulate_pade, steady_input
 
-__all__ = ["OVERSHOOT_TOL_PCT", "RELATIVE_TOL", "Verification", "objective_of", "verify",
-    "steady_state_control", "model_metrics", "check_spec_work",
+__all__ = ["OVERSHOOT_TOL_PCT", "RELATIVE_TOL", "within_limit", "Verification", "objective_of",
+    "verify", "steady_state_control", "model_metrics", "check_spec_work",
     "precheck"]
 
 #: Tolerances of the exact-delay verification (what "meets the constraint" means).
 OVERSHOOT_TOL_PCT = 1e-3   # percentage points
 RELATIVE_TOL = 1e-3        # M_s, max |u|, settling and rise time (relative)
+
+
+def within_limit(value: float, limit: float) -> bool:
+    """True if ``value`` meets the upper ``limit`` within :data:`RELATIVE_TOL`: the one
+    rule of the verification's relative limits (M_s, max |u|, settling and rise time)
+    and of :func:`precheck`, which refuses only what no controller can meet by it.
+    False for NaN."""
+    return bool(value <= limit * (1.0 + RELATIVE_TOL))
 
 
 @dataclass(frozen=True)
@@ -47,6 +56,10 @@ class Verification:
         Stable (Nyquist) and every constraint met within the stated tolerances.
     violations : tuple of str
         Human-readable list of what failed (empty when feasible).
+    failed : tuple of str
+        The constraint of each violation, in the same order: "stable", a
+        :class:`~optune.spec.Constraints` field (``max_settling_time``, ...) or
+        "objective" (not finite).
     """
 
     model: str
@@ -56,6 +69,7 @@ class Verification:
     frequency: FrequencyMetrics
     feasible: bool
     violations: tuple[str, ...]
+    failed: tuple[str, ...] = ()
 
     @property
     def stable(self) -> bool:
@@ -93,40 +107,43 @@ def verify(plant: Plant, pid: PID, spec: TuneSpec) -> Verification:
         md = step_metrics(simulate(plant, pid, H, scenario="disturbance"), integrating=integ)
     J = objective_of(spec, ms_, md)
     c = spec.constraints
-    v: list[str] = []
+    v: list[tuple[str, str]] = []    # (constraint, what failed)
     if not fm.stable:
-        v.append(f"unstable on the exact delay ({fm.encirclements} Nyquist encirclements)")
+        v.append(("stable",
+                  f"unstable on the exact delay ({fm.encirclements} Nyquist encirclements)"))
     main = ms_ if ms_ is not None else md
     assert main is not None
     if c.max_overshoot_pct is not None and ms_ is not None:
         if not ms_.overshoot_pct <= c.max_overshoot_pct + OVERSHOOT_TOL_PCT:
-            v.append(f"max_overshoot_pct: {ms_.overshoot_pct:.4g} % > {c.max_overshoot_pct:g} %")
-    if c.max_sensitivity is not None and not fm.ms <= c.max_sensitivity * (1 + RELATIVE_TOL):
-        v.append(f"max_sensitivity: M_s = {fm.ms:.4g} > {c.max_sensitivity:g}")
+            v.append(("max_overshoot_pct", f"max_overshoot_pct: {ms_.overshoot_pct:.4g} % > "
+                      f"{c.max_overshoot_pct:g} %"))
+    if c.max_sensitivity is not None and not within_limit(fm.ms, c.max_sensitivity):
+        v.append(("max_sensitivity", f"max_sensitivity: M_s = {fm.ms:.4g} > {c.max_sensitivity:g}"))
     if c.max_control is not None:
         # |u| is bounded over the whole response: the horizon and the steady state it
         # tends to (a controller still rejecting a load at the horizon is judged by where
         # its u is heading, as the pre-check does)
         umax = max(m.max_u for m in (ms_, md) if m is not None)
         uss = steady_state_control(plant, pid, spec)
-        if not umax <= c.max_control * (1 + RELATIVE_TOL):
-            v.append(f"max_control: max |u| = {umax:.4g} > {c.max_control:g}")
-        elif not uss <= c.max_control * (1 + RELATIVE_TOL):
-            v.append(f"max_control: |u| tends to {uss:.4g} (steady state) > "
-                     f"{c.max_control:g}")
+        if not within_limit(umax, c.max_control):
+            v.append(("max_control", f"max_control: max |u| = {umax:.4g} > {c.max_control:g}"))
+        elif not within_limit(uss, c.max_control):
+            v.append(("max_control", f"max_control: |u| tends to {uss:.4g} (steady state) > "
+                      f"{c.max_control:g}"))
     if c.max_settling_time is not None:
         ts = main.settling_time
-        if not ts <= c.max_settling_time * (1 + RELATIVE_TOL):
-            v.append(f"max_settling_time: t_s = {ts:.4g} s > {c.max_settling_time:g} s")
+        if not within_limit(ts, c.max_settling_time):
+            v.append(("max_settling_time",
+                      f"max_settling_time: t_s = {ts:.4g} s > {c.max_settling_time:g} s"))
     if c.max_rise_time is not None and ms_ is not None:
         tr = ms_.rise_time
-        if not tr <= c.max_rise_time * (1 + RELATIVE_TOL):
-            v.append(f"max_rise_time: t_r = {tr:.4g} s > {c.max_rise_time:g} s")
+        if not within_limit(tr, c.max_rise_time):
+            v.append(("max_rise_time", f"max_rise_time: t_r = {tr:.4g} s > {c.max_rise_time:g} s"))
     if not math.isfinite(J):
-        v.append("objective is not finite on the exact delay")
+        v.append(("objective", "objective is not finite on the exact delay"))
     return Verification(model="exact-delay", objective=float(J), metrics=main,
                         metrics_disturbance=md, frequency=fm, feasible=not v,
-                        violations=tuple(v))
+                        violations=tuple(m for _, m in v), failed=tuple(n for n, _ in v))
 
 
 def steady_state_control(plant: Plant, pid: PID, spec: TuneSpec) -> float:
@@ -204,11 +221,11 @@ def precheck(plant: Plant, spec: TuneSpec) -> None:
                 f"constraints.{name}: {val:g} s is not below the horizon {H:g} s",
                 constraint=name)
     if c.max_control is not None and spec.structure.has_i:
-        # steady state of every simulated response, the same rule as verify(): |u| ->
-        # r/|k| after a setpoint step (0 on an integrating plant), -> d = 1 after a load
-        # step, whatever the gains
+        # steady state of every simulated response, judged as verify() judges it
+        # (within_limit): |u| -> r/|k| after a setpoint step (0 on an integrating plant),
+        # -> d = 1 after a load step, whatever the gains
         need = steady_state_control(plant, PID(kp=1.0, ki=1.0), spec)
-        if c.max_control < need * (1 - 1e-9):
+        if not within_limit(need, c.max_control):
             raise InfeasibleSpecError(
                 f"constraints.max_control: {c.max_control:g} cannot be met: the steady state "
                 f"alone needs |u| = {need:g}", constraint="max_control")
