@@ -8,6 +8,8 @@ that every report (and a Python user reading ``result.notes``) can pick them out
   steady-state |u| (a derivative on the error, ``c = 1``, through a short filter);
 * t_s = inf: the response never settles in the 2 % band within the horizon;
 * gains at the upper bound of the search (the problem may be unbounded);
+* a biproper plant's loop at the tuner's bound on its high-frequency gain |L(j inf)|
+  (:data:`~optune.tuning.nlp.FEEDTHROUGH_MAX`; M_s >= 1/(1 - |L(j inf)|));
 * an integrating plant with integral action, b = 1 and an overshoot limit: the setpoint
   error then integrates to kp (1 - b)/ki = 0 (the final-value theorem on
   (1 - T_r(s))/s with G ~ k/s), so every such response overshoots unless ki -> 0.
@@ -23,13 +25,16 @@ from ..analysis.verification import Verification
 from ..model.controller import PID
 from ..model.plants import Plant
 from ..spec import TuneSpec
+from .nlp import FEEDTHROUGH_MAX, loop_feedthrough
 
-__all__ = ["KICK_RATIO", "WARNING", "is_warning", "result_warnings"]
+__all__ = ["AT_FEEDTHROUGH_MAX", "KICK_RATIO", "WARNING", "is_warning", "result_warnings"]
 
 #: The prefix of every warning note.
 WARNING = "warning: "
 #: max |u| of the setpoint step above this many times its steady state: a warning.
 KICK_RATIO = 10.0
+#: |L(j inf)| above this fraction of FEEDTHROUGH_MAX counts as at the bound.
+AT_FEEDTHROUGH_MAX = 0.99
 
 
 def is_warning(note: str) -> bool:
@@ -67,6 +72,15 @@ def result_warnings(plant: Plant, spec: TuneSpec, pid: PID, ver: Verification,
     if at_bound:
         out.append(f"{WARNING}{', '.join(at_bound)} at the upper gain bound: the problem may "
                    "be unbounded without a max_control or max_sensitivity limit")
+    D = float(plant.realisation().D)
+    if D != 0.0 and (pid.kd == 0.0 or pid.tf > 0.0):   # (an ideal derivative is refused)
+        rho = abs(loop_feedthrough(pid.kp, pid.kd, pid.tf, D, has_d=pid.kd != 0.0,
+                                   filter_mode="tf"))
+        if rho >= AT_FEEDTHROUGH_MAX * FEEDTHROUGH_MAX:
+            out.append(f"{WARNING}the loop's high-frequency gain |(kp + kd/tf) D| = {rho:.4g} "
+                       f"is at the search's bound {FEEDTHROUGH_MAX:g} (the delayed loop is "
+                       f"unstable from 1 on; M_s >= 1/(1 - {rho:.3g})): the problem may be "
+                       "unbounded without a max_sensitivity limit")
     if math.isinf(ver.metrics.settling_time):
         out.append(f"{WARNING}t_s = inf: the response never settles within the 2 % band "
                    f"over the horizon ({spec.horizon_for(plant):g} s); lengthen "

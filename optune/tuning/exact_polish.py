@@ -18,6 +18,9 @@ exact-delay simulator:
   settling- and rise-time limits (crossing times are not smooth in the gains),
   tf = kd/(N kp) (the filter moves with the gains) and theta = 0.
 
+On a biproper plant the loop's high-frequency gain is bounded as in the NLP
+(:func:`feedthrough_row`): past |L(j inf)| = 1 the delayed loop is neutral and unstable.
+
 Either way the result is only a proposal: :func:`optune.tuning.tune` keeps it only if
 the independent verification accepts it and it improves the objective.
 
@@ -48,14 +51,15 @@ from ..analysis.simulation import (
 from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plant import FOPTD
+from ..model.plants import Plant
 from ..spec import TuneSpec
-from .nlp import FINE_MIN, MS_GRID
+from .nlp import FEEDTHROUGH_MAX, FINE_MIN, MS_GRID, loop_feedthrough
 from .scaling import Scaling
 
 __all__ = ["N_PEAK_SAMPLES", "N_PEAK_BLOCKS", "BLOCK_SAMPLES_MAX", "N_MS_SAMPLES",
     "N_U_SAMPLES", "MAX_ITER_EXACT", "MAX_ITER_FD", "SCALE_FLOOR", "AT_LOWER", "RESTART_STATUSES",
     "SLSQP_RESTARTS", "ABS_EPS", "OVERSHOOT_SLACK", "PolishResult",
-    "exact_gradients_available", "polish"]
+    "exact_gradients_available", "feedthrough_row", "polish"]
 
 
 #: Overshoot: the step peaks constrained (the largest ones) by the finite-difference
@@ -106,6 +110,23 @@ def exact_gradients_available(plant: FOPTD, spec: TuneSpec) -> bool:
     c = spec.constraints
     return (plant.theta > 0.0 and c.max_settling_time is None and c.max_rise_time is None
             and not (spec.structure.has_d and spec.tf is None))
+
+
+def feedthrough_row(plant: Plant, spec: TuneSpec) -> np.ndarray | None:
+    """The loop's high-frequency gain L(j inf) as a row a, a @ gains (plant units, in
+    ``spec.gain_names``' order), as the NLP bounds it (:func:`~optune.tuning.nlp.
+    loop_feedthrough`; with tf = kd/(N kp) its value for kd > 0); None for a strictly
+    proper plant."""
+    D = float(plant.realisation().D)
+    if D == 0.0:
+        return None
+    st = spec.structure
+    mode = "n" if spec.tf is None else "tf"
+    tf_or_n = spec.filter_n if mode == "n" else spec.tf
+    coef = {n: float(loop_feedthrough(float(n == "kp"), float(n == "kd"), tf_or_n, D,
+                                      has_d=st.has_d, filter_mode=mode))
+            for n in ("kp", "kd")}
+    return np.array([coef.get(n, 0.0) for n in spec.gain_names])
 
 
 def _with_filter(spec: TuneSpec, pid: PID) -> PID:
@@ -170,8 +191,19 @@ def _criterion(spec: TuneSpec, r: Response, S: Sensitivity) -> tuple[float, np.n
     return J, dJ
 
 
+def _steady_u_limit(plant: FOPTD, spec: TuneSpec, relative_tol: float) -> float:
+    """The polish's bound on the steady-state |u|: ``max_control`` itself where the gains
+    move it (no integral action), else (u_final = r/k or -d whatever the gains) the
+    verification's rule, ``max_control`` (1 + ``relative_tol``): a row the gains cannot
+    change must not make the polish infeasible where the verification, and the pre-check
+    with it, accept its value."""
+    lim = float(spec.constraints.max_control)  # type: ignore[arg-type]
+    fixed = spec.structure.has_i or plant.integrating
+    return lim * (1.0 + relative_tol) if fixed else lim
+
+
 def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
-                 w_ms: np.ndarray, ms_lim: float | None
+                 w_ms: np.ndarray, ms_lim: float | None, relative_tol: float
                  ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """Objective, its gradient, constraints g >= 0 and their Jacobian, in plant gains."""
     gains = spec.gain_names
@@ -218,14 +250,15 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
         G.append(-np.sign(u[sel])[:, None] * du[sel] / c.max_control)
         # and the steady state u_final (y_final/k - d; -d on an integrating plant) that u
         # tends to after the horizon
+        u_lim = _steady_u_limit(plant, spec, relative_tol)
         for r, S in resp.values():
             uf = steady_input(plant, pid, r.scenario, r.r if r.scenario == "setpoint" else r.d)
-            g.append(np.array([1.0 - abs(uf) / c.max_control]))
+            g.append(np.array([1.0 - abs(uf) / u_lim]))
             if plant.integrating:       # u_final = -d whatever the gains
                 G.append(np.zeros((1, S.dy_final.size)))
             else:
                 G.append(-math.copysign(1.0, uf) * S.dy_final[None, :]
-                         / (plant.k * c.max_control))
+                         / (plant.k * u_lim))
     n = len(gains)
     gv = np.concatenate(g) if g else np.zeros(0)
     Gm = np.concatenate(G) if G else np.zeros((0, n))
@@ -233,7 +266,7 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
 
 
 def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.ndarray,
-              ms_lim: float | None) -> tuple[float, np.ndarray]:
+              ms_lim: float | None, relative_tol: float) -> tuple[float, np.ndarray]:
     """Objective and constraints g >= 0 for the finite-difference polish."""
     c = spec.constraints
     g: list[float] = []
@@ -267,10 +300,12 @@ def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.n
         L = pid.frequency_response(w_ms) * plant.frequency_response(w_ms)
         g.extend(list(np.abs(1 + L) ** 2 * ms_lim**2 - 1.0))
     if c.max_control is not None:
-        um = max(max(float(np.max(np.abs(r.u))), abs(steady_input(
-            plant, pid, r.scenario, r.r if r.scenario == "setpoint" else r.d)))
+        # the largest |u| and the steady state, each relative to its bound
+        u_lim = _steady_u_limit(plant, spec, relative_tol)
+        um = max(max(float(np.max(np.abs(r.u))) / c.max_control, abs(steady_input(
+            plant, pid, r.scenario, r.r if r.scenario == "setpoint" else r.d)) / u_lim)
                  for r in (rs, rd) if r is not None)
-        g.append(1.0 - um / c.max_control)
+        g.append(1.0 - um)
     main = ms_ if ms_ is not None else md
     if c.max_settling_time is not None:
         g.append(1.0 - main.settling_time / c.max_settling_time)  # type: ignore[union-attr]
@@ -358,11 +393,11 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
 
     def _evaluate(pid: PID, t: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         if exact:
-            terms = [_exact_terms(q, pid, spec, H, wq, ms_lim) for q, wq in zip(
-                plants, w_ms, strict=True)]
+            terms = [_exact_terms(q, pid, spec, H, wq, ms_lim, relative_tol)
+                     for q, wq in zip(plants, w_ms, strict=True)]
         else:
             terms = [(J_, np.zeros(x0.size), g_, np.zeros((g_.size, x0.size)))
-                     for J_, g_ in (_fd_terms(q, pid, spec, H, wq, ms_lim)
+                     for J_, g_ in (_fd_terms(q, pid, spec, H, wq, ms_lim, relative_tol)
                                     for q, wq in zip(plants, w_ms, strict=True))]
         g = np.concatenate([tm[2] for tm in terms])
         G = np.concatenate([tm[3] for tm in terms]) * scale[None, :]
@@ -411,6 +446,15 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
         a /= math.copysign(max(abs(td_max * scale[0]), 1e-12), scale[0])
         cons.append({"type": "ineq", "fun": lambda v: np.array([a @ v]),
                      "jac": lambda v: a[None, :]})
+    for q in plants:
+        # a biproper plant: |L(j inf)| <= FEEDTHROUGH_MAX, the NLP's bound (linear in v)
+        row = feedthrough_row(q, spec)
+        if row is not None:
+            b = np.zeros(n_v)
+            b[:x0.size] = row * scale
+            sides = np.stack([-b, b])
+            cons.append({"type": "ineq", "fun": lambda v, s=sides: FEEDTHROUGH_MAX + s @ v,
+                         "jac": lambda v, s=sides: s})
     bounds = [(max(lower[i] / abs(scale[i]), 0.0), upper[i] / abs(scale[i]))
               for i in range(x0.size)] + ([(None, None)] if worst else [])
     v1[:x0.size] = np.clip(v1[:x0.size], [b[0] for b in bounds[:x0.size]],

@@ -24,7 +24,9 @@ Constraints: overshoot y_i <= 1 + OV at every node; Routh-Hurwitz first-column e
 of the Padé loop's characteristic polynomial >= delta (symbolic, any order); M_s from
 the *exact* e^(-j w theta') on a frequency grid, |1 + L(j w_i)|^2 >= 1/M_s^2; |u_i| <=
 u_max; settling |y_i - y_f| <= 2 % for t_i >= t_s; rise y_i >= 0.9 for t_i >= t_r
-(sufficient for t_90 - t_10 <= t_r); derivative time kd/kp <= Td_max.
+(sufficient for t_90 - t_10 <= t_r); derivative time kd/kp <= Td_max; on a biproper
+plant (feedthrough D) the loop's high-frequency gain |(kp + kd/tf) D| <= FEEDTHROUGH_MAX
+(:func:`loop_feedthrough`).
 
 References
 ----------
@@ -53,12 +55,12 @@ from ..model.pade import pade_coefficients
 from ..model.realisation import Realisation
 from ..model.stability import hurwitz_margins
 
-__all__ = ["ABS_EPS", "BARRIER_TOL_FACTOR", "FINE_MIN", "FINE_PER_THETA", "GROWTH_BLOCKS",
-           "MS_GRID", "MUMPS_PIVOT_ORDER", "PARAMS", "ROUTH_DELTA", "SX", "UNIFORM_SPAN",
-           "WARM_MU_INIT", "BuiltNLP", "CasadiArithmetic", "NLPKey", "P", "build",
+__all__ = ["ABS_EPS", "BARRIER_TOL_FACTOR", "FEEDTHROUGH_MAX", "FINE_MIN", "FINE_PER_THETA",
+           "GROWTH_BLOCKS", "MS_GRID", "MUMPS_PIVOT_ORDER", "PARAMS", "ROUTH_DELTA", "SX",
+           "UNIFORM_SPAN", "WARM_MU_INIT", "BuiltNLP", "CasadiArithmetic", "NLPKey", "P", "build",
            "PlantSym", "char_poly_sym", "plant_param_count", "plant_param_values",
            "coarse_grid", "coarse_steps", "fine_span", "grid_steps",
-           "loop_sym", "model_values", "needs_growth", "solver_options"]
+           "loop_feedthrough", "loop_sym", "model_values", "needs_growth", "solver_options"]
 
 #: Parameter vector layout of the NLP (h is the coarse step, g its growth: grid_steps).
 PARAMS = ("tau", "theta", "h", "tf", "b", "c", "ov", "ms", "umax_r", "umax_d", "ts", "tr",
@@ -69,6 +71,11 @@ P = {name: i for i, name in enumerate(PARAMS)}
 MS_GRID = np.logspace(-2.0, np.log10(40.0), 160)
 
 ROUTH_DELTA = 1e-6
+#: Largest |L(j inf)| = |(kp + kd/tf) D| allowed on a biproper plant (feedthrough D != 0):
+#: with a delay the loop is neutral, unstable for any gains once |L(j inf)| >= 1 (and
+#: M_s >= 1/(1 - |L(j inf)|)), which no Padé model sees (its e^(-s theta) tends to
+#: (-1)^n, so an even order's Routh test passes for L(j inf) >= 1).
+FEEDTHROUGH_MAX = 0.95
 #: IPOPT's initial barrier parameter for warm-started solves (default 0.1 for cold ones).
 WARM_MU_INIT = 1e-4
 #: IPOPT's barrier_tol_factor (its default is 10), measured in scripts/bench_tune.py.
@@ -635,6 +642,34 @@ def _max_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
               1.0, ca.inf)
 
 
+def loop_feedthrough(kp: Any, kd: Any, tf: Any, D: Any, *, has_d: bool,
+                     filter_mode: str) -> Any:
+    """The loop's high-frequency gain L(j inf) = (kp + kd/tf) D (numeric or symbolic).
+
+    ``D`` is the plant's feedthrough G0(inf). With ``filter_mode`` "n" (tf = kd/(N kp),
+    ``tf`` standing for N) kd/tf = N kp for every kd > 0, so the value is (1 + N) kp D:
+    the limit as kd leaves 0, where it jumps from kp D (:meth:`TuneSpec.pid_from` drops
+    the filter at kd = 0). Without a derivative it is kp D. Linear in (kp, kd).
+    """
+    if not has_d:
+        return kp * D
+    if filter_mode == "n":
+        return (1.0 + tf) * kp * D
+    return (kp + kd / tf) * D
+
+
+def _feedthrough(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """|L(j inf)| <= :data:`FEEDTHROUGH_MAX` of a biproper plant (after every other row,
+    so the graph of a strictly proper plant is unchanged)."""
+    plant = _plant_sym(key, v)
+    if plant is None or not key.plant_form[2]:
+        return
+    tf_or_n = v["tf"] if key.filter_mode == "n" else v.tf
+    rho = loop_feedthrough(v.kp, v.kd, tf_or_n, plant.realisation.D,
+                           has_d=key.structure.has_d, filter_mode=key.filter_mode)
+    g.add(rho, "feedthrough", -FEEDTHROUGH_MAX, FEEDTHROUGH_MAX)
+
+
 def _constraints(key: NLPKey, v: _Variables, grid: _Grid, responses: list[_Response]
                  ) -> _Constraints:
     g = _Constraints()
@@ -652,6 +687,7 @@ def _constraints(key: NLPKey, v: _Variables, grid: _Grid, responses: list[_Respo
     _routh(g, key, v)
     if "ms" in key.constraints:
         _max_sensitivity(g, key, v)
+    _feedthrough(g, key, v)
     return g
 
 

@@ -33,7 +33,7 @@ from ..analysis.verification import (
     Verification,
     model_metrics,
     precheck,
-    verify,
+    verify,  # noqa: F401  (imported from here by callers)
 )
 from ..errors import InfeasibleSpecError
 from ..model.controller import PID
@@ -55,6 +55,7 @@ from .selection import (
     detuned_candidates,
     group,
     select,
+    verify_candidate,
 )
 from .solver import DEFAULT_CACHE, SolverCache, nlp_key, solve
 from .starts import rule_starts, run_starts
@@ -285,10 +286,12 @@ class Tuner:
                                        graded=graded_grid(plant, spec, sc),
                                        plant_form=sc.form))
         ver0 = self.model_best_ver if self.model_best_ver is not None else \
-            verify(plant, start.pid, spec)
+            verify_candidate(plant, start.pid, spec)[0]
+        tried: list[tuple[StartOutcome, Verification]] = []
+        if ver0 is None:     # the model's best loop cannot be evaluated: no excess to use
+            return tried
         excess = ver0.metrics.overshoot_pct - \
             spec.constraints.max_overshoot_pct   # type: ignore[operator]
-        tried: list[tuple[StartOutcome, Verification]] = []
         for factor in (1.0, 2.0):
             if not excess > 0:
                 break
@@ -300,7 +303,10 @@ class Tuner:
             x, status, ok, iters, wt = solve(
                 built, sc.to_x(plant, start.pid, spec.structure), p, self.lo, self.hi)
             pid = sc.from_x(plant, x, spec)
-            ver = verify(plant, pid, spec)
+            ver, why = verify_candidate(plant, pid, spec)
+            if ver is None:
+                self.notes.append(f"the tightened solution fails: {why}")
+                break
             jn = model_values(built, x, p)[0]
             tried.append((StartOutcome(
                 name=f"{start.name}+margin", start=start.pid, start_scale=1.0,
@@ -312,16 +318,42 @@ class Tuner:
                 break
         return tried
 
+    def final(self) -> tuple[Candidate, Verification]:
+        """The answer and its verification: the best verified controller, else the
+        model's best run (flagged later), else, if that loop cannot be evaluated on the
+        exact delay, the best baseline that can.
+
+        Raises
+        ------
+        InfeasibleSpecError
+            If no candidate's loop can be evaluated on the exact delay at all.
+        """
+        assert self.model_best is not None
+        if self.inc is not None:
+            final = self.inc
+        else:
+            final = Candidate.of_outcome(self.model_best, self.model_best_ver)
+        if final.verification is not None:
+            return final, final.verification
+        ver, why = verify_candidate(self.plant, final.pid, self.spec)
+        if ver is not None:
+            return final, ver
+        self.notes.append(f"the model's best controller ({final.name}) fails: {why}")
+        others = sorted((c for c in self.base_cands if c.verification is not None),
+                        key=lambda c: c.objective)
+        if not others:
+            raise InfeasibleSpecError(
+                f"constraints: no controller found whose loop can be evaluated on the exact "
+                f"delay; the model's best: {why}", constraint="stability")
+        return others[0], others[0].verification  # type: ignore[return-value]
+
     def result(self) -> TuneResult:
         """The answer: the best verified candidate (or the model's best, flagged), its
         model values, the baseline rows and the notes."""
         plant, spec, notes = self.plant, self.spec, self.notes
         assert self.model_best is not None
         order_used = self.order_used
-        final = self.inc if self.inc is not None else \
-            Candidate.of_outcome(self.model_best, None)
-        ver = final.verification if final.verification is not None else \
-            verify(plant, final.pid, spec)
+        final, ver = self.final()
         x_fin = self.sc.to_x(plant, final.pid, spec.structure)
         at_bound = [n for n, xv, h_ in zip(spec.gain_names, x_fin, self.hi, strict=True)
                     if xv >= 0.99 * h_]

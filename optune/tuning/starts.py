@@ -10,8 +10,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ..analysis.verification import Verification, verify
-from ..errors import ParameterError
+from ..analysis.verification import Verification
 from ..model.controller import PID
 from ..model.plant import FOPTD
 from ..model.plants import Plant
@@ -21,6 +20,7 @@ from .multistart import basin_of
 from .nlp import BuiltNLP, P, model_values
 from .result import SkippedStart, StartOutcome
 from .scaling import Scaling
+from .selection import verify_candidate
 from .solver import SolverCache, solve_start
 
 __all__ = ["START_BISECTIONS", "MERIT_WEIGHT", "rule_starts", "feasible_start",
@@ -179,12 +179,9 @@ def run_starts(plant: FOPTD, spec: TuneSpec, sc: Scaling, built: BuiltNLP,
             continued.append(f"{name}@pade{order}")
         pid = sc.from_x(plant, x, spec)
         j_model = model_values(built, x, p)[0] * s_r
-        ver: Verification | None
-        try:
-            ver = verify(plant, pid, spec)
-            j_exact, feas, viol = ver.objective, ver.feasible, ver.violations
-        except ParameterError as exc:
-            ver, j_exact, feas, viol = None, math.inf, False, (str(exc),)
+        ver, why = verify_candidate(plant, pid, spec)
+        j_exact, feas, viol = (ver.objective, ver.feasible, ver.violations) if ver is not None \
+            else (math.inf, False, (why,))
         outcomes.append((StartOutcome(
             name=name, start=pid0, start_scale=shrink, pade_order=order, status=status,
             success=ok, iterations=iters, wall_time_s=wt, pid=pid, objective_model=j_model,
