@@ -143,3 +143,15 @@ def test_a_bad_time_unit_is_one_line_naming_the_field(tmp_path: Path, unit: obje
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("optune: error: units.time: must be one of "
                                                "s, min, h"), err
+
+
+def test_a_violation_names_the_problems_unit() -> None:
+    from optune import Constraints, verify
+    from optune.model.controller import PID
+
+    spec = TuneSpec(structure="pi", criterion="iae", time_unit="min",
+                    constraints=Constraints(max_settling_time=2.0))
+    ver = verify(FOPTD(1.0, 5.0, 1.0), PID(0.5, 0.1), spec)
+    assert not ver.feasible
+    assert any(re.fullmatch(r"max_settling_time: t_s = [\d.]+ min > 2 min", v)
+               for v in ver.violations), ver.violations

@@ -106,7 +106,7 @@ def verify(plant: Plant, pid: PID, spec: TuneSpec) -> Verification:
     if "disturbance" in spec.scenarios:
         md = step_metrics(simulate(plant, pid, H, scenario="disturbance"), integrating=integ)
     J = objective_of(spec, ms_, md)
-    c = spec.constraints
+    c, t = spec.constraints, spec.time_unit
     v: list[tuple[str, str]] = []    # (constraint, what failed)
     if not fm.stable:
         v.append(("stable",
@@ -133,12 +133,13 @@ def verify(plant: Plant, pid: PID, spec: TuneSpec) -> Verification:
     if c.max_settling_time is not None:
         ts = main.settling_time
         if not within_limit(ts, c.max_settling_time):
-            v.append(("max_settling_time",
-                      f"max_settling_time: t_s = {ts:.4g} s > {c.max_settling_time:g} s"))
+            v.append(("max_settling_time", f"max_settling_time: t_s = {ts:.4g} {t} > "
+                      f"{c.max_settling_time:g} {t}"))
     if c.max_rise_time is not None and ms_ is not None:
         tr = ms_.rise_time
         if not within_limit(tr, c.max_rise_time):
-            v.append(("max_rise_time", f"max_rise_time: t_r = {tr:.4g} s > {c.max_rise_time:g} s"))
+            v.append(("max_rise_time", f"max_rise_time: t_r = {tr:.4g} {t} > "
+                      f"{c.max_rise_time:g} {t}"))
     if not math.isfinite(J):
         v.append(("objective", "objective is not finite on the exact delay"))
     return Verification(model="exact-delay", objective=float(J), metrics=main,
@@ -214,20 +215,20 @@ def precheck(plant: Plant, spec: TuneSpec) -> None:
     ParameterError
         A horizon whose simulations exceed the simulator's limits.
     """
-    c = spec.constraints
+    c, t = spec.constraints, spec.time_unit
     H = spec.horizon_for(plant)
     check_spec_work(plant, spec)
     if c.max_settling_time is not None and spec.scenario != "disturbance":
         if c.max_settling_time <= plant.theta:
             raise InfeasibleSpecError(
-                f"constraints.max_settling_time: {c.max_settling_time:g} s cannot be met: "
-                f"the output cannot move before the delay theta = {plant.theta:g} s",
+                f"constraints.max_settling_time: {c.max_settling_time:g} {t} cannot be met: "
+                f"the output cannot move before the delay theta = {plant.theta:g} {t}",
                 constraint="max_settling_time")
     for name, val in (("max_settling_time", c.max_settling_time),
                       ("max_rise_time", c.max_rise_time)):
         if val is not None and val >= H:
             raise InfeasibleSpecError(
-                f"constraints.{name}: {val:g} s is not below the horizon {H:g} s",
+                f"constraints.{name}: {val:g} {t} is not below the horizon {H:g} {t}",
                 constraint=name)
     if c.max_control is not None and spec.structure.has_i:
         # steady state of every simulated response, judged as verify() judges it

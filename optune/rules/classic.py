@@ -155,9 +155,9 @@ def _ideal(plant: Plant, Kc: float, Ti: float = math.inf, Td: float = 0.0) -> PI
             raise ParameterError(f"{name}: the rule gave {v!r} for this plant")
     if not Ti > 0.0:
         if not isinstance(plant, FOPTD):
-            raise ParameterError(f"Ti: the rule gives Ti = {Ti:.4g} s <= 0 for this plant")
+            raise ParameterError(f"Ti: the rule gives Ti = {Ti:.4g} <= 0 for this plant")
         raise ParameterError(
-            f"Ti: the rule gives Ti = {Ti:.4g} s <= 0 for theta/tau = {plant.ratio:.4g}"
+            f"Ti: the rule gives Ti = {Ti:.4g} <= 0 for theta/tau = {plant.ratio:.4g}"
             " (far outside its range)"
         )
     return _signed(PID.from_ideal(Kc, Ti, Td), plant)

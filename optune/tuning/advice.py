@@ -83,7 +83,7 @@ def result_warnings(plant: Plant, spec: TuneSpec, pid: PID, ver: Verification,
                        "unbounded without a max_sensitivity limit")
     if math.isinf(ver.metrics.settling_time):
         out.append(f"{WARNING}t_s = inf: the response never settles within the 2 % band "
-                   f"over the horizon ({spec.horizon_for(plant):g} s); lengthen "
+                   f"over the horizon ({spec.horizon_for(plant):g} {spec.time_unit}); lengthen "
                    "objective.horizon or tighten the constraints")
     if spec.simulates_setpoint and ver.stable:
         u_ss = abs(steady_state(plant, pid, "setpoint") / plant.k)

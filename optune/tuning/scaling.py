@@ -137,11 +137,12 @@ def param_vector(plant: Plant, spec: TuneSpec, sc: Scaling, *, ov_margin: float 
     p[P["theta"]] = sc.theta_n
     if not H > 1.25 * fine_span(sc.theta_n) * sc.Ts:
         raise ParameterError(
-            f"horizon: must exceed 2.5 theta = {2.5 * plant.theta:g} s, got {H:g}")
+            f"horizon: must exceed 2.5 theta = {2.5 * plant.theta:g} {spec.time_unit}, got "
+            f"{H:g}")
     p[P["h"]], p[P["g"]] = coarse_grid(H / sc.Ts - fine_span(sc.theta_n),
                                        n_steps or spec.n_steps, graded)
     if not p[P["h"]] > 0:
-        raise ParameterError(f"horizon: too short for the grid, got {H:g} s")
+        raise ParameterError(f"horizon: too short for the grid, got {H:g} {spec.time_unit}")
     if spec.structure.has_d:
         p[P["tf"]] = spec.tf / sc.Ts if spec.tf is not None else float(spec.filter_n)
     else:

@@ -477,14 +477,15 @@ def test_wrong_plant_type_with_default_horizon(func) -> None:
 
 
 def _stepwise(A: np.ndarray, B: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """z_(i+1) = e^(Ah) z_i + int_0^h e^(As) ds B, one step at a time (this file's own)."""
-    from scipy.linalg import expm
+    """z_(i+1) = e^(Ah) z_i + int_0^h e^(As) ds B, one step at a time (this file's own
+    recursion, on the simulator's own exponential: the test is about the recursion)."""
+    from optune.analysis.simulation import _expm_schur
 
     nz = A.shape[0]
     h = t[1] - t[0]
     M = np.zeros((nz + 1, nz + 1))
     M[:nz, :nz], M[:nz, nz] = A * h, B * h
-    E = expm(M)
+    E = _expm_schur(M)
     Z = np.zeros((t.size, nz))
     for i in range(1, t.size):
         Z[i] = E[:nz, :nz] @ Z[i - 1] + E[:nz, nz]
