@@ -105,11 +105,15 @@ def test_compare_table_fits_100_columns_and_wide_has_all(
 
 
 def test_faceplate_on_stdout_report_and_json(tuned: tuple[int, str, Path]) -> None:
+    # units.time = min: the paper's plant with tau = 1 min and theta = 0.3 min (issue 24:
+    # the unit of every time of the config), so its optimum in minutes: the seconds
+    # figures, Ti = 1.12560, Td = 0.110468, now in min; the reset rate 1/Ti per minute
     _, out, folder = tuned
-    assert "ideal (ISA): Kc = 2.59819, Ti = 0.01876" in out and "min, Td = 0.00184" in out
+    assert "ideal (ISA): Kc = 2.59819, Ti = 1.12560 min, Td = 0.110468 min" in out
+    assert "ki = 2.30826 1/min, kd = 0.287016 min (tf = 0.01000 min" in out
     assert "series:      Kc' = 2.31159" in out
     assert "PB = 19.24 % (spans of plant.units)" in out
-    assert "reset 53.30 repeats/min" in out
+    assert "reset 0.8884 repeats/min" in out
     assert "warning: setpoint kick" in out and "setpoint_weights.c: 0" in out
     assert "solver: IPOPT from the simc-pid start (Solve_Succeeded" in out
     md = (folder / "report.md").read_text(encoding="utf-8")
@@ -117,11 +121,11 @@ def test_faceplate_on_stdout_report_and_json(tuned: tuple[int, str, Path]) -> No
     assert "> **Warning:** setpoint kick" in md
     forms = json.loads((folder / "result.json").read_text(encoding="utf-8"))["forms"]
     assert forms["time_unit"] == "min" and forms["spans"] == "given"
-    assert forms["ideal"]["Ti"] == pytest.approx(1.125605 / 60, rel=1e-5)
+    assert forms["ideal"]["Ti"] == pytest.approx(1.125605, rel=1e-5)
     assert forms["ideal"]["N"] == pytest.approx(11.04677, rel=1e-5)
     assert forms["series"]["Kc"] == pytest.approx(2.311585, rel=1e-5)
     assert forms["proportional_band_pct"] == pytest.approx(19.24417, rel=1e-5)
-    assert forms["reset_repeats_per_min"] == pytest.approx(53.30465, rel=1e-5)
+    assert forms["reset_repeats_per_min"] == pytest.approx(1 / 1.125605, rel=1e-5)
 
 
 def test_solver_line_says_a_polished_baseline_won() -> None:
