@@ -3,15 +3,16 @@ intervals that hold up on correlated, quantised residuals, and verdicts on what 
 identify.
 
 Modules: ``response`` (the models' exact responses to a held input, fractional delay),
-``data`` (the checks a step test must pass), ``noise`` (the residuals' AR model and the
-sandwich covariance), ``stepfit`` (what every fit shares: :class:`StepFit`, the grid,
-the least squares, the drift), ``foptd`` (:func:`fit_foptd`, :class:`FOPTDFit`),
+``data`` (the checks a step test must pass; repeated time stamps read as one sample),
+``noise`` (the residuals' AR model and the sandwich covariance), ``stepfit`` (what
+every fit shares: :class:`StepFit`, the grid, the least squares, the drift, what leaves
+a model not identified), ``foptd`` (:func:`fit_foptd`, :class:`FOPTDFit`),
 ``soptd`` (:func:`fit_soptd`), ``iptd`` (:func:`fit_iptd`), ``models``
 (:func:`fit_model` by name). Imports ``model`` and ``errors`` only (numpy, scipy); never
 CasADi.
 """
 
-from .data import MIN_ROWS, Labels, check_step_data, noise_level
+from .data import MIN_ROWS, Labels, StepData, check_step_data, noise_level
 from .foptd import PARAMETERS, FOPTDFit, fit_foptd
 from .iptd import IPTDFit, fit_iptd
 from .models import MODEL_ROWS, MODELS, fit_model
@@ -28,7 +29,7 @@ from .response import (
 from .soptd import SOPTDFit, fit_soptd
 from .stepfit import StepFit
 
-__all__ = ["MIN_ROWS", "Labels", "check_step_data", "noise_level",
+__all__ = ["MIN_ROWS", "Labels", "StepData", "check_step_data", "noise_level",
            "PARAMETERS", "FOPTDFit", "fit_foptd",
            "SOPTDFit", "fit_soptd", "IPTDFit", "fit_iptd", "StepFit",
            "MODELS", "MODEL_ROWS", "fit_model",

@@ -1,8 +1,21 @@
-"""The checks a step test must pass before a model is fitted to it.
+"""The checks a step test must pass before a model is fitted to it, and its rows read as
+samples.
 
 Every refusal is a :class:`~optune.errors.DataError` of one line naming the column (by
 the caller's labels: the CSV's column names on the command line) and, for a bad value,
 its row (1 = the first data row).
+
+Repeated time stamps are one instant. A piecewise-constant input is usually logged at a
+switch as two rows with one stamp, the value before and the value after (a TCLab file:
+``0.0, …, Q1 0`` then ``0.0, …, Q1 50``): the input steps at that instant, from the
+value held before the stamp to the last row's, and the change is known to the instant
+(no timing uncertainty: :attr:`StepData.exact`); the rows in between are held for no
+time and do not act. The output of the models fitted (strictly proper: a lag or a
+delay, no feedthrough) cannot jump with the input, so the readings at one stamp are
+readings of one value: their mean is the sample (keeping the later one would throw a
+reading away; keeping both would put two samples at one instant into a noise model
+of a sample sequence). Rows repeated with an unchanged input are duplicate readings,
+averaged alike. Each is said in :attr:`StepData.notes`. Time that decreases is refused.
 """
 
 from __future__ import annotations
@@ -14,7 +27,7 @@ import numpy as np
 
 from ..errors import DataError
 
-__all__ = ["MIN_ROWS", "Labels", "check_step_data", "noise_level"]
+__all__ = ["MIN_ROWS", "Labels", "StepData", "check_step_data", "noise_level"]
 
 #: Fewest samples a fit accepts.
 MIN_ROWS = 10
@@ -59,46 +72,121 @@ def noise_level(y: np.ndarray) -> float:
     return float(1.4826 * np.median(d) / np.sqrt(2.0)) if d.size else 0.0
 
 
+@dataclass(frozen=True)
+class StepData:
+    """A step test as samples: one per distinct time stamp.
+
+    Parameters
+    ----------
+    t, u, y : ndarray
+        Sample times (increasing), the input held from each sample on (the last row's at
+        a repeated stamp), the output (the mean of the readings at a repeated stamp).
+    u0 : float
+        The input before ``t[0]`` (the initial steady state): the first row's input (a
+        step at the first stamp, logged as two rows, makes it differ from ``u[0]``).
+    exact : ndarray
+        The stamps at which the input changes between rows of that stamp: a change
+        logged with its value before and after, known to the instant.
+    notes : tuple of str
+        How the rows were read (repeated stamps), for the fit's summary and fit.json.
+    rows : int
+        Data rows read.
+    """
+
+    t: np.ndarray
+    u: np.ndarray
+    y: np.ndarray
+    u0: float
+    exact: np.ndarray
+    notes: tuple[str, ...] = ()
+    rows: int = 0
+
+
+def _rows(first: np.ndarray, last: np.ndarray) -> str:
+    """'rows 1-2' / 'rows 5-7' of the first repeated stamp."""
+    return f"rows {first + 1}-{last + 1}"
+
+
+def _merge(ta: np.ndarray, ua: np.ndarray, ya: np.ndarray, lab: Labels) -> StepData:
+    """One sample per stamp (see the module's description)."""
+    start = np.r_[0, np.flatnonzero(np.diff(ta) > 0.0) + 1]
+    stop = np.r_[start[1:], ta.size]
+    count = stop - start
+    y = np.add.reduceat(ya, start) / count
+    u, t = ua[stop - 1], ta[start]
+    u0 = float(ua[0])
+    repeated = np.flatnonzero(count > 1)
+    if repeated.size == 0:
+        return StepData(t=ta, u=ua, y=ya, u0=u0, exact=np.zeros(0), rows=ta.size)
+    moves = np.array([np.any(ua[start[g]:stop[g]] != ua[start[g]]) for g in repeated])
+    notes = []
+    for chosen, what in ((repeated[moves], "step"), (repeated[~moves], "same")):
+        if chosen.size == 0:
+            continue
+        g = chosen[0]
+        where = (f"{_rows(start[g], stop[g] - 1)} at {lab.time} = {ta[start[g]]:g}" +
+                 (f" and {chosen.size - 1} more" if chosen.size > 1 else ""))
+        if what == "step":
+            before = float(ua[start[g] - 1]) if start[g] > 0 else u0
+            notes.append(
+                f"repeated time stamps with a change of '{lab.input}' ({where}; there "
+                f"{before:g} -> {float(ua[stop[g] - 1]):g}): read as a step at that "
+                f"instant (the value before and after, the change's time exact); the "
+                f"'{lab.output}' readings at one stamp averaged (the output cannot jump "
+                "with the input)")
+        else:
+            notes.append(
+                f"repeated time stamps, one value of '{lab.input}' at each ({where}): "
+                f"duplicate readings, '{lab.output}' averaged")
+    return StepData(t=t, u=u, y=y, u0=u0, exact=t[repeated[moves]], notes=tuple(notes),
+                    rows=ta.size)
+
+
 def check_step_data(t: Sequence[float] | np.ndarray, u: Sequence[float] | np.ndarray,
                     y: Sequence[float] | np.ndarray, labels: Labels | None = None
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The three series as float arrays, or the first reason they identify nothing.
+                    ) -> StepData:
+    """The three series as samples, or the first reason they identify nothing.
 
     Parameters
     ----------
     t, u, y : array_like
-        Sample times (s), the input held from each sample to the next, the output.
+        Sample times (s; non-decreasing: rows at a repeated stamp are one instant, see
+        the module's description), the input held from each sample to the next, the
+        output.
     labels : Labels, optional
         The series' names in messages.
 
     Returns
     -------
-    (ndarray, ndarray, ndarray)
+    StepData
+        One sample per distinct stamp, the input before the first, the notes.
 
     Raises
     ------
     DataError
         A value that is not a finite number (its row), series of different lengths,
-        fewer than :data:`MIN_ROWS` rows, time not increasing (its row), no change in
-        the input ("no step in the input: nothing to identify").
+        fewer than :data:`MIN_ROWS` distinct time stamps, time decreasing (its row), no
+        change in the input ("no step in the input: nothing to identify").
     """
     lab = Labels() if labels is None else labels
     ta, ua, ya = (_column(v, n) for v, n in ((t, lab.time), (u, lab.input), (y, lab.output)))
     if not ta.size == ua.size == ya.size:
         raise DataError(f"columns '{lab.time}', '{lab.input}', '{lab.output}': must have the "
                         f"same length, got {ta.size}, {ua.size}, {ya.size}")
-    if ta.size < MIN_ROWS:
-        raise DataError(f"column '{lab.time}': {ta.size} rows, at least {MIN_ROWS} are "
-                        "needed")
-    bad = np.flatnonzero(~(np.diff(ta) > 0.0))
+    bad = np.flatnonzero(np.diff(ta) < 0.0)
     if bad.size:
         i = bad[0] + 1
-        raise DataError(f"column '{lab.time}': time must increase; row {i + 1} is "
+        raise DataError(f"column '{lab.time}': time must not decrease; row {i + 1} is "
                         f"{ta[i]:g} after {ta[i - 1]:g}")
+    distinct = 1 + int(np.count_nonzero(np.diff(ta) > 0.0)) if ta.size else 0
+    if distinct < MIN_ROWS:
+        what = "rows" if distinct == ta.size else f"distinct time stamps ({ta.size} rows)"
+        raise DataError(f"column '{lab.time}': {distinct} {what}, at least {MIN_ROWS} are "
+                        "needed")
     if np.all(ua == ua[0]):
         raise DataError(f"column '{lab.input}': no step in the input: nothing to identify "
                         f"(constant {ua[0]:g})")
     if np.all(ya == ya[0]):
         raise DataError(f"column '{lab.output}': the output never moves (constant "
                         f"{ya[0]:g}): nothing to identify")
-    return ta, ua, ya
+    return _merge(ta, ua, ya, lab)

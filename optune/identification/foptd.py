@@ -9,23 +9,29 @@ point, gives the starts, and the best local solution is kept.
 
 A slow drift of the output (ambient temperature, fouling) biases k and τ: the fit is
 also made with a linear drift y += d (t - t_0) and keeps it where d is significant (its
-interval excludes 0), ``drift=None``; the intervals of k, τ, θ and y0 then cover those
-of the model without the drift as well (coloured noise can pass for a drift: the
-choice is uncertain too). ``drift=True`` / ``False`` force the choice.
+interval excludes 0) and told apart from the lag (it does not take k's or τ's
+precision as a correlation above 0.95 would: without a baseline before the step or a
+settled tail a drift and a slow lag look alike), ``drift=None``; the intervals of k, τ,
+θ and y0 then cover those of the model without the drift as well (coloured noise can
+pass for a drift: the choice is uncertain too). ``drift=True`` / ``False`` force the
+choice.
 
 The intervals come from the sandwich covariance of the least-squares estimate under an
 AR(p) model of the residuals (:mod:`optune.identification.noise`), with Student's t on
 the effective number of samples (``noise_intervals``). A logged input is known only to
 a sample: a change seen at t_i happened in (t_(i-1), t_i], so the true delay may exceed
 the fitted one by up to that interval; ``intervals`` add it to θ's upper bound
-(``exact_timing=True``: the input changed exactly at the logged samples). The verdicts
-say what the data could not identify.
+(``exact_timing=True``: the input changed exactly at the logged samples; a change
+logged with its value before and after at one stamp is exact anyway). The intervals
+of τ and θ stop at 0. The verdicts say what the data could not identify, and
+``unidentified`` those that leave no plant to tune.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -42,8 +48,11 @@ from .stepfit import (
     Structure,
     check_options,
     choose_drift,
+    correlated_gain,
     diagnostics,
     fit_fields,
+    gain_sign,
+    lag_beyond_record,
     lag_bounds,
     lag_grid,
     misfit,
@@ -105,8 +114,15 @@ class FOPTDFit(StepFit):
         Time constants between the last input change reaching the output and the end.
     verdicts : tuple of str
         What the data cannot identify, or where the model does not fit.
+    unidentified : tuple of str
+        The verdicts that leave the model not identified (``identified`` is False): the
+        gain's sign against the data, τ beyond the record, k correlated with τ and
+        imprecise.
+    notes : tuple of str
+        How the data were read (repeated time stamps), the drift's choice, intervals cut
+        at 0.
     t, u, y, fitted : ndarray
-        The data and the fitted response at the samples.
+        The data (one sample per distinct time stamp) and the fitted response.
     starts : int
         Local least-squares solutions computed (from the (τ, θ) grid's best points).
     """
@@ -141,16 +157,7 @@ class FOPTDFit(StepFit):
             f"white-noise ones), condition {self.condition:.3g}, misfit "
             f"{100 * self.misfit:.2f} % of the response",
         ]
-        if self.drift_chosen:
-            lines.append("  a drift of the output is significant and fitted; the intervals "
-                         "also cover the fit without it")
-        if self.timing > 0.0:
-            lines.append(f"  the input's changes are known to {self.timing:.3g} s (a sample): "
-                         f"theta's interval reaches {self.timing:.3g} s higher")
-        if self.verdicts:
-            lines += [f"  verdict: {v}" for v in self.verdicts]
-        else:
-            lines.append("  verdict: k, tau and theta identified")
+        lines += self.summary_tail("k, tau and theta identified")
         return "\n".join(lines)
 
 
@@ -173,27 +180,39 @@ STRUCTURE = Structure(
 
 
 # ============================================================================ verdicts
-def _verdicts(fit: dict[str, float], corr: np.ndarray, dt: float, lo_theta: float
-              ) -> list[str]:
-    out = []
+def _verdicts(fit: dict[str, float], corr: np.ndarray, dt: float, iv: dict[str, Any],
+              t: np.ndarray, y: np.ndarray, steps: InputSteps) -> tuple[list[str], list[str]]:
+    """The verdicts, and those of them that leave the model not identified."""
+    out, blocking = [], []
     r_kt = corr[0, 1]
+    for verdict in (gain_sign(fit["k"], t, y, steps, fit["rmse"]),
+                    lag_beyond_record("τ", fit["tau"], t, steps, fit["theta"])):
+        if verdict is not None:
+            out.append(verdict)
+            blocking.append(verdict)
+    poor = correlated_gain(fit["k"], iv["k"], r_kt)
     if fit["settled"] < SETTLED:
         out.append(f"never settled: the data end {fit['settled']:.2g} τ after the last input "
                    f"change reaches the output (>= {SETTLED:g} τ needed); k and τ are "
-                   f"correlated (r = {r_kt:.2f}): the gain is extrapolated")
+                   f"correlated (r = {r_kt:.2f}): the gain is extrapolated"
+                   + ("" if poor is None else f"; {poor}"))
     elif abs(r_kt) > CORRELATED:
-        out.append(f"k and τ are correlated (r = {r_kt:.2f}): not separately identified")
+        out.append(f"k and τ are correlated (r = {r_kt:.2f}): "
+                   + ("k is still known to within the gain's interval" if poor is None else
+                      f"not separately identified; {poor}"))
+    if poor is not None:
+        blocking.append(out[-1])
     if fit["tau"] < dt:
         out.append(f"τ = {fit['tau']:.3g} s is shorter than the sampling interval "
                    f"{dt:.3g} s: τ and θ are not separable (r = {corr[1, 2]:.2f})")
-    if lo_theta <= 0.0 < fit["theta"]:
+    if iv["theta"][0] <= 0.0 < fit["theta"]:
         out.append("the delay is not resolved from zero (its interval reaches 0)")
     if fit["misfit"] > MISFIT:
         out.append(f"structural misfit: the residuals have a systematic shape of "
                    f"{100 * fit['misfit']:.1f} % of the response (lag-1 autocorrelation "
                    f"{fit['lag1']:.2f}): the process is not first order plus delay (higher "
                    f"order or nonlinear); the FOPTD is an approximation")
-    return out
+    return out, blocking
 
 
 # ============================================================================ the fit
@@ -206,7 +225,10 @@ def fit_foptd(t: Sequence[float] | np.ndarray, u: Sequence[float] | np.ndarray,
     Parameters
     ----------
     t : array_like
-        Sample times in seconds, increasing (any spacing).
+        Sample times in seconds, non-decreasing (any spacing); rows at a repeated stamp
+        are one instant, an input change between them a step at that instant, the
+        output's readings averaged
+        (:func:`~optune.identification.data.check_step_data`).
     u : array_like
         The input, held from each sample to the next (zero-order hold); any
         piecewise-constant sequence (a step anywhere, several steps, a doublet). The
@@ -221,8 +243,9 @@ def fit_foptd(t: Sequence[float] | np.ndarray, u: Sequence[float] | np.ndarray,
         Local least-squares solutions to compute, from the best valleys in θ of a
         (τ, θ) grid (>= 1).
     drift : bool, optional
-        Fit a linear drift of the output: None (default) where it is significant, or
-        always / never.
+        Fit a linear drift of the output: None (default) where it is significant and
+        does not trade off against k or τ
+        (:func:`~optune.identification.stepfit.choose_drift`), or always / never.
     exact_timing : bool
         The input changed exactly at the logged samples (e.g. a simulated test); by
         default a change logged at t_i happened in (t_(i-1), t_i] and θ's interval
@@ -243,24 +266,30 @@ def fit_foptd(t: Sequence[float] | np.ndarray, u: Sequence[float] | np.ndarray,
     """
     check_options(confidence, starts, drift)
     lab = Labels() if labels is None else labels
-    t, u, y = check_step_data(t, u, y, lab)
-    steps = input_steps(t, u)
-    e, other = choose_drift(STRUCTURE, t, y, steps, drift, starts, confidence, lab)
-    return _result(t, u, y, steps, e, confidence, 0.0 if exact_timing else timing(t, steps),
-                   other)
+    data = check_step_data(t, u, y, lab)
+    t, u, y = data.t, data.u, data.y
+    steps = input_steps(t, u, data.u0)
+    e, other, notes = choose_drift(STRUCTURE, t, y, steps, drift, starts, confidence, lab)
+    return _result(t, u, y, steps, e, confidence,
+                   0.0 if exact_timing else timing(t, steps, data.exact), other,
+                   (*data.notes, *notes))
 
 
 def _result(t: np.ndarray, u: np.ndarray, y: np.ndarray, steps: InputSteps, e: Estimate,
-            confidence: float, timing: float, other: Estimate | None = None) -> FOPTDFit:
+            confidence: float, timing: float, other: Estimate | None = None,
+            notes: tuple[str, ...] = ()) -> FOPTDFit:
     """The fit of estimate ``e``; ``other``: the model without the drift where the drift
-    was chosen from the data, whose intervals the reported ones also cover."""
+    was chosen from the data, whose intervals the reported ones also cover; ``notes``:
+    the data's and the drift's."""
     k, tau, theta = (float(v) for v in e.p[:3])
     diag = diagnostics(t, y, e, timing, () if other is None else (other,))
     fit_misfit = misfit(t, diag["r"], tau, diag["amplitude"])
     settled = float((t[-1] - (steps.times[-1] + theta)) / tau)
-    verdicts = _verdicts({"settled": settled, "tau": tau, "theta": theta, "misfit": fit_misfit,
-                          "lag1": diag["lag1"]}, diag["corr"], diag["dt"], diag["iv"]["theta"][0])
+    verdicts, unidentified = _verdicts(
+        {"k": k, "settled": settled, "tau": tau, "theta": theta, "misfit": fit_misfit,
+         "lag1": diag["lag1"], "rmse": float(np.sqrt(np.mean(diag["r"] ** 2)))},
+        diag["corr"], diag["dt"], diag["iv"], t, y, steps)
     return FOPTDFit(plant=FOPTD(k=k, tau=tau, theta=theta), misfit=fit_misfit, settled=settled,
-                    verdicts=tuple(verdicts),
+                    verdicts=tuple(verdicts), unidentified=tuple(unidentified),
                     **fit_fields(t, u, y, steps, e, confidence, timing, other is not None,
-                                 diag))
+                                 diag, notes))

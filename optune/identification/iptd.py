@@ -33,6 +33,7 @@ from .response import InputSteps, input_steps, integrator_response
 from .stepfit import (
     CORRELATED,
     DRIFT,
+    IMPRECISE,
     MISFIT,
     SETTLED,
     Estimate,
@@ -40,8 +41,11 @@ from .stepfit import (
     Structure,
     check_options,
     choose_drift,
+    correlated_gain,
     diagnostics,
     fit_fields,
+    gain_sign,
+    lag_beyond_record,
     lag_bounds,
     lag_grid,
     misfit,
@@ -49,11 +53,6 @@ from .stepfit import (
 )
 
 __all__ = ["IMPRECISE", "STRUCTURE", "LAG_STRUCTURE", "IPTDFit", "fit_iptd"]
-
-#: Half-width of k's interval, relative to k, above which a k correlated with the drift
-#: is reported as poorly known.
-IMPRECISE = 0.1
-
 
 def _lag_grid(dt: float, span: float) -> list[tuple[float, ...]]:
     return [(tau,) for tau in lag_grid(dt, span)]
@@ -115,20 +114,36 @@ def _sse(y: np.ndarray, e: Estimate) -> float:
     return float(r @ r)
 
 
-def _verdicts(plant: IPTD, e: Estimate, diag: dict, settled: float, fit_misfit: float
-              ) -> list[str]:
-    out = []
+def _verdicts(plant: IPTD, e: Estimate, diag: dict, settled: float, fit_misfit: float,
+              t: np.ndarray, y: np.ndarray, steps: InputSteps) -> tuple[list[str], list[str]]:
+    """The verdicts, and those of them that leave the model not identified."""
+    out, blocking = [], []
     corr, iv = diag["corr"], diag["iv"]
     i_theta = e.index("theta")
+    rmse = float(np.sqrt(np.mean(diag["r"] ** 2)))
+    sign = gain_sign(plant.k, t, y, steps, rmse, integrating=True)
+    if sign is not None:
+        out.append(sign)
+        blocking.append(sign)
     if plant.time_constant is not None:
         i_tau = e.index("tau")
         r_k = corr[0, i_tau]
+        beyond = lag_beyond_record("τ", plant.time_constant, t, steps, plant.theta)
+        if beyond is not None:
+            out.append(beyond)
+            blocking.append(beyond)
+        poor = correlated_gain(plant.k, iv["k"], r_k)
         if settled < SETTLED:
             out.append(f"the ramp never straightens: the data end {settled:.2g} τ after the "
                        f"last input change reaches the output (>= {SETTLED:g} τ needed); k "
-                       f"and τ are correlated (r = {r_k:.2f}): the slope is extrapolated")
+                       f"and τ are correlated (r = {r_k:.2f}): the slope is extrapolated"
+                       + ("" if poor is None else f"; {poor}"))
         elif abs(r_k) > CORRELATED:
-            out.append(f"k and τ are correlated (r = {r_k:.2f}): not separately identified")
+            out.append(f"k and τ are correlated (r = {r_k:.2f}): "
+                       + ("k is still known to within the gain's interval" if poor is None
+                          else f"not separately identified; {poor}"))
+        if poor is not None:
+            blocking.append(out[-1])
         if plant.time_constant < diag["dt"]:
             out.append(f"τ = {plant.time_constant:.3g} s is shorter than the sampling interval "
                        f"{diag['dt']:.3g} s: τ and θ are not separable (r = "
@@ -137,12 +152,12 @@ def _verdicts(plant: IPTD, e: Estimate, diag: dict, settled: float, fit_misfit: 
         # k and the slope before the test are always strongly correlated (k is the change
         # of slope): a verdict where that leaves k poorly known
         r_d = corr[0, e.index(DRIFT)]
-        lo, hi = iv["k"]
-        spread = 0.5 * (hi - lo) / abs(plant.k)
-        if abs(r_d) > CORRELATED and spread > IMPRECISE:
+        poor = correlated_gain(plant.k, iv["k"], r_d)
+        if poor is not None:
             out.append(f"k and the drift (the output's slope before the test) are correlated "
-                       f"(r = {r_d:.3f}): k is known to ±{100 * spread:.0f} % only; log the "
-                       "output at the initial input for longer before the test")
+                       f"(r = {r_d:.3f}): {poor}; log the output at the initial input for "
+                       "longer before the test")
+            blocking.append(out[-1])
     if iv["theta"][0] <= 0.0 < plant.theta:
         out.append("the delay is not resolved from zero (its interval reaches 0)")
     if fit_misfit > MISFIT:
@@ -151,12 +166,12 @@ def _verdicts(plant: IPTD, e: Estimate, diag: dict, settled: float, fit_misfit: 
                    f"{diag['lag1']:.2f}): the process is not integrating plus delay (a "
                    "self-regulating process levels off: a FOPTD or SOPTD may fit); the IPTD "
                    "is an approximation")
-    return out
+    return out, blocking
 
 
 def _result(t: np.ndarray, u: np.ndarray, y: np.ndarray, steps: InputSteps, e: Estimate,
             confidence: float, timing: float, covers: list[Estimate], drift_chosen: bool,
-            lag_chosen: bool, lag_covered: bool) -> IPTDFit:
+            lag_chosen: bool, lag_covered: bool, notes: tuple[str, ...] = ()) -> IPTDFit:
     k, theta = float(e.p[0]), float(e.p[e.index("theta")])
     tau = float(e.p[e.index("tau")]) if "tau" in e.names else None
     plant = IPTD(k, theta, time_constant=tau)
@@ -165,10 +180,12 @@ def _result(t: np.ndarray, u: np.ndarray, y: np.ndarray, steps: InputSteps, e: E
     fit_misfit = misfit(t, diag["r"], scale, diag["amplitude"])
     settled = (float((t[-1] - (steps.times[-1] + theta)) / tau) if tau is not None
                else float("inf"))
-    verdicts = _verdicts(plant, e, diag, settled, fit_misfit)
+    verdicts, unidentified = _verdicts(plant, e, diag, settled, fit_misfit, t, y, steps)
     return IPTDFit(plant=plant, misfit=fit_misfit, settled=settled, verdicts=tuple(verdicts),
-                   lag_chosen=lag_chosen, lag_covered=lag_covered,
-                   **fit_fields(t, u, y, steps, e, confidence, timing, drift_chosen, diag))
+                   unidentified=tuple(unidentified), lag_chosen=lag_chosen,
+                   lag_covered=lag_covered,
+                   **fit_fields(t, u, y, steps, e, confidence, timing, drift_chosen, diag,
+                                notes))
 
 
 def fit_iptd(t: Sequence[float] | np.ndarray, u: Sequence[float] | np.ndarray,
@@ -208,24 +225,26 @@ def fit_iptd(t: Sequence[float] | np.ndarray, u: Sequence[float] | np.ndarray,
     if lag is not None and not isinstance(lag, bool):
         raise ParameterError(f"lag: must be True, False or None (automatic), got {lag!r}")
     lab = Labels() if labels is None else labels
-    t, u, y = check_step_data(t, u, y, lab)
-    steps = input_steps(t, u)
+    data = check_step_data(t, u, y, lab)
+    t, u, y = data.t, data.u, data.y
+    steps = input_steps(t, u, data.u0)
     structures = [LAG_STRUCTURE] if lag else [STRUCTURE] if lag is False else [
         STRUCTURE, LAG_STRUCTURE]
     fits = [choose_drift(s, t, y, steps, drift, starts, confidence, lab) for s in structures]
-    e, other = fits[0]
+    e, other, notes = fits[0]
     covers = [] if other is None else [other]
     lag_chosen = lag_covered = False
     if lag is None:
-        with_lag, other_lag = fits[1]
+        with_lag, other_lag, _ = fits[1]
         i = with_lag.index("tau")
         gain = _sse(y, e) - _sse(y, with_lag)       # what the lag explains beyond round-off
         visible = gain > 1e-18 * t.size * float(np.ptp(y)) ** 2
         if visible and with_lag.p[i] > with_lag.q * with_lag.se[i]:   # its interval excludes 0
-            e, other = fits[1]
+            e, other, notes = fits[1]
             covers, lag_chosen = ([] if other is None else [other]), True
         else:                                             # not shown, not ruled out either
             covers += [with_lag] + ([] if other_lag is None else [other_lag])
             lag_covered = True
-    return _result(t, u, y, steps, e, confidence, 0.0 if exact_timing else timing(t, steps),
-                   covers, other is not None, lag_chosen, lag_covered)
+    return _result(t, u, y, steps, e, confidence,
+                   0.0 if exact_timing else timing(t, steps, data.exact), covers,
+                   other is not None, lag_chosen, lag_covered, (*data.notes, *notes))

@@ -38,7 +38,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 __all__ = ["MAX_ORDER", "REPLICATES", "NoiseModel", "autocorrelation", "fit_noise",
-           "sandwich_covariance", "calibrated_covariance"]
+           "gram_inverse", "sandwich_covariance", "calibrated_covariance"]
 
 #: Highest AR order tried for the residuals.
 MAX_ORDER = 8
@@ -128,6 +128,21 @@ def fit_noise(r: np.ndarray, n_params: int = 0, max_order: int = MAX_ORDER) -> N
     return NoiseModel(ar=ar, sigma_e=float(np.sqrt(s2 * dof)), sigma=float(np.sqrt(c[0] * dof)))
 
 
+def gram_inverse(J: np.ndarray) -> np.ndarray:
+    """(JᵀJ)⁻¹, the pseudo-inverse where singular, invariant to the columns' scales.
+
+    The columns are scaled to unit norm first (D = diag(1/‖J_j‖): (JᵀJ)⁻¹ = D (DJᵀJD)⁻¹
+    D): the pseudo-inverse's cut-off is relative to the largest singular value, so on
+    the raw JᵀJ a parameter in small units (a time constant in ms beside a drift per
+    ms: column norms 10¹⁰ apart, JᵀJ's 10²⁰) would lose its variance to round-off.
+    Scaled, the cut-off acts on the columns' angles only: the same result in any unit.
+    """
+    norms = np.linalg.norm(J, axis=0)
+    d = np.where(norms > 0.0, 1.0 / np.where(norms > 0.0, norms, 1.0), 1.0)
+    Js = J * d
+    return np.linalg.pinv(Js.T @ Js) * np.outer(d, d)
+
+
 def sandwich_covariance(J: np.ndarray, noise: NoiseModel) -> np.ndarray:
     """(JᵀJ)⁻¹ Jᵀ Σ J (JᵀJ)⁻¹ for residuals with the covariance Σ of ``noise``.
 
@@ -143,7 +158,7 @@ def sandwich_covariance(J: np.ndarray, noise: NoiseModel) -> np.ndarray:
     ndarray, shape (p, p)
         The covariance of the estimate (the pseudo-inverse where JᵀJ is singular).
     """
-    inv = np.linalg.pinv(J.T @ J)
+    inv = gram_inverse(J)
     a = np.r_[1.0, -np.asarray(noise.ar, dtype=float)]
     Z = lfilter([1.0], a, J[::-1], axis=0)[::-1]   # A⁻ᵀ J: the AR filter run backwards
     meat = noise.sigma_e**2 * (Z.T @ Z)
@@ -176,14 +191,15 @@ def calibrated_covariance(J: np.ndarray, noise: NoiseModel, *, replicates: int =
     if noise.sigma_e == 0.0 or replicates < 1:
         return cov, np.ones(p)
     n = J.shape[0]
-    Q, _ = np.linalg.qr(J)
+    norms = np.linalg.norm(J, axis=0)
+    Q, _ = np.linalg.qr(J / np.where(norms > 0.0, norms, 1.0))   # the span, any units
     a = np.r_[1.0, -np.asarray(noise.ar, dtype=float)]
     burn = 0 if noise.order == 0 else min(20 * n, int(50.0 / max(1.0 - sum(noise.ar), 0.01)))
     rng = np.random.default_rng(seed)
     E = rng.standard_normal((n + burn, replicates)) * noise.sigma_e
     X = lfilter([1.0], a, E, axis=0)[burn:]
     R = X - Q @ (Q.T @ X)        # what the linearised fit leaves of the noise
-    inv = np.linalg.pinv(J.T @ J)
+    inv = gram_inverse(J)
     estimated = np.zeros(p)
     for b in range(replicates):
         m = fit_noise(R[:, b], n_params=p)

@@ -48,8 +48,11 @@ from .stepfit import (
     Structure,
     check_options,
     choose_drift,
+    correlated_gain,
     diagnostics,
     fit_fields,
+    gain_sign,
+    lag_beyond_record,
     lag_bounds,
     lag_grid,
     misfit,
@@ -160,21 +163,35 @@ def _rho_interval(e: Estimate) -> tuple[float, float]:
 
 
 def _verdicts(plant: SOPTD, e: Estimate, diag: dict, settled: float, slow: float,
-              fit_misfit: float) -> list[str]:
-    out = []
+              fit_misfit: float, t: np.ndarray, y: np.ndarray, steps: InputSteps
+              ) -> tuple[list[str], list[str]]:
+    """The verdicts, and those of them that leave the model not identified."""
+    out, blocking = [], []
     corr, iv = diag["corr"], diag["iv"]
     real = plant.time_constants is not None
     slow_name = "tau1" if real else "natural_period"
     i_slow = e.index(slow_name)
     r_k = corr[0, i_slow]
+    rmse = float(np.sqrt(np.mean(diag["r"] ** 2)))
+    for verdict in (gain_sign(plant.k, t, y, steps, rmse),
+                    lag_beyond_record("tau1" if real else "the decay time tau0/zeta", slow, t,
+                                      steps, plant.theta)):
+        if verdict is not None:
+            out.append(verdict)
+            blocking.append(verdict)
+    poor = correlated_gain(plant.k, iv["k"], r_k)
     if settled < SETTLED:
         out.append(f"never settled: the data end {settled:.2g} slowest time constants "
                    f"({slow:.3g} s) after the last input change reaches the output "
                    f"(>= {SETTLED:g} needed); k and {slow_name} are correlated (r = "
-                   f"{r_k:.2f}): the gain is extrapolated")
+                   f"{r_k:.2f}): the gain is extrapolated" + ("" if poor is None else
+                                                               f"; {poor}"))
     elif abs(r_k) > CORRELATED:
-        out.append(f"k and {slow_name} are correlated (r = {r_k:.2f}): not separately "
-                   "identified")
+        out.append(f"k and {slow_name} are correlated (r = {r_k:.2f}): "
+                   + ("k is still known to within the gain's interval" if poor is None else
+                      f"not separately identified; {poor}"))
+    if poor is not None:
+        blocking.append(out[-1])
     i_theta = e.index("theta")
     if real:
         i2 = e.index("tau2")
@@ -203,7 +220,7 @@ def _verdicts(plant: SOPTD, e: Estimate, diag: dict, settled: float, slow: float
                    f"{100 * fit_misfit:.1f} % of the response (lag-1 autocorrelation "
                    f"{diag['lag1']:.2f}): the process is not second order plus delay (higher "
                    f"order or nonlinear); the SOPTD is an approximation")
-    return out
+    return out, blocking
 
 
 def _fixed_lag(tau2: float) -> Structure:
@@ -276,7 +293,8 @@ def _tau2_profile(t: np.ndarray, y: np.ndarray, steps: InputSteps, e: Estimate
 
 
 def _result(t: np.ndarray, u: np.ndarray, y: np.ndarray, steps: InputSteps, e: Estimate,
-            confidence: float, timing: float, other: Estimate | None) -> SOPTDFit:
+            confidence: float, timing: float, other: Estimate | None,
+            notes: tuple[str, ...] = ()) -> SOPTDFit:
     p = e.p
     k, theta = float(p[0]), float(p[e.index("theta")])
     if "tau1" in e.names:
@@ -296,10 +314,11 @@ def _result(t: np.ndarray, u: np.ndarray, y: np.ndarray, steps: InputSteps, e: E
             iv["theta"] = (min(iv["theta"][0], profile[1]), iv["theta"][1])
     fit_misfit = misfit(t, diag["r"], total, diag["amplitude"])
     settled = float((t[-1] - (steps.times[-1] + theta)) / slow)
-    verdicts = _verdicts(plant, e, diag, settled, slow, fit_misfit)
+    verdicts, unidentified = _verdicts(plant, e, diag, settled, slow, fit_misfit, t, y, steps)
     return SOPTDFit(plant=plant, misfit=fit_misfit, settled=settled, verdicts=tuple(verdicts),
+                    unidentified=tuple(unidentified),
                     **fit_fields(t, u, y, steps, e, confidence, timing, other is not None,
-                                 diag))
+                                 diag, notes))
 
 
 def fit_soptd(t: Sequence[float] | np.ndarray, u: Sequence[float] | np.ndarray,
@@ -328,11 +347,13 @@ def fit_soptd(t: Sequence[float] | np.ndarray, u: Sequence[float] | np.ndarray,
     """
     check_options(confidence, starts, drift)
     lab = Labels() if labels is None else labels
-    t, u, y = check_step_data(t, u, y, lab)
+    data = check_step_data(t, u, y, lab)
+    t, u, y = data.t, data.u, data.y
     if t.size < MIN_ROWS:
         raise DataError(f"column '{lab.time}': {t.size} rows, at least {MIN_ROWS} are needed "
                         "for a SOPTD")
-    steps = input_steps(t, u)
-    e, other = choose_drift(STRUCTURE, t, y, steps, drift, starts, confidence, lab)
-    return _result(t, u, y, steps, e, confidence, 0.0 if exact_timing else timing(t, steps),
-                   other)
+    steps = input_steps(t, u, data.u0)
+    e, other, notes = choose_drift(STRUCTURE, t, y, steps, drift, starts, confidence, lab)
+    return _result(t, u, y, steps, e, confidence,
+                   0.0 if exact_timing else timing(t, steps, data.exact), other,
+                   (*data.notes, *notes))

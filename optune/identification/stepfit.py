@@ -13,9 +13,12 @@ delay θ the last shape parameter: the FOPTD's (τ, θ), the SOPTD's (S, ρ, θ)
    SOPTD is fitted in (S, ρ) and reported as two lags or a natural period and damping),
    the residuals' AR(p) model and the calibrated sandwich covariance, Student's t on
    the effective number of samples (:mod:`optune.identification.noise`);
-4. the drift: fitted and kept where significant, the intervals then covering the fit
-   without it (:func:`choose_drift`);
-5. θ's interval widened by the input's timing (:func:`timing`, :func:`interval_sets`).
+4. the drift: fitted and kept where significant and not trading off against k or a
+   lag, the intervals then covering the fit without it (:func:`choose_drift`);
+5. θ's interval widened by the input's timing (:func:`timing`), the intervals cut at
+   the parameters' domain (:data:`NONNEGATIVE`);
+6. the verdicts that leave the model not identified (:func:`gain_sign`,
+   :func:`lag_beyond_record`, :func:`correlated_gain`): ``StepFit.unidentified``.
 
 :class:`StepFit` is the fitted model with its intervals and diagnostics (the FOPTD's
 :class:`~optune.identification.foptd.FOPTDFit` is one).
@@ -36,12 +39,14 @@ from ..errors import DataError, ParameterError
 from ..model.plant import FOPTD
 from ..model.plants import IPTD, SOPTD
 from .data import Labels, noise_level
-from .noise import NoiseModel, autocorrelation, calibrated_covariance, fit_noise
+from .noise import NoiseModel, autocorrelation, calibrated_covariance, fit_noise, gram_inverse
 from .response import InputSteps
 
-__all__ = ["DRIFT", "CORRELATED", "MISFIT", "MOVES", "SETTLED", "Estimate", "StepFit",
-           "Structure", "check_options", "choose_drift", "diagnostics", "estimate",
-           "fit_fields", "lag_bounds", "lag_grid", "misfit", "solve", "starts", "timing"]
+__all__ = ["DRIFT", "CORRELATED", "IMPRECISE", "LAGS", "MISFIT", "MOVES", "NONNEGATIVE",
+           "SETTLED", "Estimate", "StepFit", "Structure", "check_options", "choose_drift",
+           "correlated_gain", "diagnostics", "estimate", "fit_fields", "gain_sign",
+           "lag_bounds", "lag_grid", "lag_beyond_record", "misfit", "solve", "starts",
+           "timing"]
 
 #: The drift's name, after the other parameters where it is fitted (output units per s).
 DRIFT = "drift"
@@ -55,6 +60,15 @@ CORRELATED = 0.95
 MISFIT = 0.02
 #: The fitted response must span this many noise standard deviations.
 MOVES = 3.0
+#: Half-width of k's interval, relative to k, above which a k correlated (beyond
+#: :data:`CORRELATED`) with another parameter is not identified.
+IMPRECISE = 0.1
+#: The lags (and a period, a damping): what a drift must not trade off against, with k.
+LAGS: tuple[str, ...] = ("tau", "tau1", "tau2", "natural_period", "damping")
+#: Parameters whose domain ends at 0 (a delay >= 0, the lags, a period and a damping
+#: > 0): their intervals are cut there. The truth lies in the domain, so the cut never
+#: excludes it: the coverage is the Wald interval's.
+NONNEGATIVE = frozenset(("theta", *LAGS))
 
 #: Shape of a structure's response function: (t, steps, shape) -> x.
 Response = Callable[[np.ndarray, InputSteps, Any], np.ndarray]
@@ -166,8 +180,16 @@ class StepFit:
         the end (inf: nothing to settle).
     verdicts : tuple of str
         What the data cannot identify, or where the model does not fit.
+    unidentified : tuple of str
+        The verdicts that leave the model not identified (a subset of ``verdicts``):
+        the gain's sign against the data's steady change, a lag slower than the record
+        can show, k not separated from a lag or the drift and imprecise. Such a model
+        is no plant to tune (``optune fit`` writes no config.yaml for it).
+    notes : tuple of str
+        How the data were read (repeated time stamps), the drift's choice, intervals
+        cut at a parameter's domain.
     t, u, y, fitted : ndarray
-        The data and the fitted response at the samples.
+        The data and the fitted response at the samples (one per distinct time stamp).
     starts : int
         Local least-squares solutions computed.
     """
@@ -194,6 +216,8 @@ class StepFit:
     misfit: float = 0.0
     settled: float = float("inf")
     verdicts: tuple[str, ...] = ()
+    unidentified: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
     t: np.ndarray = field(default_factory=lambda: np.zeros(0), compare=False, repr=False)
     u: np.ndarray = field(default_factory=lambda: np.zeros(0), compare=False, repr=False)
     y: np.ndarray = field(default_factory=lambda: np.zeros(0), compare=False, repr=False)
@@ -211,6 +235,11 @@ class StepFit:
     def model(self) -> str:
         """The structure: ``foptd``, ``soptd`` or ``iptd``."""
         return str(self.plant.kind)
+
+    @property
+    def identified(self) -> bool:
+        """No verdict leaves the model not identified (``unidentified`` is empty)."""
+        return not self.unidentified
 
     @property
     def residuals(self) -> np.ndarray:
@@ -267,18 +296,30 @@ class StepFit:
             f"white-noise ones), condition {self.condition:.3g}, misfit "
             f"{100 * self.misfit:.2f} % of the response",
         ]
+        named = [k for k in self.parameters if k not in ("y0", DRIFT)]
+        lines += self.summary_tail(f"{', '.join(named[:-1])} and {named[-1]} identified")
+        return "\n".join(lines)
+
+    def summary_tail(self, identified: str) -> list[str]:
+        """The summary's last lines, every structure's alike: the drift, the input's
+        timing, the notes, the verdicts (``identified``: the verdict where there is
+        none), and whether the model is identified."""
+        lines = []
         if self.drift_chosen:
             lines.append("  a drift of the output is significant and fitted; the intervals "
                          "also cover the fit without it")
         if self.timing > 0.0:
             lines.append(f"  the input's changes are known to {self.timing:.3g} s (a sample): "
                          f"theta's interval reaches {self.timing:.3g} s higher")
+        lines += [f"  note: {n}" for n in self.notes]
         if self.verdicts:
             lines += [f"  verdict: {v}" for v in self.verdicts]
         else:
-            named = [k for k in self.parameters if k not in ("y0", DRIFT)]
-            lines.append(f"  verdict: {', '.join(named[:-1])} and {named[-1]} identified")
-        return "\n".join(lines)
+            lines.append(f"  verdict: {identified}")
+        if self.unidentified:
+            lines.append(f"  NOT IDENTIFIED ({len(self.unidentified)} of the verdicts): the "
+                         "fitted model is no plant to tune")
+        return lines
 
 
 # ============================================================================ the model
@@ -351,7 +392,21 @@ def solve(s: Structure, p0: np.ndarray, t: np.ndarray, y: np.ndarray, steps: Inp
                         jac=lambda p: _jacobian(s, p, t, steps), bounds=bounds,
                         x_scale="jac", ftol=1e-13, xtol=1e-13, gtol=1e-13, max_nfev=400,
                         method="trf")
-    return sol.x, float(2.0 * sol.cost)
+    return _at_bounds(sol.x, lo, hi), float(2.0 * sol.cost)
+
+
+#: How close to a bound (relative to the bounds' span) a solution is on it.
+_ON_BOUND = 1e-10
+
+
+def _at_bounds(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``p`` with the parameters within :data:`_ON_BOUND` of a finite bound's span put
+    on it: the trust region keeps its iterates strictly inside, so a delay at its bound 0
+    comes out as 1e-23 s (a number no simulation of the delay can take a step of)."""
+    both = np.isfinite(lo) & np.isfinite(hi)
+    tol = np.where(both, _ON_BOUND * (hi - lo), 0.0)
+    out = np.where(both & (p - lo <= tol), lo, p)
+    return np.where(both & (hi - out <= tol), hi, out)
 
 
 # ============================================================================ the estimate
@@ -424,14 +479,25 @@ def estimate(s: Structure, t: np.ndarray, y: np.ndarray, steps: InputSteps, drif
     noise = fit_noise(r, n_params=len(names))
     cov, factor = calibrated_covariance(J, noise)
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    white = np.sqrt(np.maximum(np.diag(np.linalg.pinv(J.T @ J)), 0.0)) * noise.sigma
-    if abs(k) < 2.0 * se[0]:
+    white = np.sqrt(np.maximum(np.diag(gram_inverse(J)), 0.0)) * noise.sigma
+    if abs(k) < 2.0 * se[0] and not _explains(t, y, r, drift):
         raise DataError(f"column '{lab.output}': the output does not move beyond its noise "
                         f"(gain {k:.3g} ± {se[0]:.3g})")
     n_eff = max(t.size / (noise.long_run_ratio * float(np.mean(factor))) - len(names), 2.0)
     q = float(student_t.ppf(0.5 + confidence / 2.0, n_eff))
     return Estimate(p=p, names=names, fitted=fitted, J=J, noise=noise, cov=cov, se=se,
                     white=white, q=q, starts=len(starts_run))
+
+
+def _explains(t: np.ndarray, y: np.ndarray, r: np.ndarray, drift: bool) -> bool:
+    """Whether the fitted response explains the data far beyond the model without it (y0,
+    and the drift where fitted): the null's RMSE above :data:`MOVES` times the fit's. An
+    imprecise gain is then a gain the data do not tell from another parameter (a
+    verdict says so), not an output that does not move."""
+    A = np.column_stack([np.ones_like(t)] + ([t - t[0]] if drift else []))
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    null = y - A @ coef
+    return float(null @ null) > MOVES**2 * float(r @ r)
 
 
 def check_options(confidence: float, n_starts: int, drift: bool | None) -> None:
@@ -447,9 +513,19 @@ def check_options(confidence: float, n_starts: int, drift: bool | None) -> None:
 
 def choose_drift(s: Structure, t: np.ndarray, y: np.ndarray, steps: InputSteps,
                  drift: bool | None, n_starts: int, confidence: float, lab: Labels
-                 ) -> tuple[Estimate, Estimate | None]:
-    """The estimate with or without the drift (``drift=None``: with it where significant,
-    its interval excluding 0), and where so chosen the estimate without it."""
+                 ) -> tuple[Estimate, Estimate | None, tuple[str, ...]]:
+    """The estimate with or without the drift, where the drift was chosen the estimate
+    without it, and a note on the choice.
+
+    ``drift=None``: with the drift where it is significant (its interval excludes 0)
+    and told apart from the response. A record with no baseline before the response (and
+    none after it settles) cannot tell a drift from a slow lag: the two describe the
+    curve alike, and fitting the drift moves k, the lags and y0 by whatever it takes (a
+    negative gain cancelled by a steep drift, in the worst case). The drift is left out
+    where it takes the precision of k or of a lag: where their standard error with the
+    drift exceeds the one without by more than 1/√(1 - r²) at r = :data:`CORRELATED`
+    (×3.2: as much as a correlation of 0.95 takes).
+    """
     choices = [False, True] if drift is None else [drift]
     est = [estimate(s, t, y, steps, d, n_starts, confidence, lab) for d in choices]
     e, other = est[0], None
@@ -458,15 +534,45 @@ def choose_drift(s: Structure, t: np.ndarray, y: np.ndarray, steps: InputSteps,
         d, se_d = with_drift.p[-1], with_drift.se[-1]
         visible = abs(d) * (t[-1] - t[0]) > 1e-6 * float(np.ptp(y))   # not round-off
         if visible and abs(d) > with_drift.q * se_d:    # significant: its interval excludes 0
-            e, other = with_drift, est[0]
-    return e, other
+            name, r = _drift_trade(est[0], with_drift)
+            if r <= CORRELATED:
+                return with_drift, est[0], ()
+            before = int(np.count_nonzero(t <= steps.times[0]))
+            return e, None, (
+                f"a drift of the output ({d:.3g} ± {se_d:.3g} per s) would be significant but "
+                f"trades off against {name}: with it, {name}'s standard error grows "
+                f"×{1.0 / np.sqrt(max(1.0 - r * r, 1e-300)):.3g} (as a correlation of "
+                f"{r:.3f} would); not fitted ({before} sample{'' if before == 1 else 's'} "
+                "before the input's first change: no baseline to tell a drift from a slow "
+                "lag); a forced drift fits it",)
+    return e, other, ()
+
+
+def _drift_trade(without: Estimate, with_drift: Estimate) -> tuple[str, float]:
+    """Among k and the lags, the parameter whose precision the drift takes most, and the
+    correlation that would take as much: √(1 - (se without / se with)²)."""
+    worst, r_max = "k", 0.0
+    for name in ("k", *LAGS):
+        if name in without.names and name in with_drift.names:
+            se0, se1 = without.se[without.index(name)], with_drift.se[with_drift.index(name)]
+            r = float(np.sqrt(max(1.0 - (se0 / se1) ** 2, 0.0))) if se1 > 0.0 else 0.0
+            if r > r_max:
+                worst, r_max = name, r
+    return worst, r_max
 
 
 # ============================================================================ diagnostics
-def timing(t: np.ndarray, steps: InputSteps) -> float:
+def timing(t: np.ndarray, steps: InputSteps, exact: np.ndarray | None = None) -> float:
     """The largest sampling interval before an input change: how much earlier than
-    logged the input may have changed."""
-    i = np.searchsorted(t, steps.times)
+    logged the input may have changed. Changes at the stamps ``exact`` (logged with
+    their value before and after at one stamp) are known to the instant: 0 if every
+    change is."""
+    times = steps.times
+    if exact is not None and exact.size:
+        times = times[~np.isin(times, exact)]
+        if times.size == 0:
+            return 0.0
+    i = np.searchsorted(t, times)
     i = i[i > 0]
     return float(np.max(t[i] - t[i - 1])) if i.size else float(np.median(np.diff(t)))
 
@@ -474,6 +580,19 @@ def timing(t: np.ndarray, steps: InputSteps) -> float:
 def _intervals(e: Estimate) -> dict[str, tuple[float, float]]:
     return {name: (float(e.p[i] - e.q * e.se[i]), float(e.p[i] + e.q * e.se[i]))
             for i, name in enumerate(e.names)}
+
+
+def _domain(iv: dict[str, tuple[float, float]]) -> tuple[dict[str, tuple[float, float]],
+                                                         str | None]:
+    """The intervals cut at 0 where the parameter's domain ends (:data:`NONNEGATIVE`),
+    and a note naming the cut ones (None if none)."""
+    cut = {name: lo for name, (lo, _) in iv.items() if name in NONNEGATIVE and lo < 0.0}
+    if not cut:
+        return iv, None
+    out = {name: ((0.0, hi) if name in cut else (lo, hi)) for name, (lo, hi) in iv.items()}
+    listed = ", ".join(f"{name} (from {lo:.3g})" for name, lo in cut.items())
+    return out, (f"intervals cut at 0, the end of the parameter's domain (a delay >= 0, a lag "
+                 f"> 0; the truth lies inside, so no coverage is lost): {listed}")
 
 
 def misfit(t: np.ndarray, r: np.ndarray, scale: float, amplitude: float) -> float:
@@ -488,7 +607,8 @@ def diagnostics(t: np.ndarray, y: np.ndarray, e: Estimate, timing: float,
                 covers: Sequence[Estimate] = ()) -> dict[str, Any]:
     """What every fit reports of estimate ``e`` besides its model: ``r``, ``dt``,
     ``corr``, ``condition``, ``ss_tot``, ``lag1``, ``drift``, ``amplitude``,
-    ``noise_iv``, ``iv`` (θ's upper bound widened by ``timing``).
+    ``noise_iv``, ``iv`` (θ's upper bound widened by ``timing``; both cut at 0 for the
+    parameters of :data:`NONNEGATIVE`), ``notes`` (on the cut).
 
     ``covers``: the other models the data do not rule out (the model without the drift
     where the drift was chosen from the data; the IPTD with a lag where it was left
@@ -510,18 +630,20 @@ def diagnostics(t: np.ndarray, y: np.ndarray, e: Estimate, timing: float,
         for name, (lo, hi) in _intervals(other).items():
             if name in noise_iv:
                 noise_iv[name] = (min(lo, noise_iv[name][0]), max(hi, noise_iv[name][1]))
+    noise_iv, cut = _domain(noise_iv)
     iv = dict(noise_iv)
     iv["theta"] = (noise_iv["theta"][0], noise_iv["theta"][1] + timing)
     return {"r": r, "dt": dt, "corr": corr, "condition": condition, "ss_tot": ss_tot,
             "lag1": lag1, "drift": drift, "amplitude": amplitude, "noise_iv": noise_iv,
-            "iv": iv}
+            "iv": iv, "notes": () if cut is None else (cut,)}
 
 
 def fit_fields(t: np.ndarray, u: np.ndarray, y: np.ndarray, steps: InputSteps, e: Estimate,
-               confidence: float, timing: float, drift_chosen: bool, diag: dict[str, Any]
-               ) -> dict[str, Any]:
+               confidence: float, timing: float, drift_chosen: bool, diag: dict[str, Any],
+               notes: Sequence[str] = ()) -> dict[str, Any]:
     """The :class:`StepFit` fields every structure fills alike (all but ``plant``,
-    ``misfit``, ``settled`` and ``verdicts``)."""
+    ``misfit``, ``settled``, ``verdicts`` and ``unidentified``); ``notes``: the data's
+    and the drift's (the intervals' cut is added)."""
     se = e.se
     r = diag["r"]
     ss_tot = diag["ss_tot"]
@@ -537,4 +659,83 @@ def fit_fields(t: np.ndarray, u: np.ndarray, y: np.ndarray, steps: InputSteps, e
         "noise_intervals": MappingProxyType(diag["noise_iv"]), "parameters": e.names,
         "drift": diag["drift"], "drift_chosen": drift_chosen, "timing": float(timing),
         "t": t, "u": u, "y": y, "fitted": e.fitted, "starts": e.starts,
+        "notes": (*notes, *diag["notes"]),
     }
+
+
+# ============================================================================ identified?
+def gain_sign(k: float, t: np.ndarray, y: np.ndarray, steps: InputSteps, rmse: float, *,
+              integrating: bool = False) -> str | None:
+    """A verdict where the gain's sign contradicts the data's steady change (None
+    otherwise, or where the data show none).
+
+    The change over the input's first hold (from its first change to its second, or to
+    the end): the output's mean over the hold's last tenth against its mean up to the
+    first change (the process at rest: the output cannot have responded yet). Every
+    structure's step response keeps the sign of k Δu (a lag, two lags, an oscillatory
+    pair without zeros, an integrator's ramp), so the change has the sign of k Δu_1
+    whatever the later steps. For an integrating process: the change of the output's
+    slope (least-squares lines over the same stretches, the later a fifth of the hold;
+    at least 3 samples before the test). It counts where it exceeds :data:`MOVES` times
+    the noise (the larger of the fit's ``rmse`` and
+    :func:`~optune.identification.data.noise_level`: a quantised sensor may show no white
+    noise at all; for a slope, its white-noise standard error).
+    """
+    if steps.times.size == 0:
+        return None
+    du = float(steps.changes[0])
+    start = steps.times[0]
+    stop = steps.times[1] if steps.times.size > 1 else t[-1]
+    sigma = max(noise_level(y), rmse)
+    before = t <= start
+    hold = np.flatnonzero((t > start) & (t <= stop))
+    tail = np.zeros(t.size, dtype=bool)
+    tail[hold[hold.size - max(hold.size // (5 if integrating else 10), 1):]] = True
+    if np.count_nonzero(tail) < (3 if integrating else 1):
+        return None
+    if not integrating:
+        change = float(np.mean(y[tail]) - np.mean(y[before]))
+        noise = sigma
+        what = (f"the output's change over the input's first hold is {change:+.4g} (from "
+                f"{np.mean(y[before]):.4g} at rest to {np.mean(y[tail]):.4g} at its end)")
+    else:
+        if np.count_nonzero(before) < 3:
+            return None
+        (s1, v1), (s0, v0) = (_slope(t[m], y[m], sigma) for m in (tail, before))
+        change, noise = s1 - s0, float(np.sqrt(v1 + v0))
+        what = (f"the output's slope changes by {change:+.4g} per s over the input's first "
+                f"hold (from {s0:.4g} before the test to {s1:.4g} at the hold's end)")
+    if abs(change) <= MOVES * noise or np.sign(change) == np.sign(k * du):
+        return None
+    return (f"the gain's sign contradicts the data: k = {k:.4g} for the input's change "
+            f"{du:+.4g}, but {what}: not identified")
+
+
+def _slope(t: np.ndarray, y: np.ndarray, sigma: float) -> tuple[float, float]:
+    """The least-squares slope of y(t) and its variance under white noise ``sigma``."""
+    tc = t - t.mean()
+    ss = float(tc @ tc)
+    return float(tc @ (y - y.mean()) / ss), sigma**2 / ss
+
+
+def lag_beyond_record(name: str, lag: float, t: np.ndarray, steps: InputSteps,
+                      theta: float) -> str | None:
+    """A verdict where the lag ``name`` (s) exceeds the record of the response (from the
+    first input change reaching the output to the end): the data show less than 63 %
+    of its rise, and the gain is extrapolated from the model's shape alone."""
+    reach = float(t[-1] - (steps.times[0] + theta)) if steps.times.size else 0.0
+    if lag <= reach:
+        return None
+    return (f"{name} = {lag:.4g} s exceeds the {max(reach, 0.0):.4g} s the record shows of the "
+            "response (the first input change reaching the output to the end): the data "
+            "cannot show so slow a lag; not identified")
+
+
+def correlated_gain(k: float, interval: tuple[float, float], r: float) -> str | None:
+    """Why a gain correlated with another parameter (r) is not identified: |r| >
+    :data:`CORRELATED` and k's interval wider than ±:data:`IMPRECISE` of k (None where
+    it is)."""
+    spread = 0.5 * (interval[1] - interval[0]) / abs(k)
+    if abs(r) <= CORRELATED or spread <= IMPRECISE:
+        return None
+    return f"k is known to ±{100 * spread:.0f} % only: not identified"

@@ -185,7 +185,7 @@ def test_95_percent_intervals_cover_the_truth_over_400_seeds(phi: float) -> None
 
 @pytest.mark.parametrize("case, match", [
     ("few", "10 rows, at least|rows, at least 10"),
-    ("time", "time must increase; row 6"),
+    ("time", "column 'time': time must not decrease; row 6 is 3.5 after 4"),
     ("nan", "row 4 is nan"),
     ("no step", "no step in the input: nothing to identify"),
     ("flat", "the output never moves"),
@@ -200,7 +200,7 @@ def test_bad_data(case: str, match: str) -> None:
         match = "7 rows, at least 10"
     elif case == "time":
         t = t.copy()
-        t[5] = t[4]
+        t[5] = t[4] - 0.5           # a repeated stamp is one instant; going back is refused
     elif case == "nan":
         y = y.copy()
         y[3] = np.nan
