@@ -15,18 +15,21 @@ Commands
     planned and validated) or the error line (exit 2).
 ``optune fit DATA.csv --time COL --input COL --output COL [--model foptd|soptd|iptd]
 [--config T] [--out DIR] [--confidence 0.95] [--drift auto|yes|no] [--lag auto|yes|no]
-[--exact-timing]``
+[--exact-timing] [--time-unit s|ms|min|h] [--force]``
     Fit k e^(-θs)/(τs + 1) (``soptd``: two lags or an oscillatory pair; ``iptd``: an
-    integrator, its lag with ``--lag``) to a step test (CSV or TSV with a header), print
+    integrator, its lag with ``--lag``) to a step test (CSV or TSV with a header; time in
+    seconds, ``--time-unit``, or ISO date-times; a repeated stamp is one instant), print
     the fit and write DIR (default ``out/<data stem>``): ``fit.json``, ``config.yaml``
-    (T, default the paper's objective and constraints, with the fitted plant and, for a
+    (T, default a template for the plant's class, with the fitted plant and, for a
     FOPTD, its uncertainty box, ready for ``optune tune``) and ``fit.png``. Bad data exit
-    2 and write nothing.
+    2 and write nothing; a fit that is not identified exits 1 and writes no config.yaml
+    (``--force``: written, marked FORCED).
 ``optune reproduce [--out DIR]``
     The paper's reproduction: prints :func:`optune.paper.reproduction.format_report`, writes
     ``paper.json``, ``report.txt`` and the figures to DIR (default ``out/reproduce``).
 
-Exit codes: 0 success; 1 infeasible specification or unverified result; 2 bad input
+Exit codes: 0 success; 1 infeasible specification, unverified result or a fit not
+identified; 2 bad input
 (invalid config or ``--set``, missing file, bad YAML, bad option, an ``--out`` that
 cannot be written or that another optune run is writing); 3 internal error (a
 bug: one line ``optune: internal error: ...``, the traceback with ``-v``); 141 stdout was
@@ -241,10 +244,20 @@ def build_parser() -> argparse.ArgumentParser:
                     "that allow for correlated residuals; write a config ready for 'optune "
                     "tune'.",
         epilog="writes DIR/fit.json, config.yaml (plant, and for a FOPTD plant.uncertainty, "
-               "from the fit) and fit.png. Exit 0 fitted, 2 bad data or options (nothing "
-               "written).")
+               "from the fit) and fit.png. Exit 0 fitted and identified; 1 not identified "
+               "(a gain against the data's steady change, a lag slower than the record, a "
+               "gain the data do not pin down): fit.json and fit.png are written, "
+               "config.yaml only with --force (marked FORCED); 2 bad data or options "
+               "(nothing written).")
     p.add_argument("data", metavar="DATA", type=Path, help="CSV or TSV file with a header row")
-    p.add_argument("--time", required=True, metavar="COL", help="time column (seconds)")
+    p.add_argument("--time", required=True, metavar="COL",
+                   help="time column: numbers (seconds, or --time-unit) or ISO date-times "
+                        "(2026-03-01 12:00:00[.250][+01:00]: seconds from the first); a "
+                        "repeated stamp is one instant (an input logged before and after "
+                        "a switch: a step there)")
+    p.add_argument("--time-unit", choices=("s", "ms", "min", "h"), default=None,
+                   help="unit of a numeric time column (default s; ms for an Arduino's "
+                        "millis()); the fit is reported in seconds")
     p.add_argument("--input", required=True, metavar="COL",
                    help="input column (held between samples)")
     p.add_argument("--output", required=True, metavar="COL", help="output column")
@@ -270,6 +283,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the input changed exactly at its logged samples (by default a "
                         "change may have happened up to a sample earlier: theta's interval "
                         "reaches that much higher)")
+    p.add_argument("--force", action="store_true",
+                   help="write config.yaml even for a fit that is not identified (marked "
+                        "FORCED in config.yaml and fit.json; the exit code stays 1)")
     p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser(
@@ -568,7 +584,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     from .io.fit_plot import fit_figure
     from .io.fit_report import config_text, fit_config, fit_dict, robust_note
     from .io.format import dumps_json
-    from .io.measurements import read_columns
+    from .io.measurements import read_step_test
     from .io.plot import figure_bytes
 
     quiet, verbose = _flags(args)
@@ -582,7 +598,11 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     choice = {"auto": None, "yes": True, "no": False}
     template = None if args.config is None else read_yaml(args.config)
     source = str(args.data)
-    t, u, y = read_columns(args.data, (args.time, args.input, args.output))
+    cols = read_step_test(args.data, args.time, args.input, args.output,
+                          time_unit=args.time_unit,
+                          arguments={"time": "--time", "input": "--input",
+                                     "output": "--output", "time_unit": "--time-unit"})
+    t, u, y = cols.t, cols.u, cols.y
     if model != "foptd" and t.size < MODEL_ROWS[model]:
         raise ParameterError(f"--model {model}: {t.size} rows in {source}, at least "
                              f"{MODEL_ROWS[model]} are needed for its parameters")
@@ -595,24 +615,33 @@ def _cmd_fit(args: argparse.Namespace) -> int:
                         drift="default" if args.drift is None else choice[args.drift],
                         lag=None if args.lag is None else choice[args.lag],
                         exact_timing=args.exact_timing)
-        raw, _ = fit_config(fit, template, name=args.data.stem)
+        forced = args.force and not fit.identified
         columns = {"time": args.time, "input": args.input, "output": args.output}
         files: dict[str, bytes] = {
-            "fit.json": dumps_json(fit_dict(fit, source=source, columns=columns)
+            "fit.json": dumps_json(fit_dict(fit, source=source, columns=columns,
+                                            forced=forced, time=cols.time_info())
                                    ).encode("utf-8"),
-            "config.yaml": config_text(raw, fit, source=source,
-                                       template=None if args.config is None
-                                       else str(args.config)).encode("utf-8"),
-            "fit.png": figure_bytes(fit_figure(fit, labels=(args.output, args.input))),
         }
+        if fit.identified or args.force:
+            raw, _ = fit_config(fit, template, name=args.data.stem, force=forced)
+            files["config.yaml"] = config_text(
+                raw, fit, source=source, forced=forced,
+                template=None if args.config is None else str(args.config)).encode("utf-8")
+        files["fit.png"] = figure_bytes(fit_figure(fit, labels=(args.output, args.input)))
         say(f"writing {out}")
         paths = dest.publish(_bytes_writer(files), FIT_FILES)
     _out(fit.summary())
     note = robust_note(fit)
-    if note is not None:
+    if note is not None and "config.yaml" in files:
         _out(f"  note: {note}")
+    if not fit.identified:
+        _out("NOT IDENTIFIED: " + (
+            "config.yaml written as forced (--force), marked FORCED; a design on it rests on "
+            "parameters the data do not determine" if forced else
+            "no config.yaml written (--force writes it, marked FORCED); repeat the test "
+            "longer, from a steady start, or fit another model"))
     _out(_wrote(out, paths))
-    return EXIT_OK
+    return EXIT_OK if fit.identified else EXIT_FAIL
 
 
 def study_main(config_path: str, out: str | Path | None, overrides: Sequence[str] = (),

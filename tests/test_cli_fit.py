@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 import json
+from datetime import datetime, timedelta
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from step_data import ar1_noise, foptd_steps
+from step_data import TCLAB, ar1_noise, foptd_steps, tclab_csv, tclab_steady_state
 
 from optune.cli import main
 from optune.errors import ConfigError
 from optune.io import fit_report
 from optune.io.config import load_config, parse_config, read_yaml
 from optune.io.fit_report import DEFAULT_TEMPLATE
+from optune.io.measurements import parse_datetime
 
 ROOT = Path(__file__).resolve().parents[1]
 THERMAL = ROOT / "examples" / "thermal_lab.csv"
@@ -59,9 +61,10 @@ def test_fit_writes_json_config_and_figure(tmp_path: Path,
     raw = read_yaml(out / "config.yaml")
     assert raw["plant"]["uncertainty"]["gain"] == [lo, hi]
     assert raw["constraints"] == DEFAULT_TEMPLATE["constraints"]
-    # the paper's derivative filter relative to the delay: 0.01 s at theta = 0.3 s
-    assert raw["controller"]["derivative_filter"] == pytest.approx(
-        doc["plant"]["delay"] * 0.01 / 0.3, rel=1e-3)
+    # the paper's derivative filter relative to the delay, 0.01 s at theta = 0.3 s, is
+    # 0.248 s here: never faster than the data's 1 s sampling (issue 24)
+    assert doc["plant"]["delay"] * 0.01 / 0.3 < 1.0
+    assert raw["controller"]["derivative_filter"] == 1.0
     cfg = load_config(out / "config.yaml")
     assert cfg.plant.k == doc["plant"]["gain"]
     assert cfg.uncertainty is not None and cfg.spec().is_robust
@@ -95,7 +98,7 @@ def test_tsv_template_and_confidence(tmp_path: Path) -> None:
     ("missing", "no column 'temperature'; the columns are: time, heater, temp"),
     ("text", "column 'temperature': row 5 is not a number: 'abc'"),
     ("nan", "column 'temperature': row 3 is 'nan', not a finite number"),
-    ("time", "column 'time': time must increase; row 8"),
+    ("time", "column 'time': time must not decrease; row 8 is 3 after 6"),
     ("few", "column 'time': 6 rows, at least 10"),
     ("no step", "column 'heater': no step in the input: nothing to identify"),
     ("noise", "column 'temperature': the output does not move beyond its noise"),
@@ -137,17 +140,6 @@ def test_bad_confidence_and_model(tmp_path: Path) -> None:
                  "--out", str(tmp_path / "o")]) == 2
     assert main(["fit", str(THERMAL), *ARGS, "--model", "sopdt"]) == 2
     assert not (tmp_path / "o").exists()
-
-
-@pytest.mark.slow
-def test_tune_runs_the_written_config(tmp_path: Path) -> None:
-    """fit -> config.yaml -> a robust `optune tune` over the fit's box, verified."""
-    out = tmp_path / "fit"
-    assert main(["fit", str(THERMAL), *ARGS, "--out", str(out), "-q"]) == 0
-    assert main(["tune", str(out / "config.yaml"), "--out", str(tmp_path / "tune"),
-                 "-q"]) == 0
-    doc = json.loads((tmp_path / "tune" / "result.json").read_text())
-    assert doc["verified"] is True
 
 
 def test_drift_and_timing_options(tmp_path: Path) -> None:
@@ -216,9 +208,10 @@ def test_fit_soptd_writes_its_plant_without_uncertainty(
     assert "robust tuning of soptd plants" in doc["robust_tuning"]
     raw = read_yaml(out / "config.yaml")
     assert raw["plant"] == doc["plant"] and "uncertainty" not in raw["plant"]
-    # the half rule's delay θ + τ2/2 for the derivative filter, the paper's ratio
-    assert raw["controller"]["derivative_filter"] == pytest.approx(
-        (doc["plant"]["delay"] + tau2 / 2.0) * 0.01 / 0.3, rel=1e-2)
+    # the half rule's delay θ + τ2/2 for the derivative filter, the paper's ratio (0.28
+    # s), but never faster than the data's 1 s sampling
+    assert (doc["plant"]["delay"] + tau2 / 2.0) * 0.01 / 0.3 < 1.0
+    assert raw["controller"]["derivative_filter"] == 1.0
     text = (out / "config.yaml").read_text()
     assert "# plant: the fitted soptd; config.yaml has no plant.uncertainty" in text
     if plant_configs:
@@ -291,3 +284,233 @@ def level_csv(seed: int = 15) -> str:
     rows = ["time,valve,level"] + [f"{a:g},{b:g},{c:.2f}" for a, b, c in zip(t, valve, level,
                                                                              strict=True)]
     return "\n".join(rows) + "\n"
+
+
+# ============================================================================ issue 24
+TCLAB_FILE = ROOT / "examples" / "tclab_step.csv"
+TCLAB_ARGS = ["--time", "Time", "--input", "Q1", "--output", "T1"]
+
+
+def test_tclab_example_is_reproducible() -> None:
+    """examples/tclab_step.csv is what tclab_csv() writes."""
+    assert TCLAB_FILE.read_text(encoding="utf-8") == tclab_csv()
+
+
+@pytest.mark.parametrize("model", ["foptd", "soptd"])
+def test_tclab_file_is_read_and_fitted(tmp_path: Path, model: str,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    """The TCLab file (two rows at t = 0, Q1 0 then 50; a 0.32 °C sensor; no baseline):
+    exit 0 (was: 'time must increase; row 2 is 0 after 0'), the step read at t = 0 and
+    said so, the drift left out, a positive gain near the energy balance's static gain,
+    a config written."""
+    out = tmp_path / model
+    assert main(["fit", str(TCLAB_FILE), *TCLAB_ARGS, "--model", model, "--out", str(out),
+                 "-q"]) == 0
+    printed = capsys.readouterr().out
+    assert "note: repeated time stamps with a change of 'Q1' (rows 1-2 at Time = 0" in printed
+    doc = json.loads((out / "fit.json").read_text())
+    assert doc["identified"] is True and doc["forced"] is False
+    assert doc["u0"] == 0.0 and doc["data"]["samples"] == 801
+    assert doc["data"]["time"]["rows"] == 802 and doc["input_timing_s"] == 0.0
+    assert doc["drift"] is None and any("trades off" in n for n in doc["notes"])
+    static = (tclab_steady_state(TCLAB["step"]) - TCLAB["ambient"]) / TCLAB["step"]
+    assert doc["plant"]["gain"] == pytest.approx(static, rel=0.03)
+    assert (out / "config.yaml").exists()
+    assert read_yaml(out / "config.yaml")["controller"]["derivative_filter"] >= 1.0
+
+
+def test_a_fit_not_identified_exits_1_without_a_config(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    """The issue's SOPTD (drift forced here, auto before): k < 0 cancelled by a drift,
+    τ1 of hours. Exit 1, fit.json and fit.png written (identified: false, the reasons),
+    no config.yaml (an earlier run's is removed); --force writes it, marked FORCED in
+    config.yaml and fit.json, and still exits 1."""
+    out = tmp_path / "fit"
+    args = ["fit", str(TCLAB_FILE), *TCLAB_ARGS, "--model", "soptd", "--out", str(out), "-q"]
+    assert main(args) == 0 and (out / "config.yaml").exists()      # drift auto: identified
+    capsys.readouterr()
+    assert main([*args, "--drift", "yes"]) == 1
+    printed = capsys.readouterr().out
+    assert "NOT IDENTIFIED: no config.yaml written (--force writes it" in printed
+    assert sorted(p.name for p in out.iterdir()) == ["fit.json", "fit.png"]
+    doc = json.loads((out / "fit.json").read_text())
+    assert doc["identified"] is False and doc["forced"] is False
+    assert doc["plant"]["gain"] < 0.0
+    assert any("the gain's sign contradicts the data" in v for v in doc["not_identified"])
+    assert set(doc["not_identified"]) <= set(doc["verdicts"])
+    assert main([*args, "--drift", "yes", "--force"]) == 1
+    assert "config.yaml written as forced (--force), marked FORCED" in capsys.readouterr().out
+    text = (out / "config.yaml").read_text()
+    assert text.startswith("# FORCED (--force): the fitted model is NOT IDENTIFIED")
+    assert json.loads((out / "fit.json").read_text())["forced"] is True
+    assert load_config(out / "config.yaml").plant.k < 0.0
+
+
+def test_time_units(tmp_path: Path) -> None:
+    """The thermal lab with its time in ms (an Arduino's millis()) or min and
+    --time-unit: the same fit in seconds, ± and intervals included (to 1e-6); the unit in
+    fit.json. (In ms the ± of τ was 4e-6 beside an interval 2545 wide.)"""
+    t, u, y = (np.loadtxt(THERMAL, delimiter=",", skiprows=1, usecols=i) for i in range(3))
+    docs = {}
+    for unit, per in (("s", 1.0), ("ms", 1e3), ("min", 1.0 / 60.0)):
+        data = _write(tmp_path / f"{unit}.csv", t * per, u, y)
+        out = tmp_path / unit
+        assert main(["fit", str(data), *ARGS, "--time-unit", unit, "--out", str(out),
+                     "-q"]) == 0
+        docs[unit] = json.loads((out / "fit.json").read_text())
+        assert docs[unit]["data"]["time"]["unit"] == unit
+    for unit in ("ms", "min"):
+        for key in ("plant", "standard_errors", "intervals", "noise_intervals"):
+            for name, value in docs["s"][key].items():
+                assert docs[unit][key][name] == pytest.approx(value, rel=1e-6), (unit, key)
+
+
+def _stamps(t: np.ndarray, fmt: str) -> list[str]:
+    base = datetime(2026, 3, 1, 12, 0, 0)
+    return [(base + timedelta(seconds=float(s))).strftime(fmt) for s in t]
+
+
+@pytest.mark.parametrize("fmt, suffix", [
+    ("%Y-%m-%d %H:%M:%S", ""), ("%Y-%m-%dT%H:%M:%S.%f", ""), ("%Y-%m-%dT%H:%M:%S", "Z"),
+    ("%Y-%m-%d %H:%M:%S.%f", "+01:00")])
+def test_iso_datetime_stamps(tmp_path: Path, fmt: str, suffix: str) -> None:
+    """A historian's export: ISO date-times (with or without fraction and zone), read as
+    seconds from the first stamp; the fit is the seconds file's, the origin recorded."""
+    t, u, y = (np.loadtxt(THERMAL, delimiter=",", skiprows=1, usecols=i) for i in range(3))
+    ref = tmp_path / "ref"
+    assert main(["fit", str(THERMAL), *ARGS, "--out", str(ref), "-q"]) == 0
+    shift = 0.25 if "%f" in fmt else 0.0
+    stamps = [s[:-3] + suffix if "%f" in fmt else s + suffix for s in _stamps(t + shift, fmt)]
+    lines = ["time,heater,temperature"] + [f"{s},{a:g},{b:g}" for s, a, b in zip(
+        stamps, u, y, strict=True)]
+    data = tmp_path / "historian.csv"
+    data.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    out = tmp_path / "dt"
+    assert main(["fit", str(data), *ARGS, "--out", str(out), "-q"]) == 0
+    doc, want = (json.loads((d / "fit.json").read_text()) for d in (out, ref))
+    for name, value in want["plant"].items():
+        assert doc["plant"][name] == pytest.approx(value, rel=1e-6)
+    assert doc["data"]["time"]["unit"] == "datetime"
+    assert doc["data"]["time"]["origin"].startswith("2026-03-01T12:00:00")
+    assert doc["data"]["t_start"] == 0.0
+    # a unit is for numbers
+    assert main(["fit", str(data), *ARGS, "--time-unit", "ms", "--out",
+                 str(tmp_path / "bad"), "-q"]) == 2
+    assert not (tmp_path / "bad").exists()
+
+
+def test_parse_datetime_against_the_standard_library() -> None:
+    """parse_datetime agrees with datetime.fromisoformat (Python 3.11's, the oracle) on
+    the forms a historian writes; a zone's offset counts (a daylight-saving change with
+    zones is 1 s, not an hour); a non-date is None."""
+    for text in ("2026-03-01 12:00:00", "2026-03-01T12:00:00.250", "2026-03-01T12:00",
+                 "2026-03-01 12:00:00Z", "2026-03-01T12:00:00.123456+01:00",
+                 "2026-03-01T23:59:59-05:30"):
+        assert parse_datetime(text) == datetime.fromisoformat(text), text
+    a = parse_datetime("2026-03-29T01:59:59+01:00")
+    b = parse_datetime("2026-03-29T03:00:00+02:00")
+    assert a is not None and b is not None and (b - a).total_seconds() == 1.0
+    for text in ("12.5", "2026-03-01", "2026-13-01 00:00:00", "yesterday"):
+        assert parse_datetime(text) is None
+
+
+@pytest.mark.parametrize("rows, match", [
+    (["2026-03-01 12:00:00", "2026-03-01 12:00:01+01:00"],
+     "column 'time': row 2 has a time zone, row 1 has none"),
+    (["2026-03-01 12:00:00", "12:00:01"], "column 'time': row 2 is not a date-time like row 1's"),
+    (["0", "2026-03-01 12:00:01"], "column 'time': row 2 is not a number nor a date-time"),
+])
+def test_bad_time_stamps_exit_2(tmp_path: Path, rows: list[str], match: str,
+                                capsys: pytest.CaptureFixture[str]) -> None:
+    data = tmp_path / "d.csv"
+    data.write_text("time,heater,temperature\n" + "".join(f"{r},0,1\n" for r in rows)
+                    + "".join(f"{i + 10},1,2\n" for i in range(10)), encoding="utf-8")
+    assert main(["fit", str(data), *ARGS, "--out", str(tmp_path / "o"), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and match in err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--time", "time", "--input", "temperature", "--output", "temperature"],
+     "--output: the column 'temperature' is already --input; the time, the input and the "
+     "output must be three different columns"),
+    (["--time", "time", "--input", "heater", "--output", "time"],
+     "--output: the column 'time' is already --time"),
+    (["--time", "Time", "--input", "heater", "--output", "temperature"],
+     "no column 'Time'; did you mean 'time'? the columns are: time, heater, temperature"),
+    (["--time", "time", "--input", "heater", "--output", "temprature"],
+     "no column 'temprature'; did you mean 'temperature'?"),
+])
+def test_columns_exit_2(tmp_path: Path, args: list[str], match: str,
+                        capsys: pytest.CaptureFixture[str]) -> None:
+    """The same column twice (was: exit 0, a config written); a name off by case or a
+    letter: its near match suggested."""
+    out = tmp_path / "o"
+    assert main(["fit", str(THERMAL), *args, "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and match in err
+    assert not out.exists()
+
+
+def test_a_header_naming_a_column_twice_exit_2(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    data = tmp_path / "d.csv"
+    data.write_text("time,heater,temperature,heater\n0,0,1,5\n", encoding="utf-8")
+    assert main(["fit", str(data), *ARGS, "--out", str(tmp_path / "o"), "-q"]) == 2
+    assert "column 'heater' appears 2 times in the header (columns 2, 4)" in (
+        capsys.readouterr().err)
+
+
+def test_iptd_template_is_a_load_pi(tmp_path: Path) -> None:
+    """An integrating plant's config: a PI for the IAE of a load step with M_s <= 1.6
+    (the zero-overshoot setpoint ITAE drove ki to 6.9e-10 on the level test)."""
+    out = tmp_path / "level"
+    assert main(["fit", str(LEVEL), "--time", "time", "--input", "valve", "--output", "level",
+                 "--model", "iptd", "--out", str(out), "-q"]) == 0
+    raw = read_yaml(out / "config.yaml")
+    assert raw["controller"] == {"type": "pi"}
+    assert raw["objective"]["criterion"] == "iae"
+    assert raw["objective"]["scenario"] == "disturbance"
+    assert raw["constraints"] == {"max_sensitivity": 1.6}
+    assert "load step" in (out / "config.yaml").read_text()
+
+
+def test_derivative_filter_keeps_the_papers_ratio_above_the_sampling(tmp_path: Path) -> None:
+    """tf = max(θ/30, the sampling interval): θ = 45 s on 1 s samples gives θ/30."""
+    t = np.arange(0.0, 800.0)
+    u = np.where(t >= 20.0, 1.0, 0.0)
+    y = foptd_steps(t, 2.0, 100.0, 45.0, [(20.0, 1.0)])
+    y = y + np.random.default_rng(2).normal(0.0, 0.01, t.size)
+    out = tmp_path / "slow"
+    assert main(["fit", str(_write(tmp_path / "s.csv", t, u, y)), *ARGS, "--exact-timing",
+                 "--out", str(out), "-q"]) == 0
+    delay = json.loads((out / "fit.json").read_text())["plant"]["delay"]
+    assert delay == pytest.approx(45.0, abs=1.0)
+    tf = read_yaml(out / "config.yaml")["controller"]["derivative_filter"]
+    assert tf == pytest.approx(delay / 30.0, rel=2e-3) and tf > 1.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("data, args", [
+    (THERMAL, ARGS),
+    (LEVEL, ["--time", "time", "--input", "valve", "--output", "level", "--model", "iptd"]),
+    (TCLAB_FILE, TCLAB_ARGS),
+    (TCLAB_FILE, [*TCLAB_ARGS, "--model", "soptd"]),
+])
+def test_fit_then_tune_gives_a_design_that_runs(tmp_path: Path, data: Path,
+                                                 args: list[str]) -> None:
+    """Issue 24's done means: `optune fit` on each example, `optune tune` of its config
+    (the thermal lab's: robust over the fit's box): VERIFIED, exit 0; the level loop's PI
+    has integral action (Ti within 20 θ; the setpoint ITAE gave ki 6.9e-10)."""
+    out = tmp_path / "fit"
+    assert main(["fit", str(data), *args, "--out", str(out), "-q"]) == 0
+    assert main(["tune", str(out / "config.yaml"), "--out", str(tmp_path / "tune"),
+                 "-q"]) == 0
+    doc = json.loads((tmp_path / "tune" / "result.json").read_text())
+    assert doc["verified"] is True
+    if data == LEVEL:
+        gains = doc["optimum"]
+        delay = json.loads((out / "fit.json").read_text())["plant"]["delay"]
+        assert gains["ki"] > 0.0 and gains["kp"] / gains["ki"] < 20.0 * delay

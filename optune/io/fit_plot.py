@@ -44,7 +44,9 @@ def fit_figure(fit: StepFit, *, title: str | None = None,
             label=model + (f" + drift {fit.drift:.3g}/s" if fit.drift != 0.0 else ""))
     ax.set_ylabel(labels[0])
     ax_u = ax.twinx()
-    ax_u.step(fit.t, fit.u, where="post", lw=1.0, color="#ff7f0e", label=labels[1])
+    # the input from u0 (a step at the first stamp, logged before and after, shows)
+    ax_u.step(np.r_[fit.t[:1], fit.t], np.r_[fit.u0, fit.u], where="post", lw=1.0,
+              color="#ff7f0e", label=labels[1])
     ax_u.set_ylabel(labels[1], color="#ff7f0e")
     lines = ax.get_lines() + ax_u.get_lines()
     ax.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="best")
