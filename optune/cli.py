@@ -467,11 +467,11 @@ def _wrote(out: Path, paths: Sequence[Path]) -> str:
 
 
 def _wrapped(text: str) -> str:
-    """``text`` wrapped at 100 columns, continuation lines indented (as every prose line
-    of stdout: :func:`optune.io.format.wrap_line`)."""
-    from .io.format import wrap_line
+    """``text`` (its lines) wrapped at 100 columns, continuation lines indented (as every
+    prose line of stdout: :func:`optune.io.format.wrap_lines`)."""
+    from .io.format import wrap_lines
 
-    return "\n".join(wrap_line(text))
+    return "\n".join(wrap_lines(text.splitlines()))
 
 
 # ============================================================================ commands
@@ -669,16 +669,16 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         files["fit.png"] = figure_bytes(fit_figure(fit, labels=(args.output, args.input)))
         say(f"writing {out}")
         paths = dest.publish(_bytes_writer(files), FIT_FILES)
-    _out(fit.summary())
+    _out(_wrapped(fit.summary()))
     note = robust_note(fit)
     if note is not None and "config.yaml" in files:
-        _out(f"  note: {note}")
+        _out(_wrapped(f"  note: {note}"))
     if not fit.identified:
-        _out("NOT IDENTIFIED: " + (
+        _out(_wrapped("NOT IDENTIFIED: " + (
             "config.yaml written as forced (--force), marked FORCED; a design on it rests on "
             "parameters the data do not determine" if forced else
             "no config.yaml written (--force writes it, marked FORCED); repeat the test "
-            "longer, from a steady start, or fit another model"))
+            "longer, from a steady start, or fit another model")))
     _out(_wrote(out, paths))
     return EXIT_OK if fit.identified else EXIT_FAIL
 

@@ -37,6 +37,7 @@ import yaml
 
 from ..errors import ParameterError
 from ..identification import IPTDFit, StepFit
+from ..model.forms import TIME_UNITS
 from ..model.plant import FOPTD
 from ..model.plants import IPTD, SOPTD
 from ..model.reduction import half_rule
@@ -45,7 +46,7 @@ from .format import clean_json
 
 __all__ = ["YAML_NAMES", "DEFAULT_TEMPLATE", "INTEGRATING_TEMPLATE", "FILTER_PER_DELAY",
            "fit_dict", "uncertainty_ranges", "fit_config", "config_text", "effective_delay",
-           "derivative_filter", "template_for", "robust_note"]
+           "derivative_filter", "template_for", "robust_note", "template_time_unit"]
 
 #: The fitted parameters' names in the YAML (attribute -> config key; the SOPTD's two
 #: lags by their dotted path, as ``--set`` and a study sweep name them).
@@ -274,21 +275,33 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
     out: dict[str, Any] = {}
     if name is not None or "name" in raw:
         out["name"] = name if name is not None else raw["name"]
+    # the fit is in seconds; the template's times are in its units.time
+    per_second = 1.0 / TIME_UNITS.get(template_time_unit(raw), 1.0)
     if isinstance(fit.plant, FOPTD):
         ranges, _ = uncertainty_ranges(fit)
         old = raw.get("plant") if isinstance(raw.get("plant"), Mapping) else {}
         grid = (old.get("uncertainty") or {}).get("grid") if isinstance(
             old.get("uncertainty"), Mapping) else None
-        p = fit.plant
+        p = fit.plant.time_scaled(per_second)
         plant: dict[str, Any] = {"gain": p.k, "time_constant": p.tau, "delay": p.theta,
-                                 "uncertainty": dict(ranges)}
+                                 "uncertainty": {key: [x * per_second for x in r]
+                                                 if key in ("time_constant", "delay") else r
+                                                 for key, r in ranges.items()}}
         if grid is not None:
             plant["uncertainty"]["grid"] = grid
         out["plant"] = plant
     else:
-        out["plant"] = _plant_yaml(fit.plant)
+        out["plant"] = _plant_yaml(fit.plant.time_scaled(per_second))
     out.update({k: v for k, v in raw.items() if k not in ("name", "plant")})
     return out, parse_config(out)
+
+
+def template_time_unit(raw: Mapping[str, Any]) -> str:
+    """The time unit of a raw config mapping (``units.time``, default ``s``; as given, the
+    config's parser judges it)."""
+    units = raw.get("units")
+    unit = units.get("time", "s") if isinstance(units, Mapping) else "s"
+    return unit.strip().lower() if isinstance(unit, str) else unit
 
 
 def config_text(raw: Mapping[str, Any], fit: StepFit, *, source: str | None = None,
@@ -315,6 +328,9 @@ def config_text(raw: Mapping[str, Any], fit: StepFit, *, source: str | None = No
         f"# The rest is {template or template_for(fit)[1]}.",
     ]
     head += [f"# {n}" for n in notes]
+    if (unit := template_time_unit(raw)) != "s":
+        head.append(f"# The fit is in seconds; the plant is written in the template's "
+                    f"units.time, {unit}.")
     head += [f"# note: {n}" for n in fit.notes]
     head += [f"# verdict: {v}" for v in fit.verdicts]
     body = yaml.safe_dump(clean_json(raw), sort_keys=False, default_flow_style=None)
