@@ -155,3 +155,26 @@ def test_a_violation_names_the_problems_unit() -> None:
     assert not ver.feasible
     assert any(re.fullmatch(r"max_settling_time: t_s = [\d.]+ min > 2 min", v)
                for v in ver.violations), ver.violations
+
+
+def test_fit_writes_the_plant_in_the_templates_time_unit(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """optune fit is in seconds; a template in minutes gets the plant in minutes."""
+    data = Path(__file__).resolve().parents[1] / "examples" / "thermal_lab.csv"
+    template = tmp_path / "t.yaml"
+    template.write_text(yaml.safe_dump({"controller": {"type": "pi"},
+                                        "units": {"time": "min"}}), encoding="utf-8")
+    cols = ["--time", "time", "--input", "heater", "--output", "temperature", "-q"]
+    assert main(["fit", str(data), *cols, "--out", str(tmp_path / "s")]) == 0
+    assert main(["fit", str(data), *cols, "--config", str(template),
+                 "--out", str(tmp_path / "m")]) == 0
+    capsys.readouterr()
+    s = yaml.safe_load((tmp_path / "s" / "config.yaml").read_text(encoding="utf-8"))
+    m = yaml.safe_load((tmp_path / "m" / "config.yaml").read_text(encoding="utf-8"))
+    assert m["units"]["time"] == "min"
+    assert m["plant"]["gain"] == s["plant"]["gain"]
+    for key in ("time_constant", "delay"):
+        assert m["plant"][key] == pytest.approx(s["plant"][key] / 60.0, rel=1e-12)
+        assert m["plant"]["uncertainty"][key] == pytest.approx(
+            [x / 60.0 for x in s["plant"]["uncertainty"][key]], rel=1e-12)
+    assert "units.time, min" in (tmp_path / "m" / "config.yaml").read_text(encoding="utf-8")
