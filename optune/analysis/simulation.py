@@ -906,8 +906,17 @@ def _exact_work(plant: Plant, pid: PID | None, horizon: float, step: float | Non
             plant, pid, _default_step(plant, horizon, None))[0] <= MAX_SAMPLES:
         raise ParameterError(f"step: {h:.3g} {unit} over a horizon of {horizon:g} {unit} "
                              f"{need}; use {larger or 'the default step'}")
+    short = ""
+    fast = time_scales(plant)[0]
+    if step is None and theta < fast:
+        # a delay shorter than the plant's fastest time scale: its intervals are many, each
+        # of about the same nodes; a longer delay has fewer (or none: theta = 0)
+        short = (f", or a delay >= {_fmt_up(horizon * n1 / MAX_SAMPLES)} {unit}; a delay of "
+                 f"{theta:g} {unit} against the plant's {fast:g} {unit} may be negligible "
+                 "(delay 0 simulates without delay intervals)")
     raise ParameterError(f"horizon: {horizon:g} {unit} at a step of {h:.3g} {unit} {need}; use "
-                         f"a horizon <= {h_max} {unit}" + (f" or {larger}" if larger else ""))
+                         f"a horizon <= {h_max} {unit}" + (f" or {larger}" if larger else "")
+                         + short)
 
 
 def _gain_count(n_gains: object) -> int:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from functools import cache
 
 import control as ct
@@ -676,6 +677,22 @@ def test_a_genuinely_too_long_horizon_is_still_refused_naming_the_horizon() -> N
                                              r"horizon <= [0-9.e+]+ s") as exc:
         check_spec_work(DELAY_15, spec)
     assert "\n" not in str(exc.value)
+
+
+def test_a_tiny_delay_is_refused_with_the_delay_that_fits() -> None:
+    """theta far below the plant's time scales (a fit's 0.001 s beside tau = 145 s: 1e6
+    delay intervals): the refusal names the shortest delay that fits, and that delay
+    passes (issue 24: a fitted config must lead somewhere)."""
+    from optune.analysis.verification import check_spec_work
+
+    spec = _issue_spec("pi")
+    with pytest.raises(ParameterError, match=r"^horizon: .* or a delay >= ([0-9.]+) s; a "
+                                             r"delay of 0\.001 s against the plant's 145 s "
+                                             r"may be negligible") as exc:
+        check_spec_work(FOPTD(0.57, 145.0, 0.001), spec)
+    theta_min = float(re.search(r"a delay >= ([0-9.]+) s", str(exc.value)).group(1))
+    check_spec_work(FOPTD(0.57, 145.0, 1.01 * theta_min), spec)
+    check_spec_work(FOPTD(0.57, 145.0, 0.0), spec)
 
 
 def test_tf_min_bounds_the_padé_grid_of_the_pids_it_names() -> None:
