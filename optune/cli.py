@@ -382,30 +382,32 @@ def _figures(plant: Any, spec: Any, controllers: Sequence[tuple[str, Any]], *,
 
     if not controllers:
         return {}, []
-    H = spec.horizon_for(plant)
+    H, tu = spec.horizon_for(plant), spec.time_unit
     say(f"simulating {len(controllers)} controller(s) on the exact delay for the figures")
     by_scenario = {scen: [(label, simulate(plant, pid, H, scenario=scen))
                           for label, pid in controllers]
                    for scen in spec.scenarios}
     if len(by_scenario) == 1:
         (curves,) = by_scenario.values()
-        step = step_figure(curves, emphasize_first=optimum)
+        step = step_figure(curves, emphasize_first=optimum, time_unit=tu)
     else:
         from matplotlib.figure import Figure
 
         step = Figure(figsize=(12.0, 6.0), layout="constrained")
         grid = step.subplots(2, 2, sharex="col", gridspec_kw={"height_ratios": [3, 2]})
         for j, curves in enumerate(by_scenario.values()):
-            step_figure(curves, axes=(grid[0, j], grid[1, j]), emphasize_first=optimum)
+            step_figure(curves, axes=(grid[0, j], grid[1, j]), emphasize_first=optimum,
+                        time_unit=tu)
     ms_limit = spec.constraints.max_sensitivity
     say("drawing the figures")
     loops = loop_frequency_responses(plant, controllers)
     figs = {"step": step,
             "nyquist": nyquist_figure(loops, ms_limit=ms_limit, ms_achieved=ms_achieved,
                                       emphasize_first=optimum),
-            "bode": bode_figure(loops, margins=margins, emphasize_first=optimum),
+            "bode": bode_figure(loops, margins=margins, emphasize_first=optimum,
+                                time_unit=tu),
             "sensitivity": sensitivity_figure(loops, ms_limit=ms_limit,
-                                              emphasize_first=optimum)}
+                                              emphasize_first=optimum, time_unit=tu)}
     files: dict[str, bytes] = {}
     for fmt in ("png", "svg") if svg else ("png",):
         for name, fig in figs.items():
@@ -434,7 +436,7 @@ def _envelope_files(result: Any, *, svg: bool, say: Callable[[str], None]
         check, why = worst_plant(rv)
         envs.append(set_envelope(pset, pid, result.spec, label=label, worst=check.plant,
                                  worst_why=f"worst {QUANTITY_LABELS.get(why, why)}"))
-    fig = envelope_figure(envs)
+    fig = envelope_figure(envs, time_unit=result.spec.time_unit)
     return {f"envelope.{fmt}": figure_bytes(fig, fmt)
             for fmt in (("png", "svg") if svg else ("png",))}
 
@@ -465,11 +467,11 @@ def _wrote(out: Path, paths: Sequence[Path]) -> str:
 
 
 def _wrapped(text: str) -> str:
-    """``text`` wrapped at 100 columns, continuation lines indented (as every prose line
-    of stdout: :func:`optune.io.format.wrap_line`)."""
-    from .io.format import wrap_line
+    """``text`` (its lines) wrapped at 100 columns, continuation lines indented (as every
+    prose line of stdout: :func:`optune.io.format.wrap_lines`)."""
+    from .io.format import wrap_lines
 
-    return "\n".join(wrap_line(text))
+    return "\n".join(wrap_lines(text.splitlines()))
 
 
 # ============================================================================ commands
@@ -667,16 +669,16 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         files["fit.png"] = figure_bytes(fit_figure(fit, labels=(args.output, args.input)))
         say(f"writing {out}")
         paths = dest.publish(_bytes_writer(files), FIT_FILES)
-    _out(fit.summary())
+    _out(_wrapped(fit.summary()))
     note = robust_note(fit)
     if note is not None and "config.yaml" in files:
-        _out(f"  note: {note}")
+        _out(_wrapped(f"  note: {note}"))
     if not fit.identified:
-        _out("NOT IDENTIFIED: " + (
+        _out(_wrapped("NOT IDENTIFIED: " + (
             "config.yaml written as forced (--force), marked FORCED; a design on it rests on "
             "parameters the data do not determine" if forced else
             "no config.yaml written (--force writes it, marked FORCED); repeat the test "
-            "longer, from a steady start, or fit another model"))
+            "longer, from a steady start, or fit another model")))
     _out(_wrote(out, paths))
     return EXIT_OK if fit.identified else EXIT_FAIL
 
