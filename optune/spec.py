@@ -23,7 +23,6 @@ function) are named by the same path (``plant.den: unstable pole at s = 0.5; ...
 
 from __future__ import annotations
 
-import math
 import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
@@ -37,18 +36,27 @@ from .model.pade import MAX_ORDER
 from .model.plant import FOPTD, PlantBox, default_horizon
 from .model.plants import IPTD, SOPTD, Plant, RationalPlant, is_plant, plant_kind
 from .model.plants import KINDS as PLANT_KINDS
+from .validation import (
+    check_choice,
+    check_finite,
+    check_keys,
+    check_number,
+    check_optional_number,
+    show_value,
+)
 
 __all__ = [
+    "CONSTRAINT", "CONSTRAINTS", "Constraint", "SCOPES", "SENSES", "UNITS",
     "GRID_POINTS", "MAX_GRID_POINTS", "ROBUST_MODES", "UNCERTAIN", "Uncertainty",
     "AUTO_ORDERS", "BASELINE_NAMES", "CONSTRAINT_KEYS", "CRITERIA", "DEFAULT_FILTER_N", "FIELD",
     "FIELDS", "KINDS", "PADE_ORDER_MAX", "PYTHON", "RESPONSES", "SCENARIOS", "STRUCTURES", "YAML",
     "TIME_UNIT_NAMES", "Constraints", "DisplayUnits", "Field", "Naming", "TuneSpec",
     "PLANT_CLASSES", "PLANT_KEYS", "PLANT_OPTIONAL", "PLANT_SHAPES", "PLANT_TYPES",
-    "ROBUST_TYPES", "check_choice", "check_field", "check_filter", "check_finite",
-    "check_gain_bounds", "check_keys", "check_number", "check_optional_number", "check_plant",
+    "ROBUST_TYPES", "check_field", "check_filter",
+    "check_gain_bounds", "check_plant",
     "check_robust_plant", "check_setpoint_weight", "check_spec", "check_units",
     "check_weights", "field_named", "first_order", "gains_of", "plant_horizon",
-    "setpoint_counts", "show_value", "yaml_keys",
+    "setpoint_counts", "yaml_keys",
 ]
 
 # ============================================================================ vocabularies
@@ -70,9 +78,6 @@ STRUCTURES: tuple[str, ...] = tuple(s.value for s in Structure)
 PADE_ORDER_MAX: int = MAX_ORDER
 #: ``pade_order: auto``: the multi-start on Padé(2), Padé(6) if Padé(2) misses at the answer.
 AUTO_ORDERS: tuple[int, ...] = (2, 6)
-#: The constraints, in their YAML (and Python) names.
-CONSTRAINT_KEYS: tuple[str, ...] = ("max_overshoot_pct", "max_sensitivity", "max_control",
-                                    "max_settling_time", "max_rise_time")
 #: Filter factor N (tf = kd/(N kp)) of a PD/PID when no derivative filter is given.
 DEFAULT_FILTER_N: float = 10.0
 #: The objective over a set of plants: the nominal plant's, the worst over the set, or
@@ -114,68 +119,115 @@ PLANT_SHAPES: Mapping[str, tuple[tuple[str, ...], ...]] = MappingProxyType({
 #: The plant types robust tuning (``plant.uncertainty``, ``plants``) serves.
 ROBUST_TYPES: tuple[str, ...] = ("foptd",)
 
-# ============================================================================ value checks
-#: Longest rendering of a given value in a message.
-MAX_SHOWN = 60
+# ============================================================================ the constraints
+#: A constraint's sense: an upper limit (``<=``) or a lower limit (``>=``).
+SENSES: tuple[str, ...] = ("<=", ">=")
+#: Where a constraint is measured: on the setpoint step (when it is simulated), on the
+#: simulated responses (each, or the main one), on the exact frequency response.
+SCOPES: tuple[str, ...] = ("setpoint", "response", "frequency")
+#: A constraint's unit: ``%``, ``deg``, ``time`` (the problem's ``units.time``), ``u``
+#: (plant-input units) or ``""`` (a ratio, a gain).
+UNITS: tuple[str, ...] = ("%", "deg", "time", "u", "")
 
 
-def show_value(value: Any) -> str:
-    """Render a given value for an error message, YAML-like and on one line."""
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, Mapping):
-        return "mapping"
-    if isinstance(value, (list, tuple)):
-        return "list"
-    text = repr(value)
-    if len(text) > MAX_SHOWN:
-        text = text[: MAX_SHOWN - 3] + "..."
-    return text
+@dataclass(frozen=True)
+class Constraint:
+    """One closed-loop limit: what it bounds, how, in what unit, and how it is judged.
+
+    Parameters
+    ----------
+    key : str
+        The :class:`Constraints` field and the YAML key under ``constraints``.
+    rule : str
+        What a given limit must be (a key of :data:`~optune.errors.NUMBER_RULES`).
+    sense : {"<=", ">="}
+        The measured value must stay below (``<=``) or above (``>=``) the limit.
+    symbol : str
+        The quantity in the constraint's text (``M_s <= 1.6``).
+    label : str
+        The quantity in reports, tables and violation messages (``M_s = 1.7 > 1.6``).
+    unit : str
+        One of :data:`UNITS`.
+    scope : str
+        One of :data:`SCOPES`.
+    tolerance : float
+        What "meets the limit" allows on the exact delay: relative (``value <= limit (1 +
+        tolerance)``, ``value >= limit (1 - tolerance)``) or, with ``relative`` False,
+        absolute in the unit (``value <= limit + tolerance``).
+    relative : bool
+        The tolerance is relative.
+    timed : bool
+        The value is the time of a crossing (t_s: the last exit from the band; t_r: 10 %
+        and 90 %): not smooth in the gains (finite differences, the timed back-off).
+    named : bool
+        Violation messages name the quantity (``M_s = 1.7 > 1.6``; the overshoot's reads
+        ``1.2 % > 0 %``).
+    what : str
+        What the limit is (the :class:`Constraints` documentation).
+    """
+
+    key: str
+    rule: str
+    sense: str
+    symbol: str
+    label: str
+    unit: str
+    scope: str
+    tolerance: float = 1e-3
+    relative: bool = True
+    timed: bool = False
+    named: bool = True
+    what: str = ""
+
+    def __post_init__(self) -> None:
+        for name, value, allowed in (("sense", self.sense, SENSES),
+                                     ("scope", self.scope, SCOPES),
+                                     ("unit", self.unit, UNITS),
+                                     ("rule", self.rule, tuple(NUMBER_RULES))):
+            if value not in allowed:
+                raise ParameterError(f"{name}: must be one of {', '.join(allowed)}, "
+                                     f"got {value!r}")
+
+    @property
+    def path(self) -> str:
+        """The YAML path (``constraints.max_sensitivity``)."""
+        return f"constraints.{self.key}"
+
+    def unit_text(self, time_unit: str = "s") -> str:
+        """The unit as printed after a number (`` %``, `` s``, ``""``)."""
+        unit = time_unit if self.unit == "time" else self.unit
+        return "" if unit in ("", "u") else f" {unit}"
+
+    def text(self, limit: float, time_unit: str = "s") -> str:
+        """The limit as the reports state it: ``M_s <= 1.6``, ``t_s <= 3 s``."""
+        return f"{self.symbol} {self.sense} {limit:g}{self.unit_text(time_unit)}"
 
 
-def check_finite(value: Any, path: str, *, nullable: bool = False,
-                 error: type[ParameterError] = ParameterError) -> float:
-    """Return ``float(value)`` for a finite real number (bools refused)."""
-    allowed = "a finite number or null" if nullable else "a finite number"
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise error(f"{path}: must be {allowed}, got {show_value(value)}")
-    try:
-        x = float(value)
-    except (OverflowError, ValueError, TypeError):
-        raise error(f"{path}: must be {allowed}, got {show_value(value)}") from None
-    if not math.isfinite(x):
-        raise error(f"{path}: must be {allowed}, got {show_value(value)}")
-    return x
+#: Every constraint, in the order of the YAML section, the messages, the verification's
+#: checks and the NLP's rows. Everything about a constraint that is not a formula is here;
+#: each layer keeps one table of its formulas by key (the measure and the excess in
+#: :mod:`optune.analysis.verification`, the NLP's rows in :mod:`optune.tuning.nlp`, the
+#: polish's rows in :mod:`optune.tuning.exact_polish`), and ``tests/test_constraints.py``
+#: checks that every key has all of them.
+CONSTRAINTS: tuple[Constraint, ...] = (
+    Constraint("max_overshoot_pct", ">= 0", "<=", "overshoot", "overshoot", "%", "setpoint",
+               tolerance=1e-3, relative=False, named=False,
+               what="Largest setpoint-step overshoot in percent, >= 0."),
+    Constraint("max_sensitivity", "> 1", "<=", "M_s", "M_s", "", "frequency",
+               what="Largest peak sensitivity M_s = max |1/(1 + L(jw))|, > 1."),
+    Constraint("max_control", "> 0", "<=", "|u|", "max |u|", "u", "response",
+               what="Largest |u(t)| in plant-input units (over the horizon and the steady "
+                    "state u tends to), > 0."),
+    Constraint("max_settling_time", "> 0", "<=", "t_s", "t_s", "time", "response", timed=True,
+               what="Largest settling time (2 %) in units.time, > 0."),
+    Constraint("max_rise_time", "> 0", "<=", "t_r", "t_r", "time", "setpoint", timed=True,
+               what="Largest 10-90 % rise time of the setpoint step in units.time, > 0."),
+)
+#: The constraints by key.
+CONSTRAINT: Mapping[str, Constraint] = MappingProxyType({c.key: c for c in CONSTRAINTS})
+#: The constraints, in their YAML (and Python) names.
+CONSTRAINT_KEYS: tuple[str, ...] = tuple(c.key for c in CONSTRAINTS)
 
-
-def check_number(value: Any, path: str, rule: str,
-                 error: type[ParameterError] = ParameterError) -> float:
-    """A finite number satisfying ``rule`` (a key of ``NUMBER_RULES``)."""
-    x = check_finite(value, path, error=error)
-    if not NUMBER_RULES[rule](x):
-        raise error(f"{path}: must be {rule}, got {show_value(value)}")
-    return x
-
-
-def check_optional_number(value: Any, path: str, rule: str,
-                 error: type[ParameterError] = ParameterError) -> float | None:
-    """``None`` or a finite number satisfying ``rule``."""
-    if value is None:
-        return None
-    x = check_finite(value, path, nullable=True, error=error)
-    if not NUMBER_RULES[rule](x):
-        raise error(f"{path}: must be {rule} or null, got {show_value(value)}")
-    return x
-
-
-def check_choice(value: Any, path: str, allowed: Sequence[str],
-                 error: type[ParameterError] = ParameterError) -> str:
-    """One of ``allowed`` (case-insensitive, returned in lower case)."""
-    if isinstance(value, str) and value.strip().lower() in allowed:
-        return value.strip().lower()
-    raise error(f"{path}: must be one of {', '.join(allowed)}, got {show_value(value)}")
 
 #: The units of time a problem may be stated in (``units.time``, :attr:`TuneSpec.time_unit`).
 TIME_UNIT_NAMES: tuple[str, ...] = tuple(TIME_UNITS)
@@ -277,16 +329,8 @@ FIELDS: tuple[Field, ...] = (
           default=0.5, name="weights[0] (setpoint)"),
     Field("weights.disturbance", "objective.weights.disturbance", "number", rule=">= 0",
           default=0.5, name="weights[1] (disturbance)"),
-    Field("max_overshoot_pct", "constraints.max_overshoot_pct", "number", rule=">= 0",
-          nullable=True, name="constraints.max_overshoot_pct"),
-    Field("max_sensitivity", "constraints.max_sensitivity", "number", rule="> 1",
-          nullable=True, name="constraints.max_sensitivity"),
-    Field("max_control", "constraints.max_control", "number", rule="> 0",
-          nullable=True, name="constraints.max_control"),
-    Field("max_settling_time", "constraints.max_settling_time", "number", rule="> 0",
-          nullable=True, name="constraints.max_settling_time"),
-    Field("max_rise_time", "constraints.max_rise_time", "number", rule="> 0",
-          nullable=True, name="constraints.max_rise_time"),
+    *(Field(c.key, c.path, "number", rule=c.rule, nullable=True, name=c.path)
+      for c in CONSTRAINTS),
     Field("pade_order", "model.pade_order", "pade_order", default="auto"),
     Field("baselines", "baselines", "names", choices=BASELINE_NAMES, nullable=True),
     Field("robust", "objective.robust", "choice", choices=ROBUST_MODES, default="nominal"),
@@ -557,18 +601,6 @@ def _check_numbers(value: Any, name: str, rule: str | None, length: int | None,
     return tuple(check_number(v, f"{name}.{i}", rule, error) for i, v in enumerate(value))
 
 
-def check_keys(mapping: Mapping[Any, Any], path: str, allowed: Sequence[str],
-               error: type[ParameterError] = ConfigError, *, listed: str = "valid keys are",
-               hint: str = "") -> None:
-    """Refuse keys of ``mapping`` that are not in ``allowed``: ``PATH: unknown key 'x';
-    valid keys are: a, b`` (``listed`` replaces "valid keys are", ``hint`` is appended)."""
-    unknown = [key for key in mapping if key not in allowed]
-    if unknown:
-        noun = "key" if len(unknown) == 1 else "keys"
-        shown = ", ".join(show_value(key) for key in unknown)
-        raise error(f"{path}: unknown {noun} {shown}; {listed}: {', '.join(allowed)}{hint}")
-
-
 def _robust_only(kind: str) -> str:
     return (f"only for type {' or '.join(ROBUST_TYPES)} (robust tuning of {kind} plants is "
             "not supported yet)")
@@ -719,10 +751,10 @@ def check_filter(tf: Any, filter_n: Any, names: Naming = PYTHON, *,
 
 
 def setpoint_counts(scenario: str, constraints: Constraints) -> bool:
-    """True if the setpoint response is needed: in the objective, or for an overshoot or
-    rise-time limit."""
-    return (scenario != "disturbance" or constraints.max_overshoot_pct is not None
-            or constraints.max_rise_time is not None)
+    """True if the setpoint response is needed: in the objective, or for a limit measured
+    on it (scope ``setpoint``: the overshoot, the rise time)."""
+    return scenario != "disturbance" or any(c.scope == "setpoint"
+                                            for c, _ in constraints.given())
 
 
 def check_setpoint_weight(structure: Structure, b: float, counts: bool,
@@ -978,6 +1010,10 @@ class DisplayUnits:
 class Constraints:
     """Closed-loop limits; ``None`` means no limit.
 
+    One field per row of :data:`CONSTRAINTS`, in its order (the table says what each
+    limit is, its rule, sense and unit); the field list is checked against the table
+    when the module is imported.
+
     Parameters
     ----------
     max_overshoot_pct : float or None
@@ -987,9 +1023,9 @@ class Constraints:
     max_control : float or None
         Largest |u(t)| in plant-input units, > 0.
     max_settling_time : float or None
-        Largest settling time in seconds, > 0.
+        Largest settling time in units.time, > 0.
     max_rise_time : float or None
-        Largest rise time in seconds, > 0.
+        Largest rise time in units.time, > 0.
 
     Raises
     ------
@@ -1011,6 +1047,19 @@ class Constraints:
     def to_dict(self) -> dict[str, float | None]:
         """The constraints in the YAML key names."""
         return {key: getattr(self, key) for key in CONSTRAINT_KEYS}
+
+    def given(self) -> tuple[tuple[Constraint, float], ...]:
+        """(row of :data:`CONSTRAINTS`, limit) of every limit given, in table order."""
+        return tuple((c, float(getattr(self, c.key))) for c in CONSTRAINTS
+                     if getattr(self, c.key) is not None)
+
+    def limit(self, key: str) -> float | None:
+        """The limit of constraint ``key`` (None: no limit)."""
+        return getattr(self, CONSTRAINT[key].key)
+
+
+if tuple(f.name for f in fields(Constraints)) != CONSTRAINT_KEYS:  # pragma: no cover
+    raise TypeError("Constraints: its fields must be the keys of CONSTRAINTS, in order")
 
 
 @dataclass(frozen=True)

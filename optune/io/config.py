@@ -75,11 +75,11 @@ from ..spec import (
     check_weights,
     field_named,
     plant_horizon,
-    show_value,
     yaml_keys,
 )
-from ..spec import check_keys as _check_keys
 from ..tuning import TuneResult, tune
+from ..validation import check_keys as _check_keys
+from ..validation import show_value
 
 __all__ = [
     "ObjectiveSpec",

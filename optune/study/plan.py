@@ -24,7 +24,8 @@ from ..errors import ConfigError
 from ..io import TuneConfig, apply_overrides, parse_config
 from ..io.config import one_line, parse_plant
 from ..rules import applicable
-from ..spec import BASELINE_NAMES, show_value
+from ..spec import BASELINE_NAMES
+from ..validation import show_value
 from .schema import DELAY_RATIO, UNCERTAINTY_FIELDS, StudySpec, parse_study, ratio_time_constant
 
 __all__ = ["Point", "baseline_names", "has_robust", "plan_points", "point_config"]

@@ -55,7 +55,7 @@ from ..io.plot import (
     place_labels,
     rule_style,
 )
-from ..spec import show_value  # the same rendering of given values as config errors
+from ..validation import show_value  # the same rendering of given values as config errors
 from .result import StudyResult
 from .rows import float_or_nan
 from .schema import PLANT_FIELDS, UNCERTAINTY_FIELDS, StudySpec, short_name

@@ -43,7 +43,7 @@ from typing import Any
 from ..errors import ConfigError
 from ..io import OutputDir, TuneConfig, parse_config
 from ..io.publish import atomic_write
-from ..spec import show_value
+from ..validation import show_value
 from .execute import run_dask, run_inprocess, run_processes, split_chunks, with_seeds
 from .markdown import study_markdown
 from .plan import Point, baseline_names, has_robust, plan_points

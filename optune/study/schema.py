@@ -48,7 +48,8 @@ from ..errors import ConfigError
 from ..io.config import check_keys  # the same unknown-key message as config errors
 from ..model.plant import FOPTD
 from ..model.plants import SOPTD, Plant
-from ..spec import FIELDS, show_value
+from ..spec import FIELDS
+from ..validation import show_value
 
 __all__ = [
     "DELAY_RATIO",
