@@ -9,14 +9,10 @@ locally (bounded Nelder-Mead in the box's unit coordinates, from the worst grid 
 Every plant it checked is in the result, with how it was found. It never imports CasADi
 or the tuner.
 
-Quantities (each normalised so that > 0 is a violation, :func:`excesses`)::
-
-    stable              1 if unstable on the exact delay (Nyquist), else -1
-    max_overshoot_pct   (overshoot - limit - tolerance) / 100 (fractions of y_final)
-    max_sensitivity     M_s / (limit (1 + tol)) - 1
-    max_control         max(max |u|, |u_final|) / (limit (1 + tol)) - 1
-    max_settling_time   t_s / (limit (1 + tol)) - 1
-    max_rise_time       t_r / (limit (1 + tol)) - 1
+Quantities: ``stable`` (1 if unstable on the exact delay, Nyquist, else -1) and each
+constraint of the spec, as its :func:`~optune.analysis.verification.excess` over its limit
+(> 0 is a violation; ``max_sensitivity``: M_s/(limit (1 + tol)) - 1, ...), in the order of
+:data:`~optune.spec.CONSTRAINTS` (:data:`QUANTITIES`).
 
 The robust objective (``spec.robust``): ``nominal`` - the nominal plant's; ``mean`` - the
 average over :meth:`PlantSet.objective_plants` (the box's centre and vertices, the extra
@@ -36,21 +32,14 @@ from scipy.optimize import minimize
 from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plant import FOPTD, PlantBox
-from ..spec import TuneSpec
-from .verification import (
-    OVERSHOOT_TOL_PCT,
-    RELATIVE_TOL,
-    Verification,
-    steady_state_control,
-    verify,
-)
+from ..spec import CONSTRAINT_KEYS, TuneSpec
+from .verification import LoopFigures, Verification, excess, measure, verify
 
 __all__ = ["NEAR", "SEARCH_STARTS", "SEARCH_EVALUATIONS", "PlantCheck", "PlantSet",
            "QUANTITIES", "RobustVerification", "excesses", "screen_set", "verify_set"]
 
 #: The constraint quantities, in the order reports list them.
-QUANTITIES: tuple[str, ...] = ("stable", "max_overshoot_pct", "max_sensitivity",
-                               "max_control", "max_settling_time", "max_rise_time")
+QUANTITIES: tuple[str, ...] = ("stable", *CONSTRAINT_KEYS)
 #: A quantity within this normalised margin of its limit on the grid is searched locally.
 NEAR = 0.05
 #: Local searches per quantity (from its worst grid points) and evaluations per search.
@@ -147,30 +136,14 @@ def _plant_dict(p: FOPTD) -> dict[str, float]:
 
 def excesses(plant: FOPTD, pid: PID, spec: TuneSpec, ver: Verification) -> dict[str, float]:
     """Each constrained quantity's normalised excess over its limit (> 0: violated)."""
-    c = spec.constraints
     out = {"stable": -1.0 if ver.stable else 1.0}
-    ms = ver.metrics if spec.simulates_setpoint else None
-    main = ver.metrics
-    rel = 1.0 + RELATIVE_TOL
-
-    def finite(x: float) -> float:
-        return x if math.isfinite(x) else 1e6
-
-    if c.max_overshoot_pct is not None and ms is not None:
-        # in fractions of the final value, as the others are relative
-        out["max_overshoot_pct"] = finite((ms.overshoot_pct - c.max_overshoot_pct
-                                           - OVERSHOOT_TOL_PCT) / 100.0)
-    if c.max_sensitivity is not None:
-        out["max_sensitivity"] = finite(ver.frequency.ms / (c.max_sensitivity * rel) - 1.0)
-    if c.max_control is not None:
-        umax = max(m.max_u for m in (ver.metrics, ver.metrics_disturbance) if m is not None)
-        umax = max(umax, steady_state_control(plant, pid, spec))
-        out["max_control"] = finite(umax / (c.max_control * rel) - 1.0)
-    if c.max_settling_time is not None:
-        out["max_settling_time"] = finite(main.settling_time / (c.max_settling_time * rel)
-                                          - 1.0)
-    if c.max_rise_time is not None and ms is not None:
-        out["max_rise_time"] = finite(ms.rise_time / (c.max_rise_time * rel) - 1.0)
+    figures = LoopFigures.of(plant, pid, spec, ver)
+    for con, limit in spec.constraints.given():
+        value = ver.measured.get(con.key)
+        if value is None:
+            value = measure(con.key, figures)
+        if value is not None:
+            out[con.key] = excess(con.key, value, limit)
     return out
 
 

@@ -2,31 +2,44 @@
 
 :func:`verify` simulates the loop with the *exact* delay (:mod:`optune.analysis.simulation`)
 and evaluates the exact frequency response (:mod:`optune.analysis.frequency`); it never
-uses the Padé model, CasADi or the tuner. :data:`OVERSHOOT_TOL_PCT` and
-:data:`RELATIVE_TOL` say what "meets the constraint" means; :func:`within_limit` is the
-one rule of the relative limits, for :func:`verify` and :func:`precheck` alike.
+uses the Padé model, CasADi or the tuner.
+
+Every constraint of :data:`~optune.spec.CONSTRAINTS` has one measure here
+(:data:`MEASURES`: its value from the exact-delay responses and frequency response,
+:class:`LoopFigures`) and one normalised :func:`excess` over its limit (> 0: violated,
+within the table's tolerance); :func:`verify`, the robust checks
+(:mod:`optune.analysis.robust`) and the reports read the same two.
+:data:`OVERSHOOT_TOL_PCT` and :data:`RELATIVE_TOL` are the table's tolerances;
+:func:`within_limit` is the relative rule for :func:`precheck`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
 
 from ..errors import InfeasibleSpecError
 from ..model.controller import PID
 from ..model.plants import Plant
-from ..spec import AUTO_ORDERS, TuneSpec
+from ..spec import AUTO_ORDERS, CONSTRAINT, TuneSpec
 from .frequency import FrequencyMetrics, frequency_metrics
 from .metrics import Metrics, step_metrics
 from .simulation import check_work, simulate, simulate_pade, steady_input
 
 __all__ = ["OVERSHOOT_TOL_PCT", "RELATIVE_TOL", "within_limit", "Verification", "objective_of",
     "verify", "steady_state_control", "model_metrics", "check_spec_work",
-    "precheck"]
+    "precheck", "LoopFigures", "MEASURES", "excess", "measure", "violation_text",
+    "EXCESS_FAILED"]
 
-#: Tolerances of the exact-delay verification (what "meets the constraint" means).
-OVERSHOOT_TOL_PCT = 1e-3   # percentage points
-RELATIVE_TOL = 1e-3        # M_s, max |u|, settling and rise time (relative)
+#: Tolerances of the exact-delay verification (what "meets the constraint" means): the
+#: table's (:data:`~optune.spec.CONSTRAINTS`), absolute for the overshoot ...
+OVERSHOOT_TOL_PCT = CONSTRAINT["max_overshoot_pct"].tolerance   # percentage points
+#: ... and relative for the others (M_s, max |u|, settling and rise time, ...).
+RELATIVE_TOL = CONSTRAINT["max_sensitivity"].tolerance
+#: The excess of a value that is not a number or grows without bound (an unstable loop).
+EXCESS_FAILED = 1e6
 
 
 def within_limit(value: float, limit: float) -> bool:
@@ -35,6 +48,109 @@ def within_limit(value: float, limit: float) -> bool:
     and of :func:`precheck`, which refuses only what no controller can meet by it.
     False for NaN."""
     return bool(value <= limit * (1.0 + RELATIVE_TOL))
+
+
+@dataclass(frozen=True, eq=False)
+class LoopFigures:
+    """What the measures read: one loop's exact-delay responses and frequency response.
+
+    Attributes
+    ----------
+    plant : Plant
+    pid : PID
+    spec : TuneSpec
+    setpoint : Metrics or None
+        The setpoint step's metrics (None: not simulated).
+    disturbance : Metrics or None
+        The load step's metrics (None: not simulated).
+    frequency : FrequencyMetrics
+    """
+
+    plant: Plant
+    pid: PID
+    spec: TuneSpec
+    setpoint: Metrics | None
+    disturbance: Metrics | None
+    frequency: FrequencyMetrics
+
+    @classmethod
+    def of(cls, plant: Plant, pid: PID, spec: TuneSpec, ver: Verification) -> LoopFigures:
+        """The figures of a :class:`Verification` of ``pid`` on ``plant``."""
+        sp = ver.metrics if spec.simulates_setpoint else None
+        return cls(plant, pid, spec, sp, ver.metrics_disturbance, ver.frequency)
+
+    @property
+    def main(self) -> Metrics:
+        """The setpoint step's metrics, or the load step's if it is the only one."""
+        main = self.setpoint if self.setpoint is not None else self.disturbance
+        assert main is not None
+        return main
+
+
+def _control(f: LoopFigures) -> tuple[float, str]:
+    """max |u| over the responses and the steady state u tends to (a controller still
+    rejecting a load at the horizon is judged by where its u is heading, as the pre-check
+    does)."""
+    umax = max(m.max_u for m in (f.setpoint, f.disturbance) if m is not None)
+    uss = steady_state_control(f.plant, f.pid, f.spec)
+    if uss > umax:
+        return max(umax, uss), f"|u| tends to {uss:.4g} (steady state)"
+    return max(umax, uss), ""
+
+
+def _setpoint(get: Callable[[Metrics], float]) -> Callable[[LoopFigures], float | None]:
+    return lambda f: None if f.setpoint is None else float(get(f.setpoint))
+
+
+#: The measure of each constraint (by key): its value on one loop, None where the spec
+#: does not simulate what it is measured on (an overshoot without a setpoint step).
+MEASURES: Mapping[str, Callable[[LoopFigures], float | None]] = MappingProxyType({
+    "max_overshoot_pct": _setpoint(lambda m: m.overshoot_pct),
+    "max_sensitivity": lambda f: float(f.frequency.ms),
+    "max_control": lambda f: _control(f)[0],
+    "max_settling_time": lambda f: float(f.main.settling_time),
+    "max_rise_time": _setpoint(lambda m: m.rise_time),
+})
+
+#: A violation message's own wording of the value, where the measure has one.
+_DETAILS: Mapping[str, Callable[[LoopFigures], str]] = MappingProxyType({
+    "max_control": lambda f: _control(f)[1],
+})
+
+
+def measure(key: str, figures: LoopFigures) -> float | None:
+    """The value of constraint ``key`` on one loop (:data:`MEASURES`)."""
+    return MEASURES[key](figures)
+
+
+def excess(key: str, value: float, limit: float) -> float:
+    """The normalised excess of ``value`` over the ``limit`` of constraint ``key``: > 0 if
+    it violates the limit within the table's tolerance.
+
+    ``(value - limit - tol)/100`` for the overshoot (absolute, in fractions of y_final),
+    ``value/(limit (1 + tol)) - 1`` for an upper limit, ``1 - value/(limit (1 - tol))`` for
+    a lower one; :data:`EXCESS_FAILED` for a value that is not a number or infinite on the
+    violating side, ``-EXCESS_FAILED`` on the other (a gain margin of inf).
+    """
+    c = CONSTRAINT[key]
+    if not c.relative:
+        x = (value - limit - c.tolerance) / (100.0 if c.unit == "%" else 1.0)
+    elif c.sense == "<=":
+        x = value / (limit * (1.0 + c.tolerance)) - 1.0
+    else:
+        x = 1.0 - value / (limit * (1.0 - c.tolerance))
+    if math.isfinite(x):
+        return x
+    return -EXCESS_FAILED if x < 0.0 else EXCESS_FAILED
+
+
+def violation_text(key: str, value: float, limit: float, time_unit: str = "s",
+                   detail: str = "") -> str:
+    """``max_sensitivity: M_s = 1.7 > 1.6`` (``detail`` in place of ``M_s = 1.7``)."""
+    c = CONSTRAINT[key]
+    u = c.unit_text(time_unit)
+    shown = detail or (f"{c.label} = {value:.4g}{u}" if c.named else f"{value:.4g}{u}")
+    return f"{key}: {shown} {'>' if c.sense == '<=' else '<'} {limit:g}{u}"
 
 
 @dataclass(frozen=True)
@@ -60,6 +176,8 @@ class Verification:
         The constraint of each violation, in the same order: "stable", a
         :class:`~optune.spec.Constraints` field (``max_settling_time``, ...) or
         "objective" (not finite).
+    measured : dict
+        The value of each constraint given (:func:`measure`), by key.
     """
 
     model: str
@@ -70,6 +188,7 @@ class Verification:
     feasible: bool
     violations: tuple[str, ...]
     failed: tuple[str, ...] = ()
+    measured: dict[str, float] = field(default_factory=dict, compare=False)
 
     @property
     def stable(self) -> bool:
@@ -94,8 +213,9 @@ def verify(plant: Plant, pid: PID, spec: TuneSpec) -> Verification:
     (:func:`~optune.analysis.metrics.step_metrics`), its steady-state control is
     :func:`~optune.analysis.simulation.steady_input`'s.
 
-    Tolerances: overshoot within :data:`OVERSHOOT_TOL_PCT` percentage points of its bound,
-    M_s, max |u|, settling and rise times within :data:`RELATIVE_TOL` (relative).
+    Every constraint given is judged by its measure and :func:`excess` (the table's
+    tolerance: overshoot within :data:`OVERSHOOT_TOL_PCT` percentage points of its bound,
+    the others within :data:`RELATIVE_TOL`, relative).
     """
     H = spec.horizon_for(plant)
     fm = frequency_metrics(plant, pid)
@@ -106,45 +226,26 @@ def verify(plant: Plant, pid: PID, spec: TuneSpec) -> Verification:
     if "disturbance" in spec.scenarios:
         md = step_metrics(simulate(plant, pid, H, scenario="disturbance"), integrating=integ)
     J = objective_of(spec, ms_, md)
-    c, t = spec.constraints, spec.time_unit
     v: list[tuple[str, str]] = []    # (constraint, what failed)
     if not fm.stable:
         v.append(("stable",
                   f"unstable on the exact delay ({fm.encirclements} Nyquist encirclements)"))
-    main = ms_ if ms_ is not None else md
-    assert main is not None
-    if c.max_overshoot_pct is not None and ms_ is not None:
-        if not ms_.overshoot_pct <= c.max_overshoot_pct + OVERSHOOT_TOL_PCT:
-            v.append(("max_overshoot_pct", f"max_overshoot_pct: {ms_.overshoot_pct:.4g} % > "
-                      f"{c.max_overshoot_pct:g} %"))
-    if c.max_sensitivity is not None and not within_limit(fm.ms, c.max_sensitivity):
-        v.append(("max_sensitivity", f"max_sensitivity: M_s = {fm.ms:.4g} > {c.max_sensitivity:g}"))
-    if c.max_control is not None:
-        # |u| is bounded over the whole response: the horizon and the steady state it
-        # tends to (a controller still rejecting a load at the horizon is judged by where
-        # its u is heading, as the pre-check does)
-        umax = max(m.max_u for m in (ms_, md) if m is not None)
-        uss = steady_state_control(plant, pid, spec)
-        if not within_limit(umax, c.max_control):
-            v.append(("max_control", f"max_control: max |u| = {umax:.4g} > {c.max_control:g}"))
-        elif not within_limit(uss, c.max_control):
-            v.append(("max_control", f"max_control: |u| tends to {uss:.4g} (steady state) > "
-                      f"{c.max_control:g}"))
-    if c.max_settling_time is not None:
-        ts = main.settling_time
-        if not within_limit(ts, c.max_settling_time):
-            v.append(("max_settling_time", f"max_settling_time: t_s = {ts:.4g} {t} > "
-                      f"{c.max_settling_time:g} {t}"))
-    if c.max_rise_time is not None and ms_ is not None:
-        tr = ms_.rise_time
-        if not within_limit(tr, c.max_rise_time):
-            v.append(("max_rise_time", f"max_rise_time: t_r = {tr:.4g} {t} > "
-                      f"{c.max_rise_time:g} {t}"))
+    figures = LoopFigures(plant, pid, spec, ms_, md, fm)
+    measured: dict[str, float] = {}
+    for con, limit in spec.constraints.given():
+        value = measure(con.key, figures)
+        if value is None:
+            continue
+        measured[con.key] = value
+        if excess(con.key, value, limit) > 0.0:
+            detail = _DETAILS[con.key](figures) if con.key in _DETAILS else ""
+            v.append((con.key, violation_text(con.key, value, limit, spec.time_unit, detail)))
     if not math.isfinite(J):
         v.append(("objective", "objective is not finite on the exact delay"))
-    return Verification(model="exact-delay", objective=float(J), metrics=main,
+    return Verification(model="exact-delay", objective=float(J), metrics=figures.main,
                         metrics_disturbance=md, frequency=fm, feasible=not v,
-                        violations=tuple(m for _, m in v), failed=tuple(n for n, _ in v))
+                        violations=tuple(m for _, m in v), failed=tuple(n for n, _ in v),
+                        measured=measured)
 
 
 def steady_state_control(plant: Plant, pid: PID, spec: TuneSpec) -> float:

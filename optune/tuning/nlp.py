@@ -39,7 +39,9 @@ References
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import casadi as ca
@@ -54,12 +56,15 @@ from ..model.loop import LoopMatrices, characteristic_coefficients, loop_matrice
 from ..model.pade import pade_coefficients
 from ..model.realisation import Realisation
 from ..model.stability import hurwitz_margins
+from ..spec import CONSTRAINTS, Constraints
 
 __all__ = ["ABS_EPS", "BARRIER_TOL_FACTOR", "FEEDTHROUGH_MAX", "FINE_MIN", "FINE_PER_THETA",
-           "GROWTH_BLOCKS", "MS_GRID", "MUMPS_PIVOT_ORDER", "PARAMS", "ROUTH_DELTA", "SX",
+           "GROWTH_BLOCKS", "MS_GRID", "MUMPS_PIVOT_ORDER", "NLP_ROWS", "NLPRows", "PARAMS",
+           "ROUTH_DELTA", "SX",
            "UNIFORM_SPAN", "WARM_MU_INIT", "BuiltNLP", "CasadiArithmetic", "NLPKey", "P", "build",
            "PlantSym", "char_poly_sym", "plant_param_count", "plant_param_values",
-           "coarse_grid", "coarse_steps", "fine_span", "grid_steps",
+           "coarse_grid", "coarse_steps", "constraint_values", "fine_span", "grid_steps",
+           "nlp_constraints",
            "loop_feedthrough", "loop_sym", "model_values", "needs_growth", "solver_options"]
 
 #: Parameter vector layout of the NLP (h is the coarse step, g its growth: grid_steps).
@@ -548,9 +553,13 @@ class _Constraints:
         self.ub.append(hi)
 
 
-def _overshoot(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> None:
+def _overshoot(g: _Constraints, key: NLPKey, v: _Variables, grid: _Grid, r: _Response
+               ) -> None:
     """y <= (1 + OV) y_final at every node and at the Hermite midpoint of every step (the
-    peak falls between nodes; the midpoint cuts the sampling error of the max ~16-fold)."""
+    peak falls between nodes; the midpoint cuts the sampling error of the max ~16-fold);
+    on the setpoint step."""
+    if r.scenario != "setpoint":
+        return
     ys, dys, tt = r.y, r.dy, grid.t
     for i, y in enumerate(ys):
         g.add(y - (1.0 + v["ov"]) * r.y_final, f"overshoot[{i}]", -ca.inf, 0.0)
@@ -561,17 +570,22 @@ def _overshoot(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> Non
             g.add(ymid - (1.0 + v["ov"]) * r.y_final, f"overshoot[{i}+1/2]", -ca.inf, 0.0)
 
 
-def _max_control(g: _Constraints, v: _Variables, r: _Response) -> None:
+def _max_control(g: _Constraints, key: NLPKey, v: _Variables, grid: _Grid, r: _Response
+                 ) -> None:
     """|u| <= u_max of the scenario at every node."""
     um = v["umax_r"] if r.scenario == "setpoint" else v["umax_d"]
     for i, u in enumerate(r.u):
         g.add(u / um, f"max_control[{r.scenario},{i}]", -1.0, 1.0)
 
 
-def _settling(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> None:
+def _settling(g: _Constraints, key: NLPKey, v: _Variables, grid: _Grid, r: _Response
+              ) -> None:
     """|y - y_final| <= the verification's band for t >= t_s: 2 % of |y_final| after a
     setpoint step (y_final = kp' b/(1 + kp') without integral action), 2 % of |k d| (1
-    here, k being folded into the gains) after a load step."""
+    here, k being folded into the gains) after a load step; on the main response (the
+    setpoint step, or the load step if it is the only one)."""
+    if r.scenario != "setpoint" and "setpoint" in key.scenarios:
+        return
     band = 0.02 * (ca.fabs(r.y_final) if r.scenario == "setpoint" else 1.0)
     for i, y in enumerate(r.y):
         # active only after t_s: the gate switches with the parameter t_s, not with x
@@ -579,8 +593,11 @@ def _settling(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> None
         g.add(gate * (y - r.y_final) / band, f"settling_time[{i}]", -1.0, 1.0)
 
 
-def _rise(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> None:
-    """y >= 0.9 y_final for t >= t_r (sufficient for t_90 - t_10 <= t_r)."""
+def _rise(g: _Constraints, key: NLPKey, v: _Variables, grid: _Grid, r: _Response) -> None:
+    """y >= 0.9 y_final for t >= t_r (sufficient for t_90 - t_10 <= t_r); on the setpoint
+    step."""
+    if r.scenario != "setpoint":
+        return
     for i, y in enumerate(r.y):
         gate = ca.if_else(grid.t[i] >= v["tr"], 1.0, 0.0)
         g.add(gate * (0.9 * r.y_final - y), f"rise_time[{i}]", -ca.inf, 0.0)
@@ -605,39 +622,46 @@ def _routh(g: _Constraints, key: NLPKey, v: _Variables) -> None:
         g.add(m, f"routh[{i}]", ROUTH_DELTA, ca.inf)
 
 
-def _max_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
-    """|1 + L(j w_i)|^2 M_s^2 >= 1 on :data:`MS_GRID`, L with the *exact* e^(-j w theta')."""
+def _loop_jw(key: NLPKey, v: _Variables, gi: float) -> tuple[Any, Any, Any, Any, Any]:
+    """w = g_i/theta' (:data:`MS_GRID`'s point ``gi``) and C(jw), L(jw) there as real and
+    imaginary parts (cre, cim, lre, lim), L with the *exact* e^(-j w theta')."""
     st = key.structure
     kp, ki, kd, tf, tau, theta = v.kp, v.ki, v.kd, v.tf, v["tau"], v["theta"]
     plant = _plant_sym(key, v)
+    wv = gi / ca.fmax(theta, FINE_MIN)
+    cre, cim = kp, 0.0
+    if st.has_i:
+        cim = cim - ki / wv
+    if st.has_d:
+        # kd jw/(tf jw + 1) = kd w (w tf + j)/(1 + w^2 tf^2)
+        den = 1.0 + (wv * tf) ** 2
+        cre = cre + kd * wv * wv * tf / den
+        cim = cim + kd * wv / den
+    gre0, gim0 = ca.cos(wv * theta), -ca.sin(wv * theta)
+    if plant is None:
+        # G = e^{-j g}/(1 + j w tau)
+        dd = 1.0 + (wv * tau) ** 2
+        # (a + jb)/(1 + jc) = (a + jb)(1 - jc)/(1 + c^2)
+        c_ = wv * tau
+        gre = (gre0 + gim0 * c_) / dd
+        gim = (gim0 - gre0 * c_) / dd
+    else:
+        # G = e^{-j w theta} num(jw)/den(jw)
+        nre, nim = _poly_jw(plant.num, wv)
+        dre, dim = _poly_jw(plant.den, wv)
+        dd = dre * dre + dim * dim
+        rre, rim = (nre * dre + nim * dim) / dd, (nim * dre - nre * dim) / dd
+        gre = gre0 * rre - gim0 * rim
+        gim = gre0 * rim + gim0 * rre
+    lre = cre * gre - cim * gim
+    lim = cre * gim + cim * gre
+    return wv, cre, cim, lre, lim
+
+
+def _max_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """|1 + L(j w_i)|^2 M_s^2 >= 1 on :data:`MS_GRID`, L with the *exact* e^(-j w theta')."""
     for gi in MS_GRID:
-        wv = gi / ca.fmax(theta, FINE_MIN)
-        cre, cim = kp, 0.0
-        if st.has_i:
-            cim = cim - ki / wv
-        if st.has_d:
-            # kd jw/(tf jw + 1) = kd w (w tf + j)/(1 + w^2 tf^2)
-            den = 1.0 + (wv * tf) ** 2
-            cre = cre + kd * wv * wv * tf / den
-            cim = cim + kd * wv / den
-        gre0, gim0 = ca.cos(wv * theta), -ca.sin(wv * theta)
-        if plant is None:
-            # G = e^{-j g}/(1 + j w tau)
-            dd = 1.0 + (wv * tau) ** 2
-            # (a + jb)/(1 + jc) = (a + jb)(1 - jc)/(1 + c^2)
-            c_ = wv * tau
-            gre = (gre0 + gim0 * c_) / dd
-            gim = (gim0 - gre0 * c_) / dd
-        else:
-            # G = e^{-j w theta} num(jw)/den(jw)
-            nre, nim = _poly_jw(plant.num, wv)
-            dre, dim = _poly_jw(plant.den, wv)
-            dd = dre * dre + dim * dim
-            rre, rim = (nre * dre + nim * dim) / dd, (nim * dre - nre * dim) / dd
-            gre = gre0 * rre - gim0 * rim
-            gim = gre0 * rim + gim0 * rre
-        lre = cre * gre - cim * gim
-        lim = cre * gim + cim * gre
+        _, _, _, lre, lim = _loop_jw(key, v, gi)
         g.add(((1.0 + lre) ** 2 + lim**2) * v["ms"] ** 2, f"max_sensitivity[{gi:.4g}]",
               1.0, ca.inf)
 
@@ -670,23 +694,80 @@ def _feedthrough(g: _Constraints, key: NLPKey, v: _Variables) -> None:
     g.add(rho, "feedthrough", -FEEDTHROUGH_MAX, FEEDTHROUGH_MAX)
 
 
+@dataclass(frozen=True)
+class NLPRows:
+    """The NLP rows of one constraint of :data:`~optune.spec.CONSTRAINTS`.
+
+    Attributes
+    ----------
+    name : str
+        Its word in :attr:`NLPKey.constraints`.
+    stage : {"response", "loop"}
+        ``response``: built for each simulated response (``build(g, key, v, grid, r)``,
+        which skips the responses it is not measured on); ``loop``: built once, after
+        the Routh rows (``build(g, key, v)``).
+    build : callable
+        Appends the rows.
+    values : callable
+        ``values(limit, Ts, gain)`` -> the NLP parameters of the limit (normalised: times
+        in T_s = tau + theta, the plant gain folded in); ``limit`` None: the neutral
+        values of an absent constraint.
+    """
+
+    name: str
+    stage: str
+    build: Callable[..., None]
+    values: Callable[[float | None, float, float], dict[str, float]]
+
+
+def _or(limit: float | None, default: float) -> float:
+    return default if limit is None else limit
+
+
+#: The NLP rows of each constraint (by key). Built in table order within each stage: per
+#: response overshoot, max control, settling, rise; then (after the derivative-time and
+#: Routh rows) M_s: the order IPOPT has always seen, which fixes its iterates.
+NLP_ROWS: Mapping[str, NLPRows] = MappingProxyType({
+    "max_overshoot_pct": NLPRows("overshoot", "response", _overshoot,
+                                 lambda lim, Ts, k: {"ov": _or(lim, 0.0) / 100.0}),
+    "max_sensitivity": NLPRows("ms", "loop", _max_sensitivity,
+                               lambda lim, Ts, k: {"ms": _or(lim, 1.0)}),
+    "max_control": NLPRows("umax", "response", _max_control,
+                           lambda lim, Ts, k: {"umax_r": _or(lim, 1.0) * abs(k),
+                                               "umax_d": _or(lim, 1.0)}),
+    "max_settling_time": NLPRows("settling", "response", _settling,
+                                 lambda lim, Ts, k: {"ts": 1e9 if lim is None else lim / Ts}),
+    "max_rise_time": NLPRows("rise", "response", _rise,
+                             lambda lim, Ts, k: {"tr": 1e9 if lim is None else lim / Ts}),
+})
+
+
+def nlp_constraints(constraints: Constraints) -> tuple[str, ...]:
+    """The words of :attr:`NLPKey.constraints` for ``constraints`` (table order)."""
+    return tuple(NLP_ROWS[c.key].name for c, _ in constraints.given())
+
+
+def constraint_values(constraints: Constraints, Ts: float, gain: float) -> dict[str, float]:
+    """The NLP parameters of every constraint (neutral values for an absent one)."""
+    out: dict[str, float] = {}
+    for c in CONSTRAINTS:
+        out.update(NLP_ROWS[c.key].values(constraints.limit(c.key), Ts, gain))
+    return out
+
+
 def _constraints(key: NLPKey, v: _Variables, grid: _Grid, responses: list[_Response]
                  ) -> _Constraints:
     g = _Constraints()
+    rows = [NLP_ROWS[c.key] for c in CONSTRAINTS if NLP_ROWS[c.key].name in key.constraints]
     for r in responses:
-        if r.scenario == "setpoint" and "overshoot" in key.constraints:
-            _overshoot(g, v, grid, r)
-        if "umax" in key.constraints:
-            _max_control(g, v, r)
-        if "settling" in key.constraints and (r.scenario == "setpoint"
-                                              or "setpoint" not in key.scenarios):
-            _settling(g, v, grid, r)
-        if r.scenario == "setpoint" and "rise" in key.constraints:
-            _rise(g, v, grid, r)
+        for row in rows:
+            if row.stage == "response":
+                row.build(g, key, v, grid, r)
     _derivative_time(g, key, v)
     _routh(g, key, v)
-    if "ms" in key.constraints:
-        _max_sensitivity(g, key, v)
+    for row in rows:
+        if row.stage == "loop":
+            row.build(g, key, v)
     _feedthrough(g, key, v)
     return g
 

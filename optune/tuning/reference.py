@@ -33,12 +33,12 @@ from ..analysis.frequency import frequency_metrics
 from ..analysis.metrics import step_metrics
 from ..analysis.robust import PlantSet, RobustVerification, excesses, verify_set
 from ..analysis.simulation import simulate
-from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL, objective_of, verify
+from ..analysis.verification import LoopFigures, excess, measure, objective_of, verify
 from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plant import FOPTD, PlantBox
 from ..model.plants import Plant
-from ..spec import TuneSpec
+from ..spec import CONSTRAINTS, TuneSpec
 
 __all__ = ["GlobalOptimum", "RobustOptimum", "global_search", "global_search_set"]
 
@@ -70,18 +70,18 @@ def global_search(
     ----------
     plant : FOPTD, SOPTD, IPTD or RationalPlant
     spec : optune.spec.TuneSpec
-        Criterion, scenario, filter, setpoint weights, horizon and the overshoot and M_s
-        constraints are used (other constraints are ignored here).
+        Criterion, scenario, filter, setpoint weights, horizon and every constraint (its
+        :func:`~optune.analysis.verification.measure` on the exact delay).
     bounds : list of (lo, hi)
         For (kp[, ki][, kd]) of the spec's structure, in plant units.
     seed, maxiter, popsize : int
         Differential-evolution settings.
     penalty : float
-        Weight of the squared relative constraint violations.
+        Weight of the penalty: the sum of (100 e)^2 over each constraint's positive
+        normalised :func:`~optune.analysis.verification.excess` e (the verification's).
     """
     st = spec.structure
     H = spec.horizon_for(plant)
-    c = spec.constraints
     count = [0]
 
     def pid_of(x: np.ndarray) -> PID:
@@ -93,24 +93,23 @@ def global_search(
         try:
             pid = pid_of(x)
             ms_ = md = None
-            if spec.scenario != "disturbance" or c.max_overshoot_pct is not None:
+            if spec.simulates_setpoint:
                 ms_ = step_metrics(simulate(plant, pid, H, scenario="setpoint"),
                                    integrating=plant.integrating)
             if spec.scenario != "setpoint":
                 md = step_metrics(simulate(plant, pid, H, scenario="disturbance"),
                                   integrating=plant.integrating)
             J = objective_of(spec, ms_, md)
-            pen = 0.0
-            if c.max_overshoot_pct is not None and ms_ is not None:
-                pen += max(0.0, ms_.overshoot_pct - c.max_overshoot_pct) ** 2
             fm = frequency_metrics(plant, pid)
-            if not fm.stable:
+            if not fm.stable or not math.isfinite(J):
                 return 1e6
-            if c.max_sensitivity is not None:
-                pen += (100.0 * max(0.0, fm.ms - c.max_sensitivity)) ** 2
-            if not math.isfinite(J):
-                return 1e6
-            return J * (1.0 + penalty * pen)
+            figures = LoopFigures(plant, pid, spec, ms_, md, fm)
+            e = {}
+            for con, limit in spec.constraints.given():
+                value = measure(con.key, figures)
+                if value is not None:
+                    e[con.key] = excess(con.key, value, limit)
+            return J * (1.0 + penalty * _penalty(e))
         except (ParameterError, ValueError, FloatingPointError):
             return 1e6
 
@@ -216,17 +215,23 @@ def _add_unique(plants: list[FOPTD], new: Sequence[FOPTD]) -> list[FOPTD]:
 
 
 def _margins() -> dict[str, float]:
-    """The largest normalised excess (:func:`optune.analysis.robust.excesses`) the polish
-    accepts per quantity: ``_INSIDE`` of the verification tolerance inside its edge."""
-    rel = (1.0 + (1.0 - _INSIDE) * RELATIVE_TOL) / (1.0 + RELATIVE_TOL) - 1.0
-    out = {q: rel for q in ("max_sensitivity", "max_control", "max_settling_time",
-                            "max_rise_time")}
-    out["max_overshoot_pct"] = -_INSIDE * OVERSHOOT_TOL_PCT / 100.0
+    """The largest normalised excess (:func:`optune.analysis.verification.excess`) the
+    polish accepts per quantity: ``_INSIDE`` of the verification tolerance inside its
+    edge."""
+    out = {}
+    for c in CONSTRAINTS:
+        if not c.relative:
+            out[c.key] = -_INSIDE * c.tolerance / (100.0 if c.unit == "%" else 1.0)
+        elif c.sense == "<=":
+            out[c.key] = (1.0 + (1.0 - _INSIDE) * c.tolerance) / (1.0 + c.tolerance) - 1.0
+        else:
+            out[c.key] = 1.0 - (1.0 - (1.0 - _INSIDE) * c.tolerance) / (1.0 - c.tolerance)
     out["stable"] = -0.5
     return out
 
 
 def _penalty(e: dict[str, float]) -> float:
+    """The sum of (100 e)^2 over the positive constraint excesses (``stable`` aside)."""
     return sum((100.0 * max(0.0, v)) ** 2 for q, v in e.items() if q != "stable")
 
 

@@ -21,7 +21,15 @@ from ..model.controller import PID, Structure
 from ..model.plant import FOPTD
 from ..model.plants import Plant, time_scales
 from ..spec import TuneSpec
-from .nlp import PARAMS, P, coarse_grid, fine_span, needs_growth, plant_param_values
+from .nlp import (
+    PARAMS,
+    P,
+    coarse_grid,
+    constraint_values,
+    fine_span,
+    needs_growth,
+    plant_param_values,
+)
 
 __all__ = ["criterion_scale", "Scaling", "graded_grid", "param_vector", "derivative_time_max",
     "normalised_bounds"]
@@ -130,7 +138,6 @@ def param_vector(plant: Plant, spec: TuneSpec, sc: Scaling, *, ov_margin: float 
     flag, default :func:`graded_grid`; the two must agree)."""
     if graded is None:
         graded = graded_grid(plant, spec, sc)
-    c = spec.constraints
     H = spec.horizon_for(plant)
     p = np.zeros(len(PARAMS))
     p[P["tau"]] = sc.tau_n
@@ -149,14 +156,9 @@ def param_vector(plant: Plant, spec: TuneSpec, sc: Scaling, *, ov_margin: float 
         p[P["tf"]] = 1.0
     p[P["b"]] = spec.b
     p[P["c"]] = spec.c
-    ov = (c.max_overshoot_pct or 0.0) / 100.0 - ov_margin
-    p[P["ov"]] = ov
-    p[P["ms"]] = c.max_sensitivity if c.max_sensitivity is not None else 1.0
-    um = c.max_control if c.max_control is not None else 1.0
-    p[P["umax_r"]] = um * abs(sc.gain)
-    p[P["umax_d"]] = um
-    p[P["ts"]] = c.max_settling_time / sc.Ts if c.max_settling_time is not None else 1e9
-    p[P["tr"]] = c.max_rise_time / sc.Ts if c.max_rise_time is not None else 1e9
+    for name, value in constraint_values(spec.constraints, sc.Ts, sc.gain).items():
+        p[P[name]] = value
+    p[P["ov"]] -= ov_margin
     ws, wd = spec.weights if spec.scenario == "both" else (1.0, 1.0)
     s_r, s_d = criterion_scale(spec, sc.Ts, sc.gain)
     # the NLP sums w J' in normalised units; weight so that the sum is in plant units / s_r

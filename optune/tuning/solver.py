@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import SolverError
 from ..spec import TuneSpec
-from .nlp import BuiltNLP, NLPKey, build
+from .nlp import BuiltNLP, NLPKey, build, nlp_constraints
 
 __all__ = ["CONTINUE_STATUSES", "DEFAULT_CACHE", "EXACT_MAX_ITER", "SolverCache", "nlp_key",
            "solve", "solve_start"]
@@ -52,24 +52,12 @@ def nlp_key(spec: TuneSpec, order: int, n_steps: int | None = None, tol: float =
     """The NLP graph key of ``spec`` at Padé ``order`` (``graded``: growing coarse steps,
     :func:`optune.tuning.scaling.graded_grid`; ``plant_form``: the plant's
     :attr:`optune.tuning.scaling.Scaling.form`, () for an FOPTD)."""
-    c = spec.constraints
-    cons = []
-    if c.max_overshoot_pct is not None:
-        cons.append("overshoot")
-    if c.max_sensitivity is not None:
-        cons.append("ms")
-    if c.max_control is not None:
-        cons.append("umax")
-    if c.max_settling_time is not None:
-        cons.append("settling")
-    if c.max_rise_time is not None:
-        cons.append("rise")
     scen = tuple(s for s in ("setpoint", "disturbance")
                  if (s == "setpoint" and spec.simulates_setpoint) or s in spec.scenarios)
     return NLPKey(structure=spec.structure, order=order, criterion=spec.criterion,
                   scenarios=scen, objective_scenarios=spec.scenarios,
                   filter_mode="n" if spec.filter_n is not None and spec.tf is None else "tf",
-                  constraints=tuple(cons), signed_error=spec.signed_error,
+                  constraints=nlp_constraints(spec.constraints), signed_error=spec.signed_error,
                   n_steps=n_steps or spec.n_steps, tol=tol, max_iter=max_iter, warm=warm,
                   graded=graded, plant_form=plant_form)
 
