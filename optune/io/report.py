@@ -36,7 +36,7 @@ from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
 from ..model.controller import PID
 from ..model.forms import TIME_UNITS, Forms
 from ..model.plants import Plant
-from ..spec import DisplayUnits, first_order
+from ..spec import CONSTRAINTS, DisplayUnits, first_order
 from ..tuning.advice import is_warning
 from ..version import __version__
 from .format import (
@@ -590,18 +590,8 @@ def starts_table(starts: Sequence[Any], *, markdown: bool = True, indent: str = 
 
 # ============================================================================ text pieces
 def _constraint_text(spec: Any) -> str:
-    c, t = spec.constraints, spec.time_unit
-    parts = []
-    if c.max_overshoot_pct is not None:
-        parts.append(f"overshoot <= {c.max_overshoot_pct:g} %")
-    if c.max_sensitivity is not None:
-        parts.append(f"M_s <= {c.max_sensitivity:g}")
-    if c.max_control is not None:
-        parts.append(f"|u| <= {c.max_control:g}")
-    if c.max_settling_time is not None:
-        parts.append(f"t_s <= {c.max_settling_time:g} {t}")
-    if c.max_rise_time is not None:
-        parts.append(f"t_r <= {c.max_rise_time:g} {t}")
+    """``overshoot <= 0 %, M_s <= 1.6`` (:meth:`~optune.spec.Constraint.text`), or none."""
+    parts = [c.text(limit, spec.time_unit) for c, limit in spec.constraints.given()]
     return ", ".join(parts) if parts else "none"
 
 
@@ -653,8 +643,10 @@ def nominal_line(result: Any) -> str:
 
 
 def _tolerance_text() -> str:
+    relative = [c.label for c in CONSTRAINTS if c.relative]
+    listed = ", ".join(relative[:-1]) + " and " + relative[-1]
     return (f"constraints are met within the verification tolerances: overshoot "
-            f"+{OVERSHOOT_TOL_PCT:g} percentage points, M_s, max |u|, t_s and t_r "
+            f"+{OVERSHOOT_TOL_PCT:g} percentage points, {listed} "
             f"{100 * RELATIVE_TOL:g} % relative; max |u| bounds u over the horizon and "
             f"the steady state it tends to (y_final/k - d)")
 

@@ -21,10 +21,10 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..analysis.robust import PlantCheck, PlantSet, RobustVerification
-from ..analysis.verification import steady_state_control
+from ..analysis.verification import LoopFigures, measure
 from ..model.controller import PID
 from ..model.plant import FOPTD
-from ..spec import UNCERTAIN, TuneSpec
+from ..spec import CONSTRAINTS, UNCERTAIN, TuneSpec
 from ..tuning.result import RobustBaseline, RobustResult, TuneResult
 from .format import (
     format_number,
@@ -61,9 +61,7 @@ __all__ = [
 BASE_ROLES: tuple[str, ...] = ("nominal", "extra", "vertex", "centre")
 #: The constraint quantities (and the objective) as the reports name them.
 QUANTITY_LABELS: dict[str, str] = {
-    "stable": "stability", "max_overshoot_pct": "overshoot", "max_sensitivity": "M_s",
-    "max_control": "max |u|", "max_settling_time": "t_s", "max_rise_time": "t_r",
-    "objective": "objective",
+    "stable": "stability", **{c.key: c.label for c in CONSTRAINTS}, "objective": "objective",
 }
 #: What the tables print for a worst overshoot or M_s over a set with an unstable loop.
 UNSTABLE = "unstable"
@@ -135,35 +133,20 @@ def checked_text(counts: dict[str, int]) -> str:
             f"{counts['search']}, base {counts['base']}, design {counts['design']})")
 
 
-def _max_u(check: PlantCheck, pid: PID, spec: TuneSpec) -> float:
-    ver = check.verification
-    vals = [m.max_u for m in (ver.metrics, ver.metrics_disturbance) if m is not None]
-    return max(vals + [steady_state_control(check.plant, pid, spec)])
-
-
 def quantity_value(check: PlantCheck, quantity: str, pid: PID, spec: TuneSpec) -> float | None:
-    """The quantity's own value on one checked plant: overshoot in %, M_s, max |u|, t_s,
-    t_r in s, the objective; for ``stable`` the Nyquist encirclements (0: stable). None
-    where the spec does not simulate it (an overshoot without a setpoint step)."""
+    """The quantity's own value on one checked plant: its measure
+    (:func:`~optune.analysis.verification.measure`: overshoot in %, M_s, max |u|, t_s,
+    t_r in units.time, ...), the objective; for ``stable`` the Nyquist encirclements (0:
+    stable). None where the spec does not simulate it (an overshoot without a setpoint
+    step)."""
     ver = check.verification
-    m = ver.metrics
     if quantity == "stable":
         return float(ver.frequency.encirclements)
     if quantity == "objective":
         return float(ver.objective)
-    if quantity == "max_sensitivity":
-        return float(ver.frequency.ms)
-    if quantity == "max_control":
-        return float(_max_u(check, pid, spec))
-    if quantity == "max_settling_time":
-        return float(m.settling_time)
-    if not spec.simulates_setpoint:
-        return None
-    if quantity == "max_overshoot_pct":
-        return float(m.overshoot_pct)
-    if quantity == "max_rise_time":
-        return float(m.rise_time)
-    raise KeyError(quantity)
+    if quantity in ver.measured:
+        return float(ver.measured[quantity])
+    return measure(quantity, LoopFigures.of(check.plant, pid, spec, ver))
 
 
 def worst_plant(rv: RobustVerification) -> tuple[PlantCheck, str]:

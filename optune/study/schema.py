@@ -48,7 +48,7 @@ from ..errors import ConfigError
 from ..io.config import check_keys  # the same unknown-key message as config errors
 from ..model.plant import FOPTD
 from ..model.plants import SOPTD, Plant
-from ..spec import FIELDS
+from ..spec import CONSTRAINTS, FIELDS
 from ..validation import show_value
 
 __all__ = [
@@ -93,8 +93,7 @@ SWEEPABLE_FIELDS: tuple[str, ...] = (
     "controller.setpoint_weights.b", "controller.setpoint_weights.c",
     "objective.criterion", "objective.scenario", "objective.horizon",
     "objective.weights.setpoint", "objective.weights.disturbance",
-    "constraints.max_overshoot_pct", "constraints.max_sensitivity", "constraints.max_control",
-    "constraints.max_settling_time", "constraints.max_rise_time",
+    *(c.path for c in CONSTRAINTS),
     "model.pade_order",
     "plant.uncertainty.gain", "plant.uncertainty.time_constant", "plant.uncertainty.delay",
     "plant.uncertainty.grid", "objective.robust",

@@ -33,14 +33,15 @@ References
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 from scipy.optimize import minimize
 
 from ..analysis import hermite
-from ..analysis.metrics import integral_criteria, step_metrics
+from ..analysis.metrics import Metrics, integral_criteria, step_metrics
 from ..analysis.simulation import (
     Response,
     Sensitivity,
@@ -58,7 +59,7 @@ from .scaling import Scaling
 
 __all__ = ["N_PEAK_SAMPLES", "N_PEAK_BLOCKS", "BLOCK_SAMPLES_MAX", "N_MS_SAMPLES",
     "N_U_SAMPLES", "MAX_ITER_EXACT", "MAX_ITER_FD", "SCALE_FLOOR", "AT_LOWER", "RESTART_STATUSES",
-    "SLSQP_RESTARTS", "ABS_EPS", "OVERSHOOT_SLACK", "PolishResult",
+    "SLSQP_RESTARTS", "ABS_EPS", "OVERSHOOT_SLACK", "POLISH_ROWS", "PolishResult", "PolishRows",
     "exact_gradients_available", "feedthrough_row", "polish"]
 
 
@@ -106,9 +107,11 @@ class PolishResult:
 
 
 def exact_gradients_available(plant: FOPTD, spec: TuneSpec) -> bool:
-    """True if the polish can use exact gradients for ``spec`` on ``plant``."""
-    c = spec.constraints
-    return (plant.theta > 0.0 and c.max_settling_time is None and c.max_rise_time is None
+    """True if the polish can use exact gradients for ``spec`` on ``plant``: a delay, a
+    fixed derivative filter (or none) and only constraints with exact rows
+    (:data:`POLISH_ROWS`)."""
+    return (plant.theta > 0.0
+            and all(POLISH_ROWS[c.key].exact for c, _ in spec.constraints.given())
             and not (spec.structure.has_d and spec.tf is None))
 
 
@@ -191,23 +194,153 @@ def _criterion(spec: TuneSpec, r: Response, S: Sensitivity) -> tuple[float, np.n
     return J, dJ
 
 
-def _steady_u_limit(plant: FOPTD, spec: TuneSpec, relative_tol: float) -> float:
+def _steady_u_limit(plant: FOPTD, spec: TuneSpec, relative_tol: float, limit: float) -> float:
     """The polish's bound on the steady-state |u|: ``max_control`` itself where the gains
     move it (no integral action), else (u_final = r/k or -d whatever the gains) the
     verification's rule, ``max_control`` (1 + ``relative_tol``): a row the gains cannot
     change must not make the polish infeasible where the verification, and the pre-check
     with it, accept its value."""
-    lim = float(spec.constraints.max_control)  # type: ignore[arg-type]
     fixed = spec.structure.has_i or plant.integrating
-    return lim * (1.0 + relative_tol) if fixed else lim
+    return limit * (1.0 + relative_tol) if fixed else limit
+
+
+@dataclass(frozen=True, eq=False)
+class _Loop:
+    """What a polish row reads: one plant's loop at the current gains.
+
+    ``resp``: the simulated responses (with their gain sensitivities for the exact
+    polish, None for the finite-difference one), ``w``: the frequency grid of the
+    frequency rows (rad/s), ``relative_tol``: the verification's.
+    """
+
+    plant: FOPTD
+    pid: PID
+    spec: TuneSpec
+    resp: dict[str, tuple[Response, Sensitivity | None]]
+    w: np.ndarray
+    relative_tol: float
+
+    def metrics(self, scenario: str) -> Metrics | None:
+        """The step metrics of a simulated response (None if it is not simulated)."""
+        if scenario not in self.resp:
+            return None
+        return step_metrics(self.resp[scenario][0], integrating=self.plant.integrating)
+
+
+#: A row block: constraints g >= 0 and, for the exact polish, their Jacobian (plant gains).
+_Block = tuple[np.ndarray, np.ndarray | None]
+
+
+def _overshoot_rows(x: _Loop, limit: float, exact: bool) -> list[_Block]:
+    """The step peaks (exact: the largest of each block of steps; finite differences: the
+    :data:`N_PEAK_SAMPLES` largest) at most ``limit`` % above y_final."""
+    if "setpoint" not in x.resp:
+        return []
+    r, S = x.resp["setpoint"]
+    sgn = math.copysign(1.0, r.y_final)
+    yf = abs(r.y_final)
+    if not exact:
+        # one smooth inequality per sample; with tf = kd/(N kp) the node set moves with
+        # the gains, so the K largest samples form a vector of fixed length
+        ys = _segment_peaks(r.t, sgn * r.y, sgn * r.dy)[0]
+        top = np.sort(ys)[-N_PEAK_SAMPLES:]
+        return [(100.0 * (limit / 100.0 + OVERSHOOT_SLACK - (top - yf) / yf), None)]
+    assert S is not None
+    dyf = sgn * S.dy_final
+    ys, dys = _segment_peaks(r.t, sgn * r.y, sgn * r.dy, sgn * S.dy, sgn * S.ddy)
+    top = _block_argmax(ys, max(N_PEAK_BLOCKS, -(-ys.shape[0] // BLOCK_SAMPLES_MAX)))
+    return [(100.0 * (limit / 100.0 + OVERSHOOT_SLACK + 1.0 - ys[top] / yf),
+             -100.0 * (dys[top] / yf - np.outer(ys[top], dyf) / yf**2))]
+
+
+def _sensitivity_rows(x: _Loop, limit: float, exact: bool) -> list[_Block]:
+    """|1 + L|^2 M_s^2 >= 1 on the grid (exact: its :data:`N_MS_SAMPLES` smallest), the
+    limit tightened by half the verification's tolerance."""
+    ms_lim = limit * (1.0 - 0.5 * x.relative_tol)
+    pid, w = x.pid, x.w
+    if not exact:
+        L = pid.frequency_response(w) * x.plant.frequency_response(w)
+        return [(np.abs(1 + L) ** 2 * ms_lim**2 - 1.0, None)]
+    Gp = x.plant.frequency_response(w)
+    jw = 1j * w
+    one_l = 1.0 + pid.frequency_response(w) * Gp
+    mag2 = np.abs(one_l) ** 2
+    sel = np.argsort(mag2)[:N_MS_SAMPLES]
+    dC = {"kp": np.ones_like(jw), "ki": 1.0 / jw, "kd": jw / (pid.tf * jw + 1.0)}
+    return [(mag2[sel] * ms_lim**2 - 1.0,
+             np.stack([2.0 * ms_lim**2 * np.real(np.conj(one_l[sel]) * dC[n][sel] * Gp[sel])
+                       for n in x.spec.gain_names], axis=1))]
+
+
+def _control_rows(x: _Loop, limit: float, exact: bool) -> list[_Block]:
+    """|u| <= ``limit`` (exact: its :data:`N_U_SAMPLES` largest samples; finite
+    differences: the largest) and the steady state u_final that u tends to after the
+    horizon (y_final/k - d; -d on an integrating plant)."""
+    plant, pid, resp = x.plant, x.pid, x.resp
+    u_lim = _steady_u_limit(plant, x.spec, x.relative_tol, limit)
+    if not exact:
+        # the largest |u| and the steady state, each relative to its bound
+        um = max(max(float(np.max(np.abs(r.u))) / limit, abs(steady_input(
+            plant, pid, r.scenario, r.r if r.scenario == "setpoint" else r.d)) / u_lim)
+                 for r, _ in resp.values())
+        return [(np.array([1.0 - um]), None)]
+    u = np.concatenate([r.u for r, _ in resp.values()])
+    du = np.concatenate([S.du for _, S in resp.values() if S is not None])
+    sel = np.argsort(np.abs(u))[-N_U_SAMPLES:]
+    out: list[_Block] = [(1.0 - np.abs(u[sel]) / limit,
+                          -np.sign(u[sel])[:, None] * du[sel] / limit)]
+    for r, S in resp.values():
+        assert S is not None
+        uf = steady_input(plant, pid, r.scenario, r.r if r.scenario == "setpoint" else r.d)
+        if plant.integrating:       # u_final = -d whatever the gains
+            G = np.zeros((1, S.dy_final.size))
+        else:
+            G = -math.copysign(1.0, uf) * S.dy_final[None, :] / (plant.k * u_lim)
+        out.append((np.array([1.0 - abs(uf) / u_lim]), G))
+    return out
+
+
+def _timed_rows(get: Callable[[Metrics], float], setpoint: bool
+                ) -> Callable[[_Loop, float, bool], list[_Block]]:
+    """1 - t/limit >= 0 of a crossing time (finite differences only): on the setpoint
+    step (``setpoint``) or the main response."""
+    def rows(x: _Loop, limit: float, exact: bool) -> list[_Block]:
+        m = x.metrics("setpoint")
+        if m is None and not setpoint:
+            m = x.metrics("disturbance")
+        if m is None:
+            return []
+        return [(np.array([1.0 - get(m) / limit]), None)]
+    return rows
+
+
+@dataclass(frozen=True)
+class PolishRows:
+    """The polish's rows of one constraint: ``rows(loop, limit, exact)`` -> blocks of
+    g >= 0 (and their Jacobian when ``exact``); ``exact`` False if the constraint has
+    no exact gradient (a crossing time), which makes the whole polish use finite
+    differences."""
+
+    rows: Callable[[_Loop, float, bool], list[_Block]]
+    exact: bool = True
+
+
+#: The polish's rows of each constraint (by key), appended in table order.
+POLISH_ROWS: Mapping[str, PolishRows] = MappingProxyType({
+    "max_overshoot_pct": PolishRows(_overshoot_rows),
+    "max_sensitivity": PolishRows(_sensitivity_rows),
+    "max_control": PolishRows(_control_rows),
+    "max_settling_time": PolishRows(_timed_rows(lambda m: m.settling_time, False),
+                                    exact=False),
+    "max_rise_time": PolishRows(_timed_rows(lambda m: m.rise_time, True), exact=False),
+})
 
 
 def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
-                 w_ms: np.ndarray, ms_lim: float | None, relative_tol: float
+                 w_ms: np.ndarray, relative_tol: float
                  ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """Objective, its gradient, constraints g >= 0 and their Jacobian, in plant gains."""
     gains = spec.gain_names
-    c = spec.constraints
     resp: dict[str, tuple[Response, Sensitivity]] = {}
     if spec.simulates_setpoint:
         resp["setpoint"] = simulate_sensitivity(plant, pid, gains, horizon, scenario="setpoint")
@@ -221,63 +354,27 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
         dJ = ws * terms["setpoint"][1] + wd * terms["disturbance"][1]
     else:
         J, dJ = terms[spec.scenario]
-    g: list[np.ndarray] = []
-    G: list[np.ndarray] = []
-    if c.max_overshoot_pct is not None and "setpoint" in resp:
-        r, S = resp["setpoint"]
-        sgn = math.copysign(1.0, r.y_final)
-        yf = abs(r.y_final)
-        dyf = sgn * S.dy_final
-        ys, dys = _segment_peaks(r.t, sgn * r.y, sgn * r.dy, sgn * S.dy, sgn * S.ddy)
-        top = _block_argmax(ys, max(N_PEAK_BLOCKS, -(-ys.shape[0] // BLOCK_SAMPLES_MAX)))
-        g.append(100.0 * (c.max_overshoot_pct / 100.0 + OVERSHOOT_SLACK + 1.0 - ys[top] / yf))
-        G.append(-100.0 * (dys[top] / yf - np.outer(ys[top], dyf) / yf**2))
-    if ms_lim is not None:
-        Gp = plant.frequency_response(w_ms)
-        jw = 1j * w_ms
-        one_l = 1.0 + pid.frequency_response(w_ms) * Gp
-        mag2 = np.abs(one_l) ** 2
-        sel = np.argsort(mag2)[:N_MS_SAMPLES]
-        dC = {"kp": np.ones_like(jw), "ki": 1.0 / jw, "kd": jw / (pid.tf * jw + 1.0)}
-        g.append(mag2[sel] * ms_lim**2 - 1.0)
-        G.append(np.stack([2.0 * ms_lim**2 * np.real(np.conj(one_l[sel]) * dC[n][sel] * Gp[sel])
-                           for n in gains], axis=1))
-    if c.max_control is not None:
-        u = np.concatenate([resp[s][0].u for s in resp])
-        du = np.concatenate([resp[s][1].du for s in resp])
-        sel = np.argsort(np.abs(u))[-N_U_SAMPLES:]
-        g.append(1.0 - np.abs(u[sel]) / c.max_control)
-        G.append(-np.sign(u[sel])[:, None] * du[sel] / c.max_control)
-        # and the steady state u_final (y_final/k - d; -d on an integrating plant) that u
-        # tends to after the horizon
-        u_lim = _steady_u_limit(plant, spec, relative_tol)
-        for r, S in resp.values():
-            uf = steady_input(plant, pid, r.scenario, r.r if r.scenario == "setpoint" else r.d)
-            g.append(np.array([1.0 - abs(uf) / u_lim]))
-            if plant.integrating:       # u_final = -d whatever the gains
-                G.append(np.zeros((1, S.dy_final.size)))
-            else:
-                G.append(-math.copysign(1.0, uf) * S.dy_final[None, :]
-                         / (plant.k * u_lim))
+    loop = _Loop(plant, pid, spec, dict(resp), w_ms, relative_tol)
+    blocks = [b for con, limit in spec.constraints.given()
+              for b in POLISH_ROWS[con.key].rows(loop, limit, True)]
     n = len(gains)
-    gv = np.concatenate(g) if g else np.zeros(0)
-    Gm = np.concatenate(G) if G else np.zeros((0, n))
+    gv = np.concatenate([b[0] for b in blocks]) if blocks else np.zeros(0)
+    Gm = np.concatenate([b[1] for b in blocks if b[1] is not None]) if blocks \
+        else np.zeros((0, n))
     return J, dJ, gv, Gm
 
 
 def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.ndarray,
-              ms_lim: float | None, relative_tol: float) -> tuple[float, np.ndarray]:
+              relative_tol: float) -> tuple[float, np.ndarray]:
     """Objective and constraints g >= 0 for the finite-difference polish."""
-    c = spec.constraints
-    g: list[float] = []
-    full = c.max_settling_time is not None or c.max_rise_time is not None
-    ms_ = md = rs = rd = None
+    rs = rd = None
+    resp: dict[str, tuple[Response, Sensitivity | None]] = {}
     if spec.simulates_setpoint:
         rs = simulate(plant, pid, horizon, scenario="setpoint")
-        ms_ = step_metrics(rs, integrating=plant.integrating) if full else None
+        resp["setpoint"] = (rs, None)
     if "disturbance" in spec.scenarios:
         rd = simulate(plant, pid, horizon, scenario="disturbance")
-        md = step_metrics(rd, integrating=plant.integrating) if full else None
+        resp["disturbance"] = (rd, None)
     if spec.signed_error and rs is not None:
         e = rs.r - rs.y
         J = float(np.trapezoid(rs.t * e, rs.t)) if spec.criterion == "itae" \
@@ -287,31 +384,10 @@ def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.n
         js = integral_criteria(rs)[spec.criterion] if rs is not None else 0.0
         jd = integral_criteria(rd)[spec.criterion] if rd is not None else 0.0
         J = {"setpoint": js, "disturbance": jd}.get(spec.scenario, ws * js + wd * jd)
-    if c.max_overshoot_pct is not None and rs is not None:
-        # one smooth inequality per sample; with tf = kd/(N kp) the node set moves with
-        # the gains, so the K largest samples form a vector of fixed length
-        yf = abs(rs.y_final)
-        sgn = math.copysign(1.0, rs.y_final)
-        ys = _segment_peaks(rs.t, sgn * rs.y, sgn * rs.dy)[0]
-        top = np.sort(ys)[-N_PEAK_SAMPLES:]
-        g.extend(list(100.0 * (c.max_overshoot_pct / 100.0 + OVERSHOOT_SLACK
-                               - (top - yf) / yf)))
-    if ms_lim is not None:
-        L = pid.frequency_response(w_ms) * plant.frequency_response(w_ms)
-        g.extend(list(np.abs(1 + L) ** 2 * ms_lim**2 - 1.0))
-    if c.max_control is not None:
-        # the largest |u| and the steady state, each relative to its bound
-        u_lim = _steady_u_limit(plant, spec, relative_tol)
-        um = max(max(float(np.max(np.abs(r.u))) / c.max_control, abs(steady_input(
-            plant, pid, r.scenario, r.r if r.scenario == "setpoint" else r.d)) / u_lim)
-                 for r in (rs, rd) if r is not None)
-        g.append(1.0 - um)
-    main = ms_ if ms_ is not None else md
-    if c.max_settling_time is not None:
-        g.append(1.0 - main.settling_time / c.max_settling_time)  # type: ignore[union-attr]
-    if c.max_rise_time is not None and ms_ is not None:
-        g.append(1.0 - ms_.rise_time / c.max_rise_time)
-    return J, np.array(g, dtype=float)
+    loop = _Loop(plant, pid, spec, resp, w_ms, relative_tol)
+    blocks = [b[0] for con, limit in spec.constraints.given()
+              for b in POLISH_ROWS[con.key].rows(loop, limit, False)]
+    return J, (np.concatenate(blocks).astype(float) if blocks else np.zeros(0))
 
 
 def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
@@ -353,7 +429,6 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
     at_lower = (np.abs(x0) <= AT_LOWER * np.asarray(lower, dtype=float)) & (np.abs(x0) < floor)
     scale = np.where(x0 == 0, sgn * 1e-3, np.where(at_lower, sgn * floor, x0))
     H = spec.horizon_for(plant)
-    c = spec.constraints
     plants = (plant, *others)
     exact = all(exact_gradients_available(q, spec) for q in plants)
     w = np.array([1.0] + [0.0] * len(others) if weights is None else weights, dtype=float)
@@ -362,7 +437,6 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
     # a grid 10x finer than the NLP's (its 5 % spacing misses the peak by up to 0.3 %)
     w_ms = [np.geomspace(MS_GRID[0], MS_GRID[-1], 10 * MS_GRID.size) / max(
         q.theta, FINE_MIN * Scaling.of(q).Ts) for q in plants]
-    ms_lim = None if c.max_sensitivity is None else c.max_sensitivity * (1.0 - 0.5 * relative_tol)
     J0 = max(J0, 1e-12) if math.isfinite(J0) else 1.0
     cache: dict[bytes, tuple[float, np.ndarray, np.ndarray, np.ndarray]] = {}
     n_v = x0.size + int(worst)      # the gains (scaled), then t for ``worst``
@@ -393,11 +467,11 @@ def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
 
     def _evaluate(pid: PID, t: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         if exact:
-            terms = [_exact_terms(q, pid, spec, H, wq, ms_lim, relative_tol)
+            terms = [_exact_terms(q, pid, spec, H, wq, relative_tol)
                      for q, wq in zip(plants, w_ms, strict=True)]
         else:
             terms = [(J_, np.zeros(x0.size), g_, np.zeros((g_.size, x0.size)))
-                     for J_, g_ in (_fd_terms(q, pid, spec, H, wq, ms_lim, relative_tol)
+                     for J_, g_ in (_fd_terms(q, pid, spec, H, wq, relative_tol)
                                     for q, wq in zip(plants, w_ms, strict=True))]
         g = np.concatenate([tm[2] for tm in terms])
         G = np.concatenate([tm[3] for tm in terms]) * scale[None, :]

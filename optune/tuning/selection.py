@@ -20,7 +20,7 @@ from ..errors import ParameterError
 from ..model.controller import PID, Structure
 from ..model.plant import FOPTD
 from ..model.plants import Plant
-from ..spec import TuneSpec
+from ..spec import CONSTRAINTS, TuneSpec
 from .exact_polish import PolishResult, feedthrough_row, polish
 from .nlp import FEEDTHROUGH_MAX
 from .result import StartOutcome
@@ -46,7 +46,7 @@ DETUNE_FACTORS = tuple(0.8**j for j in range(1, 11))  # rules detuned when nothi
 
 #: Constraints timed by a crossing (t_s: the last exit from the band; t_r: 10 % and 90 %):
 #: discontinuous in the gains where a peak touches the band edge or the threshold.
-TIMED = ("max_settling_time", "max_rise_time")
+TIMED: tuple[str, ...] = tuple(c.key for c in CONSTRAINTS if c.timed)
 #: Step sizes of :func:`timed_backoff` (relative gain change, or fraction of the way to a
 #: reference), smallest first.
 BACKOFF_STEPS = (1e-4, 1e-3, 1e-2, 1e-1)
@@ -241,8 +241,7 @@ def select(plant: FOPTD, spec: TuneSpec, cands: Sequence[Candidate],
                                     model_best.objective_exact, False, model_best.status,
                                     model_best.iterations))
         chosen = chosen[:POLISH_STARTS]
-    timed = spec.constraints.max_settling_time is not None or \
-        spec.constraints.max_rise_time is not None
+    timed = any(c.timed for c, _ in spec.constraints.given())
     # candidates that fail only a timed constraint, with the points to step back towards
     missed: list[tuple[Candidate, tuple[tuple[PID, str], ...]]] = [
         (c, ()) for c in cands if not c.feasible and c.verification is not None

@@ -87,7 +87,7 @@ def _terms(spec: TuneSpec, x: np.ndarray, ms_lim: float | None):
     pid = spec.pid_from(*x) if spec.structure is Structure.PID else spec.pid_from(x[0], x[1], 0)
     pid = pm._with_filter(spec, pid)
     w = np.geomspace(0.01, 40.0, 400) / PAPER.theta
-    return pm._exact_terms(PAPER, pid, spec, 10.0, w, ms_lim, 1e-3)
+    return pm._exact_terms(PAPER, pid, spec, 10.0, w, 1e-3)  # M_s: the spec's limit
 
 
 @pytest.mark.parametrize("spec, ms_lim", [
