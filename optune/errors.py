@@ -97,6 +97,7 @@ NUMBER_RULES: dict[str, Callable[[float], bool]] = {
     "> 1": lambda x: x > 1.0,
     "non-zero": lambda x: x != 0.0,
     "in [0, 1]": lambda x: 0.0 <= x <= 1.0,
+    "in (0, 90)": lambda x: 0.0 < x < 90.0,
 }
 
 

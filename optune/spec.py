@@ -162,6 +162,9 @@ class Constraint:
     named : bool
         Violation messages name the quantity (``M_s = 1.7 > 1.6``; the overshoot's reads
         ``1.2 % > 0 %``).
+    figure : str
+        For scope ``frequency``: the :class:`~optune.analysis.frequency.FrequencyMetrics`
+        attribute that is its measure (``ms``, ``phase_margin``, ...).
     what : str
         What the limit is (the :class:`Constraints` documentation).
     """
@@ -177,9 +180,13 @@ class Constraint:
     relative: bool = True
     timed: bool = False
     named: bool = True
+    figure: str = ""
     what: str = ""
 
     def __post_init__(self) -> None:
+        if (self.scope == "frequency") != bool(self.figure):
+            raise ParameterError(f"figure: a frequency constraint names its figure, no other "
+                                 f"does, got {self.figure!r} for scope {self.scope}")
         for name, value, allowed in (("sense", self.sense, SENSES),
                                      ("scope", self.scope, SCOPES),
                                      ("unit", self.unit, UNITS),
@@ -213,7 +220,7 @@ CONSTRAINTS: tuple[Constraint, ...] = (
     Constraint("max_overshoot_pct", ">= 0", "<=", "overshoot", "overshoot", "%", "setpoint",
                tolerance=1e-3, relative=False, named=False,
                what="Largest setpoint-step overshoot in percent, >= 0."),
-    Constraint("max_sensitivity", "> 1", "<=", "M_s", "M_s", "", "frequency",
+    Constraint("max_sensitivity", "> 1", "<=", "M_s", "M_s", "", "frequency", figure="ms",
                what="Largest peak sensitivity M_s = max |1/(1 + L(jw))|, > 1."),
     Constraint("max_control", "> 0", "<=", "|u|", "max |u|", "u", "response",
                what="Largest |u(t)| in plant-input units (over the horizon and the steady "
@@ -222,6 +229,27 @@ CONSTRAINTS: tuple[Constraint, ...] = (
                what="Largest settling time (2 %) in units.time, > 0."),
     Constraint("max_rise_time", "> 0", "<=", "t_r", "t_r", "time", "setpoint", timed=True,
                what="Largest 10-90 % rise time of the setpoint step in units.time, > 0."),
+    Constraint("min_phase_margin", "in (0, 90)", ">=", "PM", "PM", "deg", "frequency",
+               figure="phase_margin",
+               what="Smallest phase margin in degrees, in (0, 90): the smallest over the "
+                    "gain crossovers |L(jw)| = 1, on the exact delay."),
+    Constraint("min_gain_margin", "> 1", ">=", "GM", "GM", "", "frequency",
+               figure="gain_margin",
+               what="Smallest gain margin as a ratio (not dB), > 1: the smallest 1/|L| over "
+                    "the phase crossovers (L real negative)."),
+    Constraint("min_delay_margin", "> 0", ">=", "DM", "DM", "time", "frequency",
+               figure="delay_margin",
+               what="Smallest delay margin in units.time, > 0: the extra dead time the loop "
+                    "tolerates, min PM/w_gc over the gain crossovers."),
+    Constraint("max_complementary_sensitivity", "> 1", "<=", "M_t", "M_t", "", "frequency",
+               figure="mt",
+               what="Largest peak complementary sensitivity M_t = max |L/(1 + L)|, > 1 "
+                    "(with integral action |T(0)| = 1, so M_t >= 1 always; one rule for "
+                    "every structure)."),
+    Constraint("max_control_sensitivity", "> 0", "<=", "‖KS‖∞", "‖KS‖∞", "", "frequency",
+               figure="ks",
+               what="Largest peak control sensitivity ||KS||_inf = max |C/(1 + L)|, the "
+                    "gain from measurement noise to u (plant-input per output units), > 0."),
 )
 #: The constraints by key.
 CONSTRAINT: Mapping[str, Constraint] = MappingProxyType({c.key: c for c in CONSTRAINTS})
@@ -1026,6 +1054,16 @@ class Constraints:
         Largest settling time in units.time, > 0.
     max_rise_time : float or None
         Largest rise time in units.time, > 0.
+    min_phase_margin : float or None
+        Smallest phase margin in degrees, in (0, 90) (the smallest over the crossovers).
+    min_gain_margin : float or None
+        Smallest gain margin as a ratio, > 1.
+    min_delay_margin : float or None
+        Smallest delay margin (PM/w_gc) in units.time, > 0.
+    max_complementary_sensitivity : float or None
+        Largest M_t = max |T(jw)|, > 1.
+    max_control_sensitivity : float or None
+        Largest ||KS||_inf = max |C(jw) S(jw)| (noise to u), > 0.
 
     Raises
     ------
@@ -1039,6 +1077,11 @@ class Constraints:
     max_control: float | None = None
     max_settling_time: float | None = None
     max_rise_time: float | None = None
+    min_phase_margin: float | None = None
+    min_gain_margin: float | None = None
+    min_delay_margin: float | None = None
+    max_complementary_sensitivity: float | None = None
+    max_control_sensitivity: float | None = None
 
     def __post_init__(self) -> None:
         for key in CONSTRAINT_KEYS:

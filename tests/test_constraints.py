@@ -36,7 +36,7 @@ from optune.tuning import exact_polish, nlp
 from optune.tuning.solver import nlp_key
 
 PLANT = FOPTD(k=1.0, tau=1.0, theta=0.3)
-PID0 = PID(kp=1.5, ki=1.5, kd=0.1, tf=0.01)   # 0.86 % overshoot, M_s 1.37
+PID0 = PID(kp=2.0, ki=2.5, kd=0.1, tf=0.01)   # 11.9 % overshoot, M_s 1.63, M_t 1.11
 
 #: Per key: limits the table's rule refuses, each with what the message must say.
 BAD_VALUES: dict[str, list[object]] = {
@@ -45,11 +45,18 @@ BAD_VALUES: dict[str, list[object]] = {
     "max_control": [0.0, -2.0, True],
     "max_settling_time": [0.0, -1.0, [1.0]],
     "max_rise_time": [0.0, -0.5, math.nan],
+    "min_phase_margin": [0.0, 90.0, -30.0],
+    "min_gain_margin": [1.0, 0.5, math.nan],
+    "min_delay_margin": [0.0, -0.1, math.inf],
+    "max_complementary_sensitivity": [1.0, 0.9, "1.3"],
+    "max_control_sensitivity": [0.0, -1.0, math.nan],
 }
 #: Per key: a limit the table allows (for the rows and the measures' tests).
 GOOD_VALUE: dict[str, float] = {
     "max_overshoot_pct": 5.0, "max_sensitivity": 1.6, "max_control": 20.0,
-    "max_settling_time": 4.0, "max_rise_time": 2.0,
+    "max_settling_time": 4.0, "max_rise_time": 2.0, "min_phase_margin": 45.0,
+    "min_gain_margin": 2.0, "min_delay_margin": 0.1, "max_complementary_sensitivity": 1.3,
+    "max_control_sensitivity": 20.0,
 }
 
 
@@ -134,6 +141,11 @@ def test_the_measures_are_the_figures_they_name() -> None:
                            abs(steady_input(PLANT, PID0, "disturbance"))),
         "max_settling_time": f.setpoint.settling_time,
         "max_rise_time": f.setpoint.rise_time,
+        "min_phase_margin": f.frequency.phase_margin,
+        "min_gain_margin": f.frequency.gain_margin,
+        "min_delay_margin": f.frequency.delay_margin,
+        "max_complementary_sensitivity": f.frequency.mt,
+        "max_control_sensitivity": f.frequency.ks,
     }
     for key in CONSTRAINT_KEYS:
         value = measure(key, f)
@@ -168,7 +180,8 @@ def test_verify_judges_each_key_by_its_excess(key: str) -> None:
     assert value is not None
     c = CONSTRAINT[key]
     loose = value * (1.05 if c.sense == "<=" else 0.95) + (0.5 if c.unit == "%" else 0.0)
-    tight = value * (0.8 if c.sense == "<=" else 1.25)
+    floor = 1.0 if c.rule == "> 1" else 0.0
+    tight = value - 0.5 * (value - floor) if c.sense == "<=" else value * 1.25
     for limit, ok in ((loose, True), (tight, False)):
         try:
             cons = Constraints(**{key: limit})
@@ -176,6 +189,7 @@ def test_verify_judges_each_key_by_its_excess(key: str) -> None:
             continue    # outside the rule (e.g. a zero overshoot made tighter)
         ver = verify(PLANT, PID0, dataclasses.replace(base, constraints=cons))
         assert (key not in ver.failed) == ok, (key, limit, ver.violations)
+        assert ok or limit < value or c.sense == ">="
         assert ver.measured[key] == pytest.approx(value, rel=1e-12)
         if not ok:
             assert any(v.startswith(f"{key}: ") for v in ver.violations)
@@ -212,3 +226,39 @@ def test_each_key_has_polish_rows(key: str) -> None:
         _, _, g, G = exact_polish._exact_terms(PLANT, PID0, spec, 10.0, w, 1e-3)
         assert g.size >= 1 and G.shape == (g.size, 3)
         assert np.all(np.isfinite(G))
+
+
+@pytest.mark.parametrize("key", [c.key for c in CONSTRAINTS
+                                 if c.scope == "frequency" and c.key != "max_sensitivity"])
+def test_the_exact_polish_jacobian_of_the_frequency_rows(key: str) -> None:
+    """The exact polish's Jacobian of each frequency row (the margins by the implicit
+    function theorem at their crossover, M_t and ||KS|| on the grid) against central
+    differences of the rows themselves."""
+    spec = TuneSpec(structure=Structure.PID, tf=0.01, horizon=10.0,
+                    constraints=Constraints(**{key: GOOD_VALUE[key]}))
+    w = np.geomspace(nlp.MS_GRID[0], nlp.MS_GRID[-1], 1600) / PLANT.theta
+    rows = exact_polish.POLISH_ROWS[key].rows
+    x = np.array([PID0.kp, PID0.ki, PID0.kd])
+
+    def loop(v: np.ndarray, exact: bool = True):
+        pid = PID(kp=v[0], ki=v[1], kd=v[2], tf=PID0.tf)
+        lp = exact_polish._Loop(PLANT, pid, spec, {}, w, 1e-3)
+        blocks = rows(lp, GOOD_VALUE[key], exact)
+        return np.concatenate([b[0] for b in blocks]), (
+            np.concatenate([b[1] for b in blocks]) if exact else None)
+
+    g, G = loop(x)
+    g_all = loop(x, exact=False)[0]
+    for i in range(3):
+        h = 1e-6 * max(abs(x[i]), 1.0)
+        xp, xm = x.copy(), x.copy()
+        xp[i] += h
+        xm[i] -= h
+        if key.startswith("min_"):
+            fd = (loop(xp)[0] - loop(xm)[0]) / (2 * h)
+            assert G[:, i] == pytest.approx(fd, rel=1e-4, abs=1e-8), (key, i)
+        else:
+            # the rows of the grid points chosen at x (the smallest), and the limit row
+            fd_all = (loop(xp, exact=False)[0] - loop(xm, exact=False)[0]) / (2 * h)
+            picked = [int(np.argmin(np.abs(g_all - gj))) for gj in g]
+            assert G[:, i] == pytest.approx(fd_all[picked], rel=1e-4, abs=1e-7), (key, i)

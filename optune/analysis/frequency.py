@@ -4,7 +4,8 @@ L(jw) = C(jw) G(jw),  G(jw) = G0(jw) e^(-j w theta) (the FOPTD's k/(j w tau + 1)
 plant's rational part, :meth:`frequency_response`), C(jw) = kp + ki/(jw) + kd jw/(tf jw + 1).
 
 M_s = max_w |1/(1 + L(jw))|, gain margin at the phase crossovers (L real negative),
-phase margin at the gain crossovers (|L| = 1), delay margin = min PM/w_gc (s), and a
+phase margin at the gain crossovers (|L| = 1), delay margin = min PM/w_gc (s), the peak
+control sensitivity ||KS||_inf = max_w |C(jw)/(1 + L(jw))| (measurement noise to u), and a
 Nyquist verdict from the winding number of 1 + L around the origin (the open loop
 has no right-half-plane poles: optune's plants are stable or have one pole at s = 0; the
 m poles of L at s = 0, integral action and an integrating plant, m = 2 for a PI on an
@@ -49,7 +50,7 @@ from ..model.plants import Plant
 
 __all__ = [
     "COMMON_LOG_POINTS", "FrequencyMetrics", "LINEAR_STEP_PHASE", "LoopFrequencyResponse",
-    "MAX_LINEAR_POINTS", "POINTS_PER_DECADE", "TAIL_TOL", "UltimatePoint",
+    "KS_TAIL_DECADES", "MAX_LINEAR_POINTS", "POINTS_PER_DECADE", "TAIL_TOL", "UltimatePoint",
     "common_frequency_grid",
     "frequency_grid", "frequency_metrics", "loop_frequency_responses", "loop_response",
     "nyquist_encirclements", "refine_max", "ultimate_point",
@@ -82,6 +83,11 @@ class FrequencyMetrics:
         Nyquist verdict for the exact-delay loop.
     encirclements : int
         Clockwise encirclements of -1 (= closed-loop RHP poles, as the open loop has none).
+    ks : float
+        Peak control sensitivity ||KS||_inf = max |C(jw)/(1 + L(jw))|, plant-input units
+        per output unit (inf for an unstable loop or an ideal derivative).
+    w_ks : float
+        Frequency of that peak, rad/s (inf where it is the limit w -> inf).
     """
 
     ms: float
@@ -94,6 +100,8 @@ class FrequencyMetrics:
     delay_margin: float
     stable: bool
     encirclements: int
+    ks: float = math.nan
+    w_ks: float = math.nan
 
     @property
     def gain_margin_db(self) -> float:
@@ -664,6 +672,8 @@ class LoopFrequencyResponse:
         Sensitivity 1/(1 + L(jw)) (inf or nan where L = -1).
     T : ndarray of complex
         Complementary sensitivity L/(1 + L(jw)).
+    KS : ndarray of complex
+        Control sensitivity C(jw)/(1 + L(jw)) (measurement noise to u).
     """
 
     label: str
@@ -673,6 +683,7 @@ class LoopFrequencyResponse:
     L: np.ndarray
     S: np.ndarray
     T: np.ndarray
+    KS: np.ndarray
 
     @property
     def phase_deg(self) -> np.ndarray:
@@ -726,10 +737,11 @@ def loop_frequency_responses(plant: Plant, loops: Sequence[tuple[str, PID]], *,
         with np.errstate(divide="ignore", invalid="ignore"):
             S = 1.0 / (1.0 + L)
             T = L / (1.0 + L)
-        for a in (L, S, T):
+            KS = pid.frequency_response(w) * S
+        for a in (L, S, T, KS):
             a.setflags(write=False)
         out.append(LoopFrequencyResponse(label=str(label), plant=plant, pid=pid, w=w,
-                                         L=L, S=S, T=T))
+                                         L=L, S=S, T=T, KS=KS))
     return tuple(out)
 
 
@@ -884,6 +896,106 @@ def _bracketed_root(fun: Callable[[float], float], a: float, b: float) -> float:
     return float(brentq(fun, a, b))
 
 
+#: Decades of the smooth upper bound of |KS| beyond the exact grid
+#: (:func:`_control_sensitivity`).
+KS_TAIL_DECADES = 6
+
+
+def _ks_tail(plant: Plant, pid: PID, tail: _Tail | _RationalTail, W: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """Upper bounds of |C S| beyond W (past the frequency grid): (w_i, b_i) with b_i >=
+    sup |KS| over [w_i, inf), non-increasing.
+
+    With a delay |1 + L| >= 1 - |L| (|L| < 1 there, :func:`frequency_grid`), so |KS| <=
+    |C|/(1 - |L|): a function without the delay's oscillation, sampled on a log grid of
+    :data:`POINTS_PER_DECADE` a decade over :data:`KS_TAIL_DECADES` decades; without a
+    delay |KS| itself is smooth there and sampled so. Beyond the last point W2:
+    (|c_inf| + e_c(W2))/(m_c - d(W2)), c_inf = kp + kd/tf = C(j inf), e_c(w) = |ki|/w +
+    |kd|/(tf |1 + j w tf|) >= |C(jw) - c_inf| (non-increasing), d the tail bound of |L|
+    (:class:`_Tail`). The bound is tight to within the change of |C| and |L| over one
+    turn of the delay 2 pi/theta: on each turn L passes the negative real axis, where
+    |KS| = |C|/(1 - |L|)."""
+    w = W * 10.0 ** (np.arange(0, KS_TAIL_DECADES * POINTS_PER_DECADE + 1) / POINTS_PER_DECADE)
+    C = pid.frequency_response(w)
+    L = C * plant.frequency_response(w)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if plant.theta > 0.0:
+            mag = np.abs(L)
+            env = np.where(mag < 1.0, np.abs(C) / (1.0 - mag), math.inf)
+        else:
+            env = np.abs(C) / np.abs(1.0 + L)
+    W2 = float(w[-1])
+    d = tail.delta(W2)
+    c_inf = pid.kp + (pid.kd / pid.tf if pid.kd != 0.0 else 0.0)
+    e_c = abs(pid.ki) / W2 + (abs(pid.kd) / (pid.tf * math.hypot(1.0, W2 * pid.tf))
+                              if pid.kd != 0.0 else 0.0)
+    end = (abs(c_inf) + e_c) / (tail.m_c - d) if d < tail.m_c else math.inf
+    env = np.maximum(np.nan_to_num(env, nan=math.inf), end)
+    return w, np.maximum.accumulate(env[::-1])[::-1]
+
+
+def _control_sensitivity(plant: Plant, pid: PID, w: np.ndarray, L: np.ndarray,
+                         tail: _Tail | _RationalTail) -> tuple[float, float]:
+    """||KS||_inf = sup_w |C(jw)/(1 + L(jw))| of a stable loop and where it is.
+
+    The samples on the grid of :func:`frequency_grid` (its L), the largest refined as
+    M_s is (:func:`_peak`), and the limit |c_inf|/m_c as w -> inf (c_inf = kp + kd/tf;
+    with a delay |S| comes back to 1/(1 - rho) on every turn). The grid ends where the
+    figures of L are settled, but |C| may still grow (a filtered derivative up to 1/tf):
+    the exact grid is extended (doubling, with the same log and linear points) until the
+    rigorous bound of :func:`_ks_tail` beyond it cannot raise the figure by more than
+    :data:`TAIL_TOL` (relative); at the linear grid's cap (:data:`MAX_LINEAR_POINTS`)
+    the bound itself is the figure (the safe side of a limit). An ideal derivative
+    (tf = 0, kd != 0): inf (|C| grows without bound).
+    """
+    if pid.kd != 0.0 and pid.tf == 0.0:
+        return math.inf, math.inf
+    kp, ki, kd, tf = pid.kp, pid.ki, pid.kd, pid.tf
+    Lw = _loop_at(plant, pid)
+
+    def ks_at(x: float) -> float:
+        s = 1j * float(x)
+        return abs((kp + ki / s + kd * s / (tf * s + 1.0)) / (1.0 + Lw(x)))
+
+    def samples(wv: np.ndarray, Lv: np.ndarray) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.abs(pid.frequency_response(wv)) / np.abs(1.0 + Lv)
+
+    ws, vs = [w], [samples(w, L)]
+    c_inf = kp + (kd / tf if kd != 0.0 else 0.0)
+    ks_inf = abs(c_inf) / tail.m_c
+    theta = plant.theta
+    dw = LINEAR_STEP_PHASE / theta if theta > 0 else math.inf
+    wmin = float(w[0])
+    w_cap = wmin + MAX_LINEAR_POINTS * dw
+    W = float(w[-1])
+    wt, bt = _ks_tail(plant, pid, tail, W)
+    top = max(float(np.max(vs[0])), ks_inf)
+    capped = math.nan
+    while True:
+        # the samples' largest value is within the refinement of the peak (a fraction of
+        # TAIL_TOL below it), so it is the test's figure
+        bound = float(bt[min(int(np.searchsorted(wt, W)), bt.size - 1)])
+        if bound <= top * (1.0 + TAIL_TOL):
+            break
+        if W >= min(w_cap, float(wt[-1])):
+            capped = bound
+            break
+        W_next = min(2.0 * W, w_cap, float(wt[-1]))
+        wn = _grid_points(wmin, W, W_next, dw)
+        ws.append(wn)
+        vs.append(samples(wn, loop_response(plant, pid, wn)))
+        top = max(top, float(np.max(vs[-1])))
+        W = W_next
+    wa, va = (ws[0], vs[0]) if len(ws) == 1 else (np.concatenate(ws), np.concatenate(vs))
+    ks, w_ks = _peak(ks_at, wa, va)
+    if ks < ks_inf:
+        ks, w_ks = ks_inf, math.inf
+    if capped > ks:
+        ks, w_ks = capped, math.inf
+    return float(ks), float(w_ks)
+
+
 def frequency_metrics(plant: Plant, pid: PID) -> FrequencyMetrics:
     """M_s, M_t, margins, delay margin and Nyquist stability of the exact-delay loop.
 
@@ -972,9 +1084,11 @@ def frequency_metrics(plant: Plant, pid: PID) -> FrequencyMetrics:
             dm = min(dm, math.radians(pmi) / wc)
         else:
             dm = 0.0
+    ks, w_ks = (_control_sensitivity(plant, pid, w, L, tail) if stable
+                else (math.inf, math.inf))
     return FrequencyMetrics(ms=ms, w_ms=w_ms, mt=mt, gain_margin=gm, w_pc=w_pc,
                             phase_margin=pm, w_gc=w_gc, delay_margin=dm, stable=stable,
-                            encirclements=enc)
+                            encirclements=enc, ks=ks, w_ks=w_ks)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from types import MappingProxyType
 from ..errors import InfeasibleSpecError
 from ..model.controller import PID
 from ..model.plants import Plant
-from ..spec import AUTO_ORDERS, CONSTRAINT, TuneSpec
+from ..spec import AUTO_ORDERS, CONSTRAINT, CONSTRAINTS, TuneSpec
 from .frequency import FrequencyMetrics, frequency_metrics
 from .metrics import Metrics, step_metrics
 from .simulation import check_work, simulate, simulate_pade, steady_input
@@ -102,14 +102,20 @@ def _setpoint(get: Callable[[Metrics], float]) -> Callable[[LoopFigures], float 
     return lambda f: None if f.setpoint is None else float(get(f.setpoint))
 
 
+def _figure(name: str) -> Callable[[LoopFigures], float | None]:
+    return lambda f: float(getattr(f.frequency, name))
+
+
 #: The measure of each constraint (by key): its value on one loop, None where the spec
 #: does not simulate what it is measured on (an overshoot without a setpoint step).
+#: A frequency constraint's measure is its figure of the exact frequency response
+#: (:attr:`~optune.spec.Constraint.figure`).
 MEASURES: Mapping[str, Callable[[LoopFigures], float | None]] = MappingProxyType({
     "max_overshoot_pct": _setpoint(lambda m: m.overshoot_pct),
-    "max_sensitivity": lambda f: float(f.frequency.ms),
     "max_control": lambda f: _control(f)[0],
     "max_settling_time": lambda f: float(f.main.settling_time),
     "max_rise_time": _setpoint(lambda m: m.rise_time),
+    **{c.key: _figure(c.figure) for c in CONSTRAINTS if c.scope == "frequency"},
 })
 
 #: A violation message's own wording of the value, where the measure has one.

@@ -546,12 +546,14 @@ def sensitivity_figure(
     loops: Sequence[LoopFrequencyResponse],
     *,
     ms_limit: float | None = None,
+    ks_limit: float | None = None,
     title: str | None = None,
     axes: Sequence[Any] | None = None,
     emphasize_first: bool = True,
     time_unit: str = "s",
 ) -> Any:
-    """Magnitude of S = 1/(1 + L) (top) and T = L/(1 + L) (bottom), exact delay.
+    """Magnitude of S = 1/(1 + L) (top), T = L/(1 + L) (middle) and the control
+    sensitivity KS = C/(1 + L) (bottom: measurement noise to u), exact delay.
 
     Parameters
     ----------
@@ -562,8 +564,11 @@ def sensitivity_figure(
     ms_limit : float, optional
         The M_s constraint, drawn as a horizontal line (in dB, :data:`LIMIT_COLOR`) on
         the |S| axes.
+    ks_limit : float, optional
+        The ||KS||_inf constraint, drawn so on the |KS| axes.
     title : str, optional
-    axes : (ax_s, ax_t), optional
+    axes : (ax_s, ax_t) or (ax_s, ax_t, ax_ks), optional
+        Two axes: |S| and |T| only.
     emphasize_first : bool
         Draw the first loop thick; False: all alike.
     time_unit : str
@@ -573,18 +578,30 @@ def sensitivity_figure(
     -------
     matplotlib.figure.Figure
     """
-    fig, ax_s, ax_t = _two_panels(axes, (8.5, 6.0))
+    if axes is None:
+        fig, grid = new_figure(3, 1, size=(8.5, 8.0), sharex=True)
+        ax_s, ax_t, ax_ks = grid[0, 0], grid[1, 0], grid[2, 0]
+    else:
+        ax_s, ax_t = axes[0], axes[1]
+        ax_ks = axes[2] if len(axes) > 2 else None
+        fig = ax_s.figure
     styles = curve_styles([loop.label for loop in loops], emphasize_first)
     for loop, st in zip(loops, styles, strict=True):
         with np.errstate(divide="ignore", invalid="ignore"):
             S = 20.0 * np.log10(np.abs(loop.S))
             T = 20.0 * np.log10(np.abs(loop.T))
-        w, S, T = _decimate(loop.w, S, T)
+            KS = 20.0 * np.log10(np.abs(loop.KS))
+        w, S, T, KS = _decimate(loop.w, S, T, KS)
         ax_s.semilogx(w, S, label=loop.label, **st)
         ax_t.semilogx(w, T, label=loop.label, **st)
+        if ax_ks is not None:
+            ax_ks.semilogx(w, KS, label=loop.label, **st)
     if ms_limit is not None and ms_limit > 0:
         ax_s.axhline(20.0 * math.log10(ms_limit), color=LIMIT_COLOR, lw=1.4, zorder=6,
                      label=f"M_s limit {ms_limit:g} ({20.0 * math.log10(ms_limit):.3g} dB)")
+    if ax_ks is not None and ks_limit is not None and ks_limit > 0:
+        ax_ks.axhline(20.0 * math.log10(ks_limit), color=LIMIT_COLOR, lw=1.4, zorder=6,
+                      label=f"‖KS‖∞ limit {ks_limit:g} ({20.0 * math.log10(ks_limit):.3g} dB)")
     rng = _w_range(loops)
     if rng is not None:
         ax_s.set_xlim(*rng)
@@ -594,10 +611,18 @@ def sensitivity_figure(
         ax.axhline(0.0, color=REFERENCE_COLOR, lw=0.8, ls=":")
     ax_s.set_ylabel("|S(jω)| [dB]")
     ax_t.set_ylabel("|T(jω)| [dB]")
-    ax_t.set_xlabel(f"ω [rad/{time_unit}]")
+    last = ax_t
+    if ax_ks is not None:
+        ax_ks.grid(True, which="both", alpha=0.3)
+        ax_ks.set_ylabel("|K(jω)S(jω)| [dB]")
+        if ks_limit is not None and ks_limit > 0:
+            ax_ks.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                         borderaxespad=0.0, handles=ax_ks.get_lines()[-1:])
+        last = ax_ks
+    last.set_xlabel(f"ω [rad/{time_unit}]")
     ax_s.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-    ax_s.set_title(title or "Sensitivity |S| and complementary sensitivity |T|, exact delay",
-                   fontsize=10)
+    ax_s.set_title(title or "Sensitivity |S|, complementary sensitivity |T| and control "
+                   "sensitivity |KS|, exact delay", fontsize=10)
     return fig
 
 

@@ -141,6 +141,11 @@ def _delay_from_ratio(raw: dict[str, Any], ratio: float) -> dict[str, Any]:
     return apply_overrides(raw, [_override_text("plant.delay", ratio * tc)])
 
 
+#: The constraints a point's id has always named (the others only when given).
+_ID_CONSTRAINTS = ("max_overshoot_pct", "max_sensitivity", "max_control", "max_settling_time",
+                   "max_rise_time")
+
+
 def _fingerprint(point_cfg: TuneConfig, study: StudySpec) -> str:
     d = point_cfg.to_dict()
     d.pop("name", None)
@@ -153,6 +158,9 @@ def _fingerprint(point_cfg: TuneConfig, study: StudySpec) -> str:
         d.pop("plants", None)
     if d["objective"].get("robust") == "nominal":
         d["objective"].pop("robust", None)
+    # so do the constraints added since (the frequency specifications) when not given
+    for key in [k for k, v in d["constraints"].items() if v is None and k not in _ID_CONSTRAINTS]:
+        d["constraints"].pop(key)
     # the units change no number of a point (the spans are display only, and the tuner is
     # invariant under a change of time unit): never part of its id
     d.pop("units", None)

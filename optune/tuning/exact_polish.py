@@ -35,12 +35,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from types import MappingProxyType
 
 import numpy as np
 from scipy.optimize import minimize
 
 from ..analysis import hermite
+from ..analysis.frequency import FrequencyMetrics, frequency_metrics
 from ..analysis.metrics import Metrics, integral_criteria, step_metrics
 from ..analysis.simulation import (
     Response,
@@ -220,6 +222,11 @@ class _Loop:
     w: np.ndarray
     relative_tol: float
 
+    @cached_property
+    def frequency(self) -> FrequencyMetrics:
+        """The exact frequency response's figures (margins at their crossovers)."""
+        return frequency_metrics(self.plant, self.pid)
+
     def metrics(self, scenario: str) -> Metrics | None:
         """The step metrics of a simulated response (None if it is not simulated)."""
         if scenario not in self.resp:
@@ -314,6 +321,117 @@ def _timed_rows(get: Callable[[Metrics], float], setpoint: bool
     return rows
 
 
+def _dC(x: _Loop, w: np.ndarray) -> np.ndarray:
+    """dC/d(gain) at w, one column per gain of the spec (the filter held fixed)."""
+    jw = 1j * w
+    d = {"kp": np.ones_like(jw), "ki": 1.0 / jw, "kd": jw / (x.pid.tf * jw + 1.0)}
+    return np.stack([d[n] for n in x.spec.gain_names], axis=1)
+
+
+def _peak_rows(x: _Loop, exact: bool, value: Callable[[np.ndarray, np.ndarray], np.ndarray],
+               slope: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+               ) -> list[_Block]:
+    """Rows value(C, L) >= 0 on the grid (exact: its :data:`N_MS_SAMPLES` smallest) and
+    their Jacobian slope(C, L, dC, dL) (columns: gains)."""
+    w = x.w
+    C = x.pid.frequency_response(w)
+    Gp = x.plant.frequency_response(w)
+    L = C * Gp
+    g = value(C, L)
+    if not exact:
+        return [(g, None)]
+    sel = np.argsort(g)[:N_MS_SAMPLES]
+    dC = _dC(x, w[sel])
+    return [(g[sel], slope(C[sel, None], L[sel, None], dC, dC * Gp[sel, None]))]
+
+
+def _complementary_rows(x: _Loop, limit: float, exact: bool) -> list[_Block]:
+    """|1 + L|^2 M_t^2 - |L|^2 >= 0 on the grid, the limit tightened by half the
+    verification's tolerance."""
+    m2 = (limit * (1.0 - 0.5 * x.relative_tol)) ** 2
+    return _peak_rows(
+        x, exact, lambda C, L: np.abs(1.0 + L) ** 2 * m2 - np.abs(L) ** 2,
+        lambda C, L, dC, dL: 2.0 * np.real(np.conj(1.0 + L) * dL) * m2
+        - 2.0 * np.real(np.conj(L) * dL))
+
+
+def _control_sensitivity_rows(x: _Loop, limit: float, exact: bool) -> list[_Block]:
+    """|1 + L|^2 - |C|^2/m^2 >= 0 on the grid and 1 - |C(j inf)|/m >= 0 (C(j inf) = kp +
+    kd/tf: |S| -> 1 above the grid), m the limit tightened by half the verification's
+    tolerance."""
+    m = limit * (1.0 - 0.5 * x.relative_tol)
+    out = _peak_rows(
+        x, exact, lambda C, L: np.abs(1.0 + L) ** 2 - np.abs(C) ** 2 / m**2,
+        lambda C, L, dC, dL: 2.0 * np.real(np.conj(1.0 + L) * dL)
+        - 2.0 * np.real(np.conj(C) * dC) / m**2)
+    pid = x.pid
+    # above the grid, the envelope |C|/(1 - |L|) <= m: 1 - |C| (1 + m |G0|)/m >= 0 on three
+    # decades (as the NLP's rows)
+    wh = x.w[-1] * np.geomspace(1.0, 1e3, 61)[1:]
+    Ch = pid.frequency_response(wh)
+    g0 = np.abs(x.plant.frequency_response(wh))
+    a = np.abs(Ch)
+    gh = 1.0 - a * (1.0 + m * g0) / m
+    out.append((gh, None if not exact else
+                -(np.real(np.conj(Ch)[:, None] * _dC(x, wh)) / a[:, None])
+                * ((1.0 + m * g0) / m)[:, None]))
+    ideal = pid.kd != 0.0 and pid.tf == 0.0
+    c_inf = pid.kp + (pid.kd / pid.tf if pid.kd != 0.0 and pid.tf > 0.0 else 0.0)
+    g = np.array([-1.0 if ideal else 1.0 - abs(c_inf) / m])
+    if not exact:
+        return out + [(g, None)]
+    dc = {"kp": 1.0, "ki": 0.0, "kd": 1.0 / pid.tf if pid.tf > 0.0 else 0.0}
+    G = np.array([[-math.copysign(1.0, c_inf) * dc[n] / m for n in x.spec.gain_names]])
+    return out + [(g, G)]
+
+
+def _log_slopes(x: _Loop, w: float) -> tuple[complex, np.ndarray]:
+    """d ln L/dw and d ln L/d(gain) at w (central differences in w, relative step 1e-7)."""
+    h = 1e-7 * w
+    ws = np.array([w - h, w, w + h])
+    C = x.pid.frequency_response(ws)
+    L = C * x.plant.frequency_response(ws)
+    dw = complex((L[2] - L[0]) / (2.0 * h) / L[1])
+    dx = _dC(x, ws[1:2])[0] / C[1]
+    return dw, dx
+
+
+def _margin_rows(name: str) -> Callable[[_Loop, float, bool], list[_Block]]:
+    """value/(limit (1 + tol/2)) - 1 >= 0 of a margin (``phase_margin``, ``gain_margin``
+    or ``delay_margin`` of the exact frequency response: the smallest over the
+    crossovers), and its exact gradient by the implicit function theorem at that
+    crossover: |L(w_gc)| = 1 (PM, DM) or arg L(w_pc) = -pi (GM) fixes w as the gains
+    move, d ln L = d ln L/dx dx + d ln L/dw dw."""
+    def rows(x: _Loop, limit: float, exact: bool) -> list[_Block]:
+        fm = x.frequency
+        lim = limit * (1.0 + 0.5 * x.relative_tol)
+        value = float(getattr(fm, name))
+        g = value / lim - 1.0
+        n = len(x.spec.gain_names)
+        if math.isnan(g) or g > 1.0:   # not a number: failed; far inside: inactive
+            g_row = np.array([-1.0 if math.isnan(g) else 1.0])
+            return [(g_row, np.zeros((1, n)) if exact else None)]
+        if not exact:
+            return [(np.array([g]), None)]
+        w = fm.w_pc if name == "gain_margin" else fm.w_gc
+        if not (math.isfinite(w) and w > 0.0):
+            return [(np.array([g]), np.zeros((1, n)))]
+        dw, dx = _log_slopes(x, w)
+        if name == "gain_margin":     # Im ln L fixed: the phase crossover moves
+            dwdx = -dx.imag / dw.imag
+            d_value = -value * (dx.real + dw.real * dwdx)
+        else:                         # Re ln L = 0 fixed: the gain crossover moves
+            dwdx = -dx.real / dw.real
+            d_pm = dx.imag + dw.imag * dwdx        # rad per unit gain
+            if name == "phase_margin":
+                d_value = np.degrees(d_pm)
+            else:
+                pm = math.radians(fm.phase_margin)
+                d_value = (d_pm * w - pm * dwdx) / w**2
+        return [(np.array([g]), (d_value / lim)[None, :])]
+    return rows
+
+
 @dataclass(frozen=True)
 class PolishRows:
     """The polish's rows of one constraint: ``rows(loop, limit, exact)`` -> blocks of
@@ -333,6 +451,11 @@ POLISH_ROWS: Mapping[str, PolishRows] = MappingProxyType({
     "max_settling_time": PolishRows(_timed_rows(lambda m: m.settling_time, False),
                                     exact=False),
     "max_rise_time": PolishRows(_timed_rows(lambda m: m.rise_time, True), exact=False),
+    "min_phase_margin": PolishRows(_margin_rows("phase_margin")),
+    "min_gain_margin": PolishRows(_margin_rows("gain_margin")),
+    "min_delay_margin": PolishRows(_margin_rows("delay_margin")),
+    "max_complementary_sensitivity": PolishRows(_complementary_rows),
+    "max_control_sensitivity": PolishRows(_control_sensitivity_rows),
 })
 
 

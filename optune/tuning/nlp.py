@@ -38,6 +38,7 @@ References
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -59,8 +60,8 @@ from ..model.stability import hurwitz_margins
 from ..spec import CONSTRAINTS, Constraints
 
 __all__ = ["ABS_EPS", "BARRIER_TOL_FACTOR", "FEEDTHROUGH_MAX", "FINE_MIN", "FINE_PER_THETA",
-           "GROWTH_BLOCKS", "MS_GRID", "MUMPS_PIVOT_ORDER", "NLP_ROWS", "NLPRows", "PARAMS",
-           "ROUTH_DELTA", "SX",
+           "GROWTH_BLOCKS", "KS_HIGH_GRID", "MARGIN_GRID", "MARGIN_LENS", "MS_GRID",
+           "MUMPS_PIVOT_ORDER", "NLP_ROWS", "NLPRows", "PARAMS", "ROUTH_DELTA", "SX",
            "UNIFORM_SPAN", "WARM_MU_INIT", "BuiltNLP", "CasadiArithmetic", "NLPKey", "P", "build",
            "PlantSym", "char_poly_sym", "plant_param_count", "plant_param_values",
            "coarse_grid", "coarse_steps", "constraint_values", "fine_span", "grid_steps",
@@ -69,11 +70,18 @@ __all__ = ["ABS_EPS", "BARRIER_TOL_FACTOR", "FEEDTHROUGH_MAX", "FINE_MIN", "FINE
 
 #: Parameter vector layout of the NLP (h is the coarse step, g its growth: grid_steps).
 PARAMS = ("tau", "theta", "h", "tf", "b", "c", "ov", "ms", "umax_r", "umax_d", "ts", "tr",
-          "w_r", "w_d", "scale", "tdmax", "tdmin", "g")
+          "w_r", "w_d", "scale", "tdmax", "tdmin", "g", "pm_cos", "gm_inv", "dm", "mt", "ks")
 P = {name: i for i, name in enumerate(PARAMS)}
 
 #: Normalised frequency grid for the M_s constraint: w_i = g_i / theta' (rad per T_s).
 MS_GRID = np.logspace(-2.0, np.log10(40.0), 160)
+#: ... and for the margins (phase, gain, delay): three times denser, as their rows hold
+#: at one crossing of the Nyquist curve (:func:`_phase_margin`).
+MARGIN_GRID = np.logspace(-2.0, np.log10(40.0), 480)
+#: ... and above it, for the envelope of |KS| (:func:`_control_sensitivity`): 3 decades.
+KS_HIGH_GRID = np.logspace(np.log10(40.0), np.log10(4e4), 61)[1:]
+#: Weight beta of the margins' lens terms (:func:`_phase_margin`, :func:`_gain_margin`).
+MARGIN_LENS = 10.0
 
 ROUTH_DELTA = 1e-6
 #: Largest |L(j inf)| = |(kp + kd/tf) D| allowed on a biproper plant (feedthrough D != 0):
@@ -666,6 +674,84 @@ def _max_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
               1.0, ca.inf)
 
 
+def _complementary_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """|1 + L(j w_i)|^2 - |L(j w_i)|^2/M_t^2 >= 0 on :data:`MS_GRID` (|T| <= M_t)."""
+    for gi in MS_GRID:
+        _, _, _, lre, lim = _loop_jw(key, v, gi)
+        g.add(((1.0 + lre) ** 2 + lim**2) - (lre**2 + lim**2) / v["mt"] ** 2,
+              f"max_complementary_sensitivity[{gi:.4g}]", 0.0, ca.inf)
+
+
+def _control_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """|1 + L|^2 - |C'|^2/m'^2 >= 0 on :data:`MS_GRID` (|K S| <= m, m' = m |k| as C' = k C
+    in the normalised gains); above it, where the delay turns L round the origin ever
+    faster, its envelope: |KS| <= |C|/(1 - |L|) = m' iff |C'| (1 + m' |G0|) <= m', on
+    :data:`KS_HIGH_GRID` (sparse: the envelope does not oscillate; on each turn L passes
+    the negative real axis, where |KS| touches it); and the limit |C'(j inf)| = kp' +
+    kd'/tf' <= m'."""
+    for gi in MS_GRID:
+        _, cre, cim, lre, lim = _loop_jw(key, v, gi)
+        g.add(((1.0 + lre) ** 2 + lim**2) - (cre**2 + cim**2) / v["ks"] ** 2,
+              f"max_control_sensitivity[{gi:.4g}]", 0.0, ca.inf)
+    plant = _plant_sym(key, v)
+    for gi in KS_HIGH_GRID:
+        wv, cre, cim, _, _ = _loop_jw(key, v, gi)
+        if plant is None:
+            g0 = 1.0 / ca.sqrt(1.0 + (wv * v["tau"]) ** 2)
+        else:
+            nre, nim = _poly_jw(plant.num, wv)
+            dre, dim = _poly_jw(plant.den, wv)
+            g0 = ca.sqrt((nre**2 + nim**2) / (dre**2 + dim**2))
+        g.add((cre**2 + cim**2) * (1.0 + v["ks"] * g0) ** 2 / v["ks"] ** 2,
+              f"max_control_sensitivity[{gi:.4g}, envelope]", -ca.inf, 1.0)
+    c_inf = v.kp + (v.kd / v.tf if key.structure.has_d else 0.0)
+    g.add(c_inf / v["ks"], "max_control_sensitivity[inf]", -ca.inf, 1.0)
+
+
+def _phase_margin(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """PM >= phi on :data:`MARGIN_GRID`: Re L + cos phi + beta (|L|^2 - 1)^2 >= 0.
+
+    On the unit circle, where the phase margins are read, the row is Re L >= -cos phi,
+    i.e. the angle of -L at least phi (L = -e^(-j PM) there); off it, the lens term
+    beta (|L|^2 - 1)^2 (:data:`MARGIN_LENS`) frees the curve, so that the row holds at
+    every grid point and is smooth in the gains (no crossover to locate). Every gain
+    crossover is covered, so the smallest margin counts. The grid resolves a crossing
+    to ~0.6 % in |L| (the lens then costs < 0.2 deg); the exact verification and polish
+    (:mod:`optune.tuning.exact_polish`, on the exact crossovers) finish the job.
+    """
+    _margin_rows(g, key, v, "min_phase_margin", lambda wv: v["pm_cos"])
+
+
+def _delay_margin(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """DM >= tau_d: at a gain crossover w_c the phase margin must be >= w_c tau_d (rad), the
+    phase margin rows of :func:`_phase_margin` with phi = min(w tau_d, pi) at each grid
+    frequency."""
+    _margin_rows(g, key, v, "min_delay_margin", lambda wv: ca.cos(ca.fmin(wv * v["dm"], ca.pi)))
+
+
+def _margin_rows(g: _Constraints, key: NLPKey, v: _Variables, name: str,
+                 cos_phi: Any) -> None:
+    for gi in MARGIN_GRID:
+        wv, _, _, lre, lim = _loop_jw(key, v, gi)
+        lens = MARGIN_LENS * (lre**2 + lim**2 - 1.0) ** 2
+        g.add(lre + cos_phi(wv) + lens, f"{name}[{gi:.4g}]", 0.0, ca.inf)
+
+
+def _gain_margin(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """GM >= g_m on :data:`MARGIN_GRID`: Re L + 1/g_m + beta (Im L)^2 + max(|L|^2 - 4, 0)^2
+    >= 0.
+
+    On the negative real axis (a phase crossover) the row is Re L >= -1/g_m; off it the
+    lens beta (Im L)^2 frees the curve, and far outside the unit circle (|L| > 2, the
+    low frequencies of a PI on an integrating plant, where L nears the negative axis
+    without crossing it) the last term does; both are C^1 in the gains."""
+    for gi in MARGIN_GRID:
+        _, _, _, lre, lim = _loop_jw(key, v, gi)
+        far = ca.fmax(lre**2 + lim**2 - 4.0, 0.0) ** 2
+        g.add(lre + v["gm_inv"] + MARGIN_LENS * lim**2 + far, f"min_gain_margin[{gi:.4g}]",
+              0.0, ca.inf)
+
+
 def loop_feedthrough(kp: Any, kd: Any, tf: Any, D: Any, *, has_d: bool,
                      filter_mode: str) -> Any:
     """The loop's high-frequency gain L(j inf) = (kp + kd/tf) D (numeric or symbolic).
@@ -739,6 +825,18 @@ NLP_ROWS: Mapping[str, NLPRows] = MappingProxyType({
                                  lambda lim, Ts, k: {"ts": 1e9 if lim is None else lim / Ts}),
     "max_rise_time": NLPRows("rise", "response", _rise,
                              lambda lim, Ts, k: {"tr": 1e9 if lim is None else lim / Ts}),
+    "min_phase_margin": NLPRows(
+        "pm", "loop", _phase_margin,
+        lambda lim, Ts, k: {"pm_cos": 0.0 if lim is None else math.cos(math.radians(lim))}),
+    "min_gain_margin": NLPRows("gm", "loop", _gain_margin,
+                               lambda lim, Ts, k: {"gm_inv": 0.0 if lim is None else 1.0 / lim}),
+    "min_delay_margin": NLPRows("dm", "loop", _delay_margin,
+                                lambda lim, Ts, k: {"dm": 0.0 if lim is None else lim / Ts}),
+    "max_complementary_sensitivity": NLPRows("mt", "loop", _complementary_sensitivity,
+                                             lambda lim, Ts, k: {"mt": _or(lim, 1.0)}),
+    "max_control_sensitivity": NLPRows(
+        "ks", "loop", _control_sensitivity,
+        lambda lim, Ts, k: {"ks": 1.0 if lim is None else lim * abs(k)}),
 })
 
 

@@ -233,9 +233,9 @@ def test_bode_states_infinite_margins(loops, no_computation) -> None:
 
 
 def test_sensitivity_draws_the_given_loops(loops, no_computation) -> None:
-    fig = sensitivity_figure(loops, ms_limit=1.4)
-    ax_s, ax_t = fig.axes
-    for ax, key in ((ax_s, "S"), (ax_t, "T")):
+    fig = sensitivity_figure(loops, ms_limit=1.4, ks_limit=20.0)
+    ax_s, ax_t, ax_ks = fig.axes
+    for ax, key in ((ax_s, "S"), (ax_t, "T"), (ax_ks, "KS")):
         lines = _labelled(ax)
         for d in loops:
             x, y = lines[d.label].get_data()
@@ -250,6 +250,11 @@ def test_sensitivity_draws_the_given_loops(loops, no_computation) -> None:
                                                 for d in loops}
     assert not [line for line in sensitivity_figure(loops).axes[0].get_lines()
                 if line.get_label().startswith("M_s limit")]
+    ks = [line for line in ax_ks.get_lines() if line.get_label().startswith("‖KS‖∞ limit")]
+    assert len(ks) == 1 and ks[0].get_ydata()[0] == pytest.approx(20 * math.log10(20.0))
+    # KS = C S: the controller's own frequency response times S
+    for d in loops:
+        np.testing.assert_allclose(d.KS, d.pid.frequency_response(d.w) * d.S, rtol=1e-13)
 
 
 # --------------------------------------------------------------------------- styles
