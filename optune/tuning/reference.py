@@ -52,6 +52,8 @@ class GlobalOptimum:
     overshoot_pct: float
     ms: float
     evaluations: int
+    feasible: bool = False
+    polished: bool = False
 
 
 def global_search(
@@ -63,8 +65,16 @@ def global_search(
     maxiter: int = 60,
     popsize: int = 15,
     penalty: float = 1e3,
+    polish: bool = False,
+    polish_iterations: int = 300,
 ) -> GlobalOptimum:
     """Minimise the exact-delay criterion of ``spec`` over gains within ``bounds``.
+
+    Differential evolution and Nelder-Mead on the penalised objective; with ``polish``
+    the winner is then brought inside every constraint: COBYLA on the exact objective
+    subject to each normalised excess (:func:`~optune.analysis.verification.excess`, on
+    :func:`~optune.analysis.verify`) at most ``_INSIDE`` of the verification tolerance
+    inside its edge, and the best point met that does is the answer (``feasible``).
 
     Parameters
     ----------
@@ -118,12 +128,86 @@ def global_search(
     loc = minimize(fun, res.x, method="Nelder-Mead",
                    options={"xatol": 1e-7, "fatol": 1e-10, "maxiter": 2000})
     x = loc.x if loc.fun <= res.fun else res.x
+    J = float(min(loc.fun, res.fun))
+    if polish:
+        x, J = _feasible_polish(plant, spec, pid_of, np.asarray(x, dtype=float), bounds,
+                                polish_iterations)
+        count[0] += polish_iterations
     pid = pid_of(x)
+    ver = verify(plant, pid, spec)
     ms_ = step_metrics(simulate(plant, pid, H, scenario="setpoint"),
                        integrating=plant.integrating)
-    fm = frequency_metrics(plant, pid)
-    return GlobalOptimum(pid=pid, objective=float(min(loc.fun, res.fun)),
-                         overshoot_pct=ms_.overshoot_pct, ms=fm.ms, evaluations=count[0])
+    return GlobalOptimum(pid=pid, objective=J if not polish else float(ver.objective),
+                         overshoot_pct=ms_.overshoot_pct, ms=ver.frequency.ms,
+                         evaluations=count[0], feasible=bool(ver.feasible), polished=polish)
+
+
+def _feasible_polish(plant: Plant, spec: TuneSpec, pid_of, x0: np.ndarray,
+                     bounds: Sequence[tuple[float, float]], iterations: int
+                     ) -> tuple[np.ndarray, float]:
+    """COBYLA from ``x0`` in the unit coordinates of ``bounds``: the exact objective
+    subject to every excess within its margin (:func:`_margins`); the best point met that
+    meets them, or ``x0`` if none did (then its objective)."""
+    lo = np.array([b[0] for b in bounds], dtype=float)
+    width = np.array([b[1] - b[0] for b in bounds], dtype=float)
+    margins = _margins()
+    memo: dict[bytes, tuple[float, dict[str, float]]] = {}
+
+    def ev(x: np.ndarray) -> tuple[float, dict[str, float]]:
+        key = np.asarray(x, dtype=float).tobytes()
+        if key not in memo:
+            pid = pid_of(x)
+            try:
+                ver = verify(plant, pid, spec)
+                memo[key] = (float(ver.objective), excesses(plant, pid, spec, ver))
+            except (ParameterError, ValueError, ArithmeticError):
+                memo[key] = (math.inf, {"stable": 1.0})
+        return memo[key]
+
+    keys = ["stable", *(c.key for c, _ in spec.constraints.given())]
+    J0 = ev(x0)[0]
+    J0 = J0 if math.isfinite(J0) and J0 > 0 else 1.0
+    seen: list[np.ndarray] = [x0]
+
+    def gains(v: np.ndarray) -> np.ndarray:
+        return lo + np.clip(v, 0.0, 1.0) * width
+
+    def f(v: np.ndarray) -> float:
+        J = ev(gains(v))[0]
+        return J / J0 if math.isfinite(J) else _FAILED
+
+    def g(v: np.ndarray) -> np.ndarray:
+        x = gains(v)
+        seen.append(x)
+        e = ev(x)[1]
+        return np.array([margins[q] - min(e.get(q, 1.0 if q == "stable" else -1.0), 1e3)
+                         for q in keys], dtype=float)
+
+    def inside(x: np.ndarray) -> bool:
+        e = ev(x)[1]
+        return all(e.get(q, 1.0 if q == "stable" else -1.0) <= margins[q] for q in keys)
+
+    def run(x: np.ndarray) -> None:
+        minimize(f, (x - lo) / width, method="COBYLA", bounds=[(0.0, 1.0)] * x0.size,
+                 constraints=[{"type": "ineq", "fun": g}],
+                 options={"rhobeg": 0.02, "maxiter": iterations, "tol": 1e-9})
+
+    run(x0)
+    if not any(inside(x) for x in seen):
+        # COBYLA's linear models may stall at the edge: all gains scaled down until
+        # inside (a softer loop), and COBYLA again from there
+        a = _shrink_factor(lambda a: inside(np.clip(x0 * a, lo, lo + width)))
+        if a is not None:
+            x1 = np.clip(x0 * a, lo, lo + width)
+            seen.append(x1)
+            run(x1)
+    best, best_J = x0, ev(x0)[0]
+    found = False
+    for x in seen:
+        J = ev(x)[0]
+        if inside(x) and (not found or J < best_J):
+            best, best_J, found = x, J, True
+    return best, best_J
 
 
 # ============================================================================ a set of plants
