@@ -622,6 +622,20 @@ def verification_line(result: Any) -> str:
     return nominal_line(result)
 
 
+#: The quantities the verdict line always shows (:func:`nominal_line`).
+_SHOWN = ("overshoot", "t_s", "M_s", "max |u|")
+
+
+def _constrained_figures(spec: Any, ver: Any) -> str:
+    """``, PM 45.29 deg, M_t 1.299``: the measured value of each other constraint given
+    (:attr:`~optune.analysis.Verification.measured`), in table order."""
+    parts = [f", {c.label} {format_number(ver.measured[c.key], sig=4)}"
+             f"{c.unit_text(spec.time_unit)}"
+             for c, _ in spec.constraints.given()
+             if c.label not in _SHOWN and c.key in ver.measured]
+    return "".join(parts)
+
+
 def nominal_line(result: Any) -> str:
     """VERIFIED / UNVERIFIED on the (nominal) plant with the exact-delay figures; a robust
     run's line says it is the nominal plant's."""
@@ -631,7 +645,8 @@ def nominal_line(result: Any) -> str:
                f"overshoot {format_number(m.overshoot_pct, decimals=3)} %, "
                f"t_s {format_number(m.settling_time, decimals=3)} {result.spec.time_unit}, "
                f"M_s {format_number(f.ms, decimals=3)}, "
-               f"max |u| {format_number(_max_control(ver))}")
+               f"max |u| {format_number(_max_control(ver))}"
+               + _constrained_figures(result.spec, ver))
     if result.robust is not None:
         met = ("every constraint met" if ver.feasible else
                "FAILS: " + "; ".join(ver.violations))
