@@ -32,6 +32,7 @@ from scipy.optimize import minimize
 from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plant import FOPTD, PlantBox
+from ..model.plants import Plant
 from ..spec import CONSTRAINT_KEYS, TuneSpec
 from .verification import LoopFigures, Verification, excess, measure, verify
 
@@ -134,7 +135,7 @@ def _plant_dict(p: FOPTD) -> dict[str, float]:
     return {"gain": p.k, "time_constant": p.tau, "delay": p.theta}
 
 
-def excesses(plant: FOPTD, pid: PID, spec: TuneSpec, ver: Verification) -> dict[str, float]:
+def excesses(plant: Plant, pid: PID, spec: TuneSpec, ver: Verification) -> dict[str, float]:
     """Each constrained quantity's normalised excess over its limit (> 0: violated)."""
     out = {"stable": -1.0 if ver.stable else 1.0}
     figures = LoopFigures.of(plant, pid, spec, ver)

@@ -196,7 +196,7 @@ def _criterion(spec: TuneSpec, r: Response, S: Sensitivity) -> tuple[float, np.n
     return J, dJ
 
 
-def _steady_u_limit(plant: FOPTD, spec: TuneSpec, relative_tol: float, limit: float) -> float:
+def _steady_u_limit(plant: Plant, spec: TuneSpec, relative_tol: float, limit: float) -> float:
     """The polish's bound on the steady-state |u|: ``max_control`` itself where the gains
     move it (no integral action), else (u_final = r/k or -d whatever the gains) the
     verification's rule, ``max_control`` (1 + ``relative_tol``): a row the gains cannot
@@ -215,7 +215,7 @@ class _Loop:
     frequency rows (rad/s), ``relative_tol``: the verification's.
     """
 
-    plant: FOPTD
+    plant: Plant
     pid: PID
     spec: TuneSpec
     resp: dict[str, tuple[Response, Sensitivity | None]]
@@ -255,6 +255,7 @@ def _overshoot_rows(x: _Loop, limit: float, exact: bool) -> list[_Block]:
     assert S is not None
     dyf = sgn * S.dy_final
     ys, dys = _segment_peaks(r.t, sgn * r.y, sgn * r.dy, sgn * S.dy, sgn * S.ddy)
+    assert dys is not None
     top = _block_argmax(ys, max(N_PEAK_BLOCKS, -(-ys.shape[0] // BLOCK_SAMPLES_MAX)))
     return [(100.0 * (limit / 100.0 + OVERSHOOT_SLACK + 1.0 - ys[top] / yf),
              -100.0 * (dys[top] / yf - np.outer(ys[top], dyf) / yf**2))]
@@ -268,7 +269,7 @@ def _sensitivity_rows(x: _Loop, limit: float, exact: bool) -> list[_Block]:
     if not exact:
         L = pid.frequency_response(w) * x.plant.frequency_response(w)
         return [(np.abs(1 + L) ** 2 * ms_lim**2 - 1.0, None)]
-    Gp = x.plant.frequency_response(w)
+    Gp = np.asarray(x.plant.frequency_response(w))
     jw = 1j * w
     one_l = 1.0 + pid.frequency_response(w) * Gp
     mag2 = np.abs(one_l) ** 2
@@ -335,7 +336,7 @@ def _peak_rows(x: _Loop, exact: bool, value: Callable[[np.ndarray, np.ndarray], 
     their Jacobian slope(C, L, dC, dL) (columns: gains)."""
     w = x.w
     C = x.pid.frequency_response(w)
-    Gp = x.plant.frequency_response(w)
+    Gp = np.asarray(x.plant.frequency_response(w))
     L = C * Gp
     g = value(C, L)
     if not exact:
@@ -369,7 +370,7 @@ def _control_sensitivity_rows(x: _Loop, limit: float, exact: bool) -> list[_Bloc
     # decades (as the NLP's rows)
     wh = x.w[-1] * np.geomspace(1.0, 1e3, 61)[1:]
     Ch = pid.frequency_response(wh)
-    g0 = np.abs(x.plant.frequency_response(wh))
+    g0 = np.abs(np.asarray(x.plant.frequency_response(wh)))
     a = np.abs(Ch)
     gh = 1.0 - a * (1.0 + m * g0) / m
     out.append((gh, None if not exact else
