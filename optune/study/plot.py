@@ -55,6 +55,7 @@ from ..io.plot import (
     place_labels,
     rule_style,
 )
+from ..spec import CONSTRAINTS
 from ..validation import show_value  # the same rendering of given values as config errors
 from .result import StudyResult
 from .rows import float_or_nan
@@ -211,9 +212,15 @@ def _x_of(rows: Sequence[Mapping[str, Any]], fld: str) -> tuple[np.ndarray, list
 
 
 def _label(fld: str) -> str:
-    return {"plant.delay_ratio": "θ/τ (plant.delay_ratio)",
-            "constraints.max_overshoot_pct": "allowed overshoot (%)",
-            "constraints.max_sensitivity": "allowed M_s"}.get(fld, fld)
+    """The axis label of a swept field: a constraint's by the table (``allowed M_s``,
+    ``allowed overshoot (%)``)."""
+    if fld == "plant.delay_ratio":
+        return "θ/τ (plant.delay_ratio)"
+    for c in CONSTRAINTS:
+        if c.path == fld:
+            unit = {"%": "%", "deg": "deg", "time": "units.time"}.get(c.unit)
+            return f"allowed {c.label}" + (f" ({unit})" if unit else "")
+    return fld
 
 
 def gains_figure(rows: Sequence[Mapping[str, Any]], fld: str, *, fields: Sequence[str] = (),
