@@ -88,6 +88,9 @@ class FrequencyMetrics:
         per output unit (inf for an unstable loop or an ideal derivative).
     w_ks : float
         Frequency of that peak, rad/s (inf where it is the limit w -> inf).
+    w_dm : float
+        Gain-crossover frequency of the delay margin, rad/s (the crossover of the smallest
+        PM/w_gc: not always that of the smallest phase margin).
     """
 
     ms: float
@@ -102,6 +105,7 @@ class FrequencyMetrics:
     encirclements: int
     ks: float = math.nan
     w_ks: float = math.nan
+    w_dm: float = math.nan
 
     @property
     def gain_margin_db(self) -> float:
@@ -1071,7 +1075,7 @@ def frequency_metrics(plant: Plant, pid: PID) -> FrequencyMetrics:
     if not stable:
         ms = math.inf
     # gain crossovers
-    pm, w_gc, dm = math.inf, math.nan, math.inf
+    pm, w_gc, dm, w_dm = math.inf, math.nan, math.inf, math.nan
     mag = np.abs(L) - 1.0
     for idx in np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]:
         wc = _bracketed_root(lambda x: abs(Lw(x)) - 1.0, w[idx], w[idx + 1])
@@ -1080,15 +1084,14 @@ def frequency_metrics(plant: Plant, pid: PID) -> FrequencyMetrics:
         pmi = (pmi + 180.0) % 360.0 - 180.0
         if pmi < pm:
             pm, w_gc = pmi, wc
-        if pmi > 0:
-            dm = min(dm, math.radians(pmi) / wc)
-        else:
-            dm = 0.0
+        dmi = math.radians(pmi) / wc if pmi > 0 else 0.0
+        if dmi < dm:
+            dm, w_dm = dmi, wc
     ks, w_ks = (_control_sensitivity(plant, pid, w, L, tail) if stable
                 else (math.inf, math.inf))
     return FrequencyMetrics(ms=ms, w_ms=w_ms, mt=mt, gain_margin=gm, w_pc=w_pc,
                             phase_margin=pm, w_gc=w_gc, delay_margin=dm, stable=stable,
-                            encirclements=enc, ks=ks, w_ks=w_ks)
+                            encirclements=enc, ks=ks, w_ks=w_ks, w_dm=w_dm)
 
 
 @dataclass(frozen=True)

@@ -414,7 +414,7 @@ def _margin_rows(name: str) -> Callable[[_Loop, float, bool], list[_Block]]:
             return [(g_row, np.zeros((1, n)) if exact else None)]
         if not exact:
             return [(np.array([g]), None)]
-        w = fm.w_pc if name == "gain_margin" else fm.w_gc
+        w = {"gain_margin": fm.w_pc, "phase_margin": fm.w_gc, "delay_margin": fm.w_dm}[name]
         if not (math.isfinite(w) and w > 0.0):
             return [(np.array([g]), np.zeros((1, n)))]
         dw, dx = _log_slopes(x, w)
@@ -426,8 +426,8 @@ def _margin_rows(name: str) -> Callable[[_Loop, float, bool], list[_Block]]:
             d_pm = dx.imag + dw.imag * dwdx        # rad per unit gain
             if name == "phase_margin":
                 d_value = np.degrees(d_pm)
-            else:
-                pm = math.radians(fm.phase_margin)
+            else:                     # DM = PM/w at its own crossover
+                pm = value * w
                 d_value = (d_pm * w - pm * dwdx) / w**2
         return [(np.array([g]), (d_value / lim)[None, :])]
     return rows

@@ -149,8 +149,9 @@ def test_the_smallest_margin_counts_where_there_are_several_crossovers() -> None
     pm, wc = min(pms)
     assert fm.phase_margin == pytest.approx(pm, abs=1e-6)
     assert fm.w_gc == pytest.approx(wc, rel=1e-8)
-    assert fm.delay_margin == pytest.approx(min(math.radians(p) / x for p, x in pms if p > 0),
-                                            rel=1e-6)
+    dm, w_dm = min((math.radians(p) / x, x) for p, x in pms if p > 0)
+    assert fm.delay_margin == pytest.approx(dm, rel=1e-6)
+    assert fm.w_dm == pytest.approx(w_dm, rel=1e-8)
     assert fm.gain_margin == pytest.approx(_brute(plant, pid)["gain_margin"], rel=1e-5)
 
 
