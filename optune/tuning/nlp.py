@@ -704,7 +704,9 @@ def _control_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
             g0 = ca.sqrt((nre**2 + nim**2) / (dre**2 + dim**2))
         g.add((cre**2 + cim**2) * (1.0 + v["ks"] * g0) ** 2 / v["ks"] ** 2,
               f"max_control_sensitivity[{gi:.4g}, envelope]", -ca.inf, 1.0)
-    c_inf = v.kp + (v.kd / v.tf if key.structure.has_d else 0.0)
+    # C(j inf) = kp + kd/tf: (1 + N) kp for tf = kd/(N kp) (no 0/0 at kd = 0)
+    c_inf = loop_feedthrough(v.kp, v.kd, v["tf"] if key.filter_mode == "n" else v.tf, 1.0,
+                             has_d=key.structure.has_d, filter_mode=key.filter_mode)
     g.add(c_inf / v["ks"], "max_control_sensitivity[inf]", -ca.inf, 1.0)
 
 
