@@ -297,7 +297,7 @@ def test_validate_applies_overrides(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = _run(capsys, "validate", PAPER, "--set", "constraints.max_sensitivity=1.6",
                         "--set", "objective.criterion=ise")
     assert code == 0
-    assert "M_s <= 1.6" in out and "ISE" in out
+    assert "M_s <= 1.6" in _flat(out) and "ISE" in out
 
 
 # --------------------------------------------------------------------------- tune
