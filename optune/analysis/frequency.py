@@ -628,7 +628,8 @@ COMMON_LOG_POINTS = 4000
 def common_frequency_grid(plant: Plant, pids: Sequence[PID]) -> np.ndarray:
     """One frequency grid (rad/s) for several controllers of ``plant``.
 
-    The union of their :func:`frequency_grid` ranges [w_lo, w_hi]: :data:`COMMON_LOG_POINTS`
+    The union of their :func:`frequency_grid` ranges [w_lo, w_hi] (w_hi at least twice
+    each one's ||KS|| peak frequency ``w_ks``): :data:`COMMON_LOG_POINTS`
     log-spaced points and, with a delay, linear points every pi/(16 theta) (resolving the
     delay's phase rotation as :func:`frequency_grid` does; at most
     :data:`MAX_LINEAR_POINTS`), and for a plant other than the FOPTD the points around its
@@ -644,6 +645,10 @@ def common_frequency_grid(plant: Plant, pids: Sequence[PID]) -> np.ndarray:
     grids = [frequency_grid(plant, pid) for pid in pids]
     w_lo = min(float(g[0]) for g in grids)
     w_hi = max(float(g[-1]) for g in grids)
+    # and past each controller's ||KS|| peak (a filtered derivative's lies above the
+    # figures of L): the control-sensitivity panel shows it
+    peaks = [frequency_metrics(plant, pid).w_ks for pid in pids]
+    w_hi = max([w_hi] + [2.0 * p for p in peaks if math.isfinite(p)])
     parts = [np.logspace(math.log10(w_lo), math.log10(w_hi), COMMON_LOG_POINTS)]
     if plant.theta > 0:
         dw = math.pi / (16.0 * plant.theta)  # LINEAR_STEP_PHASE/theta
