@@ -87,12 +87,14 @@ def global_search(
     seed, maxiter, popsize : int
         Differential-evolution settings.
     penalty : float
-        Weight of the penalty: the sum of (100 e)^2 over each constraint's positive
-        normalised :func:`~optune.analysis.verification.excess` e (the verification's).
+        Weight of the penalty: the sum of (100 e)^2 over each constraint's normalised
+        :func:`~optune.analysis.verification.excess` (the verification's) where it is
+        above its margin, ``_INSIDE`` of the tolerance inside the edge.
     """
     st = spec.structure
     H = spec.horizon_for(plant)
     count = [0]
+    margins = _margins()
 
     def pid_of(x: np.ndarray) -> PID:
         return spec.pid_from(float(x[0]), float(x[1]) if st.has_i else 0.0,
@@ -118,7 +120,9 @@ def global_search(
             for con, limit in spec.constraints.given():
                 value = measure(con.key, figures)
                 if value is not None:
-                    e[con.key] = excess(con.key, value, limit)
+                    # penalised from _INSIDE of the tolerance inside its edge on, as the
+                    # polish and the set's search accept (_margins)
+                    e[con.key] = excess(con.key, value, limit) - margins[con.key]
             return J * (1.0 + penalty * _penalty(e))
         except (ParameterError, ValueError, FloatingPointError):
             return 1e6
