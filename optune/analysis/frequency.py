@@ -652,7 +652,8 @@ def common_frequency_grid(plant: Plant, pids: Sequence[PID]) -> np.ndarray:
     parts = [np.logspace(math.log10(w_lo), math.log10(w_hi), COMMON_LOG_POINTS)]
     if plant.theta > 0:
         dw = math.pi / (16.0 * plant.theta)  # LINEAR_STEP_PHASE/theta
-        parts.append(np.linspace(w_lo, w_hi, int(min(max(w_hi / dw, 2), MAX_LINEAR_POINTS))))
+        n = math.ceil((w_hi - w_lo) / dw) + 1   # steps of at most dw
+        parts.append(np.linspace(w_lo, w_hi, int(min(max(n, 2), MAX_LINEAR_POINTS))))
     if not isinstance(plant, FOPTD):
         for pid in pids:  # the resonances' points (:func:`frequency_grid`)
             extra = _generic_range(plant, pid)[2]

@@ -453,7 +453,10 @@ def test_common_grid_covers_every_controllers_grid_and_resolves_the_delay() -> N
     w = common_frequency_grid(PAPER, pids)
     grids = [frequency_grid(PAPER, pid) for pid in pids]
     assert w[0] == pytest.approx(min(g[0] for g in grids), rel=1e-12)
-    assert w[-1] == pytest.approx(max(g[-1] for g in grids), rel=1e-12)
+    # ... and past twice each one's ||KS|| peak frequency (its panel of sensitivity.png)
+    peaks = [frequency_metrics(PAPER, pid).w_ks for pid in pids]
+    assert w[-1] == pytest.approx(max([g[-1] for g in grids]
+                                      + [2.0 * p for p in peaks if math.isfinite(p)]), rel=1e-12)
     # the delay turns the phase by at most pi/16 between neighbouring points
     assert np.max(np.diff(w)) * PAPER.theta <= math.pi / 16 * (1 + 1e-9)
     # the peak of |S| is sampled to within a small fraction of the exact M_s
@@ -462,6 +465,10 @@ def test_common_grid_covers_every_controllers_grid_and_resolves_the_delay() -> N
         ms = frequency_metrics(PAPER, pid).ms
         assert np.max(np.abs(d.S)) == pytest.approx(ms, rel=1e-3)
         assert np.max(np.abs(d.S)) <= ms * (1 + 1e-9)
+        ks = frequency_metrics(PAPER, pid).ks       # inf for the ideal derivative
+        assert np.max(np.abs(d.KS)) <= ks * (1 + 1e-9)
+        if math.isfinite(ks):
+            assert np.max(np.abs(d.KS)) == pytest.approx(ks, rel=1e-3)
 
 
 def test_loop_frequency_responses_on_a_given_grid_and_of_no_controller() -> None:
