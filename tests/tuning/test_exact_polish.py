@@ -202,7 +202,8 @@ def test_derivative_time_bound_holds_for_a_reverse_acting_plant() -> None:
         assert getattr(out[-3.0], g) == pytest.approx(-getattr(out[3.0], g), rel=1e-6)
 
 
-@pytest.mark.parametrize("horizon", [50.0, 300.0])
+# 300 s: the same check on a six-times longer record, 28 s of CPU: slow
+@pytest.mark.parametrize("horizon", [50.0, pytest.param(300.0, marks=pytest.mark.slow)])
 def test_polish_from_a_rule_reaches_the_optimum_on_a_long_horizon(horizon: float) -> None:
     """On a long horizon the settled tail, y = 1 to rounding, sat exactly on the
     zero-overshoot bound: SLSQP stalled ('inequality constraints incompatible') or

@@ -605,7 +605,8 @@ def test_mirror_plant_gives_the_mirror_result(spec) -> None:
             rows_pos[r.name].verification.objective, rel=1e-9)
 
 
-@pytest.mark.parametrize("horizon", [50.0, 300.0])
+# 300 s: the same check on a six-times longer record, 28 s of CPU: slow
+@pytest.mark.parametrize("horizon", [50.0, pytest.param(300.0, marks=pytest.mark.slow)])
 def test_a_long_horizon_keeps_the_optimum(horizon: float) -> None:
     """configs/paper.yaml with horizon 50 or 300 s returned simc-pid (ITAE 0.300) although
     the 10 s optimum is feasible there with 0.112 (the tail after it settles adds ~0)."""
@@ -643,7 +644,7 @@ SETTLING_CASES = [
     pytest.param(FOPTD(-0.17527, 0.011577, 0.087033), TuneSpec(
         structure="p", criterion="itae", scenario="disturbance", horizon=0.7362,
         constraints=Constraints(max_overshoot_pct=5.0, max_settling_time=0.1472)),
-        id="p-disturbance"),
+        id="p-disturbance", marks=pytest.mark.slow),         # 20 s of CPU
 ]
 
 

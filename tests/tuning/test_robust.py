@@ -126,6 +126,9 @@ def test_extra_plants_alone_are_a_set() -> None:
     assert mos_overshoot(extra, r.robust.nominal.pid, r.robust.horizon) > 1.0
 
 
+# 38 s of CPU; the default run keeps tests/test_cli_robust.py's infeasible box (exit 1,
+# the binding plant named)
+@pytest.mark.slow
 def test_jointly_infeasible_set_is_unverified_and_names_the_binding_plant() -> None:
     spec = TuneSpec(structure="pi", criterion="iae", scenario="setpoint",
                     constraints=Constraints(max_settling_time=2.0, max_overshoot_pct=0.0),
