@@ -512,10 +512,14 @@ def test_shipped_configs_run_tiny(name, tmp_path, capsys):
 def test_sigint_stops_workers_and_exits_130(tmp_path):
     cfg = tmp_path / "s.yaml"
     # chunks of 2 points: rows reach the CSV every two points, so the interrupt lands while
-    # most of the 12 are still to do (with the default chunks a worker's rows arrive
-    # together and the study could finish before the signal)
+    # most of the points are still to do (with the default chunks a worker's rows arrive
+    # together and the study could finish before the signal); 100 points, not 12: on a
+    # loaded machine this test's polling may stall for seconds, and 12 fast points then
+    # finished before the signal (exit 0); the interrupt comes after the first rows, so
+    # the count costs nothing
+    n = 100
     raw = fast_raw({"sweep": [{"field": "plant.delay_ratio",
-                               "logspace": {"start": 0.1, "stop": 3.0, "num": 12}}],
+                               "logspace": {"start": 0.1, "stop": 3.0, "num": n}}],
                     "polish": False, "workers": 2, "chunk_size": 2})
     cfg.write_text(yaml.safe_dump(raw))
     out = tmp_path / "out"
@@ -536,7 +540,7 @@ def test_sigint_stops_workers_and_exits_130(tmp_path):
     assert proc.returncode == 130, err
     assert "interrupted" in err and err.count("\n") == 1
     rows = csv_rows(csv_path)
-    assert 2 <= len(rows) < 12
+    assert 2 <= len(rows) < n
     assert csv_path.read_bytes().endswith(b"\n")
     assert len({r["point_id"] for r in rows}) == len(rows)
     # no orphaned worker keeps writing
