@@ -34,8 +34,17 @@ from .errors import NUMBER_RULES, ConfigError, ParameterError, require_number
 from .model.controller import PID, Structure
 from .model.forms import TIME_UNITS
 from .model.pade import MAX_ORDER
-from .model.plant import FOPTD, PlantBox, default_horizon
-from .model.plants import IPTD, SOPTD, Plant, RationalPlant, is_plant, plant_kind
+from .model.plants import (
+    FOPTD,
+    IPTD,
+    SOPTD,
+    Plant,
+    PlantBox,
+    RationalPlant,
+    default_horizon,
+    is_plant,
+    plant_kind,
+)
 from .model.plants import KINDS as PLANT_KINDS
 
 __all__ = [
@@ -78,7 +87,7 @@ DEFAULT_FILTER_N: float = 10.0
 #: The objective over a set of plants: the nominal plant's, the worst over the set, or
 #: the mean over the set's centre, vertices, extra plants and nominal plant.
 ROBUST_MODES: tuple[str, ...] = ("nominal", "worst", "mean")
-#: The uncertain plant parameters, YAML name -> :class:`~optune.model.plant.FOPTD`
+#: The uncertain plant parameters, YAML name -> :class:`~optune.model.plants.FOPTD`
 #: attribute.
 UNCERTAIN: Mapping[str, str] = MappingProxyType(
     {"gain": "k", "time_constant": "tau", "delay": "theta"})
@@ -1028,7 +1037,7 @@ class TuneSpec:
         (setpoint, disturbance) weights for "both".
     horizon : float or None
         Seconds; None = automatic (:func:`plant_horizon`: for an FOPTD
-        :func:`optune.model.plant.default_horizon`, at least the paper's 10 s for
+        :meth:`optune.model.plants.Plant.default_horizon`, at least the paper's 10 s for
         tau + theta ~ 1).
     tf : float or None
         Derivative filter time constant in seconds, > 0 (fixed) ...
@@ -1191,9 +1200,9 @@ class TuneSpec:
 def plant_horizon(plant: Plant) -> float:
     """The automatic horizon in seconds for ``plant`` (no ``objective.horizon``).
 
-    An FOPTD: max(:func:`~optune.model.plant.default_horizon`, 10 (theta + tau)/1.3),
+    An FOPTD: max(:meth:`~optune.model.plants.Plant.default_horizon`, 10 (theta + tau)/1.3),
     the paper's 10 s for its theta + tau = 1.3 s, as it always was. Any other plant:
-    :func:`~optune.model.plant.default_horizon` (8 theta + 4 T_sum for a stable plant,
+    :meth:`~optune.model.plants.Plant.default_horizon` (8 theta + 4 T_sum for a stable plant,
     40 (theta + T_sum/2) for an integrating one, an inverse response counted as delay).
 
     Raises

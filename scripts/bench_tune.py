@@ -47,7 +47,7 @@ from optune.io.config import (
     load_config,
     tune_config,
 )
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.rules.classic import baseline
 from optune.spec import AUTO_ORDERS
 from optune.tuning import nlp, scaling, solver, starts

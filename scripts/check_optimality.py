@@ -49,8 +49,7 @@ from optune.analysis.simulation import simulate
 from optune.analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL, objective_of
 from optune.io.config import Constraints
 from optune.model.controller import PID
-from optune.model.plant import FOPTD
-from optune.model.plants import IPTD, SOPTD, Plant, RationalPlant, time_scales
+from optune.model.plants import FOPTD, IPTD, SOPTD, Plant, RationalPlant, time_scales
 from optune.rules.classic import baselines_for
 from optune.tuning.pipeline import TuneSpec, tune
 from optune.tuning.reference import global_search

@@ -17,7 +17,7 @@ import pytest
 
 import optune
 from optune.model.controller import PID
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 
 # the test process is ours: one BLAS/OpenMP thread, as the command line runs
 # (tests/test_threads.py checks the limit and that importing optune alone sets none)
@@ -25,7 +25,7 @@ optune.limit_threads()
 
 # --------------------------------------------------------------------------- paper data
 #: The paper's plant e^(-0.3 s)/(s + 1), built here (not imported) so that a change of
-#: optune.model.plant.PAPER_PLANT cannot silently change the reference.
+#: optune.model.plants.PAPER_PLANT cannot silently change the reference.
 PAPER = FOPTD(k=1.0, tau=1.0, theta=0.3)
 #: Case 1 (1/1 Padé + Routh, Z-N PID): Kp = 4.6, Ki = 11.194, Kd = 0.473.
 ZN_PADE = dict(kp=4.6, ki=11.194, kd=0.473)

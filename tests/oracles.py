@@ -1,5 +1,5 @@
 """Independent simulators for the tests (no import of the code under test beyond the
-value types :class:`~optune.model.plant.FOPTD` and :class:`~optune.model.controller.PID`).
+value types :class:`~optune.model.plants.FOPTD` and :class:`~optune.model.controller.PID`).
 
 * :func:`mos_reference`: the method of steps; on each delay interval the delay-free ODE is
   integrated by scipy's LSODA (rtol 1e-10) with the delayed input taken from the dense
@@ -18,7 +18,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from optune.model.controller import PID
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 
 
 def mos_reference(plant: FOPTD, pid: PID, horizon: float, *, scenario: str = "setpoint",

@@ -278,7 +278,7 @@ def test_validate_shipped_configs(capsys: pytest.CaptureFixture[str], path: Path
 ])
 def test_validate_describes_every_plant_class(capsys: pytest.CaptureFixture[str], name: str,
                                               plant: str, horizon: str) -> None:
-    # the automatic horizons (model.plant.default_horizon): 8 theta + 4 (10 + 2); 40 theta
+    # the automatic horizons (Plant.default_horizon): 8 theta + 4 (10 + 2); 40 theta
     # for the integrator; 8 (theta + 1/2) + 4 (2 + 1) for the RHP zero at s = 2
     code, out, err = _run(capsys, "validate", CONFIG_DIR / f"{name}.yaml")
     assert code == 0, err

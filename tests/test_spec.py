@@ -14,8 +14,7 @@ import pytest
 
 from optune.errors import ConfigError, ParameterError
 from optune.io.config import apply_overrides, parse_config
-from optune.model.plant import FOPTD, PlantBox
-from optune.model.plants import IPTD, SOPTD, RationalPlant
+from optune.model.plants import FOPTD, IPTD, SOPTD, PlantBox, RationalPlant
 from optune.spec import MAX_GRID_POINTS, TuneSpec, Uncertainty, plant_horizon
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
@@ -135,7 +134,7 @@ def test_the_horizon_of_an_foptd_is_as_it_always_was(plant: FOPTD) -> None:
     assert TuneSpec(horizon=7.0).horizon_for(plant) == 7.0
 
 
-# (plant, T_sum, theta_e) of model.plant.default_horizon's rule by hand: T_sum the sum of
+# (plant, T_sum, theta_e) of Plant.default_horizon's rule by hand: T_sum the sum of
 # the poles' decay times 1/|Re p|, theta_e the delay plus 1/z of a RHP zero; 8 theta_e +
 # 4 T_sum (at least 10 theta_e) for a stable plant, 40 (theta_e + T_sum/2) if integrating
 @pytest.mark.parametrize(("plant", "t_sum", "theta_e"), [

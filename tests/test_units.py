@@ -22,8 +22,7 @@ from optune import TuneSpec
 from optune.analysis import check_spec_work
 from optune.cli import main
 from optune.errors import ParameterError
-from optune.model.plant import FOPTD
-from optune.model.plants import SOPTD
+from optune.model.plants import FOPTD, SOPTD
 
 #: The issue's plant, meant in minutes: tau = 5 min, theta = 1 min.
 MINUTES = {

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.controller import PID
-from ..model.plant import FOPTD
+from ..model.plants import FOPTD
 from ..spec import TuneSpec
 from .robust import PlantSet
 from .simulation import Response, simulate

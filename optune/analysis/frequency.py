@@ -44,8 +44,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.plant import FOPTD
-from ..model.plants import Plant
+from ..model.plants import FOPTD, Plant
 
 __all__ = [
     "COMMON_LOG_POINTS", "FrequencyMetrics", "LINEAR_STEP_PHASE", "LoopFrequencyResponse",

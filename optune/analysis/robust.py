@@ -35,7 +35,7 @@ from scipy.optimize import minimize
 
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.plant import FOPTD, PlantBox
+from ..model.plants import FOPTD, PlantBox
 from ..spec import TuneSpec
 from .verification import (
     OVERSHOOT_TOL_PCT,

@@ -24,7 +24,7 @@ The grid's time scales are the plant's (:func:`~optune.model.plants.time_scales`
 FOPTD's tau): the default uniform step resolves the fastest one and theta, the graded
 nodes the filter (or the fastest plant time scale, if a step the caller chose is
 coarser). The FOPTD's grid is the one it has always had.
-:func:`~optune.model.plant.default_horizon` scales with the plant (integrating loops
+:meth:`~optune.model.plants.Plant.default_horizon` scales with the plant (integrating loops
 are slow: tens of theta).
 
 One delay interval is one matrix product: its start state and the delayed input's
@@ -106,8 +106,7 @@ from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.loop import pade_loop
 from ..model.pade import check_order
-from ..model.plant import FOPTD, default_horizon
-from ..model.plants import Plant, is_plant, time_scales
+from ..model.plants import FOPTD, Plant, default_horizon, is_plant, time_scales
 from ..model.realisation import Realisation
 from ..spec import RESPONSES
 from . import hermite

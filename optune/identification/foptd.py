@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from ..model.plant import FOPTD
+from ..model.plants import FOPTD
 from .data import Labels, check_step_data
 from .response import InputSteps, input_steps, lag_response
 from .stepfit import (

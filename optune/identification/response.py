@@ -36,8 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from ..model.plant import FOPTD
-from ..model.plants import IPTD, SOPTD
+from ..model.plants import FOPTD, IPTD, SOPTD
 
 __all__ = ["EQUAL_LAGS", "InputSteps", "input_steps", "lag_response", "foptd_response",
            "second_order_response", "second_order_shape", "integrator_response",

@@ -36,8 +36,7 @@ from scipy.optimize import least_squares
 from scipy.stats import t as student_t
 
 from ..errors import DataError, ParameterError
-from ..model.plant import FOPTD
-from ..model.plants import IPTD, SOPTD
+from ..model.plants import FOPTD, IPTD, SOPTD
 from .data import Labels, noise_level
 from .noise import NoiseModel, autocorrelation, calibrated_covariance, fit_noise, gram_inverse
 from .response import InputSteps

@@ -55,8 +55,7 @@ import yaml
 
 from ..errors import ConfigError, ParameterError
 from ..model.controller import Structure
-from ..model.plant import FOPTD
-from ..model.plants import Plant, is_plant
+from ..model.plants import FOPTD, Plant, is_plant
 from ..spec import (
     CONSTRAINT_KEYS,
     DEFAULT_FILTER_N,

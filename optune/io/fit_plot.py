@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..identification import StepFit
-from ..model.plant import FOPTD
+from ..model.plants import FOPTD
 from .plot import new_figure
 
 __all__ = ["fit_figure"]

@@ -38,8 +38,7 @@ import yaml
 from ..errors import ParameterError
 from ..identification import IPTDFit, StepFit
 from ..model.forms import TIME_UNITS
-from ..model.plant import FOPTD
-from ..model.plants import IPTD, SOPTD
+from ..model.plants import FOPTD, IPTD, SOPTD
 from ..model.reduction import half_rule
 from .config import TuneConfig, parse_config
 from .format import clean_json

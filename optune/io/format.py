@@ -19,8 +19,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.plant import FOPTD
-from ..model.plants import Plant
+from ..model.plants import FOPTD, Plant
 
 __all__ = [
     "MISSING",

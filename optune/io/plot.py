@@ -36,8 +36,7 @@ import numpy as np
 from ..analysis.envelope import Envelope
 from ..analysis.frequency import FrequencyMetrics, LoopFrequencyResponse
 from ..analysis.simulation import Response
-from ..model.plant import FOPTD
-from ..model.plants import time_scales
+from ..model.plants import FOPTD, time_scales
 
 __all__ = ["step_figure", "nyquist_figure", "bode_figure", "sensitivity_figure",
            "envelope_figure", "figure_bytes", "new_figure", "controller_style",

@@ -23,7 +23,7 @@ from typing import Any
 from ..analysis.robust import PlantCheck, PlantSet, RobustVerification
 from ..analysis.verification import steady_state_control
 from ..model.controller import PID
-from ..model.plant import FOPTD
+from ..model.plants import FOPTD
 from ..spec import UNCERTAIN, TuneSpec
 from ..tuning.result import RobustBaseline, RobustResult, TuneResult
 from .format import (

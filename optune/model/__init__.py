@@ -22,14 +22,19 @@ from .loop import (
     routh_table_p_gain,
 )
 from .pade import MAX_ORDER, PadeSS, check_order, pade_coefficients, pade_ss, pade_tf
-from .plant import BENCHMARK_PLANTS, FOPTD, PAPER_PLANT, PlantBox, as_foptd, default_horizon
 from .plants import (
+    BENCHMARK_PLANTS,
+    FOPTD,
     IPTD,
     KINDS,
+    PAPER_PLANT,
     SOPTD,
     Plant,
+    PlantBox,
     RationalPlant,
+    as_foptd,
     as_plant,
+    default_horizon,
     is_plant,
     plant_kind,
     time_scales,
@@ -55,7 +60,7 @@ __all__ = [
     "p_gain_stability_interval", "pade_coefficients", "pade_loop", "pade_ss", "pade_tf",
     "rhp_roots_by_routh", "routh_array", "routh_first_column", "routh_rows",
     "routh_table_p_gain",
-    # the plant classes beyond the FOPTD (optune.model.plants, optune.model.realisation)
+    # the plant hierarchy beyond the FOPTD (optune.model.plants, optune.model.realisation)
     "IPTD", "KINDS", "SOPTD", "Plant", "RationalPlant", "Realisation", "as_plant", "is_plant",
     "plant_kind", "proper_realisation", "time_scales",
     # Skogestad's half rule (optune.model.reduction)

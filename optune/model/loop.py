@@ -31,7 +31,7 @@ import scipy.linalg as sla
 from ..errors import ParameterError
 from .controller import PID, derivative_kind
 from .pade import check_order, pade_ss, pade_tf
-from .plant import FOPTD
+from .plants import FOPTD
 from .realisation import Realisation
 
 if TYPE_CHECKING:

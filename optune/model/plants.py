@@ -1,17 +1,24 @@
-"""Plant classes beyond the FOPTD: second order plus delay, integrating plus delay, and any
-proper rational transfer function with one input delay.
+"""The plant classes: one base class and the FOPTD, SOPTD, IPTD and any proper rational
+transfer function with one input delay.
 
+    Plant         the base class: G(s) = G0(s) e^(-theta s), G0 rational
+    FOPTD         k e^(-theta s) / (tau s + 1)
     SOPTD         k e^(-theta s) / ((tau1 s + 1)(tau2 s + 1))
                   k e^(-theta s) / (tau0^2 s^2 + 2 zeta tau0 s + 1)   (natural period tau0)
     IPTD          k e^(-theta s) / s,   k e^(-theta s) / (s (tau s + 1))
     RationalPlant num(s)/den(s) e^(-theta s), proper, stable or with one pole at s = 0
 
-Each class, like :class:`optune.model.plant.FOPTD`, is a frozen value with its delay
-``theta``, a gain ``k`` (the steady-state gain G0(0); for an integrating plant the
-velocity gain lim s G0(s), in 1/s), :meth:`rational` (num, den), :meth:`realisation`
-(:class:`~optune.model.realisation.Realisation`), :meth:`frequency_response` (the exact
-e^(-j w theta)), :meth:`to_config` (the YAML mapping), :meth:`describe` and
-:meth:`to_control` / :meth:`from_control` (python-control). :data:`Plant` is the union.
+Each class is a frozen value with its delay ``theta``, a gain ``k`` (the steady-state gain
+G0(0); for an integrating plant the velocity gain lim s G0(s), in 1/s), its YAML
+:attr:`~Plant.kind`, :meth:`~Plant.rational` (num, den), :meth:`~Plant.realisation`
+(:class:`~optune.model.realisation.Realisation`), :meth:`~Plant.frequency_response` (the
+exact e^(-j w theta)), :meth:`~Plant.time_scales`, :meth:`~Plant.default_horizon`,
+:meth:`~Plant.with_gain`, :meth:`~Plant.same_as`, :meth:`~Plant.to_config` (the YAML
+mapping), :meth:`~Plant.describe` and :meth:`~Plant.to_control` /
+:meth:`~Plant.from_control` (python-control). :class:`Plant` writes them once on
+:meth:`~Plant.rational`; the :class:`FOPTD` overrides them with its closed forms (the
+numbers optune has always given for it). :class:`PlantBox` is a box of FOPTDs (robust
+tuning).
 
 References
 ----------
@@ -23,19 +30,21 @@ References
 
 from __future__ import annotations
 
+import cmath
+import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar, TypeGuard
 
 import numpy as np
 
 from ..errors import ParameterError, require_finite, require_number
-from .plant import FOPTD
 from .realisation import Realisation, proper_realisation
 
-__all__ = ["IPTD", "KINDS", "Plant", "RationalPlant", "SOPTD", "as_plant", "is_plant",
-           "plant_kind", "time_scales"]
+__all__ = ["AXES", "BENCHMARK_PLANTS", "FOPTD", "IPTD", "KINDS", "NAMES", "PAPER_PLANT",
+           "Plant", "PlantBox", "RationalPlant", "SOPTD", "as_foptd", "as_plant",
+           "default_horizon", "is_plant", "plant_kind", "time_scales"]
 
 #: The plant classes by their YAML ``type``.
 KINDS: tuple[str, ...] = ("foptd", "soptd", "iptd", "tf")
@@ -66,24 +75,74 @@ def _g(x: float) -> str:
     return f"{x:g}"
 
 
-class _DelayedRational:
-    """What every plant class shares, written on :meth:`rational` and :meth:`realisation`."""
+class Plant:
+    """A plant optune tunes, G(s) = G0(s) e^(-theta s) with G0 proper and rational: the
+    base class of :class:`FOPTD`, :class:`SOPTD`, :class:`IPTD` and :class:`RationalPlant`.
+
+    What every plant class shares is written here once, on :meth:`rational`; a subclass
+    gives :meth:`rational`, :meth:`realisation`, :meth:`to_config`, :meth:`describe`,
+    :meth:`with_gain`, :meth:`from_control` and its ``kind``, and may override the rest
+    with closed forms (the :class:`FOPTD` does, keeping its numbers).
+
+    Attributes
+    ----------
+    theta : float
+        The dead time in seconds, >= 0.
+    k : float
+        The steady-state gain G0(0); for an integrating plant the velocity gain
+        lim s G0(s) in 1/s.
+    kind : str
+        The YAML ``type`` ("foptd", "soptd", "iptd" or "tf"; :data:`KINDS`).
+    """
 
     theta: float
+    #: The YAML ``type``.
+    kind: ClassVar[str] = ""
 
-    # the subclasses provide these
-    kind: str = ""
+    if TYPE_CHECKING:   # a field of the dataclasses, a property of RationalPlant
+        @property
+        def k(self) -> float: ...
 
+    # ---------------------------------------------------------------- the subclasses'
     def rational(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - abstract
+        """(num, den) of G0, descending powers of s."""
         raise NotImplementedError
 
     def realisation(self) -> Realisation:  # pragma: no cover - abstract
+        """A state-space realisation of G0."""
         raise NotImplementedError
 
+    def to_config(self) -> dict[str, Any]:  # pragma: no cover - abstract
+        """The YAML mapping (``type`` first; the FOPTD's has none)."""
+        raise NotImplementedError
+
+    def describe(self) -> str:  # pragma: no cover - abstract
+        """The transfer function in one line."""
+        raise NotImplementedError
+
+    def with_gain(self, k: float) -> Plant:  # pragma: no cover - abstract
+        """The same plant with the gain ``k`` (G0 times k/self.k, the delay kept).
+
+        Raises
+        ------
+        ParameterError
+            ``k`` not a finite non-zero number (named ``gain``).
+        """
+        raise NotImplementedError
+
+    def _scaled(self, f: float) -> Plant:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    # ---------------------------------------------------------------- shared
     @property
     def delay(self) -> float:
         """The dead time theta in seconds (the YAML's ``delay``)."""
         return self.theta
+
+    @property
+    def gain(self) -> float:
+        """The gain k (the YAML's ``gain``)."""
+        return self.k
 
     @property
     def integrating(self) -> bool:
@@ -113,7 +172,87 @@ class _DelayedRational:
         jw = 1j * w
         return np.polyval(num, jw) / np.polyval(den, jw) * np.exp(-jw * self.theta)
 
-    def time_scaled(self, factor: float) -> Any:
+    def evaluator(self) -> Callable[[complex], complex]:
+        """s -> G(s) = G0(s) e^(-theta s) at one complex s, on Python complex numbers
+        (Horner on G0's coefficients; for the scalar root searches, which call it
+        tens of times)."""
+        num, den = (tuple(float(a) for a in p) for p in self.rational())
+        theta = self.theta
+
+        def G(s: complex) -> complex:
+            n = d = 0j
+            for a in num:
+                n = n * s + a
+            for a in den:
+                d = d * s + a
+            return n / d * cmath.exp(-s * theta)
+
+        return G
+
+    def time_scales(self) -> tuple[float, float]:
+        """(fast, slow): the smallest and largest time constant of G0's poles and zeros in
+        s, 1/|p| over the non-zero poles and zeros (complex ones by their modulus).
+
+        A pure integrator without other dynamics has none: then both are the delay (or
+        1 s without a delay)."""
+        roots = np.concatenate([self.poles(), self.zeros()])
+        roots = roots[np.abs(roots) > 0.0]
+        if roots.size == 0:
+            s = self.theta if self.theta > 0.0 else 1.0
+            return s, s
+        tc = 1.0 / np.abs(roots)
+        return float(np.min(tc)), float(np.max(tc))
+
+    def default_horizon(self) -> float:
+        """A horizon (s) long enough for reasonable PID loops on the plant to settle.
+
+        Returns
+        -------
+        float
+            * Stable plants: 8 theta + 4 T_sum, at least 10 theta, with T_sum the sum of
+              the decay time constants 1/|Re p| of G0's poles (the FOPTD's rule with tau
+              -> T_sum: tau1 + tau2 for two lags, 2 tau0/zeta for an underdamped pair,
+              whose envelope decays like e^(-zeta t/tau0)), and theta plus 1/z for each
+              right-half-plane zero z (an inverse response delays the output as a dead
+              time does, the half rule).
+            * Integrating plants: 40 theta_e with theta_e = theta + T_sum/2 (T_sum over
+              the non-zero poles) the effective delay of Skogestad's half rule: SIMC
+              gives tau_I = 8 theta_e for a PI on the integrator, and the load response
+              of such a loop settles in about five tau_I. A pure integrator without a
+              delay has no time scale: 40 s.
+            At least 1e-6 s. (:meth:`FOPTD.default_horizon`: 8 theta + 4 tau, at least
+            10 theta.)
+
+        References
+        ----------
+        .. [1] S. Skogestad, "Simple analytic rules for model reduction and PID
+               controller tuning", J. Process Control 13 (2003) 291-309 (the half rule,
+               SIMC for integrating processes).
+        """
+        z = np.asarray(self.zeros())
+        # an inverse response (a right-half-plane zero z) delays the output as a dead
+        # time 1/z does (the half rule)
+        theta = float(self.theta) + float(np.sum(1.0 / z.real[z.real > 0.0]))
+        p = np.asarray(self.poles())
+        p = p[np.abs(p) > 0.0]
+        t_sum = float(np.sum(1.0 / np.abs(p.real))) if p.size else 0.0
+        if self.integrating:
+            theta_e = theta + 0.5 * t_sum
+            return float(max(40.0 * theta_e if theta_e > 0.0 else 40.0, 1e-6))
+        return float(max(8.0 * theta + 4.0 * t_sum, 10.0 * theta, 1e-6))
+
+    def same_as(self, other: object, rel: float = 1e-9) -> bool:
+        """True if ``other`` is a plant of the same class whose parameters (those of
+        :meth:`to_config`) are each within ``rel`` max(1, |x|) of this plant's x."""
+        if type(other) is not type(self):
+            return False
+        assert isinstance(other, Plant)
+        a, b = self.to_config(), other.to_config()
+        if a.keys() != b.keys():
+            return False
+        return all(_close(a[key], b[key], rel) for key in a)
+
+    def time_scaled(self, factor: float) -> Plant:
         """The same plant in a time unit ``factor`` times shorter: G(factor s).
 
         ``factor`` is the old time unit in the new one (60: minutes to seconds): every
@@ -128,9 +267,6 @@ class _DelayedRational:
         """
         return self._scaled(require_number("factor", factor, "> 0"))
 
-    def _scaled(self, f: float) -> Any:  # pragma: no cover - abstract
-        raise NotImplementedError
-
     def to_control(self, pade: int | None = None) -> Any:
         """G0 as a python-control ``TransferFunction``, the delay by a Padé [n/n] approximant
         (``pade`` 1..12, needed when theta > 0; see :meth:`FOPTD.to_control`)."""
@@ -138,6 +274,245 @@ class _DelayedRational:
 
         num, den = self.rational()
         return delayed_tf(num, den, self.theta, pade, f"{type(self).__name__}.to_control")
+
+    @classmethod
+    def from_control(cls, G: Any, *, delay: float) -> Plant:  # pragma: no cover - abstract
+        """The plant of a python-control system and the dead time ``delay`` in s."""
+        raise NotImplementedError
+
+
+def _close(a: Any, b: Any, rel: float) -> bool:
+    """``a`` and ``b`` (numbers, lists of numbers, None or strings) equal to ``rel``."""
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_close(x, y, rel) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float | int) and isinstance(b, float | int):
+        return abs(a - b) <= rel * max(1.0, abs(a))
+    return bool(a == b)
+
+
+# ============================================================================ FOPTD
+#: The FOPTD's attribute names and the YAML's (keyword) names for them.
+NAMES: tuple[tuple[str, str], ...] = (("k", "gain"), ("tau", "time_constant"),
+                                      ("theta", "delay"))
+
+
+@dataclass(frozen=True, init=False)
+class FOPTD(Plant):
+    """A first-order-plus-time-delay process k e^(-theta s)/(tau s + 1).
+
+    Parameters
+    ----------
+    k, gain : float
+        Steady-state gain (non-zero; negative means reverse acting).
+    tau, time_constant : float
+        Time constant in seconds, > 0.
+    theta, delay : float
+        Dead time in seconds, >= 0.
+
+    Each parameter is given once, positionally (``FOPTD(1.0, 1.0, 0.3)``), by its symbol
+    (``k=``, ``tau=``, ``theta=``) or by the YAML config's name (``gain=``,
+    ``time_constant=``, ``delay=``). The attributes are ``k``, ``tau`` and ``theta``;
+    ``gain``, ``time_constant`` and ``delay`` read them.
+
+    Raises
+    ------
+    ParameterError
+        If a value is not finite, ``k == 0``, ``tau <= 0`` or ``theta < 0`` (the message
+        names the parameter as it was given), if a parameter is missing, or if it is
+        given by both of its names (``k=`` and ``gain=``).
+    """
+
+    k: float
+    tau: float
+    theta: float
+
+    def __init__(self, k: float | None = None, tau: float | None = None,
+                 theta: float | None = None, *, gain: float | None = None,
+                 time_constant: float | None = None, delay: float | None = None) -> None:
+        given = {"k": k, "tau": tau, "theta": theta, "gain": gain,
+                 "time_constant": time_constant, "delay": delay}
+        values: dict[str, float] = {}
+        for short, long in NAMES:
+            if given[short] is not None and given[long] is not None:
+                raise ParameterError(f"{long}: given twice, as {short}= and {long}= "
+                                     "(use one name)")
+            name = long if given[long] is not None else short
+            value = given[name]
+            if value is None:
+                raise ParameterError(f"{short}: missing (give {short}= or {long}=)")
+            values[short] = _checked(name, short, value)
+        for short, _ in NAMES:
+            object.__setattr__(self, short, values[short])
+
+    @property
+    def gain(self) -> float:
+        """The steady-state gain k (the YAML's ``gain``)."""
+        return self.k
+
+    @property
+    def time_constant(self) -> float:
+        """The time constant tau in seconds (the YAML's ``time_constant``)."""
+        return self.tau
+
+    @property
+    def delay(self) -> float:
+        """The dead time theta in seconds (the YAML's ``delay``)."""
+        return self.theta
+
+    @property
+    def ratio(self) -> float:
+        """Delay-to-time-constant ratio theta/tau (dimensionless)."""
+        return self.theta / self.tau
+
+    #: The YAML ``type``.
+    kind = "foptd"
+
+    @property
+    def integrating(self) -> bool:
+        """False: the FOPTD's pole is at -1/tau."""
+        return False
+
+    @property
+    def order(self) -> int:
+        """One state."""
+        return 1
+
+    def rational(self) -> tuple[np.ndarray, np.ndarray]:
+        """(num, den) of the delay-free part k/(tau s + 1), descending powers of s."""
+        return np.array([self.k]), np.array([self.tau, 1.0])
+
+    def realisation(self) -> Realisation:
+        """x' = (-x + k w)/tau, y = x (:class:`~optune.model.realisation.Realisation`)."""
+        return Realisation(A=np.array([[-1.0]]), B=np.array([self.k]), C=np.array([1.0]),
+                           D=0.0, T=np.array([self.tau]))
+
+    def poles(self) -> np.ndarray:
+        """The pole -1/tau (rad/s)."""
+        return np.array([-1.0 / self.tau])
+
+    def zeros(self) -> np.ndarray:
+        """None: an empty array."""
+        return np.zeros(0)
+
+    def to_config(self) -> dict[str, Any]:
+        """The YAML mapping (``gain``, ``time_constant``, ``delay``)."""
+        return {"gain": self.k, "time_constant": self.tau, "delay": self.theta}
+
+    def time_scaled(self, factor: float) -> FOPTD:
+        """The same plant in a time unit ``factor`` times shorter: G(factor s).
+
+        ``factor`` is the old time unit in the new one (60: minutes to seconds): tau and
+        theta are multiplied by it, k is unchanged.
+
+        Raises
+        ------
+        ParameterError
+            ``factor`` not a finite number > 0.
+        """
+        f = require_number("factor", factor, "> 0")
+        return FOPTD(self.k, self.tau * f, self.theta * f)
+
+    def describe(self) -> str:
+        """The transfer function in one line."""
+        return f"{self.k:g} e^(-{self.theta:g} s)/({self.tau:g} s + 1)"
+
+    def with_gain(self, k: float) -> FOPTD:
+        """The FOPTD k e^(-theta s)/(tau s + 1) with this tau and theta."""
+        return FOPTD(gain=k, time_constant=self.tau, delay=self.theta)
+
+    def time_scales(self) -> tuple[float, float]:
+        """(tau, tau): the one time constant."""
+        return self.tau, self.tau
+
+    def default_horizon(self) -> float:
+        """8 theta + 4 tau, at least 10 theta (and 1e-6 s): see
+        :meth:`Plant.default_horizon`."""
+        return float(max(8.0 * self.theta + 4.0 * self.tau, 10.0 * self.theta, 1e-6))
+
+    def evaluator(self) -> Callable[[complex], complex]:
+        """s -> k e^(-theta s)/(tau s + 1) at one complex s (Python complex numbers)."""
+        k, tau, theta = self.k, self.tau, self.theta
+
+        def G(s: complex) -> complex:
+            return k * cmath.exp(-s * theta) / (tau * s + 1.0)
+
+        return G
+
+    def frequency_response(self, w: object) -> Any:
+        """Exact complex response G(jw) = k e^(-j w theta)/(j w tau + 1), w in rad/s."""
+        jw = 1j * np.asarray(w, dtype=float)
+        return self.k * np.exp(-jw * self.theta) / (self.tau * jw + 1.0)
+
+    # ------------------------------------------------------------------ python-control
+    def to_control(self, pade: int | None = None) -> Any:
+        """The plant as a python-control ``TransferFunction``, the delay by Padé.
+
+        Parameters
+        ----------
+        pade : int, optional
+            Order n (1..12) of the [n/n] Padé approximant of e^(-theta s)
+            (``control.pade(theta, n)``). Needed when theta > 0: a transfer function
+            cannot hold the delay exactly, and dropping it silently would change the
+            loop. Ignored when theta = 0.
+
+        Returns
+        -------
+        control.TransferFunction
+            k/(tau s + 1), times the Padé approximant when theta > 0 (degree n + 1).
+
+        Raises
+        ------
+        ParameterError
+            If theta > 0 and ``pade`` is None or 0, or ``pade`` is not an integer 1..12.
+        OptionalDependencyError
+            If python-control is not installed.
+        """
+        from .interop import delayed_tf
+
+        return delayed_tf([self.k], [self.tau, 1.0], self.theta, pade, "FOPTD.to_control")
+
+    @classmethod
+    def from_control(cls, G: Any, *, delay: float) -> FOPTD:
+        """The FOPTD k e^(-delay s)/(tau s + 1) of a python-control first-order lag.
+
+        Parameters
+        ----------
+        G : control.TransferFunction or control.StateSpace
+            k/(tau s + 1): continuous time, SISO, one stable real pole, no zero.
+        delay : float
+            The dead time theta in seconds, >= 0 (python-control's transfer functions
+            carry none; 0 for a delay-free plant).
+
+        Returns
+        -------
+        FOPTD
+
+        Raises
+        ------
+        ParameterError
+            One line saying what ``G`` is instead of a first-order lag (not SISO,
+            discrete, higher order, a zero, an integrator, an unstable pole), or if
+            ``delay`` is not a number >= 0.
+        OptionalDependencyError
+            If python-control is not installed.
+        """
+        from .interop import first_order_parameters
+
+        k, tau = first_order_parameters(G)
+        return cls(k, tau, delay=delay)
+
+
+def _checked(name: str, short: str, value: float) -> float:
+    """``value`` as a float if it is allowed for the parameter ``short`` (k, tau or
+    theta), else a ParameterError naming it ``name`` (as the caller gave it)."""
+    x = require_finite(name, value)
+    if short == "k" and x == 0.0:
+        raise ParameterError(f"{name}: must be non-zero (negative = reverse acting), got 0")
+    if short == "tau" and not x > 0.0:
+        raise ParameterError(f"{name}: must be > 0 s, got {value!r}")
+    if short == "theta" and not x >= 0.0:
+        raise ParameterError(f"{name}: must be >= 0 s, got {value!r}")
+    return x
 
 
 def _stable_or_integrating(name: str, den: np.ndarray) -> None:
@@ -164,7 +539,7 @@ def _stable_or_integrating(name: str, den: np.ndarray) -> None:
 
 # ============================================================================ SOPTD
 @dataclass(frozen=True, init=False)
-class SOPTD(_DelayedRational):
+class SOPTD(Plant):
     """A second-order-plus-time-delay process.
 
     Two real lags, k e^(-theta s)/((tau1 s + 1)(tau2 s + 1)), given as
@@ -266,6 +641,12 @@ class SOPTD(_DelayedRational):
         return SOPTD(self.k, natural_period=self.natural_period * f, damping=self.damping,
                      delay=self.theta * f)
 
+    def with_gain(self, k: float) -> SOPTD:
+        if self.time_constants is not None:
+            return SOPTD(k, self.time_constants, delay=self.theta)
+        return SOPTD(k, natural_period=self.natural_period, damping=self.damping,
+                     delay=self.theta)
+
     def to_config(self) -> dict[str, Any]:
         """The YAML mapping (``type: soptd``)."""
         out: dict[str, Any] = {"type": "soptd", "gain": self.k}
@@ -310,7 +691,7 @@ class SOPTD(_DelayedRational):
 
 # ============================================================================ IPTD
 @dataclass(frozen=True, init=False)
-class IPTD(_DelayedRational):
+class IPTD(Plant):
     """An integrating-plus-time-delay process k e^(-theta s)/s, optionally with a lag,
     k e^(-theta s)/(s (tau s + 1)) (levels, some pressures).
 
@@ -369,6 +750,9 @@ class IPTD(_DelayedRational):
         return IPTD(self.k / f, self.theta * f, time_constant=None
                     if self.time_constant is None else self.time_constant * f)
 
+    def with_gain(self, k: float) -> IPTD:
+        return IPTD(k, self.theta, time_constant=self.time_constant)
+
     def to_config(self) -> dict[str, Any]:
         out: dict[str, Any] = {"type": "iptd", "gain": self.k, "delay": self.theta}
         if self.time_constant is not None:
@@ -395,7 +779,7 @@ class IPTD(_DelayedRational):
 
 # ============================================================================ rational
 @dataclass(frozen=True, init=False)
-class RationalPlant(_DelayedRational):
+class RationalPlant(Plant):
     """Any proper rational plant with one input delay, num(s)/den(s) e^(-theta s).
 
     Parameters
@@ -467,6 +851,11 @@ class RationalPlant(_DelayedRational):
 
         return RationalPlant(scaled(self.num), scaled(self.den), self.theta * f)
 
+    def with_gain(self, k: float) -> RationalPlant:
+        """num times k/self.k (-1: each coefficient negated exactly)."""
+        f = _gain("gain", k) / self.k
+        return RationalPlant([x * f for x in self.num], self.den, self.theta)
+
     def to_config(self) -> dict[str, Any]:
         return {"type": "tf", "num": list(self.num), "den": list(self.den),
                 "delay": self.theta}
@@ -514,13 +903,9 @@ def _control_polynomials(G: Any, feature: str) -> tuple[np.ndarray, np.ndarray]:
     return num, den
 
 
-#: Any plant optune tunes.
-Plant = FOPTD | SOPTD | IPTD | RationalPlant
-
-
-def is_plant(obj: object) -> bool:
+def is_plant(obj: object) -> TypeGuard[Plant]:
     """True for an instance of one of the plant classes."""
-    return isinstance(obj, (FOPTD, SOPTD, IPTD, RationalPlant))
+    return isinstance(obj, Plant)
 
 
 def as_plant(plant: Any, *, delay: float | None = None) -> Plant:
@@ -556,22 +941,151 @@ def as_plant(plant: Any, *, delay: float | None = None) -> Plant:
 
 
 def plant_kind(plant: Plant) -> str:
-    """The YAML ``type`` of ``plant`` ("foptd", "soptd", "iptd" or "tf")."""
-    return "foptd" if isinstance(plant, FOPTD) else plant.kind
+    """The YAML ``type`` of ``plant`` ("foptd", "soptd", "iptd" or "tf"): its
+    :attr:`~Plant.kind`."""
+    return plant.kind
 
 
 def time_scales(plant: Plant) -> tuple[float, float]:
-    """(fast, slow): the smallest and largest time constant of G0's poles and zeros in s,
-    1/|p| over the non-zero poles and zeros (complex ones by their modulus).
+    """(fast, slow) time constants of ``plant`` in s: :meth:`Plant.time_scales`."""
+    return plant.time_scales()
 
-    A pure integrator without other dynamics has none: then both are the delay (or 1 s
-    without a delay)."""
-    if isinstance(plant, FOPTD):
-        return plant.tau, plant.tau
-    roots = np.concatenate([plant.poles(), plant.zeros()])
-    roots = roots[np.abs(roots) > 0.0]
-    if roots.size == 0:
-        s = plant.theta if plant.theta > 0.0 else 1.0
-        return s, s
-    tc = 1.0 / np.abs(roots)
-    return float(np.min(tc)), float(np.max(tc))
+
+def default_horizon(plant: Plant) -> float:
+    """The settling horizon of ``plant`` in s: :meth:`Plant.default_horizon`."""
+    return plant.default_horizon()
+
+
+def as_foptd(plant: Any, *, delay: float | None = None) -> FOPTD:
+    """``plant`` as an FOPTD: an FOPTD as it is, a python-control first-order lag with
+    its dead time ``delay`` (s) through :meth:`FOPTD.from_control`.
+
+    Raises
+    ------
+    ParameterError
+        If ``plant`` is neither, if ``delay`` is missing for a python-control plant, or
+        if it is given with an FOPTD (which has its own theta).
+    """
+    from .interop import is_control_system
+
+    if isinstance(plant, FOPTD):   # the FOPTD-only entry point (the fits, the rules)
+        if delay is not None:
+            raise ParameterError(f"delay: only for a python-control plant; the FOPTD has "
+                                 f"its own theta = {plant.theta:g} s")
+        return plant
+    if is_control_system(plant):
+        if delay is None:
+            raise ParameterError("delay: a python-control plant carries no dead time: "
+                                 "give delay=theta in s (0 for none)")
+        return FOPTD.from_control(plant, delay=delay)
+    raise ParameterError(f"plant: must be an FOPTD (or a python-control first-order "
+                         f"TransferFunction with delay=), got {type(plant).__name__}")
+
+
+# ============================================================================ boxes, catalogue
+#: The plant parameters a box spans, in FOPTD's attribute names.
+AXES: tuple[str, ...] = ("k", "tau", "theta")
+
+
+@dataclass(frozen=True)
+class PlantBox:
+    """A box of FOPTD plants: k, tau, theta each in a closed interval around a nominal plant.
+
+    Parameters
+    ----------
+    nominal : FOPTD
+        The plant the box is built around (inside it).
+    k, tau, theta : (float, float)
+        (lo, hi) of each parameter (lo = hi: not uncertain); seconds for tau and theta.
+
+    Raises
+    ------
+    ParameterError
+        If an interval is reversed, does not contain the nominal value, spans k = 0, or
+        leaves tau > 0 / theta >= 0.
+
+    Notes
+    -----
+    Overshoot, M_s and the criteria are not monotone in (k, tau, theta): the vertices of
+    a box do not bound its interior. :meth:`grid` and :meth:`at` serve the searches of
+    its interior (:mod:`optune.analysis.robust`).
+    """
+
+    nominal: FOPTD
+    k: tuple[float, float]
+    tau: tuple[float, float]
+    theta: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        for name in AXES:
+            lo, hi = (require_finite(f"{name} interval", v) for v in getattr(self, name))
+            if not lo <= hi:
+                raise ParameterError(f"{name}: interval must have lo <= hi, got [{lo}, {hi}]")
+            x = getattr(self.nominal, name)
+            if not lo <= x <= hi:
+                raise ParameterError(
+                    f"{name}: interval [{lo:g}, {hi:g}] must contain the nominal {x:g}")
+            object.__setattr__(self, name, (lo, hi))
+        if self.k[0] <= 0.0 <= self.k[1]:
+            raise ParameterError(f"k: interval [{self.k[0]:g}, {self.k[1]:g}] must not "
+                                 "contain 0 (the loop would change sign)")
+        if not self.tau[0] > 0.0:
+            raise ParameterError(f"tau: interval must stay > 0 s, got lo = {self.tau[0]:g}")
+        if not self.theta[0] >= 0.0:
+            raise ParameterError(f"theta: interval must stay >= 0 s, got lo = {self.theta[0]:g}")
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        """The uncertain parameters (lo < hi), in the order k, tau, theta."""
+        return tuple(a for a in AXES if getattr(self, a)[0] < getattr(self, a)[1])
+
+    def at(self, u: Sequence[float]) -> FOPTD:
+        """The plant at unit coordinates ``u`` (one in [0, 1] per uncertain axis)."""
+        values = {a: getattr(self.nominal, a) for a in AXES}
+        for a, ua in zip(self.axes, u, strict=True):
+            lo, hi = getattr(self, a)
+            values[a] = lo + min(max(float(ua), 0.0), 1.0) * (hi - lo)
+        return FOPTD(k=values["k"], tau=values["tau"], theta=values["theta"])
+
+    def unit(self, plant: FOPTD) -> tuple[float, ...]:
+        """The unit coordinates of ``plant`` (inverse of :meth:`at`)."""
+        out = []
+        for a in self.axes:
+            lo, hi = getattr(self, a)
+            out.append((getattr(plant, a) - lo) / (hi - lo))
+        return tuple(out)
+
+    def vertices(self) -> tuple[FOPTD, ...]:
+        """The 2^n corners (n uncertain parameters)."""
+        return tuple(self.at(u) for u in itertools.product((0.0, 1.0), repeat=len(self.axes)))
+
+    def centre(self) -> FOPTD:
+        """The plant at the middle of every interval (the nominal one if it is centred)."""
+        return self.at([0.5] * len(self.axes))
+
+    def grid(self, n: int) -> tuple[FOPTD, ...]:
+        """The n^m plants of a regular grid with ``n`` points per uncertain axis (the
+        vertices included)."""
+        if isinstance(n, bool) or not isinstance(n, int) or n < 2:
+            raise ParameterError(f"n: must be an integer >= 2, got {n!r}")
+        ticks = [i / (n - 1) for i in range(n)]
+        return tuple(self.at(u) for u in itertools.product(ticks, repeat=len(self.axes)))
+
+    @staticmethod
+    def serves(plant: object) -> TypeGuard[FOPTD]:
+        """True if boxes (and so robust tuning) are defined for ``plant``'s class: the
+        FOPTD's (k, tau, theta); the one place that says so."""
+        return isinstance(plant, FOPTD)   # a box spans the FOPTD's (k, tau, theta)
+
+
+#: The paper's plant, G(s) = e^(-0.3 s)/(s + 1) (Enwerem & Okoro).
+PAPER_PLANT = FOPTD(k=1.0, tau=1.0, theta=0.3)
+
+#: A catalogue of benchmark plants spanning lag-dominant to delay-dominant.
+BENCHMARK_PLANTS: dict[str, FOPTD] = {
+    "paper": PAPER_PLANT,
+    "lag-dominant": FOPTD(k=1.0, tau=10.0, theta=0.5),
+    "balanced": FOPTD(k=1.0, tau=1.0, theta=1.0),
+    "delay-dominant": FOPTD(k=1.0, tau=1.0, theta=5.0),
+    "reverse-acting": FOPTD(k=-2.0, tau=3.0, theta=0.6),
+}

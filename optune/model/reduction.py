@@ -64,8 +64,7 @@ from numbers import Integral
 import numpy as np
 
 from ..errors import ParameterError
-from .plant import FOPTD
-from .plants import IPTD, SOPTD, Plant, RationalPlant, is_plant
+from .plants import FOPTD, IPTD, SOPTD, Plant, RationalPlant, is_plant
 
 __all__ = ["Model", "Reduction", "cancel_zero", "half_rule", "half_rule_reduction"]
 

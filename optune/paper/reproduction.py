@@ -69,7 +69,7 @@ from ..model.loop import (
     routh_table_p_gain,
 )
 from ..model.pade import pade_tf
-from ..model.plant import FOPTD, PAPER_PLANT
+from ..model.plants import FOPTD, PAPER_PLANT
 from ..rules.classic import (
     BASELINE_RULES,
     imc_pi,

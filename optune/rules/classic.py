@@ -85,8 +85,7 @@ from ..errors import ParameterError, require_finite
 from ..model.controller import PID, Structure
 from ..model.loop import p_gain_stability_interval
 from ..model.pade import check_order
-from ..model.plant import FOPTD
-from ..model.plants import IPTD, SOPTD, Plant, RationalPlant, is_plant, time_scales
+from ..model.plants import FOPTD, IPTD, SOPTD, Plant, RationalPlant, is_plant, time_scales
 from ..model.reduction import Model, half_rule_reduction
 
 __all__ = [

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..io import TuneConfig
 from ..io.format import format_number, markdown_table
-from ..model.plant import FOPTD
+from ..model.plants import FOPTD
 from .result import StudyResult
 from .rows import float_or_nan
 from .schema import DELAY_RATIO, StudySpec, short_name

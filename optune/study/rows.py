@@ -17,7 +17,7 @@ from typing import Any
 
 from ..io import TuneConfig
 from ..model import PID
-from ..model.plant import FOPTD
+from ..model.plants import FOPTD
 from .plan import Point
 from .schema import plain_value, ratio_time_constant
 

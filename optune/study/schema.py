@@ -46,8 +46,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..io.config import check_keys  # the same unknown-key message as config errors
-from ..model.plant import FOPTD
-from ..model.plants import SOPTD, Plant
+from ..model.plants import FOPTD, SOPTD, Plant
 from ..spec import FIELDS, show_value
 
 __all__ = [

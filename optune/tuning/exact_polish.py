@@ -50,8 +50,7 @@ from ..analysis.simulation import (
 )
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.plant import FOPTD
-from ..model.plants import Plant
+from ..model.plants import FOPTD, Plant
 from ..spec import TuneSpec
 from .nlp import FEEDTHROUGH_MAX, FINE_MIN, MS_GRID, loop_feedthrough
 from .scaling import Scaling

@@ -37,8 +37,7 @@ from ..analysis.verification import (
 )
 from ..errors import InfeasibleSpecError
 from ..model.controller import PID
-from ..model.plant import FOPTD
-from ..model.plants import Plant, as_plant
+from ..model.plants import FOPTD, Plant, as_plant
 from ..rules.rows import baseline_row, verified_baselines
 from ..spec import AUTO_ORDERS, TuneSpec
 from .advice import result_warnings

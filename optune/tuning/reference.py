@@ -36,8 +36,7 @@ from ..analysis.simulation import simulate
 from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL, objective_of, verify
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.plant import FOPTD, PlantBox
-from ..model.plants import Plant
+from ..model.plants import FOPTD, Plant, PlantBox
 from ..spec import TuneSpec
 
 __all__ = ["GlobalOptimum", "RobustOptimum", "global_search", "global_search_set"]

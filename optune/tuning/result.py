@@ -17,8 +17,7 @@ from ..analysis.metrics import Metrics
 from ..analysis.robust import PlantSet, RobustVerification
 from ..analysis.verification import Verification
 from ..model.controller import PID, Structure
-from ..model.plant import FOPTD
-from ..model.plants import Plant
+from ..model.plants import FOPTD, Plant
 from ..rules.rows import BaselineRow
 from ..spec import TuneSpec
 

@@ -42,7 +42,7 @@ from ..analysis.robust import PlantCheck, PlantSet, RobustVerification, screen_s
 from ..analysis.verification import RELATIVE_TOL, precheck, verify
 from ..errors import InfeasibleSpecError, ParameterError, SolverError
 from ..model.controller import PID
-from ..model.plant import FOPTD
+from ..model.plants import FOPTD
 from ..spec import TuneSpec
 from .advice import result_warnings
 from .exact_polish import polish

@@ -18,8 +18,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..model.controller import PID, Structure
-from ..model.plant import FOPTD
-from ..model.plants import Plant, time_scales
+from ..model.plants import FOPTD, Plant, time_scales
 from ..spec import TuneSpec
 from .nlp import PARAMS, P, coarse_grid, fine_span, needs_growth, plant_param_values
 

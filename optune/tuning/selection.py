@@ -18,8 +18,7 @@ import numpy as np
 from ..analysis.verification import RELATIVE_TOL, Verification, verify
 from ..errors import ParameterError
 from ..model.controller import PID, Structure
-from ..model.plant import FOPTD
-from ..model.plants import Plant
+from ..model.plants import FOPTD, Plant
 from ..spec import TuneSpec
 from .exact_polish import PolishResult, feedthrough_row, polish
 from .nlp import FEEDTHROUGH_MAX

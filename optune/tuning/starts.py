@@ -12,8 +12,7 @@ import numpy as np
 
 from ..analysis.verification import Verification
 from ..model.controller import PID
-from ..model.plant import FOPTD
-from ..model.plants import Plant
+from ..model.plants import FOPTD, Plant
 from ..rules.classic import baselines_for
 from ..spec import TuneSpec
 from .multistart import basin_of

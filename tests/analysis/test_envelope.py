@@ -8,7 +8,7 @@ import pytest
 from optune.analysis import PlantSet, set_envelope, simulate
 from optune.analysis.envelope import band_plants
 from optune.model.controller import PID
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.spec import Constraints, TuneSpec, Uncertainty
 
 PLANT = FOPTD(k=1.0, tau=1.0, theta=0.3)

@@ -30,7 +30,7 @@ from optune.analysis.frequency import (
 )
 from optune.errors import ParameterError
 from optune.model.controller import PID
-from optune.model.plant import BENCHMARK_PLANTS, FOPTD
+from optune.model.plants import BENCHMARK_PLANTS, FOPTD
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 

@@ -20,7 +20,7 @@ from optune.analysis.metrics import CRITERIA, Metrics, integral_criteria, integr
 from optune.analysis.simulation import Response, simulate, simulate_pade
 from optune.errors import ParameterError
 from optune.model.controller import PID
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 

@@ -21,7 +21,7 @@ from optune.analysis.robust import NEAR, PlantSet, excesses, screen_set, verify_
 from optune.analysis.verification import OVERSHOOT_TOL_PCT, verify
 from optune.errors import ParameterError
 from optune.model.controller import PID
-from optune.model.plant import FOPTD, PlantBox
+from optune.model.plants import FOPTD, PlantBox
 from optune.spec import Constraints, TuneSpec, Uncertainty
 
 PAPER = FOPTD(1.0, 1.0, 0.3)

@@ -42,8 +42,7 @@ from optune.analysis.simulation import (
 )
 from optune.errors import ParameterError
 from optune.model.controller import PID
-from optune.model.plant import FOPTD, default_horizon
-from optune.model.plants import IPTD, SOPTD, RationalPlant
+from optune.model.plants import FOPTD, IPTD, SOPTD, RationalPlant, default_horizon
 
 LAGS = SOPTD(1.0, (10.0, 2.0), delay=1.0)
 UNDER = SOPTD(1.0, natural_period=4.0, damping=0.5, delay=1.0)

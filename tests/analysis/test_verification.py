@@ -19,7 +19,7 @@ from optune.analysis.simulation import simulate
 from optune.analysis.verification import RELATIVE_TOL, precheck, verify, within_limit
 from optune.errors import InfeasibleSpecError
 from optune.model.controller import PID, Structure
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.spec import Constraints, TuneSpec
 from optune.tuning.pipeline import tune
 

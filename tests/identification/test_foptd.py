@@ -10,7 +10,7 @@ from step_data import THERMAL_LAB, ar1_noise, foptd_steps, quantise, thermal_lab
 
 from optune import DataError, FOPTDFit, fit_foptd
 from optune.identification import PARAMETERS, Labels, foptd_response
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 
 
 def _exact(fit: FOPTDFit, k: float, tau: float, theta: float, y0: float,

@@ -26,8 +26,7 @@ from optune.io.config import (
 )
 from optune.io.format import plant_dict
 from optune.model.controller import Structure
-from optune.model.plant import FOPTD
-from optune.model.plants import IPTD, SOPTD, RationalPlant
+from optune.model.plants import FOPTD, IPTD, SOPTD, RationalPlant
 from optune.spec import (
     BASELINE_NAMES,
     CONSTRAINT_KEYS,

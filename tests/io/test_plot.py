@@ -38,7 +38,7 @@ from optune.io.plot import (  # noqa: E402
     step_figure,
 )
 from optune.model.controller import PID  # noqa: E402
-from optune.model.plant import FOPTD  # noqa: E402
+from optune.model.plants import FOPTD  # noqa: E402
 from optune.spec import TuneSpec, Uncertainty  # noqa: E402
 
 PLANT = FOPTD(k=1.0, tau=1.0, theta=0.3)

@@ -38,7 +38,7 @@ from optune.io.report import (
     summary_text,
 )
 from optune.model.controller import PID
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.spec import Constraints, TuneSpec
 from optune.tuning import TuneResult, tune
 

@@ -21,7 +21,7 @@ from optune.io.robust import (
     worst_plant,
 )
 from optune.model.controller import PID
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.spec import Constraints, TuneSpec, Uncertainty
 from optune.tuning import TuneResult, tune
 

@@ -19,7 +19,7 @@ from optune.errors import OptionalDependencyError, OptuneError, ParameterError
 from optune.model.controller import PID, Structure
 from optune.model.interop import import_control, is_control_system
 from optune.model.pade import pade_tf
-from optune.model.plant import FOPTD, PAPER_PLANT, as_foptd
+from optune.model.plants import FOPTD, PAPER_PLANT, as_foptd
 
 W = np.array([1e-3, 0.07, 0.5, 1.0, 3.3, 10.0, 120.0])   # rad/s
 

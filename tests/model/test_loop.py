@@ -25,7 +25,7 @@ from optune.model.loop import (
     pade_loop,
     routh_table_p_gain,
 )
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.model.stability import (
     hurwitz_margins,
     is_hurwitz,

@@ -1,4 +1,4 @@
-"""Tests of optune.model.plant: FOPTD validation, ratio, exact frequency response."""
+"""Tests of optune.model.plants (the FOPTD): FOPTD validation, ratio, exact frequency response."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from optune.errors import OptuneError, ParameterError
-from optune.model.plant import BENCHMARK_PLANTS, FOPTD, PAPER_PLANT
+from optune.model.plants import BENCHMARK_PLANTS, FOPTD, PAPER_PLANT
 
 NAN, INF = float("nan"), float("inf")
 

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from optune.model.controller import PID
-from optune.model.plant import PAPER_PLANT
+from optune.model.plants import PAPER_PLANT
 from optune.paper.reproduction import (
     HORIZON,
     FigureData,

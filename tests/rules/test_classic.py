@@ -13,7 +13,7 @@ from scipy.optimize import brentq
 from optune.analysis.frequency import frequency_metrics
 from optune.errors import ParameterError
 from optune.model.controller import PID
-from optune.model.plant import FOPTD, PAPER_PLANT
+from optune.model.plants import FOPTD, PAPER_PLANT
 from optune.rules.classic import (
     BASELINE_RULES,
     amigo,

@@ -25,8 +25,7 @@ import yaml
 from optune.cli import study_main
 from optune.errors import ConfigError
 from optune.io.config import load_config, parse_config
-from optune.model.plant import FOPTD
-from optune.model.plants import IPTD, SOPTD
+from optune.model.plants import FOPTD, IPTD, SOPTD
 from optune.study import (
     STUDY_KEYS,
     ProgressBar,

@@ -19,8 +19,8 @@ from optune.analysis.simulation import simulate, simulate_sensitivity
 from optune.errors import ParameterError
 from optune.io.config import Constraints
 from optune.model.controller import PID, Structure
-from optune.model.plant import FOPTD
-from optune.model.plant import PAPER_PLANT as PAPER
+from optune.model.plants import FOPTD
+from optune.model.plants import PAPER_PLANT as PAPER
 from optune.tuning import exact_polish as pm
 from optune.tuning.pipeline import TuneSpec, verify
 from optune.tuning.selection import polish_candidate as _polish

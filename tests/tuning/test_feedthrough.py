@@ -20,8 +20,7 @@ import pytest
 from optune.cli import main
 from optune.errors import ParameterError
 from optune.model.controller import PID, Structure
-from optune.model.plant import FOPTD
-from optune.model.plants import RationalPlant
+from optune.model.plants import FOPTD, RationalPlant
 from optune.spec import TuneSpec
 from optune.tuning.advice import result_warnings
 from optune.tuning.exact_polish import feedthrough_row

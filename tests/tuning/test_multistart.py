@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from optune.io.config import Constraints
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.tuning import TuneResult, nlp, scaling, solver, starts
 from optune.tuning import pipeline as opt
 from optune.tuning.multistart import basin_of, same_basin

@@ -39,7 +39,7 @@ from optune.errors import ParameterError, SolverError
 from optune.io.config import Constraints
 from optune.model.controller import PID, Structure
 from optune.model.loop import NUMPY, characteristic_polynomial, loop_matrices, pade_loop
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.model.realisation import Realisation
 from optune.model.stability import hurwitz_margins
 from optune.rules.classic import baseline

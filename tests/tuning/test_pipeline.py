@@ -38,8 +38,7 @@ from optune.analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
 from optune.errors import InfeasibleSpecError, ParameterError
 from optune.io.config import Constraints
 from optune.model.controller import PID, Structure
-from optune.model.plant import FOPTD
-from optune.model.plants import RationalPlant, as_plant
+from optune.model.plants import FOPTD, RationalPlant, as_plant
 from optune.rules.classic import baselines_for
 from optune.tuning.pipeline import TuneSpec, tune, verify
 

@@ -21,7 +21,7 @@ from optune import tune
 from optune.analysis.robust import PlantSet
 from optune.analysis.verification import OVERSHOOT_TOL_PCT
 from optune.errors import InfeasibleSpecError, ParameterError
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.spec import Constraints, TuneSpec, Uncertainty
 
 PAPER = FOPTD(1.0, 1.0, 0.3)

@@ -15,7 +15,7 @@ from optune.analysis.metrics import step_metrics
 from optune.analysis.simulation import simulate
 from optune.analysis.verification import RELATIVE_TOL, verify
 from optune.model.controller import PID, Structure
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.spec import Constraints, TuneSpec
 from optune.tuning.pipeline import tune
 from optune.tuning.selection import BACKOFF_STEPS, distance, fails_only_timed, timed_backoff
