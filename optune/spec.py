@@ -41,7 +41,6 @@ from .model.plants import (
     Plant,
     PlantBox,
     RationalPlant,
-    default_horizon,
     is_plant,
     plant_kind,
 )
@@ -536,7 +535,7 @@ def _check_plants(value: Any, name: str, error: type[ParameterError]) -> tuple[F
     out = []
     for i, item in enumerate(value):
         where = f"{name}[{i}]"
-        if isinstance(item, FOPTD):
+        if PlantBox.serves(item):
             out.append(item)
             continue
         if is_plant(item):
@@ -545,7 +544,7 @@ def _check_plants(value: Any, name: str, error: type[ParameterError]) -> tuple[F
             raise error(f"{where}: must be a plant {{gain, time_constant, delay}}, "
                         f"got {show_value(item)}")
         plant = check_plant(item, where, error, types=ROBUST_TYPES)
-        assert isinstance(plant, FOPTD)
+        assert PlantBox.serves(plant)   # a robust type
         out.append(plant)
     return tuple(out)
 
@@ -890,7 +889,7 @@ class Uncertainty:
         """
         names = PYTHON if names is None else names
         check_robust_plant(plant, self, (), names)
-        assert isinstance(plant, FOPTD)   # the robust types: the FOPTD
+        assert PlantBox.serves(plant)   # check_robust_plant refused the others
         iv: dict[str, tuple[float, float]] = {}
         for key, attr in UNCERTAIN.items():
             x = getattr(plant, attr)
@@ -1211,14 +1210,14 @@ def plant_horizon(plant: Plant) -> float:
         ``horizon: ...`` for a plant without a time scale (a pure integrator without
         delay, k/s): its loop's speed is set by the gains alone; give a horizon.
     """
-    if isinstance(plant, FOPTD):
-        return max(default_horizon(plant), 10.0 * (plant.theta + plant.tau) / 1.3)
+    if isinstance(plant, FOPTD):   # the paper's rule, so that FOPTD results stay as they were
+        return max(plant.default_horizon(), 10.0 * (plant.theta + plant.tau) / 1.3)
     roots = [*plant.poles(), *plant.zeros()]
     if plant.theta == 0.0 and not any(abs(r) > 0.0 for r in roots):
         raise ParameterError(f"horizon: the plant {plant.describe()} has no time scale (no "
                              "delay, no lag): give a horizon (in units.time, s by default), "
                              "got null")
-    return default_horizon(plant)
+    return plant.default_horizon()
 
 
 def first_order(spec: TuneSpec) -> int:

@@ -34,7 +34,6 @@ References
 
 from __future__ import annotations
 
-import cmath
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
@@ -194,6 +193,13 @@ class _Tail:
         a, b = self.a, self.b
         return (a + math.sqrt(a * a + 4.0 * target * tau * b)) / (2.0 * target * tau)
 
+    def grid_range(self, plant: Plant, pid: PID) -> tuple[float, float, np.ndarray | None]:
+        """(w_min, w_top, extra) of the FOPTD's grid: w_min = 1e-4/max(tau, theta, tf),
+        w_top = 10/tau, no extra points."""
+        tau, theta = self.tau, self.theta
+        scales = [tau] + ([theta] if theta > 0 else []) + ([pid.tf] if pid.tf > 0 else [])
+        return 1e-4 / max(scales), 10.0 / tau, None
+
 
 def _tail(plant: FOPTD, pid: PID) -> _Tail:
     """The tail bound of the loop (raises ParameterError for a neutral ideal derivative)."""
@@ -317,6 +323,10 @@ class _RationalTail:
                 lo = mid
         return hi
 
+    def grid_range(self, plant: Plant, pid: PID) -> tuple[float, float, np.ndarray | None]:
+        """(w_min, w_top, extra) of any plant's grid: :func:`_generic_range`."""
+        return _generic_range(plant, pid)
+
 
 def _loop_polynomials(plant: Plant, pid: PID) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(N, D, |roots of D|): L0 = C G0 = N/D, descending powers (N's leading zeros cut),
@@ -378,8 +388,9 @@ def _rational_tail(plant: Plant, pid: PID) -> _RationalTail:
 
 
 def _tail_of(plant: Plant, pid: PID) -> _Tail | _RationalTail:
-    """The FOPTD's own tail (:func:`_tail`, its numbers unchanged) or the generic one."""
-    if isinstance(plant, FOPTD):
+    """The FOPTD's own tail (:func:`_tail`, its numbers unchanged) or the generic one; each
+    gives its grid's range (:meth:`_Tail.grid_range`, :meth:`_RationalTail.grid_range`)."""
+    if isinstance(plant, FOPTD):   # the closed-form bound on k/(j w tau + 1), as always
         return _tail(plant, pid)
     return _rational_tail(plant, pid)
 
@@ -387,8 +398,6 @@ def _tail_of(plant: Plant, pid: PID) -> _Tail | _RationalTail:
 def _integrators(plant: Plant, pid: PID) -> int:
     """Poles of L at s = 0 (net of zeros there): the FOPTD's 1 with integral action; in
     general the controller's and the plant's (a PI on an integrating plant: 2)."""
-    if isinstance(plant, FOPTD):
-        return 1 if pid.ki != 0.0 else 0
     N, D, _ = _loop_polynomials(plant, pid)
     zd = D.size - np.trim_zeros(D, "b").size
     zn = N.size - np.trim_zeros(N, "b").size if np.any(N) else 0
@@ -513,17 +522,8 @@ def _sampled_loop(plant: Plant, pid: PID
                   ) -> tuple[np.ndarray, np.ndarray, _Tail | _RationalTail]:
     """The grid, L on it, and the tail bound; see :func:`frequency_grid`."""
     theta = plant.theta
-    extra: np.ndarray | None = None
-    tail: _Tail | _RationalTail
-    if isinstance(plant, FOPTD):
-        tail = _tail(plant, pid)
-        tau = plant.tau
-        scales = [tau] + ([theta] if theta > 0 else []) + ([pid.tf] if pid.tf > 0 else [])
-        wmin = 1e-4 / max(scales)
-        w_top = 10.0 / tau
-    else:
-        tail = _rational_tail(plant, pid)
-        wmin, w_top, extra = _generic_range(plant, pid)
+    tail = _tail_of(plant, pid)
+    wmin, w_top, extra = tail.grid_range(plant, pid)
     dw = LINEAR_STEP_PHASE / theta if theta > 0 else math.inf
     w_cap = wmin + MAX_LINEAR_POINTS * dw  # inf without a delay
     w_hi = min(max(tail.w_for(0.35 * tail.m_c), w_top), w_cap)
@@ -635,9 +635,9 @@ def common_frequency_grid(plant: Plant, pids: Sequence[PID]) -> np.ndarray:
     if plant.theta > 0:
         dw = math.pi / (16.0 * plant.theta)  # LINEAR_STEP_PHASE/theta
         parts.append(np.linspace(w_lo, w_hi, int(min(max(w_hi / dw, 2), MAX_LINEAR_POINTS))))
-    if not isinstance(plant, FOPTD):
-        for pid in pids:  # the resonances' points (:func:`frequency_grid`)
-            extra = _generic_range(plant, pid)[2]
+    for pid in pids:  # the resonances' points (:func:`frequency_grid`; the FOPTD has none)
+        extra = _tail_of(plant, pid).grid_range(plant, pid)[2]
+        if extra is not None:
             parts.append(extra[(extra >= w_lo) & (extra <= w_hi)])
     return np.unique(np.concatenate(parts))
 
@@ -788,30 +788,15 @@ def nyquist_encirclements(plant: Plant, pid: PID, w: np.ndarray | None = None,
 def _loop_at(plant: Plant, pid: PID) -> Callable[[float], complex]:
     """w -> L(jw) for one frequency, with the operations of :func:`loop_response` on
     Python complex numbers (the scalar root searches call it tens of times)."""
-    theta = plant.theta
     kp, ki, kd, tf = pid.kp, pid.ki, pid.kd, pid.tf
-    if isinstance(plant, FOPTD):
-        k, tau = plant.k, plant.tau
+    G = plant.evaluator()   # the FOPTD's closed form, else Horner on G0
 
-        def L(w: float) -> complex:
-            s = 1j * float(w)
-            c = kp + ki / s + kd * s / (tf * s + 1.0)
-            return c * (k * cmath.exp(-s * theta) / (tau * s + 1.0))
-
-        return L
-    num, den = (tuple(float(a) for a in p) for p in plant.rational())
-
-    def Lg(w: float) -> complex:
+    def L(w: float) -> complex:
         s = 1j * float(w)
         c = kp + ki / s + kd * s / (tf * s + 1.0)
-        n = d = 0j
-        for a in num:
-            n = n * s + a
-        for a in den:
-            d = d * s + a
-        return c * (n / d * cmath.exp(-s * theta))
+        return c * G(s)
 
-    return Lg
+    return L
 
 
 def refine_max(fun: Callable[[float], float], w: np.ndarray, i: int) -> tuple[float, float]:
@@ -1007,18 +992,19 @@ def ultimate_point(plant: Plant) -> UltimatePoint:
 
     Any other plant: k_u is the gain margin of the loop sign(k) G (the smallest 1/|G| over
     the phase crossovers, where sign(k) G(jw) is real and negative: the first gain at which
-    the P loop, stable for small gains as G is stable or integrating, loses stability), as
-    :func:`frequency_metrics` finds it, and w_c its crossover. For the IPTD
+    the P loop, stable for small gains as G is stable or integrating, loses stability),
+    and w_c its crossover, from a scan of the exact G(jw) refined by Brent's method
+    (:func:`_ultimate_point_generic`; the rules' ultimate point too). For the IPTD
     k e^(-theta s)/s: w_c = pi/(2 theta), k_u = pi/(2 k theta).
 
     Raises
     ------
     ParameterError
         If theta = 0 for the FOPTD (the phase never reaches -180 degrees: no ultimate
-        point); for another plant if the phase of sign(k) G never reaches -180 degrees at
-        a finite frequency.
+        point); for another plant if the phase of sign(k) G never reaches -180 degrees,
+        or a biproper plant with a delay has its ultimate gain at infinite frequency.
     """
-    if not isinstance(plant, FOPTD):
+    if not isinstance(plant, FOPTD):   # the FOPTD's closed form below, as always
         return _ultimate_point_generic(plant)
     k, tau, theta = plant.k, plant.tau, plant.theta
     if theta == 0.0:
@@ -1031,16 +1017,54 @@ def ultimate_point(plant: Plant) -> UltimatePoint:
     return UltimatePoint(ku=ku, tu=2.0 * math.pi / wc, wc=wc, gm_db=20.0 * math.log10(ku))
 
 
+#: Frequency ratio between neighbouring points of the phase-crossover scan of
+#: :func:`ultimate_point` (a step of 0.05 %).
+_SCAN_RATIO = 1.0005
+
+
 def _ultimate_point_generic(plant: Plant) -> UltimatePoint:
+    """The exact ultimate point of a plant other than the FOPTD, on |k| G.
+
+    The P loop K |k| G(s)/k is stable for small K > 0 (G stable, or one integrator) and
+    loses stability where the exact G(jw) crosses the negative real axis, at
+    K = -1/G(jw): k_u is the smallest such K, T_u = 2 pi / w there. The crossings are
+    the sign changes of Im G(jw) on a log grid from 1e-4 of the slowest to 1e3 over the
+    fastest time scale (plant time constants and theta; a step of 0.05 %), refined by
+    Brent's method to rtol 1e-14. A biproper plant with a delay crosses again and again
+    as w -> inf with |G| -> |D|: where that limit is at least the largest finite
+    crossing's |G|, the ultimate point lies at infinite frequency and is refused.
+    """
+    if plant.k < 0.0:
+        plant = plant.with_gain(-plant.k)
+    theta = plant.theta
+    fast, slow = plant.time_scales()
+    lo = min(fast, theta) if theta > 0.0 else fast
+    hi = max(slow, theta)
+    n = int(math.ceil(math.log(1e7 * hi / lo) / math.log(_SCAN_RATIO)))
+    w = np.geomspace(1e-4 / hi, 1e3 / lo, n)
+    G = np.asarray(plant.frequency_response(w))
+    i = np.nonzero((np.sign(G.imag[:-1]) * np.sign(G.imag[1:]) < 0.0)
+                   & (G.real[:-1] + G.real[1:] < 0.0))[0]
+
+    def imag(x: float) -> float:
+        return float(plant.frequency_response(np.array([x]))[0].imag)
+
+    best: tuple[float, float] | None = None
+    if i.size:
+        # refine the crossings whose grid estimate of K is within 1 % of the smallest
+        k_grid = -2.0 / (G.real[i] + G.real[i + 1])
+        for j in i[k_grid <= 1.01 * float(np.min(k_grid))]:
+            wc = brentq(imag, float(w[j]), float(w[j + 1]), xtol=1e-300, rtol=1e-14)
+            re = float(plant.frequency_response(np.array([wc]))[0].real)
+            if re < 0.0 and (best is None or -1.0 / re < best[0]):
+                best = (-1.0 / re, wc)
+    if best is None:
+        raise ParameterError("plant: the phase of G(jw) never reaches -180 deg: no "
+                             "ultimate point")
     num, den = plant.rational()
-    g_inf = abs(float(num[0] / den[0])) if num.size == den.size else 0.0
-    # a biproper plant with a delay: keep |L(j inf)| = kp |G0(inf)| <= 0.5 (not neutral)
-    scale = 0.5 / g_inf if plant.theta > 0.0 and g_inf >= 0.5 else 1.0
-    fm = frequency_metrics(plant, PID(kp=math.copysign(scale, plant.k)))
-    if not (math.isfinite(fm.gain_margin) and math.isfinite(fm.w_pc)):
-        raise ParameterError(
-            "plant: the phase of G never reaches -180 deg at a finite frequency (no "
-            "ultimate point)")
-    ku = fm.gain_margin * scale
-    wc = fm.w_pc
+    D = abs(num[0] / den[0]) if num.size == den.size else 0.0
+    if theta > 0.0 and D > 0.0 and D >= 1.0 / best[0]:
+        raise ParameterError(f"plant: biproper with a delay: the P loop's ultimate gain "
+                             f"1/|D| = {1.0 / D:.4g} lies at infinite frequency")
+    ku, wc = best
     return UltimatePoint(ku=ku, tu=2.0 * math.pi / wc, wc=wc, gm_db=20.0 * math.log10(ku))

@@ -106,7 +106,7 @@ from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.loop import pade_loop
 from ..model.pade import check_order
-from ..model.plants import FOPTD, Plant, default_horizon, is_plant, time_scales
+from ..model.plants import Plant, default_horizon, is_plant, time_scales
 from ..model.realisation import Realisation
 from ..spec import RESPONSES
 from . import hermite
@@ -199,8 +199,7 @@ def _check_types(plant: Plant, pid: PID) -> None:
         raise ParameterError(f"plant: must be {_PLANT_TYPES}, got {type(plant).__name__}")
     if not isinstance(pid, PID):
         raise ParameterError(f"pid: must be a PID, got {type(pid).__name__}")
-    if pid.kd != 0.0 and pid.tf == 0.0 and not isinstance(plant, FOPTD) \
-            and float(_plant_data(plant)[0].D) != 0.0:
+    if pid.kd != 0.0 and pid.tf == 0.0 and float(_plant_data(plant)[0].D) != 0.0:
         raise ParameterError("tf: an ideal derivative (tf = 0) needs a strictly proper "
                              "plant (deg num < deg den); give a filter tf > 0 or N")
 
@@ -890,9 +889,8 @@ def _exact_work(plant: Plant, pid: PID | None, horizon: float, step: float | Non
             raise ParameterError(f"step: {h:.3g} {unit} {need}; use "
                                  f"{larger or 'a larger step'}")
         fast = time_scales(plant)[0]
-        T = "tau" if isinstance(plant, FOPTD) else "T"
-        which = ("" if isinstance(plant, FOPTD)
-                 else f" (T = {fast:g} {unit}, its fastest time scale)")
+        T = plant.time_scale_symbol
+        which = "" if T != "T" else f" (T = {fast:g} {unit}, its fastest time scale)"
         r_max = (MAX_SAMPLES - 1 - _GRADED_MAX) / 30.0
         raise ParameterError(
             f"plant: theta/{T} = {theta / fast:.3g}{which} at the default step {T}/30 = "

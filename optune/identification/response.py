@@ -333,7 +333,7 @@ def plant_response(plant: FOPTD | SOPTD | IPTD, t: np.ndarray, u: np.ndarray, *,
     """
     t = np.asarray(t, dtype=float)
     steps = input_steps(t, u, u0)
-    if isinstance(plant, FOPTD):
+    if isinstance(plant, FOPTD):   # each class its closed-form step response
         x = np.asarray(lag_response(t, steps, plant.tau, plant.theta))
     elif isinstance(plant, SOPTD):
         if plant.time_constants is not None:

@@ -265,7 +265,7 @@ class StepFit:
                 return p.damping
         if isinstance(p, IPTD) and name == "tau" and p.time_constant is not None:
             return p.time_constant
-        if isinstance(p, FOPTD) and name == "tau":
+        if isinstance(p, FOPTD) and name == "tau":   # the fits name the one lag tau
             return p.tau
         raise ParameterError(f"name: not a parameter of this fit ({', '.join(self.parameters)}), "
                              f"got {name!r}")

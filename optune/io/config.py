@@ -55,7 +55,7 @@ import yaml
 
 from ..errors import ConfigError, ParameterError
 from ..model.controller import Structure
-from ..model.plants import FOPTD, Plant, is_plant
+from ..model.plants import FOPTD, Plant, PlantBox, is_plant
 from ..spec import (
     CONSTRAINT_KEYS,
     DEFAULT_FILTER_N,
@@ -437,14 +437,11 @@ class TuneConfig:
         written with :func:`yaml.safe_dump`; ``parse_config(cfg.to_dict()) == cfg``.
         """
         units = {"output_span": self.units.output_span, "input_span": self.units.input_span}
-        if isinstance(self.plant, FOPTD):   # as it always was (no type: result.json, ids)
-            plant: dict[str, Any] = {
-                "gain": self.plant.k, "time_constant": self.plant.tau,
-                "delay": self.plant.theta,
-                "uncertainty": None if self.uncertainty is None
-                else self.uncertainty.to_dict(), "units": units}
-        else:   # robust tuning is for an FOPTD: no uncertainty
-            plant = {**self.plant.to_config(), "units": units}
+        plant: dict[str, Any] = self.plant.to_config()   # an FOPTD's: no type (ids)
+        if PlantBox.serves(self.plant):   # a plant with a box: its uncertainty, null or not
+            plant["uncertainty"] = (None if self.uncertainty is None
+                                    else self.uncertainty.to_dict())
+        plant["units"] = units
         return {
             "name": self.name,
             "plant": plant,

@@ -10,7 +10,6 @@ from typing import Any
 import numpy as np
 
 from ..identification import StepFit
-from ..model.plants import FOPTD
 from .plot import new_figure
 
 __all__ = ["fit_figure"]
@@ -37,9 +36,7 @@ def fit_figure(fit: StepFit, *, title: str | None = None,
     ax, ax_r = axes[0, 0], axes[1, 0]
     p = fit.plant
     ax.plot(fit.t, fit.y, ".", ms=2.5, color="#7f7f7f", label=f"{labels[0]} (data)")
-    model = (f"FOPTD fit: {p.k:.4g} e^(-{p.theta:.3g} s)/({p.tau:.3g} s + 1)"
-             if isinstance(p, FOPTD) else
-             f"{fit.model.upper()} fit: {p.describe()}")
+    model = f"{fit.model.upper()} fit: {p.describe()}"
     ax.plot(fit.t, fit.fitted, "-", lw=1.8, color="#1f77b4",
             label=model + (f" + drift {fit.drift:.3g}/s" if fit.drift != 0.0 else ""))
     ax.set_ylabel(labels[0])

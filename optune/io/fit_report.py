@@ -38,7 +38,7 @@ import yaml
 from ..errors import ParameterError
 from ..identification import IPTDFit, StepFit
 from ..model.forms import TIME_UNITS
-from ..model.plants import FOPTD, IPTD, SOPTD
+from ..model.plants import FOPTD, IPTD, SOPTD, PlantBox
 from ..model.reduction import half_rule
 from .config import TuneConfig, parse_config
 from .format import clean_json
@@ -120,22 +120,17 @@ def template_for(fit: StepFit) -> tuple[dict[str, Any], str]:
         return copy.deepcopy(INTEGRATING_TEMPLATE), INTEGRATING_ORIGIN
     raw = copy.deepcopy(DEFAULT_TEMPLATE)
     raw["controller"] = {"type": "pid", "derivative_filter": derivative_filter(fit)}
-    return raw, DEFAULT_ORIGIN if isinstance(fit.plant, FOPTD) else DEFAULT_ORIGIN_HALF_RULE
+    # one lag: theta itself; two: the half rule's theta + tau2/2
+    return raw, DEFAULT_ORIGIN if fit.plant.order == 1 else DEFAULT_ORIGIN_HALF_RULE
 
 
 def robust_note(fit: StepFit) -> str | None:
     """Why ``config.yaml`` has no ``plant.uncertainty`` (None for a FOPTD, which has)."""
-    if isinstance(fit.plant, FOPTD):
+    if PlantBox.serves(fit.plant):
         return None
     return (f"config.yaml has no plant.uncertainty: robust tuning of {fit.model} plants is "
             f"not supported yet (the fit's {100 * fit.confidence:g} % intervals are in "
             "fit.json)")
-
-
-def _plant_yaml(plant: FOPTD | SOPTD | IPTD) -> dict[str, Any]:
-    if isinstance(plant, FOPTD):
-        return {"gain": plant.k, "time_constant": plant.tau, "delay": plant.theta}
-    return plant.to_config()
 
 
 def fit_dict(fit: StepFit, *, source: str | None = None,
@@ -161,14 +156,14 @@ def fit_dict(fit: StepFit, *, source: str | None = None,
     extra: dict[str, Any] = {}
     if isinstance(fit, IPTDFit):
         extra["lag"] = {"significant": fit.lag_chosen, "covered": fit.lag_covered}
-    if not isinstance(fit.plant, FOPTD):
+    if not PlantBox.serves(fit.plant):
         extra["robust_tuning"] = robust_note(fit)
     return clean_json({
         "model": fit.model,
         "identified": fit.identified,
         "not_identified": list(fit.unidentified),
         "forced": bool(forced),
-        "plant": _plant_yaml(fit.plant),
+        "plant": fit.plant.to_config(),
         "y0": fit.y0,
         "u0": fit.u0,
         "confidence": fit.confidence,
@@ -216,7 +211,7 @@ def uncertainty_ranges(fit: StepFit) -> tuple[dict[str, list[float]], list[str]]
         A SOPTD or IPTD fit (robust tuning of those is not supported).
     """
     p = fit.plant
-    if not isinstance(p, FOPTD):
+    if not PlantBox.serves(p):
         raise ParameterError(f"plant.uncertainty: robust tuning of {fit.model} plants is not "
                              "supported (only foptd)")
     out: dict[str, list[float]] = {}
@@ -276,7 +271,7 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
         out["name"] = name if name is not None else raw["name"]
     # the fit is in seconds; the template's times are in its units.time
     per_second = 1.0 / TIME_UNITS.get(template_time_unit(raw), 1.0)
-    if isinstance(fit.plant, FOPTD):
+    if PlantBox.serves(fit.plant):
         ranges, _ = uncertainty_ranges(fit)
         old = raw.get("plant") if isinstance(raw.get("plant"), Mapping) else {}
         grid = (old.get("uncertainty") or {}).get("grid") if isinstance(
@@ -290,7 +285,7 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
             plant["uncertainty"]["grid"] = grid
         out["plant"] = plant
     else:
-        out["plant"] = _plant_yaml(fit.plant.time_scaled(per_second))
+        out["plant"] = fit.plant.time_scaled(per_second).to_config()
     out.update({k: v for k, v in raw.items() if k not in ("name", "plant")})
     return out, parse_config(out)
 

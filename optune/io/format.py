@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.plants import FOPTD, Plant
+from ..model.plants import Plant
 
 __all__ = [
     "MISSING",
@@ -256,8 +256,6 @@ def text_table(headers: Sequence[str], rows: Iterable[Sequence[Any]],
 def plant_dict(plant: Plant) -> dict[str, Any]:
     """The plant in the YAML names: an FOPTD's ``{gain, time_constant, delay}`` (as it
     always was, no ``type``), another plant's :meth:`to_config` (``type`` first)."""
-    if isinstance(plant, FOPTD):
-        return {"gain": plant.k, "time_constant": plant.tau, "delay": plant.theta}
     return plant.to_config()
 
 

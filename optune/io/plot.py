@@ -36,7 +36,7 @@ import numpy as np
 from ..analysis.envelope import Envelope
 from ..analysis.frequency import FrequencyMetrics, LoopFrequencyResponse
 from ..analysis.simulation import Response
-from ..model.plants import FOPTD, time_scales
+from ..model.plants import PlantBox, time_scales
 
 __all__ = ["step_figure", "nyquist_figure", "bode_figure", "sensitivity_figure",
            "envelope_figure", "figure_bytes", "new_figure", "controller_style",
@@ -661,7 +661,7 @@ def envelope_figure(
         if env.worst is not None and env.worst_plant is not None:
             p = env.worst_plant
             why = f", {env.worst_why}" if env.worst_why else ""
-            if isinstance(p, FOPTD):
+            if PlantBox.serves(p):   # a plant of a box: by its box's parameters
                 label = (f"worst plant (k = {p.k:.3g}, τ = {p.tau:.3g}, θ = {p.theta:.3g}"
                          f"{why})")
             else:

@@ -23,7 +23,7 @@ from typing import Any
 from ..analysis.robust import PlantCheck, PlantSet, RobustVerification
 from ..analysis.verification import steady_state_control
 from ..model.controller import PID
-from ..model.plants import FOPTD
+from ..model.plants import Plant, PlantBox
 from ..spec import UNCERTAIN, TuneSpec
 from ..tuning.result import RobustBaseline, RobustResult, TuneResult
 from .format import (
@@ -101,8 +101,8 @@ def set_text(spec: TuneSpec) -> str:
     return f"{', '.join(parts)} (objective: {spec.robust}{grid})"
 
 
-def _plant_text(p: FOPTD) -> str:
-    if not isinstance(p, FOPTD):   # robust tuning is for an FOPTD; any plant reads
+def _plant_text(p: Plant) -> str:
+    if not PlantBox.serves(p):   # a plant of a box by its box's parameters; any other
         return f"G(s) = {p.describe()}"
     return f"k = {p.k:.4g}, tau = {p.tau:.4g}, theta = {p.theta:.4g}"
 

@@ -31,7 +31,6 @@ import scipy.linalg as sla
 from ..errors import ParameterError
 from .controller import PID, derivative_kind
 from .pade import check_order, pade_ss, pade_tf
-from .plants import FOPTD
 from .realisation import Realisation
 
 if TYPE_CHECKING:
@@ -443,11 +442,8 @@ def characteristic_polynomial(plant: Plant, pid: PID, order: int = 1) -> np.ndar
 
 def _pade_open_loop(plant: Plant, ss: Any, w: np.ndarray) -> np.ndarray:
     """G0(jw) times the Padé approximant's response (the delay-free part alone for theta = 0)."""
-    if isinstance(plant, FOPTD):
-        G = plant.k / (1j * w * plant.tau + 1.0)
-    else:
-        num, den = plant.rational()
-        G = np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
+    num, den = plant.rational()   # the FOPTD's k/(j w tau + 1) to the bit
+    G = np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
     return G * ss.frequency_response(w, plant.theta) if ss is not None else G
 
 
@@ -463,7 +459,8 @@ def p_gain_stability_interval(plant: Plant, order: int = 1) -> tuple[float, floa
     """
     order = check_order(order)
     theta = plant.theta
-    if isinstance(plant, FOPTD) and theta == 0.0:
+    if theta == 0.0 and plant.order == 1 and not plant.integrating and not plant.zeros().size:
+        # a first-order lag k/(tau s + 1) alone: its phase never reaches -180 deg (w = inf)
         k = plant.k
         lo, hi = sorted([-1.0 / k, np.inf if k > 0 else -np.inf])
         return lo, hi, np.inf

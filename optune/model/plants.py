@@ -98,6 +98,8 @@ class Plant:
     theta: float
     #: The YAML ``type``.
     kind: ClassVar[str] = ""
+    #: The symbol of :meth:`time_scales`' fast one in messages ("T"; the FOPTD's "tau").
+    time_scale_symbol: ClassVar[str] = "T"
 
     if TYPE_CHECKING:   # a field of the dataclasses, a property of RationalPlant
         @property
@@ -241,6 +243,18 @@ class Plant:
             return float(max(40.0 * theta_e if theta_e > 0.0 else 40.0, 1e-6))
         return float(max(8.0 * theta + 4.0 * t_sum, 10.0 * theta, 1e-6))
 
+    def ratio_time_constant(self) -> float | None:
+        """The time constant tau of the delay ratio theta/tau: the FOPTD's tau, the SOPTD's
+        larger lag tau1 (its natural period tau0 when given so); None for a plant with no
+        one time constant (an IPTD, a transfer function)."""
+        return None
+
+    def parameters(self) -> dict[str, Any]:
+        """The parameters by their symbols, in :meth:`to_config`'s order and values
+        (``gain`` as ``k``, ``delay`` as ``theta``; the FOPTD's k, tau, theta)."""
+        names = {"gain": "k", "delay": "theta"}
+        return {names.get(key, key): v for key, v in self.to_config().items() if key != "type"}
+
     def same_as(self, other: object, rel: float = 1e-9) -> bool:
         """True if ``other`` is a plant of the same class whose parameters (those of
         :meth:`to_config`) are each within ``rel`` max(1, |x|) of this plant's x."""
@@ -366,6 +380,8 @@ class FOPTD(Plant):
 
     #: The YAML ``type``.
     kind = "foptd"
+    #: Its one time constant names its time scale.
+    time_scale_symbol = "tau"
 
     @property
     def integrating(self) -> bool:
@@ -419,6 +435,14 @@ class FOPTD(Plant):
     def with_gain(self, k: float) -> FOPTD:
         """The FOPTD k e^(-theta s)/(tau s + 1) with this tau and theta."""
         return FOPTD(gain=k, time_constant=self.tau, delay=self.theta)
+
+    def ratio_time_constant(self) -> float:
+        """tau (:attr:`ratio` = theta/tau)."""
+        return self.tau
+
+    def parameters(self) -> dict[str, Any]:
+        """k, tau and theta."""
+        return {"k": self.k, "tau": self.tau, "theta": self.theta}
 
     def time_scales(self) -> tuple[float, float]:
         """(tau, tau): the one time constant."""
@@ -606,6 +630,12 @@ class SOPTD(Plant):
     def gain(self) -> float:
         """The steady-state gain k."""
         return self.k
+
+    def ratio_time_constant(self) -> float | None:
+        """tau1, the larger lag (tau0 for a natural period and damping)."""
+        if self.time_constants is not None:
+            return self.time_constants[0]
+        return self.natural_period
 
     @property
     def underdamped(self) -> bool:

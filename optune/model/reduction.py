@@ -60,6 +60,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from numbers import Integral
+from typing import TypeGuard
 
 import numpy as np
 
@@ -140,8 +141,6 @@ def _pair(r: complex) -> tuple[float, float]:
 def _factors(plant: Plant) -> _Factors:
     """Skogestad's factors of ``plant`` (closed forms for the named classes, roots for a
     RationalPlant)."""
-    if isinstance(plant, FOPTD):
-        return _Factors(plant.k, plant.theta, False, [plant.tau], [], [], [], [])
     if isinstance(plant, SOPTD):
         if plant.time_constants is not None:
             lags, pairs = list(plant.time_constants), []
@@ -157,10 +156,10 @@ def _factors(plant: Plant) -> _Factors:
     if isinstance(plant, IPTD):
         lags = [] if plant.time_constant is None else [plant.time_constant]
         return _Factors(plant.k, plant.theta, True, lags, [], [], [], [])
-    if not isinstance(plant, RationalPlant):
+    if not is_plant(plant):
         raise ParameterError(f"plant: must be an FOPTD, SOPTD, IPTD or RationalPlant, "
                              f"got {type(plant).__name__}")
-    num, den = plant.rational()
+    num, den = plant.rational()   # a RationalPlant (an FOPTD is its own model: _already)
     integrating = bool(den[-1] == 0.0)
     if integrating:
         den = den[:-1]
@@ -331,13 +330,11 @@ def _reduce_once(f: _Factors, order: int, theta_guess: float, keep_pair: bool
     return model, theta, steps, exact
 
 
-def _already(plant: Plant, order: int) -> bool:
+def _already(plant: Plant, order: int) -> TypeGuard[Model]:
     """True when ``plant`` already has the form of its order-``order`` model."""
-    if isinstance(plant, FOPTD):
-        return True
-    if isinstance(plant, SOPTD) or isinstance(plant, IPTD):
-        return order == 2 or (isinstance(plant, IPTD) and plant.time_constant is None)
-    return False
+    # a named class's model of order n is itself when it has at most n lags (FOPTD,
+    # k/s: 1; SOPTD, k/(s (tau s + 1)): 2); a RationalPlant is always reduced
+    return not isinstance(plant, RationalPlant) and plant.order <= order
 
 
 def half_rule_reduction(plant: Plant, order: int = 1) -> Reduction:

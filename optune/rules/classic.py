@@ -77,15 +77,12 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import lru_cache
 
-import numpy as np
-from scipy.optimize import brentq
-
 from ..analysis.frequency import UltimatePoint, ultimate_point
 from ..errors import ParameterError, require_finite
 from ..model.controller import PID, Structure
 from ..model.loop import p_gain_stability_interval
 from ..model.pade import check_order
-from ..model.plants import FOPTD, IPTD, SOPTD, Plant, RationalPlant, is_plant, time_scales
+from ..model.plants import FOPTD, IPTD, SOPTD, Plant, as_foptd, is_plant
 from ..model.reduction import Model, half_rule_reduction
 
 __all__ = [
@@ -114,30 +111,18 @@ __all__ = [
 
 # ----------------------------------------------------------------------------- helpers
 def _abs_plant(plant: FOPTD) -> FOPTD:
-    if not isinstance(plant, FOPTD):
+    if not isinstance(plant, FOPTD):   # the FOPTD rules' guard
         raise ParameterError(f"plant: must be an FOPTD (for another plant use its "
                              f"half_rule model), got {type(plant).__name__}")
     return plant if plant.k > 0 else FOPTD(k=-plant.k, tau=plant.tau, theta=plant.theta)
 
 
 def _abs_any(plant: Plant) -> Plant:
-    """``plant`` with the gain |k| (any plant class; an FOPTD as :func:`_abs_plant`)."""
-    if isinstance(plant, FOPTD):
-        return _abs_plant(plant)
+    """``plant`` with the gain |k| (any plant class; :meth:`~optune.model.Plant.with_gain`)."""
     if not is_plant(plant):
         raise ParameterError(f"plant: must be an FOPTD, SOPTD, IPTD or RationalPlant, "
                              f"got {type(plant).__name__}")
-    if plant.k > 0:
-        return plant
-    if isinstance(plant, SOPTD):
-        if plant.time_constants is not None:
-            return SOPTD(-plant.k, plant.time_constants, delay=plant.theta)
-        return SOPTD(-plant.k, natural_period=plant.natural_period, damping=plant.damping,
-                     delay=plant.theta)
-    if isinstance(plant, IPTD):
-        return IPTD(-plant.k, plant.theta, time_constant=plant.time_constant)
-    assert isinstance(plant, RationalPlant)
-    return RationalPlant([-x for x in plant.num], plant.den, plant.theta)
+    return plant if plant.k > 0 else plant.with_gain(-plant.k)
 
 
 def _signed(pid: PID, plant: Plant) -> PID:
@@ -153,7 +138,7 @@ def _ideal(plant: Plant, Kc: float, Ti: float = math.inf, Td: float = 0.0) -> PI
         if math.isnan(v) or (name != "Ti" and math.isinf(v)):
             raise ParameterError(f"{name}: the rule gave {v!r} for this plant")
     if not Ti > 0.0:
-        if not isinstance(plant, FOPTD):
+        if not isinstance(plant, FOPTD):   # the FOPTD rules' ranges are in theta/tau
             raise ParameterError(f"Ti: the rule gives Ti = {Ti:.4g} <= 0 for this plant")
         raise ParameterError(
             f"Ti: the rule gives Ti = {Ti:.4g} <= 0 for theta/tau = {plant.ratio:.4g}"
@@ -193,61 +178,9 @@ def _zn_table(plant: Plant, s: Structure, ku: float, tu: float) -> PID:
     return _ideal(plant, 0.6 * ku, 0.5 * tu, 0.125 * tu)
 
 
-#: Frequency ratio between neighbouring points of the phase-crossover scan.
-_SCAN_RATIO = 1.0005
-
-
-def _exact_ultimate(plant: Plant) -> UltimatePoint:
-    """The exact ultimate point of a plant with k > 0 that is not an FOPTD.
-
-    The P loop K G(s) is stable for small K > 0 (G stable, or one integrator with k > 0)
-    and loses stability where the exact G(jw) crosses the negative real axis, at
-    K = -1/G(jw): k_u is the smallest such K, T_u = 2 pi / w there. The crossings are
-    the sign changes of Im G(jw) on a log grid from 1e-4 of the slowest to 1e3 over the
-    fastest time scale (plant time constants and theta; a step of 0.05 %), refined by
-    Brent's method. A biproper plant with a delay crosses again and again as w -> inf
-    with |G| -> |D|: where that limit is at least the largest finite crossing's |G|,
-    the ultimate point lies at infinite frequency and is refused.
-    """
-    theta = plant.theta
-    fast, slow = time_scales(plant)
-    lo = min(fast, theta) if theta > 0.0 else fast
-    hi = max(slow, theta)
-    n = int(math.ceil(math.log(1e7 * hi / lo) / math.log(_SCAN_RATIO)))
-    w = np.geomspace(1e-4 / hi, 1e3 / lo, n)
-    G = plant.frequency_response(w)
-    i = np.nonzero((np.sign(G.imag[:-1]) * np.sign(G.imag[1:]) < 0.0)
-                   & (G.real[:-1] + G.real[1:] < 0.0))[0]
-
-    def imag(x: float) -> float:
-        return float(plant.frequency_response(np.array([x]))[0].imag)
-
-    best: tuple[float, float] | None = None
-    if i.size:
-        # refine the crossings whose grid estimate of K is within 1 % of the smallest
-        k_grid = -2.0 / (G.real[i] + G.real[i + 1])
-        for j in i[k_grid <= 1.01 * float(np.min(k_grid))]:
-            wc = brentq(imag, float(w[j]), float(w[j + 1]), xtol=1e-300, rtol=1e-14)
-            re = float(plant.frequency_response(np.array([wc]))[0].real)
-            if re < 0.0 and (best is None or -1.0 / re < best[0]):
-                best = (-1.0 / re, wc)
-    if best is None:
-        raise ParameterError("plant: the phase of G(jw) never reaches -180 deg: no "
-                             "ultimate point")
-    num, den = plant.rational()
-    D = abs(num[0] / den[0]) if num.size == den.size else 0.0
-    if theta > 0.0 and D > 0.0 and D >= 1.0 / best[0]:
-        raise ParameterError(f"plant: biproper with a delay: the P loop's ultimate gain "
-                             f"1/|D| = {1.0 / D:.4g} lies at infinite frequency")
-    ku, wc = best
-    return UltimatePoint(ku=ku, tu=2.0 * math.pi / wc, wc=wc, gm_db=20.0 * math.log10(ku))
-
-
 def _ultimate(plant: Plant) -> UltimatePoint:
-    """Exact ultimate point of |k| G: the FOPTD's closed form, else :func:`_exact_ultimate`."""
-    if isinstance(plant, FOPTD):
-        return ultimate_point(_abs_plant(plant))
-    return _exact_ultimate(_abs_any(plant))
+    """Exact ultimate point of |k| G (:func:`~optune.analysis.frequency.ultimate_point`)."""
+    return ultimate_point(plant)
 
 
 # ----------------------------------------------------------------------------- Z-N
@@ -302,11 +235,13 @@ def zn_pade(
     """
     s = _structure(structure, _ZN_ROWS, "zn-pade")
     ap = _abs_any(plant)
-    if isinstance(ap, FOPTD):
-        _need_delay(ap, "zn-pade")
     _, ku, w = _pade_interval(ap, check_order(order))
     if not (math.isfinite(ku) and ku > 0.0):
-        raise ParameterError(f"plant: the Padé({order}) loop has no finite ultimate gain")
+        why = f"the Padé({order}) loop has no finite ultimate gain"
+        if not ap.theta > 0.0:   # a lag alone (an FOPTD without theta): say it needs one
+            raise ParameterError(f"theta: the zn-pade rule needs a delay > 0 s ({why}), got "
+                                 f"{ap.theta!r}")
+        raise ParameterError(f"plant: {why}")
     if tu is None:
         if not (math.isfinite(w) and w > 0.0):
             raise ParameterError(f"plant: the Padé({order}) loop has no oscillation at k_u")
@@ -327,7 +262,8 @@ def zn_exact(plant: Plant, structure: str | Structure = "pid") -> PID:
     Td = 0.1353 s (ki = 6.5301, kd = 0.4782), the paper's Table 4.
 
     For another plant class the ultimate point is found on the exact G(jw) (the
-    smallest K = -1/G(jw) where G(jw) is real and negative; see :func:`_exact_ultimate`).
+    smallest K = -1/G(jw) where G(jw) is real and negative; see
+    :func:`~optune.analysis.frequency.ultimate_point`).
 
     Parameters
     ----------
@@ -536,7 +472,7 @@ def simc(model: Model, tau_c: float | None = None) -> PID:
            tuning", J. Process Control 13 (2003) 291-309 (Table 1, the SIMC rules;
            sec. 4, integrating processes).
     """
-    if isinstance(model, FOPTD):
+    if isinstance(model, FOPTD):   # SIMC's FOPTD row: a PI
         return simc_pi(model, model.theta if tau_c is None else tau_c)
     if not isinstance(model, (SOPTD, IPTD)):
         raise ParameterError(f"plant: SIMC needs an FOPTD, SOPTD or IPTD model (use the "
@@ -764,7 +700,7 @@ class BaselineRule:
         s = Structure.parse(structure)
         if s not in self.rows:
             raise ParameterError(_not_applicable(self, s))
-        if isinstance(plant, FOPTD):
+        if isinstance(plant, FOPTD):   # an FOPTD rule's own plant: its table directly
             return self.name, self.compute(plant, self.rows[s])
         if not is_plant(plant):
             raise ParameterError(f"plant: must be an FOPTD, SOPTD, IPTD or RationalPlant, "
@@ -779,7 +715,7 @@ class BaselineRule:
     def serves(self, plant: Plant) -> bool:
         """True if the rule has settings for ``plant``'s class (an FOPTD rule: not for an
         integrating plant); a rule may still fail for particular values."""
-        return isinstance(plant, FOPTD) or (
+        return isinstance(plant, FOPTD) or (   # every rule serves the FOPTD
             self.general is not None and (self.integrating or not plant.integrating))
 
     def __call__(self, plant: Plant, structure: str | Structure = "pid") -> PID:
@@ -805,8 +741,7 @@ def _on_foptd(fn: Callable[[FOPTD, Structure], PID]) -> _General:
     """An FOPTD rule on the plant's order-1 half-rule FOPTD (stable plants)."""
     def general(plant: Plant, s: Structure) -> tuple[PID, bool]:
         model, reduced = _reduced(plant, 1)
-        assert isinstance(model, FOPTD)
-        return fn(model, s), reduced
+        return fn(as_foptd(model), s), reduced
     return general
 
 
@@ -822,7 +757,7 @@ def _simc_pid_general(plant: Plant, s: Structure) -> tuple[PID, bool]:
     """SIMC PID on the order-2 half-rule model: SOPTD or IPTD with a lag; the improved
     SIMC PID when the model has one lag (an FOPTD)."""
     model, reduced = _reduced(plant, 2)
-    if isinstance(model, FOPTD):
+    if isinstance(model, FOPTD):   # one lag: the improved SIMC PID of the FOPTD
         return simc_pid(model), reduced
     if isinstance(model, IPTD) and model.time_constant is None:
         raise ParameterError("plant: SIMC has no PID rule for k' e^(-theta s)/s (it gives "

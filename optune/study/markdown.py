@@ -37,7 +37,7 @@ def _describe_config(cfg: TuneConfig, study: StudySpec) -> list[str]:
     o = cfg.objective
     t = cfg.units.time
     swept = set(study.fields)
-    if isinstance(p, FOPTD):
+    if isinstance(p, FOPTD):   # its three parameters, each marked if swept
         plant = ("G(s) = k e^(-θs)/(τs + 1), "
                  f"k = {p.k:g}" + ("" if "plant.gain" not in swept else " (swept)")
                  + f", τ = {p.tau:g} {t}" + (" (swept)" if "plant.time_constant" in swept else "")

@@ -17,7 +17,6 @@ from typing import Any
 
 from ..io import TuneConfig
 from ..model import PID
-from ..model.plants import FOPTD
 from .plan import Point
 from .schema import plain_value, ratio_time_constant
 
@@ -120,13 +119,9 @@ def point_row(pt: Point, pc: TuneConfig | None) -> dict[str, Any]:
     row.update({f: plain_value(v) for f, v in pt.values})
     if pc is not None:
         p = pc.plant
-        if isinstance(p, FOPTD):
-            row.update(gain=p.k, time_constant=p.tau, delay=p.theta,
-                       delay_ratio=p.theta / p.tau)
-        else:
-            tc = ratio_time_constant(p)
-            row.update(gain=p.k, time_constant=tc, delay=p.theta,
-                       delay_ratio=None if tc is None else p.theta / tc)
+        tc = ratio_time_constant(p)   # an FOPTD's tau
+        row.update(gain=p.k, time_constant=tc, delay=p.theta,
+                   delay_ratio=None if tc is None else p.theta / tc)
         row.update(structure=pc.controller.structure.value)
     return row
 

@@ -46,7 +46,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..io.config import check_keys  # the same unknown-key message as config errors
-from ..model.plants import FOPTD, SOPTD, Plant
+from ..model.plants import Plant
 from ..spec import FIELDS, show_value
 
 __all__ = [
@@ -130,14 +130,8 @@ def short_name(fld: str) -> str:
 def ratio_time_constant(plant: Plant) -> float | None:
     """The time constant tau of ``plant.delay_ratio`` = theta/tau: an FOPTD's tau, an
     SOPTD's larger lag tau1 (its natural period tau0 when given so); None for an IPTD and
-    a transfer function (no one time constant)."""
-    if isinstance(plant, FOPTD):
-        return plant.tau
-    if isinstance(plant, SOPTD):
-        if plant.time_constants is not None:
-            return plant.time_constants[0]
-        return plant.natural_period
-    return None
+    a transfer function (no one time constant): :meth:`~optune.model.Plant.ratio_time_constant`."""
+    return plant.ratio_time_constant()
 
 
 def _real(value: Any, path: str, rule: str = "") -> float:

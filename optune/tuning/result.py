@@ -77,16 +77,11 @@ def _plant_text(plant: Plant) -> str:
     """``FOPTD(k=1, tau=1, theta=0.3)``; another plant by its class and parameters in
     the same style (``SOPTD(k=1, time_constants=(10, 2), theta=1)``,
     ``RationalPlant(num=(-0.5, 1), den=(2, 3, 1), theta=0.5)``)."""
-    if isinstance(plant, FOPTD):
-        return f"FOPTD(k={_g(plant.k)}, tau={_g(plant.tau)}, theta={_g(plant.theta)})"
-    symbols = {"gain": "k", "delay": "theta"}
     parts = []
-    for key, value in plant.to_config().items():
-        if key == "type":
-            continue
+    for key, value in plant.parameters().items():
         shown = (f"({', '.join(_g(v) for v in value)})" if isinstance(value, list)
                  else _g(value))
-        parts.append(f"{symbols.get(key, key)}={shown}")
+        parts.append(f"{key}={shown}")
     return f"{type(plant).__name__}({', '.join(parts)})"
 
 

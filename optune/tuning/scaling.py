@@ -51,6 +51,8 @@ class Scaling:
         The NLP's plant form (:attr:`optune.tuning.nlp.NLPKey.plant_form`; () for FOPTD).
     plant_params : tuple of float
         The normalised plant's NLP parameters (:func:`optune.tuning.nlp.plant_param_values`).
+    lag : float
+        The plant's lag in s: an FOPTD's tau, another plant's T_ar (as tau_n T_s).
     """
 
     Ts: float
@@ -60,13 +62,14 @@ class Scaling:
     gain: float = 1.0
     form: tuple[Any, ...] = ()
     plant_params: tuple[float, ...] = ()
+    lag: float = math.nan
 
     @classmethod
     def of(cls, plant: Plant) -> Scaling:
-        if isinstance(plant, FOPTD):
+        if isinstance(plant, FOPTD):   # the FOPTD NLP's own form: T_s = tau + theta, no params
             Ts = plant.tau + plant.theta
             return cls(Ts=Ts, sign=math.copysign(1.0, plant.k), tau_n=plant.tau / Ts,
-                       theta_n=plant.theta / Ts, gain=plant.k)
+                       theta_n=plant.theta / Ts, gain=plant.k, lag=plant.tau)
         num, den = plant.rational()
         integ = plant.integrating
         rest = den[:-1] if integ else den          # G0 s for an integrating plant
@@ -88,9 +91,10 @@ class Scaling:
         num_n, den_n = num_s / (low * gain), den_s / low
         form = (n, bool(integ), bool(real.D != 0.0))
         params = plant_param_values(form, real, num_n, den_n)
-        return cls(Ts=Ts, sign=math.copysign(1.0, plant.k), tau_n=T_ar / Ts,
+        tau_n = T_ar / Ts
+        return cls(Ts=Ts, sign=math.copysign(1.0, plant.k), tau_n=tau_n,
                    theta_n=plant.theta / Ts, gain=gain, form=form,
-                   plant_params=tuple(float(x) for x in params))
+                   plant_params=tuple(float(x) for x in params), lag=tau_n * Ts)
 
     def to_x(self, plant: Plant, pid: PID, st: Structure) -> np.ndarray:
         k = self.gain
@@ -163,7 +167,7 @@ def param_vector(plant: Plant, spec: TuneSpec, sc: Scaling, *, ov_margin: float 
     p[P["w_d"]] = wd * s_d / s_r
     p[P["scale"]] = 1.0   # the objective scale; tune() sets it from the starts
     p[P["tdmax"]] = derivative_time_max(plant, sc) / sc.Ts
-    fast = plant.tau if isinstance(plant, FOPTD) else time_scales(plant)[0]
+    fast = plant.time_scales()[0]
     p[P["tdmin"]] = 0.01 * min(plant.theta, fast) / sc.Ts if plant.theta > 0 else 1e-4
     if sc.form:
         p = np.concatenate([p, np.array(sc.plant_params)])
@@ -180,14 +184,12 @@ def derivative_time_max(plant: Plant, sc: Scaling | None = None) -> float:
     of a stable plant, the slowest of an integrating one (tau_D = tau_2, Skogestad 2003).
     ``sc``: the plant's :class:`Scaling` if the caller has it.
     """
-    if isinstance(plant, FOPTD):
-        return max(2.0 * plant.theta, 0.1 * plant.tau)
     sc = Scaling.of(plant) if sc is None else sc
     poles = plant.poles()
     lags = np.sort(1.0 / np.abs(poles[np.abs(poles) > 0.0]))[::-1]
     second = lags[0] if plant.integrating and lags.size else (
         lags[1] if lags.size > 1 else 0.0)
-    return float(max(2.0 * plant.theta, 0.1 * sc.tau_n * sc.Ts, 2.0 * second))
+    return float(max(2.0 * plant.theta, 0.1 * sc.lag, 2.0 * second))   # an FOPTD: second = 0
 
 
 def normalised_bounds(plant: Plant, spec: TuneSpec, sc: Scaling) -> tuple[np.ndarray, np.ndarray]:

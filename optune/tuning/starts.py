@@ -35,11 +35,9 @@ def _integral_time(plant: Plant, sc: Scaling) -> float:
     """A start's integral time in s where its rule has none: tau for an FOPTD, T_ar for
     another stable plant, 8 theta (SIMC's 4 (tau_c + theta) with tau_c = theta; at
     least 0.8 T_s) for an integrating one."""
-    if isinstance(plant, FOPTD):
-        return plant.tau
     if plant.integrating:
         return 8.0 * max(plant.theta, 0.1 * sc.Ts)
-    return sc.tau_n * sc.Ts
+    return sc.lag
 
 
 def rule_starts(plant: Plant, spec: TuneSpec, sc: Scaling, lo: np.ndarray, hi: np.ndarray
@@ -65,8 +63,8 @@ def rule_starts(plant: Plant, spec: TuneSpec, sc: Scaling, lo: np.ndarray, hi: n
     # a generic, rule-free start in the middle of the stable region
     x = [0.5 * sc.tau_n / max(sc.theta_n, 0.05) + 0.2]
     if spec.structure.has_i:
-        x.append(x[0] / (max(sc.tau_n, 0.2) if isinstance(plant, FOPTD) or not
-                         plant.integrating else _integral_time(plant, sc) / sc.Ts))
+        x.append(x[0] / (max(sc.tau_n, 0.2) if not plant.integrating
+                         else _integral_time(plant, sc) / sc.Ts))
     if spec.structure.has_d:
         x.append(x[0] * sc.theta_n / 4)
     x = np.clip(np.array(x), lo, hi)
