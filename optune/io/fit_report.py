@@ -273,7 +273,8 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
     per_second = 1.0 / TIME_UNITS.get(template_time_unit(raw), 1.0)
     if PlantBox.serves(fit.plant):
         ranges, _ = uncertainty_ranges(fit)
-        old = raw.get("plant") if isinstance(raw.get("plant"), Mapping) else {}
+        old_plant = raw.get("plant")
+        old: Mapping[str, Any] = old_plant if isinstance(old_plant, Mapping) else {}
         grid = (old.get("uncertainty") or {}).get("grid") if isinstance(
             old.get("uncertainty"), Mapping) else None
         p = fit.plant.time_scaled(per_second)

@@ -1069,7 +1069,7 @@ class PlantBox:
         """The uncertain parameters (lo < hi), in the order k, tau, theta."""
         return tuple(a for a in AXES if getattr(self, a)[0] < getattr(self, a)[1])
 
-    def at(self, u: Sequence[float]) -> FOPTD:
+    def at(self, u: Sequence[float] | np.ndarray) -> FOPTD:
         """The plant at unit coordinates ``u`` (one in [0, 1] per uncertain axis)."""
         values = {a: getattr(self.nominal, a) for a in AXES}
         for a, ua in zip(self.axes, u, strict=True):

@@ -50,7 +50,7 @@ from ..analysis.simulation import (
 )
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.plants import FOPTD, Plant
+from ..model.plants import Plant
 from ..spec import TuneSpec
 from .nlp import FEEDTHROUGH_MAX, FINE_MIN, MS_GRID, loop_feedthrough
 from .scaling import Scaling
@@ -104,7 +104,7 @@ class PolishResult:
     gradients: str   # "exact" or "finite differences"
 
 
-def exact_gradients_available(plant: FOPTD, spec: TuneSpec) -> bool:
+def exact_gradients_available(plant: Plant, spec: TuneSpec) -> bool:
     """True if the polish can use exact gradients for ``spec`` on ``plant``."""
     c = spec.constraints
     return (plant.theta > 0.0 and c.max_settling_time is None and c.max_rise_time is None
@@ -190,7 +190,7 @@ def _criterion(spec: TuneSpec, r: Response, S: Sensitivity) -> tuple[float, np.n
     return J, dJ
 
 
-def _steady_u_limit(plant: FOPTD, spec: TuneSpec, relative_tol: float) -> float:
+def _steady_u_limit(plant: Plant, spec: TuneSpec, relative_tol: float) -> float:
     """The polish's bound on the steady-state |u|: ``max_control`` itself where the gains
     move it (no integral action), else (u_final = r/k or -d whatever the gains) the
     verification's rule, ``max_control`` (1 + ``relative_tol``): a row the gains cannot
@@ -201,7 +201,7 @@ def _steady_u_limit(plant: FOPTD, spec: TuneSpec, relative_tol: float) -> float:
     return lim * (1.0 + relative_tol) if fixed else lim
 
 
-def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
+def _exact_terms(plant: Plant, pid: PID, spec: TuneSpec, horizon: float,
                  w_ms: np.ndarray, ms_lim: float | None, relative_tol: float
                  ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """Objective, its gradient, constraints g >= 0 and their Jacobian, in plant gains."""
@@ -264,7 +264,7 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
     return J, dJ, gv, Gm
 
 
-def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.ndarray,
+def _fd_terms(plant: Plant, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.ndarray,
               ms_lim: float | None, relative_tol: float) -> tuple[float, np.ndarray]:
     """Objective and constraints g >= 0 for the finite-difference polish."""
     c = spec.constraints
@@ -313,9 +313,9 @@ def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.n
     return J, np.array(g, dtype=float)
 
 
-def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
+def polish(plant: Plant, pid0: PID, spec: TuneSpec, J0: float, *,
            lower: np.ndarray, upper: np.ndarray, td_max: float,
-           relative_tol: float = 1e-3, others: Sequence[FOPTD] = (),
+           relative_tol: float = 1e-3, others: Sequence[Plant] = (),
            weights: Sequence[float] | None = None, worst: bool = False
            ) -> PolishResult | None:
     """Refine ``pid0`` on the exact delay (SLSQP); None if it could not run.

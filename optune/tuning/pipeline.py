@@ -37,7 +37,7 @@ from ..analysis.verification import (
 )
 from ..errors import InfeasibleSpecError
 from ..model.controller import PID
-from ..model.plants import FOPTD, Plant, as_plant
+from ..model.plants import FOPTD, Plant, PlantBox, as_plant
 from ..rules.rows import baseline_row, verified_baselines
 from ..spec import AUTO_ORDERS, TuneSpec
 from .advice import result_warnings
@@ -468,6 +468,7 @@ def tune(
             return tune(p, s, warm_starts=warm_starts, baseline_starts=baseline_starts,
                         start_order=start_order, **kw)
 
+        assert PlantBox.serves(plant)   # spec.check_plant refused the others
         return tune_robust(plant, spec, cache=cache, progress=progress, tune_nominal=nominal)
     return Tuner(plant, spec, cache=cache, progress=progress, warm_starts=warm_starts,
                  baseline_starts=baseline_starts, start_order=start_order).run()

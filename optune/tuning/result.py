@@ -129,7 +129,7 @@ class TuneResult:
 
     Attributes
     ----------
-    plant : FOPTD
+    plant : Plant
     spec : TuneSpec
     pid : PID
         The best controller found (verified if ``verified``).
@@ -169,7 +169,7 @@ class TuneResult:
         on the whole set and ``objective_exact`` the robust objective.
     """
 
-    plant: FOPTD
+    plant: Plant
     spec: TuneSpec
     pid: PID
     verified: bool

@@ -18,7 +18,7 @@ import numpy as np
 from ..analysis.verification import RELATIVE_TOL, Verification, verify
 from ..errors import ParameterError
 from ..model.controller import PID, Structure
-from ..model.plants import FOPTD, Plant
+from ..model.plants import Plant
 from ..spec import TuneSpec
 from .exact_polish import PolishResult, feedthrough_row, polish
 from .nlp import FEEDTHROUGH_MAX
@@ -78,7 +78,7 @@ def clip_to_bounds(spec: TuneSpec, pid: PID) -> PID:
     return spec.pid_from(g["kp"], g["ki"], g["kd"])
 
 
-def baseline_candidates(plant: FOPTD, spec: TuneSpec,
+def baseline_candidates(plant: Plant, spec: TuneSpec,
                          base_vers: Sequence[tuple[str, PID, Verification]]
                          ) -> list[Candidate]:
     """The baselines as answers the tuner may return.
@@ -99,7 +99,7 @@ def baseline_candidates(plant: FOPTD, spec: TuneSpec,
     return out
 
 
-def detuned_candidates(plant: FOPTD, spec: TuneSpec,
+def detuned_candidates(plant: Plant, spec: TuneSpec,
                         base_vers: Sequence[tuple[str, PID, Verification]]
                         ) -> list[Candidate]:
     """For each rule, its gains times the largest of :data:`DETUNE_FACTORS` that verifies
@@ -129,7 +129,7 @@ def group(name: str) -> str:
     return name.split("[", 1)[0]
 
 
-def polish_candidate(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float) -> PolishResult | None:
+def polish_candidate(plant: Plant, pid0: PID, spec: TuneSpec, J0: float) -> PolishResult | None:
     """:func:`optune.tuning.exact_polish.polish` with the tuner's gain bounds (plant units).
 
     A start without derivative action (kd = 0, a PI rule's) under tf = kd/(N kp) on a
@@ -202,7 +202,7 @@ def best_outcome(outs: Sequence[StartOutcome]) -> StartOutcome:
     return min(cand, key=lambda o: (not o.feasible_exact, o.objective_exact))
 
 
-def select(plant: FOPTD, spec: TuneSpec, cands: Sequence[Candidate],
+def select(plant: Plant, spec: TuneSpec, cands: Sequence[Candidate],
             model_best: StartOutcome, *, n_polish: int, first_only: bool,
             notes: list[str], done: list[PID]) -> Candidate | None:
     """The best verified candidate, after the exact-delay polish of the most promising.
@@ -360,7 +360,7 @@ def timed_backoff(plant: Plant, spec: TuneSpec, pid: PID,
     return None
 
 
-def edge_search(plant: FOPTD, spec: TuneSpec, feasible: PID, ver: Verification,
+def edge_search(plant: Plant, spec: TuneSpec, feasible: PID, ver: Verification,
                  target: PID) -> tuple[PID, Verification, int]:
     """The best verified point found by :data:`EDGE_BISECTIONS` bisections of the segment
     from ``feasible`` (verified as ``ver``) towards the infeasible ``target``."""

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..analysis.verification import Verification
 from ..model.controller import PID
-from ..model.plants import FOPTD, Plant
+from ..model.plants import Plant
 from ..rules.classic import baselines_for
 from ..spec import TuneSpec
 from .multistart import basin_of
@@ -61,13 +61,13 @@ def rule_starts(plant: Plant, spec: TuneSpec, sc: Scaling, lo: np.ndarray, hi: n
         x = sc.to_x(plant, spec.pid_from(kp, ki, kd), spec.structure)
         out.append((name, pid, np.clip(x, lo, hi)))
     # a generic, rule-free start in the middle of the stable region
-    x = [0.5 * sc.tau_n / max(sc.theta_n, 0.05) + 0.2]
+    g = [0.5 * sc.tau_n / max(sc.theta_n, 0.05) + 0.2]
     if spec.structure.has_i:
-        x.append(x[0] / (max(sc.tau_n, 0.2) if not plant.integrating
+        g.append(g[0] / (max(sc.tau_n, 0.2) if not plant.integrating
                          else _integral_time(plant, sc) / sc.Ts))
     if spec.structure.has_d:
-        x.append(x[0] * sc.theta_n / 4)
-    x = np.clip(np.array(x), lo, hi)
+        g.append(g[0] * sc.theta_n / 4)
+    x = np.clip(np.array(g), lo, hi)
     out.append(("generic", sc.from_x(plant, x, spec), x))
     return out
 
@@ -134,7 +134,7 @@ def model_merit(built: BuiltNLP, p: np.ndarray) -> Callable[[np.ndarray], float]
     return merit
 
 
-def run_starts(plant: FOPTD, spec: TuneSpec, sc: Scaling, built: BuiltNLP,
+def run_starts(plant: Plant, spec: TuneSpec, sc: Scaling, built: BuiltNLP,
                 cache: SolverCache, p: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                 starts: Sequence[tuple[str, PID, np.ndarray]], s_r: float, *,
                 skip_basins: bool,
