@@ -114,7 +114,7 @@ def _abs_plant(plant: FOPTD) -> FOPTD:
     if not isinstance(plant, FOPTD):   # the FOPTD rules' guard
         raise ParameterError(f"plant: must be an FOPTD (for another plant use its "
                              f"half_rule model), got {type(plant).__name__}")
-    return plant if plant.k > 0 else FOPTD(k=-plant.k, tau=plant.tau, theta=plant.theta)
+    return plant if plant.k > 0 else plant.with_gain(-plant.k)
 
 
 def _abs_any(plant: Plant) -> Plant:

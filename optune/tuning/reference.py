@@ -200,8 +200,7 @@ class RobustOptimum:
 
 
 def _same_plant(a: FOPTD, b: FOPTD) -> bool:
-    return all(abs(getattr(a, x) - getattr(b, x)) <= 1e-9 * max(1.0, abs(getattr(a, x)))
-               for x in ("k", "tau", "theta"))
+    return a.same_as(b)   # k, tau, theta each to 1e-9 relative
 
 
 def _add_unique(plants: list[FOPTD], new: Sequence[FOPTD]) -> list[FOPTD]:

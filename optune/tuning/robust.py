@@ -554,8 +554,7 @@ def _excess(rv: RobustVerification) -> float:
 
 
 def _same(a: FOPTD, b: FOPTD) -> bool:
-    return all(abs(getattr(a, x) - getattr(b, x)) <= 1e-9 * max(1.0, abs(getattr(a, x)))
-               for x in ("k", "tau", "theta"))
+    return a.same_as(b)   # k, tau, theta each to 1e-9 relative
 
 
 def tune_robust(plant: FOPTD, spec: TuneSpec, *, cache: SolverCache,
