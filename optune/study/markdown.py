@@ -15,7 +15,7 @@ import numpy as np
 
 from ..io import TuneConfig
 from ..io.format import format_number, markdown_table
-from ..model.plant import FOPTD
+from ..model.plants import FOPTD
 from .result import StudyResult
 from .rows import float_or_nan
 from .schema import DELAY_RATIO, StudySpec, short_name
@@ -37,7 +37,7 @@ def _describe_config(cfg: TuneConfig, study: StudySpec) -> list[str]:
     o = cfg.objective
     t = cfg.units.time
     swept = set(study.fields)
-    if isinstance(p, FOPTD):
+    if isinstance(p, FOPTD):   # its three parameters, each marked if swept
         plant = ("G(s) = k e^(-θs)/(τs + 1), "
                  f"k = {p.k:g}" + ("" if "plant.gain" not in swept else " (swept)")
                  + f", τ = {p.tau:g} {t}" + (" (swept)" if "plant.time_constant" in swept else "")

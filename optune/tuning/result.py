@@ -17,8 +17,7 @@ from ..analysis.metrics import Metrics
 from ..analysis.robust import PlantSet, RobustVerification
 from ..analysis.verification import Verification
 from ..model.controller import PID, Structure
-from ..model.plant import FOPTD
-from ..model.plants import Plant
+from ..model.plants import FOPTD, Plant
 from ..rules.rows import BaselineRow
 from ..spec import TuneSpec
 
@@ -78,16 +77,11 @@ def _plant_text(plant: Plant) -> str:
     """``FOPTD(k=1, tau=1, theta=0.3)``; another plant by its class and parameters in
     the same style (``SOPTD(k=1, time_constants=(10, 2), theta=1)``,
     ``RationalPlant(num=(-0.5, 1), den=(2, 3, 1), theta=0.5)``)."""
-    if isinstance(plant, FOPTD):
-        return f"FOPTD(k={_g(plant.k)}, tau={_g(plant.tau)}, theta={_g(plant.theta)})"
-    symbols = {"gain": "k", "delay": "theta"}
     parts = []
-    for key, value in plant.to_config().items():
-        if key == "type":
-            continue
+    for key, value in plant.parameters().items():
         shown = (f"({', '.join(_g(v) for v in value)})" if isinstance(value, list)
                  else _g(value))
-        parts.append(f"{symbols.get(key, key)}={shown}")
+        parts.append(f"{key}={shown}")
     return f"{type(plant).__name__}({', '.join(parts)})"
 
 
@@ -135,7 +129,7 @@ class TuneResult:
 
     Attributes
     ----------
-    plant : FOPTD
+    plant : Plant
     spec : TuneSpec
     pid : PID
         The best controller found (verified if ``verified``).
@@ -175,7 +169,7 @@ class TuneResult:
         on the whole set and ``objective_exact`` the robust objective.
     """
 
-    plant: FOPTD
+    plant: Plant
     spec: TuneSpec
     pid: PID
     verified: bool

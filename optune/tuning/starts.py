@@ -12,7 +12,6 @@ import numpy as np
 
 from ..analysis.verification import Verification
 from ..model.controller import PID
-from ..model.plant import FOPTD
 from ..model.plants import Plant
 from ..rules.classic import baselines_for
 from ..spec import TuneSpec
@@ -36,11 +35,9 @@ def _integral_time(plant: Plant, sc: Scaling) -> float:
     """A start's integral time in s where its rule has none: tau for an FOPTD, T_ar for
     another stable plant, 8 theta (SIMC's 4 (tau_c + theta) with tau_c = theta; at
     least 0.8 T_s) for an integrating one."""
-    if isinstance(plant, FOPTD):
-        return plant.tau
     if plant.integrating:
         return 8.0 * max(plant.theta, 0.1 * sc.Ts)
-    return sc.tau_n * sc.Ts
+    return sc.lag
 
 
 def rule_starts(plant: Plant, spec: TuneSpec, sc: Scaling, lo: np.ndarray, hi: np.ndarray
@@ -64,13 +61,13 @@ def rule_starts(plant: Plant, spec: TuneSpec, sc: Scaling, lo: np.ndarray, hi: n
         x = sc.to_x(plant, spec.pid_from(kp, ki, kd), spec.structure)
         out.append((name, pid, np.clip(x, lo, hi)))
     # a generic, rule-free start in the middle of the stable region
-    x = [0.5 * sc.tau_n / max(sc.theta_n, 0.05) + 0.2]
+    g = [0.5 * sc.tau_n / max(sc.theta_n, 0.05) + 0.2]
     if spec.structure.has_i:
-        x.append(x[0] / (max(sc.tau_n, 0.2) if isinstance(plant, FOPTD) or not
-                         plant.integrating else _integral_time(plant, sc) / sc.Ts))
+        g.append(g[0] / (max(sc.tau_n, 0.2) if not plant.integrating
+                         else _integral_time(plant, sc) / sc.Ts))
     if spec.structure.has_d:
-        x.append(x[0] * sc.theta_n / 4)
-    x = np.clip(np.array(x), lo, hi)
+        g.append(g[0] * sc.theta_n / 4)
+    x = np.clip(np.array(g), lo, hi)
     out.append(("generic", sc.from_x(plant, x, spec), x))
     return out
 
@@ -137,7 +134,7 @@ def model_merit(built: BuiltNLP, p: np.ndarray) -> Callable[[np.ndarray], float]
     return merit
 
 
-def run_starts(plant: FOPTD, spec: TuneSpec, sc: Scaling, built: BuiltNLP,
+def run_starts(plant: Plant, spec: TuneSpec, sc: Scaling, built: BuiltNLP,
                 cache: SolverCache, p: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                 starts: Sequence[tuple[str, PID, np.ndarray]], s_r: float, *,
                 skip_basins: bool,
