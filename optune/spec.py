@@ -1140,6 +1140,7 @@ class TuneSpec:
         elif self.tf is not None:
             tf = self.tf
         else:
+            assert self.filter_n is not None  # check_filter: a PD/PID has tf or filter_n
             tf = PID.tf_from_n(kp, kd, float(self.filter_n))
         return PID(kp=kp, ki=ki, kd=kd, tf=tf, b=self.b, c=self.c)
 

@@ -369,7 +369,7 @@ def _maximise(box: PlantBox, start: FOPTD, pid: PID, spec: TuneSpec,
     seen: list[PlantCheck] = []
 
     def f(u: np.ndarray) -> float:
-        c = _check(box.at(u), "search", pid, spec)
+        c = _check(box.at(u.tolist()), "search", pid, spec)
         seen.append(c)
         v = value(c)
         return -v if math.isfinite(v) else -1e12

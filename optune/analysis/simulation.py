@@ -1135,6 +1135,7 @@ def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, E
     if ng:
         # d s+/d g_i = S ds/dg_i + R_i s + rc_i: R_i acts only on the w, dw rows
         dEw = np.zeros(ng) if dEw is None else dEw
+        assert dCu is not None and dDr is not None  # ng > 0: the gains' derivatives given
         rows = [_output_rows(L, dCu[i], float(dDr[i]), float(dEw[i])) for i in range(ng)]
         R = np.concatenate([np.vstack([Ui, DUi]) for Ui, _, DUi, _ in rows])  # (ng 2n1, dim)
         rc = np.stack([np.concatenate([uri, duri]) * r0 for _, uri, _, duri in rows], axis=1)
@@ -1203,6 +1204,7 @@ def _march_blocked(L: _BlockedLoop, n_int: int, theta: float, Cu: np.ndarray, Dr
         out_r = np.concatenate([ur, dur, P.ytr, P.dytr]) * r0
         R = rc = None
         if ng:
+            assert dCu is not None and dDr is not None  # the gains' derivatives given
             rows = [_output_rows(P, dCu[i], float(dDr[i]), float(dEw[i])) for i in range(ng)]
             R = np.concatenate([np.vstack([Ui, DUi]) for Ui, _, DUi, _ in rows])
             rc = np.stack([np.concatenate([uri, duri]) * r0 for _, uri, _, duri in rows],
@@ -1241,6 +1243,7 @@ def _march_blocked(L: _BlockedLoop, n_int: int, theta: float, Cu: np.ndarray, Dr
             res = (out @ S.reshape(S.shape[0], -1)).reshape(4, m1, ks.size, nc)
             res[:, :, :, 0] += out_r.reshape(4, m1)[:, :, None]
             if ng:
+                assert R is not None and rc is not None  # built for ng > 0 above
                 res[:2, :, :, 1:] += (R @ S[:, :, 0]).reshape(ng, 2, m1, ks.size
                                                            ).transpose(1, 2, 3, 0) \
                     + rc.reshape(2, m1, 1, ng)
@@ -1340,6 +1343,7 @@ def _exact_run(plant: Plant, pid: PID, horizon: float, r0: float, d0: float,
     # samples from there on are marked NaN (see Response)
     with np.errstate(over="ignore", invalid="ignore"):
         march = _march if isinstance(L, _DelayLoop) else _march_blocked
+        # (the march is chosen by the type of L, which mypy does not pair)
         t, Y, DY, U, impulses = march(L, n_int, theta, Cu, Dr, Ew, r0, d0,  # type: ignore[arg-type]
                                       dCu=dCu, dDr=dDr, dEw=dEw, imp=imp)
         # interval joints appear twice: the left limit (end of interval j) then the right

@@ -110,7 +110,7 @@ def fit_noise(r: np.ndarray, n_params: int = 0, max_order: int = MAX_ORDER) -> N
     c = np.array([r[: n - j] @ r[j:] / n for j in range(min(max_order, n // 10) + 1)])
     if not c[0] > 0.0:
         return NoiseModel(ar=(), sigma_e=0.0, sigma=0.0)
-    best = (n * np.log(c[0]), (), float(c[0]))
+    best: tuple[float, tuple[float, ...], float] = (float(n * np.log(c[0])), (), float(c[0]))
     # Levinson-Durbin: every order's Yule-Walker solution in one pass; from the biased
     # autocovariances each is stationary (|reflection| < 1) with a positive variance
     phi = np.zeros(0)
@@ -123,7 +123,7 @@ def fit_noise(r: np.ndarray, n_params: int = 0, max_order: int = MAX_ORDER) -> N
         s2 *= 1.0 - refl * refl
         aic = n * np.log(s2) + 2.0 * p
         if aic < best[0]:
-            best = (aic, tuple(float(v) for v in phi), s2)
+            best = (float(aic), tuple(float(v) for v in phi), s2)
     _, ar, s2 = best
     return NoiseModel(ar=ar, sigma_e=float(np.sqrt(s2 * dof)), sigma=float(np.sqrt(c[0] * dof)))
 

@@ -78,9 +78,10 @@ def _grid(dt: float, span: float) -> list[tuple[float, ...]]:
     """(S, ρ) of lag pairs from a geometric τ grid (FOPTD's), and of oscillatory pairs of
     the same S."""
     taus = lag_grid(dt, span)
-    out = [(float(taus[i] + taus[i - j]), float(((taus[i] - taus[i - j]) /
-                                                 (taus[i] + taus[i - j])) ** 2))
-           for i in range(taus.size) for j in _RATIO_STEPS if i - j >= 0]
+    out: list[tuple[float, ...]] = [
+        (float(taus[i] + taus[i - j]), float(((taus[i] - taus[i - j]) /
+                                              (taus[i] + taus[i - j])) ** 2))
+        for i in range(taus.size) for j in _RATIO_STEPS if i - j >= 0]
     out += [(float(total), 1.0 - 1.0 / z**2) for total in taus for z in _DAMPINGS]
     return out
 

@@ -636,7 +636,7 @@ class _StrictLoader(yaml.SafeLoader):
         self._paths = _mapping_paths(node)
         return super().construct_document(node)
 
-    def construct_mapping(self, node: yaml.Node, deep: bool = False) -> dict[Any, Any]:
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         if isinstance(node, yaml.MappingNode):
             self._refuse_duplicates(node)
         return super().construct_mapping(node, deep=deep)

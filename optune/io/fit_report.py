@@ -279,7 +279,8 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
     per_second = 1.0 / TIME_UNITS.get(template_time_unit(raw), 1.0)
     if isinstance(fit.plant, FOPTD):
         ranges, _ = uncertainty_ranges(fit)
-        old = raw.get("plant") if isinstance(raw.get("plant"), Mapping) else {}
+        old_plant = raw.get("plant")
+        old = old_plant if isinstance(old_plant, Mapping) else {}
         grid = (old.get("uncertainty") or {}).get("grid") if isinstance(
             old.get("uncertainty"), Mapping) else None
         p = fit.plant.time_scaled(per_second)

@@ -269,6 +269,9 @@ def pid_dict(pid: PID, *, ideal: bool = True) -> dict[str, float | None]:
     """
     out: dict[str, float | None] = dict(pid.as_dict())
     if ideal:
+        Kc: float | None
+        Ti: float | None
+        Td: float | None
         try:
             Kc, Ti, Td = pid.ideal()
         except ParameterError:

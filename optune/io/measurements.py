@@ -213,7 +213,7 @@ def read_columns(path: str | os.PathLike[str], names: Sequence[str]) -> list[np.
 
 def _datetimes(source: str, cells: Sequence[str], name: str) -> tuple[np.ndarray, str]:
     """Seconds from the first stamp, and the first stamp in ISO form."""
-    stamps = []
+    stamps: list[datetime] = []
     for i, cell in enumerate(cells):
         d = parse_datetime(cell)
         if d is None:

@@ -46,7 +46,7 @@ from ..errors import ConfigError
 try:
     import fcntl
 except ImportError:  # pragma: no cover - not POSIX
-    fcntl = None  # type: ignore[assignment]
+    fcntl = None  # type: ignore[assignment]  # no module: the lock is skipped (below)
 
 __all__ = ["OutputDir", "lock_path", "atomic_write", "fsync_dir"]
 

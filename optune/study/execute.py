@@ -30,13 +30,16 @@ import sys
 import time
 import traceback
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from ..errors import ConfigError
 from ..io.config import one_line
 from ..threads import limit_threads
 from .plan import Point
 from .solve import SolveOptions, run_chunk
+
+if TYPE_CHECKING:   # ForkContext does not exist on Windows
+    from multiprocessing.context import ForkContext, SpawnContext
 
 __all__ = [
     "DASK_CONNECT_TIMEOUT",
@@ -133,9 +136,11 @@ def _worker_main(tasks: Any, results: Any, opts: SolveOptions, parent: int) -> N
         results.put(("exit", wid, None))
 
 
-def _start_method() -> str:
-    return "fork" if sys.platform.startswith("linux") and \
-        "fork" in mp.get_all_start_methods() else "spawn"
+def _context() -> ForkContext | SpawnContext:
+    """The workers' start method: fork on Linux (where it exists), else spawn."""
+    if sys.platform.startswith("linux") and "fork" in mp.get_all_start_methods():
+        return mp.get_context("fork")
+    return mp.get_context("spawn")
 
 
 def run_processes(chunks: Sequence[Chunk], opts: SolveOptions, col: RowSink,
@@ -146,7 +151,7 @@ def run_processes(chunks: Sequence[Chunk], opts: SolveOptions, col: RowSink,
     failed) get an ``error: WorkerDied`` / ``error: WorkerFailed`` row. The workers are
     stopped (terminate, then kill) on the way out, KeyboardInterrupt included.
     """
-    ctx = mp.get_context(_start_method())
+    ctx = _context()
     tasks, results = ctx.Queue(), ctx.Queue()
     for cid, (pts, seed) in enumerate(chunks):
         tasks.put((cid, pts, seed))
@@ -157,7 +162,7 @@ def run_processes(chunks: Sequence[Chunk], opts: SolveOptions, col: RowSink,
     for p in procs:
         p.start()
     current: dict[int, int] = {}      # worker pid -> chunk id
-    exited: set[int] = set()
+    exited: set[int | None] = set()   # Process.pid is None only before start()
     try:
         while len(exited) < len(procs):
             try:
@@ -175,10 +180,10 @@ def run_processes(chunks: Sequence[Chunk], opts: SolveOptions, col: RowSink,
             elif kind == "done":
                 current.pop(wid, None)
             elif kind == "fatal":
-                cid = current.pop(wid, None)
-                if cid is not None:
-                    col.error_rows(chunks[cid][0], "error: WorkerFailed: worker process failed",
-                                   data)
+                failed = current.pop(wid, None)
+                if failed is not None:
+                    col.error_rows(chunks[failed][0],
+                                   "error: WorkerFailed: worker process failed", data)
             elif kind == "exit":
                 exited.add(wid)
         for p in procs:

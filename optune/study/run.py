@@ -84,7 +84,7 @@ class _Collector:
     def add(self, row: Mapping[str, Any]) -> None:
         with self.lock:
             pid = row.get("point_id")
-            if pid in self.rows or pid not in self.plan:
+            if not isinstance(pid, str) or pid in self.rows or pid not in self.plan:
                 return  # a duplicate (Dask stream + result) or a stranger
             self.writer.append(row)
             self.rows[pid] = roundtrip(self.cols, row)
@@ -111,7 +111,7 @@ class _SignalGuard:
     """Turn SIGTERM into StudyInterrupted-like KeyboardInterrupt while a study runs."""
 
     def __init__(self) -> None:
-        self.signum = signal.SIGINT
+        self.signum: int = signal.SIGINT
         self.old: Any = None
 
     def __enter__(self) -> _SignalGuard:

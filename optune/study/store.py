@@ -227,7 +227,7 @@ def prepare_csv(csv_path: Path, cols: Sequence[tuple[str, str]], plan: Mapping[s
     retry = 0
     for row in state.rows:
         pid = row.get("point_id")
-        if pid not in plan:
+        if not isinstance(pid, str) or pid not in plan:
             foreign += 1
             continue
         if str(row.get("status") or "").startswith("error") or not row.get("status"):

@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 from scipy.optimize import minimize
@@ -141,6 +142,12 @@ def _with_filter(spec: TuneSpec, pid: PID) -> PID:
     return pid
 
 
+@overload
+def _segment_peaks(t: np.ndarray, y: np.ndarray, dy: np.ndarray
+                   ) -> tuple[np.ndarray, None]: ...
+@overload
+def _segment_peaks(t: np.ndarray, y: np.ndarray, dy: np.ndarray, sy: np.ndarray,
+                   sdy: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 def _segment_peaks(t: np.ndarray, y: np.ndarray, dy: np.ndarray, sy: np.ndarray | None = None,
                    sdy: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """The largest value of the Hermite interpolant of y on every step (the peak the

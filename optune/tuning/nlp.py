@@ -437,6 +437,7 @@ def _variables(key: NLPKey) -> _Variables:
     kp = x[0]
     ki = x[1] if st.has_i else 0.0
     kd = x[nx - 1] if st.has_d else 0.0
+    tf: ca.SX | float
     if st.has_d:
         tf = p[P["tf"]] if key.filter_mode == "tf" else kd / (p[P["tf"]] * kp)
     else:

@@ -178,8 +178,11 @@ class Tuner:
         if oi == 0:
             starts = self.starts
         else:
-            src = self.inc if self.inc is not None else \
-                Candidate.of_outcome(self.model_best, None)  # type: ignore[arg-type]
+            if self.inc is not None:
+                src = self.inc
+            else:
+                assert self.model_best is not None  # the previous order ran
+                src = Candidate.of_outcome(self.model_best, None)
             tag = "+polish" if src.polished else ""
             starts = [(f"{src.name}@pade{self.order_used}{tag}", src.pid,
                        sc.to_x(plant, src.pid, st))]
@@ -281,7 +284,8 @@ class Tuner:
         the excess seen on the exact delay (then twice it), until a solution verifies."""
         plant, spec, sc = self.plant, self.spec, self.sc
         start, order = self.model_best, self.order_used
-        assert start is not None
+        limit = spec.constraints.max_overshoot_pct
+        assert start is not None and limit is not None  # run() calls it with an OV bound
         built = self.cache.get(nlp_key(spec, order, warm=True,
                                        graded=graded_grid(plant, spec, sc),
                                        plant_form=sc.form))
@@ -290,8 +294,7 @@ class Tuner:
         tried: list[tuple[StartOutcome, Verification]] = []
         if ver0 is None:     # the model's best loop cannot be evaluated: no excess to use
             return tried
-        excess = ver0.metrics.overshoot_pct - \
-            spec.constraints.max_overshoot_pct   # type: ignore[operator]
+        excess = ver0.metrics.overshoot_pct - limit
         for factor in (1.0, 2.0):
             if not excess > 0:
                 break
@@ -345,7 +348,9 @@ class Tuner:
             raise InfeasibleSpecError(
                 f"constraints: no controller found whose loop can be evaluated on the exact "
                 f"delay; the model's best: {why}", constraint="stability")
-        return others[0], others[0].verification  # type: ignore[return-value]
+        best = others[0]
+        assert best.verification is not None  # filtered above
+        return best, best.verification
 
     def result(self) -> TuneResult:
         """The answer: the best verified candidate (or the model's best, flagged), its

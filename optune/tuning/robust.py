@@ -492,7 +492,7 @@ class _RobustTuner:
                          f"{where}: " + "; ".join(listed[:3]))
         robust = RobustResult(
             plants=self.pset, verification=rv, design=tuple(design), rounds=tuple(rounds),
-            horizon=float(spec.horizon), nominal=nominal, nominal_on_set=nom_on_set,
+            horizon=spec.horizon_for(plant), nominal=nominal, nominal_on_set=nom_on_set,
             price=float(price), baselines=baselines)
         ver = nom_check.verification
         # the warnings of the answer on the nominal plant (optune.tuning.advice)

@@ -144,7 +144,11 @@ def param_vector(plant: Plant, spec: TuneSpec, sc: Scaling, *, ov_margin: float 
     if not p[P["h"]] > 0:
         raise ParameterError(f"horizon: too short for the grid, got {H:g} {spec.time_unit}")
     if spec.structure.has_d:
-        p[P["tf"]] = spec.tf / sc.Ts if spec.tf is not None else float(spec.filter_n)
+        if spec.tf is not None:
+            p[P["tf"]] = spec.tf / sc.Ts
+        else:
+            assert spec.filter_n is not None  # TuneSpec: a PD/PID has tf or filter_n
+            p[P["tf"]] = float(spec.filter_n)
     else:
         p[P["tf"]] = 1.0
     p[P["b"]] = spec.b

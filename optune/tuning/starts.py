@@ -64,13 +64,13 @@ def rule_starts(plant: Plant, spec: TuneSpec, sc: Scaling, lo: np.ndarray, hi: n
         x = sc.to_x(plant, spec.pid_from(kp, ki, kd), spec.structure)
         out.append((name, pid, np.clip(x, lo, hi)))
     # a generic, rule-free start in the middle of the stable region
-    x = [0.5 * sc.tau_n / max(sc.theta_n, 0.05) + 0.2]
+    x0 = [0.5 * sc.tau_n / max(sc.theta_n, 0.05) + 0.2]
     if spec.structure.has_i:
-        x.append(x[0] / (max(sc.tau_n, 0.2) if isinstance(plant, FOPTD) or not
-                         plant.integrating else _integral_time(plant, sc) / sc.Ts))
+        x0.append(x0[0] / (max(sc.tau_n, 0.2) if isinstance(plant, FOPTD) or not
+                           plant.integrating else _integral_time(plant, sc) / sc.Ts))
     if spec.structure.has_d:
-        x.append(x[0] * sc.theta_n / 4)
-    x = np.clip(np.array(x), lo, hi)
+        x0.append(x0[0] * sc.theta_n / 4)
+    x = np.clip(np.array(x0), lo, hi)
     out.append(("generic", sc.from_x(plant, x, spec), x))
     return out
 
