@@ -358,87 +358,11 @@ def _bytes_writer(files: Mapping[str, bytes]) -> Callable[[Path], list[str]]:
     return produce
 
 
-def _figures(plant: Any, spec: Any, controllers: Sequence[tuple[str, Any]], *,
-             ms_achieved: float | None, svg: bool, say: Callable[[str], None],
-             optimum: bool = True, margins: Any = None
-             ) -> tuple[dict[str, bytes], list[tuple[str, Any]]]:
-    """Figures (name -> bytes) and the exact-delay responses of ``controllers``.
-
-    Computes the data (the step responses by :func:`optune.simulate`, the loops' frequency
-    responses by :func:`optune.analysis.loop_frequency_responses`), then draws it;
-    ``margins`` (the first controller's FrequencyMetrics) are marked on ``bode.png``.
-    """
+def _agg() -> None:
+    """Figures are rendered off-screen (matplotlib's Agg backend: no display needed)."""
     import matplotlib
 
     matplotlib.use("Agg")
-    from .analysis import loop_frequency_responses, simulate
-    from .io.plot import (
-        bode_figure,
-        figure_bytes,
-        nyquist_figure,
-        sensitivity_figure,
-        step_figure,
-    )
-
-    if not controllers:
-        return {}, []
-    H, tu = spec.horizon_for(plant), spec.time_unit
-    say(f"simulating {len(controllers)} controller(s) on the exact delay for the figures")
-    by_scenario = {scen: [(label, simulate(plant, pid, H, scenario=scen))
-                          for label, pid in controllers]
-                   for scen in spec.scenarios}
-    if len(by_scenario) == 1:
-        (curves,) = by_scenario.values()
-        step = step_figure(curves, emphasize_first=optimum, time_unit=tu)
-    else:
-        from matplotlib.figure import Figure
-
-        step = Figure(figsize=(12.0, 6.0), layout="constrained")
-        grid = step.subplots(2, 2, sharex="col", gridspec_kw={"height_ratios": [3, 2]})
-        for j, curves in enumerate(by_scenario.values()):
-            step_figure(curves, axes=(grid[0, j], grid[1, j]), emphasize_first=optimum,
-                        time_unit=tu)
-    ms_limit = spec.constraints.max_sensitivity
-    say("drawing the figures")
-    loops = loop_frequency_responses(plant, controllers)
-    figs = {"step": step,
-            "nyquist": nyquist_figure(loops, ms_limit=ms_limit, ms_achieved=ms_achieved,
-                                      emphasize_first=optimum),
-            "bode": bode_figure(loops, margins=margins, emphasize_first=optimum,
-                                time_unit=tu),
-            "sensitivity": sensitivity_figure(loops, ms_limit=ms_limit,
-                                              emphasize_first=optimum, time_unit=tu)}
-    files: dict[str, bytes] = {}
-    for fmt in ("png", "svg") if svg else ("png",):
-        for name, fig in figs.items():
-            files[f"{name}.{fmt}"] = figure_bytes(fig, fmt)
-    responses = [(label, r) for curves in by_scenario.values() for label, r in curves]
-    return files, responses
-
-
-def _envelope_files(result: Any, *, svg: bool, say: Callable[[str], None]
-                    ) -> dict[str, bytes]:
-    """``envelope.png`` of a robust run: the band of step responses over the set for the
-    robust optimum and the nominal optimum (simulated here, drawn by
-    :func:`optune.io.plot.envelope_figure`)."""
-    from .analysis import set_envelope
-    from .io.plot import envelope_figure, figure_bytes
-    from .io.report import optimum_label
-    from .io.robust import QUANTITY_LABELS, worst_plant
-
-    rr = result.robust
-    pset = rr.plants
-    say(f"simulating the robust and the nominal optimum on {len(pset.grid_plants())} grid "
-        "plants for the envelope")
-    envs = []
-    for label, pid, rv in ((optimum_label(result), result.pid, rr.verification),
-                           ("nominal optimum", rr.nominal.pid, rr.nominal_on_set)):
-        check, why = worst_plant(rv)
-        envs.append(set_envelope(pset, pid, result.spec, label=label, worst=check.plant,
-                                 worst_why=f"worst {QUANTITY_LABELS.get(why, why)}"))
-    fig = envelope_figure(envs, time_unit=result.spec.time_unit)
-    return {f"envelope.{fmt}": figure_bytes(fig, fmt)
-            for fmt in (("png", "svg") if svg else ("png",))}
 
 
 def _robust_rules(plant: Any, spec: Any, rows: Sequence[Any],
@@ -494,6 +418,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
+    from .io.figures import envelope_files, figure_files
     from .io.format import dumps_json
     from .io.report import (
         optimum_label,
@@ -514,12 +439,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         result = tune(cfg.plant, spec, progress=say)
         controllers = [(optimum_label(result), result.pid)]
         controllers += [(b.name, b.pid) for b in result.baselines]
-        figs, responses = _figures(cfg.plant, result.spec, controllers,
-                                   ms_achieved=result.verification.frequency.ms,
-                                   margins=result.verification.frequency,
-                                   svg=args.svg, say=say)
+        _agg()
+        figs, responses = figure_files(cfg.plant, result.spec, controllers,
+                                       ms_achieved=result.verification.frequency.ms,
+                                       margins=result.verification.frequency,
+                                       svg=args.svg, say=say)
         if result.robust is not None:
-            figs.update(_envelope_files(result, svg=args.svg, say=say))
+            figs.update(envelope_files(result, svg=args.svg, say=say))
         names = ["result.json", "report.md", "responses.csv", *figs]
         files: dict[str, bytes] = {
             "result.json": dumps_json(result_dict(result, config=cfg.to_dict(), name=title,
@@ -537,6 +463,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    from .io.figures import figure_files
     from .io.format import dumps_json
     from .io.report import compare_dict, compare_markdown, compare_text, responses_csv
     from .rules import baseline_rows
@@ -566,9 +493,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     with OutputDir(args.out) as dest:  # checked and locked before the work, until written
         rows, on_set = evaluate()
         text = compare_text(cfg.plant, spec, rows, title=title, wide=args.wide, **on_set)
-        figs, responses = _figures(cfg.plant, spec, [(b.name, b.pid) for b in rows],
-                                   ms_achieved=None, svg=args.svg, say=say,
-                                   optimum=False)
+        _agg()
+        figs, responses = figure_files(cfg.plant, spec, [(b.name, b.pid) for b in rows],
+                                       ms_achieved=None, svg=args.svg, say=say,
+                                       optimum=False)
         names = ["result.json", "report.md", "responses.csv", *figs]
         files: dict[str, bytes] = {
             "result.json": dumps_json(compare_dict(cfg.plant, spec, rows,

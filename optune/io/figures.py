@@ -1,0 +1,99 @@
+"""The figures of a run (``step``, ``nyquist``, ``bode``, ``sensitivity`` and a robust
+run's ``envelope``), as file name -> bytes: the data computed here (exact-delay step
+responses, the loops' frequency responses, the set's envelope), then drawn by
+:mod:`optune.io.plot`. The caller chooses the matplotlib backend and writes the files."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+from ..analysis import loop_frequency_responses, set_envelope, simulate
+from ..analysis.frequency import FrequencyMetrics
+from ..analysis.simulation import Response
+from ..model.controller import PID
+from ..model.plants import Plant
+from ..spec import TuneSpec
+from .plot import (
+    bode_figure,
+    envelope_figure,
+    figure_bytes,
+    nyquist_figure,
+    sensitivity_figure,
+    step_figure,
+)
+from .report import optimum_label
+from .robust import QUANTITY_LABELS, worst_plant
+
+if TYPE_CHECKING:   # the result type only: io does not run the tuner
+    from ..tuning.result import TuneResult
+
+__all__ = ["figure_files", "envelope_files"]
+
+
+def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, PID]], *,
+                 ms_achieved: float | None, svg: bool, say: Callable[[str], None],
+                 optimum: bool = True, margins: FrequencyMetrics | None = None
+                 ) -> tuple[dict[str, bytes], list[tuple[str, Response]]]:
+    """Figures (name -> bytes) and the exact-delay responses of ``controllers``.
+
+    Computes the data (the step responses by :func:`optune.simulate`, the loops' frequency
+    responses by :func:`optune.analysis.loop_frequency_responses`), then draws it;
+    ``margins`` (the first controller's FrequencyMetrics) are marked on ``bode.png``.
+    """
+    if not controllers:
+        return {}, []
+    H, tu = spec.horizon_for(plant), spec.time_unit
+    say(f"simulating {len(controllers)} controller(s) on the exact delay for the figures")
+    by_scenario = {scen: [(label, simulate(plant, pid, H, scenario=scen))
+                          for label, pid in controllers]
+                   for scen in spec.scenarios}
+    if len(by_scenario) == 1:
+        (curves,) = by_scenario.values()
+        step = step_figure(curves, emphasize_first=optimum, time_unit=tu)
+    else:
+        from matplotlib.figure import Figure
+
+        step = Figure(figsize=(12.0, 6.0), layout="constrained")
+        grid = step.subplots(2, 2, sharex="col", gridspec_kw={"height_ratios": [3, 2]})
+        for j, curves in enumerate(by_scenario.values()):
+            step_figure(curves, axes=(grid[0, j], grid[1, j]), emphasize_first=optimum,
+                        time_unit=tu)
+    ms_limit = spec.constraints.max_sensitivity
+    say("drawing the figures")
+    loops = loop_frequency_responses(plant, controllers)
+    figs = {"step": step,
+            "nyquist": nyquist_figure(loops, ms_limit=ms_limit, ms_achieved=ms_achieved,
+                                      emphasize_first=optimum),
+            "bode": bode_figure(loops, margins=margins, emphasize_first=optimum,
+                                time_unit=tu),
+            "sensitivity": sensitivity_figure(loops, ms_limit=ms_limit,
+                                              emphasize_first=optimum, time_unit=tu)}
+    files: dict[str, bytes] = {}
+    for fmt in ("png", "svg") if svg else ("png",):
+        for name, fig in figs.items():
+            files[f"{name}.{fmt}"] = figure_bytes(fig, fmt)
+    responses = [(label, r) for curves in by_scenario.values() for label, r in curves]
+    return files, responses
+
+
+def envelope_files(result: TuneResult, *, svg: bool, say: Callable[[str], None]
+                   ) -> dict[str, bytes]:
+    """``envelope.png`` of a robust run: the band of step responses over the set for the
+    robust optimum and the nominal optimum (simulated here, drawn by
+    :func:`optune.io.plot.envelope_figure`)."""
+    rr = result.robust
+    if rr is None:
+        raise ValueError("envelope_files: the result is not of a robust run")
+    pset = rr.plants
+    say(f"simulating the robust and the nominal optimum on {len(pset.grid_plants())} grid "
+        "plants for the envelope")
+    envs = []
+    for label, pid, rv in ((optimum_label(result), result.pid, rr.verification),
+                           ("nominal optimum", rr.nominal.pid, rr.nominal_on_set)):
+        check, why = worst_plant(rv)
+        envs.append(set_envelope(pset, pid, result.spec, label=label, worst=check.plant,
+                                 worst_why=f"worst {QUANTITY_LABELS.get(why, why)}"))
+    fig = envelope_figure(envs, time_unit=result.spec.time_unit)
+    return {f"envelope.{fmt}": figure_bytes(fig, fmt)
+            for fmt in (("png", "svg") if svg else ("png",))}
