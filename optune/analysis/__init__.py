@@ -5,6 +5,7 @@ Never imports CasADi or the tuner: this is what every gain optune reports is che
 against.
 """
 
+from .budget import SimulationSize, check_work, simulation_size
 from .envelope import Envelope, set_envelope
 from .frequency import (
     FrequencyMetrics,
@@ -23,12 +24,9 @@ from .robust import PlantCheck, PlantSet, RobustVerification, screen_set, verify
 from .simulation import (
     Response,
     Sensitivity,
-    SimulationSize,
-    check_work,
     simulate,
     simulate_pade,
     simulate_sensitivity,
-    simulation_size,
     steady_state,
 )
 from .verification import (

@@ -590,7 +590,9 @@ def test_a_long_delay_interval_keeps_few_distinct_blocks() -> None:
     plant = SOPTD(1.0, (2.0, 0.01), delay=10.0)
     L = sim._delay_loop(plant, plant.theta, 0.05, 1.0, True,
                         sim._default_step(plant, 100.0, None))
-    assert L.sig.size > 29_000 and len(L.parts) <= sim._BLOCK_PARTS_MAX
+    from optune.analysis.budget import _BLOCK_PARTS_MAX
+
+    assert L.sig.size > 29_000 and len(L.parts) <= _BLOCK_PARTS_MAX
     assert L.nbytes < 10e6
 
 
