@@ -32,12 +32,17 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
+from ..analysis.metrics import Metrics
+from ..analysis.robust import PlantSet
+from ..analysis.simulation import Response
+from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL, Verification
 from ..model.controller import PID
 from ..model.forms import TIME_UNITS, Forms
 from ..model.plants import Plant
-from ..spec import DisplayUnits, first_order
+from ..rules.rows import BaselineRow
+from ..spec import DisplayUnits, TuneSpec, first_order
 from ..tuning.advice import is_warning
+from ..tuning.result import RobustBaseline, SkippedStart, StartOutcome, TuneResult
 from ..version import __version__
 from .format import (
     TEXT_WIDTH,
@@ -158,18 +163,18 @@ def forms_lines(pid: PID, units: DisplayUnits | None = None, time_unit: str = "s
     return lines
 
 
-def warning_notes(result: Any) -> list[str]:
+def warning_notes(result: TuneResult) -> list[str]:
     """The result's warnings (:mod:`optune.tuning.advice`): notes starting "warning: "."""
     return [n for n in result.notes if is_warning(n)]
 
 
 # ============================================================================ dicts
-def _max_control(ver: Any) -> float:
+def _max_control(ver: Verification) -> float:
     vals = [m.max_u for m in (ver.metrics, ver.metrics_disturbance) if m is not None]
     return max(vals) if vals else math.nan
 
 
-def verification_dict(ver: Any) -> dict[str, Any]:
+def verification_dict(ver: Verification) -> dict[str, Any]:
     """The flat verification fields plus the full metrics (exact delay).
 
     Keys: model ("exact-delay"), method, stable, feasible, violations, objective,
@@ -206,7 +211,7 @@ def verification_dict(ver: Any) -> dict[str, Any]:
     }
 
 
-def baseline_pade_order(spec: Any, result: Any = None) -> int:
+def baseline_pade_order(spec: TuneSpec, result: TuneResult | None = None) -> int:
     """The Padé order of the baselines' model values: the result's order if there is a
     result (tune re-evaluates them there), else the spec's (first automatic) order."""
     if result is not None:
@@ -214,7 +219,7 @@ def baseline_pade_order(spec: Any, result: Any = None) -> int:
     return first_order(spec)
 
 
-def baseline_dict(row: Any, pade_order: int | None = None) -> dict[str, Any]:
+def baseline_dict(row: BaselineRow, pade_order: int | None = None) -> dict[str, Any]:
     """One baseline: name, gains, meets_constraints, exact ``metrics`` and Padé values."""
     out: dict[str, Any] = {"name": row.name}
     out.update(pid_dict(row.pid))
@@ -228,7 +233,7 @@ def baseline_dict(row: Any, pade_order: int | None = None) -> dict[str, Any]:
     return out
 
 
-def start_dict(o: Any) -> dict[str, Any]:
+def start_dict(o: StartOutcome) -> dict[str, Any]:
     """One IPOPT start (:class:`optune.tuning.StartOutcome`)."""
     return {
         "name": o.name,
@@ -246,7 +251,7 @@ def start_dict(o: Any) -> dict[str, Any]:
     }
 
 
-def skipped_dict(o: Any) -> dict[str, Any]:
+def skipped_dict(o: SkippedStart) -> dict[str, Any]:
     """One skipped start (:class:`optune.tuning.SkippedStart`)."""
     return {
         "name": o.name,
@@ -257,7 +262,7 @@ def skipped_dict(o: Any) -> dict[str, Any]:
     }
 
 
-def skipped_line(result: Any) -> str | None:
+def skipped_line(result: TuneResult) -> str | None:
     """One line naming the skipped starts and whose basin each shares (None if none)."""
     skipped = result.skipped
     if not skipped:
@@ -267,7 +272,7 @@ def skipped_line(result: Any) -> str | None:
             + ", ".join(parts))
 
 
-def _objective_dict(spec: Any, plant: Plant, value_model: float | None,
+def _objective_dict(spec: TuneSpec, plant: Plant, value_model: float | None,
                     value_exact: float | None, pade_order: int | None) -> dict[str, Any]:
     out: dict[str, Any] = {
         "criterion": spec.criterion,
@@ -284,7 +289,7 @@ def _objective_dict(spec: Any, plant: Plant, value_model: float | None,
 
 
 
-def result_dict(result: Any, *, config: Mapping[str, Any] | None = None,
+def result_dict(result: TuneResult, *, config: Mapping[str, Any] | None = None,
                 name: str | None = None, units: DisplayUnits | None = None
                 ) -> dict[str, Any]:
     """The ``result.json`` content of a :class:`~optune.tuning.TuneResult`.
@@ -352,10 +357,10 @@ def result_dict(result: Any, *, config: Mapping[str, Any] | None = None,
     })
 
 
-def compare_dict(plant: Plant, spec: Any, rows: Sequence[Any], *,
+def compare_dict(plant: Plant, spec: TuneSpec, rows: Sequence[BaselineRow], *,
                  config: Mapping[str, Any] | None = None,
-                 pade_order: int | None = None, plant_set: Any = None,
-                 robust_rows: Sequence[Any] = ()) -> dict[str, Any]:
+                 pade_order: int | None = None, plant_set: PlantSet | None = None,
+                 robust_rows: Sequence[RobustBaseline] = ()) -> dict[str, Any]:
     """The ``result.json`` of ``optune compare``: baselines only, ``optimum`` null; with
     ``plant_set`` (a robust config) a ``robust`` section: the rules checked on the set
     (``robust_rows``, :class:`optune.tuning.RobustBaseline`)."""
@@ -409,28 +414,33 @@ class ComparisonRow:
 
     name: str
     pid: PID
-    verification: Any
+    verification: Verification
     objective_model: float
-    metrics_pade: Any
+    metrics_pade: Metrics
     pade_order: int
     meets: bool
 
 
-def optimum_label(result: Any) -> str:
+def optimum_label(result: TuneResult) -> str:
     """The optimum's name in tables and figures: ``optimum``, ``robust optimum``, with
     ``(UNVERIFIED)`` if it is not verified."""
     name = "robust optimum" if result.robust is not None else "optimum"
     return name if result.verified else f"{name} (UNVERIFIED)"
 
 
-def comparison_rows(result: Any = None, baselines: Sequence[Any] | None = None, *,
-                    spec: Any = None) -> list[ComparisonRow]:
+def comparison_rows(result: TuneResult | None = None,
+                    baselines: Sequence[BaselineRow] | None = None, *,
+                    spec: TuneSpec | None = None) -> list[ComparisonRow]:
     """Rows of the comparison table: the optimum of ``result`` (if given), then baselines.
 
     ``baselines`` defaults to ``result.baselines``; ``spec`` (needed without a result)
     fixes the Padé order the baselines were evaluated at.
     """
-    spec = spec if spec is not None else result.spec
+    if result is not None:
+        spec = result.spec if spec is None else spec
+        baselines = result.baselines if baselines is None else baselines
+    elif spec is None or baselines is None:
+        raise TypeError("comparison_rows: without a result, give the baselines and the spec")
     order = baseline_pade_order(spec, result)
     rows: list[ComparisonRow] = []
     if result is not None:
@@ -439,7 +449,7 @@ def comparison_rows(result: Any = None, baselines: Sequence[Any] | None = None, 
             pid=result.pid, verification=result.verification,
             objective_model=result.objective_model, metrics_pade=result.metrics_pade,
             pade_order=result.pade_order, meets=bool(result.verified)))
-    for b in (result.baselines if baselines is None else baselines):
+    for b in baselines:
         rows.append(ComparisonRow(name=b.name, pid=b.pid, verification=b.verification,
                                   objective_model=b.objective_model,
                                   metrics_pade=b.metrics_pade, pade_order=order,
@@ -471,7 +481,7 @@ COMPARISON_HEADERS: tuple[str, ...] = ("controller",) + tuple(c[0] for c in _COL
 COLUMN_FORMATS: dict[str, dict[str, int]] = {c[1]: c[2] for c in _COLS}
 
 
-def comparison_headers(spec: Any) -> list[str]:
+def comparison_headers(spec: TuneSpec) -> list[str]:
     """Headers of the comparison table for ``spec`` (the criterion column named, the
     times in the spec's unit)."""
     crit = spec.criterion.upper() + (" (weighted)" if spec.scenario == "both" else "")
@@ -506,7 +516,7 @@ def comparison_cells(row: ComparisonRow, *, model: bool = True) -> list[str]:
     return cells
 
 
-def comparison_table(rows: Sequence[ComparisonRow], spec: Any, *,
+def comparison_table(rows: Sequence[ComparisonRow], spec: TuneSpec, *,
                      markdown: bool = True, indent: str = "",
                      width: int | None = None) -> str:
     """The paper-style comparison table (Markdown or plain text).
@@ -529,7 +539,7 @@ def _table_width(headers: Sequence[str], body: Sequence[Sequence[str]], indent: 
     return len(text_table(headers, body, indent=indent).splitlines()[1])
 
 
-def _narrowed(rows: Sequence[ComparisonRow], spec: Any, width: int, indent: str = ""
+def _narrowed(rows: Sequence[ComparisonRow], spec: TuneSpec, width: int, indent: str = ""
               ) -> tuple[list[str], list[list[str]], list[str]]:
     """(headers, body, what was dropped) of the table narrowed to ``width`` columns."""
     headers = comparison_headers(spec)
@@ -549,7 +559,7 @@ def _narrowed(rows: Sequence[ComparisonRow], spec: Any, width: int, indent: str 
     return headers, body, dropped
 
 
-def narrow_note(rows: Sequence[ComparisonRow], spec: Any, width: int = TEXT_WIDTH) -> str:
+def narrow_note(rows: Sequence[ComparisonRow], spec: TuneSpec, width: int = TEXT_WIDTH) -> str:
     """What the table narrowed to ``width`` columns leaves out ("" if nothing)."""
     dropped = _narrowed(rows, spec, width)[2]
     if not dropped:
@@ -569,7 +579,7 @@ def _pade_footnote(rows: Sequence[ComparisonRow]) -> str:
     return "values in parentheses: the Padé model, where it differs (" + "; ".join(parts) + ")"
 
 
-def starts_table(starts: Sequence[Any], *, markdown: bool = True, indent: str = "") -> str:
+def starts_table(starts: Sequence[StartOutcome], *, markdown: bool = True, indent: str = "") -> str:
     """One row per IPOPT run: start, Padé order, status, iterations, time, gains, J."""
     headers = ["start", "Padé", "status", "iter", "time [s]", "kp", "ki", "kd",
                "J model", "J exact", "exact check"]
@@ -589,7 +599,7 @@ def starts_table(starts: Sequence[Any], *, markdown: bool = True, indent: str = 
 
 
 # ============================================================================ text pieces
-def _constraint_text(spec: Any) -> str:
+def _constraint_text(spec: TuneSpec) -> str:
     c, t = spec.constraints, spec.time_unit
     parts = []
     if c.max_overshoot_pct is not None:
@@ -605,7 +615,7 @@ def _constraint_text(spec: Any) -> str:
     return ", ".join(parts) if parts else "none"
 
 
-def describe_spec(plant: Plant, spec: Any) -> str:
+def describe_spec(plant: Plant, spec: TuneSpec) -> str:
     """One line: plant, controller, objective, constraints, Padé order."""
     st, t = spec.structure, spec.time_unit
     ctl = st.value.upper()
@@ -624,7 +634,7 @@ def describe_spec(plant: Plant, spec: Any) -> str:
             + (f"; robust over {set_text(spec)}" if spec.is_robust else ""))
 
 
-def verification_line(result: Any) -> str:
+def verification_line(result: TuneResult) -> str:
     """VERIFIED / UNVERIFIED with the exact-delay figures that matter; for a robust run the
     verdict on the set (:func:`optune.io.robust.robust_verdict_line`)."""
     if result.robust is not None:
@@ -632,7 +642,7 @@ def verification_line(result: Any) -> str:
     return nominal_line(result)
 
 
-def nominal_line(result: Any) -> str:
+def nominal_line(result: TuneResult) -> str:
     """VERIFIED / UNVERIFIED on the (nominal) plant with the exact-delay figures; a robust
     run's line says it is the nominal plant's."""
     ver = result.verification
@@ -666,7 +676,7 @@ def _main_scenario(rows: Sequence[ComparisonRow]) -> str:
     return "setpoint step"
 
 
-def _objective_line(result: Any) -> str:
+def _objective_line(result: TuneResult) -> str:
     spec = result.spec
     if result.robust is not None:
         rv = result.robust.verification
@@ -684,7 +694,7 @@ def _objective_line(result: Any) -> str:
 _POLISHED = "; polished on the exact delay "
 
 
-def solver_line(result: Any) -> str:
+def solver_line(result: TuneResult) -> str:
     """``solver: ...``: where the answer came from, in words.
 
     An IPOPT run (from which start, its status and iterations, polished or not), or a
@@ -724,7 +734,7 @@ def solver_line(result: Any) -> str:
 _SLSQP_CONVERGED = "terminated successfully"
 
 
-def polish_note(result: Any) -> str | None:
+def polish_note(result: TuneResult) -> str | None:
     """Why a result stands whose exact-delay polish stopped short of SLSQP's convergence
     test (its iteration limit, a failed line search, ...); None otherwise.
 
@@ -760,7 +770,7 @@ def _files_line(files: Sequence[str | Path]) -> list[str]:
 
 
 # ============================================================================ markdown
-def result_markdown(result: Any, *, title: str | None = None,
+def result_markdown(result: TuneResult, *, title: str | None = None,
                     files: Sequence[str | Path] = (),
                     units: DisplayUnits | None = None) -> str:
     """``report.md`` of a tuning run (``units``: how the faceplate shows the controller)."""
@@ -830,9 +840,10 @@ def result_markdown(result: Any, *, title: str | None = None,
     return "\n".join(L) + "\n"
 
 
-def compare_markdown(plant: Plant, spec: Any, baselines: Sequence[Any], *,
+def compare_markdown(plant: Plant, spec: TuneSpec, baselines: Sequence[BaselineRow], *,
                      title: str | None = None, files: Sequence[str | Path] = (),
-                     plant_set: Any = None, robust_rows: Sequence[Any] = ()) -> str:
+                     plant_set: PlantSet | None = None,
+                     robust_rows: Sequence[RobustBaseline] = ()) -> str:
     """``report.md`` of ``optune compare`` (baselines only); with ``plant_set`` a
     Robustness section: the rules on the set (``robust_rows``)."""
     rows = comparison_rows(None, baselines, spec=spec)
@@ -859,7 +870,7 @@ def compare_markdown(plant: Plant, spec: Any, baselines: Sequence[Any], *,
 
 
 # ============================================================================ stdout
-def summary_text(result: Any, *, title: str | None = None, verbose: bool = False,
+def summary_text(result: TuneResult, *, title: str | None = None, verbose: bool = False,
                  units: DisplayUnits | None = None, wide: bool = False) -> str:
     """The short stdout summary of ``optune tune``.
 
@@ -902,7 +913,7 @@ def summary_text(result: Any, *, title: str | None = None, verbose: bool = False
     return "\n".join(L) + "\n"
 
 
-def _text_comparison(rows: Sequence[ComparisonRow], spec: Any, wide: bool) -> list[str]:
+def _text_comparison(rows: Sequence[ComparisonRow], spec: TuneSpec, wide: bool) -> list[str]:
     """The stdout comparison: a caption, the table (narrowed unless ``wide``), what the
     narrowing left out."""
     width = None if wide else TEXT_WIDTH
@@ -914,9 +925,9 @@ def _text_comparison(rows: Sequence[ComparisonRow], spec: Any, wide: bool) -> li
     return out + wrap_lines([note] if note else [])
 
 
-def compare_text(plant: Plant, spec: Any, baselines: Sequence[Any], *,
-                 title: str | None = None, plant_set: Any = None,
-                 robust_rows: Sequence[Any] = (), wide: bool = False) -> str:
+def compare_text(plant: Plant, spec: TuneSpec, baselines: Sequence[BaselineRow], *,
+                 title: str | None = None, plant_set: PlantSet | None = None,
+                 robust_rows: Sequence[RobustBaseline] = (), wide: bool = False) -> str:
     """The stdout table of ``optune compare``; with ``plant_set`` the rules on the set
     (``robust_rows``); ``wide``: every column (by default :data:`TEXT_WIDTH`)."""
     rows = comparison_rows(None, baselines, spec=spec)
@@ -935,7 +946,7 @@ def compare_text(plant: Plant, spec: Any, baselines: Sequence[Any], *,
 
 
 # ============================================================================ CSV
-def responses_csv(curves: Sequence[tuple[str, Any]], *, n: int = CSV_POINTS,
+def responses_csv(curves: Sequence[tuple[str, Response]], *, n: int = CSV_POINTS,
                   horizon: float | None = None) -> str:
     """Long-format CSV ``controller,scenario,t,r,d,y,u`` on a common uniform grid.
 
