@@ -26,19 +26,19 @@ from ..model.pade import check_order
 from ..model.plant import FOPTD
 from ..model.plants import Plant, is_plant, time_scales
 from .grid import (
-    _PLANT_TYPES,
     BLOCK_STEPS,
     GRADED_SPAN,
-    _default_step,
-    _fast,
-    _horizon,
-    _interval_nodes,
-    _real,
-    _step,
+    PLANT_TYPES,
+    check_horizon,
+    check_step,
+    default_step,
+    graded_scale,
+    interval_nodes,
+    real_number,
 )
 
 __all__ = ["MAX_SAMPLES", "DENSE_INTERVAL_NODES", "SimulationSize", "simulation_size",
-           "check_work"]
+           "check_work", "dense_interval", "lti_step", "predict_work"]
 
 
 #: Largest number of time nodes one simulation may compute (``simulate``,
@@ -54,7 +54,7 @@ __all__ = ["MAX_SAMPLES", "DENSE_INTERVAL_NODES", "SimulationSize", "simulation_
 MAX_SAMPLES = 1_000_000
 
 #: Largest number of nodes in one delay interval for the dense interval operators (an
-#: FOPTD; fewer for a plant with more states, at the same memory: :func:`_dense`); a
+#: FOPTD; fewer for a plant with more states, at the same memory: :func:`dense_interval`); a
 #: longer interval is marched in blocks (:class:`_BlockedLoop`), whose memory grows only
 #: linearly with the nodes, so the only limit on a long delay interval is
 #: :data:`MAX_SAMPLES`. The dense operators are (3 n) x (2 n) and (3 n) x (3 n) for n
@@ -64,11 +64,11 @@ MAX_SAMPLES = 1_000_000
 #: their construction takes O(n^3) time (1.5 s at n = 1000). The default step
 #: min(theta, tau)/30 gives ~30 max(1, theta/tau) + 41 nodes: up to theta/tau = 31.9 an
 #: FOPTD is marched with dense operators (the grid and the numbers it has always had).
-#: With nz states the build grows to ~(312 + 168 (nz - 3)) n^2 bytes; :func:`_dense`
+#: With nz states the build grows to ~(312 + 168 (nz - 3)) n^2 bytes; :func:`dense_interval`
 #: keeps it at the FOPTD's 0.31 GB (n <= 806 for nz = 4, 563 for nz = 7).
 DENSE_INTERVAL_NODES = 1_000
 
-#: Upper bound of the graded nodes :func:`_interval_nodes` adds to an interval
+#: Upper bound of the graded nodes :func:`interval_nodes` adds to an interval
 #: (fast/4 .. GRADED_SPAN fast at ratio 2^(1/4): ceil(4 log2(1200)) = 41).
 _GRADED_MAX = math.ceil(4.0 * math.log2(4.0 * GRADED_SPAN))
 #: Measured memory models (bytes), see :data:`MAX_SAMPLES` and :data:`DENSE_INTERVAL_NODES`.
@@ -116,7 +116,7 @@ def _count(x: float) -> int:
 def _exact_nodes(plant: Plant, pid: PID | None, step: float) -> tuple[float, bool]:
     """Nodes per delay interval at ``step`` and whether that count is exact.
 
-    Exact (from :func:`_interval_nodes` itself) for a given ``pid``; an upper bound
+    Exact (from :func:`interval_nodes` itself) for a given ``pid``; an upper bound
     (uniform + :data:`_GRADED_MAX`) for ``pid=None``; a lower bound (the uniform nodes)
     when it is above :data:`MAX_SAMPLES` (not built).
     """
@@ -127,8 +127,8 @@ def _exact_nodes(plant: Plant, pid: PID | None, step: float) -> tuple[float, boo
     if pid is None:
         return m + 1.0 + _GRADED_MAX, False
     filt = pid.kd != 0.0 and pid.tf > 0.0
-    return float(_interval_nodes(theta, _fast(plant, pid.tf if filt else None, step),
-                                 step).size), True
+    return float(interval_nodes(theta, graded_scale(plant, pid.tf if filt else None, step),
+                                step).size), True
 
 
 def _build_bytes_per_node2(nz: int) -> int:
@@ -136,7 +136,7 @@ def _build_bytes_per_node2(nz: int) -> int:
     return _BYTES_PER_NODE2_BUILD + _BYTES_PER_NODE2_STATE * (nz - 3)
 
 
-def _dense(n1: float, nz: int) -> bool:
+def dense_interval(n1: float, nz: int) -> bool:
     """True if a delay interval of ``n1`` nodes is marched with dense operators: at most
     :data:`DENSE_INTERVAL_NODES` nodes, and the operators of a plant with more states than
     the FOPTD's (``nz`` > 3) no larger than the FOPTD's at that limit."""
@@ -150,8 +150,8 @@ def _dense(n1: float, nz: int) -> bool:
 _BLOCK_PARTS_MAX = math.ceil((GRADED_SPAN + _GRADED_MAX) / BLOCK_STEPS) + 3
 
 
-def _lti_step(plant: Plant, pid: PID | None, A: np.ndarray | None, horizon: float,
-              step: float | None, tf_min: float | None = None) -> float:
+def lti_step(plant: Plant, pid: PID | None, A: np.ndarray | None, horizon: float,
+             step: float | None, tf_min: float | None = None) -> float:
     """Step of the uniform grid of the Padé/LTI simulation (``step`` or the default).
 
     With T the plant's fastest time scale (:func:`~optune.model.plants.time_scales`; tau
@@ -210,9 +210,10 @@ def _fmt_down(x: float) -> str:
     return f"{math.floor(x / q * (1 + 1e-12)) * q:.4g}"
 
 
-def _work(plant: Plant, pid: PID | None, horizon: float, step: float | None, n_gains: int,
-          pade_order: int | None, A: np.ndarray | None = None, check: bool = False,
-          tf_min: float | None = None, unit: str = "s") -> SimulationSize:
+def predict_work(plant: Plant, pid: PID | None, horizon: float, step: float | None,
+                 n_gains: int, pade_order: int | None, A: np.ndarray | None = None,
+                 check: bool = False, tf_min: float | None = None, unit: str = "s"
+                 ) -> SimulationSize:
     """:func:`simulation_size` on validated arguments; with ``check``, raise above a limit
     (the message's times labelled ``unit``)."""
     if pade_order is None and plant.theta > 0.0:
@@ -223,7 +224,7 @@ def _work(plant: Plant, pid: PID | None, horizon: float, step: float | None, n_g
         nz = A.shape[0]
     else:  # bound over the gains: delay states + plant + integral + filter
         nz = (pade_order or 0) * (plant.theta > 0.0) + plant.order + 2
-    h = _lti_step(plant, pid, A, horizon, step, tf_min)
+    h = lti_step(plant, pid, A, horizon, step, tf_min)
     samples = _lti_samples(horizon, h)
     out = SimulationSize(_count(samples), _count(samples * (
         _LTI_BYTES_PER_SAMPLE + _LTI_BYTES_PER_STATE * nz)), 0)
@@ -231,7 +232,7 @@ def _work(plant: Plant, pid: PID | None, horizon: float, step: float | None, n_g
         need = f"needs {samples:.2g} samples, above the limit of {MAX_SAMPLES:,}"
         h_min = horizon / (MAX_SAMPLES - 2)
         if step is not None and _lti_samples(
-                horizon, _lti_step(plant, pid, A, horizon, None, tf_min)) <= MAX_SAMPLES:
+                horizon, lti_step(plant, pid, A, horizon, None, tf_min)) <= MAX_SAMPLES:
             raise ParameterError(f"step: {h:.3g} {unit} over a horizon of {horizon:g} {unit} "
                                  f"{need}; use a step >= {_fmt_up(h_min)} {unit}")
         raise ParameterError(
@@ -243,14 +244,14 @@ def _work(plant: Plant, pid: PID | None, horizon: float, step: float | None, n_g
 def _exact_work(plant: Plant, pid: PID | None, horizon: float, step: float | None,
                 n_gains: int, check: bool, unit: str = "s") -> SimulationSize:
     theta = plant.theta
-    h = _default_step(plant, horizon, step)
+    h = default_step(plant, horizon, step)
     n1, _ = _exact_nodes(plant, pid, h)
     ratio = horizon / theta
     n_int = float(math.ceil(ratio - 1e-12)) if math.isfinite(ratio) else math.inf
     samples = n_int * n1
     # nz = n + 2 states: both grow with nz (measured for nz = 3, 4 and 7; upper bounds)
     nz = plant.order + 2
-    if _dense(n1, nz):
+    if dense_interval(n1, nz):
         node_bytes = n1 * n1 * max(_build_bytes_per_node2(nz), (
             _BYTES_PER_NODE2_MARCH + _BYTES_PER_NODE2_GAIN * n_gains) * (nz / 3.0))
         nbytes = node_bytes + samples * (_BYTES_PER_SAMPLE + _BYTES_PER_SAMPLE_GAIN * n_gains)
@@ -287,7 +288,7 @@ def _exact_work(plant: Plant, pid: PID | None, horizon: float, step: float | Non
             f"nodes), above the limit of {MAX_SAMPLES:,}")
     h_max = _fmt_down(math.floor(MAX_SAMPLES / n1) * theta)
     if step is not None and n_int * _exact_nodes(
-            plant, pid, _default_step(plant, horizon, None))[0] <= MAX_SAMPLES:
+            plant, pid, default_step(plant, horizon, None))[0] <= MAX_SAMPLES:
         raise ParameterError(f"step: {h:.3g} {unit} over a horizon of {horizon:g} {unit} "
                              f"{need}; use {larger or 'the default step'}")
     short = ""
@@ -359,8 +360,8 @@ def simulation_size(
         > 0, n_gains not 0..3, pade_order not 1..12, tf_min not a number >= 0).
     """
     _check_size_args(plant, pid, pade_order)
-    return _work(plant, pid, _horizon(plant, horizon), _step(step), _gain_count(n_gains),
-                 pade_order, tf_min=_tf_min(tf_min))
+    return predict_work(plant, pid, check_horizon(plant, horizon), check_step(step),
+                        _gain_count(n_gains), pade_order, tf_min=_tf_min(tf_min))
 
 
 def check_work(
@@ -396,15 +397,16 @@ def check_work(
         that stays under it.
     """
     _check_size_args(plant, pid, pade_order)
-    return _work(plant, pid, _horizon(plant, horizon), _step(step), _gain_count(n_gains),
-                 pade_order, check=True, tf_min=_tf_min(tf_min), unit=str(time_unit))
+    return predict_work(plant, pid, check_horizon(plant, horizon), check_step(step),
+                        _gain_count(n_gains), pade_order, check=True, tf_min=_tf_min(tf_min),
+                        unit=str(time_unit))
 
 
 def _tf_min(tf_min: object) -> float | None:
     """None, or a real number >= 0 (inf allowed)."""
     if tf_min is None:
         return None
-    x = _real(tf_min)
+    x = real_number(tf_min)
     if x is None or not x >= 0.0:
         raise ParameterError(f"tf_min: must be a number >= 0 s (inf: no filter), got "
                              f"{tf_min!r}")
@@ -413,7 +415,7 @@ def _tf_min(tf_min: object) -> float | None:
 
 def _check_size_args(plant: Plant, pid: PID | None, pade_order: int | None) -> None:
     if not is_plant(plant):
-        raise ParameterError(f"plant: must be {_PLANT_TYPES}, got {type(plant).__name__}")
+        raise ParameterError(f"plant: must be {PLANT_TYPES}, got {type(plant).__name__}")
     if pid is not None and not isinstance(pid, PID):
         raise ParameterError(f"pid: must be a PID or None, got {type(pid).__name__}")
     if pade_order is not None:

@@ -14,35 +14,36 @@ from ..errors import ParameterError
 from ..model.plant import default_horizon
 from ..model.plants import Plant, time_scales
 
-__all__ = ["GRADED_SPAN", "BLOCK_STEPS"]
+__all__ = ["PLANT_TYPES", "GRADED_SPAN", "BLOCK_STEPS", "real_number", "check_horizon",
+           "check_step", "uniform_count", "interval_nodes", "default_step", "graded_scale"]
 
 
 #: What the simulators accept as ``plant`` (for the messages).
-_PLANT_TYPES = "an FOPTD, SOPTD, IPTD or RationalPlant"
+PLANT_TYPES = "an FOPTD, SOPTD, IPTD or RationalPlant"
 
 
-def _real(value: object) -> float | None:
+def real_number(value: object) -> float | None:
     """``float(value)`` for a real number (int, float, numpy scalar; not bool or str), else None."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         return None
     return float(value)
 
 
-def _horizon(plant: Plant, horizon: object) -> float:
+def check_horizon(plant: Plant, horizon: object) -> float:
     """The horizon in seconds: :func:`default_horizon` for None, else a finite real > 0."""
     if horizon is None:
         return default_horizon(plant)
-    h = _real(horizon)
+    h = real_number(horizon)
     if h is None or not (h > 0.0 and math.isfinite(h)):
         raise ParameterError(f"horizon: must be a finite number > 0 s, got {horizon!r}")
     return h
 
 
-def _step(step: object) -> float | None:
+def check_step(step: object) -> float | None:
     """None (the default grid) or a finite real step > 0 s."""
     if step is None:
         return None
-    h = _real(step)
+    h = real_number(step)
     if h is None or not (h > 0.0 and math.isfinite(h)):
         raise ParameterError(f"step: must be > 0 s and finite, got {step!r}")
     return h
@@ -58,17 +59,17 @@ def _step(step: object) -> float | None:
 GRADED_SPAN = 300.0
 
 
-def _uniform_count(theta: float, h: float) -> int:
+def uniform_count(theta: float, h: float) -> int:
     """Uniform steps of a delay interval at the target step ``h`` (at least 8)."""
     return max(8, math.ceil(theta / h))
 
 
-def _interval_nodes(theta: float, fast: float, h: float) -> np.ndarray:
+def interval_nodes(theta: float, fast: float, h: float) -> np.ndarray:
     """Node offsets in [0, theta]: uniform step <= h, plus a geometric refinement (ratio
     2^(1/4)) from fast/4 up to :data:`GRADED_SPAN` fast, so the derivative filter's (or
     the plant's) fast transients (time constant ``fast``) are resolved until they have
     died out."""
-    m = _uniform_count(theta, h)
+    m = uniform_count(theta, h)
     uni = np.linspace(0.0, theta, m + 1)
     graded = []
     s = fast / 4.0
@@ -92,7 +93,7 @@ def _interval_nodes(theta: float, fast: float, h: float) -> np.ndarray:
 BLOCK_STEPS = 64
 
 
-def _default_step(plant: Plant, horizon: float, step: float | None) -> float:
+def default_step(plant: Plant, horizon: float, step: float | None) -> float:
     """The target step of the exact-delay grid: ``step``, or min(theta, T)/30 with T the
     plant's fastest time scale (:func:`~optune.model.plants.time_scales`; tau for the
     FOPTD) and at most max(horizon, theta)/400 (>= 400 steps over a horizon; a horizon
@@ -101,12 +102,12 @@ def _default_step(plant: Plant, horizon: float, step: float | None) -> float:
     if step is None:
         fast = time_scales(plant)[0]
         return float(min(min(plant.theta, fast) / 30.0, max(horizon, plant.theta) / 400.0))
-    h = _step(step)
+    h = check_step(step)
     assert h is not None
     return h
 
 
-def _fast(plant: Plant, tf: float | None, step: float) -> float:
+def graded_scale(plant: Plant, tf: float | None, step: float) -> float:
     """The time constant the graded nodes resolve: the filter's ``tf`` (None: no filter),
     the plant's fastest time scale (:func:`~optune.model.plants.time_scales`; tau for
     the FOPTD) or the step, whichever is smallest."""

@@ -104,23 +104,23 @@ from .budget import (
     DENSE_INTERVAL_NODES,
     MAX_SAMPLES,
     SimulationSize,
-    _dense,
-    _lti_step,
-    _work,
     check_work,
+    dense_interval,
+    lti_step,
+    predict_work,
     simulation_size,
 )
 from .grid import (
-    _PLANT_TYPES,
     BLOCK_STEPS,
     GRADED_SPAN,
-    _default_step,
-    _fast,
-    _horizon,
-    _interval_nodes,
-    _real,
-    _step,
-    _uniform_count,
+    PLANT_TYPES,
+    check_horizon,
+    check_step,
+    default_step,
+    graded_scale,
+    interval_nodes,
+    real_number,
+    uniform_count,
 )
 
 __all__ = ["ACCURACY", "Response", "steady_state", "steady_input", "GRADED_SPAN", "MAX_SAMPLES",
@@ -203,7 +203,7 @@ class Response:
 
 def _check_types(plant: Plant, pid: PID) -> None:
     if not is_plant(plant):
-        raise ParameterError(f"plant: must be {_PLANT_TYPES}, got {type(plant).__name__}")
+        raise ParameterError(f"plant: must be {PLANT_TYPES}, got {type(plant).__name__}")
     if not isinstance(pid, PID):
         raise ParameterError(f"pid: must be a PID, got {type(pid).__name__}")
     if pid.kd != 0.0 and pid.tf == 0.0 and not isinstance(plant, FOPTD) \
@@ -214,7 +214,7 @@ def _check_types(plant: Plant, pid: PID) -> None:
 
 def _size(size: object) -> float:
     """A finite, non-zero step size (0 would be the trivial zero response)."""
-    x = _real(size)
+    x = real_number(size)
     if x is None or not math.isfinite(x) or x == 0.0:
         raise ParameterError(f"size: must be a finite non-zero number, got {size!r}")
     return x
@@ -475,7 +475,7 @@ class _BlockedLoop:
 def _step_classes(hs: np.ndarray, uniform: float, theta: float
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Class of each step and each class's length: the uniform steps of
-    :func:`_interval_nodes` (``np.linspace`` gives them with rounding errors of a few ulp of
+    :func:`interval_nodes` (``np.linspace`` gives them with rounding errors of a few ulp of
     theta) are one class of length ``uniform``; every other step is its own length."""
     is_u = np.abs(hs - uniform) <= 16.0 * np.finfo(float).eps * theta
     rest, inv = np.unique(hs[~is_u], return_inverse=True)
@@ -525,7 +525,7 @@ def _delay_loop(plant: Plant, theta: float, tf: float, c: float, filt: bool, ste
                 ) -> _DelayLoop | _BlockedLoop:
     """Propagators of the delay-free part (cached: a tuner evaluates one plant many times):
     dense interval operators (:class:`_DelayLoop`) up to :data:`DENSE_INTERVAL_NODES`
-    nodes per delay interval (fewer for a plant with more states, :func:`_dense`), blocks
+    nodes per delay interval (fewer for a plant with more states, :func:`dense_interval`), blocks
     of :data:`BLOCK_STEPS` steps (:class:`_BlockedLoop`) beyond."""
     real, numbers_ = _plant_data(plant)
     key = (theta, tf if filt else -1.0, c if filt else 0.0, step, *numbers_)
@@ -556,13 +556,13 @@ def _delay_loop(plant: Plant, theta: float, tf: float, c: float, filt: bool, ste
             Bw[iF] = -D_ / tf
     else:
         A[iF, iF] = -1.0  # unused state, kept for a fixed shape
-    fast = _fast(plant, tf if filt else None, step)
-    sig = _interval_nodes(theta, fast, step)
-    if _dense(sig.size, nz):
+    fast = graded_scale(plant, tf if filt else None, step)
+    sig = interval_nodes(theta, fast, step)
+    if dense_interval(sig.size, nz):
         out: _DelayLoop | _BlockedLoop = _grid_operators(A, Bw, Br, C_, D_, sig, np.diff(sig),
                                                          n)
     else:
-        out = _blocked_operators(A, Bw, Br, C_, D_, sig, n, theta / _uniform_count(theta, step))
+        out = _blocked_operators(A, Bw, Br, C_, D_, sig, n, theta / uniform_count(theta, step))
     global _LOOP_CACHE_USED
     _LOOP_CACHE[key] = out
     _LOOP_CACHE_USED += out.nbytes
@@ -844,9 +844,9 @@ def simulate(
     or a feedthrough D != 0).
     """
     _check_types(plant, pid)
-    horizon = _horizon(plant, horizon)
+    horizon = check_horizon(plant, horizon)
     _check(horizon, scenario)
-    size, step = _size(size), _step(step)
+    size, step = _size(size), check_step(step)
     theta = plant.theta
     r0 = size if scenario == "setpoint" else 0.0
     d0 = size if scenario == "disturbance" else 0.0
@@ -854,7 +854,7 @@ def simulate(
     if theta == 0.0:
         return _simulate_lti(plant, pid, horizon, scenario, size, step, y_final)
     filt = pid.kd != 0.0 and pid.tf > 0.0
-    _work(plant, pid, horizon, step, 0, None, check=True)
+    predict_work(plant, pid, horizon, step, 0, None, check=True)
     t, Y, DY, U, impulses = _exact_run(plant, pid, horizon, r0, d0, step, filt)
     return Response(t=t, y=Y[:, 0], dy=DY[:, 0], u=U[:, 0], r=r0, d=d0, y_final=y_final,
                     scenario=scenario, model="exact-delay", impulses=tuple(impulses),
@@ -869,7 +869,7 @@ def _exact_run(plant: Plant, pid: PID, horizon: float, r0: float, d0: float,
     impulse list (an ideal derivative's kick; empty with a filter)."""
     theta = plant.theta
     real = _plant_data(plant)[0]
-    step = _default_step(plant, horizon, step)
+    step = default_step(plant, horizon, step)
     L = _delay_loop(plant, theta, pid.tf, pid.c, filt, step)
     Cu, Dr, Ew = _output_map(real, pid, filt)
     imp = pid.kd * pid.c * r0 if (not filt and pid.kd != 0.0) else 0.0
@@ -949,9 +949,9 @@ def simulate_sensitivity(
         the work limits (:func:`check_work` with ``n_gains=len(gains)``).
     """
     _check_types(plant, pid)
-    horizon = _horizon(plant, horizon)
+    horizon = check_horizon(plant, horizon)
     _check(horizon, scenario)
-    size, step = _size(size), _step(step)
+    size, step = _size(size), check_step(step)
     bad = [g for g in gains if g not in ("kp", "ki", "kd")]
     if bad or len(set(gains)) != len(gains):
         raise ParameterError(f"gains: must be distinct names among kp, ki, kd, got {gains!r}")
@@ -974,7 +974,7 @@ def simulate_sensitivity(
     dCu = np.array([rows[g][0] for g in gains]).reshape(len(gains), nz)
     dDr = np.array([rows[g][1] for g in gains], dtype=float)
     dEw = np.array([rows[g][2] for g in gains], dtype=float)
-    _work(plant, pid, horizon, step, len(gains), None, check=True)
+    predict_work(plant, pid, horizon, step, len(gains), None, check=True)
     t, Y, DY, U, _ = _exact_run(plant, pid, horizon, r0, d0, step, filt, dCu, dDr, dEw)
     y_final = steady_state(plant, pid, scenario, size)
     dyf = np.zeros(len(gains))
@@ -1084,10 +1084,10 @@ def _simulate_lti(plant, pid, horizon, scenario, size, step, y_final) -> Respons
 
 
 def _loop_response(loop, horizon, scenario, size, step, y_final, model, plant, pid) -> Response:
-    """The LTI ``loop`` on a uniform grid (:func:`_lti_step`), checked against the limits."""
+    """The LTI ``loop`` on a uniform grid (:func:`lti_step`), checked against the limits."""
     j = 0 if scenario == "setpoint" else 1
-    _work(plant, pid, horizon, step, 0, 1, A=loop.A, check=True)
-    step = _lti_step(plant, pid, loop.A, horizon, step)
+    predict_work(plant, pid, horizon, step, 0, 1, A=loop.A, check=True)
+    step = lti_step(plant, pid, loop.A, horizon, step)
     n = max(int(math.ceil(horizon / step)), 10)
     t = np.linspace(0.0, horizon, n + 1)
     Bv = loop.B[:, j] * size
@@ -1135,9 +1135,9 @@ def simulate_pade(
         :data:`MAX_SAMPLES` samples (:func:`check_work` with ``pade_order=order``).
     """
     _check_types(plant, pid)
-    horizon = _horizon(plant, horizon)
+    horizon = check_horizon(plant, horizon)
     _check(horizon, scenario)
-    size, step = _size(size), _step(step)
+    size, step = _size(size), check_step(step)
     loop = pade_loop(plant, pid, order)
     y_final = steady_state(plant, pid, scenario, size)
     model = f"pade-{order}" if plant.theta > 0 else "exact-delay"

@@ -586,12 +586,13 @@ def test_a_long_delay_interval_keeps_few_distinct_blocks() -> None:
     """theta/T = 1000 (~30 000 nodes per delay interval): the graded start gives a few
     distinct blocks, every uniform one shares one set of operators, so the operators
     stay O(1) in the interval's length (the dense ones would be ~2.8e11 bytes)."""
+    from optune.analysis.budget import _BLOCK_PARTS_MAX
+    from optune.analysis.grid import default_step
+
     sim = _sim()
     plant = SOPTD(1.0, (2.0, 0.01), delay=10.0)
     L = sim._delay_loop(plant, plant.theta, 0.05, 1.0, True,
-                        sim._default_step(plant, 100.0, None))
-    from optune.analysis.budget import _BLOCK_PARTS_MAX
-
+                        default_step(plant, 100.0, None))
     assert L.sig.size > 29_000 and len(L.parts) <= _BLOCK_PARTS_MAX
     assert L.nbytes < 10e6
 
