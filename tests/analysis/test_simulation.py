@@ -626,7 +626,7 @@ def test_the_blocked_march_of_an_foptd_is_the_dense_one_to_rounding(
     sim = _sim_module()
     plant, pid, scenario, horizon = CASES.get(name, (PAPER, PID(**ZN), "setpoint", 10.0))
     dense = simulate(plant, pid, horizon, scenario=scenario)
-    monkeypatch.setattr(sim, "_dense", lambda n1, nz: False)
+    monkeypatch.setattr(sim, "dense_interval", lambda n1, nz: False)
     monkeypatch.setattr(sim, "_LOOP_CACHE", OrderedDict())
     blocked = simulate(plant, pid, horizon, scenario=scenario)
     np.testing.assert_array_equal(blocked.t, dense.t)
@@ -772,8 +772,8 @@ def test_shipped_configs_are_far_below_the_limits() -> None:
     import glob
     import os
 
-    from optune.analysis.simulation import default_horizon
     from optune.io.config import load_config
+    from optune.model.plant import default_horizon
 
     sim = _sim_module()
     root = os.path.join(os.path.dirname(__file__), os.pardir, os.pardir, "configs")

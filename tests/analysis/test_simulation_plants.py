@@ -553,7 +553,7 @@ def _blocked(monkeypatch: pytest.MonkeyPatch) -> None:
     from collections import OrderedDict
 
     sim = _sim()
-    monkeypatch.setattr(sim, "_dense", lambda n1, nz: False)
+    monkeypatch.setattr(sim, "dense_interval", lambda n1, nz: False)
     monkeypatch.setattr(sim, "_LOOP_CACHE", OrderedDict())
 
 
