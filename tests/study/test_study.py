@@ -512,10 +512,9 @@ def test_sigint_stops_workers_and_exits_130(tmp_path):
     cfg = tmp_path / "s.yaml"
     # chunks of 2 points: rows reach the CSV every two points, so the interrupt lands while
     # most of the points are still to do (with the default chunks a worker's rows arrive
-    # together and the study could finish before the signal); 100 points, not 12: on a
-    # loaded machine this test's polling may stall for seconds, and 12 fast points then
-    # finished before the signal (exit 0); the interrupt comes after the first rows, so
-    # the count costs nothing
+    # together and the study could finish before the signal); 100 points, so that a stall
+    # of this test's polling on a loaded machine cannot let the study finish first (the
+    # interrupt comes after the first rows: the count costs nothing)
     n = 100
     raw = fast_raw({"sweep": [{"field": "plant.delay_ratio",
                                "logspace": {"start": 0.1, "stop": 3.0, "num": n}}],
@@ -527,7 +526,12 @@ def test_sigint_stops_workers_and_exits_130(tmp_path):
         from optune.cli import study_main
         sys.exit(study_main({str(cfg)!r}, {str(out)!r}, [], True))
     """)
-    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    # SIGINT at its default in the child whatever this process inherited: a test run started
+    # in the background by a non-interactive shell (`pytest &`) ignores SIGINT, its children
+    # inherit that, and a Python started with SIGINT ignored never raises KeyboardInterrupt
+    # (the study then ran to the end, exit 0)
+    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     csv_path = out / "study.csv"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
