@@ -1,0 +1,786 @@
+"""The loop as deployed: a sampled, saturating PID on the exact delayed plant (issue 21).
+
+The ground truth for a controller run as :class:`~optune.model.discrete.Implementation`
+says (the algorithm: :mod:`optune.model.discrete`):
+
+* :func:`simulate_deployed`: the exact hybrid simulation of one step response;
+* :func:`sampled_loop`: the linear sampled loop (no saturation) as a discrete-time
+  state-space matrix, its poles and stability;
+* :func:`sampled_sensitivity`: M_s = max over the unit circle of 1/|1 + L(e^{j w Ts})|;
+* :func:`zoh_frequency_response`: the exact ZOH equivalent of the delayed plant on the
+  unit circle.
+
+The hybrid simulation
+---------------------
+The plant is G0(s) e^(-theta s) in its realisation x' = A x + B w, y = C x + D w, with
+w(t) = u(t - theta) + d(t - theta) (the load d at the plant input, before the delay, as
+in :func:`optune.simulate`). The controller samples y at t_k = k Ts and holds u_k on
+[t_k, t_k+1); everything is at rest before t = 0 and the step (in r or d) is applied at
+t = 0, seen at k = 0. With theta = m Ts + phi (0 <= phi < Ts) the plant input w is
+constant on [t_k, t_k + phi) (w = v_k-m-1, v = u + d) and on [t_k + phi, t_k+1)
+(w = v_k-m): between these events the plant is propagated *exactly* (the matrix
+exponential of [[A, B], [0, 0]], computed once per (plant, Ts, theta) and cached), so a
+run is one pass over the samples plus numpy products over all intervals at once.
+
+Between events y(t) is analytic; it is evaluated at nodes inside every interval (uniform,
+at least 4 and up to 64 per interval, h <= T/4 with T the plant's fastest time scale,
+plus geometrically graded nodes near the interval's start where a fast mode is
+excited), with the exact dy/dt. The metrics are those of the continuous output between
+samples too:
+
+* the peak (overshoot) is the dense maximum refined to the exact local maximum (a root
+  of the exact dy/dt by Brent's method, 1e-13 s) on the intervals of the top nodes;
+* ISE, IAE, ITAE, ITSE are integrated with 6-point Gauss-Legendre on every node
+  panel, the panels where e changes sign split at its exact root (Brent, 1e-14 s):
+  exact to rounding for the analytic integrand (tests: 1e-10 against node halving);
+* rise and settling times come from :func:`optune.analysis.metrics.step_metrics` on the
+  dense output (cubic Hermite with the exact dy/dt between nodes).
+
+Sampled loop
+------------
+The linear loop (no saturation) is x_k+1 = Phi x_k + Gamma0 v_k-m + Gamma1 v_k-m-1,
+Phi = e^(A Ts), Gamma0 = int_0^(Ts-phi) e^(A s) ds B, Gamma1 = e^(A (Ts-phi)) int_0^phi
+e^(A s) ds B: the delay discretised exactly, the state augmented with the past inputs
+v_k-1 .. v_k-p (p = m + 1 if phi > 0, else m), and the controller's states (the
+integral if ki != 0; one filter state if kd != 0). Its poles inside the
+unit circle is the stability of the sampled loop. The plant's pulse transfer function
+is the modified z-transform P_d(z) = C (zI - Phi)^-1 (Gamma0 z^-m + Gamma1 z^-m-1) +
+D z^-m-1 (phi > 0) or D z^-m (phi = 0).
+
+References
+----------
+.. [1] K. J. Åström, B. Wittenmark, *Computer-Controlled Systems*, 3rd ed., Prentice
+       Hall, 1997, sect. 2.3 (sampling a system with a time delay), ch. 7.
+.. [2] G. F. Franklin, J. D. Powell, M. L. Workman, *Digital Control of Dynamic
+       Systems*, 3rd ed., Addison-Wesley, 1998, sect. 4.3.4 (the modified z-transform).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import numbers
+from dataclasses import dataclass, replace
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.optimize import brentq, minimize_scalar
+
+from ..errors import ParameterError
+from ..model.controller import PID
+from ..model.discrete import DiscretePID, Implementation, discretise
+from ..model.plant import default_horizon
+from ..model.plants import Plant, is_plant, time_scales
+from ..spec import RESPONSES
+from .metrics import Metrics, step_metrics
+from .simulation import Response, steady_state
+
+__all__ = ["DeployedResponse", "SampledLoop", "SampledSensitivity", "delay_split",
+           "sampled_loop", "sampled_sensitivity", "simulate_deployed",
+           "zoh_frequency_response"]
+
+#: Gauss-Legendre points per node panel (the integrals).
+GAUSS_POINTS = 6
+#: Bounds on the uniform nodes per event interval.
+MIN_NODES, MAX_NODES = 4, 64
+#: phi within this fraction of Ts of 0 or Ts is taken as 0 (theta a multiple of Ts).
+_SNAP = 1e-9
+#: Most samples of one run.
+MAX_SAMPLES = 2_000_000
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+
+
+# ----------------------------------------------------------------------------- checks
+def _real(value: object) -> float | None:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return None
+    return float(value)
+
+
+def _checked(plant: Plant, pid: PID, implementation: Implementation) -> DiscretePID:
+    if not is_plant(plant):
+        raise ParameterError(f"plant: must be an FOPTD, SOPTD, IPTD or RationalPlant, got "
+                             f"{type(plant).__name__}")
+    if not isinstance(implementation, Implementation) or not implementation.sampled:
+        raise ParameterError("implementation: must be a sampled Implementation "
+                             "(sample_time > 0 s)")
+    dpid = discretise(pid, implementation)
+    m, phi = delay_split(plant.theta, dpid.Ts)
+    if m == 0 and phi == 0.0 and float(plant.realisation().D) != 0.0:
+        raise ParameterError("plant: a biproper plant (feedthrough D != 0) without a delay "
+                             "makes the sampled loop algebraic (y_k depends on u_k)")
+    return dpid
+
+
+def delay_split(theta: float, Ts: float) -> tuple[int, float]:
+    """(m, phi) with theta = m Ts + phi, 0 <= phi < Ts (s); phi within 1e-9 Ts of 0 or
+    of Ts snaps to a whole number of samples (float rounding: 0.3 = 3 x 0.1)."""
+    q = theta / Ts
+    m = math.floor(q)
+    frac = q - m
+    if frac < _SNAP:
+        return m, 0.0
+    if frac > 1.0 - _SNAP:
+        return m + 1, 0.0
+    return m, theta - m * Ts
+
+
+# ----------------------------------------------------------------------------- propagators
+def _expm_aug(A: np.ndarray, B: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """(e^(A tau), int_0^tau e^(A s) ds B)."""
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = A * tau
+    M[:n, n] = B * tau
+    E = sla.expm(M)
+    return E[:n, :n], E[:n, n]
+
+
+#: Largest condition number of A's eigenvector matrix for the modal evaluation of e^(A t).
+_MODAL_COND = 1e6
+
+
+class _Flow:
+    """Exact output of x' = A x + B w, y = C x + D w for constant w, vectorised over the
+    time tau into an interval: y = E(tau) x + F(tau) w, dy/dt = dE(tau) x + dF(tau) w.
+
+    Modal (A = V diag(lam) V^-1, e^(lam tau) and (e^(lam tau) - 1)/lam by expm1) when
+    V is well conditioned, else scipy's expm at every tau (a defective A: repeated
+    poles)."""
+
+    def __init__(self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: float) -> None:
+        self.A, self.B, self.C, self.D = A, B, C, D
+        self.modal = False
+        if A.shape[0]:
+            lam, V = np.linalg.eig(A)
+            if np.linalg.cond(V) < _MODAL_COND:
+                Vi = np.linalg.inv(V)
+                self.lam, self.CV, self.Vi, self.ViB = lam, C @ V, Vi, Vi @ B
+                self.modal = True
+
+    def ops(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        tau = np.asarray(tau, dtype=float)
+        A, B, C, D = self.A, self.B, self.C, self.D
+        if self.modal:
+            z = self.lam[None, :] * tau[:, None]
+            ez = np.exp(z)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                phi1 = np.where(z == 0.0, 1.0, np.expm1(z) / np.where(z == 0.0, 1.0, z))
+            E = ((self.CV[None, :] * ez) @ self.Vi).real
+            F = ((self.CV[None, :] * phi1 * tau[:, None]) @ self.ViB).real + D
+        else:
+            E = np.zeros((tau.size, C.size))
+            F = np.full(tau.size, D)
+            for i, q in enumerate(tau):
+                Phi, Gam = _expm_aug(A, B, float(q))
+                E[i] = C @ Phi
+                F[i] += C @ Gam
+        return E, F, E @ A, E @ B
+
+
+@dataclass(frozen=True)
+class _Segment:
+    """Evaluation operators of one event interval of length L (constant plant input w):
+    y(tau) = E x + F w, dy(tau) = dE x + dF w at the nodes ``tau`` and at the
+    Gauss-Legendre points ``tg`` (weights ``wg``) of every node panel."""
+
+    L: float
+    tau: np.ndarray
+    E: np.ndarray
+    F: np.ndarray
+    dE: np.ndarray
+    dF: np.ndarray
+    tg: np.ndarray
+    wg: np.ndarray
+    Eg: np.ndarray
+    Fg: np.ndarray
+
+
+def _nodes(L: float, fast: float) -> np.ndarray:
+    n_u = int(min(MAX_NODES, max(MIN_NODES, math.ceil(4.0 * L / fast))))
+    graded = fast * 2.0 ** np.arange(-3, 5)
+    tau = np.union1d(np.linspace(0.0, L, n_u + 1), graded[graded < L * (1 - 1e-6)])
+    # graded nodes that (nearly) coincide with uniform ones: one node
+    return tau[np.r_[True, np.diff(tau) > 1e-6 * L]]
+
+
+def _segment(flow: _Flow, L: float, fast: float) -> _Segment:
+    tau = _nodes(L, fast)
+    a, b = tau[:-1], tau[1:]
+    tg = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * _GL_X[None, :]).ravel()
+    wg = (0.5 * (b - a)[:, None] * _GL_W[None, :]).ravel()
+    E, F, dE, dF = flow.ops(tau)
+    Eg, Fg, _, _ = flow.ops(tg)
+    return _Segment(L=L, tau=tau, E=E, F=F, dE=dE, dF=dF, tg=tg, wg=wg, Eg=Eg, Fg=Fg)
+
+
+@dataclass(frozen=True)
+class _Propagators:
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: float
+    Ts: float
+    m: int
+    phi: float
+    Phi: np.ndarray        # e^(A Ts)
+    G0: np.ndarray         # input v_k-m over [t_k + phi, t_k+1)
+    G1: np.ndarray         # input v_k-m-1 over [t_k, t_k + phi)
+    Phi_a: np.ndarray      # e^(A phi)
+    G_a: np.ndarray        # int_0^phi e^(A s) ds B
+    fast: float
+    flow: _Flow
+    seg_a: _Segment | None
+    seg_b: _Segment
+
+
+@functools.lru_cache(maxsize=32)
+def _propagators_of(key: tuple) -> _Propagators:
+    n, Ts, theta, fast, D, *nums = key
+    nums = np.array(nums, dtype=float)
+    A = nums[:n * n].reshape(n, n)
+    B, C = nums[n * n:n * n + n], nums[n * n + n:n * n + 2 * n]
+    m, phi = delay_split(theta, Ts)
+    flow = _Flow(A, B, C, D)
+    Phi_b, G_b = _expm_aug(A, B, Ts - phi)
+    if phi > 0.0:
+        Phi_a, G_a = _expm_aug(A, B, phi)
+        seg_a = _segment(flow, phi, fast)
+    else:
+        Phi_a, G_a = np.eye(n), np.zeros(n)
+        seg_a = None
+    return _Propagators(A=A, B=B, C=C, D=D, Ts=Ts, m=m, phi=phi, Phi=Phi_b @ Phi_a, G0=G_b,
+                        G1=Phi_b @ G_a, Phi_a=Phi_a, G_a=G_a, fast=fast, flow=flow,
+                        seg_a=seg_a, seg_b=_segment(flow, Ts - phi, fast))
+
+
+@functools.lru_cache(maxsize=64)
+def _plant_key(plant: Plant) -> tuple:
+    A, B, C, D = plant.realisation().matrices()
+    return (A.shape[0], float(D), *A.ravel().tolist(), *B.tolist(), *C.tolist())
+
+
+def _propagators(plant: Plant, Ts: float) -> _Propagators:
+    n, D, *nums = _plant_key(plant)
+    return _propagators_of((n, float(Ts), float(plant.theta), float(time_scales(plant)[0]),
+                            D, *nums))
+
+
+# ----------------------------------------------------------------------------- result
+@dataclass(frozen=True)
+class DeployedResponse:
+    """One step response of the deployed loop.
+
+    Attributes
+    ----------
+    t, y, dy, u : ndarray
+        The continuous output y(t), its exact derivative and the staircase u(t) at the
+        dense nodes (s); an event time (a sample, a change of the delayed input) is
+        listed twice, with the left and the right limit (of dy and u; of y too with a
+        feedthrough).
+    t_k, y_k, u_k, v_k : ndarray
+        The samples: times k Ts, the measured y, the output u_k = clip(v) and the
+        unsaturated v.
+    r, d : float
+        Setpoint and load step sizes (one of them 0).
+    y_final : float
+        The linear loop's final value (the DC gain; ZOH keeps it).
+    scenario : str
+        "setpoint" or "disturbance".
+    metrics : Metrics
+        Of the continuous output (module docstring).
+    controller : DiscretePID
+        The coefficients run.
+    k : float
+        The plant's gain (``plant.k``).
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    dy: np.ndarray
+    u: np.ndarray
+    t_k: np.ndarray
+    y_k: np.ndarray
+    u_k: np.ndarray
+    v_k: np.ndarray
+    r: float
+    d: float
+    y_final: float
+    scenario: str
+    metrics: Metrics
+    controller: DiscretePID
+    k: float
+
+    @property
+    def saturated(self) -> bool:
+        """True if the output saturated at some sample (u_k != v_k)."""
+        return bool(np.any(self.u_k != self.v_k))
+
+    def as_response(self) -> Response:
+        """The dense output as a :class:`~optune.analysis.simulation.Response`
+        (``model`` "sampled-exact"), for the metrics and plots that take one."""
+        return Response(t=self.t, y=self.y, dy=self.dy, u=self.u, r=self.r, d=self.d,
+                        y_final=self.y_final, scenario=self.scenario, model="sampled-exact",
+                        k=self.k)
+
+
+# ----------------------------------------------------------------------------- the run
+def _march(P: _Propagators, c: DiscretePID, K: int, r: float, d: float
+           ) -> tuple[np.ndarray, ...]:
+    """The samples: x_k, the mid-interval states, w on both parts, y_k, u_k, v_k."""
+    n, m, phi = P.C.size, P.m, P.phi
+    Phi, G0, G1, C, D = P.Phi, P.G0, P.G1, P.C, P.D
+    pid = c.pid
+    kp, b, cw = pid.kp, pid.b, pid.c
+    bi, bt, ad, bd, ao, lo, hi = c.bi, c.bt, c.ad, c.bd, c.ao, c.lo, c.hi
+    aw = c.anti_windup
+    # plain floats: the loop is sequential (saturation), its matrices tiny
+    Phi_l, G0_l, G1_l, C_l = Phi.tolist(), G0.tolist(), G1.tolist(), C.tolist()
+    rows = list(zip(Phi_l, G1_l, G0_l, strict=True))
+    xs: list[list[float]] = []
+    out = np.full((5, K), np.nan)        # y_k, u_k, v_k, w1, w0
+    v = [0.0] * K                        # plant input before the delay, u + d
+    x = [0.0] * n
+    Ik = Dp = vDp = 0.0      # the integral I_k, D_k-1, v^D_k-1
+    frac = phi > 0.0
+    for k in range(K):
+        w1 = v[k - m - 1] if frac and k - m - 1 >= 0 else 0.0
+        w0 = v[k - m] if m > 0 and k - m >= 0 else 0.0
+        yk = sum(ci * xi for ci, xi in zip(C_l, x, strict=True)) + D * (w1 if frac else w0)
+        if not math.isfinite(yk):         # an unstable loop left the float range
+            break
+        e = r - yk
+        vD = cw * r - yk
+        Dk = ad * Dp + bd * (vD - vDp)
+        vv = kp * (b * r - yk) + Ik + bt * e + Dk
+        u = min(max(vv, lo), hi)
+        if aw == "back_calculation":
+            Ik += bi * e + ao * (u - vv)
+        elif aw != "clamping" or not (u != vv and bi * e * (vv - u) > 0.0):
+            Ik += bi * e
+        Dp, vDp = Dk, vD
+        v[k] = u + d
+        if m == 0:
+            w0 = v[k]
+        out[:, k] = (yk, u, vv, w1, w0)
+        xs.append(x)
+        x = [sum(p * xi for p, xi in zip(row, x, strict=True)) + g1 * w1 + g0 * w0
+             for row, g1, g0 in rows]
+    X = np.full((K + 1, n), np.nan)
+    X[:len(xs)] = np.array(xs).reshape(len(xs), n)
+    if len(xs) == K:
+        X[K] = x
+    Yk, Uk, Vk, W1, W0 = out
+    Xmid = X[:K] @ P.Phi_a.T + W1[:, None] * P.G_a[None, :]
+    return X, Xmid, W1, W0, Yk, Uk, Vk
+
+
+def _eval_at(P: _Propagators, x: np.ndarray, w: float, tau: float) -> tuple[float, float]:
+    """Exact (y, dy/dt) a time tau into an event interval that starts at state x."""
+    E, F, dE, dF = P.flow.ops(np.array([tau]))
+    return float(E[0] @ x + F[0] * w), float(dE[0] @ x + dF[0] * w)
+
+
+@dataclass(frozen=True)
+class _Pieces:
+    """Event intervals in time order: start time, start state, input, operators."""
+
+    t0: np.ndarray
+    X: np.ndarray
+    W: np.ndarray
+    seg: tuple[_Segment, ...]     # per group
+    group: np.ndarray             # which segment each interval uses
+
+
+def _pieces(P: _Propagators, X, Xmid, W1, W0, K: int, horizon: float) -> _Pieces:
+    Ts, phi = P.Ts, P.phi
+    t_k = np.arange(K) * Ts
+    starts, states, inputs, groups = [], [], [], []
+    segs: list[_Segment] = []
+    if P.seg_a is not None:
+        segs.append(P.seg_a)
+    segs.append(P.seg_b)
+    ga = 0
+    gb = len(segs) - 1
+    # interleave: (a_k, b_k) per sample interval
+    if P.seg_a is not None:
+        starts.append(np.stack([t_k, t_k + phi], axis=1).ravel())
+        states.append(np.stack([X[:K], Xmid], axis=1).reshape(2 * K, -1))
+        inputs.append(np.stack([W1, W0], axis=1).ravel())
+        groups.append(np.tile([ga, gb], K))
+    else:
+        starts.append(t_k)
+        states.append(X[:K])
+        inputs.append(W0)
+        groups.append(np.full(K, gb))
+    t0 = np.concatenate(starts)
+    Xs = np.concatenate(states)
+    Ws = np.concatenate(inputs)
+    G = np.concatenate(groups)
+    lengths = np.array([s.L for s in segs])[G]
+    keep = t0 < horizon * (1 - 1e-12)
+    t0, Xs, Ws, G, lengths = t0[keep], Xs[keep], Ws[keep], G[keep], lengths[keep]
+    # the last interval cut at the horizon
+    last = t0.size - 1
+    cut = horizon - t0[last]
+    if cut < lengths[last] * (1 - 1e-12):
+        segs.append(_segment(P.flow, cut, P.fast))
+        G = G.copy()
+        G[last] = len(segs) - 1
+    return _Pieces(t0=t0, X=Xs, W=Ws, seg=tuple(segs), group=G)
+
+
+def _dense(pc: _Pieces) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """t, y, dy at the nodes of every interval in time order, with each node's interval
+    index and offset."""
+    ts, ys, dys, idx, offs = [], [], [], [], []
+    order = np.arange(pc.t0.size)
+    for g, s in enumerate(pc.seg):
+        sel = order[pc.group == g]
+        if sel.size == 0:
+            continue
+        X, W = pc.X[sel], pc.W[sel]
+        ts.append(pc.t0[sel][:, None] + s.tau[None, :])
+        ys.append(X @ s.E.T + W[:, None] * s.F[None, :])
+        dys.append(X @ s.dE.T + W[:, None] * s.dF[None, :])
+        idx.append(np.broadcast_to(sel[:, None], (sel.size, s.tau.size)))
+        offs.append(np.broadcast_to(s.tau[None, :], (sel.size, s.tau.size)))
+    # intervals have different node counts only by group: sort the flattened nodes by
+    # (interval, offset), which is time order
+    t = np.concatenate([a.ravel() for a in ts])
+    y = np.concatenate([a.ravel() for a in ys])
+    dy = np.concatenate([a.ravel() for a in dys])
+    ii = np.concatenate([a.ravel() for a in idx])
+    oo = np.concatenate([a.ravel() for a in offs])
+    o = np.lexsort((oo, ii))
+    t, ii = t[o], ii[o]
+    # an interval's end node is the next one's start exactly (no rounding step back)
+    ends = np.r_[ii[1:] != ii[:-1], True]
+    nxt = ii[ends] + 1
+    last = pc.t0[-1] + pc.seg[pc.group[-1]].L
+    t[ends] = np.where(nxt < pc.t0.size, pc.t0[np.minimum(nxt, pc.t0.size - 1)], last)
+    return t, y[o], dy[o], ii, oo[o]
+
+
+def _integrals(P: _Propagators, pc: _Pieces, r: float) -> dict[str, float]:
+    """ISE, IAE, ITAE, ITSE of e = r - y(t) (module docstring)."""
+    ise = iae = itae = itse = 0.0
+    order = np.arange(pc.t0.size)
+    crossings: list[tuple[int, float, float]] = []
+    p = GAUSS_POINTS
+    for g, s in enumerate(pc.seg):
+        sel = order[pc.group == g]
+        if sel.size == 0:
+            continue
+        X, W, t0 = pc.X[sel], pc.W[sel], pc.t0[sel]
+        e = r - (X @ s.Eg.T + W[:, None] * s.Fg[None, :])          # (M, panels p)
+        en = r - (X @ s.E.T + W[:, None] * s.F[None, :])           # (M, panels + 1)
+        t = t0[:, None] + s.tg[None, :]
+        wg = s.wg[None, :]
+        ise += float(np.sum(wg * e * e))
+        itse += float(np.sum(wg * t * e * e))
+        npan = s.tau.size - 1
+        E3 = e.reshape(sel.size, npan, p)
+        # a panel with a sign change among its ends and Gauss points is split at the roots
+        lo = np.minimum(np.minimum(en[:, :-1], en[:, 1:]), E3.min(axis=2))
+        hi = np.maximum(np.maximum(en[:, :-1], en[:, 1:]), E3.max(axis=2))
+        mixed = (lo < 0.0) & (hi > 0.0)
+        a3 = np.abs(E3)
+        w3 = s.wg.reshape(npan, p)[None]
+        t3 = t.reshape(sel.size, npan, p)
+        ok = ~mixed[:, :, None]
+        iae += float(np.sum(np.where(ok, w3 * a3, 0.0)))
+        itae += float(np.sum(np.where(ok, w3 * t3 * a3, 0.0)))
+        for i, j in zip(*np.nonzero(mixed), strict=True):
+            crossings.append((int(sel[i]), float(s.tau[j]), float(s.tau[j + 1])))
+    for piece, a, b in crossings:
+        x, w, t0 = pc.X[piece], float(pc.W[piece]), float(pc.t0[piece])
+
+        def err(tau: np.ndarray, x=x, w=w) -> np.ndarray:
+            E, F, _, _ = P.flow.ops(tau)
+            return r - (E @ x + F * w)
+
+        # brackets: the panel's ends and Gauss points
+        pts = np.concatenate([[a], 0.5 * (a + b) + 0.5 * (b - a) * _GL_X, [b]])
+        vals = err(pts)
+        cuts = [a]
+        for i in np.nonzero(vals[:-1] * vals[1:] < 0.0)[0]:
+            cuts.append(brentq(lambda q, f=err: float(f(np.array([q]))[0]), float(pts[i]),
+                               float(pts[i + 1]), xtol=1e-14, rtol=1e-15))
+        cuts.append(b)
+        q0, q1 = np.array(cuts[:-1]), np.array(cuts[1:])
+        xs = (0.5 * (q0 + q1)[:, None] + 0.5 * (q1 - q0)[:, None] * _GL_X[None, :]).ravel()
+        ws = (0.5 * (q1 - q0)[:, None] * _GL_W[None, :]).ravel()
+        ae = np.abs(err(xs))
+        iae += float(np.sum(ws * ae))
+        itae += float(np.sum(ws * (t0 + xs) * ae))
+    return {"ise": ise, "iae": iae, "itae": itae, "itse": itse}
+
+
+def _refined_peak(P: _Propagators, pc: _Pieces, t: np.ndarray, y: np.ndarray,
+                  dy: np.ndarray, piece: np.ndarray, off: np.ndarray, sg: float
+                  ) -> tuple[float, float]:
+    """max of sg y(t) (value of sg y, time): the top nodes' exact local maxima."""
+    ys, dys = sg * y, sg * dy
+    best = (float(np.max(ys)), float(t[int(np.argmax(ys))]))
+    for j in np.argsort(ys)[-6:]:
+        for i0, i1 in ((j - 1, j), (j, j + 1)):
+            if i0 < 0 or i1 >= t.size or piece[i0] != piece[i1]:
+                continue
+            if not (dys[i0] > 0.0 > dys[i1]):
+                continue
+            q = int(piece[i0])
+            x, w = pc.X[q], float(pc.W[q])
+
+            def slope(tau: float, x=x, w=w) -> float:
+                return sg * _eval_at(P, x, w, tau)[1]
+
+            tau = brentq(slope, float(off[i0]), float(off[i1]), xtol=1e-13, rtol=1e-15)
+            val = sg * _eval_at(P, x, w, tau)[0]
+            if val > best[0]:
+                best = (val, float(pc.t0[q] + tau))
+    return best
+
+
+def simulate_deployed(
+    plant: Plant,
+    pid: PID,
+    implementation: Implementation,
+    horizon: float | None = None,
+    *,
+    scenario: str = "setpoint",
+    size: float = 1.0,
+) -> DeployedResponse:
+    """The exact hybrid simulation of the loop as deployed (module docstring).
+
+    Parameters
+    ----------
+    plant : FOPTD, SOPTD, IPTD or RationalPlant
+        Any plant G0(s) e^(-theta s); theta need not be a multiple of Ts.
+    pid : PID
+        Gains and setpoint weights b, c.
+    implementation : Implementation
+        Sampled (``sample_time``), with its discretisation, limits and anti-windup.
+    horizon : float, optional
+        End time in s (default :func:`~optune.model.plant.default_horizon`).
+    scenario : {"setpoint", "disturbance"}
+        A step of ``size`` in r, or in the load d at the plant input, at t = 0.
+    size : float
+        The step size (setpoint_step in output units, load_step in input units),
+        finite, non-zero; with limits the response is not proportional to it.
+
+    Returns
+    -------
+    DeployedResponse
+
+    Raises
+    ------
+    ParameterError
+        A plant, PID or implementation not allowed (continuous; a biproper plant without
+        delay), a horizon not finite > 0, an unknown scenario, a size 0 or not finite,
+        or more than :data:`MAX_SAMPLES` samples.
+    """
+    c = _checked(plant, pid, implementation)
+    if horizon is None:
+        horizon = default_horizon(plant)
+    h = _real(horizon)
+    if h is None or not (h > 0.0 and math.isfinite(h)):
+        raise ParameterError(f"horizon: must be a finite number > 0 s, got {horizon!r}")
+    if scenario not in RESPONSES:
+        raise ParameterError(f"scenario: must be one of {', '.join(RESPONSES)}, got "
+                             f"{scenario!r}")
+    sz = _real(size)
+    if sz is None or not math.isfinite(sz) or sz == 0.0:
+        raise ParameterError(f"size: must be a finite non-zero number, got {size!r}")
+    Ts = c.Ts
+    K = max(1, math.ceil(h / Ts * (1.0 - 1e-12)))
+    if K > MAX_SAMPLES:
+        raise ParameterError(f"sample_time: {h:g} s / {Ts:g} s is {K} samples, above "
+                             f"{MAX_SAMPLES}; give a shorter horizon or a longer sample time")
+    r = sz if scenario == "setpoint" else 0.0
+    d = sz if scenario == "disturbance" else 0.0
+    P = _propagators(plant, Ts)
+    X, Xmid, W1, W0, Yk, Uk, Vk = _march(P, c, K, r, d)
+    pc = _pieces(P, X, Xmid, W1, W0, K, h)
+    t, y, dy, piece, off = _dense(pc)
+    # every node carries its sample interval's u_k: an interval's end node is the left
+    # limit at the next sample
+    u = Uk[piece // 2 if P.phi > 0.0 else piece]
+    y_final = steady_state(plant, pid, scenario, sz)
+    resp = Response(t=t, y=y, dy=dy, u=u, r=r, d=d, y_final=y_final, scenario=scenario,
+                    model="sampled-exact", k=plant.k)
+    met = step_metrics(resp, integrating=plant.integrating)
+    if np.all(np.isfinite(y)):
+        ints = _integrals(P, pc, r)
+        changes = dict(ints)
+        if scenario == "setpoint" and math.isfinite(y_final) and y_final != 0.0:
+            sg = math.copysign(1.0, y_final)
+            pk, pkt = _refined_peak(P, pc, t, y, dy, piece, off, sg)
+            changes.update(overshoot_pct=max(0.0, 100.0 * (pk - abs(y_final)) / abs(y_final)),
+                           peak=max(abs(pk), met.peak), peak_time=pkt)
+        else:
+            i = int(np.argmax(np.abs(y)))
+            sg = math.copysign(1.0, y[i]) if y[i] != 0.0 else 1.0
+            pk, pkt = _refined_peak(P, pc, t, y, dy, piece, off, sg)
+            changes.update(peak=abs(pk), peak_time=pkt)
+        met = replace(met, **changes)
+    return DeployedResponse(t=t, y=y, dy=dy, u=u, t_k=np.arange(K) * Ts, y_k=Yk, u_k=Uk,
+                            v_k=Vk, r=r, d=d, y_final=y_final, scenario=scenario, metrics=met,
+                            controller=c, k=plant.k)
+
+
+# ----------------------------------------------------------------------------- linear loop
+@dataclass(frozen=True)
+class SampledLoop:
+    """The linear sampled loop (no saturation), z_k+1 = A z_k.
+
+    Attributes
+    ----------
+    A : ndarray
+        The closed-loop matrix; the state is [x, v_k-1 .. v_k-p, I, s] with s_k =
+        ad D_k-1 - bd v^D_k-1 the filter's one state (the controller's states only
+        where its action is present: a minimal realisation).
+    m, phi : int, float
+        theta = m Ts + phi.
+    poles : ndarray
+        Eigenvalues of A.
+    """
+
+    A: np.ndarray
+    m: int
+    phi: float
+    poles: np.ndarray
+
+    @property
+    def spectral_radius(self) -> float:
+        """max |pole|."""
+        return float(np.max(np.abs(self.poles))) if self.poles.size else 0.0
+
+    @property
+    def stable(self) -> bool:
+        """True if every pole is inside the unit circle."""
+        return self.spectral_radius < 1.0
+
+
+def sampled_loop(plant: Plant, pid: PID, implementation: Implementation) -> SampledLoop:
+    """The linear sampled loop's matrix and poles (module docstring).
+
+    Raises
+    ------
+    ParameterError
+        As :func:`simulate_deployed` for the plant, PID and implementation.
+    """
+    c = _checked(plant, pid, implementation)
+    P = _propagators(plant, c.Ts)
+    n, m, phi = P.C.size, P.m, P.phi
+    p = m + (1 if phi > 0.0 else 0)
+    has_i, has_d = pid.ki != 0.0, pid.kd != 0.0
+    iI = n + p
+    iD = iI + (1 if has_i else 0)
+    nz = iD + (1 if has_d else 0)
+
+    def unit(i: int) -> np.ndarray:
+        z = np.zeros(nz)
+        z[i] = 1.0
+        return z
+
+    def past(j: int) -> np.ndarray:       # v_k-j, j >= 1
+        return unit(n + j - 1)
+
+    Hy = np.zeros(nz)
+    Hy[:n] = P.C
+    if P.D != 0.0:
+        Hy += P.D * past(m + 1 if phi > 0.0 else m)
+    # the filter's one state s_k = ad D_k-1 - bd v^D_k-1 (D_k = s_k + bd v^D_k):
+    # s_k+1 = ad s_k + bd (ad - 1) v^D_k; with r = 0, v^D_k = -y_k and
+    # u_k = v = -(kp + bt + bd) y_k + I_k + s_k
+    Hu = -(pid.kp + c.bt + c.bd) * Hy
+    if has_i:
+        Hu = Hu + unit(iI)
+    if has_d:
+        Hu = Hu + unit(iD)
+    A = np.zeros((nz, nz))
+    A[:n, :n] = P.Phi
+    A[:n] += np.outer(P.G0, Hu if m == 0 else past(m))
+    if phi > 0.0:
+        A[:n] += np.outer(P.G1, past(m + 1))
+    if p:
+        A[n] = Hu
+        for j in range(1, p):
+            A[n + j] = past(j)
+    if has_i:
+        A[iI] = unit(iI) - c.bi * Hy
+    if has_d:
+        A[iD] = c.ad * unit(iD) - c.bd * (c.ad - 1.0) * Hy
+    return SampledLoop(A=A, m=m, phi=phi, poles=np.linalg.eigvals(A))
+
+
+def zoh_frequency_response(plant: Plant, Ts: float, w: np.ndarray) -> np.ndarray:
+    """P_d(e^(j w Ts)): the exact ZOH equivalent of the delayed plant (modified
+    z-transform for the fractional delay; module docstring), w in rad/s."""
+    if not (isinstance(Ts, numbers.Real) and Ts > 0.0 and math.isfinite(Ts)):
+        raise ParameterError(f"sample_time: must be a finite number > 0 s, got {Ts!r}")
+    P = _propagators(plant, float(Ts))
+    w = np.asarray(w, dtype=float)
+    z = np.exp(1j * np.atleast_1d(w).ravel() * Ts)
+    n = P.C.size
+    M = z[:, None, None] * np.eye(n)[None] - P.Phi[None]
+    rhs = (P.G0[None, :] * z[:, None] ** (-P.m) + P.G1[None, :] * z[:, None] ** (-P.m - 1))
+    x = np.linalg.solve(M, rhs[..., None])[..., 0] if n else np.zeros((z.size, 0))
+    feed = z ** (-(P.m + 1) if P.phi > 0.0 else -P.m)
+    return (x @ P.C + P.D * feed).reshape(w.shape)
+
+
+@dataclass(frozen=True)
+class SampledSensitivity:
+    """M_s of the sampled loop: max |S(e^(j w Ts))|, S = 1/(1 + C_y P_d).
+
+    Attributes
+    ----------
+    ms : float
+        The peak (inf if 1 + L vanishes on the circle).
+    w_ms : float
+        Its frequency in rad/s, in (0, pi/Ts].
+    """
+
+    ms: float
+    w_ms: float
+
+
+def sampled_sensitivity(plant: Plant, pid: PID, implementation: Implementation,
+                        *, points: int | None = None) -> SampledSensitivity:
+    """M_s of the sampled loop: a grid of w Ts in (0, pi] (``points``, default
+    400 (m + 2)), the top local maxima refined (bounded Brent, 1e-12 w Ts).
+
+    Raises
+    ------
+    ParameterError
+        As :func:`simulate_deployed`.
+    """
+    c = _checked(plant, pid, implementation)
+    Ts = c.Ts
+    m, _ = delay_split(plant.theta, Ts)
+    npts = points if points is not None else 400 * (m + 2)
+    num, den = c.feedback_tf()
+
+    def s_abs(wts: np.ndarray) -> np.ndarray:
+        z = np.exp(1j * wts)
+        L = np.polyval(num, z) / np.polyval(den, z) * zoh_frequency_response(plant, Ts, wts / Ts)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.abs(1.0 / (1.0 + L))
+
+    grid = np.linspace(math.pi / npts, math.pi, npts)
+    val = s_abs(grid)
+    best_i = int(np.argmax(val))
+    best = (float(val[best_i]), float(grid[best_i]))
+    for i in np.argsort(val)[-3:]:
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, npts - 1)]
+        if hi <= lo:
+            continue
+        res = minimize_scalar(lambda q: -float(s_abs(np.array([q]))[0]), bounds=(lo, hi),
+                              method="bounded", options={"xatol": 1e-12})
+        if -res.fun > best[0]:
+            best = (float(-res.fun), float(res.x))
+    ms = best[0] if math.isfinite(best[0]) else math.inf
+    return SampledSensitivity(ms=ms, w_ms=best[1] / Ts)

@@ -1,0 +1,451 @@
+"""The loop as deployed (issue 21): the exact hybrid simulation, the sampled loop's poles
+and M_s, each against an independent implementation:
+
+* a fine-step RK4 integration of the same loop, the delay a history buffer of the
+  input, the controller's recursion written out from the issue's definitions (not the
+  code under test), metrics from the fine grid;
+* python-control's discrete-time step response and poles at the samples (linear case),
+  the plant's pulse transfer function from the closed-form modified z-transform of a
+  first-order lag (Franklin, Powell & Workman, sect. 4.3.4), or ``sample_system`` with
+  ZOH for a whole number of delay samples; the controller from ``sample_system`` of
+  C(s);
+* the continuous exact-delay simulator ``optune.simulate`` as Ts -> 0;
+* the numbers measured in issue 21 (paper optimum, backward PID, fine-step simulation).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.signal import tf2ss
+
+import optune.analysis.deployed as deployed
+from optune.analysis.deployed import (
+    delay_split,
+    sampled_loop,
+    sampled_sensitivity,
+    simulate_deployed,
+    zoh_frequency_response,
+)
+from optune.analysis.metrics import step_metrics
+from optune.analysis.simulation import simulate
+from optune.errors import ParameterError
+from optune.model.controller import PID
+from optune.model.discrete import Implementation, tracking_time_rule
+from optune.model.plant import FOPTD, PAPER_PLANT
+from optune.model.plants import IPTD, SOPTD, RationalPlant
+
+ct = pytest.importorskip("control")
+
+#: The paper's optimum (README, tests/golden/paper_result.json).
+PAPER_PID = PID(2.598189089444988, 2.3082646235055857, 0.28701615042349626, 0.01)
+
+
+# ----------------------------------------------------------------------------- oracle
+def _plant_ode(plant):
+    """(rhs(x, w), out(x, w), n) of the delay-free plant from its parameters."""
+    if isinstance(plant, FOPTD):
+        k, tau = plant.k, plant.tau
+        return (lambda x, w: np.array([(k * w - x[0]) / tau])), (lambda x, w: x[0]), 1
+    if isinstance(plant, SOPTD):
+        t1, t2 = plant.time_constants
+        k = plant.k
+        return (lambda x, w: np.array([(k * w - x[0]) / t1, (x[0] - x[1]) / t2]),
+                (lambda x, w: x[1]), 2)
+    if isinstance(plant, IPTD):
+        k = plant.k
+        return (lambda x, w: np.array([k * w])), (lambda x, w: x[0]), 1
+    A, B, C, D = tf2ss(np.array(plant.num), np.array(plant.den))
+    B, C, D = B[:, 0], C[0], float(D[0, 0])
+    return (lambda x, w: A @ x + B * w), (lambda x, w: float(C @ x) + D * w), A.shape[0]
+
+
+def _fine_step(plant, pid, Ts, disc="backward", limits=(-math.inf, math.inf), aw="none",
+               Tt=None, r=1.0, d=0.0, horizon=4.0, M=40):
+    """The deployed loop by RK4 on a fine grid h = Ts/M (theta a multiple of h: the
+    input is constant on every fine step), the controller written from the issue."""
+    rhs, out, n = _plant_ode(plant)
+    h = Ts / M
+    J = round(plant.theta / h)
+    assert abs(J * h - plant.theta) < 1e-12, "choose theta a multiple of Ts/M"
+    N = round(horizon / h)
+    kp, ki, kd, tf, b, cw = pid.kp, pid.ki, pid.kd, pid.tf, pid.b, pid.c
+    lo, hi = limits
+    v_fine = np.zeros(N + 1)
+    y = np.zeros(N + 1)
+    y_end = np.zeros(N + 1)
+    x = np.zeros(n)
+    Dp = vDp = 0.0
+    integ = 0.0          # backward: I_k; tustin: the trapezoidal integral I^T_k itself
+    e_prev = aw_prev = 0.0
+    clamp_prev = False
+    yk, uk = [], []
+    u = 0.0
+    for i in range(N + 1):
+        w = v_fine[i - J] if i - J >= 0 else 0.0
+        y[i] = out(x, w)
+        if i == N:
+            break
+        if i % M == 0:
+            ys = y[i]
+            e = r - ys
+            vD = cw * r - ys
+            if disc == "backward":
+                Dk = tf / (tf + Ts) * Dp + kd / (tf + Ts) * (vD - vDp)
+            else:
+                Dk = (2 * tf - Ts) / (2 * tf + Ts) * Dp + 2 * kd / (2 * tf + Ts) * (vD - vDp)
+                # I^T_k = I^T_k-1 + ki Ts (e_k-1 + e_k)/2 + aw_k-1; a clamped step k-1
+                # adds no ki Ts e_k-1, so its e_k-1 half is taken back out
+                half_prev = -ki * Ts / 2 * e_prev if clamp_prev else ki * Ts / 2 * e_prev
+                integ += ki * Ts / 2 * e + half_prev + aw_prev
+            v = kp * (r * b - ys) + integ + Dk
+            u = min(max(v, lo), hi)
+            clamp = aw == "clamping" and u != v and ki * e * (v - u) > 0
+            awk = Ts / Tt * (u - v) if aw == "back_calculation" else 0.0
+            if disc == "backward":
+                integ += (0.0 if clamp else ki * Ts * e) + awk
+            e_prev, clamp_prev, aw_prev = e, clamp, awk
+            Dp, vDp = Dk, vD
+            yk.append(ys)
+            uk.append(u)
+        v_fine[i] = u + d
+        k1 = rhs(x, w)
+        k2 = rhs(x + h / 2 * k1, w)
+        k3 = rhs(x + h / 2 * k2, w)
+        k4 = rhs(x + h * k3, w)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        y_end[i + 1] = out(x, w)     # the left limit at t_i+1 (w may jump there)
+    t = np.arange(N + 1) * h
+    # trapezoid on every fine step between its right-limit start and left-limit end
+    e0, e1, t0, t1 = r - y[:-1], r - y_end[1:], t[:-1], t[1:]
+
+    def trap(f0, f1):
+        return float(np.sum(0.5 * h * (f0 + f1)))
+
+    return {"t": t, "y": y, "y_k": np.array(yk), "u_k": np.array(uk),
+            "overshoot": 100.0 * (max(y.max(), y_end.max()) - 1.0) if r else math.nan,
+            "peak": float(max(np.max(np.abs(y)), np.max(np.abs(y_end)))),
+            "iae": trap(abs(e0), abs(e1)), "ise": trap(e0**2, e1**2),
+            "itae": trap(t0 * abs(e0), t1 * abs(e1)), "itse": trap(t0 * e0**2, t1 * e1**2)}
+
+
+def _right_interp(x, t, y):
+    """Linear interpolation of (t, y) taking the right limit where t lists a time twice."""
+    i = np.clip(np.searchsorted(t, x, side="right") - 1, 0, t.size - 2)
+    h = t[i + 1] - t[i]
+    s = np.where(h > 0, (x - t[i]) / np.where(h > 0, h, 1.0), 0.0)
+    return y[i] + s * (y[i + 1] - y[i])
+
+
+CASES = [
+    # plant, pid, Ts, limits, scenario
+    (FOPTD(1.0, 1.0, 0.33), PAPER_PID, 0.05, (-1.6, 1.6), "setpoint"),
+    (FOPTD(-2.0, 3.0, 0.6), PID(-0.9, -0.3, -0.4, 0.08, b=0.7), 0.08, (-0.8, 0.1), "setpoint"),
+    (SOPTD(1.5, (2.0, 0.5), delay=0.25), PID(3.0, 1.5, 1.2, 0.1, c=0.0), 0.1, (-0.9, 1.0),
+     "disturbance"),
+    (IPTD(0.5, 0.4), PID(1.5, 0.3), 0.1, (-0.9, 0.9), "disturbance"),
+    (RationalPlant([0.5, 1.0], [2.0, 1.0], delay=0.25), PID(0.8, 0.9, 0.0), 0.1,
+     (-1.1, 1.1), "setpoint"),
+]
+IDS = ["foptd-frac-delay", "reverse-acting", "soptd-load", "iptd-load", "biproper"]
+
+
+@pytest.mark.parametrize("aw", ["none", "clamping", "back_calculation"])
+@pytest.mark.parametrize("disc", ["backward", "tustin"])
+@pytest.mark.parametrize(("plant", "pid", "Ts", "limits", "scenario"), CASES, ids=IDS)
+def test_hybrid_simulation_matches_a_fine_step_integration(plant, pid, Ts, limits, scenario,
+                                                           disc, aw):
+    size = 1.0 if scenario == "setpoint" else 0.8
+    impl = Implementation(Ts, disc, output_limits=limits, anti_windup=aw)
+    res = simulate_deployed(plant, pid, impl, 4.0, scenario=scenario, size=size)
+    Tt = tracking_time_rule(pid) if pid.ki else None
+    ref = _fine_step(plant, pid, Ts, disc, limits, aw, Tt,
+                     r=size if scenario == "setpoint" else 0.0,
+                     d=size if scenario == "disturbance" else 0.0)
+    assert res.saturated, "the case must exercise the limits"
+    np.testing.assert_allclose(res.y_k, ref["y_k"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(res.u_k, ref["u_k"], rtol=0, atol=1e-8)
+    assert np.all((res.u >= limits[0]) & (res.u <= limits[1]))
+    m = res.metrics
+    if scenario == "setpoint":
+        assert m.overshoot_pct == pytest.approx(max(ref["overshoot"], 0.0), abs=2e-4)
+    assert m.peak == pytest.approx(ref["peak"], abs=2e-6)
+    for name in ("iae", "ise", "itae", "itse"):
+        assert getattr(m, name) == pytest.approx(ref[name], rel=2e-5), name
+    # the dense output between samples agrees too
+    # (away from the event times, where a feedthrough makes y jump)
+    _, phi = delay_split(plant.theta, Ts)
+    gap = np.minimum(np.abs((ref["t"] + 0.5 * Ts) % Ts - 0.5 * Ts),
+                     np.abs((ref["t"] - phi + 0.5 * Ts) % Ts - 0.5 * Ts))
+    away = gap > 1e-9
+    np.testing.assert_allclose(_right_interp(ref["t"], res.t, res.y)[away], ref["y"][away],
+                               atol=5e-4)
+
+
+def test_the_two_anti_windup_modes_and_none_differ_where_the_output_saturates():
+    runs = {aw: simulate_deployed(PAPER_PLANT, PAPER_PID,
+                                  Implementation(0.05, output_limits=(-2, 2), anti_windup=aw),
+                                  10.0)
+            for aw in ("none", "clamping", "back_calculation")}
+    itae = {k: r.metrics.itae for k, r in runs.items()}
+    assert len({round(v, 6) for v in itae.values()}) == 3
+    # linear run: nothing saturates, anti-windup is inert
+    lin = [simulate_deployed(PAPER_PLANT, PAPER_PID,
+                             Implementation(0.05, output_limits=(-50, 50), anti_windup=aw),
+                             10.0).metrics.itae for aw in ("none", "clamping",
+                                                           "back_calculation")]
+    assert lin[0] == lin[1] == lin[2]
+
+
+# ----------------------------------------------------------------------------- python-control
+def _foptd_pulse(k, tau, Ts, m, phi):
+    """Modified z-transform of k e^(-(m Ts + phi) s)/(tau s + 1) with ZOH."""
+    a = math.exp(-Ts / tau)
+    g0 = k * (1.0 - math.exp(-(Ts - phi) / tau))
+    g1 = k * (math.exp(-(Ts - phi) / tau) - a)
+    den = np.polymul([1.0, -a], np.r_[1.0, np.zeros(m + 1)])
+    return ct.tf([g0, g1], den, Ts)
+
+
+def _pulse(plant, Ts):
+    m, phi = delay_split(plant.theta, Ts)
+    if isinstance(plant, FOPTD):
+        return _foptd_pulse(plant.k, plant.tau, Ts, m, phi)
+    if isinstance(plant, SOPTD):       # partial fractions: two first-order lags
+        t1, t2 = plant.time_constants
+        return (_foptd_pulse(plant.k * t1 / (t1 - t2), t1, Ts, m, phi)
+                + _foptd_pulse(-plant.k * t2 / (t1 - t2), t2, Ts, m, phi))
+    assert phi == 0.0
+    G = ct.sample_system(ct.tf(list(plant.rational()[0]), list(plant.rational()[1])), Ts,
+                         method="zoh")
+    return G * ct.tf([1.0], np.r_[1.0, np.zeros(m)], Ts)
+
+
+def _controller(pid, Ts, disc):
+    """(C_r, C_y) from python-control's discretisations of the continuous paths."""
+    def path(wp, wd):
+        if disc == "tustin":
+            kdr = wd * pid.kd
+            num = [pid.kp * wp * pid.tf + kdr, pid.kp * wp + pid.ki * pid.tf, pid.ki]
+            return ct.sample_system(ct.tf(num, [pid.tf, 1.0, 0.0]), Ts, method="tustin")
+        G = ct.tf([wp * pid.kp], [1.0], Ts)
+        G = G + ct.sample_system(ct.tf([pid.ki], [1.0, 0.0]), Ts, method="euler")
+        return G + ct.sample_system(ct.tf([wd * pid.kd, 0.0], [pid.tf, 1.0]), Ts,
+                                    method="backward_diff")
+    return path(pid.b, pid.c), path(1.0, 1.0)
+
+
+LINEAR = [
+    (FOPTD(1.0, 1.0, 0.33), PID(1.8, 1.4, 0.2, 0.04), 0.05),          # m = 6, phi = 0.03
+    (FOPTD(1.0, 1.0, 0.3), PID(2.598, 2.308, 0.287, 0.1, b=0.5), 0.1),  # phi = 0 (0.3 = 3 x 0.1)
+    (FOPTD(-2.0, 3.0, 0.6), PID(-0.9, -0.3, -0.4, 0.08, c=0.3), 0.07),
+    (SOPTD(1.5, (2.0, 0.5), delay=0.27), PID(2.0, 0.8, 0.9, 0.1), 0.1),
+    (RationalPlant([-0.5, 1.0], [2.0, 3.0, 1.0], delay=0.4), PID(0.9, 0.5, 0.3, 0.1), 0.1),
+]
+
+
+@pytest.mark.parametrize("disc", ["backward", "tustin"])
+@pytest.mark.parametrize(("plant", "pid", "Ts"), LINEAR)
+@pytest.mark.parametrize("scenario", ["setpoint", "disturbance"])
+def test_samples_match_python_control_discrete_step(plant, pid, Ts, disc, scenario):
+    Pd = _pulse(plant, Ts)
+    Cr, Cy = _controller(pid, Ts, disc)
+    K = 120
+    tk = np.arange(K) * Ts
+    one = ct.tf([1.0], [1.0], Ts)
+    if scenario == "setpoint":
+        Ty, Tu = ct.feedback(Pd, Cy) * Cr, ct.feedback(one, Cy * Pd) * Cr
+    else:   # the load at the plant input: v = u + d
+        Ty, Tu = ct.feedback(Pd, Cy), -ct.feedback(Cy * Pd, one)
+    y_ref = ct.step_response(Ty, T=tk).outputs.ravel()
+    u_ref = ct.step_response(Tu, T=tk).outputs.ravel()
+    res = simulate_deployed(plant, pid, Implementation(Ts, disc), K * Ts, scenario=scenario)
+    np.testing.assert_allclose(res.y_k, y_ref, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(res.u_k, u_ref, rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("disc", ["backward", "tustin"])
+@pytest.mark.parametrize(("plant", "pid", "Ts"), LINEAR)
+def test_sampled_loop_poles_match_python_control(plant, pid, Ts, disc):
+    Pd = _pulse(plant, Ts)
+    _, Cy = _controller(pid, Ts, disc)
+    ref = np.sort_complex(ct.feedback(Cy * Pd, 1).poles())
+    loop = sampled_loop(plant, pid, Implementation(Ts, disc))
+    got = loop.poles
+    # poles at z = 0 are pure delays, which a non-minimal pulse transfer function (the
+    # closed form with phi = 0 keeps a z/z) adds: the others match one to one
+    got, ref = got[np.abs(got) > 1e-9], ref[np.abs(ref) > 1e-9]
+    assert got.size == ref.size
+    for p in ref:
+        assert np.min(np.abs(got - p)) < 1e-7 * max(1.0, abs(p))
+    assert loop.stable == bool(np.max(np.abs(ref)) < 1.0)
+
+
+def test_unstable_sampled_loop_is_found_and_grows():
+    pid = replace(PAPER_PID, kp=3 * PAPER_PID.kp)
+    loop = sampled_loop(PAPER_PLANT, pid, Implementation(0.05))
+    Pd = _pulse(PAPER_PLANT, 0.05)
+    _, Cy = _controller(pid, 0.05, "backward")
+    ref = np.max(np.abs(ct.feedback(Cy * Pd, 1).poles()))
+    assert not loop.stable and loop.spectral_radius == pytest.approx(ref, rel=1e-8)
+    res = simulate_deployed(PAPER_PLANT, pid, Implementation(0.05), 30.0)
+    assert np.max(np.abs(res.y_k[-40:])) > 10.0
+
+
+@pytest.mark.parametrize("disc", ["backward", "tustin"])
+@pytest.mark.parametrize(("plant", "pid", "Ts"), LINEAR)
+def test_ms_matches_python_control_on_the_unit_circle(plant, pid, Ts, disc):
+    Pd = _pulse(plant, Ts)
+    _, Cy = _controller(pid, Ts, disc)
+    S = ct.feedback(ct.tf([1.0], [1.0], Ts), Cy * Pd)
+    w = np.linspace(1e-4, math.pi / Ts, 40001)
+    ref = np.max(np.abs(S(np.exp(1j * w * Ts))))
+    got = sampled_sensitivity(plant, pid, Implementation(Ts, disc))
+    assert got.ms == pytest.approx(ref, rel=1e-6)
+    assert got.ms >= ref * (1 - 1e-12)            # the refined peak is not below the grid's
+    # and the plant's pulse response on the circle is the closed form's
+    wz = np.linspace(0.1, math.pi / Ts, 7)
+    np.testing.assert_allclose(zoh_frequency_response(plant, Ts, wz),
+                               Pd(np.exp(1j * wz * Ts)).ravel(), rtol=1e-9)
+
+
+# ----------------------------------------------------------------------------- Ts -> 0
+@pytest.mark.parametrize(("pid", "h"), [(PID(1.0, 0.8), 6.0),
+                                        (PID(2.0, 1.6, 0.3, 0.1, b=0.7), 6.0)])
+def test_small_sample_time_tends_to_the_continuous_loop(pid, h):
+    cont = step_metrics(simulate(PAPER_PLANT, pid, h))
+    errs = []
+    itaes = []
+    for Ts in (0.004, 0.002, 0.001):
+        m = simulate_deployed(PAPER_PLANT, pid, Implementation(Ts, "tustin"), h).metrics
+        itaes.append(m.itae)
+        errs.append(abs(m.itae - cont.itae))
+    assert errs[0] > errs[1] > errs[2]
+    assert 1.6 < errs[0] / errs[1] < 2.5 and 1.6 < errs[1] / errs[2] < 2.5   # O(Ts)
+    richardson = 2 * itaes[2] - itaes[1]
+    assert richardson == pytest.approx(cont.itae, rel=2e-4)
+
+
+# ----------------------------------------------------------------------------- issue 21
+@pytest.mark.parametrize(("Ts", "c", "overshoot", "itae"), [
+    (0.01, 1.0, 1.5, 0.113),
+    (0.05, 1.0, 8.6, 0.147),
+    (0.1, 1.0, 18.5, 0.215),
+    (0.01, 0.0, 4.7, 0.285),
+])
+def test_issue_21_table_sampled_rows(Ts, c, overshoot, itae):
+    m = simulate_deployed(PAPER_PLANT, replace(PAPER_PID, c=c), Implementation(Ts),
+                          10.0).metrics
+    assert round(m.overshoot_pct, 1) == overshoot
+    assert round(m.itae, 3) == itae
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("aw", "overshoot", "itae"), [
+    ("none", 11.3, 0.592), ("back_calculation", 0.0, 0.614), ("clamping", 0.0, 0.458)])
+def test_issue_21_table_limited_rows_as_ts_tends_to_0(aw, overshoot, itae):
+    """The issue's "continuous, limited to +-2" rows: the sampled loop at Ts = 0.5 ms is
+    within the Ts effect (O(Ts)) of them."""
+    m = simulate_deployed(PAPER_PLANT, PAPER_PID,
+                          Implementation(0.0005, output_limits=(-2, 2), anti_windup=aw),
+                          10.0).metrics
+    assert m.overshoot_pct == pytest.approx(overshoot, abs=0.06)
+    assert m.itae == pytest.approx(itae, abs=0.0015)
+
+
+def test_the_overshoot_peaks_between_samples():
+    # a first-order plant is monotone between events: its peak is at a change of the
+    # delayed input t_k + phi (theta = 6 Ts + 0.03 s), not at a sample
+    res = simulate_deployed(FOPTD(1.0, 1.0, 0.33), PAPER_PID, Implementation(0.05), 10.0)
+    m = res.metrics
+    assert m.overshoot_pct > 100.0 * (np.max(res.y_k) - 1.0) + 1e-3
+    assert (m.peak_time - 0.03) / 0.05 == pytest.approx(round((m.peak_time - 0.03) / 0.05),
+                                                        abs=1e-9)
+    # a second-order plant peaks inside an interval, where the exact dy/dt = 0
+    plant = SOPTD(1.0, (1.0, 0.2), delay=0.3)
+    res = simulate_deployed(plant, PID(2.0, 1.5, 0.3, 0.02), Implementation(0.1), 10.0)
+    m = res.metrics
+    assert m.overshoot_pct > 100.0 * (np.max(res.y_k) - 1.0) + 1e-4
+    i = np.searchsorted(res.t, m.peak_time)
+    assert res.t[i - 1] < m.peak_time < res.t[i] and res.dy[i - 1] > 0 > res.dy[i]
+    # and no node of the dense output is above it
+    assert np.max(res.y) <= 1.0 + m.overshoot_pct / 100.0 + 1e-15
+
+
+# ----------------------------------------------------------------------------- accuracy
+def test_dense_nodes_do_not_change_the_metrics(monkeypatch):
+    impl = Implementation(0.07, "backward", output_limits=(-2, 2), anti_windup="clamping")
+    plant = SOPTD(1.0, (1.0, 0.2), delay=0.31)
+    base = simulate_deployed(plant, PAPER_PID, impl, 8.0).metrics
+    deployed._propagators_of.cache_clear()
+    monkeypatch.setattr(deployed, "MIN_NODES", 24)
+    fine = simulate_deployed(plant, PAPER_PID, impl, 8.0).metrics
+    deployed._propagators_of.cache_clear()
+    for name in ("iae", "ise", "itae", "itse", "overshoot_pct", "peak"):
+        assert getattr(fine, name) == pytest.approx(getattr(base, name), rel=1e-10, abs=1e-12)
+
+
+def test_dense_output_is_continuous_and_hits_the_samples():
+    res = simulate_deployed(PAPER_PLANT, PAPER_PID, Implementation(0.05), 3.0)
+    idx = np.searchsorted(res.t, res.t_k)
+    np.testing.assert_allclose(res.y[idx], res.y_k, atol=1e-14)
+    assert np.all(np.diff(res.t) >= 0.0) and res.t[-1] == pytest.approx(3.0)
+    twice = np.nonzero(np.diff(res.t) == 0.0)[0]
+    assert twice.size == res.t_k.size - 1           # every sample after 0 is an event
+    np.testing.assert_allclose(res.y[twice + 1], res.y[twice], atol=1e-14)   # D = 0
+    late = twice[res.t[twice] >= 0.3 - 1e-12]       # the delayed input moves from theta on
+    assert np.all(res.dy[late + 1] != res.dy[late])   # and dy jumps with it
+    # u is the staircase: constant between samples, u_k right of t_k
+    right = np.searchsorted(res.t, res.t_k, side="right") - 1
+    np.testing.assert_array_equal(res.u[right], res.u_k)
+    np.testing.assert_array_equal(res.u[idx[1:]], res.u_k[:-1])      # left limits
+
+
+def test_horizon_not_a_multiple_of_ts_is_cut_exactly():
+    full = simulate_deployed(PAPER_PLANT, PAPER_PID, Implementation(0.05), 3.0)
+    cut = simulate_deployed(PAPER_PLANT, PAPER_PID, Implementation(0.05), 2.9731)
+    assert cut.t[-1] == pytest.approx(2.9731, abs=1e-12)
+    np.testing.assert_allclose(np.interp(2.9731, full.t, full.y), cut.y[-1], atol=1e-6)
+    assert cut.metrics.itae < full.metrics.itae
+
+
+def test_one_run_is_cheap_once_the_propagators_are_cached():
+    import time
+
+    impl = Implementation(0.05)
+    simulate_deployed(PAPER_PLANT, PAPER_PID, impl, 10.0)
+    t0 = time.perf_counter()
+    for _ in range(5):
+        simulate_deployed(PAPER_PLANT, PAPER_PID, impl, 10.0)
+    assert (time.perf_counter() - t0) / 5 < 0.1     # measured ~8 ms on a loaded 2-core box
+
+
+# ----------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"horizon": 0.0}, "horizon"), ({"horizon": math.inf}, "horizon"),
+    ({"scenario": "both"}, "scenario"), ({"size": 0.0}, "size"), ({"size": math.nan}, "size"),
+])
+def test_bad_arguments_are_refused(kwargs, field):
+    args = {"horizon": 5.0, **kwargs}
+    with pytest.raises(ParameterError, match=rf"^{field}: "):
+        simulate_deployed(PAPER_PLANT, PAPER_PID, Implementation(0.05), **args)
+
+
+def test_continuous_implementation_and_algebraic_loop_are_refused():
+    with pytest.raises(ParameterError, match="^implementation: "):
+        simulate_deployed(PAPER_PLANT, PAPER_PID, Implementation(), 5.0)
+    with pytest.raises(ParameterError, match="^plant: "):
+        simulate_deployed(RationalPlant([0.5, 1.0], [2.0, 1.0]), PAPER_PID,
+                          Implementation(0.1), 5.0)
+    with pytest.raises(ParameterError, match="^plant: "):
+        simulate_deployed("foptd", PAPER_PID, Implementation(0.1), 5.0)
+
+
+def test_delay_split_snaps_float_multiples():
+    assert delay_split(0.3, 0.1) == (3, 0.0)
+    assert delay_split(0.33, 0.05)[0] == 6
+    assert delay_split(0.33, 0.05)[1] == pytest.approx(0.03, abs=1e-15)
+    assert delay_split(0.0, 0.1) == (0, 0.0)
