@@ -28,11 +28,14 @@ plus geometrically graded nodes near the interval's start where a fast mode is
 excited), with the exact dy/dt. The metrics are those of the continuous output between
 samples too:
 
-* the peak (overshoot) is the dense maximum refined to the exact local maximum (a root
-  of the exact dy/dt by Brent's method, 1e-13 s) on the intervals of the top nodes;
+* the peak (overshoot) and the undershoot are the dense extremes refined to the exact
+  local extremes (a root of the exact dy/dt by Brent's method, 1e-13 s) on the
+  intervals of the top nodes;
 * ISE, IAE, ITAE, ITSE are integrated with 6-point Gauss-Legendre on every node
-  panel, the panels where e changes sign split at its exact root (Brent, 1e-14 s):
-  exact to rounding for the analytic integrand (tests: 1e-10 against node halving);
+  panel, the panels where e changes sign split at its exact zeros (Newton on the exact
+  de/dt from the secant point, bisection as the safeguard, to rounding):
+  exact to rounding for the analytic integrand (tests: 1e-10 against six times the
+  nodes);
 * rise and settling times come from :func:`optune.analysis.metrics.step_metrics` on the
   dense output (cubic Hermite with the exact dy/dt between nodes).
 
@@ -85,8 +88,9 @@ GAUSS_POINTS = 6
 MIN_NODES, MAX_NODES = 4, 64
 #: phi within this fraction of Ts of 0 or Ts is taken as 0 (theta a multiple of Ts).
 _SNAP = 1e-9
-#: Most samples of one run.
-MAX_SAMPLES = 2_000_000
+#: Most samples of one run (the dense output and the Gauss points of 200 000 samples
+#: take ~150 MB).
+MAX_SAMPLES = 200_000
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(GAUSS_POINTS)
 
@@ -165,8 +169,8 @@ class _Flow:
         if self.modal:
             z = self.lam[None, :] * tau[:, None]
             ez = np.exp(z)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                phi1 = np.where(z == 0.0, 1.0, np.expm1(z) / np.where(z == 0.0, 1.0, z))
+            zero = z == 0.0
+            phi1 = np.where(zero, 1.0, np.expm1(z) / np.where(zero, 1.0, z))
             E = ((self.CV[None, :] * ez) @ self.Vi).real
             F = ((self.CV[None, :] * phi1 * tau[:, None]) @ self.ViB).real + D
         else:
@@ -463,6 +467,68 @@ def _dense(pc: _Pieces) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
     return t, y[o], dy[o], ii, oo[o]
 
 
+def _errors(P: _Propagators, X: np.ndarray, W: np.ndarray, tau: np.ndarray, r: float
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """e = r - y and de/dt at times tau into intervals starting at the rows of X (input W)."""
+    E, F, dE, dF = P.flow.ops(tau)
+    return (r - (np.einsum("ij,ij->i", E, X) + F * W),
+            -(np.einsum("ij,ij->i", dE, X) + dF * W))
+
+
+def _roots(P: _Propagators, X: np.ndarray, W: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+           flo: np.ndarray, r: float, iterations: int = 10) -> np.ndarray:
+    """The zeros of e in the brackets (lo, hi) (e(lo) = flo, a sign change in each): Newton
+    on the exact de/dt from the secant point, bisection where a step leaves the bracket,
+    all brackets at once (quadratic: converged to rounding in a few steps)."""
+    fhi = _errors(P, X, W, hi, r)[0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.where(fhi != flo, lo - flo * (hi - lo) / (fhi - flo), 0.5 * (lo + hi))
+        for _ in range(iterations):
+            f, df = _errors(P, X, W, tau, r)
+            exact = f == 0.0
+            left = (np.sign(f) == np.sign(flo)) & ~exact
+            lo = np.where(left | exact, tau, lo)
+            flo = np.where(left, f, flo)
+            hi = np.where(left, hi, tau)
+            step = tau - f / df
+            ok = (step > lo) & (step < hi)
+            new = np.where(exact, tau, np.where(ok, step, 0.5 * (lo + hi)))
+            done = np.all(np.abs(new - tau) <= 1e-15 * (1.0 + np.abs(tau)))
+            tau = new
+            if done:
+                break
+    return tau
+
+
+def _split_panels(P: _Propagators, pc: _Pieces, r: float, cp: np.ndarray, ca: np.ndarray,
+                  cb: np.ndarray) -> tuple[float, float]:
+    """IAE and ITAE on the panels [ca, cb] of intervals cp where e changes sign: each
+    split at its zeros (bracketed by the panel's ends and Gauss points), Gauss-Legendre
+    on every part."""
+    p = GAUSS_POINTS
+    nc = cp.size
+    Xc, Wc, t0c = pc.X[cp], pc.W[cp], pc.t0[cp]
+    half = 0.5 * (cb - ca)
+    pts = np.concatenate([ca[:, None], (ca + half)[:, None] + half[:, None] * _GL_X[None, :],
+                          cb[:, None]], axis=1)
+    vals = _errors(P, np.repeat(Xc, p + 2, axis=0), np.repeat(Wc, p + 2), pts.ravel(),
+                   r)[0].reshape(nc, p + 2)
+    ci, cj = np.nonzero(vals[:, :-1] * vals[:, 1:] < 0.0)
+    roots = _roots(P, Xc[ci], Wc[ci], pts[ci, cj], pts[ci, cj + 1], vals[ci, cj], r)
+    ids = np.concatenate([np.arange(nc), np.arange(nc), ci])
+    cut = np.concatenate([ca, cb, roots])
+    o = np.lexsort((cut, ids))
+    ids, cut = ids[o], cut[o]
+    same = ids[1:] == ids[:-1]
+    q0, q1, qid = cut[:-1][same], cut[1:][same], ids[:-1][same]
+    h = 0.5 * (q1 - q0)
+    xs = ((q0 + h)[:, None] + h[:, None] * _GL_X[None, :]).ravel()
+    ws = (h[:, None] * _GL_W[None, :]).ravel()
+    rows = np.repeat(qid, p)
+    ae = np.abs(_errors(P, Xc[rows], Wc[rows], xs, r)[0])
+    return float(np.sum(ws * ae)), float(np.sum(ws * (t0c[rows] + xs) * ae))
+
+
 def _integrals(P: _Propagators, pc: _Pieces, r: float) -> dict[str, float]:
     """ISE, IAE, ITAE, ITSE of e = r - y(t) (module docstring)."""
     ise = iae = itae = itse = 0.0
@@ -494,27 +560,13 @@ def _integrals(P: _Propagators, pc: _Pieces, r: float) -> dict[str, float]:
         itae += float(np.sum(np.where(ok, w3 * t3 * a3, 0.0)))
         for i, j in zip(*np.nonzero(mixed), strict=True):
             crossings.append((int(sel[i]), float(s.tau[j]), float(s.tau[j + 1])))
-    for piece, a, b in crossings:
-        x, w, t0 = pc.X[piece], float(pc.W[piece]), float(pc.t0[piece])
-
-        def err(tau: np.ndarray, x=x, w=w) -> np.ndarray:
-            E, F, _, _ = P.flow.ops(tau)
-            return r - (E @ x + F * w)
-
-        # brackets: the panel's ends and Gauss points
-        pts = np.concatenate([[a], 0.5 * (a + b) + 0.5 * (b - a) * _GL_X, [b]])
-        vals = err(pts)
-        cuts = [a]
-        for i in np.nonzero(vals[:-1] * vals[1:] < 0.0)[0]:
-            cuts.append(brentq(lambda q, f=err: float(f(np.array([q]))[0]), float(pts[i]),
-                               float(pts[i + 1]), xtol=1e-14, rtol=1e-15))
-        cuts.append(b)
-        q0, q1 = np.array(cuts[:-1]), np.array(cuts[1:])
-        xs = (0.5 * (q0 + q1)[:, None] + 0.5 * (q1 - q0)[:, None] * _GL_X[None, :]).ravel()
-        ws = (0.5 * (q1 - q0)[:, None] * _GL_W[None, :]).ravel()
-        ae = np.abs(err(xs))
-        iae += float(np.sum(ws * ae))
-        itae += float(np.sum(ws * (t0 + xs) * ae))
+    if crossings:
+        cp = np.array([c[0] for c in crossings])
+        ca = np.array([c[1] for c in crossings])
+        cb = np.array([c[2] for c in crossings])
+        iae_c, itae_c = _split_panels(P, pc, r, cp, ca, cb)
+        iae += iae_c
+        itae += itae_c
     return {"ise": ise, "iae": iae, "itae": itae, "itse": itse}
 
 
@@ -617,7 +669,9 @@ def simulate_deployed(
         if scenario == "setpoint" and math.isfinite(y_final) and y_final != 0.0:
             sg = math.copysign(1.0, y_final)
             pk, pkt = _refined_peak(P, pc, t, y, dy, piece, off, sg)
+            low, _ = _refined_peak(P, pc, t, y, dy, piece, off, -sg)   # -min of sg y
             changes.update(overshoot_pct=max(0.0, 100.0 * (pk - abs(y_final)) / abs(y_final)),
+                           undershoot_pct=max(0.0, 100.0 * low / abs(y_final)),
                            peak=max(abs(pk), met.peak), peak_time=pkt)
         else:
             i = int(np.argmax(np.abs(y)))
@@ -753,6 +807,9 @@ def sampled_sensitivity(plant: Plant, pid: PID, implementation: Implementation,
     """M_s of the sampled loop: a grid of w Ts in (0, pi] (``points``, default
     400 (m + 2)), the top local maxima refined (bounded Brent, 1e-12 w Ts).
 
+    A robustness margin of a stable loop (:func:`sampled_loop`); the number is computed
+    for an unstable one too.
+
     Raises
     ------
     ParameterError
@@ -762,11 +819,8 @@ def sampled_sensitivity(plant: Plant, pid: PID, implementation: Implementation,
     Ts = c.Ts
     m, _ = delay_split(plant.theta, Ts)
     npts = points if points is not None else 400 * (m + 2)
-    num, den = c.feedback_tf()
-
     def s_abs(wts: np.ndarray) -> np.ndarray:
-        z = np.exp(1j * wts)
-        L = np.polyval(num, z) / np.polyval(den, z) * zoh_frequency_response(plant, Ts, wts / Ts)
+        L = c.frequency_response(wts / Ts) * zoh_frequency_response(plant, Ts, wts / Ts)
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.abs(1.0 / (1.0 + L))
 

@@ -239,6 +239,10 @@ def tracking_time_rule(pid: PID) -> float:
 class DiscretePID:
     """The coefficients of the discrete algorithm of a PID as implemented (module docstring).
 
+    Its methods mirror :class:`~optune.model.controller.PID`'s (``feedback_tf``,
+    ``frequency_response``, ``to_control``, ``to_control_2dof``, ``as_dict``) in discrete
+    time.
+
     Attributes
     ----------
     pid : PID
@@ -373,6 +377,14 @@ class DiscretePID:
     def setpoint_tf(self) -> tuple[np.ndarray, np.ndarray]:
         """C_r(z) = b kp + I(z) + c D(z), the setpoint path: (num, den), descending z."""
         return self._tf(self.pid.b, self.pid.c)
+
+    def frequency_response(self, w: Any) -> np.ndarray:
+        """C_y(e^(j w Ts)) of the feedback path on the unit circle, w in rad/s (the
+        discrete counterpart of :meth:`PID.frequency_response`)."""
+        z = np.exp(1j * np.asarray(w, dtype=float) * self.Ts)
+        num, den = self.feedback_tf()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.polyval(num, z) / np.polyval(den, z)
 
     def to_control(self) -> Any:
         """C_y(z) as a python-control discrete-time ``TransferFunction`` (dt = Ts).

@@ -46,29 +46,39 @@ PAPER_PID = PID(2.598189089444988, 2.3082646235055857, 0.28701615042349626, 0.01
 
 # ----------------------------------------------------------------------------- oracle
 def _plant_ode(plant):
-    """(rhs(x, w), out(x, w), n) of the delay-free plant from its parameters."""
+    """(A, B, C, D) of x' = A x + B w, y = C x + D w written from the plant's parameters
+    (the cascade of lags, the integrator; scipy's controllable form for num/den)."""
     if isinstance(plant, FOPTD):
-        k, tau = plant.k, plant.tau
-        return (lambda x, w: np.array([(k * w - x[0]) / tau])), (lambda x, w: x[0]), 1
+        return (np.array([[-1.0 / plant.tau]]), np.array([plant.k / plant.tau]),
+                np.array([1.0]), 0.0)
     if isinstance(plant, SOPTD):
         t1, t2 = plant.time_constants
-        k = plant.k
-        return (lambda x, w: np.array([(k * w - x[0]) / t1, (x[0] - x[1]) / t2]),
-                (lambda x, w: x[1]), 2)
+        return (np.array([[-1.0 / t1, 0.0], [1.0 / t2, -1.0 / t2]]),
+                np.array([plant.k / t1, 0.0]), np.array([0.0, 1.0]), 0.0)
     if isinstance(plant, IPTD):
-        k = plant.k
-        return (lambda x, w: np.array([k * w])), (lambda x, w: x[0]), 1
+        return np.array([[0.0]]), np.array([plant.k]), np.array([1.0]), 0.0
     A, B, C, D = tf2ss(np.array(plant.num), np.array(plant.den))
-    B, C, D = B[:, 0], C[0], float(D[0, 0])
-    return (lambda x, w: A @ x + B * w), (lambda x, w: float(C @ x) + D * w), A.shape[0]
+    return A, B[:, 0], C[0], float(D[0, 0])
+
+
+def _rk4_map(A, B, h):
+    """One classical RK4 step of x' = A x + B w with w constant over the step: the map
+    x -> R x + S w (k1 = A x + B w, k2 = A (x + h/2 k1) + B w, ...), multiplied out."""
+    hA = h * A
+    eye = np.eye(A.shape[0])
+    R = eye + hA + hA @ hA / 2 + hA @ hA @ hA / 6 + hA @ hA @ hA @ hA / 24
+    S = h * (eye + hA / 2 + hA @ hA / 6 + hA @ hA @ hA / 24) @ B
+    return R, S
 
 
 def _fine_step(plant, pid, Ts, disc="backward", limits=(-math.inf, math.inf), aw="none",
                Tt=None, r=1.0, d=0.0, horizon=4.0, M=40):
     """The deployed loop by RK4 on a fine grid h = Ts/M (theta a multiple of h: the
     input is constant on every fine step), the controller written from the issue."""
-    rhs, out, n = _plant_ode(plant)
+    A, B, C, D = _plant_ode(plant)
+    n = A.shape[0]
     h = Ts / M
+    R, S = _rk4_map(A, B, h)
     J = round(plant.theta / h)
     assert abs(J * h - plant.theta) < 1e-12, "choose theta a multiple of Ts/M"
     N = round(horizon / h)
@@ -86,7 +96,7 @@ def _fine_step(plant, pid, Ts, disc="backward", limits=(-math.inf, math.inf), aw
     u = 0.0
     for i in range(N + 1):
         w = v_fine[i - J] if i - J >= 0 else 0.0
-        y[i] = out(x, w)
+        y[i] = C @ x + D * w
         if i == N:
             break
         if i % M == 0:
@@ -112,12 +122,8 @@ def _fine_step(plant, pid, Ts, disc="backward", limits=(-math.inf, math.inf), aw
             yk.append(ys)
             uk.append(u)
         v_fine[i] = u + d
-        k1 = rhs(x, w)
-        k2 = rhs(x + h / 2 * k1, w)
-        k3 = rhs(x + h / 2 * k2, w)
-        k4 = rhs(x + h * k3, w)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        y_end[i + 1] = out(x, w)     # the left limit at t_i+1 (w may jump there)
+        x = R @ x + S * w
+        y_end[i + 1] = C @ x + D * w     # the left limit at t_i+1 (w may jump there)
     t = np.arange(N + 1) * h
     # trapezoid on every fine step between its right-limit start and left-limit end
     e0, e1, t0, t1 = r - y[:-1], r - y_end[1:], t[:-1], t[1:]
@@ -127,6 +133,7 @@ def _fine_step(plant, pid, Ts, disc="backward", limits=(-math.inf, math.inf), aw
 
     return {"t": t, "y": y, "y_k": np.array(yk), "u_k": np.array(uk),
             "overshoot": 100.0 * (max(y.max(), y_end.max()) - 1.0) if r else math.nan,
+            "undershoot": max(0.0, -100.0 * min(y.min(), y_end.min())) if r else math.nan,
             "peak": float(max(np.max(np.abs(y)), np.max(np.abs(y_end)))),
             "iae": trap(abs(e0), abs(e1)), "ise": trap(e0**2, e1**2),
             "itae": trap(t0 * abs(e0), t1 * abs(e1)), "itse": trap(t0 * e0**2, t1 * e1**2)}
@@ -149,8 +156,11 @@ CASES = [
     (IPTD(0.5, 0.4), PID(1.5, 0.3), 0.1, (-0.9, 0.9), "disturbance"),
     (RationalPlant([0.5, 1.0], [2.0, 1.0], delay=0.25), PID(0.8, 0.9, 0.0), 0.1,
      (-1.1, 1.1), "setpoint"),
+    (RationalPlant([-0.5, 1.0], [2.0, 3.0, 1.0], delay=0.4), PID(1.2, 0.5, 0.3, 0.1), 0.1,
+     (-0.5, 2.0), "setpoint"),
 ]
-IDS = ["foptd-frac-delay", "reverse-acting", "soptd-load", "iptd-load", "biproper"]
+IDS = ["foptd-frac-delay", "reverse-acting", "soptd-load", "iptd-load", "biproper",
+       "inverse-response"]
 
 
 @pytest.mark.parametrize("aw", ["none", "clamping", "back_calculation"])
@@ -172,6 +182,7 @@ def test_hybrid_simulation_matches_a_fine_step_integration(plant, pid, Ts, limit
     m = res.metrics
     if scenario == "setpoint":
         assert m.overshoot_pct == pytest.approx(max(ref["overshoot"], 0.0), abs=2e-4)
+        assert m.undershoot_pct == pytest.approx(ref["undershoot"], abs=2e-4)
     assert m.peak == pytest.approx(ref["peak"], abs=2e-6)
     for name in ("iae", "ise", "itae", "itse"):
         assert getattr(m, name) == pytest.approx(ref[name], rel=2e-5), name

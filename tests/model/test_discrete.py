@@ -239,3 +239,14 @@ def test_as_dict_is_plain_values():
     assert d["implementation"]["output_limits"] == [-2, 2]
     assert d["position_form"]["ao"] == pytest.approx(0.05 / c.Tt)
     assert len(d["velocity_form"]["ny"]) == 3
+
+
+@pytest.mark.parametrize("disc", ["backward", "tustin"])
+def test_frequency_response_is_python_controls_on_the_unit_circle(disc):
+    c = discretise(PAPER_PID, Implementation(0.05, disc))
+    w = np.linspace(0.1, math.pi / 0.05, 9)
+    ref = c.to_control()(np.exp(1j * w * 0.05)).ravel()
+    np.testing.assert_allclose(c.frequency_response(w), ref, rtol=1e-12)
+    # and it tends to the continuous C(jw) as w Ts -> 0
+    assert c.frequency_response(0.01) == pytest.approx(PAPER_PID.frequency_response(0.01),
+                                                       rel=1e-3)
