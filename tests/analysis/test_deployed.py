@@ -211,6 +211,37 @@ def test_the_two_anti_windup_modes_and_none_differ_where_the_output_saturates():
     assert lin[0] == lin[1] == lin[2]
 
 
+@pytest.mark.parametrize("aw", ["none", "clamping", "back_calculation"])
+@pytest.mark.parametrize("disc", ["backward", "tustin"])
+def test_a_reverse_acting_loop_is_the_mirror_of_the_direct_one(aw, disc):
+    """G -> -G, C -> -C, limits (lo, hi) -> (-hi, -lo): the same y, u mirrored; so the
+    clamping's 'further into the limit' is the direct loop's, whatever the sign of kp."""
+    direct = simulate_deployed(FOPTD(2.0, 3.0, 0.6), PID(0.9, 0.3, 0.4, 0.08, b=0.7),
+                               Implementation(0.08, disc, output_limits=(-0.1, 0.8),
+                                              anti_windup=aw), 6.0)
+    reverse = simulate_deployed(FOPTD(-2.0, 3.0, 0.6), PID(-0.9, -0.3, -0.4, 0.08, b=0.7),
+                                Implementation(0.08, disc, output_limits=(-0.8, 0.1),
+                                               anti_windup=aw), 6.0)
+    assert direct.saturated
+    np.testing.assert_allclose(reverse.y_k, direct.y_k, atol=1e-12)
+    np.testing.assert_allclose(reverse.u_k, -direct.u_k, atol=1e-12)
+    assert reverse.metrics.itae == pytest.approx(direct.metrics.itae, rel=1e-12)
+
+
+@pytest.mark.parametrize("scenario", ["setpoint", "disturbance"])
+def test_step_size_scales_with_the_limits(scenario):
+    """The loop is positively homogeneous: a step s times larger with limits s times wider
+    is the same response times s (and not without widening the limits)."""
+    impl = Implementation(0.05, output_limits=(-1.5, 1.5), anti_windup="back_calculation")
+    wide = Implementation(0.05, output_limits=(-3.0, 3.0), anti_windup="back_calculation")
+    one = simulate_deployed(PAPER_PLANT, PAPER_PID, impl, 5.0, scenario=scenario)
+    two = simulate_deployed(PAPER_PLANT, PAPER_PID, wide, 5.0, scenario=scenario, size=2.0)
+    np.testing.assert_allclose(two.y, 2.0 * one.y, atol=1e-12)
+    assert two.metrics.iae == pytest.approx(2.0 * one.metrics.iae, rel=1e-10)
+    narrow = simulate_deployed(PAPER_PLANT, PAPER_PID, impl, 5.0, scenario=scenario, size=2.0)
+    assert np.max(np.abs(narrow.y - two.y)) > 1e-3
+
+
 # ----------------------------------------------------------------------------- python-control
 def _foptd_pulse(k, tau, Ts, m, phi):
     """Modified z-transform of k e^(-(m Ts + phi) s)/(tau s + 1) with ZOH."""
@@ -229,6 +260,13 @@ def _pulse(plant, Ts):
         t1, t2 = plant.time_constants
         return (_foptd_pulse(plant.k * t1 / (t1 - t2), t1, Ts, m, phi)
                 + _foptd_pulse(-plant.k * t2 / (t1 - t2), t2, Ts, m, phi))
+    num, den = (np.asarray(a, dtype=float) for a in plant.rational())
+    if den.size == 2 and num.size == 2:   # biproper first order: D + k/(tau s + 1)
+        D = num[0] / den[0]
+        lag = _foptd_pulse((num[1] - D * den[1]) / den[1], den[0] / den[1], Ts, m, phi)
+        # y_k reads w(t_k) = v_k-m-1 (phi > 0) or v_k-m: the feedthrough delayed as much
+        lead = m + 1 if phi > 0.0 else m
+        return lag + ct.tf([D], np.r_[1.0, np.zeros(lead)], Ts)
     assert phi == 0.0
     G = ct.sample_system(ct.tf(list(plant.rational()[0]), list(plant.rational()[1])), Ts,
                          method="zoh")
@@ -255,6 +293,7 @@ LINEAR = [
     (FOPTD(-2.0, 3.0, 0.6), PID(-0.9, -0.3, -0.4, 0.08, c=0.3), 0.07),
     (SOPTD(1.5, (2.0, 0.5), delay=0.27), PID(2.0, 0.8, 0.9, 0.1), 0.1),
     (RationalPlant([-0.5, 1.0], [2.0, 3.0, 1.0], delay=0.4), PID(0.9, 0.5, 0.3, 0.1), 0.1),
+    (RationalPlant([0.5, 1.0], [2.0, 1.0], delay=0.25), PID(0.8, 0.9, 0.1, 0.05), 0.1),
 ]
 
 
@@ -324,14 +363,19 @@ def test_ms_matches_python_control_on_the_unit_circle(plant, pid, Ts, disc):
 
 
 # ----------------------------------------------------------------------------- Ts -> 0
-@pytest.mark.parametrize(("pid", "h"), [(PID(1.0, 0.8), 6.0),
-                                        (PID(2.0, 1.6, 0.3, 0.1, b=0.7), 6.0)])
-def test_small_sample_time_tends_to_the_continuous_loop(pid, h):
-    cont = step_metrics(simulate(PAPER_PLANT, pid, h))
+@pytest.mark.parametrize(("pid", "scenario"), [
+    (PID(1.0, 0.8), "setpoint"),
+    (PID(2.0, 1.6, 0.3, 0.1, b=0.7), "setpoint"),
+    (PID(2.0, 1.6, 0.3, 0.1), "disturbance"),     # the load at the plant input, same sign
+])
+def test_small_sample_time_tends_to_the_continuous_loop(pid, scenario):
+    h = 6.0
+    cont = step_metrics(simulate(PAPER_PLANT, pid, h, scenario=scenario))
     errs = []
     itaes = []
     for Ts in (0.004, 0.002, 0.001):
-        m = simulate_deployed(PAPER_PLANT, pid, Implementation(Ts, "tustin"), h).metrics
+        m = simulate_deployed(PAPER_PLANT, pid, Implementation(Ts, "tustin"), h,
+                              scenario=scenario).metrics
         itaes.append(m.itae)
         errs.append(abs(m.itae - cont.itae))
     assert errs[0] > errs[1] > errs[2]
