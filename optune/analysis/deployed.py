@@ -397,41 +397,26 @@ class _Pieces:
     group: np.ndarray             # which segment each interval uses
 
 
-def _pieces(P: _Propagators, X, Xmid, W1, W0, K: int, horizon: float) -> _Pieces:
-    Ts, phi = P.Ts, P.phi
-    t_k = np.arange(K) * Ts
-    starts, states, inputs, groups = [], [], [], []
-    segs: list[_Segment] = []
+def _pieces(P: _Propagators, X: np.ndarray, Xmid: np.ndarray, W1: np.ndarray,
+            W0: np.ndarray, K: int, horizon: float) -> _Pieces:
+    """The event intervals of K samples in time order, the last one cut at the horizon:
+    per sample [t_k, t_k + phi) (input w1, if phi > 0) and [t_k + phi, t_k+1) (w0)."""
+    t_k = np.arange(K) * P.Ts
     if P.seg_a is not None:
-        segs.append(P.seg_a)
-    segs.append(P.seg_b)
-    ga = 0
-    gb = len(segs) - 1
-    # interleave: (a_k, b_k) per sample interval
-    if P.seg_a is not None:
-        starts.append(np.stack([t_k, t_k + phi], axis=1).ravel())
-        states.append(np.stack([X[:K], Xmid], axis=1).reshape(2 * K, -1))
-        inputs.append(np.stack([W1, W0], axis=1).ravel())
-        groups.append(np.tile([ga, gb], K))
+        segs = [P.seg_a, P.seg_b]
+        t0 = np.stack([t_k, t_k + P.phi], axis=1).ravel()
+        Xs = np.stack([X[:K], Xmid], axis=1).reshape(2 * K, -1)
+        Ws = np.stack([W1, W0], axis=1).ravel()
+        G = np.tile([0, 1], K)
     else:
-        starts.append(t_k)
-        states.append(X[:K])
-        inputs.append(W0)
-        groups.append(np.full(K, gb))
-    t0 = np.concatenate(starts)
-    Xs = np.concatenate(states)
-    Ws = np.concatenate(inputs)
-    G = np.concatenate(groups)
-    lengths = np.array([s.L for s in segs])[G]
+        segs = [P.seg_b]
+        t0, Xs, Ws, G = t_k, X[:K], W0, np.zeros(K, dtype=int)
     keep = t0 < horizon * (1 - 1e-12)
-    t0, Xs, Ws, G, lengths = t0[keep], Xs[keep], Ws[keep], G[keep], lengths[keep]
-    # the last interval cut at the horizon
-    last = t0.size - 1
-    cut = horizon - t0[last]
-    if cut < lengths[last] * (1 - 1e-12):
+    t0, Xs, Ws, G = t0[keep], Xs[keep], Ws[keep], G[keep].copy()
+    cut = horizon - t0[-1]
+    if cut < segs[G[-1]].L * (1 - 1e-12):
         segs.append(_segment(P.flow, cut, P.fast))
-        G = G.copy()
-        G[last] = len(segs) - 1
+        G[-1] = len(segs) - 1
     return _Pieces(t0=t0, X=Xs, W=Ws, seg=tuple(segs), group=G)
 
 
