@@ -78,9 +78,9 @@ from ..spec import RESPONSES
 from .metrics import Metrics, step_metrics
 from .simulation import Response, steady_state
 
-__all__ = ["DeployedResponse", "SampledLoop", "SampledSensitivity", "delay_split",
-           "sampled_loop", "sampled_sensitivity", "simulate_deployed",
-           "zoh_frequency_response"]
+__all__ = ["GAUSS_POINTS", "MAX_NODES", "MAX_SAMPLES", "MIN_NODES", "DeployedResponse",
+           "SampledLoop", "SampledSensitivity", "delay_split", "sampled_loop",
+           "sampled_sensitivity", "simulate_deployed", "zoh_frequency_response"]
 
 #: Gauss-Legendre points per node panel (the integrals).
 GAUSS_POINTS = 6
@@ -318,8 +318,9 @@ class DeployedResponse:
 
     @property
     def saturated(self) -> bool:
-        """True if the output saturated at some sample (u_k != v_k)."""
-        return bool(np.any(self.u_k != self.v_k))
+        """True if the output saturated at some sample (u_k != v_k; samples past an
+        overflow, NaN, aside)."""
+        return bool(np.any((self.u_k != self.v_k) & np.isfinite(self.v_k)))
 
     def as_response(self) -> Response:
         """The dense output as a :class:`~optune.analysis.simulation.Response`
