@@ -64,6 +64,7 @@ import functools
 import math
 import numbers
 from dataclasses import dataclass, replace
+from operator import mul
 
 import numpy as np
 import scipy.linalg as sla
@@ -344,7 +345,8 @@ def _march(P: _Propagators, c: DiscretePID, K: int, r: float, d: float
     Phi_l, G0_l, G1_l, C_l = Phi.tolist(), G0.tolist(), G1.tolist(), C.tolist()
     rows = list(zip(Phi_l, G1_l, G0_l, strict=True))
     xs: list[list[float]] = []
-    out = np.full((5, K), np.nan)        # y_k, u_k, v_k, w1, w0
+    nan = math.nan
+    out_y, out_u, out_v, out_w1, out_w0 = ([nan] * K for _ in range(5))
     v = [0.0] * K                        # plant input before the delay, u + d
     x = [0.0] * n
     Ik = Dp = vDp = 0.0      # the integral I_k, D_k-1, v^D_k-1
@@ -352,7 +354,7 @@ def _march(P: _Propagators, c: DiscretePID, K: int, r: float, d: float
     for k in range(K):
         w1 = v[k - m - 1] if frac and k - m - 1 >= 0 else 0.0
         w0 = v[k - m] if m > 0 and k - m >= 0 else 0.0
-        yk = sum(ci * xi for ci, xi in zip(C_l, x, strict=True)) + D * (w1 if frac else w0)
+        yk = sum(map(mul, C_l, x)) + D * (w1 if frac else w0)
         if not math.isfinite(yk):         # an unstable loop left the float range
             break
         e = r - yk
@@ -368,15 +370,14 @@ def _march(P: _Propagators, c: DiscretePID, K: int, r: float, d: float
         v[k] = u + d
         if m == 0:
             w0 = v[k]
-        out[:, k] = (yk, u, vv, w1, w0)
+        out_y[k], out_u[k], out_v[k], out_w1[k], out_w0[k] = yk, u, vv, w1, w0
         xs.append(x)
-        x = [sum(p * xi for p, xi in zip(row, x, strict=True)) + g1 * w1 + g0 * w0
-             for row, g1, g0 in rows]
+        x = [sum(map(mul, row, x)) + g1 * w1 + g0 * w0 for row, g1, g0 in rows]
     X = np.full((K + 1, n), np.nan)
     X[:len(xs)] = np.array(xs).reshape(len(xs), n)
     if len(xs) == K:
         X[K] = x
-    Yk, Uk, Vk, W1, W0 = out
+    Yk, Uk, Vk, W1, W0 = (np.array(a) for a in (out_y, out_u, out_v, out_w1, out_w0))
     Xmid = X[:K] @ P.Phi_a.T + W1[:, None] * P.G_a[None, :]
     return X, Xmid, W1, W0, Yk, Uk, Vk
 
@@ -756,20 +757,34 @@ def sampled_loop(plant: Plant, pid: PID, implementation: Implementation) -> Samp
     return SampledLoop(A=A, m=m, phi=phi, poles=np.linalg.eigvals(A))
 
 
-def zoh_frequency_response(plant: Plant, Ts: float, w: np.ndarray) -> np.ndarray:
-    """P_d(e^(j w Ts)): the exact ZOH equivalent of the delayed plant (modified
-    z-transform for the fractional delay; module docstring), w in rad/s."""
-    if not (isinstance(Ts, numbers.Real) and Ts > 0.0 and math.isfinite(Ts)):
-        raise ParameterError(f"sample_time: must be a finite number > 0 s, got {Ts!r}")
-    P = _propagators(plant, float(Ts))
-    w = np.asarray(w, dtype=float)
-    z = np.exp(1j * np.atleast_1d(w).ravel() * Ts)
+def _pulse_at(P: _Propagators, z: np.ndarray) -> np.ndarray:
+    """P_d(z) at the points z (1-D)."""
     n = P.C.size
     M = z[:, None, None] * np.eye(n)[None] - P.Phi[None]
     rhs = (P.G0[None, :] * z[:, None] ** (-P.m) + P.G1[None, :] * z[:, None] ** (-P.m - 1))
     x = np.linalg.solve(M, rhs[..., None])[..., 0] if n else np.zeros((z.size, 0))
     feed = z ** (-(P.m + 1) if P.phi > 0.0 else -P.m)
-    return (x @ P.C + P.D * feed).reshape(w.shape)
+    return x @ P.C + P.D * feed
+
+
+def zoh_frequency_response(plant: Plant, Ts: float, w: np.ndarray) -> np.ndarray:
+    """P_d(e^(j w Ts)): the exact ZOH equivalent of the delayed plant (modified
+    z-transform for the fractional delay; module docstring), w in rad/s.
+
+    Raises
+    ------
+    ParameterError
+        If ``plant`` is not a plant class or Ts is not a finite number > 0.
+    """
+    if not is_plant(plant):
+        raise ParameterError(f"plant: must be an FOPTD, SOPTD, IPTD or RationalPlant, got "
+                             f"{type(plant).__name__}")
+    ts = _real(Ts)
+    if ts is None or not (ts > 0.0 and math.isfinite(ts)):
+        raise ParameterError(f"sample_time: must be a finite number > 0 s, got {Ts!r}")
+    w = np.asarray(w, dtype=float)
+    z = np.exp(1j * np.atleast_1d(w).ravel() * ts)
+    return _pulse_at(_propagators(plant, ts), z).reshape(w.shape)
 
 
 @dataclass(frozen=True)
@@ -805,9 +820,13 @@ def sampled_sensitivity(plant: Plant, pid: PID, implementation: Implementation,
     Ts = c.Ts
     m, _ = delay_split(plant.theta, Ts)
     npts = points if points is not None else 400 * (m + 2)
+    P = _propagators(plant, Ts)
+    num, den = c.feedback_tf()
+
     def s_abs(wts: np.ndarray) -> np.ndarray:
-        L = c.frequency_response(wts / Ts) * zoh_frequency_response(plant, Ts, wts / Ts)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        z = np.exp(1j * wts)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            L = np.polyval(num, z) / np.polyval(den, z) * _pulse_at(P, z)
             return np.abs(1.0 / (1.0 + L))
 
     grid = np.linspace(math.pi / npts, math.pi, npts)

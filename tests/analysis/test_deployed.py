@@ -475,7 +475,7 @@ def test_one_run_is_cheap_once_the_propagators_are_cached():
     t0 = time.perf_counter()
     for _ in range(5):
         simulate_deployed(PAPER_PLANT, PAPER_PID, impl, 10.0)
-    assert (time.perf_counter() - t0) / 5 < 0.1     # measured ~8 ms on a loaded 2-core box
+    assert (time.perf_counter() - t0) / 5 < 0.1     # measured 2-5 ms on a loaded 2-core box
 
 
 # ----------------------------------------------------------------------------- bad input
