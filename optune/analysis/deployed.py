@@ -3,7 +3,9 @@
 The ground truth for a controller run as :class:`~optune.model.discrete.Implementation`
 says (the algorithm: :mod:`optune.model.discrete`):
 
-* :func:`simulate_deployed`: the exact hybrid simulation of one step response;
+* :func:`simulate_deployed`: the exact hybrid simulation of one step response (a
+  continuous controller with output limits and anti-windup: the event-driven simulation
+  of :mod:`optune.analysis.saturated`, the same result and metrics);
 * :func:`sampled_loop`: the linear sampled loop (no saturation) as a discrete-time
   state-space matrix, its poles and stability;
 * :func:`sampled_sensitivity`: M_s = max over the unit circle of 1/|1 + L(e^{j w Ts})|;
@@ -77,6 +79,7 @@ from ..model.plant import default_horizon
 from ..model.plants import Plant, is_plant, time_scales
 from ..spec import RESPONSES
 from .metrics import Metrics, step_metrics
+from .saturated import run_saturated
 from .simulation import Response, steady_state
 
 __all__ = ["GAUSS_POINTS", "MAX_NODES", "MAX_SAMPLES", "MIN_NODES", "DeployedResponse",
@@ -295,10 +298,14 @@ class DeployedResponse:
         "setpoint" or "disturbance".
     metrics : Metrics
         Of the continuous output (module docstring).
-    controller : DiscretePID
-        The coefficients run.
+    controller : DiscretePID or None
+        The coefficients run (None for a continuous controller).
     k : float
         The plant's gain (``plant.k``).
+    switches : tuple of (float, str)
+        A continuous controller with limits: (time, mode entered) at t = 0 and at every
+        switching event (:mod:`optune.analysis.saturated`); () for a sampled one. The
+        samples ``t_k`` .. ``v_k`` of a continuous controller are empty.
     """
 
     t: np.ndarray
@@ -314,21 +321,25 @@ class DeployedResponse:
     y_final: float
     scenario: str
     metrics: Metrics
-    controller: DiscretePID
+    controller: DiscretePID | None
     k: float
+    switches: tuple[tuple[float, str], ...] = ()
 
     @property
     def saturated(self) -> bool:
         """True if the output saturated at some sample (u_k != v_k; samples past an
-        overflow, NaN, aside)."""
+        overflow, NaN, aside), or, continuous, if it left the linear mode."""
+        if self.controller is None:
+            return any(mode != "linear" for _, mode in self.switches)
         return bool(np.any((self.u_k != self.v_k) & np.isfinite(self.v_k)))
 
     def as_response(self) -> Response:
         """The dense output as a :class:`~optune.analysis.simulation.Response`
-        (``model`` "sampled-exact"), for the metrics and plots that take one."""
+        (``model`` "sampled-exact", or "saturated-exact" for a continuous controller),
+        for the metrics and plots that take one."""
+        model = "sampled-exact" if self.controller is not None else "saturated-exact"
         return Response(t=self.t, y=self.y, dy=self.dy, u=self.u, r=self.r, d=self.d,
-                        y_final=self.y_final, scenario=self.scenario, model="sampled-exact",
-                        k=self.k)
+                        y_final=self.y_final, scenario=self.scenario, model=model, k=self.k)
 
 
 # ----------------------------------------------------------------------------- the run
@@ -582,45 +593,9 @@ def _refined_peak(P: _Propagators, pc: _Pieces, t: np.ndarray, y: np.ndarray,
     return best
 
 
-def simulate_deployed(
-    plant: Plant,
-    pid: PID,
-    implementation: Implementation,
-    horizon: float | None = None,
-    *,
-    scenario: str = "setpoint",
-    size: float = 1.0,
-) -> DeployedResponse:
-    """The exact hybrid simulation of the loop as deployed (module docstring).
-
-    Parameters
-    ----------
-    plant : FOPTD, SOPTD, IPTD or RationalPlant
-        Any plant G0(s) e^(-theta s); theta need not be a multiple of Ts.
-    pid : PID
-        Gains and setpoint weights b, c.
-    implementation : Implementation
-        Sampled (``sample_time``), with its discretisation, limits and anti-windup.
-    horizon : float, optional
-        End time in s (default :func:`~optune.model.plant.default_horizon`).
-    scenario : {"setpoint", "disturbance"}
-        A step of ``size`` in r, or in the load d at the plant input, at t = 0.
-    size : float
-        The step size (setpoint_step in output units, load_step in input units),
-        finite, non-zero; with limits the response is not proportional to it.
-
-    Returns
-    -------
-    DeployedResponse
-
-    Raises
-    ------
-    ParameterError
-        A plant, PID or implementation not allowed (continuous; a biproper plant without
-        delay), a horizon not finite > 0, an unknown scenario, a size 0 or not finite,
-        or more than :data:`MAX_SAMPLES` samples.
-    """
-    c = _checked(plant, pid, implementation)
+def _run_args(plant: Plant, horizon: float | None, scenario: str, size: float
+              ) -> tuple[float, float]:
+    """The checked horizon (default :func:`default_horizon`) and step size."""
     if horizon is None:
         horizon = default_horizon(plant)
     h = _real(horizon)
@@ -632,6 +607,107 @@ def simulate_deployed(
     sz = _real(size)
     if sz is None or not math.isfinite(sz) or sz == 0.0:
         raise ParameterError(f"size: must be a finite non-zero number, got {size!r}")
+    return h, sz
+
+
+def _simulate_continuous(plant: Plant, pid: PID, implementation: Implementation,
+                         horizon: float | None, scenario: str, size: float,
+                         step: float | None) -> DeployedResponse:
+    """simulate_deployed for a continuous controller (:mod:`optune.analysis.saturated`)."""
+    if not is_plant(plant):
+        raise ParameterError(f"plant: must be an FOPTD, SOPTD, IPTD or RationalPlant, got "
+                             f"{type(plant).__name__}")
+    if not isinstance(pid, PID):
+        raise ParameterError(f"pid: must be a PID, got {type(pid).__name__}")
+    h, sz = _run_args(plant, horizon, scenario, size)
+    if step is not None:
+        st = _real(step)
+        if st is None or not (st > 0.0 and math.isfinite(st)):
+            raise ParameterError(f"step: must be a finite number > 0 s, got {step!r}")
+    r = sz if scenario == "setpoint" else 0.0
+    d = sz if scenario == "disturbance" else 0.0
+    run = run_saturated(plant, pid, implementation, h, r, d, step)
+    y_final = steady_state(plant, pid, scenario, sz)
+    resp = Response(t=run.t, y=run.y, dy=run.dy, u=run.u, r=r, d=d, y_final=y_final,
+                    scenario=scenario, model="saturated-exact", k=plant.k)
+    met = step_metrics(resp, integrating=plant.integrating)
+    if np.all(np.isfinite(run.y)):
+        changes: dict[str, float] = dict(run.integrals)
+        te, ye = run.extremes[:, 0], run.extremes[:, 1]
+        if scenario == "setpoint" and math.isfinite(y_final) and y_final != 0.0:
+            sg = math.copysign(1.0, y_final)
+            i = int(np.argmax(sg * ye))
+            pk = float(sg * ye[i])
+            low = float(np.max(-sg * ye))
+            changes.update(overshoot_pct=max(0.0, 100.0 * (pk - abs(y_final)) / abs(y_final)),
+                           undershoot_pct=max(0.0, 100.0 * low / abs(y_final)),
+                           peak=max(abs(pk), met.peak), peak_time=float(te[i]))
+        else:
+            i = int(np.argmax(np.abs(ye)))
+            changes.update(peak=float(abs(ye[i])), peak_time=float(te[i]))
+        met = replace(met, **changes)
+    empty = np.zeros(0)
+    return DeployedResponse(t=run.t, y=run.y, dy=run.dy, u=run.u, t_k=empty, y_k=empty,
+                            u_k=empty, v_k=empty, r=r, d=d, y_final=y_final,
+                            scenario=scenario, metrics=met, controller=None, k=plant.k,
+                            switches=run.switches)
+
+
+def simulate_deployed(
+    plant: Plant,
+    pid: PID,
+    implementation: Implementation,
+    horizon: float | None = None,
+    *,
+    scenario: str = "setpoint",
+    size: float = 1.0,
+    step: float | None = None,
+) -> DeployedResponse:
+    """The exact hybrid simulation of the loop as deployed (module docstring); a
+    continuous controller with output limits by :mod:`optune.analysis.saturated`.
+
+    Parameters
+    ----------
+    plant : FOPTD, SOPTD, IPTD or RationalPlant
+        Any plant G0(s) e^(-theta s); theta need not be a multiple of Ts.
+    pid : PID
+        Gains and setpoint weights b, c.
+    implementation : Implementation
+        Sampled (``sample_time``), with its discretisation, limits and anti-windup; or
+        continuous (``sample_time`` None) with its limits and anti-windup (without limits
+        it is :func:`optune.simulate`'s loop).
+    horizon : float, optional
+        End time in s (default :func:`~optune.model.plant.default_horizon`).
+    scenario : {"setpoint", "disturbance"}
+        A step of ``size`` in r, or in the load d at the plant input, at t = 0.
+    size : float
+        The step size (setpoint_step in output units, load_step in input units),
+        finite, non-zero; with limits the response is not proportional to it.
+    step : float, optional
+        Continuous controller only: the target step of the grid of the delayed input's
+        interpolation (as :func:`optune.simulate`'s; halve it to check convergence).
+
+    Returns
+    -------
+    DeployedResponse
+
+    Raises
+    ------
+    ParameterError
+        A plant, PID or implementation not allowed (continuous; a biproper plant without
+        delay), a horizon not finite > 0, an unknown scenario, a size 0 or not finite,
+        or more than :data:`MAX_SAMPLES` samples; a ``step`` for a sampled controller;
+        for a continuous one, what :func:`~optune.analysis.saturated.run_saturated`
+        refuses.
+    """
+    if isinstance(implementation, Implementation) and not implementation.sampled:
+        return _simulate_continuous(plant, pid, implementation, horizon, scenario, size,
+                                    step)
+    if step is not None:
+        raise ParameterError("step: only for a continuous controller (sample_time null); "
+                             "the sampled loop is exact between its events")
+    c = _checked(plant, pid, implementation)
+    h, sz = _run_args(plant, horizon, scenario, size)
     Ts = c.Ts
     K = max(1, math.ceil(h / Ts * (1.0 - 1e-12)))
     if K > MAX_SAMPLES:

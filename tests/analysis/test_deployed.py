@@ -490,8 +490,11 @@ def test_bad_arguments_are_refused(kwargs, field):
 
 
 def test_continuous_implementation_and_algebraic_loop_are_refused():
+    # (simulate_deployed runs a continuous controller: tests/analysis/test_saturated.py)
     with pytest.raises(ParameterError, match="^implementation: "):
-        simulate_deployed(PAPER_PLANT, PAPER_PID, Implementation(), 5.0)
+        sampled_loop(PAPER_PLANT, PAPER_PID, Implementation())
+    with pytest.raises(ParameterError, match="^implementation: "):
+        sampled_sensitivity(PAPER_PLANT, PAPER_PID, Implementation(output_limits=(-2, 2)))
     with pytest.raises(ParameterError, match="^plant: "):
         simulate_deployed(RationalPlant([0.5, 1.0], [2.0, 1.0]), PAPER_PID,
                           Implementation(0.1), 5.0)
