@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -341,52 +342,61 @@ def _cubic(w0: float, dw0: float, w1: float, dw1: float, h: float) -> np.ndarray
 
 
 class _Run:
-    """One march: the pieces, events, nodes and the accumulated metrics."""
+    """One march: its pieces (recorded, then processed at once by :meth:`finish`) and
+    its switches."""
 
     def __init__(self, loop: _Loop) -> None:
         self.loop = loop
-        self.t: list[float] = []
-        self.y: list[float] = []
-        self.dy: list[float] = []
-        self.u: list[float] = []
-        self.v: list[float] = []
+        self.t0: list[float] = []
+        self.ops: list[_Ops] = []
+        self.vals: list[np.ndarray] = []
+        self.modes: list[Mode] = []
+        self.z: list[np.ndarray] = []
         self.switches: list[tuple[float, str]] = []
-        self.ext: list[tuple[float, float]] = []
-        self.ise = self.iae = self.itae = self.itse = 0.0
-
-    def out(self, t: float, mode: Mode, b: np.ndarray) -> None:
-        u, _ = self.loop.u_du(mode, b)
-        self.t.append(t)
-        self.y.append(float(b[0]))
-        self.dy.append(float(b[1]))
-        self.u.append(u)
-        self.v.append(float(b[2]))
-        self.ext.append((t, float(b[0])))
 
     def piece(self, mode: Mode, z: np.ndarray, t0: float, ops: _Ops, vals: np.ndarray
               ) -> None:
-        """Integrals and extremes of one piece (basis values ``vals`` at its
-        checkpoints)."""
+        """Record one piece: start time and state, operators, basis values ``vals`` at
+        its checkpoints."""
+        self.t0.append(t0)
+        self.ops.append(ops)
+        self.vals.append(vals)
+        self.modes.append(mode)
+        self.z.append(z)
+
+    def finish(self) -> tuple[Any, ...]:
+        """The dense output (every piece's start and end: t, y, dy, u, v), the
+        integrals and the extremes' (t, y) (the pieces' ends and the zeros of dy/dt)."""
         lp = self.loop
-        e = lp.r - vals[1:7, 0]
+        t0 = np.array(self.t0)
+        V = np.stack(self.vals)                                     # (P, 8, 4)
+        pts = np.stack([o.pts for o in self.ops])                   # (P, 8)
+        w = np.stack([o.w for o in self.ops])                       # (P, 6)
+        e = lp.r - V[:, 1:7, 0]
         ae = np.abs(e)
-        tg = t0 + ops.pts[1:7]
-        w = ops.w
-        self.ise += float(w @ (e * e))
-        self.iae += float(w @ ae)
-        self.itae += float(w @ (tg * ae))
-        self.itse += float(w @ (tg * e * e))
-        dys = vals[:, 1]
-        ch = dys[:-1] * dys[1:] < 0.0
-        if not ch.any():
-            return
-        pts = ops.pts
-        slope_row, y_row = lp.R[1], lp.R[0]
-        for i in np.nonzero(ch)[0]:
-            def slope(tau: float) -> float:
-                return float(slope_row @ lp.at(mode, z, tau))
-            tau = brentq(slope, pts[i], pts[i + 1], xtol=1e-14, rtol=1e-15)
-            self.ext.append((t0 + tau, float(y_row @ lp.at(mode, z, tau))))
+        tg = t0[:, None] + pts[:, 1:7]
+        ints = {"ise": float(np.sum(w * e * e)), "iae": float(np.sum(w * ae)),
+                "itae": float(np.sum(w * tg * ae)), "itse": float(np.sum(w * tg * e * e))}
+        # u at the pieces' ends: clip(v) in the linear mode, else the limit
+        lin = np.array([m[0] == _LIN for m in self.modes])
+        lim = np.array([lp.limit(m[1]) if m[1] else 0.0 for m in self.modes])
+        ends = V[:, [0, 7], :]                                      # (P, 2, 4)
+        u = np.where(lin[:, None], np.clip(ends[:, :, 2], lp.lo, lp.hi), lim[:, None])
+        t = np.stack([t0, t0 + pts[:, 7]], axis=1)
+        ext_t, ext_y = [t.ravel()], [ends[:, :, 0].ravel()]
+        dys = V[:, :, 1]
+        for p, i in zip(*np.nonzero(dys[:, :-1] * dys[:, 1:] < 0.0), strict=True):
+            mode, z = self.modes[p], self.z[p]
+
+            def slope(tau: float, mode: Mode = mode, z: np.ndarray = z) -> float:
+                return float(lp.R[1] @ lp.at(mode, z, tau))
+
+            tau = brentq(slope, pts[p, i], pts[p, i + 1], xtol=1e-14, rtol=1e-15)
+            ext_t.append(np.array([t0[p] + tau]))
+            ext_y.append(np.array([float(lp.R[0] @ lp.at(mode, z, tau))]))
+        ext = np.stack([np.concatenate(ext_t), np.concatenate(ext_y)], axis=1)
+        return (t.ravel(), ends[:, :, 0].ravel(), ends[:, :, 1].ravel(), u.ravel(),
+                ends[:, :, 2].ravel(), ints, ext)
 
 
 def _first_root(f, a: float, fa: float, b: float) -> float:
@@ -416,9 +426,7 @@ def _march_step(run: _Run, mode: Mode, z: np.ndarray, t0: float, h: float,
             e = e[1:]                         # a zero of e at the start: its sign is noise
         if not bad.any() and not (e[:-1] * e[1:] < 0.0).any():     # the usual step
             run.piece(mode, z, t0 + tau0, ops, vals)
-            z = lp.fix(mode, ops.E[6] @ z)
-            run.out(t0 + h, mode, vals[7])
-            return mode, z
+            return mode, lp.fix(mode, ops.E[6] @ z)
         pts = ops.pts
         best, which = math.inf, -1
         for q in np.nonzero(bad.any(axis=0))[0]:
@@ -458,9 +466,7 @@ def _march_step(run: _Run, mode: Mode, z: np.ndarray, t0: float, h: float,
             cut = math.inf
         if not math.isfinite(cut):
             run.piece(mode, z, t0 + tau0, ops, vals)
-            z = lp.fix(mode, ops.E[6] @ z)
-            run.out(t0 + h, mode, vals[7])
-            return mode, z
+            return mode, lp.fix(mode, ops.E[6] @ z)
         if cut > 0.0:
             ops_c = lp.ops(mode, cut, cache=False)
             run.piece(mode, z, t0 + tau0, ops_c, lp.slide_v(mode, ops_c.P @ z))
@@ -473,14 +479,12 @@ def _march_step(run: _Run, mode: Mode, z: np.ndarray, t0: float, h: float,
                                    f"{t0 + tau0:.15g} s (mode {_name(mode)})")
         tau0 += cut
         b = lp.basis(mode, z)
-        run.out(t0 + tau0, mode, b)
         if cut == best:                  # a switching event (else only a zero of e)
             u_l, du_l = lp.u_du(mode, b)
             mode = lp.after(mode, names[which], b)
             z = lp.fix(mode, z)
             b = lp.basis(mode, z)
             u_r, du_r = lp.u_du(mode, b)
-            run.out(t0 + tau0, mode, b)
             run.switches.append((t0 + tau0, _name(mode)))
             if len(run.switches) > MAX_EVENTS:
                 raise ParameterError(f"output_limits: more than {MAX_EVENTS} switching "
@@ -584,7 +588,6 @@ def run_saturated(plant: Plant, pid: PID, implementation: Implementation, horizo
                 nodes.append([0.0, u_r, u_r, du_r, du_r])
             else:
                 nodes[-1][2], nodes[-1][4] = u_r, du_r
-            run.out(t_j + a, mode, b)
             end = min(hstep, horizon - (t_j + a))
             regular = end == hstep
             mode, z = _march_step(run, mode, z, t_j + a, end, regular, nodes, a, snap)
@@ -593,14 +596,12 @@ def run_saturated(plant: Plant, pid: PID, implementation: Implementation, horizo
             nodes.append([bnd, u_l, u_l, du_l, du_l])
         prev = np.array(nodes)
         j += 1
-    t = np.array(run.t)
-    y, dy, u, v = (np.array(a) for a in (run.y, run.dy, run.u, run.v))
+    t, y, dy, u, v, ints, ext = run.finish()
     # drop exact repeats (a node listed as the end of one step and the start of the next
     # with the same values)
     keep = np.r_[True, (np.diff(t) != 0.0) | (np.diff(y) != 0.0) | (np.diff(dy) != 0.0)
                  | (np.diff(u) != 0.0)]
     t = np.maximum.accumulate(t[keep])
-    ints = {"ise": run.ise, "iae": run.iae, "itae": run.itae, "itse": run.itse}
     return SaturatedRun(t=t, y=y[keep], dy=dy[keep], u=u[keep], v=v[keep],
                         switches=tuple(run.switches), integrals=ints,
-                        extremes=np.array(run.ext), Tt=Tt)
+                        extremes=ext, Tt=Tt)
