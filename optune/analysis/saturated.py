@@ -41,7 +41,7 @@ by theta, is a node of every later interval, so u's kinks fall on nodes and are
 interpolated with their left and right derivatives. The only approximation is the
 Hermite interpolation of w (O(h^4) on smooth stretches, the kinks on nodes): with the
 limits out of reach the response is :func:`optune.simulate`'s to rounding (tests), and
-halving the step changes the metrics by < 1e-6 relative on the paper's cases.
+quartering the step changes the metrics by < 1e-6 relative on the paper's cases.
 
 Metrics of the continuous output, exact between events: the integrals by 6-point
 Gauss-Legendre on every piece, the pieces cut at the zeros of e (located like the
