@@ -384,7 +384,7 @@ class _Run:
         u = np.where(lin[:, None], np.clip(ends[:, :, 2], lp.lo, lp.hi), lim[:, None])
         t = np.stack([t0, t0 + pts[:, 7]], axis=1)
         ext_t, ext_y = [t.ravel()], [ends[:, :, 0].ravel()]
-        dys = V[:, :, 1]
+        dys = np.where(np.isfinite(V[:, :, 1]), V[:, :, 1], 0.0)
         for p, i in zip(*np.nonzero(dys[:, :-1] * dys[:, 1:] < 0.0), strict=True):
             mode, z = self.modes[p], self.z[p]
 
@@ -424,7 +424,8 @@ def _march_step(run: _Run, mode: Mode, z: np.ndarray, t0: float, h: float,
         e = lp.r - vals[:, 0]
         if abs(e[0]) <= _TOL * (abs(lp.r) + abs(vals[0, 0])):
             e = e[1:]                         # a zero of e at the start: its sign is noise
-        if not bad.any() and not (e[:-1] * e[1:] < 0.0).any():     # the usual step
+        if (not bad.any() and not (e[:-1] * e[1:] < 0.0).any()) \
+                or not np.isfinite(vals).all():      # the usual step (or a diverged loop)
             run.piece(mode, z, t0 + tau0, ops, vals)
             return mode, lp.fix(mode, ops.E[6] @ z)
         pts = ops.pts
@@ -457,6 +458,8 @@ def _march_step(run: _Run, mode: Mode, z: np.ndarray, t0: float, h: float,
                     cut_e = brentq(fe, float(pts[i0]), float(pts[i1]), xtol=1e-14,
                                    rtol=1e-15)
                 break
+        if not snap < cut_e < L - snap:   # a zero of e (next to) an end: no cut needed
+            cut_e = math.inf
         if best < snap:       # an event (next to) the piece's start: switch there
             best = 0.0
         elif best > L - snap:  # (next to) its end: taken at the next step's start
@@ -558,45 +561,52 @@ def run_saturated(plant: Plant, pid: PID, implementation: Implementation, horizo
     prev: np.ndarray | None = None       # rows: offset, u_l, u_r, du_l, du_r
     j = 0
     i0 = lp.i0
-    while j * theta < horizon * (1.0 - 1e-12):
-        t_j = j * theta
-        if prev is None:
-            offs = base
-            W = np.zeros((offs.size, 4))
-        else:
-            offs = prev[:, 0]
-            W = prev[:, 1:].copy()
-            W[:, :2] += d
-        nodes: list[list[float]] = []
-        for i in range(offs.size - 1):
-            a, bnd = float(offs[i]), float(offs[i + 1])
-            if t_j + a >= horizon * (1.0 - 1e-12):
-                break
-            hstep = bnd - a
-            z = z.copy()
-            z[i0:i0 + 4] = _cubic(W[i, 1], W[i, 3], W[i + 1, 0], W[i + 1, 2], hstep)
-            if i == 0 or lp.R[0, i0] != 0.0:
-                mode2 = _consistent(lp, mode, z)
-                if mode2 != mode:
-                    mode = mode2
-                    z = lp.fix(mode, z)
-                    if t_j + a > 0.0:
-                        run.switches.append((t_j + a, _name(mode)))
-            b = lp.basis(mode, z)
-            u_r, du_r = lp.u_du(mode, b)
-            if i == 0:
-                nodes.append([0.0, u_r, u_r, du_r, du_r])
+    # (an unstable loop without limits may overflow: NaN from there on, below)
+    with np.errstate(over="ignore", invalid="ignore"):
+        while j * theta < horizon * (1.0 - 1e-12):
+            t_j = j * theta
+            if prev is None:
+                offs = base
+                W = np.zeros((offs.size, 4))
             else:
-                nodes[-1][2], nodes[-1][4] = u_r, du_r
-            end = min(hstep, horizon - (t_j + a))
-            regular = end == hstep
-            mode, z = _march_step(run, mode, z, t_j + a, end, regular, nodes, a, snap)
-            b = lp.basis(mode, z)
-            u_l, du_l = lp.u_du(mode, b)
-            nodes.append([bnd, u_l, u_l, du_l, du_l])
-        prev = np.array(nodes)
-        j += 1
-    t, y, dy, u, v, ints, ext = run.finish()
+                offs = prev[:, 0]
+                W = prev[:, 1:].copy()
+                W[:, :2] += d
+            nodes: list[list[float]] = []
+            for i in range(offs.size - 1):
+                a, bnd = float(offs[i]), float(offs[i + 1])
+                if t_j + a >= horizon * (1.0 - 1e-12):
+                    break
+                hstep = bnd - a
+                z = z.copy()
+                z[i0:i0 + 4] = _cubic(W[i, 1], W[i, 3], W[i + 1, 0], W[i + 1, 2], hstep)
+                if i == 0 or lp.R[0, i0] != 0.0:
+                    mode2 = _consistent(lp, mode, z)
+                    if mode2 != mode:
+                        mode = mode2
+                        z = lp.fix(mode, z)
+                        if t_j + a > 0.0:
+                            run.switches.append((t_j + a, _name(mode)))
+                b = lp.basis(mode, z)
+                u_r, du_r = lp.u_du(mode, b)
+                if i == 0:
+                    nodes.append([0.0, u_r, u_r, du_r, du_r])
+                else:
+                    nodes[-1][2], nodes[-1][4] = u_r, du_r
+                end = min(hstep, horizon - (t_j + a))
+                regular = end == hstep
+                mode, z = _march_step(run, mode, z, t_j + a, end, regular, nodes, a, snap)
+                b = lp.basis(mode, z)
+                u_l, du_l = lp.u_du(mode, b)
+                nodes.append([bnd, u_l, u_l, du_l, du_l])
+            prev = np.array(nodes)
+            j += 1
+    with np.errstate(over="ignore", invalid="ignore"):
+        t, y, dy, u, v, ints, ext = run.finish()
+    # an unstable loop without limits may leave the float range: NaN from there on
+    # (as optune.simulate's Response)
+    gone = np.logical_or.accumulate(~(np.isfinite(y) & np.isfinite(dy) & np.isfinite(u)))
+    y, dy, u, v = (np.where(gone, np.nan, a) for a in (y, dy, u, v))
     # drop exact repeats (a node listed as the end of one step and the start of the next
     # with the same values)
     keep = np.r_[True, (np.diff(t) != 0.0) | (np.diff(y) != 0.0) | (np.diff(dy) != 0.0)

@@ -356,3 +356,20 @@ def test_what_the_continuous_limited_loop_refuses():
         simulate_deployed(PAPER_PLANT, PAPER_PID, Implementation(0.05), 5.0, step=0.01)
     with pytest.raises(ParameterError, match="^horizon: "):
         simulate_deployed(PAPER_PLANT, PAPER_PID, impl, -1.0)
+
+
+def test_an_unstable_loop_grows_without_limits_and_cycles_with_them():
+    """Three times the paper's kp: the linear loop is unstable (as optune.simulate
+    says); with limits +-2 the output stays bounded and switches periodically (a limit
+    cycle)."""
+    pid = PID(3 * PAPER_PID.kp, PAPER_PID.ki, PAPER_PID.kd, PAPER_PID.tf)
+    free = simulate_deployed(PAPER_PLANT, pid, Implementation(), 20.0)
+    ref = simulate(PAPER_PLANT, pid, 20.0)
+    assert np.max(np.abs(free.y[free.t > 15.0])) > 1e3
+    common = np.intersect1d(ref.t, free.t)
+    np.testing.assert_allclose(np.interp(common, free.t, free.y),
+                               np.interp(common, ref.t, ref.y), rtol=1e-9, atol=1e-12)
+    lim = simulate_deployed(PAPER_PLANT, pid, Implementation(output_limits=(-2, 2)), 20.0)
+    assert np.max(np.abs(lim.y)) < 2.0 and len(lim.switches) > 20
+    gaps = np.diff([t for t, m in lim.switches if m == "saturated_high"][-4:])
+    np.testing.assert_allclose(gaps, gaps[0], rtol=1e-3)
