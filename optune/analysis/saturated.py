@@ -37,7 +37,7 @@ The switching events are located by Brent's method (1e-14 s) on the exact event
 functions (v - L, ki e, g, g + ki e, linear in zeta) where one of them leaves its sign
 between the checkpoints (six Gauss points and the end of every step); the step is cut
 there and the new mode continues with the same polynomial. Each event's time, shifted
-by theta, is a node of every later interval, so u's kinks fall on nodes and are
+by theta, is a node of the next three intervals, so u's kinks fall on nodes and are
 interpolated with their left and right derivatives. The only approximation is the
 Hermite interpolation of w (O(h^4) on smooth stretches, the kinks on nodes): with the
 limits out of reach the response is :func:`optune.simulate`'s to rounding (tests), and
@@ -80,6 +80,12 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(6)
 _TOL = 1e-11
 #: Events closer than this fraction of theta to a node (or to each other) are taken there.
 _SNAP = 1e-10
+#: Intervals after its own in which a switch's time (plus j theta) stays a node: the
+#: delayed input has a kink there in the next interval, a jump of its second derivative
+#: in the one after, of its third in the third; from then on it is smooth enough for the
+#: cubic (keeping them all makes the nodes grow with the switches: a limit cycle's run
+#: quadratic in its horizon).
+_GENERATIONS = 3
 #: Zero-length transitions at one time before the run is declared inconsistent.
 _MAX_BOUNCES = 6
 
@@ -495,7 +501,7 @@ def _march_step(run: _Run, mode: Mode, z: np.ndarray, t0: float, h: float,
             if off0 + tau0 - interval_nodes[-1][0] < snap:    # on the last node
                 interval_nodes[-1][2], interval_nodes[-1][4] = u_r, du_r
             else:
-                interval_nodes.append([off0 + tau0, u_l, u_r, du_l, du_r])
+                interval_nodes.append([off0 + tau0, u_l, u_r, du_l, du_r, _GENERATIONS])
     return mode, z
 
 
@@ -558,7 +564,7 @@ def run_saturated(plant: Plant, pid: PID, implementation: Implementation, horizo
     z[lp.i1] = 1.0
     mode = lp.classify(lp.basis((_LIN, 0), z))
     run.switches.append((0.0, _name(mode)))
-    prev: np.ndarray | None = None       # rows: offset, u_l, u_r, du_l, du_r
+    prev: np.ndarray | None = None   # rows: offset, u_l, u_r, du_l, du_r, generations left
     j = 0
     i0 = lp.i0
     # (an unstable loop without limits may overflow: NaN from there on, below)
@@ -566,11 +572,13 @@ def run_saturated(plant: Plant, pid: PID, implementation: Implementation, horizo
         while j * theta < horizon * (1.0 - 1e-12):
             t_j = j * theta
             if prev is None:
-                offs = base
+                offs, life = base, np.full(base.size, math.inf)
                 W = np.zeros((offs.size, 4))
             else:
-                offs = prev[:, 0]
-                W = prev[:, 1:].copy()
+                # the base nodes always, a switch's time for _GENERATIONS more intervals
+                keep = prev[:, 5] >= 1.0
+                offs, life = prev[keep, 0], prev[keep, 5] - 1.0
+                W = prev[keep, 1:5].copy()
                 W[:, :2] += d
             nodes: list[list[float]] = []
             for i in range(offs.size - 1):
@@ -590,7 +598,7 @@ def run_saturated(plant: Plant, pid: PID, implementation: Implementation, horizo
                 b = lp.basis(mode, z)
                 u_r, du_r = lp.u_du(mode, b)
                 if i == 0:
-                    nodes.append([0.0, u_r, u_r, du_r, du_r])
+                    nodes.append([0.0, u_r, u_r, du_r, du_r, life[0]])
                 else:
                     nodes[-1][2], nodes[-1][4] = u_r, du_r
                 end = min(hstep, horizon - (t_j + a))
@@ -598,7 +606,7 @@ def run_saturated(plant: Plant, pid: PID, implementation: Implementation, horizo
                 mode, z = _march_step(run, mode, z, t_j + a, end, regular, nodes, a, snap)
                 b = lp.basis(mode, z)
                 u_l, du_l = lp.u_du(mode, b)
-                nodes.append([bnd, u_l, u_l, du_l, du_l])
+                nodes.append([bnd, u_l, u_l, du_l, du_l, life[i + 1]])
             prev = np.array(nodes)
             j += 1
     with np.errstate(over="ignore", invalid="ignore"):
