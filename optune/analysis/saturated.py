@@ -187,7 +187,8 @@ class _Loop:
         self.R = np.vstack([Y, DY, V, G])
         self._M: dict[Mode, np.ndarray] = {}
         self._ops: dict[tuple[Mode, float], _Ops] = {}
-        self._ev: dict[Mode, tuple[np.ndarray, np.ndarray, tuple[str, ...]]] = {}
+        self._ev: dict[Mode, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                   tuple[str, ...]]] = {}
 
     # ------------------------------------------------------------------ modes
     def limit(self, side: int) -> float:
@@ -327,12 +328,16 @@ class _Loop:
             self._ops[key] = out
         return out
 
-    def coefficients(self, mode: Mode) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-        """:meth:`events` with the coefficients' absolute values (cached)."""
+    def coefficients(self, mode: Mode
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
+        """:meth:`events` split into the basis part (4, k) and the constant (k,), each
+        with its absolute value (the rounding tolerance; cached)."""
         hit = self._ev.get(mode)
         if hit is None:
             coef, names = self.events(mode)
-            hit = self._ev[mode] = (coef, np.abs(coef), names)
+            a = np.abs(coef)
+            hit = self._ev[mode] = (coef[:4].copy(), coef[4].copy(), a[:4].copy(),
+                                    a[4] + 1e-300, names)
         return hit
 
     def at(self, mode: Mode, z: np.ndarray, tau: float) -> np.ndarray:
@@ -413,10 +418,11 @@ def _first_root(f, a: float, fa: float, b: float) -> float:
 
 def _march_step(run: _Run, mode: Mode, z: np.ndarray, t0: float, h: float,
                 regular: bool, interval_nodes: list[list[float]], off0: float, snap: float
-                ) -> tuple[Mode, np.ndarray]:
+                ) -> tuple[Mode, np.ndarray, np.ndarray]:
     """Propagate one step [t0, t0 + h] (the cubic in z), cutting it at the events and
     at the zeros of e; an event's offset (off0 + tau) is added to ``interval_nodes``
-    with u's left and right values. Returns the mode and the state at its end."""
+    with u's left and right values. Returns the mode, the state and the basis values at
+    its end."""
     lp = run.loop
     tau0 = 0.0
     bounces = 0
@@ -424,16 +430,16 @@ def _march_step(run: _Run, mode: Mode, z: np.ndarray, t0: float, h: float,
         L = h - tau0
         ops = lp.ops(mode, L, cache=regular and tau0 == 0.0)
         vals = lp.slide_v(mode, ops.P @ z)                         # (8, 4)
-        coef, acoef, names = lp.coefficients(mode)
-        F = vals @ coef[:4] + coef[4]                               # (8, k)
-        bad = F < -_TOL * (np.abs(vals) @ acoef[:4] + acoef[4] + 1e-300)
+        c4, c1, a4, a1, names = lp.coefficients(mode)
+        F = vals @ c4 + c1                                          # (8, k)
+        bad = F < -_TOL * (np.abs(vals) @ a4 + a1)
         e = lp.r - vals[:, 0]
         if abs(e[0]) <= _TOL * (abs(lp.r) + abs(vals[0, 0])):
             e = e[1:]                         # a zero of e at the start: its sign is noise
         if (not bad.any() and not (e[:-1] * e[1:] < 0.0).any()) \
                 or not np.isfinite(vals).all():      # the usual step (or a diverged loop)
             run.piece(mode, z, t0 + tau0, ops, vals)
-            return mode, lp.fix(mode, ops.E[6] @ z)
+            return mode, lp.fix(mode, ops.E[6] @ z), vals[7]
         pts = ops.pts
         best, which = math.inf, -1
         for q in np.nonzero(bad.any(axis=0))[0]:
@@ -441,7 +447,7 @@ def _march_step(run: _Run, mode: Mode, z: np.ndarray, t0: float, h: float,
             if p == 0:
                 tau = 0.0
             else:
-                c = coef[:, q]
+                c = np.append(c4[:, q], c1[q])
 
                 def fq(tau: float, c=c, mode=mode, z=z) -> float:
                     bb = lp.slide_v(mode, lp.R @ lp.at(mode, z, tau))
@@ -475,7 +481,7 @@ def _march_step(run: _Run, mode: Mode, z: np.ndarray, t0: float, h: float,
             cut = math.inf
         if not math.isfinite(cut):
             run.piece(mode, z, t0 + tau0, ops, vals)
-            return mode, lp.fix(mode, ops.E[6] @ z)
+            return mode, lp.fix(mode, ops.E[6] @ z), vals[7]
         if cut > 0.0:
             ops_c = lp.ops(mode, cut, cache=False)
             run.piece(mode, z, t0 + tau0, ops_c, lp.slide_v(mode, ops_c.P @ z))
@@ -502,7 +508,7 @@ def _march_step(run: _Run, mode: Mode, z: np.ndarray, t0: float, h: float,
                 interval_nodes[-1][2], interval_nodes[-1][4] = u_r, du_r
             else:
                 interval_nodes.append([off0 + tau0, u_l, u_r, du_l, du_r, _GENERATIONS])
-    return mode, z
+    return mode, z, lp.basis(mode, z)
 
 
 def _consistent(lp: _Loop, mode: Mode, z: np.ndarray) -> Mode:
@@ -603,8 +609,8 @@ def run_saturated(plant: Plant, pid: PID, implementation: Implementation, horizo
                     nodes[-1][2], nodes[-1][4] = u_r, du_r
                 end = min(hstep, horizon - (t_j + a))
                 regular = end == hstep
-                mode, z = _march_step(run, mode, z, t_j + a, end, regular, nodes, a, snap)
-                b = lp.basis(mode, z)
+                mode, z, b = _march_step(run, mode, z, t_j + a, end, regular, nodes, a,
+                                         snap)
                 u_l, du_l = lp.u_du(mode, b)
                 nodes.append([bnd, u_l, u_l, du_l, du_l, life[i + 1]])
             prev = np.array(nodes)
