@@ -531,8 +531,29 @@ def run_saturated(plant: Plant, pid: PID, implementation: Implementation, horizo
                   r: float, d: float, step: float | None = None) -> SaturatedRun:
     """The event-driven simulation of the continuous limited loop (module docstring).
 
-    The arguments are checked by the caller (:func:`optune.analysis.deployed.simulate_deployed`)
-    but for what only this loop needs.
+    The arguments are checked by the caller
+    (:func:`optune.analysis.deployed.simulate_deployed`) but for what only this loop
+    needs.
+
+    Parameters
+    ----------
+    plant : FOPTD, SOPTD, IPTD or RationalPlant
+        With a delay theta > 0.
+    pid : PID
+        Gains and setpoint weights; a derivative needs its filter (tf > 0).
+    implementation : Implementation
+        Continuous: its ``output_limits`` (None = unbounded), ``anti_windup`` and
+        ``tracking_time`` are used.
+    horizon : float
+        End time in s.
+    r, d : float
+        The setpoint and load steps at t = 0 (one of them 0).
+    step : float, optional
+        The target step of the grid (:func:`optune.simulate`'s default when None).
+
+    Returns
+    -------
+    SaturatedRun
 
     Raises
     ------
