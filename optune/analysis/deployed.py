@@ -75,8 +75,7 @@ from scipy.optimize import brentq, minimize_scalar
 from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.discrete import DiscretePID, Implementation, discretise
-from ..model.plant import default_horizon
-from ..model.plants import Plant, is_plant, time_scales
+from ..model.plants import Plant, default_horizon, is_plant, time_scales
 from ..spec import RESPONSES
 from .metrics import Metrics, step_metrics
 from .saturated import run_saturated
@@ -245,8 +244,8 @@ class _Propagators:
 
 @functools.lru_cache(maxsize=32)
 def _propagators_of(key: tuple) -> _Propagators:
-    n, Ts, theta, fast, D, *nums = key
-    nums = np.array(nums, dtype=float)
+    n, Ts, theta, fast, D, *flat = key
+    nums = np.array(flat, dtype=float)
     A = nums[:n * n].reshape(n, n)
     B, C = nums[n * n:n * n + n], nums[n * n + n:n * n + 2 * n]
     m, phi = delay_split(theta, Ts)
@@ -677,7 +676,7 @@ def simulate_deployed(
         continuous (``sample_time`` None) with its limits and anti-windup (without limits
         it is :func:`optune.simulate`'s loop).
     horizon : float, optional
-        End time in s (default :func:`~optune.model.plant.default_horizon`).
+        End time in s (default :meth:`~optune.model.plants.Plant.default_horizon`).
     scenario : {"setpoint", "disturbance"}
         A step of ``size`` in r, or in the load d at the plant input, at t = 0.
     size : float

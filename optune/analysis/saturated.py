@@ -62,7 +62,7 @@ from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.discrete import RULE, Implementation, tracking_time_rule
 from ..model.plants import Plant
-from .simulation import _default_step, _fast, _interval_nodes
+from .grid import default_step, graded_scale, interval_nodes
 
 __all__ = ["MAX_EVENTS", "MAX_STEPS", "MODES", "SaturatedRun", "run_saturated"]
 
@@ -202,6 +202,7 @@ class _Loop:
             if kind in (_LIN, _SAT):
                 M[self.iI] = self.Ilin
                 if kind == _SAT and self.aw == "back_calculation":
+                    assert self.Tt is not None      # back-calculation has a tracking time
                     M[self.iI] += (self.limit(side) * self.one - self.V) / self.Tt
             self._M[mode] = M
         return M
@@ -212,7 +213,8 @@ class _Loop:
         kind, s = mode
         ki, r = self.ki, self.r
         kie = np.array([-ki, 0.0, 0.0, 0.0, ki * r])          # ki e
-        cols, names = [], []
+        cols: list[list[float] | np.ndarray] = []
+        names: list[str] = []
         if kind == _LIN:
             if math.isfinite(self.hi):
                 cols.append([0.0, 0.0, -1.0, 0.0, self.hi])
@@ -577,9 +579,9 @@ def run_saturated(plant: Plant, pid: PID, implementation: Implementation, horizo
         tt = implementation.tracking_time
         Tt = tracking_time_rule(pid) if tt == RULE else float(tt)
     lp = _Loop(plant, pid, lo, hi, aw, Tt, r, d)
-    h = _default_step(plant, horizon, step)
+    h = default_step(plant, horizon, step)
     filt = pid.kd != 0.0
-    base = _interval_nodes(theta, _fast(plant, pid.tf if filt else None, h), h)
+    base = interval_nodes(theta, graded_scale(plant, pid.tf if filt else None, h), h)
     steps = math.ceil(horizon / theta - 1e-12) * (base.size - 1)
     if steps > MAX_STEPS:
         raise ParameterError(f"horizon: {horizon:g} s is {steps} steps of the continuous "

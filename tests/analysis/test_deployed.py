@@ -35,8 +35,7 @@ from optune.analysis.simulation import simulate
 from optune.errors import ParameterError
 from optune.model.controller import PID
 from optune.model.discrete import Implementation, tracking_time_rule
-from optune.model.plant import FOPTD, PAPER_PLANT
-from optune.model.plants import IPTD, SOPTD, RationalPlant
+from optune.model.plants import FOPTD, IPTD, PAPER_PLANT, SOPTD, RationalPlant
 
 ct = pytest.importorskip("control")
 

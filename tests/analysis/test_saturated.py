@@ -26,8 +26,7 @@ from optune.analysis.simulation import simulate
 from optune.errors import ParameterError
 from optune.model.controller import PID
 from optune.model.discrete import Implementation, tracking_time_rule
-from optune.model.plant import FOPTD, PAPER_PLANT
-from optune.model.plants import IPTD, SOPTD, RationalPlant
+from optune.model.plants import FOPTD, IPTD, PAPER_PLANT, SOPTD, RationalPlant
 
 #: The paper's optimum (README, tests/golden/paper_result.json).
 PAPER_PID = PID(2.598189089444988, 2.3082646235055857, 0.28701615042349626, 0.01)
