@@ -33,8 +33,16 @@ from .errors import NUMBER_RULES, ConfigError, ParameterError, require_number
 from .model.controller import PID, Structure
 from .model.forms import TIME_UNITS
 from .model.pade import MAX_ORDER
-from .model.plant import FOPTD, PlantBox, default_horizon
-from .model.plants import IPTD, SOPTD, Plant, RationalPlant, is_plant, plant_kind
+from .model.plants import (
+    FOPTD,
+    IPTD,
+    SOPTD,
+    Plant,
+    PlantBox,
+    RationalPlant,
+    is_plant,
+    plant_kind,
+)
 from .model.plants import KINDS as PLANT_KINDS
 from .validation import (
     check_choice,
@@ -83,7 +91,7 @@ DEFAULT_FILTER_N: float = 10.0
 #: The objective over a set of plants: the nominal plant's, the worst over the set, or
 #: the mean over the set's centre, vertices, extra plants and nominal plant.
 ROBUST_MODES: tuple[str, ...] = ("nominal", "worst", "mean")
-#: The uncertain plant parameters, YAML name -> :class:`~optune.model.plant.FOPTD`
+#: The uncertain plant parameters, YAML name -> :class:`~optune.model.plants.FOPTD`
 #: attribute.
 UNCERTAIN: Mapping[str, str] = MappingProxyType(
     {"gain": "k", "time_constant": "tau", "delay": "theta"})
@@ -599,7 +607,7 @@ def _check_plants(value: Any, name: str, error: type[ParameterError]) -> tuple[F
     out = []
     for i, item in enumerate(value):
         where = f"{name}[{i}]"
-        if isinstance(item, FOPTD):
+        if PlantBox.serves(item):
             out.append(item)
             continue
         if is_plant(item):
@@ -608,7 +616,7 @@ def _check_plants(value: Any, name: str, error: type[ParameterError]) -> tuple[F
             raise error(f"{where}: must be a plant {{gain, time_constant, delay}}, "
                         f"got {show_value(item)}")
         plant = check_plant(item, where, error, types=ROBUST_TYPES)
-        assert isinstance(plant, FOPTD)
+        assert PlantBox.serves(plant)   # a robust type
         out.append(plant)
     return tuple(out)
 
@@ -941,7 +949,7 @@ class Uncertainty:
         """
         names = PYTHON if names is None else names
         check_robust_plant(plant, self, (), names)
-        assert isinstance(plant, FOPTD)   # the robust types: the FOPTD
+        assert PlantBox.serves(plant)   # check_robust_plant refused the others
         iv: dict[str, tuple[float, float]] = {}
         for key, attr in UNCERTAIN.items():
             x = getattr(plant, attr)
@@ -1120,7 +1128,7 @@ class TuneSpec:
         (setpoint, disturbance) weights for "both".
     horizon : float or None
         Seconds; None = automatic (:func:`plant_horizon`: for an FOPTD
-        :func:`optune.model.plant.default_horizon`, at least the paper's 10 s for
+        :meth:`optune.model.plants.Plant.default_horizon`, at least the paper's 10 s for
         tau + theta ~ 1).
     tf : float or None
         Derivative filter time constant in seconds, > 0 (fixed) ...
@@ -1232,6 +1240,7 @@ class TuneSpec:
         elif self.tf is not None:
             tf = self.tf
         else:
+            assert self.filter_n is not None  # check_filter: a PD/PID has tf or filter_n
             tf = PID.tf_from_n(kp, kd, float(self.filter_n))
         return PID(kp=kp, ki=ki, kd=kd, tf=tf, b=self.b, c=self.c)
 
@@ -1283,9 +1292,9 @@ class TuneSpec:
 def plant_horizon(plant: Plant) -> float:
     """The automatic horizon in seconds for ``plant`` (no ``objective.horizon``).
 
-    An FOPTD: max(:func:`~optune.model.plant.default_horizon`, 10 (theta + tau)/1.3),
+    An FOPTD: max(:meth:`~optune.model.plants.Plant.default_horizon`, 10 (theta + tau)/1.3),
     the paper's 10 s for its theta + tau = 1.3 s, as it always was. Any other plant:
-    :func:`~optune.model.plant.default_horizon` (8 theta + 4 T_sum for a stable plant,
+    :meth:`~optune.model.plants.Plant.default_horizon` (8 theta + 4 T_sum for a stable plant,
     40 (theta + T_sum/2) for an integrating one, an inverse response counted as delay).
 
     Raises
@@ -1294,14 +1303,14 @@ def plant_horizon(plant: Plant) -> float:
         ``horizon: ...`` for a plant without a time scale (a pure integrator without
         delay, k/s): its loop's speed is set by the gains alone; give a horizon.
     """
-    if isinstance(plant, FOPTD):
-        return max(default_horizon(plant), 10.0 * (plant.theta + plant.tau) / 1.3)
+    if isinstance(plant, FOPTD):   # the paper's rule, so that FOPTD results stay as they were
+        return max(plant.default_horizon(), 10.0 * (plant.theta + plant.tau) / 1.3)
     roots = [*plant.poles(), *plant.zeros()]
     if plant.theta == 0.0 and not any(abs(r) > 0.0 for r in roots):
         raise ParameterError(f"horizon: the plant {plant.describe()} has no time scale (no "
                              "delay, no lag): give a horizon (in units.time, s by default), "
                              "got null")
-    return default_horizon(plant)
+    return plant.default_horizon()
 
 
 def first_order(spec: TuneSpec) -> int:

@@ -29,7 +29,7 @@ from optune.cli import main
 from optune.errors import ParameterError
 from optune.io.robust import QUANTITY_LABELS
 from optune.model.controller import PID, Structure
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.spec import CONSTRAINT, CONSTRAINT_KEYS, CONSTRAINTS, FIELD, Constraints, TuneSpec
 from optune.study.schema import SWEEPABLE_FIELDS
 from optune.tuning import exact_polish, nlp

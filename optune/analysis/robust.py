@@ -31,8 +31,7 @@ from scipy.optimize import minimize
 
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.plant import FOPTD, PlantBox
-from ..model.plants import Plant
+from ..model.plants import FOPTD, Plant, PlantBox
 from ..spec import CONSTRAINT_KEYS, TuneSpec
 from .verification import LoopFigures, Verification, excess, measure, verify
 
@@ -343,7 +342,7 @@ def _maximise(box: PlantBox, start: FOPTD, pid: PID, spec: TuneSpec,
     seen: list[PlantCheck] = []
 
     def f(u: np.ndarray) -> float:
-        c = _check(box.at(u), "search", pid, spec)
+        c = _check(box.at(u.tolist()), "search", pid, spec)
         seen.append(c)
         v = value(c)
         return -v if math.isfinite(v) else -1e12

@@ -36,8 +36,7 @@ from scipy.optimize import least_squares
 from scipy.stats import t as student_t
 
 from ..errors import DataError, ParameterError
-from ..model.plant import FOPTD
-from ..model.plants import IPTD, SOPTD
+from ..model.plants import FOPTD, IPTD, SOPTD
 from .data import Labels, noise_level
 from .noise import NoiseModel, autocorrelation, calibrated_covariance, fit_noise, gram_inverse
 from .response import InputSteps
@@ -266,7 +265,7 @@ class StepFit:
                 return p.damping
         if isinstance(p, IPTD) and name == "tau" and p.time_constant is not None:
             return p.time_constant
-        if isinstance(p, FOPTD) and name == "tau":
+        if isinstance(p, FOPTD) and name == "tau":   # the fits name the one lag tau
             return p.tau
         raise ParameterError(f"name: not a parameter of this fit ({', '.join(self.parameters)}), "
                              f"got {name!r}")

@@ -55,8 +55,7 @@ import yaml
 
 from ..errors import ConfigError, ParameterError
 from ..model.controller import Structure
-from ..model.plant import FOPTD
-from ..model.plants import Plant, is_plant
+from ..model.plants import FOPTD, Plant, PlantBox, is_plant
 from ..spec import (
     CONSTRAINT_KEYS,
     DEFAULT_FILTER_N,
@@ -438,14 +437,11 @@ class TuneConfig:
         written with :func:`yaml.safe_dump`; ``parse_config(cfg.to_dict()) == cfg``.
         """
         units = {"output_span": self.units.output_span, "input_span": self.units.input_span}
-        if isinstance(self.plant, FOPTD):   # as it always was (no type: result.json, ids)
-            plant: dict[str, Any] = {
-                "gain": self.plant.k, "time_constant": self.plant.tau,
-                "delay": self.plant.theta,
-                "uncertainty": None if self.uncertainty is None
-                else self.uncertainty.to_dict(), "units": units}
-        else:   # robust tuning is for an FOPTD: no uncertainty
-            plant = {**self.plant.to_config(), "units": units}
+        plant: dict[str, Any] = self.plant.to_config()   # an FOPTD's: no type (ids)
+        if PlantBox.serves(self.plant):   # a plant with a box: its uncertainty, null or not
+            plant["uncertainty"] = (None if self.uncertainty is None
+                                    else self.uncertainty.to_dict())
+        plant["units"] = units
         return {
             "name": self.name,
             "plant": plant,
@@ -465,8 +461,8 @@ class TuneConfig:
 
 
 def check_keys(mapping: Mapping[Any, Any], path: str, allowed: Sequence[str]) -> None:
-    """Refuse keys of ``mapping`` that are not in ``allowed`` (:func:`optune.spec.check_keys`
-    with :class:`ConfigError`)."""
+    """Refuse keys of ``mapping`` that are not in ``allowed``
+    (:func:`optune.validation.check_keys` with :class:`ConfigError`)."""
     _check_keys(mapping, path, allowed, ConfigError)
 
 
@@ -636,7 +632,7 @@ class _StrictLoader(yaml.SafeLoader):
         self._paths = _mapping_paths(node)
         return super().construct_document(node)
 
-    def construct_mapping(self, node: yaml.Node, deep: bool = False) -> dict[Any, Any]:
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         if isinstance(node, yaml.MappingNode):
             self._refuse_duplicates(node)
         return super().construct_mapping(node, deep=deep)

@@ -37,6 +37,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from types import MappingProxyType
+from typing import overload
 
 import numpy as np
 from scipy.optimize import minimize
@@ -53,7 +54,6 @@ from ..analysis.simulation import (
 )
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.plant import FOPTD
 from ..model.plants import Plant
 from ..spec import TuneSpec
 from .nlp import FEEDTHROUGH_MAX, FINE_MIN, MS_GRID, loop_feedthrough
@@ -108,7 +108,7 @@ class PolishResult:
     gradients: str   # "exact" or "finite differences"
 
 
-def exact_gradients_available(plant: FOPTD, spec: TuneSpec) -> bool:
+def exact_gradients_available(plant: Plant, spec: TuneSpec) -> bool:
     """True if the polish can use exact gradients for ``spec`` on ``plant``: a delay, a
     fixed derivative filter (or none) and only constraints with exact rows
     (:data:`POLISH_ROWS`)."""
@@ -146,6 +146,12 @@ def _with_filter(spec: TuneSpec, pid: PID) -> PID:
     return pid
 
 
+@overload
+def _segment_peaks(t: np.ndarray, y: np.ndarray, dy: np.ndarray
+                   ) -> tuple[np.ndarray, None]: ...
+@overload
+def _segment_peaks(t: np.ndarray, y: np.ndarray, dy: np.ndarray, sy: np.ndarray,
+                   sdy: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 def _segment_peaks(t: np.ndarray, y: np.ndarray, dy: np.ndarray, sy: np.ndarray | None = None,
                    sdy: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """The largest value of the Hermite interpolant of y on every step (the peak the
@@ -460,7 +466,7 @@ POLISH_ROWS: Mapping[str, PolishRows] = MappingProxyType({
 })
 
 
-def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
+def _exact_terms(plant: Plant, pid: PID, spec: TuneSpec, horizon: float,
                  w_ms: np.ndarray, relative_tol: float
                  ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """Objective, its gradient, constraints g >= 0 and their Jacobian, in plant gains."""
@@ -488,7 +494,7 @@ def _exact_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float,
     return J, dJ, gv, Gm
 
 
-def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.ndarray,
+def _fd_terms(plant: Plant, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.ndarray,
               relative_tol: float) -> tuple[float, np.ndarray]:
     """Objective and constraints g >= 0 for the finite-difference polish."""
     rs = rd = None
@@ -514,9 +520,9 @@ def _fd_terms(plant: FOPTD, pid: PID, spec: TuneSpec, horizon: float, w_ms: np.n
     return J, (np.concatenate(blocks).astype(float) if blocks else np.zeros(0))
 
 
-def polish(plant: FOPTD, pid0: PID, spec: TuneSpec, J0: float, *,
+def polish(plant: Plant, pid0: PID, spec: TuneSpec, J0: float, *,
            lower: np.ndarray, upper: np.ndarray, td_max: float,
-           relative_tol: float = 1e-3, others: Sequence[FOPTD] = (),
+           relative_tol: float = 1e-3, others: Sequence[Plant] = (),
            weights: Sequence[float] | None = None, worst: bool = False
            ) -> PolishResult | None:
     """Refine ``pid0`` on the exact delay (SLSQP); None if it could not run.

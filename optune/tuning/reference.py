@@ -36,8 +36,7 @@ from ..analysis.simulation import simulate
 from ..analysis.verification import LoopFigures, excess, measure, objective_of, verify
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.plant import FOPTD, PlantBox
-from ..model.plants import Plant
+from ..model.plants import FOPTD, Plant, PlantBox
 from ..spec import CONSTRAINTS, TuneSpec
 
 __all__ = ["GlobalOptimum", "RobustOptimum", "global_search", "global_search_set"]
@@ -288,8 +287,7 @@ class RobustOptimum:
 
 
 def _same_plant(a: FOPTD, b: FOPTD) -> bool:
-    return all(abs(getattr(a, x) - getattr(b, x)) <= 1e-9 * max(1.0, abs(getattr(a, x)))
-               for x in ("k", "tau", "theta"))
+    return a.same_as(b)   # k, tau, theta each to 1e-9 relative
 
 
 def _add_unique(plants: list[FOPTD], new: Sequence[FOPTD]) -> list[FOPTD]:

@@ -42,7 +42,7 @@ from ..analysis.robust import PlantCheck, PlantSet, RobustVerification, screen_s
 from ..analysis.verification import RELATIVE_TOL, precheck, verify
 from ..errors import InfeasibleSpecError, ParameterError, SolverError
 from ..model.controller import PID
-from ..model.plant import FOPTD
+from ..model.plants import FOPTD
 from ..spec import TuneSpec
 from .advice import result_warnings
 from .exact_polish import polish
@@ -492,7 +492,7 @@ class _RobustTuner:
                          f"{where}: " + "; ".join(listed[:3]))
         robust = RobustResult(
             plants=self.pset, verification=rv, design=tuple(design), rounds=tuple(rounds),
-            horizon=float(spec.horizon), nominal=nominal, nominal_on_set=nom_on_set,
+            horizon=spec.horizon_for(plant), nominal=nominal, nominal_on_set=nom_on_set,
             price=float(price), baselines=baselines)
         ver = nom_check.verification
         # the warnings of the answer on the nominal plant (optune.tuning.advice)
@@ -554,8 +554,7 @@ def _excess(rv: RobustVerification) -> float:
 
 
 def _same(a: FOPTD, b: FOPTD) -> bool:
-    return all(abs(getattr(a, x) - getattr(b, x)) <= 1e-9 * max(1.0, abs(getattr(a, x)))
-               for x in ("k", "tau", "theta"))
+    return a.same_as(b)   # k, tau, theta each to 1e-9 relative
 
 
 def tune_robust(plant: FOPTD, spec: TuneSpec, *, cache: SolverCache,

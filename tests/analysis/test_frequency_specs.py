@@ -16,8 +16,7 @@ from scipy.optimize import brentq
 
 from optune.analysis.frequency import frequency_metrics
 from optune.model.controller import PID
-from optune.model.plant import FOPTD
-from optune.model.plants import SOPTD
+from optune.model.plants import FOPTD, SOPTD
 
 #: (plant, controller): balanced, lag-dominant, delay-dominant loops; PI and filtered PID.
 LOOPS = [

@@ -25,8 +25,7 @@ import yaml
 from optune.cli import study_main
 from optune.errors import ConfigError
 from optune.io.config import load_config, parse_config
-from optune.model.plant import FOPTD
-from optune.model.plants import IPTD, SOPTD
+from optune.model.plants import FOPTD, IPTD, SOPTD
 from optune.study import (
     STUDY_KEYS,
     ProgressBar,
@@ -512,10 +511,13 @@ def test_shipped_configs_run_tiny(name, tmp_path, capsys):
 def test_sigint_stops_workers_and_exits_130(tmp_path):
     cfg = tmp_path / "s.yaml"
     # chunks of 2 points: rows reach the CSV every two points, so the interrupt lands while
-    # most of the 12 are still to do (with the default chunks a worker's rows arrive
-    # together and the study could finish before the signal)
+    # most of the points are still to do (with the default chunks a worker's rows arrive
+    # together and the study could finish before the signal); 100 points, so that a stall
+    # of this test's polling on a loaded machine cannot let the study finish first (the
+    # interrupt comes after the first rows: the count costs nothing)
+    n = 100
     raw = fast_raw({"sweep": [{"field": "plant.delay_ratio",
-                               "logspace": {"start": 0.1, "stop": 3.0, "num": 12}}],
+                               "logspace": {"start": 0.1, "stop": 3.0, "num": n}}],
                     "polish": False, "workers": 2, "chunk_size": 2})
     cfg.write_text(yaml.safe_dump(raw))
     out = tmp_path / "out"
@@ -524,7 +526,12 @@ def test_sigint_stops_workers_and_exits_130(tmp_path):
         from optune.cli import study_main
         sys.exit(study_main({str(cfg)!r}, {str(out)!r}, [], True))
     """)
-    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    # SIGINT at its default in the child whatever this process inherited: a test run started
+    # in the background by a non-interactive shell (`pytest &`) ignores SIGINT, its children
+    # inherit that, and a Python started with SIGINT ignored never raises KeyboardInterrupt
+    # (the study then ran to the end, exit 0)
+    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     csv_path = out / "study.csv"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
@@ -536,7 +543,7 @@ def test_sigint_stops_workers_and_exits_130(tmp_path):
     assert proc.returncode == 130, err
     assert "interrupted" in err and err.count("\n") == 1
     rows = csv_rows(csv_path)
-    assert 2 <= len(rows) < 12
+    assert 2 <= len(rows) < n
     assert csv_path.read_bytes().endswith(b"\n")
     assert len({r["point_id"] for r in rows}) == len(rows)
     # no orphaned worker keeps writing

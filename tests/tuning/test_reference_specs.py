@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import pytest
 
-from optune.model.plant import FOPTD
+from optune.model.plants import FOPTD
 from optune.spec import Constraints, TuneSpec
 from optune.tuning.pipeline import tune
 from optune.tuning.reference import global_search
