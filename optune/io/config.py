@@ -74,11 +74,11 @@ from ..spec import (
     check_weights,
     field_named,
     plant_horizon,
-    show_value,
     yaml_keys,
 )
-from ..spec import check_keys as _check_keys
 from ..tuning import TuneResult, tune
+from ..validation import check_keys as _check_keys
+from ..validation import show_value
 
 __all__ = [
     "ObjectiveSpec",
@@ -461,8 +461,8 @@ class TuneConfig:
 
 
 def check_keys(mapping: Mapping[Any, Any], path: str, allowed: Sequence[str]) -> None:
-    """Refuse keys of ``mapping`` that are not in ``allowed`` (:func:`optune.spec.check_keys`
-    with :class:`ConfigError`)."""
+    """Refuse keys of ``mapping`` that are not in ``allowed``
+    (:func:`optune.validation.check_keys` with :class:`ConfigError`)."""
     _check_keys(mapping, path, allowed, ConfigError)
 
 

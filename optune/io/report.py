@@ -40,7 +40,7 @@ from ..model.controller import PID
 from ..model.forms import TIME_UNITS, Forms
 from ..model.plants import Plant
 from ..rules.rows import BaselineRow
-from ..spec import DisplayUnits, TuneSpec, first_order
+from ..spec import CONSTRAINTS, DisplayUnits, TuneSpec, first_order
 from ..tuning.advice import is_warning
 from ..tuning.result import RobustBaseline, SkippedStart, StartOutcome, TuneResult
 from ..version import __version__
@@ -600,18 +600,8 @@ def starts_table(starts: Sequence[StartOutcome], *, markdown: bool = True, inden
 
 # ============================================================================ text pieces
 def _constraint_text(spec: TuneSpec) -> str:
-    c, t = spec.constraints, spec.time_unit
-    parts = []
-    if c.max_overshoot_pct is not None:
-        parts.append(f"overshoot <= {c.max_overshoot_pct:g} %")
-    if c.max_sensitivity is not None:
-        parts.append(f"M_s <= {c.max_sensitivity:g}")
-    if c.max_control is not None:
-        parts.append(f"|u| <= {c.max_control:g}")
-    if c.max_settling_time is not None:
-        parts.append(f"t_s <= {c.max_settling_time:g} {t}")
-    if c.max_rise_time is not None:
-        parts.append(f"t_r <= {c.max_rise_time:g} {t}")
+    """``overshoot <= 0 %, M_s <= 1.6`` (:meth:`~optune.spec.Constraint.text`), or none."""
+    parts = [c.text(limit, spec.time_unit) for c, limit in spec.constraints.given()]
     return ", ".join(parts) if parts else "none"
 
 
@@ -642,6 +632,20 @@ def verification_line(result: TuneResult) -> str:
     return nominal_line(result)
 
 
+#: The quantities the verdict line always shows (:func:`nominal_line`).
+_SHOWN = ("overshoot", "t_s", "M_s", "max |u|")
+
+
+def _constrained_figures(spec: TuneSpec, ver: Verification) -> str:
+    """``, PM 45.29 deg, M_t 1.299``: the measured value of each other constraint given
+    (:attr:`~optune.analysis.Verification.measured`), in table order."""
+    parts = [f", {c.label} {format_number(ver.measured[c.key], sig=4)}"
+             f"{c.unit_text(spec.time_unit)}"
+             for c, _ in spec.constraints.given()
+             if c.label not in _SHOWN and c.key in ver.measured]
+    return "".join(parts)
+
+
 def nominal_line(result: TuneResult) -> str:
     """VERIFIED / UNVERIFIED on the (nominal) plant with the exact-delay figures; a robust
     run's line says it is the nominal plant's."""
@@ -651,7 +655,8 @@ def nominal_line(result: TuneResult) -> str:
                f"overshoot {format_number(m.overshoot_pct, decimals=3)} %, "
                f"t_s {format_number(m.settling_time, decimals=3)} {result.spec.time_unit}, "
                f"M_s {format_number(f.ms, decimals=3)}, "
-               f"max |u| {format_number(_max_control(ver))}")
+               f"max |u| {format_number(_max_control(ver))}"
+               + _constrained_figures(result.spec, ver))
     if result.robust is not None:
         met = ("every constraint met" if ver.feasible else
                "FAILS: " + "; ".join(ver.violations))
@@ -663,8 +668,10 @@ def nominal_line(result: TuneResult) -> str:
 
 
 def _tolerance_text() -> str:
+    relative = [c.label for c in CONSTRAINTS if c.relative]
+    listed = ", ".join(relative[:-1]) + " and " + relative[-1]
     return (f"constraints are met within the verification tolerances: overshoot "
-            f"+{OVERSHOOT_TOL_PCT:g} percentage points, M_s, max |u|, t_s and t_r "
+            f"+{OVERSHOOT_TOL_PCT:g} percentage points, {listed} "
             f"{100 * RELATIVE_TOL:g} % relative; max |u| bounds u over the horizon and "
             f"the steady state it tends to (y_final/k - d)")
 

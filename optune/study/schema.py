@@ -47,7 +47,8 @@ import numpy as np
 from ..errors import ConfigError
 from ..io.config import check_keys  # the same unknown-key message as config errors
 from ..model.plants import Plant
-from ..spec import FIELDS, show_value
+from ..spec import CONSTRAINTS, FIELDS
+from ..validation import show_value
 
 __all__ = [
     "DELAY_RATIO",
@@ -91,8 +92,7 @@ SWEEPABLE_FIELDS: tuple[str, ...] = (
     "controller.setpoint_weights.b", "controller.setpoint_weights.c",
     "objective.criterion", "objective.scenario", "objective.horizon",
     "objective.weights.setpoint", "objective.weights.disturbance",
-    "constraints.max_overshoot_pct", "constraints.max_sensitivity", "constraints.max_control",
-    "constraints.max_settling_time", "constraints.max_rise_time",
+    *(c.path for c in CONSTRAINTS),
     "model.pade_order",
     "plant.uncertainty.gain", "plant.uncertainty.time_constant", "plant.uncertainty.delay",
     "plant.uncertainty.grid", "objective.robust",

@@ -38,8 +38,11 @@ References
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import casadi as ca
@@ -54,21 +57,31 @@ from ..model.loop import LoopMatrices, characteristic_coefficients, loop_matrice
 from ..model.pade import pade_coefficients
 from ..model.realisation import Realisation
 from ..model.stability import hurwitz_margins
+from ..spec import CONSTRAINTS, Constraints
 
 __all__ = ["ABS_EPS", "BARRIER_TOL_FACTOR", "FEEDTHROUGH_MAX", "FINE_MIN", "FINE_PER_THETA",
-           "GROWTH_BLOCKS", "MS_GRID", "MUMPS_PIVOT_ORDER", "PARAMS", "ROUTH_DELTA", "SX",
+           "GROWTH_BLOCKS", "KS_HIGH_GRID", "MARGIN_GRID", "MARGIN_LENS", "MS_GRID",
+           "MUMPS_PIVOT_ORDER", "NLP_ROWS", "NLPRows", "PARAMS", "ROUTH_DELTA", "SX",
            "UNIFORM_SPAN", "WARM_MU_INIT", "BuiltNLP", "CasadiArithmetic", "NLPKey", "P", "build",
            "PlantSym", "char_poly_sym", "plant_param_count", "plant_param_values",
-           "coarse_grid", "coarse_steps", "fine_span", "grid_steps",
+           "coarse_grid", "coarse_steps", "constraint_values", "fine_span", "grid_steps",
+           "nlp_constraints",
            "loop_feedthrough", "loop_sym", "model_values", "needs_growth", "solver_options"]
 
 #: Parameter vector layout of the NLP (h is the coarse step, g its growth: grid_steps).
 PARAMS = ("tau", "theta", "h", "tf", "b", "c", "ov", "ms", "umax_r", "umax_d", "ts", "tr",
-          "w_r", "w_d", "scale", "tdmax", "tdmin", "g")
+          "w_r", "w_d", "scale", "tdmax", "tdmin", "g", "pm_cos", "gm_inv", "dm", "mt", "ks")
 P = {name: i for i, name in enumerate(PARAMS)}
 
 #: Normalised frequency grid for the M_s constraint: w_i = g_i / theta' (rad per T_s).
 MS_GRID = np.logspace(-2.0, np.log10(40.0), 160)
+#: ... and for the margins (phase, gain, delay): three times denser, as their rows hold
+#: at one crossing of the Nyquist curve (:func:`_phase_margin`).
+MARGIN_GRID = np.logspace(-2.0, np.log10(40.0), 480)
+#: ... and above it, for the envelope of |KS| (:func:`_control_sensitivity`): 3 decades.
+KS_HIGH_GRID = np.logspace(np.log10(40.0), np.log10(4e4), 61)[1:]
+#: Weight beta of the margins' lens terms (:func:`_phase_margin`, :func:`_gain_margin`).
+MARGIN_LENS = 10.0
 
 ROUTH_DELTA = 1e-6
 #: Largest |L(j inf)| = |(kp + kd/tf) D| allowed on a biproper plant (feedthrough D != 0):
@@ -549,9 +562,13 @@ class _Constraints:
         self.ub.append(hi)
 
 
-def _overshoot(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> None:
+def _overshoot(g: _Constraints, key: NLPKey, v: _Variables, grid: _Grid, r: _Response
+               ) -> None:
     """y <= (1 + OV) y_final at every node and at the Hermite midpoint of every step (the
-    peak falls between nodes; the midpoint cuts the sampling error of the max ~16-fold)."""
+    peak falls between nodes; the midpoint cuts the sampling error of the max ~16-fold);
+    on the setpoint step."""
+    if r.scenario != "setpoint":
+        return
     ys, dys, tt = r.y, r.dy, grid.t
     for i, y in enumerate(ys):
         g.add(y - (1.0 + v["ov"]) * r.y_final, f"overshoot[{i}]", -ca.inf, 0.0)
@@ -562,17 +579,22 @@ def _overshoot(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> Non
             g.add(ymid - (1.0 + v["ov"]) * r.y_final, f"overshoot[{i}+1/2]", -ca.inf, 0.0)
 
 
-def _max_control(g: _Constraints, v: _Variables, r: _Response) -> None:
+def _max_control(g: _Constraints, key: NLPKey, v: _Variables, grid: _Grid, r: _Response
+                 ) -> None:
     """|u| <= u_max of the scenario at every node."""
     um = v["umax_r"] if r.scenario == "setpoint" else v["umax_d"]
     for i, u in enumerate(r.u):
         g.add(u / um, f"max_control[{r.scenario},{i}]", -1.0, 1.0)
 
 
-def _settling(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> None:
+def _settling(g: _Constraints, key: NLPKey, v: _Variables, grid: _Grid, r: _Response
+              ) -> None:
     """|y - y_final| <= the verification's band for t >= t_s: 2 % of |y_final| after a
     setpoint step (y_final = kp' b/(1 + kp') without integral action), 2 % of |k d| (1
-    here, k being folded into the gains) after a load step."""
+    here, k being folded into the gains) after a load step; on the main response (the
+    setpoint step, or the load step if it is the only one)."""
+    if r.scenario != "setpoint" and "setpoint" in key.scenarios:
+        return
     band = 0.02 * (ca.fabs(r.y_final) if r.scenario == "setpoint" else 1.0)
     for i, y in enumerate(r.y):
         # active only after t_s: the gate switches with the parameter t_s, not with x
@@ -580,8 +602,11 @@ def _settling(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> None
         g.add(gate * (y - r.y_final) / band, f"settling_time[{i}]", -1.0, 1.0)
 
 
-def _rise(g: _Constraints, v: _Variables, grid: _Grid, r: _Response) -> None:
-    """y >= 0.9 y_final for t >= t_r (sufficient for t_90 - t_10 <= t_r)."""
+def _rise(g: _Constraints, key: NLPKey, v: _Variables, grid: _Grid, r: _Response) -> None:
+    """y >= 0.9 y_final for t >= t_r (sufficient for t_90 - t_10 <= t_r); on the setpoint
+    step."""
+    if r.scenario != "setpoint":
+        return
     for i, y in enumerate(r.y):
         gate = ca.if_else(grid.t[i] >= v["tr"], 1.0, 0.0)
         g.add(gate * (0.9 * r.y_final - y), f"rise_time[{i}]", -ca.inf, 0.0)
@@ -606,41 +631,128 @@ def _routh(g: _Constraints, key: NLPKey, v: _Variables) -> None:
         g.add(m, f"routh[{i}]", ROUTH_DELTA, ca.inf)
 
 
-def _max_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
-    """|1 + L(j w_i)|^2 M_s^2 >= 1 on :data:`MS_GRID`, L with the *exact* e^(-j w theta')."""
+def _loop_jw(key: NLPKey, v: _Variables, gi: float) -> tuple[Any, Any, Any, Any, Any]:
+    """w = g_i/theta' (:data:`MS_GRID`'s point ``gi``) and C(jw), L(jw) there as real and
+    imaginary parts (cre, cim, lre, lim), L with the *exact* e^(-j w theta')."""
     st = key.structure
     kp, ki, kd, tf, tau, theta = v.kp, v.ki, v.kd, v.tf, v["tau"], v["theta"]
     plant = _plant_sym(key, v)
+    wv = gi / ca.fmax(theta, FINE_MIN)
+    cre, cim = kp, 0.0
+    if st.has_i:
+        cim = cim - ki / wv
+    if st.has_d:
+        # kd jw/(tf jw + 1) = kd w (w tf + j)/(1 + w^2 tf^2)
+        den = 1.0 + (wv * tf) ** 2
+        cre = cre + kd * wv * wv * tf / den
+        cim = cim + kd * wv / den
+    gre0, gim0 = ca.cos(wv * theta), -ca.sin(wv * theta)
+    if plant is None:
+        # G = e^{-j g}/(1 + j w tau)
+        dd = 1.0 + (wv * tau) ** 2
+        # (a + jb)/(1 + jc) = (a + jb)(1 - jc)/(1 + c^2)
+        c_ = wv * tau
+        gre = (gre0 + gim0 * c_) / dd
+        gim = (gim0 - gre0 * c_) / dd
+    else:
+        # G = e^{-j w theta} num(jw)/den(jw)
+        nre, nim = _poly_jw(plant.num, wv)
+        dre, dim = _poly_jw(plant.den, wv)
+        dd = dre * dre + dim * dim
+        rre, rim = (nre * dre + nim * dim) / dd, (nim * dre - nre * dim) / dd
+        gre = gre0 * rre - gim0 * rim
+        gim = gre0 * rim + gim0 * rre
+    lre = cre * gre - cim * gim
+    lim = cre * gim + cim * gre
+    return wv, cre, cim, lre, lim
+
+
+def _max_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """|1 + L(j w_i)|^2 M_s^2 >= 1 on :data:`MS_GRID`, L with the *exact* e^(-j w theta')."""
     for gi in MS_GRID:
-        wv = gi / ca.fmax(theta, FINE_MIN)
-        cre, cim = kp, 0.0
-        if st.has_i:
-            cim = cim - ki / wv
-        if st.has_d:
-            # kd jw/(tf jw + 1) = kd w (w tf + j)/(1 + w^2 tf^2)
-            den = 1.0 + (wv * tf) ** 2
-            cre = cre + kd * wv * wv * tf / den
-            cim = cim + kd * wv / den
-        gre0, gim0 = ca.cos(wv * theta), -ca.sin(wv * theta)
-        if plant is None:
-            # G = e^{-j g}/(1 + j w tau)
-            dd = 1.0 + (wv * tau) ** 2
-            # (a + jb)/(1 + jc) = (a + jb)(1 - jc)/(1 + c^2)
-            c_ = wv * tau
-            gre = (gre0 + gim0 * c_) / dd
-            gim = (gim0 - gre0 * c_) / dd
-        else:
-            # G = e^{-j w theta} num(jw)/den(jw)
-            nre, nim = _poly_jw(plant.num, wv)
-            dre, dim = _poly_jw(plant.den, wv)
-            dd = dre * dre + dim * dim
-            rre, rim = (nre * dre + nim * dim) / dd, (nim * dre - nre * dim) / dd
-            gre = gre0 * rre - gim0 * rim
-            gim = gre0 * rim + gim0 * rre
-        lre = cre * gre - cim * gim
-        lim = cre * gim + cim * gre
+        _, _, _, lre, lim = _loop_jw(key, v, gi)
         g.add(((1.0 + lre) ** 2 + lim**2) * v["ms"] ** 2, f"max_sensitivity[{gi:.4g}]",
               1.0, ca.inf)
+
+
+def _complementary_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """|1 + L(j w_i)|^2 - |L(j w_i)|^2/M_t^2 >= 0 on :data:`MS_GRID` (|T| <= M_t)."""
+    for gi in MS_GRID:
+        _, _, _, lre, lim = _loop_jw(key, v, gi)
+        g.add(((1.0 + lre) ** 2 + lim**2) - (lre**2 + lim**2) / v["mt"] ** 2,
+              f"max_complementary_sensitivity[{gi:.4g}]", 0.0, ca.inf)
+
+
+def _control_sensitivity(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """|1 + L|^2 - |C'|^2/m'^2 >= 0 on :data:`MS_GRID` (|K S| <= m, m' = m |k| as C' = k C
+    in the normalised gains); above it, where the delay turns L round the origin ever
+    faster, its envelope: |KS| <= |C|/(1 - |L|) = m' iff |C'| (1 + m' |G0|) <= m', on
+    :data:`KS_HIGH_GRID` (sparse: the envelope does not oscillate; on each turn L passes
+    the negative real axis, where |KS| touches it); and the limit |C'(j inf)| = kp' +
+    kd'/tf' <= m'."""
+    for gi in MS_GRID:
+        _, cre, cim, lre, lim = _loop_jw(key, v, gi)
+        g.add(((1.0 + lre) ** 2 + lim**2) - (cre**2 + cim**2) / v["ks"] ** 2,
+              f"max_control_sensitivity[{gi:.4g}]", 0.0, ca.inf)
+    plant = _plant_sym(key, v)
+    for gi in KS_HIGH_GRID:
+        wv, cre, cim, _, _ = _loop_jw(key, v, gi)
+        if plant is None:
+            g0 = 1.0 / ca.sqrt(1.0 + (wv * v["tau"]) ** 2)
+        else:
+            nre, nim = _poly_jw(plant.num, wv)
+            dre, dim = _poly_jw(plant.den, wv)
+            g0 = ca.sqrt((nre**2 + nim**2) / (dre**2 + dim**2))
+        g.add((cre**2 + cim**2) * (1.0 + v["ks"] * g0) ** 2 / v["ks"] ** 2,
+              f"max_control_sensitivity[{gi:.4g}, envelope]", -ca.inf, 1.0)
+    # C(j inf) = kp + kd/tf: (1 + N) kp for tf = kd/(N kp) (no 0/0 at kd = 0)
+    c_inf = loop_feedthrough(v.kp, v.kd, v["tf"] if key.filter_mode == "n" else v.tf, 1.0,
+                             has_d=key.structure.has_d, filter_mode=key.filter_mode)
+    g.add(c_inf / v["ks"], "max_control_sensitivity[inf]", -ca.inf, 1.0)
+
+
+def _phase_margin(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """PM >= phi on :data:`MARGIN_GRID`: Re L + cos phi + beta (|L|^2 - 1)^2 >= 0.
+
+    On the unit circle, where the phase margins are read, the row is Re L >= -cos phi,
+    i.e. the angle of -L at least phi (L = -e^(-j PM) there); off it, the lens term
+    beta (|L|^2 - 1)^2 (:data:`MARGIN_LENS`) frees the curve, so that the row holds at
+    every grid point and is smooth in the gains (no crossover to locate). Every gain
+    crossover is covered, so the smallest margin counts. The grid resolves a crossing
+    to ~0.6 % in |L| (the lens then costs < 0.2 deg); the exact verification and polish
+    (:mod:`optune.tuning.exact_polish`, on the exact crossovers) finish the job.
+    """
+    _margin_rows(g, key, v, "min_phase_margin", lambda wv: v["pm_cos"])
+
+
+def _delay_margin(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """DM >= tau_d: at a gain crossover w_c the phase margin must be >= w_c tau_d (rad), the
+    phase margin rows of :func:`_phase_margin` with phi = min(w tau_d, pi) at each grid
+    frequency."""
+    _margin_rows(g, key, v, "min_delay_margin", lambda wv: ca.cos(ca.fmin(wv * v["dm"], ca.pi)))
+
+
+def _margin_rows(g: _Constraints, key: NLPKey, v: _Variables, name: str,
+                 cos_phi: Any) -> None:
+    for gi in MARGIN_GRID:
+        wv, _, _, lre, lim = _loop_jw(key, v, gi)
+        lens = MARGIN_LENS * (lre**2 + lim**2 - 1.0) ** 2
+        g.add(lre + cos_phi(wv) + lens, f"{name}[{gi:.4g}]", 0.0, ca.inf)
+
+
+def _gain_margin(g: _Constraints, key: NLPKey, v: _Variables) -> None:
+    """GM >= g_m on :data:`MARGIN_GRID`: Re L + 1/g_m + beta (Im L)^2 + max(|L|^2 - 4, 0)^2
+    >= 0.
+
+    On the negative real axis (a phase crossover) the row is Re L >= -1/g_m; off it the
+    lens beta (Im L)^2 frees the curve, and far outside the unit circle (|L| > 2, the
+    low frequencies of a PI on an integrating plant, where L nears the negative axis
+    without crossing it) the last term does; both are C^1 in the gains."""
+    for gi in MARGIN_GRID:
+        _, _, _, lre, lim = _loop_jw(key, v, gi)
+        far = ca.fmax(lre**2 + lim**2 - 4.0, 0.0) ** 2
+        g.add(lre + v["gm_inv"] + MARGIN_LENS * lim**2 + far, f"min_gain_margin[{gi:.4g}]",
+              0.0, ca.inf)
 
 
 def loop_feedthrough(kp: Any, kd: Any, tf: Any, D: Any, *, has_d: bool,
@@ -671,23 +783,92 @@ def _feedthrough(g: _Constraints, key: NLPKey, v: _Variables) -> None:
     g.add(rho, "feedthrough", -FEEDTHROUGH_MAX, FEEDTHROUGH_MAX)
 
 
+@dataclass(frozen=True)
+class NLPRows:
+    """The NLP rows of one constraint of :data:`~optune.spec.CONSTRAINTS`.
+
+    Attributes
+    ----------
+    name : str
+        Its word in :attr:`NLPKey.constraints`.
+    stage : {"response", "loop"}
+        ``response``: built for each simulated response (``build(g, key, v, grid, r)``,
+        which skips the responses it is not measured on); ``loop``: built once, after
+        the Routh rows (``build(g, key, v)``).
+    build : callable
+        Appends the rows.
+    values : callable
+        ``values(limit, Ts, gain)`` -> the NLP parameters of the limit (normalised: times
+        in T_s = tau + theta, the plant gain folded in); ``limit`` None: the neutral
+        values of an absent constraint.
+    """
+
+    name: str
+    stage: str
+    build: Callable[..., None]
+    values: Callable[[float | None, float, float], dict[str, float]]
+
+
+def _or(limit: float | None, default: float) -> float:
+    return default if limit is None else limit
+
+
+#: The NLP rows of each constraint (by key). Built in table order within each stage: per
+#: response overshoot, max control, settling, rise; then (after the derivative-time and
+#: Routh rows) M_s: the order IPOPT has always seen, which fixes its iterates.
+NLP_ROWS: Mapping[str, NLPRows] = MappingProxyType({
+    "max_overshoot_pct": NLPRows("overshoot", "response", _overshoot,
+                                 lambda lim, Ts, k: {"ov": _or(lim, 0.0) / 100.0}),
+    "max_sensitivity": NLPRows("ms", "loop", _max_sensitivity,
+                               lambda lim, Ts, k: {"ms": _or(lim, 1.0)}),
+    "max_control": NLPRows("umax", "response", _max_control,
+                           lambda lim, Ts, k: {"umax_r": _or(lim, 1.0) * abs(k),
+                                               "umax_d": _or(lim, 1.0)}),
+    "max_settling_time": NLPRows("settling", "response", _settling,
+                                 lambda lim, Ts, k: {"ts": 1e9 if lim is None else lim / Ts}),
+    "max_rise_time": NLPRows("rise", "response", _rise,
+                             lambda lim, Ts, k: {"tr": 1e9 if lim is None else lim / Ts}),
+    "min_phase_margin": NLPRows(
+        "pm", "loop", _phase_margin,
+        lambda lim, Ts, k: {"pm_cos": 0.0 if lim is None else math.cos(math.radians(lim))}),
+    "min_gain_margin": NLPRows("gm", "loop", _gain_margin,
+                               lambda lim, Ts, k: {"gm_inv": 0.0 if lim is None else 1.0 / lim}),
+    "min_delay_margin": NLPRows("dm", "loop", _delay_margin,
+                                lambda lim, Ts, k: {"dm": 0.0 if lim is None else lim / Ts}),
+    "max_complementary_sensitivity": NLPRows("mt", "loop", _complementary_sensitivity,
+                                             lambda lim, Ts, k: {"mt": _or(lim, 1.0)}),
+    "max_control_sensitivity": NLPRows(
+        "ks", "loop", _control_sensitivity,
+        lambda lim, Ts, k: {"ks": 1.0 if lim is None else lim * abs(k)}),
+})
+
+
+def nlp_constraints(constraints: Constraints) -> tuple[str, ...]:
+    """The words of :attr:`NLPKey.constraints` for ``constraints`` (table order)."""
+    return tuple(NLP_ROWS[c.key].name for c, _ in constraints.given())
+
+
+def constraint_values(constraints: Constraints, Ts: float, gain: float) -> dict[str, float]:
+    """The NLP parameters of every constraint (neutral values for an absent one)."""
+    out: dict[str, float] = {}
+    for c in CONSTRAINTS:
+        out.update(NLP_ROWS[c.key].values(constraints.limit(c.key), Ts, gain))
+    return out
+
+
 def _constraints(key: NLPKey, v: _Variables, grid: _Grid, responses: list[_Response]
                  ) -> _Constraints:
     g = _Constraints()
+    rows = [NLP_ROWS[c.key] for c in CONSTRAINTS if NLP_ROWS[c.key].name in key.constraints]
     for r in responses:
-        if r.scenario == "setpoint" and "overshoot" in key.constraints:
-            _overshoot(g, v, grid, r)
-        if "umax" in key.constraints:
-            _max_control(g, v, r)
-        if "settling" in key.constraints and (r.scenario == "setpoint"
-                                              or "setpoint" not in key.scenarios):
-            _settling(g, v, grid, r)
-        if r.scenario == "setpoint" and "rise" in key.constraints:
-            _rise(g, v, grid, r)
+        for row in rows:
+            if row.stage == "response":
+                row.build(g, key, v, grid, r)
     _derivative_time(g, key, v)
     _routh(g, key, v)
-    if "ms" in key.constraints:
-        _max_sensitivity(g, key, v)
+    for row in rows:
+        if row.stage == "loop":
+            row.build(g, key, v)
     _feedthrough(g, key, v)
     return g
 
