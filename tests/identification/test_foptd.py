@@ -162,7 +162,9 @@ def _coverage(phi: float, seeds: range, n: int = 200, *, jitter: bool = False
     return hits / len(seeds)
 
 
-@pytest.mark.parametrize("phi", [0.0, 0.8])
+# white noise (16 s of CPU) in the slow run only: the 400-seed version below covers it;
+# the AR(1) case, where the noise model matters, stays in the default run
+@pytest.mark.parametrize("phi", [pytest.param(0.0, marks=pytest.mark.slow), 0.8])
 def test_95_percent_intervals_cover_the_truth(phi: float) -> None:
     """White and AR(1) noise, 80 seeds: about 95 % of the intervals hold the truth."""
     cover = _coverage(phi, range(80))
