@@ -1,0 +1,737 @@
+"""Optimal gains for the controller as deployed: sampled, saturating, with anti-windup (issue 21).
+
+:func:`tune_deployed` is the Python-level core (not yet wired into :class:`TuneSpec`, the
+YAML or the command line)::
+
+    continuous   optune.tune on the same plant, criterion and constraints (the reference:
+                 its gains typed into the deployed controller are the row "continuous
+                 optimum as deployed")
+    starts       the continuous optimum, every applicable rule (optune.rules), the
+                 continuous optimum detuned (DETUNE_FACTORS); ranked by the penalised
+                 exact objective on the deployed loop, the best N_NLP_STARTS (and the
+                 continuous optimum always) go to IPOPT
+    nlp          IPOPT on the deployed NLP (optune.tuning.deployed_nlp: the exact ZOH plant,
+                 the controller's difference equations, a smooth saturation in a homotopy
+                 SAT_EPS), each outcome evaluated on the exact hybrid loop
+    exact        Nelder-Mead on the exact hybrid loop (optune.analysis.deployed) of the
+                 penalised objective (exact l1 penalty on the overshoot and M_s excess, a
+                 sampled-loop pole on or outside the unit circle refused) from the best
+                 N_POLISH candidates
+    verify       every candidate and row on the exact hybrid loop (below); the result is
+                 the best verified one, never an unverified one reported as verified
+
+Verification (:func:`check_deployed`): on the exact hybrid simulation
+(:func:`~optune.analysis.deployed.simulate_deployed`, the continuous output between
+samples) at the full step and, with output limits (the loop is not linear then), at the
+fractions :data:`CHECK_FRACTIONS` of it (setpoint and load step alike): the overshoot
+bound (within :data:`~optune.analysis.verification.OVERSHOOT_TOL_PCT`), every response
+settled in its last tenth of the horizon (|y - y_final| <= 2 % of its largest
+deviation), the linear sampled loop's poles inside the unit circle
+(:func:`~optune.analysis.deployed.sampled_loop`) and M_s on the unit circle
+(:func:`~optune.analysis.deployed.sampled_sensitivity`, within
+:data:`~optune.analysis.verification.RELATIVE_TOL`). Without limits the loop is linear:
+one step size stands for all.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..analysis.deployed import (
+    delay_split,
+    sampled_loop,
+    sampled_sensitivity,
+    simulate_deployed,
+)
+from ..analysis.metrics import Metrics
+from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
+from ..errors import ParameterError, SolverError
+from ..model.controller import PID, Structure
+from ..model.discrete import DiscretePID, Implementation, discretise, tracking_time_rule
+from ..model.plants import Plant, as_plant
+from ..rules import baselines_for
+from ..spec import Constraints, TuneSpec, plant_horizon
+from .deployed_nlp import (
+    AO_MAX,
+    DeployedBuilt,
+    DeployedKey,
+    build_deployed,
+    deployed_key,
+    deployed_params,
+)
+from .pipeline import tune
+from .result import TuneResult
+
+__all__ = ["AO_MIN", "CHECK_FRACTIONS", "DETUNE_FACTORS", "N_NLP_STARTS", "N_POLISH",
+           "PENALTY", "SAT_EPS", "TUNE", "DeployedCheck", "DeployedResult", "DeployedRow",
+           "DeployedSolverCache", "check_deployed", "tune_deployed"]
+
+#: The value of b, c or tracking_time that makes it a decision variable.
+TUNE = "tune"
+#: Fractions of setpoint_step / load_step checked with output limits.
+CHECK_FRACTIONS = (1.0, 0.5, 0.25, 0.1)
+#: Gain factors of the detuned continuous optimum (starts).
+DETUNE_FACTORS = (0.85, 0.7, 0.5)
+#: IPOPT starts beyond the continuous optimum, and Nelder-Mead polishes.
+N_NLP_STARTS = 2
+N_POLISH = 2
+#: Homotopy of the smooth saturation: eps as fractions of the step's input scale.
+SAT_EPS = (0.05, 0.005)
+#: Smallest back-calculation gain Ts/Tt of the search (Tt <= Ts/AO_MIN).
+AO_MIN = 1e-4
+#: Exact l1 penalty of the polish: objective units (J/J_ref) per percentage point of
+#: overshoot excess, per unit of relative M_s excess.
+PENALTY = 1.0
+#: The polish aims this far inside the overshoot bound (percentage points).
+OVERSHOOT_MARGIN = 0.2 * OVERSHOOT_TOL_PCT
+#: Nelder-Mead's evaluation cap per variable.
+NM_EVALS_PER_VAR = 150
+#: Settled: |y - y_final| in the last tenth of the horizon within this fraction of the
+#: response's largest deviation.
+SETTLED_BAND = 0.02
+
+
+class DeployedSolverCache:
+    """Built deployed NLPs keyed by :class:`~optune.tuning.deployed_nlp.DeployedKey`."""
+
+    def __init__(self) -> None:
+        self._built: dict[DeployedKey, DeployedBuilt] = {}
+
+    def get(self, key: DeployedKey) -> DeployedBuilt:
+        if key not in self._built:
+            self._built[key] = build_deployed(key)
+        return self._built[key]
+
+
+DEFAULT_DEPLOYED_CACHE = DeployedSolverCache()
+
+
+# ----------------------------------------------------------------------------- problem
+@dataclass(frozen=True)
+class _Problem:
+    plant: Plant
+    structure: Structure
+    impl: Implementation             # tracking_time a number or "rule"
+    criterion: str
+    scenario: str
+    weights: tuple[float, float]
+    horizon: float
+    max_overshoot_pct: float | None
+    max_sensitivity: float | None
+    setpoint_step: float
+    load_step: float
+    tf: float | None
+    filter_n: float | None
+
+    @property
+    def objective_scenarios(self) -> tuple[str, ...]:
+        return ("setpoint", "disturbance") if self.scenario == "both" else (self.scenario,)
+
+    @property
+    def scenarios(self) -> tuple[str, ...]:
+        s = set(self.objective_scenarios)
+        if self.max_overshoot_pct is not None:
+            s.add("setpoint")
+        return tuple(x for x in ("setpoint", "disturbance") if x in s)
+
+    def size(self, scenario: str) -> float:
+        return self.setpoint_step if scenario == "setpoint" else self.load_step
+
+    def pid(self, kp: float, ki: float, kd: float, b: float, c: float) -> PID:
+        st = self.structure
+        ki = ki if st.has_i else 0.0
+        kd = kd if st.has_d else 0.0
+        if kd == 0.0:
+            tf = 0.0
+        elif self.tf is not None:
+            tf = self.tf
+        else:
+            tf = PID.tf_from_n(kp, kd, float(self.filter_n or 10.0))
+        return PID(kp=kp, ki=ki, kd=kd, tf=tf, b=b, c=c)
+
+
+# ----------------------------------------------------------------------------- verification
+@dataclass(frozen=True)
+class DeployedCheck:
+    """One controller checked on the exact hybrid loop (module docstring).
+
+    Attributes
+    ----------
+    pid, implementation : PID, Implementation
+        What was run (tracking_time a number where back-calculation acts).
+    objective : float
+        The criterion at the full step sizes (weighted for "both").
+    metrics : Metrics
+        Of the full setpoint step if it is simulated, else of the full load step.
+    sizes : tuple of (str, float, float, bool)
+        (scenario, step size, overshoot % or nan for a load step, settled) per run.
+    spectral_radius : float
+        Of the linear sampled loop (< 1: stable).
+    ms : float or None
+        M_s on the unit circle (computed where max_sensitivity is given).
+    violations : tuple of str
+        What failed, one sentence each; empty = verified.
+    """
+
+    pid: PID
+    implementation: Implementation
+    objective: float
+    metrics: Metrics
+    sizes: tuple[tuple[str, float, float, bool], ...]
+    spectral_radius: float
+    ms: float | None
+    violations: tuple[str, ...]
+
+    @property
+    def verified(self) -> bool:
+        return not self.violations
+
+    @property
+    def overshoot_pct(self) -> float:
+        """The largest overshoot over the setpoint sizes checked (nan without one)."""
+        ov = [o for s, _, o, _ in self.sizes if s == "setpoint"]
+        return max(ov) if ov else math.nan
+
+
+def _settled(res: Any, horizon: float) -> bool:
+    y, t = res.y, res.t
+    if not np.all(np.isfinite(y)) or not math.isfinite(res.y_final):
+        return False
+    dev = np.abs(y - res.y_final)
+    tail = dev[t >= 0.9 * horizon]
+    return bool(tail.size and np.max(tail) <= SETTLED_BAND * max(float(np.max(dev)), 1e-300))
+
+
+def _objective_of(prob: _Problem, mets: dict[str, Metrics]) -> float:
+    ws, wd = prob.weights if prob.scenario == "both" else (1.0, 1.0)
+    J = 0.0
+    for s in prob.objective_scenarios:
+        J += (ws if s == "setpoint" else wd) * float(getattr(mets[s], prob.criterion))
+    return J
+
+
+def _check(prob: _Problem, pid: PID, impl: Implementation) -> DeployedCheck:
+    fracs = CHECK_FRACTIONS if impl.limited else (1.0,)
+    runs: list[tuple[str, float, float, bool]] = []
+    full: dict[str, Metrics] = {}
+    bad: list[str] = []
+    for s in prob.scenarios:
+        for f in fracs:
+            size = f * prob.size(s)
+            res = simulate_deployed(prob.plant, pid, impl, prob.horizon, scenario=s, size=size)
+            met = res.metrics
+            ok = _settled(res, prob.horizon)
+            ov = float(met.overshoot_pct) if s == "setpoint" else math.nan
+            runs.append((s, size, ov, ok))
+            if f == 1.0:
+                full[s] = met
+            if not ok:
+                bad.append(f"{s} step {size:g}: not settled in the last tenth of the horizon")
+            if (s == "setpoint" and prob.max_overshoot_pct is not None
+                    and not ov <= prob.max_overshoot_pct + OVERSHOOT_TOL_PCT):
+                bad.append(f"max_overshoot_pct: {ov:.4g} % > {prob.max_overshoot_pct:g} % "
+                           f"(setpoint step {size:g}, between samples included)")
+    rho = sampled_loop(prob.plant, pid, impl).spectral_radius
+    if not rho < 1.0:
+        bad.append(f"the linear sampled loop is unstable (spectral radius {rho:.6g})")
+    ms = None
+    if prob.max_sensitivity is not None:
+        ms = sampled_sensitivity(prob.plant, pid, impl).ms
+        if not ms <= prob.max_sensitivity * (1.0 + RELATIVE_TOL):
+            bad.append(f"max_sensitivity: M_s {ms:.4g} > {prob.max_sensitivity:g} (sampled loop)")
+    J = _objective_of(prob, full)
+    if not math.isfinite(J):
+        bad.append("the objective is not finite")
+    main = full["setpoint"] if "setpoint" in full else full["disturbance"]
+    return DeployedCheck(pid=pid, implementation=impl, objective=J, metrics=main,
+                         sizes=tuple(runs), spectral_radius=float(rho), ms=ms,
+                         violations=tuple(bad))
+
+
+# ----------------------------------------------------------------------------- result
+@dataclass(frozen=True)
+class DeployedRow:
+    """A comparison row: a controller (a rule's, the continuous optimum) run as deployed
+    with Tt by rule, checked the same way as the result."""
+
+    name: str
+    check: DeployedCheck
+
+
+@dataclass(frozen=True)
+class DeployedResult:
+    """The outcome of :func:`tune_deployed`.
+
+    Attributes
+    ----------
+    pid : PID
+        The gains and setpoint weights (b, c as tuned or given).
+    implementation : Implementation
+        As deployed, tracking_time the tuned or rule value where back-calculation acts.
+    controller : DiscretePID
+        The discrete algorithm's coefficients (position and velocity form).
+    check : DeployedCheck
+        Its verification on the exact hybrid loop.
+    verified : bool
+        True only if ``check`` found no violation.
+    rows : tuple of DeployedRow
+        "continuous optimum as deployed" first, then every rule.
+    continuous : TuneResult
+        optune.tune's result on the same plant and constraints (continuous, unbounded).
+    nlp : tuple of (str, str, int, float)
+        Per IPOPT start: name, IPOPT status (of the last homotopy step), iterations,
+        the exact objective at its outcome.
+    polished : bool
+        True if the result comes from the exact stage (not an NLP outcome as it stood).
+    wall_time_s : float
+        Of the whole call, the continuous tune included.
+    notes : tuple of str
+    """
+
+    pid: PID
+    implementation: Implementation
+    controller: DiscretePID
+    check: DeployedCheck
+    verified: bool
+    rows: tuple[DeployedRow, ...]
+    continuous: TuneResult
+    nlp: tuple[tuple[str, str, int, float], ...]
+    polished: bool
+    wall_time_s: float
+    notes: tuple[str, ...]
+
+    @property
+    def objective(self) -> float:
+        return self.check.objective
+
+    @property
+    def metrics(self) -> Metrics:
+        return self.check.metrics
+
+    def row(self, name: str) -> DeployedRow:
+        """The row ``name``."""
+        for r in self.rows:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+
+# ----------------------------------------------------------------------------- variables
+@dataclass(frozen=True)
+class _Vars:
+    """The decision variables: names, the gains' scales, bounds; to and from a PID."""
+
+    prob: _Problem
+    names: tuple[str, ...]
+    scale: dict[str, float]
+    b: float | str
+    c: float | str
+    tt: float | str                  # a number, "rule" or "tune"
+
+    def lo_hi(self) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = [], []
+        for n in self.names:
+            if n in ("kp", "ki", "kd"):
+                lo.append(0.0)
+                hi.append(20.0)
+            elif n == "ao":
+                lo.append(AO_MIN)
+                hi.append(AO_MAX)
+            else:
+                lo.append(0.0)
+                hi.append(1.0)
+        return np.array(lo), np.array(hi)
+
+    def x_of(self, pid: PID, Tt: float | None) -> np.ndarray:
+        vals = {"kp": pid.kp / self.scale["kp"], "ki": pid.ki / self.scale["ki"],
+                "kd": pid.kd / self.scale["kd"], "b": pid.b, "c": pid.c,
+                "ao": (self.prob.impl.sample_time or 1.0) / Tt if Tt else 0.1}
+        lo, hi = self.lo_hi()
+        return np.clip(np.array([vals[n] for n in self.names]), lo, hi)
+
+    def of_x(self, x: Sequence[float]) -> tuple[PID, Implementation]:
+        v = dict(zip(self.names, (float(a) for a in x), strict=True))
+        kp = v["kp"] * self.scale["kp"]
+        ki = v.get("ki", 0.0) * self.scale["ki"]
+        kd = v.get("kd", 0.0) * self.scale["kd"]
+        b = v.get("b", self.b if not isinstance(self.b, str) else 1.0)
+        c = v.get("c", self.c if not isinstance(self.c, str) else 1.0)
+        pid = self.prob.pid(kp, ki, kd, b, c)
+        return pid, _implementation(self.prob, pid, self.tt, v.get("ao"))
+
+
+def _implementation(prob: _Problem, pid: PID, tt: float | str, ao: float | None
+                    ) -> Implementation:
+    """The problem's implementation with the tracking time resolved to a number."""
+    impl = prob.impl
+    if impl.anti_windup != "back_calculation" or pid.ki == 0.0:
+        return impl
+    if ao is not None:
+        return replace(impl, tracking_time=float(impl.sample_time) / ao)  # type: ignore[arg-type]
+    if tt == "rule" or tt == TUNE:
+        return replace(impl, tracking_time=tracking_time_rule(pid))
+    return replace(impl, tracking_time=float(tt))
+
+
+# ----------------------------------------------------------------------------- stages
+def _penalised(prob: _Problem, pid: PID, impl: Implementation, J_ref: float,
+               fracs: Sequence[float]) -> float:
+    """J/J_ref + PENALTY (overshoot excess in points + relative M_s excess); unstable or
+    non-finite loops 1e3 + ... (the polish's objective)."""
+    try:
+        rho = sampled_loop(prob.plant, pid, impl).spectral_radius
+    except ParameterError:
+        return 1e6
+    if not rho < 1.0:
+        return 1e3 + rho
+    viol = 0.0
+    mets: dict[str, Metrics] = {}
+    for s in prob.scenarios:
+        for f in (fracs if s == "setpoint" else (1.0,)):
+            met = simulate_deployed(prob.plant, pid, impl, prob.horizon, scenario=s,
+                                    size=f * prob.size(s)).metrics
+            if f == 1.0:
+                mets[s] = met
+            if s == "setpoint" and prob.max_overshoot_pct is not None:
+                yf = abs(f * prob.size(s))
+                raw = 100.0 * (met.peak / yf - 1.0) if math.isfinite(met.peak) else math.inf
+                viol += max(0.0, raw - (prob.max_overshoot_pct - OVERSHOOT_MARGIN))
+    if prob.max_sensitivity is not None:
+        ms = sampled_sensitivity(prob.plant, pid, impl, points=400).ms
+        viol += max(0.0, ms / prob.max_sensitivity - 1.0 + 1e-6)
+    J = _objective_of(prob, mets)
+    if not (math.isfinite(J) and math.isfinite(viol)):
+        return 1e6
+    return J / J_ref + PENALTY * viol
+
+
+def _polish(prob: _Problem, var: _Vars, x0: np.ndarray, J_ref: float,
+            fracs: Sequence[float]) -> np.ndarray:
+    """Nelder-Mead on the penalised exact objective, in the bounded variables."""
+    lo, hi = var.lo_hi()
+
+    def f(x: np.ndarray) -> float:
+        pid, impl = var.of_x(np.clip(x, lo, hi))
+        return _penalised(prob, pid, impl, J_ref, fracs)
+
+    n = x0.size
+    simplex = [x0]
+    for i in range(n):
+        y = x0.copy()
+        step = 0.05 * (abs(y[i]) if y[i] != 0.0 else 0.05 * (hi[i] - lo[i]))
+        y[i] = y[i] + step if y[i] + step <= hi[i] else y[i] - step
+        simplex.append(y)
+    res = minimize(f, x0, method="Nelder-Mead", bounds=list(zip(lo, hi, strict=True)),
+                   options={"initial_simplex": np.array(simplex), "xatol": 1e-6,
+                            "fatol": 1e-9, "maxfev": NM_EVALS_PER_VAR * n,
+                            "adaptive": n > 3})
+    return np.clip(np.asarray(res.x, dtype=float), lo, hi)
+
+
+def _nlp_solve(prob: _Problem, var: _Vars, built: DeployedBuilt, base: dict[str, float],
+               x0: np.ndarray) -> tuple[np.ndarray, str, int]:
+    lo, hi = var.lo_hi()
+    x = x0
+    status, iters = "not_run", 0
+    levels = SAT_EPS if prob.impl.limited else (SAT_EPS[-1],)
+    umag = _input_scale(prob)
+    for eps in levels:
+        p = deployed_params(built.key, prob.plant, {**base, "eps": eps * umag})
+        try:
+            sol = built.solver(x0=x, p=p, lbx=lo, ubx=hi, lbg=built.g_lb, ubg=built.g_ub)
+        except RuntimeError as exc:
+            raise SolverError(f"IPOPT: the deployed solve failed in CasADi: {exc}",
+                              status="casadi_error") from exc
+        stats = built.solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        iters += int(stats.get("iter_count", 0))
+        xn = np.array(sol["x"], dtype=float).ravel()
+        if not np.all(np.isfinite(xn)):
+            break
+        x = np.clip(xn, lo, hi)
+    return x, status, iters
+
+
+def _input_scale(prob: _Problem) -> float:
+    lo, hi = prob.impl.output_limits or (-1.0, 1.0)
+    span = [abs(v) for v in (lo, hi) if math.isfinite(v) and v != 0.0]
+    return min(span) if span else 1.0
+
+
+def _param_base(prob: _Problem, var: _Vars, J_ref: float) -> dict[str, float]:
+    Ts = float(prob.impl.sample_time)  # type: ignore[arg-type]
+    _, phi = delay_split(prob.plant.theta, Ts)
+    lo, hi = prob.impl.output_limits or (-math.inf, math.inf)
+    big = 1e6 * max(1.0, _input_scale(prob))
+    tt = var.tt
+    ao = Ts / float(tt) if not isinstance(tt, str) else 0.0
+    return {"Ts": Ts, "phi": phi,
+            "tf": float(prob.tf if prob.tf is not None else (prob.filter_n or 10.0)),
+            "b": 1.0 if isinstance(var.b, str) else float(var.b),
+            "c": 1.0 if isinstance(var.c, str) else float(var.c),
+            "ao": ao, "lo": lo if math.isfinite(lo) else -big,
+            "hi": hi if math.isfinite(hi) else big, "eps": 0.0,
+            "ov": (prob.max_overshoot_pct or 0.0) / 100.0,
+            "ms": float(prob.max_sensitivity or 1.0), "r": prob.setpoint_step,
+            "d": prob.load_step, "w_r": prob.weights[0] if prob.scenario == "both" else 1.0,
+            "w_d": prob.weights[1] if prob.scenario == "both" else 1.0, "scale": J_ref,
+            "k": float(prob.plant.k), "s_kp": var.scale["kp"], "s_ki": var.scale["ki"],
+            "s_kd": var.scale["kd"]}
+
+
+# ----------------------------------------------------------------------------- the call
+def _setting(name: str, value: Any) -> float | str:
+    if isinstance(value, str):
+        if value.lower() == TUNE:
+            return TUNE
+        raise ParameterError(f"{name}: must be a number in [0, 1] or 'tune', got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
+        raise ParameterError(f"{name}: must be a number in [0, 1] or 'tune', got {value!r}")
+    return float(value)
+
+
+def _step(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+            value > 0.0 and math.isfinite(value)):
+        raise ParameterError(f"{name}: must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
+def check_deployed(plant: Plant, pid: PID, implementation: Implementation, *,
+                   criterion: str = "itae", scenario: str = "setpoint",
+                   weights: tuple[float, float] = (1.0, 1.0), horizon: float | None = None,
+                   max_overshoot_pct: float | None = None,
+                   max_sensitivity: float | None = None, setpoint_step: float = 1.0,
+                   load_step: float = 1.0) -> DeployedCheck:
+    """Verify ``pid`` run as ``implementation`` on the exact hybrid loop (module
+    docstring): the verification :func:`tune_deployed` applies to its result and rows.
+
+    Raises
+    ------
+    ParameterError
+        A continuous implementation, a step size <= 0, or what
+        :func:`~optune.analysis.deployed.simulate_deployed` refuses.
+    """
+    if not isinstance(implementation, Implementation) or not implementation.sampled:
+        raise ParameterError("implementation: must be a sampled Implementation "
+                             "(sample_time > 0 s)")
+    prob = _Problem(plant=plant, structure=pid.structure, impl=implementation,
+                    criterion=criterion, scenario=scenario, weights=weights,
+                    horizon=float(horizon) if horizon is not None else plant_horizon(plant),
+                    max_overshoot_pct=max_overshoot_pct, max_sensitivity=max_sensitivity,
+                    setpoint_step=_step("setpoint_step", setpoint_step),
+                    load_step=_step("load_step", load_step), tf=pid.tf or None,
+                    filter_n=None)
+    return _check(prob, pid, implementation)
+
+
+def tune_deployed(
+    plant: Plant | Any,
+    structure: str | Structure = "pid",
+    implementation: Implementation | None = None,
+    criterion: str = "itae",
+    scenario: str = "setpoint",
+    *,
+    max_overshoot_pct: float | None = None,
+    max_sensitivity: float | None = None,
+    setpoint_step: float = 1.0,
+    load_step: float = 1.0,
+    b: float | str = 1.0,
+    c: float | str = 1.0,
+    tracking_time: float | str | None = None,
+    tf: float | None = None,
+    filter_n: float | None = None,
+    weights: tuple[float, float] = (1.0, 1.0),
+    horizon: float | None = None,
+    continuous: TuneResult | None = None,
+    cache: DeployedSolverCache | None = None,
+) -> DeployedResult:
+    """Optimal gains of the controller as deployed (module docstring).
+
+    Parameters
+    ----------
+    plant : FOPTD, SOPTD, IPTD or RationalPlant
+    structure : {"p", "pi", "pd", "pid"}
+    implementation : Implementation
+        Sampled (``sample_time`` given), its discretisation, output limits and
+        anti-windup. A continuous implementation is not yet served here.
+    criterion, scenario, weights, horizon
+        As :class:`~optune.spec.TuneSpec`'s (``horizon`` None: its automatic one).
+    max_overshoot_pct, max_sensitivity : float, optional
+        The constraints: overshoot of the continuous output (between samples too) at
+        every checked setpoint step size; M_s of the sampled loop.
+    setpoint_step, load_step : float
+        Step sizes (output units; input units); with limits the loop is verified at
+        :data:`CHECK_FRACTIONS` of them.
+    b, c : float in [0, 1] or "tune"
+        Setpoint weights; "tune" makes them decision variables in [0, 1].
+    tracking_time : float, "rule", "tune" or None
+        Back-calculation's Tt (s); None = the implementation's; "tune" a decision
+        variable (Ts/Tt in [AO_MIN, AO_MAX]).
+    tf, filter_n : float, optional
+        The derivative filter (fixed tf in s, or tf = kd/(N kp); neither = N = 10).
+    continuous : TuneResult, optional
+        optune.tune's result for the same problem, if already computed.
+    cache : DeployedSolverCache, optional
+        Built deployed NLPs to reuse (default: a module-level cache).
+
+    Returns
+    -------
+    DeployedResult
+        ``verified`` only if the exact hybrid loop meets every constraint; otherwise the
+        least-bad candidate, flagged, with its violations.
+
+    Raises
+    ------
+    ParameterError
+        Bad arguments (one line naming the field).
+    SolverError
+        If CasADi/IPOPT fail in a way no result can come from.
+    """
+    t_start = time.perf_counter()
+    plant = as_plant(plant)
+    st = Structure.parse(structure)
+    if implementation is None or not isinstance(implementation, Implementation):
+        raise ParameterError("implementation: must be an Implementation with a sample_time")
+    if not implementation.sampled:
+        raise ParameterError("implementation: a continuous controller with output limits is "
+                             "not served by tune_deployed yet (give a sample_time)")
+    bs, cs = _setting("b", b), _setting("c", c)
+    sp, ld = _step("setpoint_step", setpoint_step), _step("load_step", load_step)
+    tt: float | str = implementation.tracking_time if tracking_time is None else tracking_time
+    if isinstance(tt, str) and tt.lower() not in ("rule", TUNE):
+        raise ParameterError(f"tracking_time: must be a number > 0 s, 'rule' or 'tune', "
+                             f"got {tt!r}")
+    if isinstance(tt, str):
+        tt = tt.lower()
+    elif not (isinstance(tt, (int, float)) and not isinstance(tt, bool) and tt > 0.0
+              and math.isfinite(tt)):
+        raise ParameterError(f"tracking_time: must be a number > 0 s, 'rule' or 'tune', "
+                             f"got {tt!r}")
+    base_impl = replace(implementation, tracking_time="rule" if isinstance(tt, str)
+                        else float(tt))
+    spec = TuneSpec(structure=st, criterion=criterion, scenario=scenario, weights=weights,
+                    horizon=horizon, tf=tf, filter_n=filter_n,
+                    b=1.0 if isinstance(bs, str) else bs,
+                    c=1.0 if isinstance(cs, str) else cs,
+                    constraints=Constraints(max_overshoot_pct=max_overshoot_pct,
+                                            max_sensitivity=max_sensitivity))
+    prob = _Problem(plant=plant, structure=st, impl=base_impl, criterion=spec.criterion,
+                    scenario=spec.scenario, weights=tuple(spec.weights),  # type: ignore[arg-type]
+                    horizon=spec.horizon_for(plant), max_overshoot_pct=max_overshoot_pct,
+                    max_sensitivity=max_sensitivity, setpoint_step=sp, load_step=ld,
+                    tf=spec.tf, filter_n=spec.filter_n)
+    notes: list[str] = list(base_impl.notes)
+    cont = continuous if continuous is not None else tune(plant, spec)
+    ref = cont.pid
+
+    # ---------------------------------------------------------------- rows
+    def as_deployed(pid: PID) -> tuple[PID, Implementation]:
+        return pid, _implementation(prob, pid, "rule" if isinstance(tt, str) else tt, None)
+
+    rows = [DeployedRow("continuous optimum as deployed", _check(prob, *as_deployed(ref)))]
+    rules = baselines_for(plant, st, tf=spec.tf, filter_n=spec.filter_n)
+    for name, rp in rules:
+        rp = replace(rp, b=ref.b, c=ref.c)
+        try:
+            rows.append(DeployedRow(name, _check(prob, *as_deployed(rp))))
+        except ParameterError as exc:       # e.g. a rule without integral action and Tt
+            notes.append(f"row {name}: not run as deployed ({exc})")
+
+    # ---------------------------------------------------------------- variables
+    T = max(plant_horizon(plant) / 10.0, 1e-9)
+    scale = {"kp": abs(ref.kp) or 1.0, "ki": abs(ref.ki) or abs(ref.kp) / T or 1.0,
+             "kd": abs(ref.kd) or 0.1 * abs(ref.kp) * T or 1.0}
+    if plant.k < 0:
+        scale = {k: -v for k, v in scale.items()}
+    names = ("kp",) + (("ki",) if st.has_i else ()) + (("kd",) if st.has_d else ())
+    names += (("b",) if bs == TUNE else ()) + (("c",) if cs == TUNE else ())
+    tune_tt = (tt == TUNE and base_impl.limited and base_impl.anti_windup == "back_calculation"
+               and st.has_i)
+    names += ("ao",) if tune_tt else ()
+    var = _Vars(prob=prob, names=names, scale=scale, b=bs, c=cs, tt=tt)
+
+    J_ref = max(rows[0].check.objective, 1e-12) if math.isfinite(rows[0].check.objective) \
+        else 1.0
+    fr_polish: tuple[float, ...] = (1.0,)
+
+    def tt_of(pid: PID) -> float | None:
+        if not tune_tt:
+            return None
+        return tracking_time_rule(pid)
+
+    # ---------------------------------------------------------------- starts
+    cands: list[tuple[str, np.ndarray]] = [("continuous optimum", var.x_of(ref, tt_of(ref)))]
+    for f in DETUNE_FACTORS:
+        p = replace(ref, kp=f * ref.kp, ki=f * ref.ki, kd=f * ref.kd,
+                    tf=ref.tf if spec.tf is not None or ref.kd == 0 else ref.tf)
+        cands.append((f"continuous optimum x{f:g}", var.x_of(p, tt_of(p))))
+    for name, rp in rules:
+        if st.has_i and rp.ki == 0.0:
+            continue
+        cands.append((name, var.x_of(replace(rp, b=ref.b, c=ref.c), tt_of(rp))))
+    scored = sorted(((_penalised(prob, *var.of_x(x), J_ref, fr_polish), i, n, x)
+                     for i, (n, x) in enumerate(cands)), key=lambda a: (a[0], a[1]))
+    chosen = [cands[0]] + [(n, x) for _, i, n, x in scored if i != 0][:N_NLP_STARTS]
+
+    # ---------------------------------------------------------------- nlp
+    key = deployed_key(plant, float(base_impl.sample_time), st, prob.horizon,  # type: ignore[arg-type]
+                       discretisation=base_impl.discretisation, limited=base_impl.limited,
+                       anti_windup=base_impl.anti_windup,
+                       filter_mode="tf" if spec.tf is not None else "n", tune_b=bs == TUNE,
+                       tune_c=cs == TUNE, tune_tt=tune_tt, criterion=spec.criterion,
+                       scenarios=prob.scenarios, objective_scenarios=prob.objective_scenarios,
+                       overshoot=max_overshoot_pct is not None,
+                       ms=max_sensitivity is not None,
+                       signed_error=(max_overshoot_pct == 0.0 and spec.scenario == "setpoint"
+                                     and spec.criterion in ("iae", "itae")),
+                       tt_rule=isinstance(tt, str))
+    built = (cache or DEFAULT_DEPLOYED_CACHE).get(key)
+    base = _param_base(prob, var, J_ref)
+    pool: list[tuple[float, str, np.ndarray]] = []
+    nlp_rows = []
+    for name, x0 in chosen:
+        x, status, iters = _nlp_solve(prob, var, built, base, x0)
+        F = _penalised(prob, *var.of_x(x), J_ref, fr_polish)
+        nlp_rows.append((name, status, iters, F * J_ref))
+        pool.append((F, f"nlp from {name}", x))
+        pool.append((_penalised(prob, *var.of_x(x0), J_ref, fr_polish), name, x0))
+    pool.sort(key=lambda a: a[0])
+
+    # ---------------------------------------------------------------- exact stage
+    def verified_best(pool_: list[tuple[float, str, np.ndarray]], fracs: tuple[float, ...]
+                      ) -> tuple[DeployedCheck, bool, list[DeployedCheck]]:
+        checks: list[tuple[DeployedCheck, bool]] = []
+        for _, _name, x in pool_[:N_POLISH]:
+            xp = _polish(prob, var, x, J_ref, fracs)
+            checks.append((_check(prob, *var.of_x(xp)), True))
+        for _, _name, x in pool_:
+            checks.append((_check(prob, *var.of_x(x)), False))
+        ok = [c for c in checks if c[0].verified]
+        if ok:
+            best = min(ok, key=lambda c: c[0].objective)
+        else:
+            best = min(checks, key=lambda c: (len(c[0].violations), c[0].objective))
+        return best[0], best[1], [c[0] for c in checks]
+
+    best, polished, all_checks = verified_best(pool, fr_polish)
+    if base_impl.limited and not best.verified and prob.max_overshoot_pct is not None:
+        # a smaller step overshoots: polish with every checked size
+        notes.append("the polish re-run on every checked step size (a smaller step "
+                     "overshot)")
+        best, polished, all_checks = verified_best(pool, CHECK_FRACTIONS)
+    if not best.verified:
+        notes.append("no candidate verified on the exact hybrid loop: the least-bad one is "
+                     "returned, flagged; violations: " + "; ".join(best.violations))
+    return DeployedResult(pid=best.pid, implementation=best.implementation,
+                          controller=discretise(best.pid, best.implementation), check=best,
+                          verified=best.verified, rows=tuple(rows), continuous=cont,
+                          nlp=tuple(nlp_rows), polished=polished,
+                          wall_time_s=time.perf_counter() - t_start, notes=tuple(notes))

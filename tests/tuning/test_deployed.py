@@ -1,0 +1,184 @@
+"""Tuning the controller as deployed (issue 21): tune_deployed against an independent global
+search on the exact hybrid loop, and against the issue's measured numbers.
+
+The reference is scipy's differential evolution (then Nelder-Mead from its best point) on
+a penalised objective written here from :func:`optune.analysis.deployed.simulate_deployed`
+and :func:`~optune.analysis.deployed.sampled_loop` alone (not the tuner's code): the
+criterion plus a penalty on the overshoot above the bound; a loop with a pole outside the
+unit circle is refused.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.optimize import differential_evolution, minimize
+
+from optune.analysis.deployed import delay_split, sampled_loop, simulate_deployed
+from optune.errors import ParameterError
+from optune.model.controller import PID
+from optune.model.discrete import Implementation
+from optune.model.plants import PAPER_PLANT
+from optune.tuning.deployed import check_deployed, tune_deployed
+from optune.tuning.deployed_nlp import build_deployed, deployed_key, deployed_params
+
+#: The paper's optimum (README, tests/golden/paper_result.json).
+PAPER_PID = PID(2.598189089444988, 2.3082646235055857, 0.28701615042349626, 0.01)
+H = 10.0
+
+
+def _sampled(Ts, **kw):
+    return Implementation(Ts, **kw)
+
+
+# ----------------------------------------------------------------------------- reference
+def _reference(impl, bounds, make, ov=0.0, seed=1, maxiter=60):
+    """Global minimum of ITAE s.t. overshoot <= ov on the exact hybrid loop: DE over
+    ``bounds``, ``make(x) -> (pid, impl)``, then Nelder-Mead; (ITAE, overshoot, x)."""
+
+    def f(x):
+        pid, im = make(x)
+        if not sampled_loop(PAPER_PLANT, pid, im).stable:
+            return 1e3
+        m = simulate_deployed(PAPER_PLANT, pid, im, H).metrics
+        if not math.isfinite(m.itae):
+            return 1e3
+        return m.itae + 0.1 * max(0.0, m.overshoot_pct - ov)
+
+    de = differential_evolution(f, bounds, seed=seed, maxiter=maxiter, tol=1e-8,
+                                polish=False, init="sobol")
+    nm = minimize(f, de.x, method="Nelder-Mead", bounds=bounds,
+                  options={"xatol": 1e-7, "fatol": 1e-10, "maxfev": 2000})
+    pid, im = make(nm.x)
+    m = simulate_deployed(PAPER_PLANT, pid, im, H).metrics
+    return m.itae, m.overshoot_pct, nm.x
+
+
+# ----------------------------------------------------------------------------- the NLP
+def test_nlp_objective_is_the_exact_hybrid_criterion():
+    """The NLP's ITAE (exact ZOH plant, Gauss points between samples) at fixed gains is the
+    exact hybrid simulation's to the quadrature error (no Padé: theta = 6 Ts and, with
+    Ts = 0.07, a fractional delay)."""
+    for Ts, lim in ((0.05, None), (0.07, None), (0.05, (-2.0, 2.0))):
+        key = deployed_key(PAPER_PLANT, Ts, PAPER_PID.structure, H, discretisation="backward",
+                           limited=lim is not None, anti_windup="back_calculation",
+                           filter_mode="tf", tune_b=False, tune_c=False, tune_tt=False,
+                           criterion="itae", scenarios=("setpoint",),
+                           objective_scenarios=("setpoint",), overshoot=False, ms=False,
+                           signed_error=False)
+        built = build_deployed(key)
+        vals = dict(Ts=Ts, phi=delay_split(0.3, Ts)[1],
+                    tf=0.01, b=1.0, c=1.0, ao=Ts / 0.5, lo=lim[0] if lim else -1e6,
+                    hi=lim[1] if lim else 1e6, eps=1e-7, ov=0.0, ms=1.0, r=1.0, d=0.0,
+                    w_r=1.0, w_d=0.0, scale=1.0, k=1.0, s_kp=1.0, s_ki=1.0, s_kd=1.0)
+        p = deployed_params(key, PAPER_PLANT, vals)
+        J = float(built.objective([PAPER_PID.kp, PAPER_PID.ki, PAPER_PID.kd], p))
+        impl = Implementation(Ts, output_limits=lim,
+                              anti_windup="back_calculation" if lim else "none",
+                              tracking_time=0.5)
+        exact = simulate_deployed(PAPER_PLANT, PAPER_PID, impl, key.K * Ts).metrics.itae
+        assert J == pytest.approx(exact, rel=5e-4), (Ts, lim)
+
+
+# ----------------------------------------------------------------------------- tune
+@pytest.fixture(scope="module")
+def sampled_005():
+    return tune_deployed(PAPER_PLANT, "pid", _sampled(0.05), "itae", "setpoint",
+                         max_overshoot_pct=0.0, tf=0.01)
+
+
+def test_continuous_optimum_as_deployed_overshoots_as_the_issue_measured(sampled_005):
+    row = sampled_005.row("continuous optimum as deployed")
+    # issue 21's table: the paper optimum at Ts = 0.05 s overshoots 8.6 %, ITAE 0.147
+    assert round(row.check.overshoot_pct, 1) == 8.6
+    assert round(row.check.objective, 3) == 0.147
+    assert not row.check.verified
+    assert row.check.pid.kp == pytest.approx(PAPER_PID.kp, rel=1e-3)
+
+
+def test_tuned_sampled_loop_is_verified_and_beats_the_detuned_continuous_optimum(sampled_005):
+    r = sampled_005
+    assert r.verified and r.check.verified
+    # independent of the tuner's checks: the exact hybrid loop, between samples too
+    m = simulate_deployed(PAPER_PLANT, r.pid, r.implementation, H).metrics
+    assert m.overshoot_pct <= 1e-3
+    assert sampled_loop(PAPER_PLANT, r.pid, r.implementation).stable
+    assert m.itae == pytest.approx(r.objective, rel=1e-9)
+    # better than any detuning of the continuous optimum that meets the bound
+    best_detuned = math.inf
+    for f in np.linspace(0.1, 1.0, 19):     # feasible only up to f = 0.3: ITAE 1.72
+        p = replace(PAPER_PID, kp=f * PAPER_PID.kp, ki=f * PAPER_PID.ki, kd=f * PAPER_PID.kd)
+        md = simulate_deployed(PAPER_PLANT, p, _sampled(0.05), H).metrics
+        if md.overshoot_pct <= 1e-3:
+            best_detuned = min(best_detuned, md.itae)
+    assert math.isfinite(best_detuned)
+    assert m.itae < best_detuned
+    assert m.itae < r.row("continuous optimum as deployed").check.objective
+    # the coefficients of what was verified
+    assert r.controller.Ts == 0.05 and r.controller.bi == pytest.approx(r.pid.ki * 0.05)
+
+
+def test_check_deployed_reports_what_fails():
+    chk = check_deployed(PAPER_PLANT, PAPER_PID, _sampled(0.05), max_overshoot_pct=0.0,
+                         max_sensitivity=1.2)
+    assert not chk.verified
+    assert any("max_overshoot_pct" in v for v in chk.violations)
+    assert any("max_sensitivity" in v for v in chk.violations)
+    unstable = check_deployed(PAPER_PLANT, replace(PAPER_PID, kp=8.0), _sampled(0.1))
+    assert any("unstable" in v for v in unstable.violations)
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"b": 1.5}, "b"), ({"c": "auto"}, "c"), ({"setpoint_step": 0.0}, "setpoint_step"),
+    ({"load_step": -1.0}, "load_step"), ({"tracking_time": -1.0}, "tracking_time"),
+    ({"tracking_time": "fast"}, "tracking_time"),
+    ({"implementation": Implementation()}, "implementation"),
+])
+def test_bad_arguments_name_the_field(kwargs, field):
+    args = {"implementation": _sampled(0.05), **kwargs}
+    with pytest.raises(ParameterError, match=f"^{field}:"):
+        tune_deployed(PAPER_PLANT, "pid", **args)
+
+
+# ----------------------------------------------------------------------------- slow: global
+@pytest.mark.slow
+def test_sampled_without_limits_within_1pct_of_the_global_search(sampled_005):
+    impl = _sampled(0.05)
+    itae, ov, _ = _reference(impl, [(0.5, 4.0), (0.3, 4.0), (0.0, 0.8)],
+                             lambda x: (PID(x[0], x[1], x[2], 0.01), impl))
+    assert ov <= 1e-3                         # the reference is feasible
+    assert sampled_005.verified
+    assert sampled_005.objective <= 1.01 * itae
+
+
+@pytest.mark.slow
+def test_limits_with_back_calculation_and_tt_tuned_within_1pct_of_the_global_search():
+    impl = _sampled(0.05, output_limits=(-2.0, 2.0), anti_windup="back_calculation")
+    r = tune_deployed(PAPER_PLANT, "pid", impl, "itae", "setpoint", max_overshoot_pct=0.0,
+                      tf=0.01, tracking_time="tune")
+    assert r.verified
+    assert r.implementation.tracking_time > 0.0
+
+    def make(x):
+        return PID(x[0], x[1], x[2], 0.01), replace(impl, tracking_time=10.0 ** x[3])
+
+    itae, ov, x = _reference(impl, [(0.5, 4.0), (0.3, 4.0), (0.0, 0.8), (-2.0, 3.0)], make)
+    assert ov <= 1e-3
+    # the tuned result is verified at every step size up to the full one; the reference
+    # only at the full step, so it is a lower bound of the same problem
+    assert r.objective <= 1.01 * itae
+
+
+@pytest.mark.slow
+def test_a_tuned_b_is_never_worse_than_the_best_fixed_b():
+    impl = _sampled(0.05)
+    fixed = [tune_deployed(PAPER_PLANT, "pid", impl, "itae", "setpoint",
+                           max_overshoot_pct=0.0, tf=0.01, b=b) for b in (0.0, 0.5, 1.0)]
+    tuned = tune_deployed(PAPER_PLANT, "pid", impl, "itae", "setpoint",
+                          max_overshoot_pct=0.0, tf=0.01, b="tune")
+    assert all(f.verified for f in fixed) and tuned.verified
+    assert tuned.objective <= min(f.objective for f in fixed) * (1.0 + 1e-4)
+    assert 0.0 <= tuned.pid.b <= 1.0
