@@ -68,6 +68,7 @@ from .deployed_nlp import (
 )
 from .pipeline import tune
 from .result import TuneResult
+from .scaling import derivative_time_max
 
 __all__ = ["AO_MIN", "CHECK_FRACTIONS", "DETUNE_FACTORS", "N_NLP_STARTS", "N_POLISH",
            "PENALTY", "SAT_EPS", "TUNE", "DeployedCheck", "DeployedResult", "DeployedRow",
@@ -81,7 +82,7 @@ CHECK_FRACTIONS = (1.0, 0.5, 0.25, 0.1)
 DETUNE_FACTORS = (0.85, 0.7, 0.5)
 #: IPOPT starts beyond the continuous optimum, and Nelder-Mead polishes.
 N_NLP_STARTS = 2
-N_POLISH = 2
+N_POLISH = 1
 #: Homotopy of the smooth saturation: eps as fractions of the step's input scale.
 SAT_EPS = (0.05, 0.005)
 #: Smallest back-calculation gain Ts/Tt of the search (Tt <= Ts/AO_MIN).
@@ -140,6 +141,19 @@ class _Problem:
         if self.max_overshoot_pct is not None:
             s.add("setpoint")
         return tuple(x for x in ("setpoint", "disturbance") if x in s)
+
+    @property
+    def td_max(self) -> float:
+        """Upper bound of Td = kd/kp (s): the Padé tuner's
+        (:func:`~optune.tuning.scaling.derivative_time_max`)."""
+        return derivative_time_max(self.plant)
+
+    @property
+    def td_min(self) -> float:
+        """Lower bound of Td with tf = kd/(N kp) (s): the Padé tuner's (a finite filter
+        pole), 1 % of min(theta, the fastest time scale)."""
+        fast = self.plant.time_scales()[0]
+        return 0.01 * min(self.plant.theta, fast) if self.plant.theta > 0 else 1e-4
 
     def size(self, scenario: str) -> float:
         return self.setpoint_step if scenario == "setpoint" else self.load_step
@@ -356,7 +370,7 @@ class _Vars:
         lo, hi = self.lo_hi()
         return np.clip(np.array([vals[n] for n in self.names]), lo, hi)
 
-    def of_x(self, x: Sequence[float]) -> tuple[PID, Implementation]:
+    def of_x(self, x: Sequence[float] | np.ndarray) -> tuple[PID, Implementation]:
         v = dict(zip(self.names, (float(a) for a in x), strict=True))
         kp = v["kp"] * self.scale["kp"]
         ki = v.get("ki", 0.0) * self.scale["ki"]
@@ -403,6 +417,11 @@ def _penalised(prob: _Problem, pid: PID, impl: Implementation, J_ref: float,
                 yf = abs(f * prob.size(s))
                 raw = 100.0 * (met.peak / yf - 1.0) if math.isfinite(met.peak) else math.inf
                 viol += max(0.0, raw - (prob.max_overshoot_pct - OVERSHOOT_MARGIN))
+    if pid.kd != 0.0:
+        td = pid.kd / pid.kp
+        viol += max(0.0, td / prob.td_max - 1.0)
+        if prob.tf is None:
+            viol += max(0.0, 1.0 - td / prob.td_min)
     if prob.max_sensitivity is not None:
         ms = sampled_sensitivity(prob.plant, pid, impl, points=400).ms
         viol += max(0.0, ms / prob.max_sensitivity - 1.0 + 1e-6)
@@ -483,7 +502,7 @@ def _param_base(prob: _Problem, var: _Vars, J_ref: float) -> dict[str, float]:
             "d": prob.load_step, "w_r": prob.weights[0] if prob.scenario == "both" else 1.0,
             "w_d": prob.weights[1] if prob.scenario == "both" else 1.0, "scale": J_ref,
             "k": float(prob.plant.k), "s_kp": var.scale["kp"], "s_ki": var.scale["ki"],
-            "s_kd": var.scale["kd"]}
+            "s_kd": var.scale["kd"], "tdmax": prob.td_max, "tdmin": prob.td_min}
 
 
 # ----------------------------------------------------------------------------- the call
@@ -660,7 +679,10 @@ def tune_deployed(
 
     J_ref = max(rows[0].check.objective, 1e-12) if math.isfinite(rows[0].check.objective) \
         else 1.0
-    fr_polish: tuple[float, ...] = (1.0,)
+    # with limits the smallest checked step (as good as unsaturated) too
+    fr_polish: tuple[float, ...] = ((1.0, CHECK_FRACTIONS[-1])
+                                    if base_impl.limited and max_overshoot_pct is not None
+                                    else (1.0,))
 
     def tt_of(pid: PID) -> float | None:
         if not tune_tt:
@@ -727,6 +749,10 @@ def tune_deployed(
         notes.append("the polish re-run on every checked step size (a smaller step "
                      "overshot)")
         best, polished, all_checks = verified_best(pool, CHECK_FRACTIONS)
+    Tt = best.implementation.tracking_time
+    if tune_tt and isinstance(Tt, float) and Tt >= 0.999 * float(base_impl.sample_time) / AO_MIN:  # type: ignore[arg-type]
+        notes.append(f"tracking_time: {Tt:.4g} s, at the search's upper end Ts/{AO_MIN:g}: "
+                     "back-calculation does not pay here (the loop is best without it)")
     if not best.verified:
         notes.append("no candidate verified on the exact hybrid loop: the least-bad one is "
                      "returned, flagged; violations: " + "; ".join(best.violations))

@@ -105,13 +105,14 @@ class DeployedKey:
     ms: bool
     signed_error: bool
     tt_rule: bool = False           # back-calculation with Tt by rule (symbolic in the gains)
+    linear_overshoot: bool = True   # with limits: the overshoot rows of the unsaturated loop too
     tol: float = 1e-7
     max_iter: int = 200
 
 
 #: Parameter layout after the plant's block (see :func:`deployed_params`).
 _SCALARS = ("Ts", "phi", "tf", "b", "c", "ao", "lo", "hi", "eps", "ov", "ms", "r", "d", "w_r",
-            "w_d", "scale", "k", "s_kp", "s_ki", "s_kd")
+            "w_d", "scale", "k", "s_kp", "s_ki", "s_kd", "tdmax", "tdmin")
 
 
 def _plant_len(key: DeployedKey) -> int:
@@ -309,7 +310,12 @@ def build_deployed(key: DeployedKey, *, ipopt_options: dict[str, Any] | None = N
     g: list[Any] = []
     lbg: list[float] = []
     ubg: list[float] = []
-    for scen in key.scenarios:
+    runs = [(scen, key.limited) for scen in key.scenarios]
+    if key.limited and key.overshoot and key.linear_overshoot:
+        # the unsaturated loop (every small enough step): its overshoot rows only
+        runs.append(("setpoint", False))
+    for ri, (scen, sat) in enumerate(runs):
+        linear_run = ri >= len(key.scenarios)
         r = sc["r"] if scen == "setpoint" else 0.0
         d = sc["d"] if scen == "disturbance" else 0.0
         if st.has_i:
@@ -351,12 +357,14 @@ def build_deployed(key: DeployedKey, *, ipopt_options: dict[str, Any] | None = N
             vD = cw * r - yk
             Dk = ad * Dp + bd * (vD - vDp)
             vv = kp * (b * r - yk) + Ik + bt * e + Dk
-            if key.limited:
+            if sat:
                 u = vv - _soft_relu(vv - hi, eps) + _soft_relu(lo - vv, eps)
             else:
                 u = vv
             inc = bi * e
-            if key.anti_windup == "back_calculation":
+            if not sat:
+                Ik = Ik + inc
+            elif key.anti_windup == "back_calculation":
                 Ik = Ik + inc + ao * (u - vv)
             elif key.anti_windup == "clamping":
                 o = vv - u
@@ -394,9 +402,20 @@ def build_deployed(key: DeployedKey, *, ipopt_options: dict[str, Any] | None = N
                     over(dot(C, xs_) + (D * w if key.feedthrough else 0.0))
             xk = [a + g1 * w1 + g0 * w0
                   for a, g1, g0 in zip(mv(Phi, xk), G1, G0, strict=True)]
-        if scen in key.objective_scenarios:
+        if scen in key.objective_scenarios and not linear_run:
             wgt = sc["w_r"] if scen == "setpoint" else sc["w_d"]
             f_total = f_total + wgt * J
+    if st.has_d:
+        # Td = kd/kp <= Td_max (and >= Td_min with tf = kd/(N kp)): as the Padé NLP, the
+        # bound that stops a filter from turning the D term into a slow lead-lag
+        sgn = ca.sign(sc["k"])
+        g.append(sgn * (kd - sc["tdmax"] * kp))
+        lbg.append(-ca.inf)
+        ubg.append(0.0)
+        if key.filter_mode == "n":
+            g.append(sgn * (kd - sc["tdmin"] * kp))
+            lbg.append(0.0)
+            ubg.append(ca.inf)
     if key.ms:
         zre, zim, pre, pim = (rd.take(MS_POINTS) for _ in range(4))
         for i in range(MS_POINTS):
@@ -418,7 +437,7 @@ def build_deployed(key: DeployedKey, *, ipopt_options: dict[str, Any] | None = N
     if isinstance(f_total, float):
         raise ParameterError("objective_scenarios: none is simulated")
     gvec = ca.vertcat(*g) if g else ca.SX.zeros(0, 1)
-    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+    opts: dict[str, Any] = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
             "ipopt.max_iter": key.max_iter, "ipopt.tol": key.tol,
             "ipopt.acceptable_tol": 100 * key.tol, "ipopt.mu_strategy": "adaptive",
             "ipopt.hessian_approximation": "limited-memory",

@@ -46,7 +46,7 @@ def _reference(impl, bounds, make, ov=0.0, seed=1, maxiter=60):
         m = simulate_deployed(PAPER_PLANT, pid, im, H).metrics
         if not math.isfinite(m.itae):
             return 1e3
-        return m.itae + 0.1 * max(0.0, m.overshoot_pct - ov)
+        return m.itae + 10.0 * max(0.0, m.overshoot_pct - ov + 5e-4)
 
     de = differential_evolution(f, bounds, seed=seed, maxiter=maxiter, tol=1e-8,
                                 polish=False, init="sobol")
@@ -73,7 +73,8 @@ def test_nlp_objective_is_the_exact_hybrid_criterion():
         vals = dict(Ts=Ts, phi=delay_split(0.3, Ts)[1],
                     tf=0.01, b=1.0, c=1.0, ao=Ts / 0.5, lo=lim[0] if lim else -1e6,
                     hi=lim[1] if lim else 1e6, eps=1e-7, ov=0.0, ms=1.0, r=1.0, d=0.0,
-                    w_r=1.0, w_d=0.0, scale=1.0, k=1.0, s_kp=1.0, s_ki=1.0, s_kd=1.0)
+                    w_r=1.0, w_d=0.0, scale=1.0, k=1.0, s_kp=1.0, s_ki=1.0, s_kd=1.0,
+                    tdmax=1.0, tdmin=0.0)
         p = deployed_params(key, PAPER_PLANT, vals)
         J = float(built.objective([PAPER_PID.kp, PAPER_PID.ki, PAPER_PID.kd], p))
         impl = Implementation(Ts, output_limits=lim,
