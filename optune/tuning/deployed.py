@@ -81,7 +81,7 @@ CHECK_FRACTIONS = (1.0, 0.5, 0.25, 0.1)
 #: Gain factors of the detuned continuous optimum (starts).
 DETUNE_FACTORS = (0.85, 0.7, 0.5)
 #: IPOPT starts beyond the continuous optimum, and Nelder-Mead polishes.
-N_NLP_STARTS = 2
+N_NLP_STARTS = 1
 N_POLISH = 1
 #: Homotopy of the smooth saturation: eps as fractions of the step's input scale.
 SAT_EPS = (0.05, 0.005)

@@ -20,8 +20,9 @@ from scipy.optimize import differential_evolution, minimize
 from optune.analysis.deployed import delay_split, sampled_loop, simulate_deployed
 from optune.errors import ParameterError
 from optune.model.controller import PID
-from optune.model.discrete import Implementation
-from optune.model.plants import PAPER_PLANT
+from optune.model.discrete import Implementation, tracking_time_rule
+from optune.model.plants import FOPTD, PAPER_PLANT
+from optune.spec import plant_horizon
 from optune.tuning.deployed import check_deployed, tune_deployed
 from optune.tuning.deployed_nlp import build_deployed, deployed_key, deployed_params
 
@@ -35,26 +36,32 @@ def _sampled(Ts, **kw):
 
 
 # ----------------------------------------------------------------------------- reference
-def _reference(impl, bounds, make, ov=0.0, seed=1, maxiter=60):
-    """Global minimum of ITAE s.t. overshoot <= ov on the exact hybrid loop: DE over
-    ``bounds``, ``make(x) -> (pid, impl)``, then Nelder-Mead; (ITAE, overshoot, x)."""
+def _reference(impl, bounds, make, ov=0.0, seed=1, maxiter=60, plant=PAPER_PLANT, horizon=H,
+               criterion="itae", scenario="setpoint", sizes=(1.0,)):
+    """Global minimum of the criterion s.t. overshoot <= ov at every setpoint step of
+    ``sizes`` on the exact hybrid loop: DE over ``bounds``, ``make(x) -> (pid, impl)``,
+    then Nelder-Mead; (criterion, largest overshoot, x)."""
+
+    def run(x):
+        pid, im = make(x)
+        if not sampled_loop(plant, pid, im).stable:
+            return math.inf, math.inf
+        mets = [simulate_deployed(plant, pid, im, horizon, scenario=scenario, size=s).metrics
+                for s in sizes]
+        return getattr(mets[0], criterion), max(m.overshoot_pct for m in mets)
 
     def f(x):
-        pid, im = make(x)
-        if not sampled_loop(PAPER_PLANT, pid, im).stable:
+        J, o = run(x)
+        if not math.isfinite(J):
             return 1e3
-        m = simulate_deployed(PAPER_PLANT, pid, im, H).metrics
-        if not math.isfinite(m.itae):
-            return 1e3
-        return m.itae + 10.0 * max(0.0, m.overshoot_pct - ov + 5e-4)
+        return J + (10.0 * max(0.0, o - ov + 5e-4) if scenario == "setpoint" else 0.0)
 
     de = differential_evolution(f, bounds, seed=seed, maxiter=maxiter, tol=1e-8,
                                 polish=False, init="sobol")
     nm = minimize(f, de.x, method="Nelder-Mead", bounds=bounds,
                   options={"xatol": 1e-7, "fatol": 1e-10, "maxfev": 2000})
-    pid, im = make(nm.x)
-    m = simulate_deployed(PAPER_PLANT, pid, im, H).metrics
-    return m.itae, m.overshoot_pct, nm.x
+    J, o = run(nm.x)
+    return J, o, nm.x
 
 
 # ----------------------------------------------------------------------------- the NLP
@@ -183,3 +190,34 @@ def test_a_tuned_b_is_never_worse_than_the_best_fixed_b():
     assert all(f.verified for f in fixed) and tuned.verified
     assert tuned.objective <= min(f.objective for f in fixed) * (1.0 + 1e-4)
     assert 0.0 <= tuned.pid.b <= 1.0
+
+
+@pytest.mark.slow
+def test_pi_with_clamping_on_a_load_step_within_1pct_of_the_global_search():
+    impl = _sampled(0.05, output_limits=(-1.5, 1.5), anti_windup="clamping")
+    r = tune_deployed(PAPER_PLANT, "pi", impl, "iae", "disturbance")
+    assert r.verified
+    iae, _, _ = _reference(impl, [(0.2, 6.0), (0.1, 8.0)],
+                           lambda x: (PID(x[0], x[1], 0.0, 0.0), impl),
+                           criterion="iae", scenario="disturbance")
+    assert r.objective <= 1.01 * iae
+
+
+@pytest.mark.slow
+def test_lag_dominant_plant_with_tt_by_rule_within_1pct_of_the_global_search():
+    """theta/tau = 0.1, Ts = 0.25 s, limits +-3, back-calculation with Tt by rule, the
+    bound 2 % checked (as the tuner verifies) at the steps 1, 0.5, 0.25 and 0.1."""
+    plant = FOPTD(1.0, 10.0, 1.0)
+    impl = _sampled(0.25, output_limits=(-3.0, 3.0), anti_windup="back_calculation")
+    r = tune_deployed(plant, "pi", impl, "itae", "setpoint", max_overshoot_pct=2.0)
+    assert r.verified
+    horizon = plant_horizon(plant)
+
+    def make(x):
+        pid = PID(x[0], x[1], 0.0, 0.0)
+        return pid, replace(impl, tracking_time=tracking_time_rule(pid))
+
+    itae, ov, _ = _reference(impl, [(0.5, 15.0), (0.01, 3.0)], make, ov=2.0, plant=plant,
+                             horizon=horizon, sizes=(1.0, 0.5, 0.25, 0.1))
+    assert ov <= 2.0 + 1e-3
+    assert r.objective <= 1.01 * itae
