@@ -52,7 +52,7 @@ from ..analysis.deployed import (
 )
 from ..analysis.metrics import Metrics
 from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
-from ..errors import ParameterError, SolverError
+from ..errors import InfeasibleSpecError, ParameterError, SolverError
 from ..model.controller import PID, Structure
 from ..model.discrete import DiscretePID, Implementation, discretise, tracking_time_rule
 from ..model.plants import Plant, as_plant
@@ -523,6 +523,25 @@ def _step(name: str, value: Any) -> float:
     return float(value)
 
 
+def _check_steady_state(prob: _Problem) -> None:
+    """Refuse limits the steady state needs more than (with integral action the final u is
+    fixed: r/k after a setpoint step on a stable plant, 0 on an integrating one, -d after
+    a load step)."""
+    if not (prob.impl.limited and prob.structure.has_i):
+        return
+    lo, hi = prob.impl.output_limits  # type: ignore[misc]
+    for s in prob.scenarios:
+        if s == "setpoint":
+            need = 0.0 if prob.plant.integrating else prob.setpoint_step / prob.plant.k
+        else:
+            need = -prob.load_step
+        if not lo <= need <= hi:
+            raise InfeasibleSpecError(
+                f"output_limits: [{lo:g}, {hi:g}] cannot hold the steady state of the "
+                f"{s} step {prob.size(s):g}: it needs u = {need:.4g}",
+                constraint="output_limits")
+
+
 def check_deployed(plant: Plant, pid: PID, implementation: Implementation, *,
                    criterion: str = "itae", scenario: str = "setpoint",
                    weights: tuple[float, float] = (1.0, 1.0), horizon: float | None = None,
@@ -611,6 +630,8 @@ def tune_deployed(
     ------
     ParameterError
         Bad arguments (one line naming the field).
+    InfeasibleSpecError
+        Output limits the steady state needs more than (with integral action).
     SolverError
         If CasADi/IPOPT fail in a way no result can come from.
     """
@@ -648,6 +669,7 @@ def tune_deployed(
                     max_sensitivity=max_sensitivity, setpoint_step=sp, load_step=ld,
                     tf=spec.tf, filter_n=spec.filter_n)
     notes: list[str] = list(base_impl.notes)
+    _check_steady_state(prob)
     cont = continuous if continuous is not None else tune(plant, spec)
     ref = cont.pid
 

@@ -221,3 +221,14 @@ def test_lag_dominant_plant_with_tt_by_rule_within_1pct_of_the_global_search():
                              horizon=horizon, sizes=(1.0, 0.5, 0.25, 0.1))
     assert ov <= 2.0 + 1e-3
     assert r.objective <= 1.01 * itae
+
+
+def test_limits_the_steady_state_needs_more_than_are_infeasible():
+    from optune.errors import InfeasibleSpecError
+
+    impl = _sampled(0.05, output_limits=(-2.0, 2.0), anti_windup="clamping")
+    # a setpoint step of 1 on k = 0.4 needs u = 2.5 for ever
+    with pytest.raises(InfeasibleSpecError, match=r"^output_limits: .* u = 2\.5"):
+        tune_deployed(FOPTD(0.4, 1.0, 0.3), "pi", impl, "iae", "setpoint")
+    with pytest.raises(InfeasibleSpecError, match=r"u = -3"):
+        tune_deployed(PAPER_PLANT, "pi", impl, "iae", "disturbance", load_step=3.0)
