@@ -8,15 +8,17 @@ YAML or the command line)::
                  optimum as deployed")
     starts       the continuous optimum, every applicable rule (optune.rules), the
                  continuous optimum detuned (DETUNE_FACTORS); ranked by the penalised
-                 exact objective on the deployed loop, the best N_NLP_STARTS (and the
-                 continuous optimum always) go to IPOPT
+                 exact objective on the deployed loop, the best N_NLP_STARTS others and
+                 the continuous optimum go to IPOPT
     nlp          IPOPT on the deployed NLP (optune.tuning.deployed_nlp: the exact ZOH plant,
                  the controller's difference equations, a smooth saturation in a homotopy
                  SAT_EPS), each outcome evaluated on the exact hybrid loop
     exact        Nelder-Mead on the exact hybrid loop (optune.analysis.deployed) of the
                  penalised objective (exact l1 penalty on the overshoot and M_s excess, a
                  sampled-loop pole on or outside the unit circle refused) from the best
-                 N_POLISH candidates
+                 N_POLISH candidates: with output limits always (the NLP's clip is
+                 smoothed), without them only if the best NLP outcome fails the
+                 verification (the NLP's loop is then the exact one, to quadrature)
     verify       every candidate and row on the exact hybrid loop (below); the result is
                  the best verified one, never an unverified one reported as verified
 
@@ -301,7 +303,8 @@ class DeployedResult:
         optune.tune's result on the same plant and constraints (continuous, unbounded).
     nlp : tuple of (str, str, int, float)
         Per IPOPT start: name, IPOPT status (of the last homotopy step), iterations,
-        the exact objective at its outcome.
+        the penalised exact objective at its outcome (the criterion plus the l1 penalty
+        of any overshoot or M_s excess, in the criterion's units).
     polished : bool
         True if the result comes from the exact stage (not an NLP outcome as it stood).
     wall_time_s : float
@@ -752,12 +755,16 @@ def tune_deployed(
     # ---------------------------------------------------------------- exact stage
     def verified_best(pool_: list[tuple[float, str, np.ndarray]], fracs: tuple[float, ...]
                       ) -> tuple[DeployedCheck, bool, list[DeployedCheck]]:
-        checks: list[tuple[DeployedCheck, bool]] = []
-        for _, _name, x in pool_[:N_POLISH]:
-            xp = _polish(prob, var, x, J_ref, fracs)
-            checks.append((_check(prob, *var.of_x(xp)), True))
-        for _, _name, x in pool_:
-            checks.append((_check(prob, *var.of_x(x)), False))
+        checks: list[tuple[DeployedCheck, bool]] = [(_check(prob, *var.of_x(x)), False)
+                                                    for _, _name, x in pool_]
+        # without limits the NLP's loop is the exact one (to the quadrature of the
+        # criterion and the overshoot seen at the Gauss points): polish only if its best
+        # outcome fails the verification; with limits (a smoothed clip and clamping)
+        # always
+        if prob.impl.limited or not checks[0][0].verified:
+            for _, _name, x in pool_[:N_POLISH]:
+                xp = _polish(prob, var, x, J_ref, fracs)
+                checks.append((_check(prob, *var.of_x(xp)), True))
         ok = [c for c in checks if c[0].verified]
         if ok:
             best = min(ok, key=lambda c: c[0].objective)
