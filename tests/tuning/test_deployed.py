@@ -65,30 +65,35 @@ def _reference(impl, bounds, make, ov=0.0, seed=1, maxiter=60, plant=PAPER_PLANT
 
 
 # ----------------------------------------------------------------------------- the NLP
-def test_nlp_objective_is_the_exact_hybrid_criterion():
+@pytest.mark.parametrize(("Ts", "disc", "lim", "aw", "scenario"), [
+    (0.05, "backward", None, "none", "setpoint"),
+    (0.07, "backward", None, "none", "setpoint"),          # theta = 4 Ts + 0.02 s
+    (0.07, "tustin", None, "none", "disturbance"),
+    (0.05, "backward", (-2.0, 2.0), "back_calculation", "setpoint"),
+    (0.07, "tustin", (-2.0, 2.0), "back_calculation", "setpoint"),
+    (0.05, "backward", (-2.0, 2.0), "clamping", "setpoint"),
+    (0.05, "backward", (-1.05, 1.05), "clamping", "disturbance"),    # u_min -1.086
+])
+def test_nlp_objective_is_the_exact_hybrid_criterion(Ts, disc, lim, aw, scenario):
     """The NLP's ITAE (exact ZOH plant, Gauss points between samples) at fixed gains is the
-    exact hybrid simulation's to the quadrature error (no Padé: theta = 6 Ts and, with
-    Ts = 0.07, a fractional delay)."""
-    for Ts, lim in ((0.05, None), (0.07, None), (0.05, (-2.0, 2.0))):
-        key = deployed_key(PAPER_PLANT, Ts, PAPER_PID.structure, H, discretisation="backward",
-                           limited=lim is not None, anti_windup="back_calculation",
-                           filter_mode="tf", tune_b=False, tune_c=False, tune_tt=False,
-                           criterion="itae", scenarios=("setpoint",),
-                           objective_scenarios=("setpoint",), overshoot=False, ms=False,
-                           signed_error=False)
-        built = build_deployed(key)
-        vals = dict(Ts=Ts, phi=delay_split(0.3, Ts)[1],
-                    tf=0.01, b=1.0, c=1.0, ao=Ts / 0.5, lo=lim[0] if lim else -1e6,
-                    hi=lim[1] if lim else 1e6, eps=1e-7, ov=0.0, ms=1.0, r=1.0, d=0.0,
-                    w_r=1.0, w_d=0.0, scale=1.0, k=1.0, s_kp=1.0, s_ki=1.0, s_kd=1.0,
-                    tdmax=1.0, tdmin=0.0)
-        p = deployed_params(key, PAPER_PLANT, vals)
-        J = float(built.objective([PAPER_PID.kp, PAPER_PID.ki, PAPER_PID.kd], p))
-        impl = Implementation(Ts, output_limits=lim,
-                              anti_windup="back_calculation" if lim else "none",
-                              tracking_time=0.5)
-        exact = simulate_deployed(PAPER_PLANT, PAPER_PID, impl, key.K * Ts).metrics.itae
-        assert J == pytest.approx(exact, rel=5e-4), (Ts, lim)
+    exact hybrid simulation's to the quadrature error (no Padé), with the saturation and
+    the clamping gate at a tiny smoothing eps."""
+    key = deployed_key(PAPER_PLANT, Ts, PAPER_PID.structure, H, discretisation=disc,
+                       limited=lim is not None, anti_windup=aw, filter_mode="tf",
+                       tune_b=False, tune_c=False, tune_tt=False, criterion="itae",
+                       scenarios=(scenario,), objective_scenarios=(scenario,),
+                       overshoot=False, ms=False, signed_error=False)
+    built = build_deployed(key)
+    vals = dict(Ts=Ts, phi=delay_split(0.3, Ts)[1], tf=0.01, b=1.0, c=1.0, ao=Ts / 0.5,
+                lo=lim[0] if lim else -1e6, hi=lim[1] if lim else 1e6, eps=1e-7, ov=0.0,
+                ms=1.0, r=1.0, d=1.0, w_r=1.0, w_d=1.0, scale=1.0, k=1.0, s_kp=1.0,
+                s_ki=1.0, s_kd=1.0, tdmax=1.0, tdmin=0.0)
+    p = deployed_params(key, PAPER_PLANT, vals)
+    J = float(built.objective([PAPER_PID.kp, PAPER_PID.ki, PAPER_PID.kd], p))
+    impl = Implementation(Ts, disc, output_limits=lim, anti_windup=aw, tracking_time=0.5)
+    exact = simulate_deployed(PAPER_PLANT, PAPER_PID, impl, key.K * Ts,
+                              scenario=scenario).metrics.itae
+    assert J == pytest.approx(exact, rel=5e-4)
 
 
 # ----------------------------------------------------------------------------- tune
