@@ -237,3 +237,21 @@ def test_limits_the_steady_state_needs_more_than_are_infeasible():
         tune_deployed(FOPTD(0.4, 1.0, 0.3), "pi", impl, "iae", "setpoint")
     with pytest.raises(InfeasibleSpecError, match=r"u = -3"):
         tune_deployed(PAPER_PLANT, "pi", impl, "iae", "disturbance", load_step=3.0)
+
+
+@pytest.mark.slow
+def test_the_sampled_ms_bound_holds_and_binds():
+    """M_s <= 1.4 of the sampled loop (unit circle, exact ZOH plant): met by the result,
+    and active (the unconstrained deployed optimum has a larger M_s)."""
+    from optune.analysis.deployed import sampled_sensitivity
+
+    impl = _sampled(0.1)
+    free = tune_deployed(PAPER_PLANT, "pid", impl, "iae", "disturbance", tf=0.01)
+    r = tune_deployed(PAPER_PLANT, "pid", impl, "iae", "disturbance", tf=0.01,
+                      max_sensitivity=1.4, continuous=None)
+    assert r.verified and free.verified
+    ms_free = sampled_sensitivity(PAPER_PLANT, free.pid, impl).ms
+    ms = sampled_sensitivity(PAPER_PLANT, r.pid, impl, points=20000).ms
+    assert ms_free > 1.5
+    assert 1.39 <= ms <= 1.4 * (1.0 + 1e-3)
+    assert r.objective > free.objective
