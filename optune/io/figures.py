@@ -67,8 +67,9 @@ def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, 
                                       emphasize_first=optimum),
             "bode": bode_figure(loops, margins=margins, emphasize_first=optimum,
                                 time_unit=tu),
-            "sensitivity": sensitivity_figure(loops, ms_limit=ms_limit,
-                                              emphasize_first=optimum, time_unit=tu)}
+            "sensitivity": sensitivity_figure(
+                loops, ms_limit=ms_limit, ks_limit=spec.constraints.max_control_sensitivity,
+                emphasize_first=optimum, time_unit=tu)}
     files: dict[str, bytes] = {}
     for fmt in ("png", "svg") if svg else ("png",):
         for name, fig in figs.items():
