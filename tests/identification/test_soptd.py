@@ -196,6 +196,7 @@ def _coverage(phi: float, sigma: float, seeds: range, **options: object) -> np.n
     return hits / len(seeds)
 
 
+@pytest.mark.slow     # 13 s of CPU; the 200-seed version below covers it in the slow run
 def test_95_percent_intervals_cover_the_truth() -> None:
     """White noise, 40 seeds (the drift not fitted, for speed): about 95 %."""
     cover = _coverage(0.0, 0.05, range(40), drift=False)
