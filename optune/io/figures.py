@@ -69,6 +69,7 @@ def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, 
                                 time_unit=tu),
             "sensitivity": sensitivity_figure(
                 loops, ms_limit=ms_limit, ks_limit=spec.constraints.max_control_sensitivity,
+                mt_limit=spec.constraints.max_complementary_sensitivity,
                 emphasize_first=optimum, time_unit=tu)}
     files: dict[str, bytes] = {}
     for fmt in ("png", "svg") if svg else ("png",):

@@ -546,6 +546,7 @@ def sensitivity_figure(
     *,
     ms_limit: float | None = None,
     ks_limit: float | None = None,
+    mt_limit: float | None = None,
     title: str | None = None,
     axes: Sequence[Any] | None = None,
     emphasize_first: bool = True,
@@ -565,6 +566,8 @@ def sensitivity_figure(
         the |S| axes.
     ks_limit : float, optional
         The ||KS||_inf constraint, drawn so on the |KS| axes.
+    mt_limit : float, optional
+        The M_t constraint, drawn so on the |T| axes.
     title : str, optional
     axes : (ax_s, ax_t) or (ax_s, ax_t, ax_ks), optional
         Two axes: |S| and |T| only.
@@ -595,12 +598,13 @@ def sensitivity_figure(
         ax_t.semilogx(w, T, label=loop.label, **st)
         if ax_ks is not None:
             ax_ks.semilogx(w, KS, label=loop.label, **st)
-    if ms_limit is not None and ms_limit > 0:
-        ax_s.axhline(20.0 * math.log10(ms_limit), color=LIMIT_COLOR, lw=1.4, zorder=6,
-                     label=f"M_s limit {ms_limit:g} ({20.0 * math.log10(ms_limit):.3g} dB)")
-    if ax_ks is not None and ks_limit is not None and ks_limit > 0:
-        ax_ks.axhline(20.0 * math.log10(ks_limit), color=LIMIT_COLOR, lw=1.4, zorder=6,
-                      label=f"‖KS‖∞ limit {ks_limit:g} ({20.0 * math.log10(ks_limit):.3g} dB)")
+    limit_lines: dict[str, Any] = {}     # the |T| and |KS| axes' legends: their limit only
+    for ax, limit, name in ((ax_s, ms_limit, "M_s"), (ax_t, mt_limit, "M_t"),
+                            (ax_ks, ks_limit, "‖KS‖∞")):
+        if ax is not None and limit is not None and limit > 0:
+            db = 20.0 * math.log10(limit)
+            limit_lines[name] = ax.axhline(db, color=LIMIT_COLOR, lw=1.4, zorder=6,
+                                           label=f"{name} limit {limit:g} ({db:.3g} dB)")
     rng = _w_range(loops)
     if rng is not None:
         ax_s.set_xlim(*rng)
@@ -614,10 +618,11 @@ def sensitivity_figure(
     if ax_ks is not None:
         ax_ks.grid(True, which="both", alpha=0.3)
         ax_ks.set_ylabel("|K(jω)S(jω)| [dB]")
-        if ks_limit is not None and ks_limit > 0:
-            ax_ks.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
-                         borderaxespad=0.0, handles=ax_ks.get_lines()[-1:])
         last = ax_ks
+    for ax, name in ((ax_t, "M_t"), (ax_ks, "‖KS‖∞")):
+        if name in limit_lines:
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                      borderaxespad=0.0, handles=[limit_lines[name]])
     last.set_xlabel(f"ω [rad/{time_unit}]")
     ax_s.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax_s.set_title(title or "Sensitivity |S|, complementary sensitivity |T| and control "

@@ -14,7 +14,9 @@ from optune.spec import Constraints, TuneSpec
 
 @pytest.mark.parametrize("limits", [{}, {"max_sensitivity": 1.6},
                                     {"max_control_sensitivity": 20.0},
-                                    {"max_sensitivity": 1.8, "max_control_sensitivity": 12.0}])
+                                    {"max_complementary_sensitivity": 1.3},
+                                    {"max_sensitivity": 1.8, "max_control_sensitivity": 12.0,
+                                     "max_complementary_sensitivity": 1.2}])
 def test_sensitivity_png_draws_the_specs_limits(monkeypatch: pytest.MonkeyPatch,
                                                 limits: dict[str, float]) -> None:
     seen: dict[str, Any] = {}
@@ -31,3 +33,4 @@ def test_sensitivity_png_draws_the_specs_limits(monkeypatch: pytest.MonkeyPatch,
     assert "sensitivity.png" in files
     assert seen["ms_limit"] == limits.get("max_sensitivity")
     assert seen["ks_limit"] == limits.get("max_control_sensitivity")
+    assert seen["mt_limit"] == limits.get("max_complementary_sensitivity")

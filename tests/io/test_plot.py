@@ -233,7 +233,7 @@ def test_bode_states_infinite_margins(loops, no_computation) -> None:
 
 
 def test_sensitivity_draws_the_given_loops(loops, no_computation) -> None:
-    fig = sensitivity_figure(loops, ms_limit=1.4, ks_limit=20.0)
+    fig = sensitivity_figure(loops, ms_limit=1.4, ks_limit=20.0, mt_limit=1.25)
     ax_s, ax_t, ax_ks = fig.axes
     for ax, key in ((ax_s, "S"), (ax_t, "T"), (ax_ks, "KS")):
         lines = _labelled(ax)
@@ -252,6 +252,11 @@ def test_sensitivity_draws_the_given_loops(loops, no_computation) -> None:
                 if line.get_label().startswith("M_s limit")]
     ks = [line for line in ax_ks.get_lines() if line.get_label().startswith("‖KS‖∞ limit")]
     assert len(ks) == 1 and ks[0].get_ydata()[0] == pytest.approx(20 * math.log10(20.0))
+    mt = [line for line in ax_t.get_lines() if line.get_label().startswith("M_t limit")]
+    assert len(mt) == 1 and mt[0].get_ydata()[0] == pytest.approx(20 * math.log10(1.25))
+    for ax, name in ((ax_t, "M_t limit 1.25"), (ax_ks, "‖KS‖∞ limit 20")):
+        assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+            line.get_label() for line in ax.get_lines() if line.get_label().startswith(name)]
     # KS = C S: the controller's own frequency response times S
     for d in loops:
         np.testing.assert_allclose(d.KS, d.pid.frequency_response(d.w) * d.S, rtol=1e-13)
