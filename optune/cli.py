@@ -308,23 +308,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # ============================================================================ helpers
-def _load(args: argparse.Namespace, *, plan: bool = False) -> tuple[Any, Any]:
+def _load(args: argparse.Namespace, *, planned: list[Any] | None = None
+          ) -> tuple[Any, Any]:
     """(TuneConfig, TuneSpec) of the command's CONFIG and --set overrides.
 
     Beyond the parser, the spec is built and the simulator's work limit checked (a
-    horizon beyond it is refused here, before any work); with ``plan`` a study block is
-    parsed and its points planned. Every message names where the value came from: the
-    file or the ``--set`` that caused it (:func:`optune.io.config.load_config`).
+    horizon beyond it is refused here, before any work); given a list ``planned``, a
+    study block is parsed and its points planned, and ``planned`` receives the
+    (StudySpec, points) pair (planned once: the caller reuses them). Every message names
+    where the value came from: the file or the ``--set`` that caused it
+    (:func:`optune.io.config.load_config`).
     """
     from .analysis import check_spec_work
     from .io.config import load_config
 
     def check(cfg: Any) -> None:
         check_spec_work(cfg.plant, cfg.spec())
-        if plan and cfg.study is not None:
+        if planned is not None and cfg.study is not None:
             from .study import parse_study, plan_points
 
-            plan_points(cfg, parse_study(cfg.study))
+            st = parse_study(cfg.study)
+            planned[:] = [st, plan_points(cfg, st)]
 
     cfg = load_config(args.config, args.overrides, check=check)
     return cfg, cfg.spec()
@@ -402,14 +406,12 @@ def _wrapped(text: str) -> str:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from .io.report import describe_spec
 
-    cfg, spec = _load(args, plan=True)   # a study: every point planned and validated
+    planned: list[Any] = []
+    cfg, spec = _load(args, planned=planned)   # a study: every point planned and validated
     base = "all that apply" if cfg.baselines is None else (", ".join(cfg.baselines) or "none")
     study = ""
-    if cfg.study is not None:
-        from .study import parse_study, plan_points
-
-        st = parse_study(cfg.study)
-        points = plan_points(cfg, st)
+    if planned:
+        st, points = planned
         study = (f"; study: {len(points)} point{'s' if len(points) != 1 else ''} "
                  f"({st.mode} of {', '.join(st.fields)})")
     _out(_wrapped(f"OK: {args.config}: {_title(cfg, args.config)}: "

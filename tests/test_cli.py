@@ -293,6 +293,26 @@ def test_the_paper_plant_reads_as_it_always_did(capsys: pytest.CaptureFixture[st
            "of the setpoint step over 10 s; constraints: overshoot <= 0 %" in _flat(out)
 
 
+def test_validate_plans_a_study_once(capsys: pytest.CaptureFixture[str],
+                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """``optune validate`` on a study config plans its points once (it used to plan them
+    in the load check and again for the summary line)."""
+    import optune.study
+
+    calls: list[int] = []
+    real = optune.study.plan_points
+
+    def counting(*a: object, **kw: object) -> object:
+        calls.append(1)
+        return real(*a, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(optune.study, "plan_points", counting)
+    code, out, err = _run(capsys, "validate", STUDY)
+    assert code == 0, err
+    assert len(calls) == 1
+    assert "; study: " in _flat(out)
+
+
 def test_validate_applies_overrides(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = _run(capsys, "validate", PAPER, "--set", "constraints.max_sensitivity=1.6",
                         "--set", "objective.criterion=ise")
