@@ -15,6 +15,7 @@ import numpy as np
 
 from ..io import TuneConfig
 from ..io.format import format_number, markdown_table
+from ..io.robust import UNSTABLE
 from ..model.plants import FOPTD
 from .result import StudyResult
 from .rows import float_or_nan
@@ -67,6 +68,13 @@ def _describe_config(cfg: TuneConfig, study: StudySpec) -> list[str]:
     ]
 
 
+def _unless_unstable(stable: Any, text: str) -> str:
+    """``text``, or :data:`~optune.io.robust.UNSTABLE` where the row says the loop is
+    unstable (its overshoot is then only how far it grew within the horizon, M_s inf);
+    a row without the flag (an older study.csv) keeps its number."""
+    return UNSTABLE if stable is False else text
+
+
 def _count(x: Any) -> str:
     v = float_or_nan(x)
     return str(int(v)) if math.isfinite(v) else "-"
@@ -91,8 +99,11 @@ def _robust_lines(rows: Sequence[Mapping[str, Any]], study: StudySpec) -> list[s
                      _fmt(100.0 * size) if math.isfinite(size) else "-",
                      "yes" if r.get("verified_robust") else "NO",
                      _fmt(r.get("price_of_robustness")),
-                     format_number(r.get("worst_overshoot_pct"), decimals=3),
-                     format_number(r.get("worst_ms"), decimals=3), _count(r.get("robust_rounds")),
+                     _unless_unstable(r.get("stable_on_set"),
+                                      format_number(r.get("worst_overshoot_pct"), decimals=3)),
+                     _unless_unstable(r.get("stable_on_set"),
+                                      format_number(r.get("worst_ms"), decimals=3)),
+                     _count(r.get("robust_rounds")),
                      _count(r.get("design_size")), _count(r.get("plants_checked")),
                      "yes" if r.get("nominal_optimum_robust") else "no",
                      str(r.get("rules_robust") or "none")])
@@ -166,7 +177,9 @@ def study_markdown(result: StudyResult, cfg: TuneConfig, study: StudySpec,
         status = str(r.get("status"))
         body.append([_fmt(r.get(f)) for f in study.fields] +
                     [_fmt(r.get(k)) for k in ("kp", "ki", "kd", "objective_exact",
-                                              "objective_model", "ms", "overshoot_pct")] +
+                                              "objective_model")] +
+                    [_unless_unstable(r.get("stable"), _fmt(r.get(k)))
+                     for k in ("ms", "overshoot_pct")] +
                     [status if len(status) < 60 else status[:57] + "...",
                      "yes" if r.get("warm_started") else "no"])
     lines.append(markdown_table(head, body))

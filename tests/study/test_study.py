@@ -1000,3 +1000,51 @@ def test_a_soptd_study_sweeps_a_list_item_and_keeps_the_half_rule_baselines(tmp_
         tau, theta = 10.0 + tau2 / 2, 1.0 + tau2 / 2
         assert float(r["imc.kp"]) == pytest.approx(tau / (1.5 * tau + theta), rel=1e-9)
         assert r["amigo.kp"] != ""
+
+
+def test_an_unstable_point_reads_unstable_in_the_summary(tmp_path):
+    """A point whose loop is unstable on the exact delay says so in study.md (as the
+    robust tables do) instead of the overshoot it grew to within the horizon. The loop
+    is made unstable independently of the tuner: kp = 8 exceeds the ultimate gain
+    k_u = 5.8902 of 1 e^(-0.3 s)/(s + 1) (Enwerem & Okoro, Case 2), and the PI's integral
+    only adds phase lag."""
+    from dataclasses import replace
+
+    from optune.analysis.verification import verify
+    from optune.model import PID
+    from optune.study.markdown import study_markdown
+    from optune.study.result import StudyResult
+    from optune.study.solve import SolveOptions, _result_row
+    from optune.tuning import tune
+
+    cfg = fast_cfg()
+    spec = cfg.spec(polish=False)
+    res = tune(cfg.plant, replace(spec, baselines=()))
+    assert res.verified
+    opts = SolveOptions(polish=False, baselines=False, baseline_names=())
+    good: dict = {"plant.delay_ratio": 0.3}
+    _result_row(good, res, opts)
+    assert good["stable"] is True
+    bad_ver = verify(cfg.plant, PID(8.0, 1.0, 0.0), spec)
+    bad: dict = {"plant.delay_ratio": 0.3}
+    _result_row(bad, replace(res, verification=bad_ver, verified=False), opts)
+    assert bad["stable"] is False and bad["ms"] == math.inf
+    assert bad["overshoot_pct"] > 100.0          # the number the summary used to print
+    st = parse_study(cfg.study)
+    pts = plan_points(cfg, st)
+    bad["status"], good["status"] = "unverified", "verified"
+    result = StudyResult(out_dir=tmp_path, csv_path=tmp_path / "study.csv", md_path=None,
+                         figures=[], rows=[good, bad], points=pts, total=len(pts),
+                         computed=0, resumed=0, tune_calls=0, dropped_lines=0,
+                         wall_time_s=0.0, workers=1, executor="processes")
+    md = study_markdown(result, cfg, st, [])
+    table = md.split("## Points\n", 1)[1].strip().split("\n\n", 1)[0].splitlines()
+    good_line, bad_line = table[2], table[3]
+    assert "| unstable | unstable | unverified |" in bad_line
+    assert "unstable" not in good_line
+    # a robust point unstable on its set: the worst OV and M_s are not bounds
+    robust = {**good, "price_of_robustness": 1.2, "worst_overshoot_pct": 1e6,
+              "worst_ms": math.inf, "stable_on_set": False, "verified_robust": False}
+    md = study_markdown(replace(result, rows=[robust]), cfg, st, [])
+    line = md.split("## Robustness\n", 1)[1].strip().split("\n\n")[1].splitlines()[2]
+    assert "| unstable | unstable |" in line
