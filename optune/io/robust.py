@@ -370,13 +370,20 @@ def _unstable_text(rv: RobustVerification) -> str | None:
             f"{_plant_text(c.plant)}, {c.how})")
 
 
-def _worst_text(worst: dict[str, Any], rv: RobustVerification | None = None,
-                time_unit: str = "s") -> str:
-    """The worst overshoot, M_s and t_s with their plants; "unstable on N of M plants"
-    instead where a loop checked is unstable (its overshoot and t_s are then only how far
-    it grew within the horizon, and M_s is not defined)."""
-    if rv is not None and (text := _unstable_text(rv)) is not None:
+#: The worst values :func:`_worst_text` always shows, by the key of their constraint.
+_WORST_SHOWN = {"max_overshoot_pct": "overshoot_pct", "max_sensitivity": "ms",
+                "max_settling_time": "settling_time"}
+
+
+def _worst_text(worst: dict[str, Any], rv: RobustVerification, spec: TuneSpec) -> str:
+    """The worst overshoot, M_s and t_s with their plants, then the worst value of each
+    other constraint given (the plant of its largest excess, ``rv.worst``), in table
+    order; "unstable on N of M plants" instead where a loop checked is unstable (its
+    overshoot and t_s are then only how far it grew within the horizon, and M_s is not
+    defined)."""
+    if (text := _unstable_text(rv)) is not None:
         return text
+    time_unit = spec.time_unit
     parts = []
     for key, label, fmt, unit in (("overshoot_pct", "overshoot", {"decimals": 3}, " %"),
                                   ("ms", "M_s", {"decimals": 3}, ""),
@@ -389,6 +396,14 @@ def _worst_text(worst: dict[str, Any], rv: RobustVerification | None = None,
         parts.append(f"{label} {format_number(w['value'], **fmt)}{unit} (k = "
                      f"{p['gain']:.4g}, tau = {p['time_constant']:.4g}, theta = "
                      f"{p['delay']:.4g}, {w['how']})")
+    for c, _ in spec.constraints.given():
+        if c.key in _WORST_SHOWN or c.key not in rv.worst:
+            continue
+        check = rv.worst[c.key][1]
+        if c.key not in check.verification.measured:
+            continue
+        parts.append(f"{c.label} {format_number(check.verification.measured[c.key], sig=4)}"
+                     f"{c.unit_text(time_unit)} ({_plant_text(check.plant)}, {check.how})")
     return ", ".join(parts)
 
 
@@ -426,10 +441,10 @@ def robust_summary_lines(result: TuneResult) -> list[str]:
     t = spec.time_unit
     return [f"set: {set_text(spec)}; horizon {rr.horizon:g} {t}",
          _objectives_text(rv, spec),
-         f"worst case on the set: {_worst_text(set_worst(rv, result.pid, spec), rv, t)}",
+         f"worst case on the set: {_worst_text(set_worst(rv, result.pid, spec), rv, spec)}",
          _price_text(result),
          "nominal optimum on the set: "
-         f"{_worst_text(set_worst(nom_rv, rr.nominal.pid, spec), nom_rv, t)}"
+         f"{_worst_text(set_worst(nom_rv, rr.nominal.pid, spec), nom_rv, spec)}"
          f"; robustly feasible: {'yes' if nominal_ok else 'NO'}"
          + ("" if nom_full else " (fails on a base plant)"),
          f"robust rounds: {len(rr.rounds)}; design set {len(rr.design)} plants; "
@@ -539,7 +554,7 @@ def robust_markdown(result: TuneResult) -> list[str]:
     L.append(f"- nominal optimum (kp = {format_number(rr.nominal.pid.kp, sig=6)}, ki = "
              f"{format_number(rr.nominal.pid.ki, sig=6)}, kd = "
              f"{format_number(rr.nominal.pid.kd, sig=6)}) on the set: "
-             f"{_worst_text(set_worst(nom_rv, rr.nominal.pid, spec), nom_rv, t)}; robustly "
+             f"{_worst_text(set_worst(nom_rv, rr.nominal.pid, spec), nom_rv, spec)}; robustly "
              "feasible: "
              f"{'yes' if nom_full and nom_rv.verified else 'NO'}"
              + ("" if nom_full else " (it fails on a base plant; the grid was not checked)"))

@@ -267,3 +267,50 @@ def test_the_summary_says_unstable_where_the_nominal_optimum_destabilises_the_se
     assert line.startswith(f"worst case on the set: unstable on 1 of {n} plants checked "
                            "(the most: k = ")
     assert robust_dict(res)["stable_on_set"] is False
+
+
+def _phase_margin_deg(plant: FOPTD, pid: PID) -> float:
+    """Brute force: the smallest 180 + arg L(jw) over the crossovers |L| = 1 of the PI loop
+    L = (kp + ki/(jw)) k e^(-jw theta)/(tau jw + 1) on a dense grid (refined by bisection),
+    independent of optune's frequency module."""
+    def L(w: np.ndarray) -> np.ndarray:
+        s = 1j * w
+        return (pid.kp + pid.ki / s) * plant.k * np.exp(-s * plant.theta) / (plant.tau * s + 1)
+
+    w = np.logspace(-3, 3, 200001)
+    mag = np.abs(L(w)) - 1.0
+    pms = []
+    for i in np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]:
+        lo, hi = w[i], w[i + 1]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if np.sign(abs(L(np.array([mid]))[0]) - 1.0) == np.sign(mag[i]):
+                lo = mid
+            else:
+                hi = mid
+        pms.append(np.degrees(np.angle(L(np.array([lo]))[0])) + 180.0)
+    return float(min(pms))
+
+
+def test_the_worst_case_line_shows_every_constraint_given() -> None:
+    """The robust tune's "worst case on the set" line shows, beside overshoot, M_s and t_s,
+    the worst value of each other constraint given (here PM): the smallest phase margin
+    over the plants checked, computed by brute force on each plant."""
+    from optune.io.robust import robust_summary_lines
+
+    spec = replace(SPEC, constraints=Constraints(max_overshoot_pct=5.0, min_phase_margin=45.0),
+                   baselines=("imc",))
+    res = tune(PLANT, spec)
+    assert res.robust is not None and res.verified, res.notes
+    lines = robust_summary_lines(res)
+    line = lines[2]
+    assert line.startswith("worst case on the set: overshoot ")
+    pm_text = line.split(", PM ", 1)[1]
+    value, rest = pm_text.split(" deg (k = ", 1)
+    pms = {c.plant: _phase_margin_deg(c.plant, res.pid) for c in res.robust.verification.checks}
+    worst = min(pms, key=lambda p: pms[p])
+    assert float(value) == pytest.approx(pms[worst], abs=5e-3)
+    assert float(value) >= 45.0 * (1 - 1e-3)
+    assert rest.startswith(f"{worst.k:.4g}, tau = {worst.tau:.4g}, theta = {worst.theta:.4g}, ")
+    # the nominal optimum's line on the set has it too
+    assert ", PM " in lines[4] and " deg (k = " in lines[4]
