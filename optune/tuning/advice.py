@@ -7,7 +7,8 @@ that every report (and a Python user reading ``result.notes``) can pick them out
 * the setpoint kick: max |u| of the setpoint step more than :data:`KICK_RATIO` times the
   steady-state |u| (a derivative on the error, ``c = 1``, through a short filter);
 * t_s = inf: the response never settles in the 2 % band within the horizon;
-* gains at the upper bound of the search (the problem may be unbounded);
+* gains at the upper bound of the search (the problem may be unbounded): the warning names
+  the constraints that bound the gains (:data:`GAIN_BOUNDS`);
 * a biproper plant's loop at the tuner's bound on its high-frequency gain |L(j inf)|
   (:data:`~optune.tuning.nlp.FEEDTHROUGH_MAX`; M_s >= 1/(1 - |L(j inf)|));
 * an integrating plant with integral action, b = 1 and an overshoot limit: the setpoint
@@ -24,10 +25,11 @@ from ..analysis.simulation import steady_state
 from ..analysis.verification import Verification
 from ..model.controller import PID
 from ..model.plants import Plant
-from ..spec import TuneSpec
+from ..spec import CONSTRAINTS, Constraint, TuneSpec
 from .nlp import FEEDTHROUGH_MAX, loop_feedthrough
 
-__all__ = ["AT_FEEDTHROUGH_MAX", "KICK_RATIO", "WARNING", "is_warning", "result_warnings"]
+__all__ = ["AT_FEEDTHROUGH_MAX", "GAIN_BOUNDS", "KICK_RATIO", "WARNING", "is_warning",
+           "result_warnings"]
 
 #: The prefix of every warning note.
 WARNING = "warning: "
@@ -35,6 +37,27 @@ WARNING = "warning: "
 KICK_RATIO = 10.0
 #: |L(j inf)| above this fraction of FEEDTHROUGH_MAX counts as at the bound.
 AT_FEEDTHROUGH_MAX = 0.99
+
+
+#: The constraints that bound the gains: every frequency-domain figure (the loop gain's
+#: peaks and margins) and a limit in plant-input units (the controller's output), in the
+#: table's order.
+GAIN_BOUNDS: tuple[Constraint, ...] = tuple(c for c in CONSTRAINTS
+                                            if c.scope == "frequency" or c.unit == "u")
+
+
+def _at_bound_text(spec: TuneSpec, at_bound: Sequence[str]) -> str:
+    """The warning on gains at the search's upper bound, naming the constraints of
+    :data:`GAIN_BOUNDS` not given (and those given, which did not bound them)."""
+    limits = spec.constraints.to_dict()
+    given = [c.key for c in GAIN_BOUNDS if limits.get(c.key) is not None]
+    missing = [c.key for c in GAIN_BOUNDS if limits.get(c.key) is None]
+    text = f"{WARNING}{', '.join(at_bound)} at the upper gain bound: the problem may be unbounded"
+    if missing:
+        text += f" without a limit that bounds the gains (constraints: {', '.join(missing)})"
+    if given:
+        text += f"{';' if missing else ':'} the given {', '.join(given)} did not bound them"
+    return text
 
 
 def is_warning(note: str) -> bool:
@@ -70,8 +93,7 @@ def result_warnings(plant: Plant, spec: TuneSpec, pid: PID, ver: Verification,
                    "weight b < 1 (controller.setpoint_weights.b) or a load-disturbance "
                    "objective avoids it")
     if at_bound:
-        out.append(f"{WARNING}{', '.join(at_bound)} at the upper gain bound: the problem may "
-                   "be unbounded without a max_control or max_sensitivity limit")
+        out.append(_at_bound_text(spec, at_bound))
     D = float(plant.realisation().D)
     if D != 0.0 and (pid.kd == 0.0 or pid.tf > 0.0):   # (an ideal derivative is refused)
         rho = abs(loop_feedthrough(pid.kp, pid.kd, pid.tf, D, has_d=pid.kd != 0.0,

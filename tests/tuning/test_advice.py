@@ -47,9 +47,29 @@ def test_never_settles_is_a_warning() -> None:
     assert any("t_s = inf" in w and "never settles" in w for w in ws)   # ... with a warning
 
 
+#: The constraints that bound the gains, in the table's order: the frequency-domain figures
+#: (the loop gain's peaks and margins) and the limit on |u| (written out here, not read
+#: from the table).
+GAIN_LIMITS = ("max_sensitivity", "max_control", "min_phase_margin", "min_gain_margin",
+               "min_delay_margin", "max_complementary_sensitivity", "max_control_sensitivity")
+
+
 def test_gain_at_a_bound_is_a_warning() -> None:
     ws = _warnings(OPT, at_bound=["kp", "kd"])
-    assert any(w.startswith(f"{WARNING}kp, kd at the upper gain bound") for w in ws)
+    (w,) = [w for w in ws if w.startswith(f"{WARNING}kp, kd at the upper gain bound")]
+    # it names every constraint that bounds the gains, none given
+    assert w.endswith("without a limit that bounds the gains (constraints: "
+                      + ", ".join(GAIN_LIMITS) + ")")
+    # a given one is named as given; a limit that does not bound the gains (the overshoot,
+    # t_s) is never named
+    spec = TuneSpec(criterion="itae", horizon=10.0, tf=0.01,
+                    constraints=Constraints(max_overshoot_pct=0.0, min_phase_margin=30.0,
+                                            max_settling_time=9.0))
+    (w,) = [w for w in _warnings(OPT, spec, at_bound=["kp"]) if "upper gain bound" in w]
+    rest = [k for k in GAIN_LIMITS if k != "min_phase_margin"]
+    assert w.endswith(f"(constraints: {', '.join(rest)}); the given min_phase_margin did not "
+                      "bound them")
+    assert "overshoot" not in w and "settling" not in w
 
 
 @pytest.fixture(scope="module")
