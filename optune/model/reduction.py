@@ -65,6 +65,7 @@ from typing import TypeGuard
 import numpy as np
 
 from ..errors import ParameterError
+from .forms import TIME_UNITS
 from .plants import FOPTD, IPTD, SOPTD, Plant, RationalPlant, is_plant
 
 __all__ = ["Model", "Reduction", "cancel_zero", "half_rule", "half_rule_reduction"]
@@ -100,6 +101,9 @@ class Reduction:
         What was done, one short sentence each (the description's parts).
     exact : bool
         True when nothing was approximated (the model is the plant).
+    time_unit : {"s", "min", "h"}
+        The unit the plant's times are in (the problem's ``units.time``), as the steps
+        name it.
     """
 
     plant: Plant
@@ -107,6 +111,7 @@ class Reduction:
     model: Model
     steps: tuple[str, ...] = field(default=())
     exact: bool = False
+    time_unit: str = "s"
 
     @property
     def description(self) -> str:
@@ -130,6 +135,7 @@ class _Factors:
     inverse: list[float]                    # inverse-response time constants T^inv > 0
     leads: list[float]                      # LHP zero time constants T0 > 0
     notes: list[str]
+    unit: str = "s"                         # the unit of the times, as the text names it
 
 
 def _pair(r: complex) -> tuple[float, float]:
@@ -138,9 +144,9 @@ def _pair(r: complex) -> tuple[float, float]:
     return 1.0 / m, -r.real / m
 
 
-def _factors(plant: Plant) -> _Factors:
+def _factors(plant: Plant, unit: str = "s") -> _Factors:
     """Skogestad's factors of ``plant`` (closed forms for the named classes, roots for a
-    RationalPlant)."""
+    RationalPlant); ``unit`` names its times in the notes."""
     if isinstance(plant, SOPTD):
         if plant.time_constants is not None:
             lags, pairs = list(plant.time_constants), []
@@ -152,10 +158,10 @@ def _factors(plant: Plant) -> _Factors:
             else:
                 r = math.sqrt(z * z - 1.0)
                 lags, pairs = [t0 * (z + r), t0 * (z - r)], []
-        return _Factors(plant.k, plant.theta, False, lags, pairs, [], [], [])
+        return _Factors(plant.k, plant.theta, False, lags, pairs, [], [], [], unit)
     if isinstance(plant, IPTD):
         lags = [] if plant.time_constant is None else [plant.time_constant]
-        return _Factors(plant.k, plant.theta, True, lags, [], [], [], [])
+        return _Factors(plant.k, plant.theta, True, lags, [], [], [], [], unit)
     if not is_plant(plant):
         raise ParameterError(f"plant: must be an FOPTD, SOPTD, IPTD or RationalPlant, "
                              f"got {type(plant).__name__}")
@@ -163,7 +169,7 @@ def _factors(plant: Plant) -> _Factors:
     integrating = bool(den[-1] == 0.0)
     if integrating:
         den = den[:-1]
-    f = _Factors(plant.k, plant.theta, integrating, [], [], [], [], [])
+    f = _Factors(plant.k, plant.theta, integrating, [], [], [], [], [], unit)
     for p in (np.roots(den) if den.size > 1 else ()):
         if abs(p.imag) <= _REAL_TOL * abs(p):
             f.lags.append(-1.0 / p.real)
@@ -181,11 +187,11 @@ def _factors(plant: Plant) -> _Factors:
             T = abs(zeta) * tz
             (f.leads if zeta > 0.0 else f.inverse).extend([T, T])
             kind = "LHP" if zeta > 0.0 else "RHP"
-            f.notes.append(f"{kind} zero pair tau = {_g(tz)} s, zeta = {_g(abs(zeta))} "
-                           f"as two zeros {_g(T)} s (optune's approximation)")
+            f.notes.append(f"{kind} zero pair tau = {_g(tz)} {unit}, zeta = {_g(abs(zeta))} "
+                           f"as two zeros {_g(T)} {unit} (optune's approximation)")
     if f.inverse:
         f.notes.append("inverse response " + " + ".join(_g(T) for T in sorted(
-            f.inverse, reverse=True)) + " s to theta")
+            f.inverse, reverse=True)) + f" {unit} to theta")
     return f
 
 
@@ -279,13 +285,14 @@ def _reduce_once(f: _Factors, order: int, theta_guess: float, keep_pair: bool
     """One pass: cancel the zeros with ``theta_guess``, then the half rule. Returns
     (model, its theta, steps, exact)."""
     steps: list[str] = list(f.notes)
+    u = f.unit
     lags = list(f.lags)
     pairs = sorted(f.pairs, reverse=True)
     kept = pairs.pop(0) if keep_pair else None
     for t0, z in pairs:
         lags += [z * t0, z * t0]
-        steps.append(f"pole pair tau0 = {_g(t0)} s, zeta = {_g(z)} as two lags zeta tau0 = "
-                     f"{_g(z * t0)} s (optune's approximation: same 2 zeta tau0)")
+        steps.append(f"pole pair tau0 = {_g(t0)} {u}, zeta = {_g(z)} as two lags zeta tau0 = "
+                     f"{_g(z * t0)} {u} (optune's approximation: same 2 zeta tau0)")
     gain, lags, said = _cancel(f, lags, theta_guess)
     steps += said
     lags.sort(reverse=True)
@@ -296,7 +303,7 @@ def _reduce_once(f: _Factors, order: int, theta_guess: float, keep_pair: bool
         theta = f.theta0 + sum(lags) + sum(inv)
         if lags or inv:
             exact = False
-            steps.append(f"theta = {_sum_text(f.theta0, None, lags + inv)} = {_g(theta)} s "
+            steps.append(f"theta = {_sum_text(f.theta0, None, lags + inv)} = {_g(theta)} {u} "
                          "(the pole pair kept: the other lags go to theta whole)")
         return (SOPTD(k, natural_period=kept[0], damping=kept[1], delay=theta), theta,
                 steps, exact)
@@ -314,13 +321,13 @@ def _reduce_once(f: _Factors, order: int, theta_guess: float, keep_pair: bool
     if half is not None and kept_lags:
         last = kept_lags[-1] + half / 2.0
         name = f"tau{len(kept_lags)}" if not f.integrating else "tau"
-        steps.append(f"{name} = {_g(kept_lags[-1])} + {_g(half)}/2 = {_g(last)} s")
+        steps.append(f"{name} = {_g(kept_lags[-1])} + {_g(half)}/2 = {_g(last)} {u}")
         kept_lags[-1] = last
     elif half is not None and f.integrating:
-        steps.append(f"the integrator is the largest lag: {_g(half)}/2 s of the lag "
-                     f"{_g(half)} s to theta")
+        steps.append(f"the integrator is the largest lag: {_g(half)}/2 {u} of the lag "
+                     f"{_g(half)} {u} to theta")
     if half is not None or whole:
-        steps.append(f"theta = {_sum_text(f.theta0, half, whole)} = {_g(theta)} s")
+        steps.append(f"theta = {_sum_text(f.theta0, half, whole)} = {_g(theta)} {u}")
     if f.integrating:
         model: Model = IPTD(k, theta, time_constant=kept_lags[0] if kept_lags else None)
     elif len(kept_lags) == 2:
@@ -337,7 +344,7 @@ def _already(plant: Plant, order: int) -> TypeGuard[Model]:
     return not isinstance(plant, RationalPlant) and plant.order <= order
 
 
-def half_rule_reduction(plant: Plant, order: int = 1) -> Reduction:
+def half_rule_reduction(plant: Plant, order: int = 1, *, time_unit: str = "s") -> Reduction:
     """Skogestad's half-rule reduction of ``plant`` with its description.
 
     Parameters
@@ -347,6 +354,10 @@ def half_rule_reduction(plant: Plant, order: int = 1) -> Reduction:
         1: an FOPTD (an integrating plant: k' e^(-theta s)/s); 2: an SOPTD with two real
         lags or, for a dominant complex pair, an underdamped one (an integrating plant:
         k' e^(-theta s)/(s (tau s + 1))). A plant with fewer lags gives fewer.
+    time_unit : {"s", "min", "h"}
+        The unit of the plant's times (the problem's ``units.time``,
+        :attr:`optune.TuneSpec.time_unit`): the description names it (the rule itself is
+        time-scale invariant).
 
     Returns
     -------
@@ -357,7 +368,8 @@ def half_rule_reduction(plant: Plant, order: int = 1) -> Reduction:
     Raises
     ------
     ParameterError
-        For an order other than 1, 2; a plant that is none of optune's classes; a zero
+        For an order other than 1, 2; a time unit other than s, min, h; a plant that is
+        none of optune's classes; a zero
         of an integrating plant with no lag to cancel against, or a stable plant with no
         lag left after its zeros' cancellation.
 
@@ -367,12 +379,16 @@ def half_rule_reduction(plant: Plant, order: int = 1) -> Reduction:
            optune's choices beyond the paper.
     """
     order = _check_order(order)
+    if time_unit not in TIME_UNITS:
+        raise ParameterError(f"time_unit: must be one of {', '.join(TIME_UNITS)}, "
+                             f"got {time_unit!r}")
     if not is_plant(plant):
         raise ParameterError(f"plant: must be an FOPTD, SOPTD, IPTD or RationalPlant, "
                              f"got {type(plant).__name__}")
     if _already(plant, order):
-        return Reduction(plant=plant, order=order, model=plant, exact=True)
-    f = _factors(plant)
+        return Reduction(plant=plant, order=order, model=plant, exact=True,
+                         time_unit=time_unit)
+    f = _factors(plant, time_unit)
     keep_pair = (order == 2 and not f.integrating and bool(f.pairs)
                  and max(t for t, _ in f.pairs) >= max(f.lags, default=0.0))
     if keep_pair:
@@ -392,7 +408,8 @@ def half_rule_reduction(plant: Plant, order: int = 1) -> Reduction:
             break
         theta = result[1]
     model, _, steps, exact = result
-    return Reduction(plant=plant, order=order, model=model, steps=tuple(steps), exact=exact)
+    return Reduction(plant=plant, order=order, model=model, steps=tuple(steps), exact=exact,
+                     time_unit=time_unit)
 
 
 def half_rule(plant: Plant, order: int = 1) -> Model:

@@ -245,3 +245,22 @@ def test_bad_order(order: object) -> None:
 def test_not_a_plant() -> None:
     with pytest.raises(ParameterError, match="plant: must be"):
         half_rule("foptd")  # type: ignore[arg-type]
+
+
+def test_the_description_names_the_problem_time_unit() -> None:
+    """The half rule is time-scale invariant: a plant stated in minutes (units.time: min)
+    reduces with the same numbers, and the description says min, never s for a time (the
+    Laplace variable s of the factors stays)."""
+    p = SOPTD(1.0, (6.0, 2.0), delay=1.0)
+    d = half_rule_reduction(p, time_unit="min").description
+    assert "tau1 = 6 + 2/2 = 7 min" in d and "theta = 1 + 2/2 = 2 min" in d
+    assert " s;" not in d and not d.split(" -> ")[0].endswith(" s")
+    # the notes of inverse response, pole pairs and the integrator's half lag too
+    rhp = RationalPlant([-0.5, 1.0], [2.0, 3.0, 1.0], 0.5)
+    assert "inverse response 0.5 h to theta" in half_rule_reduction(rhp, time_unit="h").description
+    pair = RationalPlant([1.0], [1.0, 0.4, 1.0, 0.0], 0.2)   # 1/(s (s^2 + 0.4 s + 1))
+    d = half_rule_reduction(pair, time_unit="min").description
+    assert "pole pair tau0 = 1 min, zeta = 0.2 as two lags zeta tau0 = 0.2 min" in d
+    assert "0.2/2 min of the lag 0.2 min to theta" in d
+    with pytest.raises(ParameterError, match=r"^time_unit: must be one of s, min, h, got 'd'$"):
+        half_rule_reduction(p, time_unit="d")
