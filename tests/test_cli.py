@@ -293,6 +293,26 @@ def test_the_paper_plant_reads_as_it_always_did(capsys: pytest.CaptureFixture[st
            "of the setpoint step over 10 s; constraints: overshoot <= 0 %" in _flat(out)
 
 
+def test_the_half_rule_notes_name_the_config_time_unit(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    """An SOPTD plant stated in minutes (units.time: min): the FOPTD rules' rows run on
+    Skogestad's half rule, tau1 = 10 + 2/2 = 11, theta = 1 + 2/2 = 2 (his eq. (8)), and
+    stdout and report.md say how, in minutes."""
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(SOPTD_GOOD + "units: {time: min}\n", encoding="utf-8")
+    want = "on the plant's order-1 half rule: tau1 = 10 + 2/2 = 11 min; theta = 1 + 2/2 = 2 min"
+    code, out, err = _run(capsys, "compare", cfg, "--out", tmp_path / "out")
+    assert code == 0, err
+    assert "imc (half rule)" in out and want in _flat(out)
+    report = (tmp_path / "out" / "report.md").read_text(encoding="utf-8")
+    assert want in report and "= 11 s" not in report and "= 2 s" not in report
+    # in seconds, the same numbers in s
+    cfg.write_text(SOPTD_GOOD, encoding="utf-8")
+    code, out, _ = _run(capsys, "compare", cfg, "--out", tmp_path / "out_s")
+    assert code == 0 and want.replace(" min", " s") in _flat(out)
+
+
 def test_validate_plans_a_study_once(capsys: pytest.CaptureFixture[str],
                                      monkeypatch: pytest.MonkeyPatch) -> None:
     """``optune validate`` on a study config plans its points once (it used to plan them

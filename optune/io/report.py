@@ -39,6 +39,8 @@ from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL, Verificatio
 from ..model.controller import PID
 from ..model.forms import TIME_UNITS, Forms
 from ..model.plants import Plant
+from ..model.reduction import half_rule_reduction
+from ..rules.classic import BASELINE_RULES, HALF_RULE
 from ..rules.rows import BaselineRow
 from ..spec import CONSTRAINTS, DisplayUnits, TuneSpec, first_order
 from ..tuning.advice import is_warning
@@ -822,6 +824,7 @@ def result_markdown(result: TuneResult, *, title: str | None = None,
              f"{_main_scenario(rows)}: t_s 2 % band, t_r 10-90 %, OV and peak of y; "
              f"{spec.criterion.upper()} as optimised; GM as a factor; M_s, GM, PM from "
              f"the exact frequency response only. The {_tolerance_text()}.")
+    L += _half_rule_lines(result.plant, spec, rows)
     if result.robust is not None:
         L.append("")
         L.append("The table is on the nominal plant; the Robustness section below is on "
@@ -868,6 +871,7 @@ def compare_markdown(plant: Plant, spec: TuneSpec, baselines: Sequence[BaselineR
                  f"{_main_scenario(rows)}: t_s 2 % band, t_r 10-90 %, OV and peak of y; "
                  f"GM as a factor; M_s, GM, PM from the exact frequency response only. "
                  f"The {_tolerance_text()}.")
+        L += _half_rule_lines(plant, spec, rows)
     else:
         L.append("No baseline rule applies to this plant and structure.")
     if plant_set is not None and robust_rows:
@@ -905,7 +909,7 @@ def summary_text(result: TuneResult, *, title: str | None = None, verbose: bool 
     L = wrap_lines(L)
     L.append("")
     rows = comparison_rows(result)
-    L += _text_comparison(rows, spec, wide)
+    L += _text_comparison(rows, spec, wide, result.plant)
     if result.robust is not None:
         L += ["", *wrap_lines(["on the set (exact delay; checked: set = grid, searches, base "
                                "and design plants; base = the base plants only, where it "
@@ -920,16 +924,41 @@ def summary_text(result: TuneResult, *, title: str | None = None, verbose: bool 
     return "\n".join(L) + "\n"
 
 
-def _text_comparison(rows: Sequence[ComparisonRow], spec: TuneSpec, wide: bool) -> list[str]:
+def _half_rule_lines(plant: Plant, spec: TuneSpec, rows: Sequence[ComparisonRow]
+                     ) -> list[str]:
+    """report.md's half-rule notes (:func:`half_rule_notes`), a paragraph after the
+    comparison's footnote."""
+    notes = half_rule_notes(plant, spec, [r.name for r in rows])
+    return ["", *notes] if notes else []
+
+
+def half_rule_notes(plant: Plant, spec: TuneSpec, names: Sequence[str]) -> list[str]:
+    """How the plant was reduced for the rows named ``<rule> (half rule)`` among ``names``:
+    one line per half-rule order used (:attr:`~optune.rules.BaselineRule.half_rule_order`),
+    ``imc, amigo on the plant's order-1 half rule: tau1 = 10 + 2/2 = 11 min; ...``, in the
+    spec's unit (:func:`~optune.model.reduction.half_rule_reduction`)."""
+    by_order: dict[int, list[str]] = {}
+    for name in names:
+        if name.endswith(HALF_RULE):
+            rule = name.removesuffix(HALF_RULE)
+            by_order.setdefault(BASELINE_RULES[rule].half_rule_order, []).append(rule)
+    return [f"{', '.join(rules)} on the plant's order-{order} "
+            + half_rule_reduction(plant, order, time_unit=spec.time_unit).description
+            for order, rules in sorted(by_order.items())]
+
+
+def _text_comparison(rows: Sequence[ComparisonRow], spec: TuneSpec, wide: bool,
+                     plant: Plant) -> list[str]:
     """The stdout comparison: a caption, the table (narrowed unless ``wide``), what the
-    narrowing left out."""
+    narrowing left out, how the plant was reduced for the half-rule rows."""
     width = None if wide else TEXT_WIDTH
     note = "" if wide else narrow_note(rows, spec)
     caption = (f"comparison on the exact delay, {_main_scenario(rows)}"
                + ("" if "Padé values" in note else f" ({_pade_footnote(rows)})") + ":")
     out = [*wrap_lines([caption]),
            comparison_table(rows, spec, markdown=False, width=width).rstrip("\n")]
-    return out + wrap_lines([note] if note else [])
+    return out + wrap_lines(([note] if note else [])
+                            + half_rule_notes(plant, spec, [r.name for r in rows]))
 
 
 def compare_text(plant: Plant, spec: TuneSpec, baselines: Sequence[BaselineRow], *,
@@ -943,7 +972,7 @@ def compare_text(plant: Plant, spec: TuneSpec, baselines: Sequence[BaselineRow],
                       "no optimisation: baseline tuning rules only", VERIFICATION_STATEMENT]),
          ""]
     if rows:
-        L += _text_comparison(rows, spec, wide)
+        L += _text_comparison(rows, spec, wide, plant)
     else:
         L.append("no baseline rule applies to this plant and structure")
     if plant_set is not None and robust_rows:

@@ -685,6 +685,9 @@ class BaselineRule:
         is True when the rule ran on the plant's half-rule model. None: FOPTD only.
     integrating : bool
         Whether the rule serves integrating plants (False: an FOPTD rule).
+    half_rule_order : int
+        The order of the half-rule model ``general`` runs the rule on (1: an FOPTD or
+        k' e^(-theta s)/s; 2: SIMC PID's SOPTD); a report describes that reduction.
     """
 
     name: str
@@ -693,6 +696,7 @@ class BaselineRule:
     title: str
     general: Callable[[Plant, Structure], tuple[PID, bool]] | None = None
     integrating: bool = True
+    half_rule_order: int = 1
 
     def evaluate(self, plant: Plant, structure: str | Structure = "pid") -> tuple[str, PID]:
         """(row name, PID): the name is :attr:`name`, with :data:`HALF_RULE` appended when
@@ -789,7 +793,7 @@ BASELINE_RULES: dict[str, BaselineRule] = {
                      "SIMC-PI, tau_c = 1.5 theta (Skogestad 2003)", _simc_pi_general(1.5)),
         BaselineRule("simc-pid", lambda p, s: simc_pid(p), {_PID: _PID},
                      "improved SIMC PID, tauD = theta/3 (Grimholt & Skogestad 2018)",
-                     _simc_pid_general),
+                     _simc_pid_general, half_rule_order=2),
         BaselineRule("amigo", amigo, _TABLE_MAP,
                      "AMIGO (Åström & Hägglund 2004)", _on_foptd(amigo), integrating=False),
         BaselineRule("cohen-coon", cohen_coon, _TABLE_MAP,
