@@ -68,11 +68,13 @@ def _describe_config(cfg: TuneConfig, study: StudySpec) -> list[str]:
     ]
 
 
-def _unless_unstable(stable: Any, text: str) -> str:
-    """``text``, or :data:`~optune.io.robust.UNSTABLE` where the row says the loop is
-    unstable (its overshoot is then only how far it grew within the horizon, M_s inf);
-    a row without the flag (an older study.csv) keeps its number."""
-    return UNSTABLE if stable is False else text
+def _unless_unstable(ms: Any, text: str) -> str:
+    """``text``, or :data:`~optune.io.robust.UNSTABLE` where the row's M_s (its worst over
+    the set, for a robust point) is infinite: the exact-delay loop is unstable by Nyquist
+    (:class:`~optune.analysis.frequency.FrequencyMetrics`), so its overshoot is only how
+    far the response grew within the horizon. Read from the row's own M_s, so study.csv's
+    columns (and resuming an older study) are unchanged."""
+    return UNSTABLE if float_or_nan(ms) == math.inf else text
 
 
 def _count(x: Any) -> str:
@@ -99,9 +101,9 @@ def _robust_lines(rows: Sequence[Mapping[str, Any]], study: StudySpec) -> list[s
                      _fmt(100.0 * size) if math.isfinite(size) else "-",
                      "yes" if r.get("verified_robust") else "NO",
                      _fmt(r.get("price_of_robustness")),
-                     _unless_unstable(r.get("stable_on_set"),
+                     _unless_unstable(r.get("worst_ms"),
                                       format_number(r.get("worst_overshoot_pct"), decimals=3)),
-                     _unless_unstable(r.get("stable_on_set"),
+                     _unless_unstable(r.get("worst_ms"),
                                       format_number(r.get("worst_ms"), decimals=3)),
                      _count(r.get("robust_rounds")),
                      _count(r.get("design_size")), _count(r.get("plants_checked")),
@@ -178,7 +180,7 @@ def study_markdown(result: StudyResult, cfg: TuneConfig, study: StudySpec,
         body.append([_fmt(r.get(f)) for f in study.fields] +
                     [_fmt(r.get(k)) for k in ("kp", "ki", "kd", "objective_exact",
                                               "objective_model")] +
-                    [_unless_unstable(r.get("stable"), _fmt(r.get(k)))
+                    [_unless_unstable(r.get("ms"), _fmt(r.get(k)))
                      for k in ("ms", "overshoot_pct")] +
                     [status if len(status) < 60 else status[:57] + "...",
                      "yes" if r.get("warm_started") else "no"])

@@ -25,7 +25,6 @@ __all__ = [
     "FREQUENCY_COLUMNS",
     "METRIC_COLUMNS",
     "ROBUST_COLUMNS",
-    "STABLE_COLUMN",
     "STATUSES",
     "columns",
     "float_or_nan",
@@ -42,26 +41,21 @@ DISTURBANCE_COLUMNS: tuple[str, ...] = ("peak", "iae", "ise", "itae", "itse", "m
 #: Exact frequency-domain robustness of the optimum.
 FREQUENCY_COLUMNS: tuple[str, ...] = ("ms", "mt", "gain_margin", "phase_margin",
                                       "delay_margin")
-#: Whether the optimum's loop is stable on the exact delay (False: its overshoot is only how
-#: far the response grew within the horizon, and M_s is inf).
-STABLE_COLUMN: tuple[str, str] = ("stable", "bool")
 #: Robust tuning (only in a study with a robust point, so a nominal study's columns do not
 #: change): ``uncertain`` the uncertain parameters (``gain time_constant delay``, empty on
 #: a nominal point), ``box_size`` the box's largest relative half-width (0.1 for +-10 %),
 #: ``verified_robust`` the verdict on the set, ``price_of_robustness`` the nominal
 #: objective of the robust optimum over the nominal optimum's (both exact delay; 1 on a
 #: nominal point), ``nominal_objective`` / ``nominal_optimum_objective`` those two,
-#: ``worst_*`` over every plant checked, ``stable_on_set`` whether every plant checked
-#: gives a stable loop (False: the worst values are not bounds), ``robust_rounds`` the
-#: cutting-plane rounds, ``design_size`` / ``grid_size`` / ``plants_checked`` the plant counts,
+#: ``worst_*`` over every plant checked, ``robust_rounds`` the cutting-plane rounds,
+#: ``design_size`` / ``grid_size`` / ``plants_checked`` the plant counts,
 #: ``nominal_optimum_robust`` whether the nominal optimum is robustly feasible and
 #: ``rules_robust`` the rules that are (space-separated).
 ROBUST_COLUMNS: tuple[tuple[str, str], ...] = (
     ("uncertain", "str"), ("box_size", "float"), ("verified_robust", "bool"),
     ("price_of_robustness", "float"), ("nominal_objective", "float"),
     ("nominal_optimum_objective", "float"), ("worst_overshoot_pct", "float"),
-    ("worst_ms", "float"), ("stable_on_set", "bool"), ("worst_objective", "float"),
-    ("robust_rounds", "int"),
+    ("worst_ms", "float"), ("worst_objective", "float"), ("robust_rounds", "int"),
     ("design_size", "int"), ("grid_size", "int"), ("plants_checked", "int"),
     ("nominal_optimum_robust", "bool"), ("rules_robust", "str"))
 _BASELINE_FIELDS = (("kp", "float"), ("ki", "float"), ("kd", "float"), ("objective", "float"),
@@ -89,7 +83,6 @@ def columns(fields: Sequence[str], baselines: Sequence[str], *, robust: bool = F
     cols += [(c, "float") for c in METRIC_COLUMNS]
     cols += [(f"dist_{c}", "float") for c in DISTURBANCE_COLUMNS]
     cols += [(c, "float") for c in FREQUENCY_COLUMNS]
-    cols.append(STABLE_COLUMN)
     if robust:
         cols += list(ROBUST_COLUMNS)
     for b in baselines:

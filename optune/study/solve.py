@@ -31,7 +31,7 @@ from typing import Any
 from ..errors import InfeasibleSpecError
 from ..io import parse_config
 from ..io.config import one_line
-from ..io.robust import set_worst, unstable_checks
+from ..io.robust import set_worst
 from ..model import PID
 from ..rules import HALF_RULE
 from ..tuning import SolverCache, TuneResult, tune
@@ -152,7 +152,6 @@ def _result_row(row: dict[str, Any], res: TuneResult, opts: SolveOptions) -> Non
     fm = ver.frequency
     for c in FREQUENCY_COLUMNS:
         row[c] = float_or_none(getattr(fm, c, None))
-    row["stable"] = bool(fm.stable)
     if opts.baselines:
         j_opt = row["objective_exact"]
         for b in res.baselines:
@@ -200,8 +199,7 @@ def _robust_cells(res: TuneResult) -> dict[str, Any]:
         return {"verified_robust": bool(res.verified), "price_of_robustness": 1.0,
                 "nominal_objective": j, "nominal_optimum_objective": j,
                 "worst_overshoot_pct": None if m is None else float_or_none(m.overshoot_pct),
-                "worst_ms": float_or_none(ver.frequency.ms),
-                "stable_on_set": bool(ver.frequency.stable), "worst_objective": j,
+                "worst_ms": float_or_none(ver.frequency.ms), "worst_objective": j,
                 "robust_rounds": 0, "design_size": 1, "grid_size": 0, "plants_checked": 1,
                 "nominal_optimum_robust": bool(res.verified),
                 "rules_robust": " ".join(b.name for b in res.baselines
@@ -214,8 +212,7 @@ def _robust_cells(res: TuneResult) -> dict[str, Any]:
             "nominal_objective": float(rv.nominal_objective),
             "nominal_optimum_objective": float_or_none(rr.nominal.objective_exact),
             "worst_overshoot_pct": worst["overshoot_pct"]["value"],
-            "worst_ms": worst["ms"]["value"], "stable_on_set": not unstable_checks(rv),
-            "worst_objective": float(rv.worst_objective),
+            "worst_ms": worst["ms"]["value"], "worst_objective": float(rv.worst_objective),
             "robust_rounds": len(rr.rounds), "design_size": len(rr.design),
             "grid_size": int(rv.grid_size), "plants_checked": len(rv.checks),
             "nominal_optimum_robust": bool(nom_full and rr.nominal_on_set.verified),

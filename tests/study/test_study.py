@@ -1024,11 +1024,11 @@ def test_an_unstable_point_reads_unstable_in_the_summary(tmp_path):
     opts = SolveOptions(polish=False, baselines=False, baseline_names=())
     good: dict = {"plant.delay_ratio": 0.3}
     _result_row(good, res, opts)
-    assert good["stable"] is True
+    assert good["ms"] < math.inf
     bad_ver = verify(cfg.plant, PID(8.0, 1.0, 0.0), spec)
     bad: dict = {"plant.delay_ratio": 0.3}
     _result_row(bad, replace(res, verification=bad_ver, verified=False), opts)
-    assert bad["stable"] is False and bad["ms"] == math.inf
+    assert bad["ms"] == math.inf                 # unstable by Nyquist: M_s is inf
     assert bad["overshoot_pct"] > 100.0          # the number the summary used to print
     st = parse_study(cfg.study)
     pts = plan_points(cfg, st)
@@ -1044,7 +1044,7 @@ def test_an_unstable_point_reads_unstable_in_the_summary(tmp_path):
     assert "unstable" not in good_line
     # a robust point unstable on its set: the worst OV and M_s are not bounds
     robust = {**good, "price_of_robustness": 1.2, "worst_overshoot_pct": 1e6,
-              "worst_ms": math.inf, "stable_on_set": False, "verified_robust": False}
+              "worst_ms": math.inf, "verified_robust": False}
     md = study_markdown(replace(result, rows=[robust]), cfg, st, [])
     line = md.split("## Robustness\n", 1)[1].strip().split("\n\n")[1].splitlines()[2]
     assert "| unstable | unstable |" in line
