@@ -83,7 +83,7 @@ from .simulation import Response, steady_state
 
 __all__ = ["GAUSS_POINTS", "MAX_NODES", "MAX_SAMPLES", "MIN_NODES", "DeployedResponse",
            "SampledLoop", "SampledSensitivity", "delay_split", "sampled_loop",
-           "sampled_sensitivity", "simulate_deployed", "zoh_frequency_response"]
+           "sampled_sensitivity", "simulate_deployed", "zoh_frequency_response", "zoh_step"]
 
 #: Gauss-Legendre points per node panel (the integrals).
 GAUSS_POINTS = 6
@@ -134,8 +134,9 @@ def delay_split(theta: float, Ts: float) -> tuple[int, float]:
 
 
 # ----------------------------------------------------------------------------- propagators
-def _expm_aug(A: np.ndarray, B: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
-    """(e^(A tau), int_0^tau e^(A s) ds B)."""
+def zoh_step(A: np.ndarray, B: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """(e^(A tau), int_0^tau e^(A s) ds B): x' = A x + B w over tau with w held, by the
+    augmented matrix exponential (the sampled loop here and the deployed NLP's plant)."""
     n = A.shape[0]
     M = np.zeros((n + 1, n + 1))
     M[:n, :n] = A * tau
@@ -180,7 +181,7 @@ class _Flow:
             E = np.zeros((tau.size, C.size))
             F = np.full(tau.size, D)
             for i, q in enumerate(tau):
-                Phi, Gam = _expm_aug(A, B, float(q))
+                Phi, Gam = zoh_step(A, B, float(q))
                 E[i] = C @ Phi
                 F[i] += C @ Gam
         return E, F, E @ A, E @ B
@@ -250,9 +251,9 @@ def _propagators_of(key: tuple) -> _Propagators:
     B, C = nums[n * n:n * n + n], nums[n * n + n:n * n + 2 * n]
     m, phi = delay_split(theta, Ts)
     flow = _Flow(A, B, C, D)
-    Phi_b, G_b = _expm_aug(A, B, Ts - phi)
+    Phi_b, G_b = zoh_step(A, B, Ts - phi)
     if phi > 0.0:
-        Phi_a, G_a = _expm_aug(A, B, phi)
+        Phi_a, G_a = zoh_step(A, B, phi)
         seg_a = _segment(flow, phi, fast)
     else:
         Phi_a, G_a = np.eye(n), np.zeros(n)

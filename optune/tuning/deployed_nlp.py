@@ -58,9 +58,8 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-import scipy.linalg as sla
 
-from ..analysis.deployed import delay_split, zoh_frequency_response
+from ..analysis.deployed import delay_split, zoh_frequency_response, zoh_step
 from ..errors import ParameterError, SolverError
 from ..model.controller import Structure
 from ..model.plants import Plant
@@ -125,16 +124,6 @@ def _n_params(key: DeployedKey) -> int:
     return _plant_len(key) + len(_SCALARS) + (4 * MS_POINTS if key.ms else 0)
 
 
-def _expm_aug(A: np.ndarray, B: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
-    """(e^(A tau), int_0^tau e^(A s) ds B) by the augmented exponential."""
-    n = A.shape[0]
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n] = A * tau
-    M[:n, n] = B * tau
-    E = sla.expm(M)
-    return E[:n, :n], E[:n, n]
-
-
 def ms_grid(Ts: float) -> np.ndarray:
     """The M_s rows' frequencies w (rad/s): w Ts log-spaced on [1e-3 pi, pi]."""
     return np.geomspace(1e-3 * math.pi, math.pi, MS_POINTS) / Ts
@@ -179,15 +168,15 @@ def deployed_params(key: DeployedKey, plant: Plant, values: dict[str, float]) ->
     A, B, C = np.asarray(A, float), np.asarray(B, float), np.asarray(C, float)
     Ts = float(values["Ts"])
     m, phi = delay_split(plant.theta, Ts)
-    Phi_b, G_b = _expm_aug(A, B, Ts - phi)
-    Phi_a, G_a = _expm_aug(A, B, phi) if phi > 0.0 else (np.eye(A.shape[0]),
+    Phi_b, G_b = zoh_step(A, B, Ts - phi)
+    Phi_a, G_a = zoh_step(A, B, phi) if phi > 0.0 else (np.eye(A.shape[0]),
                                                          np.zeros(A.shape[0]))
     parts = [(Phi_b @ Phi_a).ravel(), G_b, Phi_b @ G_a, Phi_a.ravel(), G_a, C, [float(D)]]
     for L in (phi, Ts - phi):
         tau = 0.5 * L * (1.0 + _GX)
         E, F = [], []
         for tq in tau:
-            Pq, Gq = _expm_aug(A, B, float(tq))
+            Pq, Gq = zoh_step(A, B, float(tq))
             E.append(C @ Pq)
             F.append(float(C @ Gq) + float(D))
         parts += [np.ravel(E) if E else np.zeros(0), F, tau, 0.5 * L * _GW]
