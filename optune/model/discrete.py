@@ -78,7 +78,7 @@ from ..errors import ParameterError, require_finite
 from .controller import PID
 
 __all__ = ["ANTI_WINDUP", "DISCRETISATIONS", "DiscretePID", "Implementation", "discretise",
-           "tracking_time_rule"]
+           "difference_coefficients", "tracking_time_rule"]
 
 #: The discretisations of the integral and the derivative filter.
 DISCRETISATIONS: tuple[str, ...] = ("backward", "tustin")
@@ -420,6 +420,29 @@ class DiscretePID:
                 "velocity_form": self.velocity_form()}
 
 
+def difference_coefficients(ki: Any, kd: Any, tf: Any, Ts: Any, discretisation: str, *,
+                            derivative: bool) -> tuple[Any, Any, Any, Any]:
+    """The difference equations' coefficients (bi, bt, ad, bd), for numbers or CasADi
+    symbols alike (the one place of these formulas: :func:`discretise` and the deployed
+    NLP).
+
+    bi = ki Ts (the integral's increment per unit error); bt its share of the current error
+    (tustin: bi/2, backward: 0); the derivative filter D_k = ad D_k-1 + bd (v_k - v_k-1):
+    backward ad = tf/(tf + Ts), bd = kd/(tf + Ts); tustin ad = (2 tf - Ts)/(2 tf + Ts),
+    bd = 2 kd/(2 tf + Ts); ad = bd = 0 without ``derivative``.
+    """
+    bi = ki * Ts
+    if discretisation == "tustin":
+        bt = 0.5 * bi
+        ad, bd = (2.0 * tf - Ts) / (2.0 * tf + Ts), 2.0 * kd / (2.0 * tf + Ts)
+    else:
+        bt = 0.0
+        ad, bd = tf / (tf + Ts), kd / (tf + Ts)
+    if not derivative:
+        ad = bd = 0.0
+    return bi, bt, ad, bd
+
+
 def discretise(pid: PID, implementation: Implementation) -> DiscretePID:
     """The coefficients of ``pid`` run as ``implementation`` (module docstring).
 
@@ -450,15 +473,8 @@ def discretise(pid: PID, implementation: Implementation) -> DiscretePID:
         raise ParameterError("sample_time: the discrete algorithm needs a sample time "
                              "(the implementation is continuous)")
     tf, kd = pid.tf, pid.kd
-    bi = pid.ki * Ts
-    if implementation.discretisation == "tustin":
-        bt = 0.5 * bi
-        ad, bd = (2.0 * tf - Ts) / (2.0 * tf + Ts), 2.0 * kd / (2.0 * tf + Ts)
-    else:
-        bt = 0.0
-        ad, bd = tf / (tf + Ts), kd / (tf + Ts)
-    if kd == 0.0:
-        ad = bd = 0.0
+    bi, bt, ad, bd = difference_coefficients(pid.ki, kd, tf, Ts, implementation.discretisation,
+                                             derivative=kd != 0.0)
     Tt: float | None = None
     ao = 0.0
     if implementation.anti_windup == "back_calculation" and pid.ki != 0.0:

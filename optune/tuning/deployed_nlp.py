@@ -62,6 +62,7 @@ import numpy as np
 from ..analysis.deployed import delay_split, zoh_frequency_response, zoh_step
 from ..errors import ParameterError, SolverError
 from ..model.controller import Structure
+from ..model.discrete import difference_coefficients
 from ..model.plants import Plant
 
 __all__ = ["ABS_EPS", "AO_MAX", "GAUSS_POINTS", "MS_POINTS", "DeployedBuilt", "DeployedKey",
@@ -278,15 +279,8 @@ def build_deployed(key: DeployedKey, *, ipopt_options: dict[str, Any] | None = N
         else:
             ao = sc["ao"]
     tf = (sc["tf"] if key.filter_mode == "tf" else kd / (sc["tf"] * kp)) if st.has_d else 1.0
-    bi = ki * Ts
-    if key.discretisation == "tustin":
-        bt = 0.5 * bi
-        ad, bd = (2.0 * tf - Ts) / (2.0 * tf + Ts), 2.0 * kd / (2.0 * tf + Ts)
-    else:
-        bt = 0.0
-        ad, bd = tf / (tf + Ts), kd / (tf + Ts)
-    if not st.has_d:
-        ad = bd = 0.0
+    bi, bt, ad, bd = difference_coefficients(ki, kd, tf, Ts, key.discretisation,
+                                             derivative=st.has_d)
     lo, hi, eps = sc["lo"], sc["hi"], sc["eps"]
 
     def mv(M: list[Any], v: list[Any]) -> list[Any]:
