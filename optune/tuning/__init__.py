@@ -1,12 +1,11 @@
 """The optimiser: the CasADi/IPOPT NLP on the Padé loop, the multi-start, the exact-delay
 polish, the choice of the answer, and an independent global search to check it; the
-deployed controller's NLP and tuner (:mod:`.deployed_nlp`, :mod:`.deployed`: sampled, saturating,
-not yet wired into the spec).
+deployed controller's NLP and tuner (:mod:`.deployed_nlp`, :mod:`.deployed`: sampled, saturating;
+not yet wired into the spec, so not part of the public API: import them from their modules).
 
 The only package that imports CasADi.
 """
 
-from .deployed import DeployedCheck, DeployedResult, DeployedRow, check_deployed, tune_deployed
 from .pipeline import tune
 from .reference import GlobalOptimum, global_search
 from .result import (
@@ -20,7 +19,6 @@ from .result import (
 )
 from .solver import SolverCache
 
-__all__ = ["DeployedCheck", "DeployedResult", "DeployedRow", "GlobalOptimum", "RobustBaseline",
-           "RobustResult", "RobustRound", "SkippedStart", "SolverCache", "StartOutcome",
-           "TuneResult", "check_deployed", "global_search", "register_renderers", "tune",
-           "tune_deployed"]
+__all__ = ["GlobalOptimum", "RobustBaseline", "RobustResult", "RobustRound", "SkippedStart",
+           "SolverCache", "StartOutcome", "TuneResult", "global_search", "register_renderers",
+           "tune"]
