@@ -23,6 +23,7 @@ function) are named by the same path (``plant.den: unstable pole at s = 0.5; ...
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
@@ -31,6 +32,7 @@ from typing import Any
 
 from .errors import NUMBER_RULES, ConfigError, ParameterError, require_number
 from .model.controller import PID, Structure
+from .model.discrete import ANTI_WINDUP, DISCRETISATIONS, RULE, TUNE, Implementation
 from .model.forms import TIME_UNITS
 from .model.pade import MAX_ORDER
 from .model.plants import (
@@ -48,6 +50,7 @@ from .validation import (
     check_choice,
     check_finite,
     check_keys,
+    check_limits,
     check_number,
     check_optional_number,
     show_value,
@@ -56,7 +59,7 @@ from .validation import (
 __all__ = [
     "CONSTRAINT", "CONSTRAINTS", "Constraint", "SCOPES", "SENSES", "UNITS",
     "GRID_POINTS", "MAX_GRID_POINTS", "ROBUST_MODES", "UNCERTAIN", "Uncertainty",
-    "AUTO_ORDERS", "BASELINE_NAMES", "CONSTRAINT_KEYS", "CRITERIA", "DEFAULT_FILTER_N", "FIELD",
+    "AUTO_ORDERS", "BASELINE_NAMES", "IMPLEMENTATION_KEYS", "check_implementation", "CONSTRAINT_KEYS", "CRITERIA", "DEFAULT_FILTER_N", "FIELD",
     "FIELDS", "KINDS", "PADE_ORDER_MAX", "PYTHON", "RESPONSES", "SCENARIOS", "STRUCTURES", "YAML",
     "TIME_UNIT_NAMES", "Constraints", "DisplayUnits", "Field", "Naming", "TuneSpec",
     "PLANT_CLASSES", "PLANT_KEYS", "PLANT_OPTIONAL", "PLANT_SHAPES", "PLANT_TYPES",
@@ -272,7 +275,7 @@ TIME_UNIT_NAMES: tuple[str, ...] = tuple(TIME_UNITS)
 #: What a field's value may be (the ``kind`` of a :class:`Field`).
 KINDS: tuple[str, ...] = ("number", "choice", "structure", "pade_order", "names", "pair",
                           "bounds", "flag", "count", "range", "uncertainty", "plants",
-                          "numbers", "plant")
+                          "numbers", "plant", "setting", "limits")
 
 
 @dataclass(frozen=True)
@@ -353,11 +356,24 @@ FIELDS: tuple[Field, ...] = (
           default=Structure.PID),
     Field("tf", "controller.derivative_filter", "number", rule="> 0", optional=True),
     Field("filter_n", "controller.derivative_filter.n", "number", rule="> 0", optional=True),
-    Field("b", "controller.setpoint_weights.b", "number", rule="in [0, 1]", default=1.0),
-    Field("c", "controller.setpoint_weights.c", "number", rule="in [0, 1]", default=1.0),
+    Field("b", "controller.setpoint_weights.b", "setting", rule="in [0, 1]", choices=(TUNE,),
+          default=1.0),
+    Field("c", "controller.setpoint_weights.c", "setting", rule="in [0, 1]", choices=(TUNE,),
+          default=1.0),
+    # the controller as it runs (optune.model.discrete.Implementation)
+    Field("sample_time", "controller.sample_time", "number", rule="> 0", nullable=True),
+    Field("discretisation", "controller.discretisation", "choice", choices=DISCRETISATIONS,
+          default=DISCRETISATIONS[0]),
+    Field("output_limits", "controller.output_limits", "limits", nullable=True),
+    Field("anti_windup", "controller.anti_windup", "choice", choices=ANTI_WINDUP,
+          default=ANTI_WINDUP[0]),
+    Field("tracking_time", "controller.tracking_time", "setting", rule="> 0",
+          choices=(RULE, TUNE), default=RULE),
     Field("criterion", "objective.criterion", "choice", choices=CRITERIA, default="itae"),
     Field("scenario", "objective.scenario", "choice", choices=SCENARIOS, default="setpoint"),
     Field("horizon", "objective.horizon", "number", rule="> 0", nullable=True),
+    Field("setpoint_step", "objective.setpoint_step", "number", rule="> 0", default=1.0),
+    Field("load_step", "objective.load_step", "number", rule="> 0", default=1.0),
     Field("weights", "objective.weights", "pair", parts=("weights.setpoint",
                                                          "weights.disturbance"),
           default=(0.5, 0.5)),
@@ -559,6 +575,17 @@ def _check_value(f: Field, value: Any, name: str, names: Naming, *,
         if is_plant(value):
             return value
         return check_plant(value, name, error)
+    if f.kind == "setting":
+        if isinstance(value, str) and value.strip().lower() in f.choices:
+            return value.strip().lower()
+        alts = [f"a number {f.rule}", *(repr(w) for w in f.choices)]
+        words = ", ".join(alts[:-1]) + " or " + alts[-1]
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or value != value \
+                or not NUMBER_RULES[str(f.rule)](float(value)) or abs(float(value)) == math.inf:
+            raise error(f"{name}: must be {words}, got {show_value(value)}")
+        return float(value)
+    if f.kind == "limits":
+        return check_limits(value, name, error)
     raise TypeError(f"{f.key}: a {f.kind} field depends on other fields; "
                     "check it with its rule (check_gain_bounds)")
 
@@ -872,12 +899,48 @@ def check_spec(values: Mapping[str, Any], names: Naming = PYTHON) -> dict[str, A
     if structure.has_d:
         out["tf"], out["filter_n"] = check_filter(out["tf"], out["filter_n"], names,
                                                   default_n=DEFAULT_FILTER_N)
-    check_setpoint_weight(structure, out["b"], setpoint_counts(out["scenario"], constraints),
-                          names)
+    if out["b"] != TUNE:
+        check_setpoint_weight(structure, out["b"],
+                              setpoint_counts(out["scenario"], constraints), names)
     out["n_steps"] = check_field("n_steps", given("n_steps"), names)
-    for key in ("robust", "uncertainty", "plants", "time_unit"):
+    for key in ("robust", "uncertainty", "plants", "time_unit", *IMPLEMENTATION_KEYS,
+                "setpoint_step", "load_step"):
         out[key] = check_field(key, given(key), names)
+    check_implementation(out, names)
     return out
+
+
+#: The fields of :attr:`TuneSpec.implementation` (the ``controller`` keys of the
+#: controller as it runs).
+IMPLEMENTATION_KEYS: tuple[str, ...] = ("sample_time", "discretisation", "output_limits",
+                                        "anti_windup", "tracking_time")
+
+
+def check_implementation(values: Mapping[str, Any], names: Naming = PYTHON) -> None:
+    """The cross-field rules of the controller as deployed (each field already checked).
+
+    Refused: a setpoint weight or the tracking time to ``tune``, or output limits, on a
+    continuous controller (``sample_time`` null: such a loop is simulated by
+    :func:`optune.analysis.deployed.simulate_deployed` but not tuned); a deployed
+    controller on a set of plants (robust tuning of the deployed loop is not served).
+    """
+    sampled = values.get("sample_time") is not None
+    if not sampled:
+        for key in ("b", "c"):
+            if values.get(key) == TUNE:
+                raise names.error(f"{names(key)}: 'tune' needs {names('sample_time')} (a "
+                                  "sampled controller); a continuous one takes a number in "
+                                  "[0, 1]")
+        if values.get("output_limits") is not None:
+            raise names.error(f"{names('output_limits')}: needs {names('sample_time')} (the "
+                              "controller as deployed is tuned sampled; give the PLC's scan "
+                              "time)")
+    deployed = sampled or values.get("output_limits") is not None
+    if deployed and (values.get("plants") or (
+            values.get("uncertainty") is not None and values["uncertainty"].uncertain)):
+        raise names.error(f"{names('sample_time')}: robust tuning (uncertainty, plants) of "
+                          "the controller as deployed is not served yet; tune the nominal "
+                          "plant, or drop the sample time")
 
 
 # ============================================================================ the spec
@@ -1135,8 +1198,27 @@ class TuneSpec:
     filter_n : float or None
         ... or filter factor N > 0 with tf = kd/(N kp). Exactly one for PD/PID: a
         given ``tf`` takes precedence (``filter_n`` becomes None), neither means N = 10.
-    b, c : float
+    b, c : float or "tune"
         Setpoint weights, in [0, 1]; b > 0 for P/PD when the setpoint step counts.
+        "tune" (a sampled controller): a decision variable in [0, 1].
+    sample_time : float or None
+        The controller's sample time Ts (in :attr:`time_unit`), > 0; None = continuous.
+        With it, or with ``output_limits``, the tuner optimises and verifies the
+        controller as deployed (:attr:`implementation`,
+        :func:`optune.tuning.deployed.tune_deployed`).
+    discretisation : {"backward", "tustin"}
+        Of the integral and the derivative filter of a sampled controller.
+    output_limits : (float, float) or None
+        The actuator range in the deviation variables of the step (u = 0 before it),
+        lo < hi, lo <= 0 <= hi; None = unbounded.
+    anti_windup : {"none", "clamping", "back_calculation"}
+    tracking_time : float, "rule" or "tune"
+        Back-calculation's Tt (in :attr:`time_unit`): a number > 0, "rule" (sqrt(Ti Td),
+        Ti for a PI) or "tune".
+    setpoint_step, load_step : float
+        The step sizes, > 0 (output units; plant-input units). With output limits the
+        loop is nonlinear and is verified for steps up to these sizes; without, the
+        loop is linear and the result is that of unit steps (they only scale).
     constraints : Constraints
         Overshoot (%), M_s, max |u|, settling and rise time (s); None = no limit.
     pade_order : int or "auto"
@@ -1183,8 +1265,8 @@ class TuneSpec:
     horizon: float | None = FIELD["horizon"].default
     tf: float | None = FIELD["tf"].default
     filter_n: float | None = FIELD["filter_n"].default
-    b: float = FIELD["b"].default
-    c: float = FIELD["c"].default
+    b: float | str = FIELD["b"].default
+    c: float | str = FIELD["c"].default
     constraints: Constraints = field(default_factory=Constraints)
     pade_order: int | str = FIELD["pade_order"].default
     baselines: tuple[str, ...] | None = FIELD["baselines"].default
@@ -1195,6 +1277,13 @@ class TuneSpec:
     plants: tuple[FOPTD, ...] = FIELD["plants"].default
     robust: str = FIELD["robust"].default
     time_unit: str = FIELD["time_unit"].default
+    sample_time: float | None = FIELD["sample_time"].default
+    discretisation: str = FIELD["discretisation"].default
+    output_limits: tuple[float, float] | None = FIELD["output_limits"].default
+    anti_windup: str = FIELD["anti_windup"].default
+    tracking_time: float | str = FIELD["tracking_time"].default
+    setpoint_step: float = FIELD["setpoint_step"].default
+    load_step: float = FIELD["load_step"].default
 
     def __post_init__(self) -> None:
         for key, value in check_spec({f.name: getattr(self, f.name)
@@ -1242,7 +1331,35 @@ class TuneSpec:
         else:
             assert self.filter_n is not None  # check_filter: a PD/PID has tf or filter_n
             tf = PID.tf_from_n(kp, kd, float(self.filter_n))
-        return PID(kp=kp, ki=ki, kd=kd, tf=tf, b=self.b, c=self.c)
+        return PID(kp=kp, ki=ki, kd=kd, tf=tf, b=_weight(self.b), c=_weight(self.c))
+
+    @property
+    def deployed(self) -> bool:
+        """True if the controller is the one as deployed: sampled, limited, or with a
+        setpoint weight to tune (:func:`optune.tuning.deployed.tune_deployed`)."""
+        return (self.sample_time is not None or self.output_limits is not None
+                or TUNE in (self.b, self.c))
+
+    @property
+    def implementation(self) -> Implementation:
+        """How the controller runs: sample time, discretisation, limits, anti-windup
+        (``tracking_time`` "tune" as "rule": the tuner's start)."""
+        tt = self.tracking_time
+        return Implementation(sample_time=self.sample_time,
+                              discretisation=self.discretisation,
+                              output_limits=self.output_limits, anti_windup=self.anti_windup,
+                              tracking_time=RULE if isinstance(tt, str) else tt)
+
+    def continuous(self) -> TuneSpec:
+        """The idealised problem of this spec: continuous, unbounded, fixed setpoint
+        weights (a weight to tune at 1), unit steps (the problem optune solved before
+        :attr:`deployed`; its optimum is the deployed tuner's first start)."""
+        return replace(self, sample_time=None, output_limits=None,
+                       anti_windup=FIELD["anti_windup"].default,
+                       tracking_time=FIELD["tracking_time"].default,
+                       b=_weight(self.b), c=_weight(self.c),
+                       setpoint_step=FIELD["setpoint_step"].default,
+                       load_step=FIELD["load_step"].default)
 
     @property
     def simulates_setpoint(self) -> bool:
@@ -1287,6 +1404,11 @@ class TuneSpec:
         """Zero-overshoot setpoint IAE/ITAE: e >= 0 on the feasible set, so |e| = e."""
         return (self.constraints.max_overshoot_pct == 0.0 and self.scenario == "setpoint"
                 and self.criterion in ("iae", "itae"))
+
+
+def _weight(value: float | str) -> float:
+    """A setpoint weight as a number: "tune" starts at 1."""
+    return 1.0 if isinstance(value, str) else float(value)
 
 
 def plant_horizon(plant: Plant) -> float:

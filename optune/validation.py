@@ -18,8 +18,8 @@ from typing import Any
 
 from .errors import NUMBER_RULES, ConfigError, ParameterError
 
-__all__ = ["MAX_SHOWN", "check_choice", "check_finite", "check_keys", "check_number",
-           "check_optional_number", "show_value"]
+__all__ = ["MAX_SHOWN", "check_choice", "check_finite", "check_keys", "check_limits",
+           "check_number", "check_optional_number", "show_value"]
 
 #: Longest rendering of a given value in a message.
 MAX_SHOWN = 60
@@ -74,6 +74,28 @@ def check_optional_number(value: Any, path: str, rule: str,
     if not NUMBER_RULES[rule](x):
         raise error(f"{path}: must be {rule} or null, got {show_value(value)}")
     return x
+
+
+def check_limits(value: Any, path: str, error: type[ParameterError] = ParameterError
+                 ) -> tuple[float, float]:
+    """An actuator range in deviation variables: two numbers (lo, hi), lo < hi, lo <= 0 <= hi
+    (u = 0 at rest before the step); an end may be infinite (no limit on that side)."""
+    what = f"{path}: must be two numbers [lo, hi] with lo < hi and lo <= 0 <= hi"
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__") \
+            or len(value) != 2:
+        raise error(f"{what}, got {show_value(value)}")
+    ends = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or v != v:
+            raise error(f"{what}, got {show_value(v)} in {list(value)!r}")
+        ends.append(float(v))
+    lo, hi = ends
+    if not lo < hi:
+        raise error(f"{path}: reversed or empty, lo must be < hi, got [{lo:g}, {hi:g}]")
+    if not lo <= 0.0 <= hi:
+        raise error(f"{path}: must contain 0 (u = 0 at rest before the step, in deviation "
+                    f"variables), got [{lo:g}, {hi:g}]")
+    return lo, hi
 
 
 def check_choice(value: Any, path: str, allowed: Sequence[str],

@@ -60,6 +60,7 @@ from ..spec import (
     CONSTRAINT_KEYS,
     DEFAULT_FILTER_N,
     FIELD,
+    IMPLEMENTATION_KEYS,
     YAML,
     Constraints,
     DisplayUnits,
@@ -221,6 +222,9 @@ class ObjectiveSpec:
         (disturbance) whatever is passed (after validation).
     robust : {"nominal", "worst", "mean"}
         The objective over a set of plants (``plant.uncertainty``, ``plants``).
+    setpoint_step, load_step : float
+        The step sizes, > 0 (output units; plant-input units): with output limits the
+        loop is verified for every step up to these sizes.
 
     Raises
     ------
@@ -234,9 +238,13 @@ class ObjectiveSpec:
     weight_setpoint: float = FIELD["weights.setpoint"].default
     weight_disturbance: float = FIELD["weights.disturbance"].default
     robust: str = FIELD["robust"].default
+    setpoint_step: float = FIELD["setpoint_step"].default
+    load_step: float = FIELD["load_step"].default
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "robust", _check("robust", self.robust))
+        for key in ("setpoint_step", "load_step"):
+            object.__setattr__(self, key, _check(key, getattr(self, key)))
         criterion = _check("criterion", self.criterion)
         scenario = _check("scenario", self.scenario)
         horizon = _check("horizon", self.horizon)
@@ -261,6 +269,8 @@ class ObjectiveSpec:
             "scenario": self.scenario,
             "horizon": self.horizon,
             "robust": self.robust,
+            "setpoint_step": self.setpoint_step,
+            "load_step": self.load_step,
         }
         if self.scenario == "both":
             out["weights"] = {"setpoint": self.weight_setpoint,
@@ -282,8 +292,12 @@ class ControllerSpec:
     filter_n : float or None
         Filter factor N > 0, so that tf = kd / (N kp), used when ``tf`` is None.
         Exactly one of ``tf`` and ``filter_n`` is not None after construction.
-    b, c : float
-        Setpoint weights of the proportional and derivative actions, in [0, 1].
+    b, c : float or "tune"
+        Setpoint weights of the proportional and derivative actions, in [0, 1], or
+        "tune" (a sampled controller).
+    sample_time, discretisation, output_limits, anti_windup, tracking_time
+        The controller as it runs (:class:`~optune.spec.TuneSpec`'s fields of the same
+        names): ``sample_time`` null = continuous.
 
     Raises
     ------
@@ -295,10 +309,17 @@ class ControllerSpec:
     structure: Structure = FIELD["structure"].default
     tf: float | None = FIELD["tf"].default
     filter_n: float | None = DEFAULT_FILTER_N
-    b: float = FIELD["b"].default
-    c: float = FIELD["c"].default
+    b: float | str = FIELD["b"].default
+    c: float | str = FIELD["c"].default
+    sample_time: float | None = FIELD["sample_time"].default
+    discretisation: str = FIELD["discretisation"].default
+    output_limits: tuple[float, float] | None = FIELD["output_limits"].default
+    anti_windup: str = FIELD["anti_windup"].default
+    tracking_time: float | str = FIELD["tracking_time"].default
 
     def __post_init__(self) -> None:
+        for key in IMPLEMENTATION_KEYS:
+            object.__setattr__(self, key, _check(key, getattr(self, key)))
         structure = _check("structure", self.structure)
         tf, n = check_filter(self.tf, self.filter_n, YAML)
         object.__setattr__(self, "structure", structure)
@@ -316,6 +337,11 @@ class ControllerSpec:
             "type": self.structure.value,
             "derivative_filter": dfilter,
             "setpoint_weights": {"b": self.b, "c": self.c},
+            "sample_time": self.sample_time,
+            "discretisation": self.discretisation,
+            "output_limits": None if self.output_limits is None else list(self.output_limits),
+            "anti_windup": self.anti_windup,
+            "tracking_time": self.tracking_time,
         }
 
 
@@ -414,7 +440,9 @@ class TuneConfig:
             weights=(o.weight_setpoint, o.weight_disturbance), horizon=o.horizon,
             tf=ctl.tf if ctl.structure.has_d else None,
             filter_n=ctl.filter_n if ctl.structure.has_d else None,
-            b=ctl.b, c=ctl.c, constraints=self.constraints, pade_order=self.pade_order,
+            b=ctl.b, c=ctl.c, **{key: getattr(ctl, key) for key in IMPLEMENTATION_KEYS},
+            setpoint_step=o.setpoint_step, load_step=o.load_step,
+            constraints=self.constraints, pade_order=self.pade_order,
             baselines=self.baselines, robust=o.robust, uncertainty=self.uncertainty,
             plants=self.plants, time_unit=self.units.time,
         )
@@ -521,7 +549,9 @@ def _parse_controller(value: Any) -> ControllerSpec:
                        _SETPOINT_WEIGHT_KEYS)
     return ControllerSpec(structure=structure, tf=tf, filter_n=n,
                           b=weights.get(_leaf("b"), FIELD["b"].default),
-                          c=weights.get(_leaf("c"), FIELD["c"].default))
+                          c=weights.get(_leaf("c"), FIELD["c"].default),
+                          **{key: section.get(_leaf(key), FIELD[key].default)
+                             for key in IMPLEMENTATION_KEYS})
 
 
 def _parse_objective(value: Any) -> ObjectiveSpec:
@@ -538,6 +568,8 @@ def _parse_objective(value: Any) -> ObjectiveSpec:
         weight_setpoint=given(weights, "weights.setpoint"),
         weight_disturbance=given(weights, "weights.disturbance"),
         robust=given(section, "robust"),
+        setpoint_step=given(section, "setpoint_step"),
+        load_step=given(section, "load_step"),
     )
 
 

@@ -75,9 +75,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError, require_finite
+from ..validation import check_limits
 from .controller import PID
 
-__all__ = ["ANTI_WINDUP", "DISCRETISATIONS", "DiscretePID", "Implementation", "discretise",
+__all__ = ["ANTI_WINDUP", "DISCRETISATIONS", "RULE", "TUNE", "DiscretePID", "Implementation",
+           "discretise",
            "difference_coefficients", "tracking_time_rule"]
 
 #: The discretisations of the integral and the derivative filter.
@@ -88,6 +90,9 @@ ANTI_WINDUP: tuple[str, ...] = ("none", "clamping", "back_calculation")
 
 #: ``tracking_time`` value meaning :func:`tracking_time_rule`.
 RULE = "rule"
+
+#: A setting (a setpoint weight, the tracking time) left to the tuner: a decision variable.
+TUNE = "tune"
 
 
 def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
@@ -100,28 +105,7 @@ def _limits(value: Any) -> tuple[float, float] | None:
     """(lo, hi) with lo < hi and lo <= 0 <= hi (infinite ends allowed), or None."""
     if value is None:
         return None
-    what = "output_limits: must be two numbers [lo, hi] with lo < hi and lo <= 0 <= hi"
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
-        raise ParameterError(f"{what}, got {value!r}")
-    ends = []
-    for v in value:
-        if isinstance(v, (bool, str, bytes)):
-            raise ParameterError(f"{what}, got {value!r}")
-        try:
-            x = float(v)
-        except (TypeError, ValueError):
-            raise ParameterError(f"{what}, got {value!r}") from None
-        if x != x:
-            raise ParameterError(f"{what}, got {value!r}")
-        ends.append(x)
-    lo, hi = ends
-    if not lo < hi:
-        raise ParameterError(f"output_limits: reversed or empty, lo must be < hi, got "
-                             f"[{lo:g}, {hi:g}]")
-    if not lo <= 0.0 <= hi:
-        raise ParameterError(f"output_limits: must contain 0 (u = 0 at rest before the step, "
-                             f"in deviation variables), got [{lo:g}, {hi:g}]")
-    return lo, hi
+    return check_limits(value, "output_limits")
 
 
 @dataclass(frozen=True)

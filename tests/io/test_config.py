@@ -210,7 +210,8 @@ BAD = [
      r"^config: unknown key 'plnt'; valid keys are: name, plant, controller"),
     ("controller-unknown", PLANT + "controller: {typ: pid}",
      r"^controller: unknown key 'typ'; valid keys are: type, derivative_filter, "
-     r"setpoint_weights \(in "),
+     r"setpoint_weights, sample_time, discretisation, output_limits, anti_windup, "
+     r"tracking_time \(in "),
     ("setpoint-weights-unknown", PLANT + "controller: {setpoint_weights: {b: 1, d: 0}}",
      r"^controller\.setpoint_weights: unknown key 'd'; valid keys are: b, c"),
     ("controller-list", PLANT + "controller: [pid]",
@@ -220,9 +221,9 @@ BAD = [
     ("type-bad", PLANT + "controller: {type: pidd}",
      r"^controller\.type: must be one of p, pi, pd, pid, got 'pidd'"),
     ("b-two", PLANT + "controller: {setpoint_weights: {b: 2}}",
-     r"^controller\.setpoint_weights\.b: must be in \[0, 1\], got 2"),
+     r"^controller\.setpoint_weights\.b: must be a number in \[0, 1\] or 'tune', got 2"),
     ("c-negative", PLANT + "controller: {setpoint_weights: {c: -0.5}}",
-     r"^controller\.setpoint_weights\.c: must be in \[0, 1\], got -0\.5"),
+     r"^controller\.setpoint_weights\.c: must be a number in \[0, 1\] or 'tune', got -0\.5"),
     ("filter-n-negative", PLANT + "controller: {derivative_filter: {n: -1}}",
      r"^controller\.derivative_filter\.n: must be > 0, got -1"),
     ("filter-string", PLANT + "controller: {derivative_filter: abc}",
@@ -529,6 +530,9 @@ def test_single_string_override_is_one_item() -> None:
     "constraints: {max_overshoot_pct: 1, max_sensitivity: 1.4, max_control: 10,"
     " max_settling_time: 5, max_rise_time: 2}\nmodel: {pade_order: 7}\n",
     "baselines: []\nname: x\nstudy: {sweep: {plant.delay: [0.1, 1.0]}, seed: 3}\n",
+    "controller: {sample_time: 0.05, discretisation: tustin, output_limits: [-2, .inf],"
+    " anti_windup: back_calculation, tracking_time: tune, setpoint_weights: {b: tune, c: 0}}\n"
+    "objective: {setpoint_step: 0.5, load_step: 2}\n",
 ])
 def test_round_trip(extra: str) -> None:
     cfg = parse_config(yaml.safe_load(PLANT + extra))
@@ -547,9 +551,11 @@ def test_to_dict_is_fully_defaulted() -> None:
                   "units": {"output_span": None, "input_span": None}},
         "plants": [],
         "controller": {"type": "pid", "derivative_filter": {"n": 10.0},
-                       "setpoint_weights": {"b": 1.0, "c": 1.0}},
+                       "setpoint_weights": {"b": 1.0, "c": 1.0}, "sample_time": None,
+                       "discretisation": "backward", "output_limits": None,
+                       "anti_windup": "none", "tracking_time": "rule"},
         "objective": {"criterion": "itae", "scenario": "setpoint", "horizon": None,
-                      "robust": "nominal"},
+                      "robust": "nominal", "setpoint_step": 1.0, "load_step": 1.0},
         "constraints": {"max_overshoot_pct": None, "max_sensitivity": None,
                         "max_control": None, "max_settling_time": None,
                         "max_rise_time": None, "min_phase_margin": None,
@@ -576,6 +582,22 @@ SAME_RULE: list[tuple[str, Callable[[], object], list[str]]] = [
     ("filter_n", lambda: TuneSpec(filter_n=-1), ["controller.derivative_filter={n: -1}"]),
     ("b", lambda: TuneSpec(b=2), ["controller.setpoint_weights.b=2"]),
     ("c", lambda: TuneSpec(c=-0.5), ["controller.setpoint_weights.c=-0.5"]),
+    ("sample_time", lambda: TuneSpec(sample_time=0), ["controller.sample_time=0"]),
+    ("sample_time", lambda: TuneSpec(sample_time=math.inf), ["controller.sample_time=.inf"]),
+    ("discretisation", lambda: TuneSpec(discretisation="zoh"), ["controller.discretisation=zoh"]),
+    ("output_limits", lambda: TuneSpec(sample_time=1, output_limits=(2, -2)),
+     ["controller.sample_time=1", "controller.output_limits=[2, -2]"]),
+    ("output_limits", lambda: TuneSpec(sample_time=1, output_limits=(0.5, 2)),
+     ["controller.sample_time=1", "controller.output_limits=[0.5, 2]"]),
+    ("output_limits", lambda: TuneSpec(sample_time=1, output_limits=(1, 2, 3)),
+     ["controller.sample_time=1", "controller.output_limits=[1, 2, 3]"]),
+    ("output_limits", lambda: TuneSpec(output_limits=(-1, 1)), ["controller.output_limits=[-1, 1]"]),
+    ("anti_windup", lambda: TuneSpec(anti_windup="reset"), ["controller.anti_windup=reset"]),
+    ("tracking_time", lambda: TuneSpec(tracking_time=0), ["controller.tracking_time=0"]),
+    ("tracking_time", lambda: TuneSpec(tracking_time="fast"), ["controller.tracking_time=fast"]),
+    ("setpoint_step", lambda: TuneSpec(setpoint_step=0), ["objective.setpoint_step=0"]),
+    ("load_step", lambda: TuneSpec(load_step=-1), ["objective.load_step=-1"]),
+    ("b", lambda: TuneSpec(b="tune"), ["controller.setpoint_weights.b=tune"]),
     ("criterion", lambda: TuneSpec(criterion="foo"), ["objective.criterion=foo"]),
     ("scenario", lambda: TuneSpec(scenario="sideways"), ["objective.scenario=sideways"]),
     ("horizon", lambda: TuneSpec(horizon=0), ["objective.horizon=0"]),
@@ -657,6 +679,8 @@ def test_python_and_yaml_give_the_same_rule(key: str, python: Callable[[], objec
     yaml_rule = _after_name(str(cfg.value), str(field.path))
     if field.kind == "pair":  # the given pair shows as given: a tuple, or a mapping
         py_rule, yaml_rule = py_rule.rsplit(", got ", 1)[0], yaml_rule.rsplit(", got ", 1)[0]
+    # a cross-field rule names the other field as its naming does
+    yaml_rule = yaml_rule.replace(str(FIELD["sample_time"].path), FIELD["sample_time"].name)
     assert py_rule == yaml_rule
 
 
@@ -714,10 +738,12 @@ def test_table_paths_are_exactly_the_keys_the_parser_accepts() -> None:
     pairs = {f.path for f in FIELDS if f.kind == "pair"}
     assert written == {f.path for f in FIELDS if f.path is not None} - pairs - {"plant"}
     # the keys each section accepts are the table's, in the messages' order
-    sections = {"controller": "type, derivative_filter, setpoint_weights",
+    sections = {"controller": "type, derivative_filter, setpoint_weights, sample_time, "
+                              "discretisation, output_limits, anti_windup, tracking_time",
                 "controller.setpoint_weights": "b, c",
                 "controller.derivative_filter": "n",
-                "objective": "criterion, scenario, horizon, weights, robust",
+                "objective": "criterion, scenario, horizon, setpoint_step, load_step, weights, "
+                             "robust",
                 "objective.weights": "setpoint, disturbance",
                 "constraints": ", ".join(CONSTRAINT_KEYS),
                 "model": "pade_order"}
@@ -737,6 +763,15 @@ MAPPED: list[tuple[str, list[str], Callable[[TuneSpec], object], object]] = [
     ("filter_n", ["controller.derivative_filter={n: 5}"], lambda s: s.filter_n, 5.0),
     ("b", ["controller.setpoint_weights.b=0.25"], lambda s: s.b, 0.25),
     ("c", ["controller.setpoint_weights.c=0"], lambda s: s.c, 0.0),
+    ("sample_time", ["controller.sample_time=0.05"], lambda s: s.sample_time, 0.05),
+    ("discretisation", ["controller.sample_time=0.05", "controller.discretisation=Tustin"],
+     lambda s: s.discretisation, "tustin"),
+    ("output_limits", ["controller.sample_time=0.1", "controller.output_limits=[-1, .inf]"],
+     lambda s: s.output_limits, (-1.0, math.inf)),
+    ("anti_windup", ["controller.anti_windup=clamping"], lambda s: s.anti_windup, "clamping"),
+    ("tracking_time", ["controller.tracking_time=TUNE"], lambda s: s.tracking_time, "tune"),
+    ("setpoint_step", ["objective.setpoint_step=0.5"], lambda s: s.setpoint_step, 0.5),
+    ("load_step", ["objective.load_step=3"], lambda s: s.load_step, 3.0),
     ("criterion", ["objective.criterion=ISE"], lambda s: s.criterion, "ise"),
     ("scenario", ["objective.scenario=both"], lambda s: s.scenario, "both"),
     ("horizon", ["objective.horizon=7"], lambda s: s.horizon, 7.0),
@@ -801,11 +836,11 @@ def test_mapped_covers_every_yaml_field() -> None:
 
 def test_check_field_names_the_field_as_asked() -> None:
     assert check_field("b", 0.5) == 0.5
-    with pytest.raises(ParameterError, match=r"^b: must be in \[0, 1\], got -3$") as info:
+    with pytest.raises(ParameterError, match=r"^b: must be a number in \[0, 1\] or 'tune', got -3$") as info:
         check_field("b", -3)
     assert type(info.value) is ParameterError
     with pytest.raises(ConfigError,
-                       match=r"^controller\.setpoint_weights\.b: must be in \[0, 1\], got 2$"):
+                       match=r"^controller\.setpoint_weights\.b: must be a number in \[0, 1\] or 'tune', got 2$"):
         check_field("b", 2, YAML)
     with pytest.raises(ParameterError, match=r"^horizon: must be > 0 or null, got 0$"):
         check_field("horizon", 0)
