@@ -48,15 +48,23 @@ from scipy.optimize import minimize
 
 from ..analysis.deployed import (
     delay_split,
+    sampled_frequency_metrics,
     sampled_loop,
     sampled_sensitivity,
     simulate_deployed,
 )
+from ..analysis.frequency import FrequencyMetrics
 from ..analysis.metrics import Metrics
-from ..analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
+from ..analysis.verification import (
+    OVERSHOOT_TOL_PCT,
+    LoopFigures,
+    excess,
+    measure,
+    violation_text,
+)
 from ..errors import InfeasibleSpecError, ParameterError, SolverError
 from ..model.controller import PID, Structure
-from ..model.discrete import DiscretePID, Implementation, discretise, tracking_time_rule
+from ..model.discrete import TUNE, Implementation, discretise, tracking_time_rule
 from ..model.plants import Plant, as_plant
 from ..rules import baselines_for
 from ..spec import Constraints, TuneSpec, plant_horizon
@@ -68,16 +76,13 @@ from .deployed_nlp import (
     deployed_key,
     deployed_params,
 )
-from .pipeline import tune
-from .result import TuneResult
+from .result import DeployedCheck, DeployedResult, DeployedRow, TuneResult
 from .scaling import derivative_time_max
 
 __all__ = ["AO_MIN", "CHECK_FRACTIONS", "DETUNE_FACTORS", "N_NLP_STARTS", "N_POLISH",
            "PENALTY", "SAT_EPS", "TUNE", "DeployedCheck", "DeployedResult", "DeployedRow",
-           "DeployedSolverCache", "check_deployed", "tune_deployed"]
+           "DeployedSolverCache", "check_deployed", "deploy", "tune_deployed", "verify_deployed"]
 
-#: The value of b, c or tracking_time that makes it a decision variable.
-TUNE = "tune"
 #: Fractions of setpoint_step / load_step checked with output limits.
 CHECK_FRACTIONS = (1.0, 0.5, 0.25, 0.1)
 #: Gain factors of the detuned continuous optimum (starts).
@@ -119,30 +124,78 @@ DEFAULT_DEPLOYED_CACHE = DeployedSolverCache()
 # ----------------------------------------------------------------------------- problem
 @dataclass(frozen=True)
 class _Problem:
+    """The deployed problem: the plant, the spec (its implementation, constraints, step
+    sizes) and the resolved horizon and implementation."""
+
     plant: Plant
-    structure: Structure
+    spec: TuneSpec
     impl: Implementation             # tracking_time a number or "rule"
-    criterion: str
-    scenario: str
-    weights: tuple[float, float]
     horizon: float
-    max_overshoot_pct: float | None
-    max_sensitivity: float | None
-    setpoint_step: float
-    load_step: float
-    tf: float | None
-    filter_n: float | None
+
+    @property
+    def structure(self) -> Structure:
+        return self.spec.structure
+
+    @property
+    def criterion(self) -> str:
+        return self.spec.criterion
+
+    @property
+    def scenario(self) -> str:
+        return self.spec.scenario
+
+    @property
+    def weights(self) -> tuple[float, float]:
+        return self.spec.weights
+
+    @property
+    def tf(self) -> float | None:
+        return self.spec.tf
+
+    @property
+    def filter_n(self) -> float | None:
+        return self.spec.filter_n
+
+    @property
+    def max_overshoot_pct(self) -> float | None:
+        return self.spec.constraints.max_overshoot_pct
+
+    @property
+    def max_sensitivity(self) -> float | None:
+        return self.spec.constraints.max_sensitivity
+
+    @property
+    def setpoint_step(self) -> float:
+        return self.size("setpoint")
+
+    @property
+    def load_step(self) -> float:
+        return self.size("disturbance")
 
     @property
     def objective_scenarios(self) -> tuple[str, ...]:
-        return ("setpoint", "disturbance") if self.scenario == "both" else (self.scenario,)
+        return self.spec.scenarios
 
     @property
     def scenarios(self) -> tuple[str, ...]:
+        """The responses simulated: the objective's and those a constraint is measured on
+        (a setpoint step for the overshoot or the rise time)."""
         s = set(self.objective_scenarios)
-        if self.max_overshoot_pct is not None:
+        if self.spec.simulates_setpoint:
             s.add("setpoint")
         return tuple(x for x in ("setpoint", "disturbance") if x in s)
+
+    @property
+    def fractions(self) -> tuple[float, ...]:
+        """The step sizes checked, as fractions of the full ones: with output limits the
+        loop is nonlinear (:data:`CHECK_FRACTIONS`); without, one size stands for all."""
+        return CHECK_FRACTIONS if self.impl.limited else (1.0,)
+
+    @property
+    def frequency_keys(self) -> tuple[str, ...]:
+        """The constraints given that are measured on the frequency response."""
+        return tuple(c.key for c, _ in self.spec.constraints.given()
+                     if c.scope == "frequency")
 
     @property
     def td_max(self) -> float:
@@ -158,64 +211,19 @@ class _Problem:
         return 0.01 * min(self.plant.theta, fast) if self.plant.theta > 0 else 1e-4
 
     def size(self, scenario: str) -> float:
-        return self.setpoint_step if scenario == "setpoint" else self.load_step
+        """The full step of ``scenario``: the spec's with output limits, 1 without (the
+        loop is linear: every figure but the integrals and |u| is size-free)."""
+        if not self.impl.limited:
+            return 1.0
+        return self.spec.setpoint_step if scenario == "setpoint" else self.spec.load_step
 
     def pid(self, kp: float, ki: float, kd: float, b: float, c: float) -> PID:
-        st = self.structure
-        ki = ki if st.has_i else 0.0
-        kd = kd if st.has_d else 0.0
-        if kd == 0.0:
-            tf = 0.0
-        elif self.tf is not None:
-            tf = self.tf
-        else:
-            tf = PID.tf_from_n(kp, kd, float(self.filter_n or 10.0))
-        return PID(kp=kp, ki=ki, kd=kd, tf=tf, b=b, c=c)
+        """The spec's controller (:meth:`~optune.spec.TuneSpec.pid_from`) with weights
+        ``b``, ``c``."""
+        return replace(self.spec.pid_from(kp, ki, kd), b=b, c=c)
 
 
 # ----------------------------------------------------------------------------- verification
-@dataclass(frozen=True)
-class DeployedCheck:
-    """One controller checked on the exact hybrid loop (module docstring).
-
-    Attributes
-    ----------
-    pid, implementation : PID, Implementation
-        What was run (tracking_time a number where back-calculation acts).
-    objective : float
-        The criterion at the full step sizes (weighted for "both").
-    metrics : Metrics
-        Of the full setpoint step if it is simulated, else of the full load step.
-    sizes : tuple of (str, float, float, bool)
-        (scenario, step size, overshoot % or nan for a load step, settled) per run.
-    spectral_radius : float
-        Of the linear sampled loop (< 1: stable).
-    ms : float or None
-        M_s on the unit circle (computed where max_sensitivity is given).
-    violations : tuple of str
-        What failed, one sentence each; empty = verified.
-    """
-
-    pid: PID
-    implementation: Implementation
-    objective: float
-    metrics: Metrics
-    sizes: tuple[tuple[str, float, float, bool], ...]
-    spectral_radius: float
-    ms: float | None
-    violations: tuple[str, ...]
-
-    @property
-    def verified(self) -> bool:
-        return not self.violations
-
-    @property
-    def overshoot_pct(self) -> float:
-        """The largest overshoot over the setpoint sizes checked (nan without one)."""
-        ov = [o for s, _, o, _ in self.sizes if s == "setpoint"]
-        return max(ov) if ov else math.nan
-
-
 def _settled(res: Any, horizon: float) -> bool:
     y, t = res.y, res.t
     if not np.all(np.isfinite(y)) or not math.isfinite(res.y_final):
@@ -233,111 +241,75 @@ def _objective_of(prob: _Problem, mets: dict[str, Metrics]) -> float:
     return J
 
 
+def _runs(prob: _Problem, pid: PID, impl: Implementation, fracs: Sequence[float]
+          ) -> list[tuple[float, dict[str, Any]]]:
+    """The exact hybrid responses at each fraction of the full steps (setpoint and load
+    alike): [(fraction, {scenario: DeployedResponse})]."""
+    out = []
+    for f in fracs:
+        out.append((f, {s: simulate_deployed(prob.plant, pid, impl, prob.horizon, scenario=s,
+                                             size=f * prob.size(s))
+                        for s in prob.scenarios}))
+    return out
+
+
+def _time_figures(prob: _Problem, pid: PID, runs: dict[str, Any],
+                  frequency: FrequencyMetrics) -> LoopFigures:
+    return LoopFigures(prob.plant, pid, prob.spec,
+                       runs["setpoint"].metrics if "setpoint" in runs else None,
+                       runs["disturbance"].metrics if "disturbance" in runs else None,
+                       frequency)
+
+
 def _check(prob: _Problem, pid: PID, impl: Implementation) -> DeployedCheck:
-    fracs = CHECK_FRACTIONS if impl.limited else (1.0,)
-    runs: list[tuple[str, float, float, bool]] = []
-    full: dict[str, Metrics] = {}
-    bad: list[str] = []
-    for s in prob.scenarios:
-        for f in fracs:
-            size = f * prob.size(s)
-            res = simulate_deployed(prob.plant, pid, impl, prob.horizon, scenario=s, size=size)
-            met = res.metrics
+    """Verify ``pid`` run as ``impl``: every given constraint at every checked step size
+    (the worst counts), the linear sampled loop's poles, settling, the objective."""
+    fm = sampled_frequency_metrics(prob.plant, pid, impl)
+    sizes: list[tuple[str, float, float, bool]] = []
+    bad: list[tuple[str, str]] = []
+    worst: dict[str, float] = {}
+    full: dict[str, Any] = {}
+    for f, runs in _runs(prob, pid, impl, prob.fractions):
+        if f == 1.0:
+            full = runs
+        for s, res in runs.items():
             ok = _settled(res, prob.horizon)
-            ov = float(met.overshoot_pct) if s == "setpoint" else math.nan
-            runs.append((s, size, ov, ok))
-            if f == 1.0:
-                full[s] = met
+            ov = float(res.metrics.overshoot_pct) if s == "setpoint" else math.nan
+            sizes.append((s, f * prob.size(s), ov, ok))
             if not ok:
-                bad.append(f"{s} step {size:g}: not settled in the last tenth of the horizon")
-            if (s == "setpoint" and prob.max_overshoot_pct is not None
-                    and not ov <= prob.max_overshoot_pct + OVERSHOOT_TOL_PCT):
-                bad.append(f"max_overshoot_pct: {ov:.4g} % > {prob.max_overshoot_pct:g} % "
-                           f"(setpoint step {size:g}, between samples included)")
+                bad.append(("settled", f"{s} step {f * prob.size(s):g}: not settled in the "
+                                       "last tenth of the horizon"))
+        figures = _time_figures(prob, pid, runs, fm)
+        for con, limit in prob.spec.constraints.given():
+            if con.scope == "frequency" and f != 1.0:
+                continue
+            value = measure(con.key, figures)
+            if value is None:
+                continue
+            if con.key not in worst or excess(con.key, value, limit) > excess(
+                    con.key, worst[con.key], limit):
+                worst[con.key] = value
+            if excess(con.key, value, limit) > 0.0:
+                where = "" if con.scope == "frequency" else (
+                    f" (steps x{f:g}" + (", between samples included)"
+                                        if impl.sampled and con.key == "max_overshoot_pct"
+                                        else ")"))
+                bad.append((con.key, violation_text(con.key, value, limit,
+                                                    prob.spec.time_unit) + where))
     rho = sampled_loop(prob.plant, pid, impl).spectral_radius
     if not rho < 1.0:
-        bad.append(f"the linear sampled loop is unstable (spectral radius {rho:.6g})")
-    ms = None
-    if prob.max_sensitivity is not None:
-        ms = sampled_sensitivity(prob.plant, pid, impl).ms
-        if not ms <= prob.max_sensitivity * (1.0 + RELATIVE_TOL):
-            bad.append(f"max_sensitivity: M_s {ms:.4g} > {prob.max_sensitivity:g} (sampled loop)")
-    J = _objective_of(prob, full)
+        bad.insert(0, ("stable", f"the linear sampled loop is unstable (spectral radius "
+                                 f"{rho:.6g})"))
+    mets = {s: r.metrics for s, r in full.items()}
+    J = _objective_of(prob, mets)
     if not math.isfinite(J):
-        bad.append("the objective is not finite")
-    main = full["setpoint"] if "setpoint" in full else full["disturbance"]
+        bad.append(("objective", "the objective is not finite"))
+    main = mets["setpoint"] if "setpoint" in mets else mets["disturbance"]
     return DeployedCheck(pid=pid, implementation=impl, objective=J, metrics=main,
-                         sizes=tuple(runs), spectral_radius=float(rho), ms=ms,
-                         violations=tuple(bad))
-
-
-# ----------------------------------------------------------------------------- result
-@dataclass(frozen=True)
-class DeployedRow:
-    """A comparison row: a controller (a rule's, the continuous optimum) run as deployed
-    with Tt by rule, checked the same way as the result."""
-
-    name: str
-    check: DeployedCheck
-
-
-@dataclass(frozen=True)
-class DeployedResult:
-    """The outcome of :func:`tune_deployed`.
-
-    Attributes
-    ----------
-    pid : PID
-        The gains and setpoint weights (b, c as tuned or given).
-    implementation : Implementation
-        As deployed, tracking_time the tuned or rule value where back-calculation acts.
-    controller : DiscretePID
-        The discrete algorithm's coefficients (position and velocity form).
-    check : DeployedCheck
-        Its verification on the exact hybrid loop.
-    verified : bool
-        True only if ``check`` found no violation.
-    rows : tuple of DeployedRow
-        "continuous optimum as deployed" first, then every rule.
-    continuous : TuneResult
-        optune.tune's result on the same plant and constraints (continuous, unbounded).
-    nlp : tuple of (str, str, int, float)
-        Per IPOPT start: name, IPOPT status (of the last homotopy step), iterations,
-        the penalised exact objective at its outcome (the criterion plus the l1 penalty
-        of any overshoot or M_s excess, in the criterion's units).
-    polished : bool
-        True if the result comes from the exact stage (not an NLP outcome as it stood).
-    wall_time_s : float
-        Of the whole call, the continuous tune included.
-    notes : tuple of str
-    """
-
-    pid: PID
-    implementation: Implementation
-    controller: DiscretePID
-    check: DeployedCheck
-    verified: bool
-    rows: tuple[DeployedRow, ...]
-    continuous: TuneResult
-    nlp: tuple[tuple[str, str, int, float], ...]
-    polished: bool
-    wall_time_s: float
-    notes: tuple[str, ...]
-
-    @property
-    def objective(self) -> float:
-        return self.check.objective
-
-    @property
-    def metrics(self) -> Metrics:
-        return self.check.metrics
-
-    def row(self, name: str) -> DeployedRow:
-        """The row ``name``."""
-        for r in self.rows:
-            if r.name == name:
-                return r
-        raise KeyError(name)
+                         metrics_disturbance=mets.get("disturbance"), frequency=fm,
+                         sizes=tuple(sizes), spectral_radius=float(rho),
+                         violations=tuple(m for _, m in bad), failed=tuple(k for k, _ in bad),
+                         measured=worst)
 
 
 # ----------------------------------------------------------------------------- variables
@@ -400,8 +372,10 @@ def _implementation(prob: _Problem, pid: PID, tt: float | str, ao: float | None
 # ----------------------------------------------------------------------------- stages
 def _penalised(prob: _Problem, pid: PID, impl: Implementation, J_ref: float,
                fracs: Sequence[float]) -> float:
-    """J/J_ref + PENALTY (overshoot excess in points + relative M_s excess); unstable or
-    non-finite loops 1e3 + ... (the polish's objective)."""
+    """J/J_ref + PENALTY (the positive excesses of the given constraints, :func:`excess`:
+    the overshoot in points aimed :data:`OVERSHOOT_MARGIN` inside its bound, the others
+    relative; the Td bounds of the Padé tuner); unstable or non-finite loops 1e3 + ...
+    (the polish's objective)."""
     try:
         rho = sampled_loop(prob.plant, pid, impl).spectral_radius
     except ParameterError:
@@ -409,25 +383,43 @@ def _penalised(prob: _Problem, pid: PID, impl: Implementation, J_ref: float,
     if not rho < 1.0:
         return 1e3 + rho
     viol = 0.0
+    given = prob.spec.constraints.given()
+    freq = [(c, lim) for c, lim in given if c.scope == "frequency"]
+    timed = [(c, lim) for c, lim in given if c.scope != "frequency"]
+    fm: FrequencyMetrics | None = None
+    if [c.key for c, _ in freq] == ["max_sensitivity"]:
+        ms = sampled_sensitivity(prob.plant, pid, impl, points=400).ms
+        viol += max(0.0, ms / float(prob.max_sensitivity) - 1.0 + 1e-6)  # type: ignore[arg-type]
+    elif freq:
+        fm = sampled_frequency_metrics(prob.plant, pid, impl)
+        for c, lim in freq:
+            value = measure(c.key, LoopFigures(prob.plant, pid, prob.spec, None, None, fm))
+            if value is not None:
+                viol += max(0.0, excess(c.key, value, lim) + 1e-6)
+    if fm is None and any(c.key != "max_overshoot_pct" for c, _ in timed):
+        fm = sampled_frequency_metrics(prob.plant, pid, impl)   # the figures' record
     mets: dict[str, Metrics] = {}
-    for s in prob.scenarios:
-        for f in (fracs if s == "setpoint" else (1.0,)):
-            met = simulate_deployed(prob.plant, pid, impl, prob.horizon, scenario=s,
-                                    size=f * prob.size(s)).metrics
-            if f == 1.0:
-                mets[s] = met
-            if s == "setpoint" and prob.max_overshoot_pct is not None:
-                yf = abs(f * prob.size(s))
+    for f, runs in _runs(prob, pid, impl, fracs):
+        if f == 1.0:
+            mets = {s: r.metrics for s, r in runs.items()}
+        for c, lim in timed:
+            if c.key == "max_overshoot_pct":
+                if "setpoint" not in runs:
+                    continue
+                met = runs["setpoint"].metrics
+                yf = abs(f * prob.size("setpoint"))
                 raw = 100.0 * (met.peak / yf - 1.0) if math.isfinite(met.peak) else math.inf
-                viol += max(0.0, raw - (prob.max_overshoot_pct - OVERSHOOT_MARGIN))
+                viol += max(0.0, raw - (lim - OVERSHOOT_MARGIN))
+                continue
+            assert fm is not None
+            value = measure(c.key, _time_figures(prob, pid, runs, fm))
+            if value is not None:
+                viol += max(0.0, excess(c.key, value, lim))
     if pid.kd != 0.0:
         td = pid.kd / pid.kp
         viol += max(0.0, td / prob.td_max - 1.0)
         if prob.tf is None:
             viol += max(0.0, 1.0 - td / prob.td_min)
-    if prob.max_sensitivity is not None:
-        ms = sampled_sensitivity(prob.plant, pid, impl, points=400).ms
-        viol += max(0.0, ms / prob.max_sensitivity - 1.0 + 1e-6)
     J = _objective_of(prob, mets)
     if not (math.isfinite(J) and math.isfinite(viol)):
         return 1e6
@@ -509,23 +501,6 @@ def _param_base(prob: _Problem, var: _Vars, J_ref: float) -> dict[str, float]:
 
 
 # ----------------------------------------------------------------------------- the call
-def _setting(name: str, value: Any) -> float | str:
-    if isinstance(value, str):
-        if value.lower() == TUNE:
-            return TUNE
-        raise ParameterError(f"{name}: must be a number in [0, 1] or 'tune', got {value!r}")
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
-        raise ParameterError(f"{name}: must be a number in [0, 1] or 'tune', got {value!r}")
-    return float(value)
-
-
-def _step(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-            value > 0.0 and math.isfinite(value)):
-        raise ParameterError(f"{name}: must be a finite number > 0, got {value!r}")
-    return float(value)
-
-
 def _check_steady_state(prob: _Problem) -> None:
     """Refuse limits the steady state needs more than (with integral action the final u is
     fixed: r/k after a setpoint step on a stable plant, 0 on an integrating one, -d after
@@ -545,14 +520,57 @@ def _check_steady_state(prob: _Problem) -> None:
                 constraint="output_limits")
 
 
+def _spec_of(structure: str | Structure, implementation: Any, *, criterion: str,
+             scenario: str, weights: tuple[float, float], horizon: float | None,
+             max_overshoot_pct: float | None, max_sensitivity: float | None,
+             setpoint_step: float, load_step: float, b: float | str, c: float | str,
+             tracking_time: float | str | None, tf: float | None,
+             filter_n: float | None) -> TuneSpec:
+    """The :class:`~optune.spec.TuneSpec` of :func:`tune_deployed`'s keywords."""
+    if not isinstance(implementation, Implementation) or not implementation.sampled:
+        raise ParameterError("implementation: must be an Implementation with a sample_time")
+    impl = implementation
+    return TuneSpec(structure=structure, criterion=criterion, scenario=scenario,
+                    weights=weights, horizon=horizon, tf=tf, filter_n=filter_n, b=b, c=c,
+                    constraints=Constraints(max_overshoot_pct=max_overshoot_pct,
+                                            max_sensitivity=max_sensitivity),
+                    sample_time=impl.sample_time, discretisation=impl.discretisation,
+                    output_limits=impl.output_limits, anti_windup=impl.anti_windup,
+                    tracking_time=impl.tracking_time if tracking_time is None
+                    else tracking_time,
+                    setpoint_step=setpoint_step, load_step=load_step)
+
+
+def _problem(plant: Plant, spec: TuneSpec) -> _Problem:
+    return _Problem(plant=plant, spec=spec, impl=spec.implementation,
+                    horizon=spec.horizon_for(plant))
+
+
+def verify_deployed(plant: Plant, pid: PID, spec: TuneSpec) -> DeployedCheck:
+    """Verify ``pid`` run as ``spec`` deploys it on the exact hybrid loop (module
+    docstring): the verification the deployed tuner applies to its result and rows
+    (tracking_time "tune" checked as "rule").
+
+    Raises
+    ------
+    ParameterError
+        A spec without a sample time, or what
+        :func:`~optune.analysis.deployed.simulate_deployed` refuses.
+    """
+    if spec.sample_time is None:
+        raise ParameterError("sample_time: the controller as deployed needs one (> 0)")
+    prob = _problem(plant, spec)
+    return _check(prob, pid, _implementation(prob, pid, prob.impl.tracking_time, None))
+
+
 def check_deployed(plant: Plant, pid: PID, implementation: Implementation, *,
                    criterion: str = "itae", scenario: str = "setpoint",
                    weights: tuple[float, float] = (1.0, 1.0), horizon: float | None = None,
                    max_overshoot_pct: float | None = None,
                    max_sensitivity: float | None = None, setpoint_step: float = 1.0,
                    load_step: float = 1.0) -> DeployedCheck:
-    """Verify ``pid`` run as ``implementation`` on the exact hybrid loop (module
-    docstring): the verification :func:`tune_deployed` applies to its result and rows.
+    """:func:`verify_deployed` with the problem given by keywords (``pid``'s own filter
+    and setpoint weights; the implementation as given, its tracking time included).
 
     Raises
     ------
@@ -560,17 +578,12 @@ def check_deployed(plant: Plant, pid: PID, implementation: Implementation, *,
         A continuous implementation, a step size <= 0, or what
         :func:`~optune.analysis.deployed.simulate_deployed` refuses.
     """
-    if not isinstance(implementation, Implementation) or not implementation.sampled:
-        raise ParameterError("implementation: must be a sampled Implementation "
-                             "(sample_time > 0 s)")
-    prob = _Problem(plant=plant, structure=pid.structure, impl=implementation,
-                    criterion=criterion, scenario=scenario, weights=weights,
-                    horizon=float(horizon) if horizon is not None else plant_horizon(plant),
-                    max_overshoot_pct=max_overshoot_pct, max_sensitivity=max_sensitivity,
-                    setpoint_step=_step("setpoint_step", setpoint_step),
-                    load_step=_step("load_step", load_step), tf=pid.tf or None,
-                    filter_n=None)
-    return _check(prob, pid, implementation)
+    spec = _spec_of(pid.structure, implementation, criterion=criterion, scenario=scenario,
+                    weights=weights, horizon=horizon, max_overshoot_pct=max_overshoot_pct,
+                    max_sensitivity=max_sensitivity, setpoint_step=setpoint_step,
+                    load_step=load_step, b=pid.b, c=pid.c, tracking_time=None,
+                    tf=pid.tf if pid.kd != 0.0 else None, filter_n=None)
+    return _check(_problem(plant, spec), pid, implementation)
 
 
 def tune_deployed(
@@ -594,32 +607,42 @@ def tune_deployed(
     continuous: TuneResult | None = None,
     cache: DeployedSolverCache | None = None,
 ) -> DeployedResult:
+    """:func:`deploy` with the problem given by keywords (the spec's fields of the same
+    names; ``implementation`` a sampled :class:`~optune.model.discrete.Implementation`,
+    ``tracking_time`` None = the implementation's).
+
+    Raises
+    ------
+    ParameterError
+        Bad arguments (one line naming the field).
+    InfeasibleSpecError
+        Output limits the steady state needs more than (with integral action).
+    SolverError
+        If CasADi/IPOPT fail in a way no result can come from.
+    """
+    spec = _spec_of(structure, implementation, criterion=criterion, scenario=scenario,
+                    weights=weights, horizon=horizon, max_overshoot_pct=max_overshoot_pct,
+                    max_sensitivity=max_sensitivity, setpoint_step=setpoint_step,
+                    load_step=load_step, b=b, c=c, tracking_time=tracking_time, tf=tf,
+                    filter_n=filter_n)
+    return deploy(as_plant(plant), spec, continuous=continuous, cache=cache)
+
+
+def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult | None = None,
+           cache: DeployedSolverCache | None = None) -> DeployedResult:
     """Optimal gains of the controller as deployed (module docstring).
 
     Parameters
     ----------
     plant : FOPTD, SOPTD, IPTD or RationalPlant
-    structure : {"p", "pi", "pd", "pid"}
-    implementation : Implementation
-        Sampled (``sample_time`` given), its discretisation, output limits and
-        anti-windup. A continuous implementation is not yet served here.
-    criterion, scenario, weights, horizon
-        As :class:`~optune.spec.TuneSpec`'s (``horizon`` None: its automatic one).
-    max_overshoot_pct, max_sensitivity : float, optional
-        The constraints: overshoot of the continuous output (between samples too) at
-        every checked setpoint step size; M_s of the sampled loop.
-    setpoint_step, load_step : float
-        Step sizes (output units; input units); with limits the loop is verified at
-        :data:`CHECK_FRACTIONS` of them.
-    b, c : float in [0, 1] or "tune"
-        Setpoint weights; "tune" makes them decision variables in [0, 1].
-    tracking_time : float, "rule", "tune" or None
-        Back-calculation's Tt (s); None = the implementation's; "tune" a decision
-        variable (Ts/Tt in [AO_MIN, AO_MAX]).
-    tf, filter_n : float, optional
-        The derivative filter (fixed tf in s, or tf = kd/(N kp); neither = N = 10).
+    spec : TuneSpec
+        With a ``sample_time``: the implementation, its limits and anti-windup, the
+        setpoint weights and tracking time (numbers, "rule" or "tune"), the step sizes
+        and the constraints (each measured on the exact hybrid loop, the frequency ones
+        on the sampled loop's frequency response).
     continuous : TuneResult, optional
-        optune.tune's result for the same problem, if already computed.
+        optune.tune's result for the idealised problem (:meth:`TuneSpec.continuous`), if
+        already computed.
     cache : DeployedSolverCache, optional
         Built deployed NLPs to reuse (default: a module-level cache).
 
@@ -632,48 +655,30 @@ def tune_deployed(
     Raises
     ------
     ParameterError
-        Bad arguments (one line naming the field).
+        A spec without a sample time.
     InfeasibleSpecError
         Output limits the steady state needs more than (with integral action).
     SolverError
         If CasADi/IPOPT fail in a way no result can come from.
     """
     t_start = time.perf_counter()
-    plant = as_plant(plant)
-    st = Structure.parse(structure)
-    if implementation is None or not isinstance(implementation, Implementation):
-        raise ParameterError("implementation: must be an Implementation with a sample_time")
-    if not implementation.sampled:
-        raise ParameterError("implementation: a continuous controller with output limits is "
-                             "not served by tune_deployed yet (give a sample_time)")
-    bs, cs = _setting("b", b), _setting("c", c)
-    sp, ld = _step("setpoint_step", setpoint_step), _step("load_step", load_step)
-    tt: float | str = implementation.tracking_time if tracking_time is None else tracking_time
-    if isinstance(tt, str) and tt.lower() not in ("rule", TUNE):
-        raise ParameterError(f"tracking_time: must be a number > 0 s, 'rule' or 'tune', "
-                             f"got {tt!r}")
-    if isinstance(tt, str):
-        tt = tt.lower()
-    elif not (isinstance(tt, (int, float)) and not isinstance(tt, bool) and tt > 0.0
-              and math.isfinite(tt)):
-        raise ParameterError(f"tracking_time: must be a number > 0 s, 'rule' or 'tune', "
-                             f"got {tt!r}")
-    base_impl = replace(implementation, tracking_time="rule" if isinstance(tt, str)
-                        else float(tt))
-    spec = TuneSpec(structure=st, criterion=criterion, scenario=scenario, weights=weights,
-                    horizon=horizon, tf=tf, filter_n=filter_n,
-                    b=1.0 if isinstance(bs, str) else bs,
-                    c=1.0 if isinstance(cs, str) else cs,
-                    constraints=Constraints(max_overshoot_pct=max_overshoot_pct,
-                                            max_sensitivity=max_sensitivity))
-    prob = _Problem(plant=plant, structure=st, impl=base_impl, criterion=spec.criterion,
-                    scenario=spec.scenario, weights=tuple(spec.weights),  # type: ignore[arg-type]
-                    horizon=spec.horizon_for(plant), max_overshoot_pct=max_overshoot_pct,
-                    max_sensitivity=max_sensitivity, setpoint_step=sp, load_step=ld,
-                    tf=spec.tf, filter_n=spec.filter_n)
+    if spec.sample_time is None:
+        raise ParameterError("sample_time: the controller as deployed is tuned sampled "
+                             "(give the scan time, > 0)")
+    st = spec.structure
+    bs, cs, tt = spec.b, spec.c, spec.tracking_time
+    prob = _problem(plant, spec)
+    base_impl = prob.impl
+    max_overshoot_pct, max_sensitivity = prob.max_overshoot_pct, prob.max_sensitivity
     notes: list[str] = list(base_impl.notes)
+    if not base_impl.limited and (spec.setpoint_step != 1.0 or spec.load_step != 1.0):
+        notes.append("setpoint_step, load_step: without output limits the loop is linear; "
+                     "the figures are those of unit steps (they scale with the step)")
     _check_steady_state(prob)
-    cont = continuous if continuous is not None else tune(plant, spec)
+    if continuous is None:
+        from .pipeline import tune     # the pipeline calls this module: imported here
+        continuous = tune(plant, spec.continuous())
+    cont = continuous
     ref = cont.pid
 
     # ---------------------------------------------------------------- rows
@@ -682,6 +687,8 @@ def tune_deployed(
 
     rows = [DeployedRow("continuous optimum as deployed", _check(prob, *as_deployed(ref)))]
     rules = baselines_for(plant, st, tf=spec.tf, filter_n=spec.filter_n)
+    if spec.baselines is not None:
+        rules = [(n, p) for n, p in rules if n in spec.baselines]
     for name, rp in rules:
         rp = replace(rp, b=ref.b, c=ref.c)
         try:
@@ -780,7 +787,8 @@ def tune_deployed(
         best, polished, all_checks = verified_best(pool, CHECK_FRACTIONS)
     Tt = best.implementation.tracking_time
     if tune_tt and isinstance(Tt, float) and Tt >= 0.999 * float(base_impl.sample_time) / AO_MIN:  # type: ignore[arg-type]
-        notes.append(f"tracking_time: {Tt:.4g} s, at the search's upper end Ts/{AO_MIN:g}: "
+        notes.append(f"tracking_time: {Tt:.4g} {spec.time_unit}, at the search's upper end "
+                     f"Ts/{AO_MIN:g}: "
                      "back-calculation does not pay here (the loop is best without it)")
     if not best.verified:
         notes.append("no candidate verified on the exact hybrid loop: the least-bad one is "

@@ -21,6 +21,7 @@ exact-delay verification, and why the result says which model each number is fro
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -38,11 +39,12 @@ from ..analysis.verification import (
 from ..errors import InfeasibleSpecError
 from ..model.controller import PID
 from ..model.plants import FOPTD, Plant, PlantBox, as_plant
-from ..rules.rows import baseline_row, verified_baselines
+from ..rules.rows import BaselineRow, baseline_row, verified_baselines
 from ..spec import AUTO_ORDERS, TuneSpec
 from .advice import result_warnings
 from .nlp import P, model_values
-from .result import SkippedStart, StartOutcome, TuneResult
+from .deployed import deploy
+from .result import DeployedCheck, DeployedResult, SkippedStart, StartOutcome, TuneResult
 from .robust import tune_robust
 from .scaling import Scaling, criterion_scale, graded_grid, normalised_bounds, param_vector
 from .selection import (
@@ -475,5 +477,47 @@ def tune(
 
         assert PlantBox.serves(plant)   # spec.check_plant refused the others
         return tune_robust(plant, spec, cache=cache, progress=progress, tune_nominal=nominal)
+    if spec.deployed:
+        # the controller as deployed: the idealised problem first (its optimum is the
+        # deployed tuner's first start and the row "continuous optimum as deployed")
+        if progress is not None:
+            progress("the idealised (continuous) problem")
+        cont = Tuner(plant, spec.continuous(), cache=cache, progress=progress,
+                     warm_starts=warm_starts, baseline_starts=baseline_starts,
+                     start_order=start_order).run()
+        if progress is not None:
+            progress("the controller as deployed (exact hybrid loop)")
+        return deployed_result(plant, spec, deploy(plant, spec, continuous=cont))
     return Tuner(plant, spec, cache=cache, progress=progress, warm_starts=warm_starts,
                  baseline_starts=baseline_starts, start_order=start_order).run()
+
+
+#: IPOPT statuses of a converged run.
+_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def deployed_result(plant: Plant, spec: TuneSpec, dep: DeployedResult) -> TuneResult:
+    """The :class:`TuneResult` of the controller as deployed: its gains, verdict, objective
+    and verification are the deployed tuner's (the exact hybrid loop); the rows are the
+    continuous optimum and every rule run as deployed; ``starts`` and ``skipped`` are the
+    idealised problem's multi-start (``deployed.continuous``)."""
+    cont = dep.continuous
+
+    def row(name: str, check: DeployedCheck) -> BaselineRow:
+        return BaselineRow(name=name, pid=check.pid, verification=check.verification(),
+                           objective_model=math.nan, metrics_pade=check.metrics,
+                           pade_order=0)
+
+    statuses = [status for _, status, _, _ in dep.nlp]
+    won = "exact polish" if dep.polished else "nlp"
+    status = (statuses[0] if statuses else "not_run") + (
+        "; polished on the exact hybrid loop (Nelder-Mead)" if dep.polished else "")
+    return TuneResult(
+        plant=plant, spec=spec, pid=dep.pid, verified=dep.verified,
+        success=dep.verified and any(s in _CONVERGED for s in statuses), status=status,
+        objective_model=math.nan, objective_exact=dep.objective,
+        verification=dep.check.verification(), metrics_pade=dep.check.metrics,
+        pade_order=0, warm_start=won, iterations=sum(it for _, _, it, _ in dep.nlp),
+        wall_time_s=cont.wall_time_s + dep.wall_time_s, starts=cont.starts,
+        baselines=tuple(row(r.name, r.check) for r in dep.rows), polished=dep.polished,
+        notes=tuple(dep.notes), skipped=cont.skipped, deployed=dep)

@@ -10,18 +10,21 @@ imports it), so the tuning layer never imports the io layer.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from ..analysis.frequency import FrequencyMetrics
 from ..analysis.metrics import Metrics
 from ..analysis.robust import PlantSet, RobustVerification
 from ..analysis.verification import Verification
 from ..model.controller import PID, Structure
+from ..model.discrete import DiscretePID, Implementation
 from ..model.plants import FOPTD, Plant
 from ..rules.rows import BaselineRow
 from ..spec import TuneSpec
 
-__all__ = ["RobustBaseline", "RobustResult", "RobustRound", "SkippedStart", "StartOutcome",
+__all__ = ["DeployedCheck", "DeployedResult", "DeployedRow", "RobustBaseline", "RobustResult", "RobustRound", "SkippedStart", "StartOutcome",
            "TuneResult", "register_renderers"]
 
 #: The renderers :mod:`optune.io.report` registers (:func:`register_renderers`): ``text``
@@ -124,6 +127,140 @@ class SkippedStart:
 
 
 @dataclass(frozen=True)
+class DeployedCheck:
+    """One controller checked on the exact hybrid loop (:mod:`optune.tuning.deployed`).
+
+    Attributes
+    ----------
+    pid, implementation : PID, Implementation
+        What was run (tracking_time a number where back-calculation acts).
+    objective : float
+        The criterion at the full step sizes (weighted for "both").
+    metrics : Metrics
+        Of the full setpoint step if it is simulated, else of the full load step.
+    metrics_disturbance : Metrics or None
+        Of the full load step where it is simulated.
+    frequency : FrequencyMetrics
+        Of the sampled loop (:func:`optune.analysis.deployed.sampled_frequency_metrics`).
+    sizes : tuple of (str, float, float, bool)
+        (scenario, step size, overshoot % or nan for a load step, settled) per run.
+    spectral_radius : float
+        Of the linear sampled loop (< 1: stable).
+    violations : tuple of str
+        What failed, one sentence each; empty = verified.
+    failed : tuple of str
+        The constraint of each violation ("stable", "settled", a constraint key,
+        "objective"), in the same order.
+    measured : dict
+        The worst value over the checked step sizes of each constraint given, by key.
+    """
+
+    pid: PID
+    implementation: Implementation
+    objective: float
+    metrics: Metrics
+    metrics_disturbance: Metrics | None
+    frequency: FrequencyMetrics
+    sizes: tuple[tuple[str, float, float, bool], ...]
+    spectral_radius: float
+    violations: tuple[str, ...]
+    failed: tuple[str, ...] = ()
+    measured: dict[str, float] = field(default_factory=dict, compare=False)
+
+    @property
+    def verified(self) -> bool:
+        return not self.violations
+
+    @property
+    def ms(self) -> float:
+        """M_s of the sampled loop."""
+        return float(self.frequency.ms)
+
+    @property
+    def overshoot_pct(self) -> float:
+        """The largest overshoot over the setpoint sizes checked (nan without one)."""
+        ov = [o for s, _, o, _ in self.sizes if s == "setpoint"]
+        return max(ov) if ov else math.nan
+
+    def verification(self) -> Verification:
+        """This check as a :class:`~optune.analysis.verification.Verification` (the
+        figures every report shows), model ``exact-hybrid``."""
+        return Verification(model="exact-hybrid", objective=self.objective,
+                            metrics=self.metrics, metrics_disturbance=self.metrics_disturbance,
+                            frequency=self.frequency, feasible=self.verified,
+                            violations=self.violations, failed=self.failed,
+                            measured=dict(self.measured))
+
+
+@dataclass(frozen=True)
+class DeployedRow:
+    """A comparison row: a controller (a rule's, the continuous optimum) run as deployed
+    with Tt by rule, checked the same way as the result."""
+
+    name: str
+    check: DeployedCheck
+
+
+@dataclass(frozen=True)
+class DeployedResult:
+    """The outcome of :func:`tune_deployed`.
+
+    Attributes
+    ----------
+    pid : PID
+        The gains and setpoint weights (b, c as tuned or given).
+    implementation : Implementation
+        As deployed, tracking_time the tuned or rule value where back-calculation acts.
+    controller : DiscretePID
+        The discrete algorithm's coefficients (position and velocity form).
+    check : DeployedCheck
+        Its verification on the exact hybrid loop.
+    verified : bool
+        True only if ``check`` found no violation.
+    rows : tuple of DeployedRow
+        "continuous optimum as deployed" first, then every rule.
+    continuous : TuneResult
+        optune.tune's result on the same plant and constraints (continuous, unbounded).
+    nlp : tuple of (str, str, int, float)
+        Per IPOPT start: name, IPOPT status (of the last homotopy step), iterations,
+        the penalised exact objective at its outcome (the criterion plus the l1 penalty
+        of any overshoot or M_s excess, in the criterion's units).
+    polished : bool
+        True if the result comes from the exact stage (not an NLP outcome as it stood).
+    wall_time_s : float
+        Of the whole call, the continuous tune included.
+    notes : tuple of str
+    """
+
+    pid: PID
+    implementation: Implementation
+    controller: DiscretePID
+    check: DeployedCheck
+    verified: bool
+    rows: tuple[DeployedRow, ...]
+    continuous: TuneResult
+    nlp: tuple[tuple[str, str, int, float], ...]
+    polished: bool
+    wall_time_s: float
+    notes: tuple[str, ...]
+
+    @property
+    def objective(self) -> float:
+        return self.check.objective
+
+    @property
+    def metrics(self) -> Metrics:
+        return self.check.metrics
+
+    def row(self, name: str) -> DeployedRow:
+        """The row ``name``."""
+        for r in self.rows:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+
+@dataclass(frozen=True)
 class TuneResult:
     """Everything :func:`tune` found. Check ``verified`` before trusting ``pid``.
 
@@ -167,6 +304,11 @@ class TuneResult:
         set, the rounds, the nominal optimum and the price of robustness
         (:class:`optune.tuning.robust.RobustResult`); ``verified`` is then the verdict
         on the whole set and ``objective_exact`` the robust objective.
+    deployed : DeployedResult or None
+        The controller as deployed (a spec with a sample time, output limits or a
+        setpoint weight to tune): ``pid``, ``verified``, ``objective_exact`` and
+        ``verification`` are then those of the deployed controller on the exact hybrid
+        loop, and ``deployed.continuous`` is the idealised problem's result.
     """
 
     plant: Plant
@@ -189,6 +331,7 @@ class TuneResult:
     notes: tuple[str, ...]
     skipped: tuple[SkippedStart, ...] = ()
     robust: RobustResult | None = None
+    deployed: DeployedResult | None = None
 
     @property
     def ideal(self) -> tuple[float, float, float]:
