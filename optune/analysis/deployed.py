@@ -9,6 +9,9 @@ says (the algorithm: :mod:`optune.model.discrete`):
 * :func:`sampled_loop`: the linear sampled loop (no saturation) as a discrete-time
   state-space matrix, its poles and stability;
 * :func:`sampled_sensitivity`: M_s = max over the unit circle of 1/|1 + L(e^{j w Ts})|;
+* :func:`sampled_frequency_metrics`: M_s, M_t, the gain, phase and delay margins and
+  ||KS||_inf of the sampled loop on the unit circle, as
+  :func:`optune.analysis.frequency.frequency_metrics` gives them for the continuous one;
 * :func:`zoh_frequency_response`: the exact ZOH equivalent of the delayed plant on the
   unit circle.
 
@@ -65,6 +68,7 @@ from __future__ import annotations
 import functools
 import math
 import numbers
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from operator import mul
 
@@ -77,13 +81,15 @@ from ..model.controller import PID
 from ..model.discrete import DiscretePID, Implementation, discretise
 from ..model.plants import Plant, default_horizon, is_plant, time_scales
 from ..spec import RESPONSES
+from .frequency import FrequencyMetrics
 from .metrics import Metrics, step_metrics
 from .saturated import run_saturated
 from .simulation import Response, steady_state
 
 __all__ = ["GAUSS_POINTS", "MAX_NODES", "MAX_SAMPLES", "MIN_NODES", "DeployedResponse",
-           "SampledLoop", "SampledSensitivity", "delay_split", "sampled_loop",
-           "sampled_sensitivity", "simulate_deployed", "zoh_frequency_response", "zoh_step"]
+           "SampledLoop", "SampledSensitivity", "delay_split", "sampled_frequency_metrics",
+           "sampled_loop", "sampled_sensitivity", "simulate_deployed",
+           "zoh_frequency_response", "zoh_step"]
 
 #: Gauss-Legendre points per node panel (the integrals).
 GAUSS_POINTS = 6
@@ -879,43 +885,281 @@ class SampledSensitivity:
     w_ms: float
 
 
-def sampled_sensitivity(plant: Plant, pid: PID, implementation: Implementation,
-                        *, points: int | None = None) -> SampledSensitivity:
-    """M_s of the sampled loop: a grid of w Ts in (0, pi] (``points``, default
-    400 (m + 2)), the top local maxima refined (bounded Brent, 1e-12 w Ts).
+# ----------------------------------------------------------------------------- unit circle
+#: A figure of the loop on the circle from (C_y, P_d) at the same points.
+_CircleFun = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
-    A robustness margin of a stable loop (:func:`sampled_loop`); the number is computed
-    for an unstable one too.
 
-    Raises
-    ------
-    ParameterError
-        As :func:`simulate_deployed`.
-    """
-    c = _checked(plant, pid, implementation)
-    Ts = c.Ts
-    m, _ = delay_split(plant.theta, Ts)
-    npts = points if points is not None else 400 * (m + 2)
-    P = _propagators(plant, Ts)
-    num, den = c.feedback_tf()
+@dataclass(frozen=True, eq=False)
+class _Circle:
+    """The sampled loop on the unit circle: C_y(z) and P_d(z) at z = e^(j q), q = w Ts."""
 
-    def s_abs(wts: np.ndarray) -> np.ndarray:
-        z = np.exp(1j * wts)
+    Ts: float
+    m: int
+    num: np.ndarray
+    den: np.ndarray
+    P: _Propagators
+
+    def parts(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(C_y, P_d) at the points q = w Ts (rad, 1-D)."""
+        z = np.exp(1j * q)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            L = np.polyval(num, z) / np.polyval(den, z) * _pulse_at(P, z)
-            return np.abs(1.0 / (1.0 + L))
+            return np.polyval(self.num, z) / np.polyval(self.den, z), _pulse_at(self.P, z)
 
-    grid = np.linspace(math.pi / npts, math.pi, npts)
-    val = s_abs(grid)
+    def loop(self, q: np.ndarray) -> np.ndarray:
+        """L = C_y P_d at q."""
+        C, Pd = self.parts(q)
+        return C * Pd
+
+    def scalar(self, fun: _CircleFun) -> Callable[[float], float]:
+        """q -> fun(C_y, P_d) at one point, as a float (for the root and peak searches)."""
+        def f(q: float) -> float:
+            C, Pd = self.parts(np.array([q]))
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                return float(fun(C, Pd)[0])
+        return f
+
+
+def _circle(plant: Plant, c: DiscretePID) -> _Circle:
+    m, _ = delay_split(plant.theta, c.Ts)
+    num, den = c.feedback_tf()
+    return _Circle(Ts=c.Ts, m=m, num=num, den=den, P=_propagators(plant, c.Ts))
+
+
+def _circle_grid(m: int, points: int | None) -> np.ndarray:
+    """The grid of w Ts in (0, pi]: ``points`` (default 400 (m + 2): the delay's phase
+    m w Ts turns by less than pi/400 a step) evenly spaced, pi/points to pi."""
+    if points is None:
+        npts = 400 * (m + 2)
+    elif isinstance(points, (bool, np.bool_)) or not isinstance(points, numbers.Integral) \
+            or points < 3:
+        raise ParameterError(f"points: must be an integer >= 3, got {points!r}")
+    else:
+        npts = int(points)
+    return np.linspace(math.pi / npts, math.pi, npts)
+
+
+def _circle_peak(fun: Callable[[float], float], grid: np.ndarray, val: np.ndarray
+                 ) -> tuple[float, float]:
+    """(max, q) of the scalar ``fun`` sampled as ``val`` on ``grid``: the three largest
+    samples each refined between their neighbours (bounded Brent, 1e-12 in q), never
+    below the largest sample."""
+    npts = grid.size
     best_i = int(np.argmax(val))
     best = (float(val[best_i]), float(grid[best_i]))
     for i in np.argsort(val)[-3:]:
         lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, npts - 1)]
         if hi <= lo:
             continue
-        res = minimize_scalar(lambda q: -float(s_abs(np.array([q]))[0]), bounds=(lo, hi),
-                              method="bounded", options={"xatol": 1e-12})
+        res = minimize_scalar(lambda q: -fun(q), bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-12})
         if -res.fun > best[0]:
             best = (float(-res.fun), float(res.x))
-    ms = best[0] if math.isfinite(best[0]) else math.inf
-    return SampledSensitivity(ms=ms, w_ms=best[1] / Ts)
+    return best
+
+
+def _abs_s(C: np.ndarray, Pd: np.ndarray) -> np.ndarray:
+    return np.abs(1.0 / (1.0 + C * Pd))
+
+
+def _abs_t(C: np.ndarray, Pd: np.ndarray) -> np.ndarray:
+    L = C * Pd
+    return np.abs(L) / np.abs(1.0 + L)
+
+
+def _abs_ks(C: np.ndarray, Pd: np.ndarray) -> np.ndarray:
+    return np.abs(C) / np.abs(1.0 + C * Pd)
+
+
+def sampled_sensitivity(plant: Plant, pid: PID, implementation: Implementation,
+                        *, points: int | None = None) -> SampledSensitivity:
+    """M_s of the sampled loop: a grid of w Ts in (0, pi] (``points``, default
+    400 (m + 2)), the top local maxima refined (bounded Brent, 1e-12 w Ts).
+
+    A robustness margin of a stable loop (:func:`sampled_loop`); the number is computed
+    for an unstable one too. The M_s of :func:`sampled_frequency_metrics` (same grid,
+    same refinement) for a stable loop.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`simulate_deployed`; ``points`` not an integer >= 3.
+    """
+    c = _checked(plant, pid, implementation)
+    circ = _circle(plant, c)
+    grid = _circle_grid(circ.m, points)
+    C, Pd = circ.parts(grid)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        val = _abs_s(C, Pd)
+    ms, q = _circle_peak(circ.scalar(_abs_s), grid, val)
+    return SampledSensitivity(ms=ms if math.isfinite(ms) else math.inf, w_ms=q / c.Ts)
+
+
+#: Tolerance of the crossing frequencies' root searches, relative (in w Ts).
+_CROSS_XTOL = 1e-14
+
+
+def _root(fun: Callable[[float], float], a: float, b: float) -> float:
+    """Brent's root of ``fun`` on [a, b] (to 1e-14 b), whose grid samples changed
+    sign there; if the scalar values do not (a sample within rounding of the root), the
+    end nearer to it."""
+    fa, fb = fun(a), fun(b)
+    if fa == 0.0 or fb == 0.0 or (fa > 0.0) == (fb > 0.0):
+        return a if abs(fa) <= abs(fb) else b
+    return float(brentq(fun, a, b, xtol=_CROSS_XTOL * b))
+
+
+def _low_gain_crossing(circ: _Circle, q1: float, integrating: bool) -> float | None:
+    """A gain crossover (|L| = 1) below the grid's first point q1, or None: with an
+    integrator in the loop |L| -> inf as w -> 0, so |L(q1)| < 1 has one below, found by
+    decades down from q1 (to 1e-12 q1) and Brent; without one |L(z = 1)| is finite and
+    a crossing lies in (0, q1) where |L| - 1 changes sign from 0 to q1."""
+    mag = circ.scalar(lambda C, Pd: np.abs(C * Pd) - 1.0)
+    f1 = mag(q1)
+    if integrating:
+        if not f1 < 0.0:
+            return None
+        hi = q1
+        for _ in range(12):
+            lo = hi / 10.0
+            if mag(lo) > 0.0:
+                return _root(mag, lo, hi)
+            hi = lo
+        return None
+    f0 = mag(0.0)
+    if not (math.isfinite(f0) and math.isfinite(f1)) or (f0 > 0.0) == (f1 > 0.0) \
+            or f0 == 0.0 or f1 == 0.0:
+        return None
+    return _root(mag, 0.0, q1)
+
+
+def sampled_frequency_metrics(plant: Plant, pid: PID, implementation: Implementation,
+                              *, points: int | None = None) -> FrequencyMetrics:
+    """M_s, M_t, gain, phase and delay margins and ||KS||_inf of the sampled loop.
+
+    The loop is L(e^(j w Ts)) = C_y(e^(j w Ts)) P_d(e^(j w Ts)), C_y the feedback path of
+    the discrete algorithm (:meth:`~optune.model.discrete.DiscretePID.feedback_tf`), P_d
+    the exact ZOH equivalent of the delayed plant (:func:`zoh_frequency_response`,
+    theta need not be a multiple of Ts), without saturation (the linear loop). The
+    figures are those of :class:`~optune.analysis.frequency.FrequencyMetrics`, over the
+    whole unit circle, w in (0, pi/Ts] (rad/s; the circle's other half is the mirror
+    image), on the grid of :func:`sampled_sensitivity` (``points``, default
+    400 (m + 2) in w Ts):
+
+    * ``ms``, ``mt``, ``ks``: max |S|, |T| = |L|/|1 + L| and |C_y S| (measurement
+      noise at the samples to u_k), the three largest samples of each refined between
+      their neighbours (bounded Brent, 1e-12 in w Ts); ``ms`` is
+      :func:`sampled_sensitivity`'s to the last bit. ``mt`` >= 1 with an integrator in
+      the loop (integral action or an integrating plant: T(1) = 1, the limit w -> 0).
+    * ``gain_margin``: the smallest 1/|L| over the phase crossovers, where Im L changes
+      sign between two grid points with Re L < 0 (Brent to 1e-14 in w Ts), and at the
+      Nyquist frequency w = pi/Ts, where L(-1) is real: L(-1) < 0 is a crossover (the
+      curve touches the negative real axis there and turns back; a gain 1/|L(-1)|
+      puts a closed-loop pole at z = -1).
+    * ``phase_margin``, ``delay_margin``: at the gain crossovers (|L| = 1: sign changes
+      of |L| - 1 on the grid, and one below its first point, see
+      :func:`_low_gain_crossing`), the smallest phase margin (degrees, in [-180, 180)),
+      and the smallest PM/w_gc (0 where PM <= 0) with its crossover ``w_dm``.
+      The delay margin is in seconds, a continuous-time figure (not a number of
+      samples): the loop L(e^(j w Ts)) e^(-j w dT) keeps its stability for every extra
+      delay dT below it. An extra delay of whole samples (dT = n Ts, e.g. a computation
+      delay) multiplies P_d by z^-n, which is e^(-j w dT) on the circle, so the sampled
+      loop with n more delay samples is stable for n Ts < ``delay_margin``. A
+      fractional extra delay changes P_d by more than that factor (the modified
+      z-transform of the longer delay differs by its aliased terms): for a longer plant
+      delay the figure is then close to, not exactly, the admissible extra delay
+      (measured: the paper loop at Ts = 0.05 s has 0.4456 s, its plant loses stability
+      at an extra 0.4461 s; at Ts = 0.1 s 0.4226 s and 0.4281 s).
+    * ``stable``: the linear sampled loop's poles inside the unit circle
+      (:func:`sampled_loop`, its spectral radius < 1); ``encirclements`` is the number
+      of its poles on or outside the circle (what the Nyquist count gives for the
+      continuous loop). An unstable loop has ``ms`` and ``ks`` inf (as
+      :func:`~optune.analysis.frequency.frequency_metrics`); the other figures are
+      computed.
+
+    As Ts -> 0 the figures tend to those of the continuous loop
+    (:func:`~optune.analysis.frequency.frequency_metrics`): the ZOH costs about w Ts/2
+    of phase, so the error is O(Ts).
+
+    Parameters
+    ----------
+    plant : FOPTD, SOPTD, IPTD or RationalPlant
+    pid : PID
+        Gains (b, c do not enter the feedback loop).
+    implementation : Implementation
+        Sampled (``sample_time``), its discretisation; limits and anti-windup do not enter
+        the linear loop.
+    points : int, optional
+        Grid points in w Ts over (0, pi] (>= 3).
+
+    Returns
+    -------
+    FrequencyMetrics
+        Frequencies in rad/s (inf: none for ``w_ks`` of an unstable loop; nan where no
+        crossover exists).
+
+    Raises
+    ------
+    ParameterError
+        As :func:`simulate_deployed` for the plant, PID and implementation; ``points``
+        not an integer >= 3.
+    """
+    c = _checked(plant, pid, implementation)
+    Ts = c.Ts
+    circ = _circle(plant, c)
+    lin = sampled_loop(plant, pid, implementation)
+    stable = lin.stable
+    enc = int(np.sum(np.abs(lin.poles) >= 1.0))
+    grid = _circle_grid(circ.m, points)
+    C, Pd = circ.parts(grid)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        L = C * Pd
+        S, T, KS = _abs_s(C, Pd), _abs_t(C, Pd), _abs_ks(C, Pd)
+    ms, q_ms = _circle_peak(circ.scalar(_abs_s), grid, S)
+    mt, _ = _circle_peak(circ.scalar(_abs_t), grid, T)
+    integrating = pid.ki != 0.0 or plant.integrating
+    if integrating:
+        mt = max(mt, 1.0)
+    if stable:
+        ks, q_ks = _circle_peak(circ.scalar(_abs_ks), grid, KS)
+        w_ks = q_ks / Ts
+    else:
+        ms, ks, w_ks = math.inf, math.inf, math.inf
+    if not math.isfinite(ms):
+        ms = math.inf
+    # phase crossovers: Im L changes sign with Re L < 0 (the last point, pi, apart)
+    im_l = circ.scalar(lambda C, Pd: (C * Pd).imag)
+    gm, w_pc = math.inf, math.nan
+    im = L.imag[:-1]
+    for i in np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
+        if L.real[i] >= 0.0 and L.real[i + 1] >= 0.0:
+            continue
+        q = _root(im_l, float(grid[i]), float(grid[i + 1]))
+        Lc = complex(circ.loop(np.array([q]))[0])
+        if Lc.real < 0.0 and 1.0 / abs(Lc) < gm:
+            gm, w_pc = 1.0 / abs(Lc), q / Ts
+    Lnyq = complex(circ.loop(np.array([math.pi]))[0]).real
+    if Lnyq < 0.0 and 1.0 / abs(Lnyq) < gm:
+        gm, w_pc = 1.0 / abs(Lnyq), math.pi / Ts
+    # gain crossovers
+    mag_l = circ.scalar(lambda C, Pd: np.abs(C * Pd) - 1.0)
+    mag = np.abs(L) - 1.0
+    cross = [_root(mag_l, float(grid[i]), float(grid[i + 1]))
+             for i in np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]]
+    low = _low_gain_crossing(circ, float(grid[0]), integrating)
+    if low is not None:
+        cross.insert(0, low)
+    pm, w_gc, dm, w_dm = math.inf, math.nan, math.inf, math.nan
+    for q in cross:
+        Lc = complex(circ.loop(np.array([q]))[0])
+        pmi = math.degrees(math.atan2(Lc.imag, Lc.real)) + 180.0
+        pmi = (pmi + 180.0) % 360.0 - 180.0
+        w = q / Ts
+        if pmi < pm:
+            pm, w_gc = pmi, w
+        dmi = math.radians(pmi) / w if pmi > 0.0 else 0.0
+        if dmi < dm:
+            dm, w_dm = dmi, w
+    return FrequencyMetrics(ms=ms, w_ms=q_ms / Ts, mt=mt, gain_margin=gm, w_pc=w_pc,
+                            phase_margin=pm, w_gc=w_gc, delay_margin=dm, stable=stable,
+                            encirclements=enc, ks=ks, w_ks=w_ks, w_dm=w_dm)

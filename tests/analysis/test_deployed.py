@@ -9,13 +9,18 @@ and M_s, each against an independent implementation:
   first-order lag (Franklin, Powell & Workman, sect. 4.3.4), or ``sample_system`` with
   ZOH for a whole number of delay samples; the controller from ``sample_system`` of
   C(s);
-* the continuous exact-delay simulator ``optune.simulate`` as Ts -> 0;
+* python-control's ``stability_margins`` of the same discrete loop (its crossing
+  polynomials in z) and dense-grid maxima of |S|, |T|, |KS| on the unit circle, for the
+  sampled loop's frequency metrics;
+* the continuous exact-delay simulator ``optune.simulate`` and the continuous
+  ``frequency_metrics`` as Ts -> 0;
 * the numbers measured in issue 21 (paper optimum, backward PID, fine-step simulation).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -25,11 +30,13 @@ from scipy.signal import tf2ss
 import optune.analysis.deployed as deployed
 from optune.analysis.deployed import (
     delay_split,
+    sampled_frequency_metrics,
     sampled_loop,
     sampled_sensitivity,
     simulate_deployed,
     zoh_frequency_response,
 )
+from optune.analysis.frequency import frequency_metrics
 from optune.analysis.metrics import step_metrics
 from optune.analysis.simulation import simulate
 from optune.errors import ParameterError
@@ -259,6 +266,11 @@ def _pulse(plant, Ts):
         t1, t2 = plant.time_constants
         return (_foptd_pulse(plant.k * t1 / (t1 - t2), t1, Ts, m, phi)
                 + _foptd_pulse(-plant.k * t2 / (t1 - t2), t2, Ts, m, phi))
+    if isinstance(plant, IPTD) and plant.time_constant is None and phi > 0.0:
+        # x_k+1 = x_k + k (phi v_k-m-1 + (Ts - phi) v_k-m): the integrator over the two
+        # parts of the interval
+        return ct.tf([plant.k * (Ts - phi), plant.k * phi],
+                     np.polymul([1.0, -1.0], np.r_[1.0, np.zeros(m + 1)]), Ts)
     num, den = (np.asarray(a, dtype=float) for a in plant.rational())
     if den.size == 2 and num.size == 2:   # biproper first order: D + k/(tau s + 1)
         D = num[0] / den[0]
@@ -280,7 +292,10 @@ def _controller(pid, Ts, disc):
             num = [pid.kp * wp * pid.tf + kdr, pid.kp * wp + pid.ki * pid.tf, pid.ki]
             return ct.sample_system(ct.tf(num, [pid.tf, 1.0, 0.0]), Ts, method="tustin")
         G = ct.tf([wp * pid.kp], [1.0], Ts)
-        G = G + ct.sample_system(ct.tf([pid.ki], [1.0, 0.0]), Ts, method="euler")
+        if pid.ki != 0.0:
+            G = G + ct.sample_system(ct.tf([pid.ki], [1.0, 0.0]), Ts, method="euler")
+        if pid.kd == 0.0:       # no derivative term (its tf would be 0/1)
+            return G
         return G + ct.sample_system(ct.tf([wd * pid.kd, 0.0], [pid.tf, 1.0]), Ts,
                                     method="backward_diff")
     return path(pid.b, pid.c), path(1.0, 1.0)
@@ -506,3 +521,178 @@ def test_delay_split_snaps_float_multiples():
     assert delay_split(0.33, 0.05)[0] == 6
     assert delay_split(0.33, 0.05)[1] == pytest.approx(0.03, abs=1e-15)
     assert delay_split(0.0, 0.1) == (0, 0.0)
+
+
+# ----------------------------------------------------------------------------- frequency
+FREQ = LINEAR + [
+    (IPTD(0.5, 0.4), PID(1.5, 0.3), 0.1),                      # PI on IPTD: m = 4, phi = 0
+    (IPTD(0.5, 0.43), PID(1.2, 0.1, 0.4, 0.1), 0.1),            # phi = 0.03
+]
+FREQ_IDS = ["foptd-frac", "foptd-whole", "reverse", "soptd-frac", "inverse-whole",
+            "biproper-frac", "iptd-pi-whole", "iptd-pid-frac"]
+
+
+def _oracle_margins(L, Ts):
+    """(gm, w_pc, pm, w_gc, dm, w_dm) of the discrete loop L from python-control's
+    ``stability_margins`` (all crossings; its z-polynomial method).
+
+    Its crossing polynomials have roots at or next to z = 1 where L has poles (the
+    integrators: w = 0, and a cluster around it for a double pole), which are not
+    crossings: only the roots where L(e^(j w Ts)), evaluated by python-control, is real
+    (phase) or of modulus 1 (gain) to 1e-5 are kept. Its filter keeps 0 <= w Ts < pi, so
+    the Nyquist point z = -1, where L is real, is added: L(-1) < 0 is a phase crossover."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")    # 'badly conditioned' on the inverse response
+        gms, pms, _, wpcs, wgcs, _ = ct.stability_margins(L, returnall=True, method="poly")
+
+    def at(w):
+        return complex(np.ravel(L(np.exp(1j * w * Ts)))[0])
+
+    pc = [(g, w) for g, w in zip(np.atleast_1d(gms), np.atleast_1d(wpcs), strict=True)
+          if w > 0.0 and abs(at(w).imag) <= 1e-5 * abs(at(w))]
+    nyq = complex(np.ravel(L(-1.0))[0]).real
+    if nyq < 0.0:
+        pc.append((1.0 / abs(nyq), math.pi / Ts))
+    gc = [(p, w) for p, w in zip(np.atleast_1d(pms), np.atleast_1d(wgcs), strict=True)
+          if w > 0.0 and abs(abs(at(w)) - 1.0) <= 1e-5]
+    gm, w_pc = min(pc) if pc else (math.inf, math.nan)
+    pm, w_gc = min(gc) if gc else (math.inf, math.nan)
+    dm, w_dm = min(((math.radians(p) / w if p > 0 else 0.0), w) for p, w in gc)
+    return gm, w_pc, pm, w_gc, dm, w_dm
+
+
+@pytest.mark.parametrize("disc", ["backward", "tustin"])
+@pytest.mark.parametrize(("plant", "pid", "Ts"), FREQ, ids=FREQ_IDS)
+def test_frequency_metrics_match_python_control(plant, pid, Ts, disc):
+    """Margins against python-control's stability_margins of C_y(z) P_d(z) (P_d by
+    ``sample_system`` with ZOH times z^-m, or the modified z-transform's closed form for a
+    fractional delay), and M_s, M_t, ||KS|| against a dense grid's maxima: 1e-6 relative."""
+    Pd = _pulse(plant, Ts)
+    _, Cy = _controller(pid, Ts, disc)
+    L = Cy * Pd
+    impl = Implementation(Ts, disc)
+    fm = sampled_frequency_metrics(plant, pid, impl)
+    poles = ct.feedback(L, 1).poles()
+    assert fm.stable and np.max(np.abs(poles)) < 1.0 and fm.encirclements == 0
+    gm, w_pc, pm, w_gc, dm, w_dm = _oracle_margins(L, Ts)
+    assert math.isfinite(gm) and math.isfinite(pm)
+    assert fm.gain_margin == pytest.approx(gm, rel=1e-6)
+    assert fm.w_pc == pytest.approx(w_pc, rel=1e-6)
+    assert fm.phase_margin == pytest.approx(pm, rel=1e-6)
+    assert fm.w_gc == pytest.approx(w_gc, rel=1e-6)
+    assert fm.delay_margin == pytest.approx(dm, rel=1e-6)
+    assert fm.w_dm == pytest.approx(w_dm, rel=1e-6)
+    w = np.linspace(1e-4, math.pi / Ts, 200001)
+    z = np.exp(1j * w * Ts)
+    Lz, Cz = np.ravel(L(z)), np.ravel(Cy(z))
+    S, T, KS = (np.max(np.abs(a)) for a in (1 / (1 + Lz), Lz / (1 + Lz), Cz / (1 + Lz)))
+    for got, ref in ((fm.ms, S), (fm.mt, T), (fm.ks, KS)):
+        assert got == pytest.approx(ref, rel=1e-6)
+        assert got >= ref * (1 - 1e-12)        # refined: not below the dense grid
+    assert 0.0 < fm.w_ms <= math.pi / Ts and 0.0 < fm.w_ks <= math.pi / Ts
+    # the same M_s as sampled_sensitivity, to the last bit
+    assert fm.ms == sampled_sensitivity(plant, pid, impl).ms
+
+
+def test_the_nyquist_frequency_is_a_phase_crossover():
+    """On the biproper plant L(-1) < 0: the curve touches the negative real axis at
+    w = pi/Ts; the gain 1/|L(-1)| times the controller puts a closed-loop pole at z = -1
+    (python-control's poles)."""
+    plant, pid, Ts = LINEAR[5]
+    fm = sampled_frequency_metrics(plant, pid, Implementation(Ts))
+    assert fm.w_pc == pytest.approx(math.pi / Ts, rel=1e-15)
+    _, Cy = _controller(pid, Ts, "backward")
+    poles = ct.feedback(fm.gain_margin * Cy * _pulse(plant, Ts), 1).poles()
+    assert np.min(np.abs(poles + 1.0)) < 1e-7
+
+
+def test_unstable_sampled_loop_frequency_metrics():
+    pid = replace(PAPER_PID, kp=3 * PAPER_PID.kp)
+    fm = sampled_frequency_metrics(PAPER_PLANT, pid, Implementation(0.05))
+    _, Cy = _controller(pid, 0.05, "backward")
+    poles = ct.feedback(Cy * _pulse(PAPER_PLANT, 0.05), 1).poles()
+    assert not fm.stable
+    assert fm.encirclements == int(np.sum(np.abs(poles) >= 1.0)) > 0
+    assert fm.ms == math.inf and fm.ks == math.inf
+    assert fm.gain_margin < 1.0 and fm.phase_margin < 0.0 and fm.delay_margin == 0.0
+
+
+def _longer(plant, extra):
+    """The plant with its delay longer by ``extra`` s."""
+    if isinstance(plant, FOPTD):
+        return FOPTD(plant.k, plant.tau, plant.theta + extra)
+    if isinstance(plant, SOPTD):
+        return SOPTD(plant.k, plant.time_constants, delay=plant.theta + extra)
+    return IPTD(plant.k, plant.theta + extra)
+
+
+@pytest.mark.parametrize(("plant", "pid", "Ts"), [
+    (PAPER_PLANT, PAPER_PID, 0.05),
+    (SOPTD(1.5, (2.0, 0.5), delay=0.27), PID(2.0, 0.8, 0.9, 0.1), 0.1),
+    (IPTD(0.5, 0.4), PID(1.5, 0.3), 0.1),
+])
+def test_delay_margin_in_whole_samples(plant, pid, Ts):
+    """n extra delay samples multiply P_d by z^-n = e^(-j w n Ts) on the circle: with n Ts
+    below the delay margin the longer loop is stable, one more sample past it is not
+    (the poles of sampled_loop, checked against python-control above)."""
+    impl = Implementation(Ts)
+    dm = sampled_frequency_metrics(plant, pid, impl).delay_margin
+    n = math.floor(dm / Ts)
+    assert n >= 1
+    assert sampled_loop(_longer(plant, n * Ts), pid, impl).stable
+    assert not sampled_loop(_longer(plant, (n + 1) * Ts), pid, impl).stable
+
+
+FIGURES = ("ms", "mt", "gain_margin", "phase_margin", "delay_margin", "ks", "w_ms", "w_gc",
+           "w_pc", "w_ks")
+
+
+@pytest.mark.parametrize(("plant", "pid"), [
+    (PAPER_PLANT, PID(2.0, 1.6, 0.3, 0.1)),
+    (IPTD(0.5, 0.4), PID(1.5, 0.3)),
+], ids=["foptd-pid", "iptd-pi"])
+def test_small_sample_time_tends_to_the_continuous_frequency_metrics(plant, pid):
+    """Tustin, Ts = theta/75, theta/150, theta/300 (IPTD: theta/100 .. theta/400): the
+    ZOH costs about w Ts/2 of phase, so every figure is off by O(Ts): the errors halve
+    with Ts (ratios 1.6 to 2.5) and are below 2e-3 relative at the smallest Ts (measured
+    0.4e-3 to 1.6e-3)."""
+    cont = frequency_metrics(plant, pid)
+    errs = []
+    for Ts in (0.004, 0.002, 0.001):
+        fm = sampled_frequency_metrics(plant, pid, Implementation(Ts, "tustin"))
+        assert fm.stable
+        errs.append({k: abs(getattr(fm, k) / getattr(cont, k) - 1.0) for k in FIGURES})
+    for k in FIGURES:
+        assert errs[2][k] < 2e-3, k
+    for k in ("ms", "gain_margin", "phase_margin", "delay_margin", "w_ms", "w_pc"):
+        assert 1.6 < errs[0][k] / errs[1][k] < 2.5 and 1.6 < errs[1][k] / errs[2][k] < 2.5, k
+
+
+@pytest.mark.parametrize(("pid", "points"), [
+    (PID(0.05, 0.02), 50),       # integral action: |L| -> inf as w -> 0
+    (PID(1.5, 0.0), 20),         # a P controller: |L(z = 1)| = 1.5
+])
+def test_a_gain_crossover_below_the_grid_is_found(pid, points):
+    """A coarse grid (first point w Ts = pi/points, 1.3 and 3.1 rad/s here) above the gain
+    crossover: it is found below the grid (python-control's crossing, 1e-6)."""
+    plant, Ts = FOPTD(1.0, 1.0, 0.3), 0.05
+    fm = sampled_frequency_metrics(plant, pid, Implementation(Ts), points=points)
+    assert fm.w_gc < math.pi / points / Ts
+    L = _controller(pid, Ts, "backward")[1] * _pulse(plant, Ts)
+    _, _, pm, w_gc, dm, _ = _oracle_margins(L, Ts)
+    assert fm.w_gc == pytest.approx(w_gc, rel=1e-6)
+    assert fm.phase_margin == pytest.approx(pm, rel=1e-6)
+    assert fm.delay_margin == pytest.approx(dm, rel=1e-6)
+
+
+@pytest.mark.parametrize("points", [2, 2.5, True, "400"])
+def test_frequency_metrics_bad_points(points):
+    with pytest.raises(ParameterError, match="^points: "):
+        sampled_frequency_metrics(PAPER_PLANT, PAPER_PID, Implementation(0.05), points=points)
+    with pytest.raises(ParameterError, match="^points: "):
+        sampled_sensitivity(PAPER_PLANT, PAPER_PID, Implementation(0.05), points=points)
+
+
+def test_frequency_metrics_refuse_a_continuous_implementation():
+    with pytest.raises(ParameterError, match="^implementation: "):
+        sampled_frequency_metrics(PAPER_PLANT, PAPER_PID, Implementation())
