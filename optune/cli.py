@@ -442,10 +442,12 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         controllers = [(optimum_label(result), result.pid)]
         controllers += [(b.name, b.pid) for b in result.baselines]
         _agg()
-        figs, responses = figure_files(cfg.plant, result.spec, controllers,
-                                       ms_achieved=result.verification.frequency.ms,
-                                       margins=result.verification.frequency,
-                                       svg=args.svg, say=say)
+        dep = result.deployed   # the controller as deployed: its loop in the figures
+        figs, responses = figure_files(
+            cfg.plant, result.spec, controllers, ms_achieved=result.verification.frequency.ms,
+            margins=result.verification.frequency, svg=args.svg, say=say,
+            implementations=None if dep is None else
+            [dep.implementation] + [r.check.implementation for r in dep.rows])
         if result.robust is not None:
             figs.update(envelope_files(result, svg=args.svg, say=say))
         names = ["result.json", "report.md", "responses.csv", *figs]

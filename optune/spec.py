@@ -59,7 +59,8 @@ from .validation import (
 __all__ = [
     "CONSTRAINT", "CONSTRAINTS", "Constraint", "SCOPES", "SENSES", "UNITS",
     "GRID_POINTS", "MAX_GRID_POINTS", "ROBUST_MODES", "UNCERTAIN", "Uncertainty",
-    "AUTO_ORDERS", "BASELINE_NAMES", "IMPLEMENTATION_KEYS", "check_implementation", "CONSTRAINT_KEYS", "CRITERIA", "DEFAULT_FILTER_N", "FIELD",
+    "AUTO_ORDERS", "BASELINE_NAMES", "IMPLEMENTATION_KEYS", "check_implementation",
+    "CONSTRAINT_KEYS", "CRITERIA", "DEFAULT_FILTER_N", "FIELD",
     "FIELDS", "KINDS", "PADE_ORDER_MAX", "PYTHON", "RESPONSES", "SCENARIOS", "STRUCTURES", "YAML",
     "TIME_UNIT_NAMES", "Constraints", "DisplayUnits", "Field", "Naming", "TuneSpec",
     "PLANT_CLASSES", "PLANT_KEYS", "PLANT_OPTIONAL", "PLANT_SHAPES", "PLANT_TYPES",

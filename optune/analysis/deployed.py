@@ -68,7 +68,7 @@ from __future__ import annotations
 import functools
 import math
 import numbers
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from operator import mul
 
@@ -81,14 +81,15 @@ from ..model.controller import PID
 from ..model.discrete import DiscretePID, Implementation, discretise
 from ..model.plants import Plant, default_horizon, is_plant, time_scales
 from ..spec import RESPONSES
-from .frequency import FrequencyMetrics
+from .frequency import FrequencyMetrics, LoopFrequencyResponse
 from .metrics import Metrics, step_metrics
 from .saturated import run_saturated
 from .simulation import Response, steady_state
 
 __all__ = ["GAUSS_POINTS", "MAX_NODES", "MAX_SAMPLES", "MIN_NODES", "DeployedResponse",
            "SampledLoop", "SampledSensitivity", "delay_split", "sampled_frequency_metrics",
-           "sampled_loop", "sampled_sensitivity", "simulate_deployed",
+           "sampled_loop", "sampled_loop_frequency_responses", "sampled_sensitivity",
+           "simulate_deployed",
            "zoh_frequency_response", "zoh_step"]
 
 #: Gauss-Legendre points per node panel (the integrals).
@@ -1163,3 +1164,42 @@ def sampled_frequency_metrics(plant: Plant, pid: PID, implementation: Implementa
     return FrequencyMetrics(ms=ms, w_ms=q_ms / Ts, mt=mt, gain_margin=gm, w_pc=w_pc,
                             phase_margin=pm, w_gc=w_gc, delay_margin=dm, stable=stable,
                             encirclements=enc, ks=ks, w_ks=w_ks, w_dm=w_dm)
+
+
+def sampled_loop_frequency_responses(
+        plant: Plant, loops: Sequence[tuple[str, PID, Implementation]], *,
+        points: int = 2000) -> tuple[LoopFrequencyResponse, ...]:
+    """L, S, T and KS of sampled loops on the unit circle, w in (0, pi/Ts] rad/s (the
+    sampled counterpart of :func:`~optune.analysis.frequency.loop_frequency_responses`;
+    every loop on one log-spaced grid up to the smallest Nyquist frequency).
+
+    L(e^(j w Ts)) = C_y(e^(j w Ts)) P_d(e^(j w Ts)), C_y the feedback path of the discrete
+    algorithm, P_d the exact ZOH equivalent of the delayed plant
+    (:func:`zoh_frequency_response`).
+
+    Raises
+    ------
+    ParameterError
+        A continuous implementation, or as :func:`simulate_deployed`.
+    """
+    ctrls = [(label, _checked(plant, pid, impl), pid) for label, pid, impl in loops]
+    if not ctrls:
+        return ()
+    w_top = min(math.pi / c.Ts for _, c, _ in ctrls)
+    scale = plant.time_scales()
+    w_low = 1e-3 / max(max(scale) if scale else 1.0, plant.theta, 1e-12)
+    w = np.geomspace(min(w_low, 1e-3 * w_top), w_top, points)
+    w.setflags(write=False)
+    out = []
+    for label, c, pid in ctrls:
+        C = c.frequency_response(w)
+        L = C * zoh_frequency_response(plant, c.Ts, w)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            S = 1.0 / (1.0 + L)
+            T = L / (1.0 + L)
+            KS = C * S
+        for a in (L, S, T, KS):
+            a.setflags(write=False)
+        out.append(LoopFrequencyResponse(label=str(label), plant=plant, pid=pid, w=w, L=L,
+                                         S=S, T=T, KS=KS))
+    return tuple(out)

@@ -9,9 +9,11 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 from ..analysis import loop_frequency_responses, set_envelope, simulate
+from ..analysis.deployed import sampled_loop_frequency_responses, simulate_deployed
 from ..analysis.frequency import FrequencyMetrics
 from ..analysis.simulation import Response
 from ..model.controller import PID
+from ..model.discrete import Implementation
 from ..model.plants import Plant
 from ..spec import TuneSpec
 from .plot import (
@@ -33,9 +35,15 @@ __all__ = ["figure_files", "envelope_files"]
 
 def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, PID]], *,
                  ms_achieved: float | None, svg: bool, say: Callable[[str], None],
-                 optimum: bool = True, margins: FrequencyMetrics | None = None
+                 optimum: bool = True, margins: FrequencyMetrics | None = None,
+                 implementations: Sequence[Implementation] | None = None
                  ) -> tuple[dict[str, bytes], list[tuple[str, Response]]]:
     """Figures (name -> bytes) and the exact-delay responses of ``controllers``.
+
+    With ``implementations`` (one per controller: the controller as deployed) the
+    responses are the exact hybrid loop's (:func:`optune.analysis.deployed.simulate_deployed`,
+    u drawn as held, the actuator range shaded) and the frequency responses the sampled
+    loop's on the unit circle.
 
     Computes the data (the step responses by :func:`optune.simulate`, the loops' frequency
     responses by :func:`optune.analysis.loop_frequency_responses`), then draws it;
@@ -44,13 +52,26 @@ def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, 
     if not controllers:
         return {}, []
     H, tu = spec.horizon_for(plant), spec.time_unit
-    say(f"simulating {len(controllers)} controller(s) on the exact delay for the figures")
-    by_scenario = {scen: [(label, simulate(plant, pid, H, scenario=scen))
-                          for label, pid in controllers]
+    deployed = implementations is not None
+    where = "as deployed (exact hybrid loop)" if deployed else "on the exact delay"
+    say(f"simulating {len(controllers)} controller(s) {where} for the figures")
+    impls = list(implementations) if implementations is not None else []
+
+    def run(i: int, pid: PID, scen: str) -> Response:
+        if not deployed:
+            return simulate(plant, pid, H, scenario=scen)
+        size = spec.setpoint_step if scen == "setpoint" else spec.load_step
+        return simulate_deployed(plant, pid, impls[i], H, scenario=scen,  # type: ignore[return-value]
+                                 size=size if impls[i].limited else 1.0)
+
+    by_scenario = {scen: [(label, run(i, pid, scen))
+                          for i, (label, pid) in enumerate(controllers)]
                    for scen in spec.scenarios}
+    limits = spec.output_limits if deployed else None
     if len(by_scenario) == 1:
         (curves,) = by_scenario.values()
-        step = step_figure(curves, emphasize_first=optimum, time_unit=tu)
+        step = step_figure(curves, emphasize_first=optimum, time_unit=tu, u_limits=limits,
+                           where=where)
     else:
         from matplotlib.figure import Figure
 
@@ -58,10 +79,12 @@ def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, 
         grid = step.subplots(2, 2, sharex="col", gridspec_kw={"height_ratios": [3, 2]})
         for j, curves in enumerate(by_scenario.values()):
             step_figure(curves, axes=(grid[0, j], grid[1, j]), emphasize_first=optimum,
-                        time_unit=tu)
+                        time_unit=tu, u_limits=limits, where=where)
     ms_limit = spec.constraints.max_sensitivity
     say("drawing the figures")
-    loops = loop_frequency_responses(plant, controllers)
+    loops = (sampled_loop_frequency_responses(
+        plant, [(label, pid, impls[i]) for i, (label, pid) in enumerate(controllers)])
+        if deployed else loop_frequency_responses(plant, controllers))
     figs = {"step": step,
             "nyquist": nyquist_figure(loops, ms_limit=ms_limit, ms_achieved=ms_achieved,
                                       emphasize_first=optimum),
@@ -75,7 +98,8 @@ def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, 
     for fmt in ("png", "svg") if svg else ("png",):
         for name, fig in figs.items():
             files[f"{name}.{fmt}"] = figure_bytes(fig, fmt)
-    responses = [(label, r) for curves in by_scenario.values() for label, r in curves]
+    responses = [(label, r.as_response() if deployed else r)   # type: ignore[attr-defined]
+                 for curves in by_scenario.values() for label, r in curves]
     return files, responses
 
 

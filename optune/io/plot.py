@@ -189,6 +189,8 @@ def step_figure(
     kick_ratio: float = 8.0,
     emphasize_first: bool = True,
     time_unit: str = "s",
+    u_limits: tuple[float, float] | None = None,
+    where: str = "on the exact delay",
 ) -> Any:
     """Step responses (output above, control signal below) of several controllers.
 
@@ -208,6 +210,11 @@ def step_figure(
         Draw the first curve thick (the optimum); False: all alike (baselines only).
     time_unit : str
         The unit of the times (the problem's, :attr:`optune.TuneSpec.time_unit`) on the axes.
+    u_limits : (float, float), optional
+        The actuator range: the region outside it is shaded on the u axis.
+    where : str
+        How the responses were computed, for the title (``as deployed (exact hybrid
+        loop)``: a sampled controller's u is drawn as the staircase it is).
 
     Returns
     -------
@@ -224,8 +231,22 @@ def step_figure(
     styles = curve_styles([label for label, _ in curves], emphasize_first)
     for (label, resp), st in zip(curves, styles, strict=True):
         ax_y.plot(resp.t, resp.y, label=label, **st)
-        ax_u.plot(resp.t, resp.u, label=label, **st)
+        t_k = getattr(resp, "t_k", None)
+        if t_k is not None and len(t_k):   # a sampled controller: the held u_k
+            ax_u.step(t_k, resp.u_k, where="post", label=label, **st)
+        else:
+            ax_u.plot(resp.t, resp.u, label=label, **st)
         u_all.append(np.abs(np.asarray(resp.u, dtype=float)))
+    if u_limits is not None:
+        lo, hi = u_limits
+        for edge, beyond in ((hi, math.inf), (lo, -math.inf)):
+            if math.isfinite(edge):
+                ax_u.axhline(edge, color=REFERENCE_COLOR, lw=0.8, ls="--")
+                top = edge + (1.0 if beyond > 0 else -1.0) * max(abs(hi - lo), 1.0)
+                ax_u.axhspan(min(edge, top), max(edge, top), color=REFERENCE_COLOR,
+                             alpha=0.12, lw=0)
+        ax_u.set_ylim(*(lo - 0.1 * (hi - lo) if math.isfinite(lo) else None,
+                        hi + 0.1 * (hi - lo) if math.isfinite(hi) else None))
     if scenario == "setpoint" and curves:
         ax_y.axhline(curves[0][1].r, color=REFERENCE_COLOR, lw=0.8, ls=":", label="setpoint")
         ax_y.set_ylabel("output y")
@@ -247,8 +268,8 @@ def step_figure(
     for ax in (ax_y, ax_u):
         ax.grid(True, alpha=0.3)
     ax_y.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-    ax_y.set_title(title or ("Setpoint step on the exact delay" if scenario == "setpoint"
-                             else "Load-disturbance step on the exact delay"), fontsize=10)
+    ax_y.set_title(title or (f"Setpoint step {where}" if scenario == "setpoint"
+                             else f"Load-disturbance step {where}"), fontsize=10)
     return fig
 
 

@@ -46,6 +46,14 @@ from ..spec import CONSTRAINTS, DisplayUnits, TuneSpec, first_order
 from ..tuning.advice import is_warning
 from ..tuning.result import RobustBaseline, SkippedStart, StartOutcome, TuneResult
 from ..version import __version__
+from .deployed import (
+    DEPLOYED_STATEMENT,
+    controller_dict,
+    controller_lines,
+    deployed_objective_line,
+    deployed_solver_line,
+    deployed_verdict_line,
+)
 from .format import (
     TEXT_WIDTH,
     clean_json,
@@ -336,9 +344,9 @@ def result_dict(result: TuneResult, *, config: Mapping[str, Any] | None = None,
         "objective": _objective_dict(spec, result.plant, result.objective_model,
                                      result.objective_exact, result.pade_order),
         "verification": verification_dict(result.verification),
-        "model_metrics": {"model": f"pade-{result.pade_order}",
-                          "pade_order": result.pade_order,
-                          **result.metrics_pade.as_dict()},
+        "model_metrics": None if result.deployed is not None else {
+            "model": f"pade-{result.pade_order}", "pade_order": result.pade_order,
+            **result.metrics_pade.as_dict()},
         "solver": {
             "name": "ipopt (casadi)",
             "status": result.status,
@@ -356,6 +364,8 @@ def result_dict(result: TuneResult, *, config: Mapping[str, Any] | None = None,
         "config": dict(config) if config is not None else None,
         # only for a robust run: a nominal run's result.json is unchanged
         **({"robust": robust_dict(result)} if result.robust is not None else {}),
+        # only for the controller as deployed (a sample time, output limits)
+        **({"controller": controller_dict(result)} if result.deployed is not None else {}),
     })
 
 
@@ -654,6 +664,12 @@ def describe_spec(plant: Plant, spec: TuneSpec) -> str:
             + (f"; robust over {set_text(spec)}" if spec.is_robust else ""))
 
 
+def statement(result: TuneResult) -> str:
+    """What the verification was: on the exact delay, or on the exact hybrid loop of the
+    controller as deployed."""
+    return DEPLOYED_STATEMENT if result.deployed is not None else VERIFICATION_STATEMENT
+
+
 def verification_line(result: TuneResult) -> str:
     """VERIFIED / UNVERIFIED with the exact-delay figures that matter; for a robust run the
     verdict on the set (:func:`optune.io.robust.robust_verdict_line`)."""
@@ -691,6 +707,8 @@ def nominal_line(result: TuneResult) -> str:
         met = ("every constraint met" if ver.feasible else
                "FAILS: " + "; ".join(ver.violations))
         return f"on the nominal plant: {met} ({figures})"
+    if result.deployed is not None:
+        return deployed_verdict_line(result, figures)
     if result.verified:
         return (f"VERIFIED on the exact delay: every constraint met ({figures})")
     why = "; ".join(ver.violations) if ver.violations else "not verified"
@@ -722,6 +740,8 @@ def _objective_line(result: TuneResult) -> str:
                 f"plant {format_number(rv.nominal_objective, sig=6)}, mean "
                 f"{format_number(rv.mean_objective, sig=6)}, worst "
                 f"{format_number(rv.worst_objective, sig=6)} over the plants checked)")
+    if result.deployed is not None:
+        return deployed_objective_line(result)
     return (f"objective {spec.criterion.upper()} ({spec.scenario}): "
             f"{format_number(result.objective_exact, sig=6)} on the exact delay, "
             f"{format_number(result.objective_model, sig=6)} on the Padé({result.pade_order}) "
@@ -738,6 +758,8 @@ def solver_line(result: TuneResult) -> str:
     baseline rule (polished or not) that beat every IPOPT run, with IPOPT's best run;
     for a robust run the cutting-plane rounds.
     """
+    if result.deployed is not None:
+        return deployed_solver_line(result)
     tail = f"; Padé order {result.pade_order}; {result.wall_time_s:.1f} s"
     status, _, polish = str(result.status).partition(_POLISHED)
     polish_text = f", then polished on the exact delay {polish}" if polish else ""
@@ -831,7 +853,7 @@ def result_markdown(result: TuneResult, *, title: str | None = None,
         L += [f"> **Warning:** {w[len('warning: '):]}" + ("  " if k + 1 < len(warnings) else "")
               for k, w in enumerate(warnings)]
     L.append("")
-    L.append(VERIFICATION_STATEMENT)
+    L.append(statement(result))
     if result.verified and not result.success:
         L.append("")
         L.append("The solver did not report success: the gains are verified but may not be "
@@ -840,18 +862,25 @@ def result_markdown(result: TuneResult, *, title: str | None = None,
     L.append(f"- {_objective_line(result)}")
     L += ["", "## Controller faceplate", "", "```"]
     L += forms_lines(result.pid, units, spec.time_unit)
+    L += controller_lines(result) if result.deployed is not None else []
     L += ["```", "",
           "Ideal (ISA): Kc (1 + 1/(Ti s) + Td s/(Td/N s + 1)); series (interacting): "
           "Kc' (1 + 1/(Ti' s)) (1 + Td' s), where Ti >= 4 Td; PB = 100/(Kc output_span/"
           "input_span) %; reset = 60/Ti[s] repeats/min. Times in "
           f"{spec.time_unit} (units.time)."]
-    L += ["", "## Comparison on the exact delay", ""]
+    deployed = result.deployed is not None
+    L += ["", "## Comparison " + ("as deployed" if deployed else "on the exact delay"), ""]
     L.append(comparison_table(rows, spec).rstrip("\n"))
     L.append("")
-    L.append(f"Exact delay; {_pade_footnote(rows)}. Step metrics of the "
+    where = (f"Every row {_DEPLOYED_ROWS.replace('(', '', 1).rstrip(')')}"
+             if deployed else f"Exact delay; {_pade_footnote(rows)}")
+    L.append(f"{where}. Step metrics of the "
              f"{_main_scenario(rows)}: t_s 2 % band, t_r 10-90 %, OV and peak of y; "
              f"{spec.criterion.upper()} as optimised; GM as a factor; M_s, GM, PM from "
-             f"the exact frequency response only. The {_tolerance_text()}.")
+             + ("the sampled loop's frequency response on the unit circle (the exact ZOH "
+                "equivalent of the delayed plant)" if deployed
+                else "the exact frequency response only")
+             + f". The {_tolerance_text()}.")
     L += _half_rule_lines(result.plant, spec, rows)
     if result.robust is not None:
         L.append("")
@@ -921,13 +950,14 @@ def summary_text(result: TuneResult, *, title: str | None = None, verbose: bool 
     spec, plant = result.spec, result.plant
     L = [f"optune tune: {title}" if title else "optune tune", describe_spec(plant, spec), ""]
     L += forms_lines(result.pid, units, spec.time_unit)
+    L += controller_lines(result) if result.deployed is not None else []
     L.append(_objective_line(result))
     L.append(verification_line(result))
     L += warning_notes(result)
     if result.robust is not None:
         L.append(nominal_line(result))
         L += robust_summary_lines(result)
-    L.append(VERIFICATION_STATEMENT)
+    L.append(statement(result))
     if result.verified and not result.success:
         L.append("warning: the solver did not report success; the gains are verified but "
                  "may not be optimal")
@@ -937,7 +967,8 @@ def summary_text(result: TuneResult, *, title: str | None = None, verbose: bool 
     L = wrap_lines(L)
     L.append("")
     rows = comparison_rows(result)
-    L += _text_comparison(rows, spec, wide, result.plant)
+    L += _text_comparison(rows, spec, wide, result.plant,
+                          deployed=result.deployed is not None)
     if result.robust is not None:
         L += ["", *wrap_lines(["on the set (exact delay; checked: set = grid, searches, base "
                                "and design plants; base = the base plants only, where it "
@@ -975,14 +1006,22 @@ def half_rule_notes(plant: Plant, spec: TuneSpec, names: Sequence[str]) -> list[
             for order, rules in sorted(by_order.items())]
 
 
+#: The comparison's caption for a deployed result (every row run as deployed).
+_DEPLOYED_ROWS = ("as deployed (exact hybrid loop; each rule's gains in the deployed "
+                  "controller, anti-windup Tt by rule)")
+
+
 def _text_comparison(rows: Sequence[ComparisonRow], spec: TuneSpec, wide: bool,
-                     plant: Plant) -> list[str]:
+                     plant: Plant, *, deployed: bool = False) -> list[str]:
     """The stdout comparison: a caption, the table (narrowed unless ``wide``), what the
     narrowing left out, how the plant was reduced for the half-rule rows."""
     width = None if wide else TEXT_WIDTH
     note = "" if wide else narrow_note(rows, spec)
-    caption = (f"comparison on the exact delay, {_main_scenario(rows)}"
-               + ("" if "Padé values" in note else f" ({_pade_footnote(rows)})") + ":")
+    if deployed:
+        caption = f"comparison {_DEPLOYED_ROWS}, {_main_scenario(rows)}:"
+    else:
+        caption = (f"comparison on the exact delay, {_main_scenario(rows)}"
+                   + ("" if "Padé values" in note else f" ({_pade_footnote(rows)})") + ":")
     out = [*wrap_lines([caption]),
            comparison_table(rows, spec, markdown=False, width=width).rstrip("\n")]
     return out + wrap_lines(([note] if note else [])

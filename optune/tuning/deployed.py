@@ -268,6 +268,7 @@ def _check(prob: _Problem, pid: PID, impl: Implementation) -> DeployedCheck:
     sizes: list[tuple[str, float, float, bool]] = []
     bad: list[tuple[str, str]] = []
     worst: dict[str, float] = {}
+    failed_at: dict[str, float] = {}
     full: dict[str, Any] = {}
     for f, runs in _runs(prob, pid, impl, prob.fractions):
         if f == 1.0:
@@ -289,13 +290,17 @@ def _check(prob: _Problem, pid: PID, impl: Implementation) -> DeployedCheck:
             if con.key not in worst or excess(con.key, value, limit) > excess(
                     con.key, worst[con.key], limit):
                 worst[con.key] = value
-            if excess(con.key, value, limit) > 0.0:
-                where = "" if con.scope == "frequency" else (
-                    f" (steps x{f:g}" + (", between samples included)"
-                                        if impl.sampled and con.key == "max_overshoot_pct"
-                                        else ")"))
-                bad.append((con.key, violation_text(con.key, value, limit,
-                                                    prob.spec.time_unit) + where))
+            if excess(con.key, value, limit) > 0.0 and con.key not in failed_at:
+                failed_at[con.key] = f       # said once, at the step size it fails first
+    for con, limit in prob.spec.constraints.given():
+        if con.key in failed_at:
+            f = failed_at[con.key]
+            where = "" if con.scope == "frequency" else (
+                " (the worst over the step sizes checked; the largest failing: "
+                f"x{f:g} of the full step"
+                + (", between samples included)" if con.key == "max_overshoot_pct" else ")"))
+            bad.append((con.key, violation_text(con.key, worst[con.key], limit,
+                                                prob.spec.time_unit) + where))
     rho = sampled_loop(prob.plant, pid, impl).spectral_radius
     if not rho < 1.0:
         bad.insert(0, ("stable", f"the linear sampled loop is unstable (spectral radius "
@@ -676,7 +681,7 @@ def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult | None = None
                      "the figures are those of unit steps (they scale with the step)")
     _check_steady_state(prob)
     if continuous is None:
-        from .pipeline import tune     # the pipeline calls this module: imported here
+        from .pipeline import tune  # the pipeline calls this module: imported here
         continuous = tune(plant, spec.continuous())
     cont = continuous
     ref = cont.pid

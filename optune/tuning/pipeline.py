@@ -42,8 +42,8 @@ from ..model.plants import FOPTD, Plant, PlantBox, as_plant
 from ..rules.rows import BaselineRow, baseline_row, verified_baselines
 from ..spec import AUTO_ORDERS, TuneSpec
 from .advice import result_warnings
-from .nlp import P, model_values
 from .deployed import deploy
+from .nlp import P, model_values
 from .result import DeployedCheck, DeployedResult, SkippedStart, StartOutcome, TuneResult
 from .robust import tune_robust
 from .scaling import Scaling, criterion_scale, graded_grid, normalised_bounds, param_vector

@@ -24,7 +24,8 @@ from ..model.plants import FOPTD, Plant
 from ..rules.rows import BaselineRow
 from ..spec import TuneSpec
 
-__all__ = ["DeployedCheck", "DeployedResult", "DeployedRow", "RobustBaseline", "RobustResult", "RobustRound", "SkippedStart", "StartOutcome",
+__all__ = ["DeployedCheck", "DeployedResult", "DeployedRow",
+           "RobustBaseline", "RobustResult", "RobustRound", "SkippedStart", "StartOutcome",
            "TuneResult", "register_renderers"]
 
 #: The renderers :mod:`optune.io.report` registers (:func:`register_renderers`): ``text``

@@ -591,7 +591,8 @@ SAME_RULE: list[tuple[str, Callable[[], object], list[str]]] = [
      ["controller.sample_time=1", "controller.output_limits=[0.5, 2]"]),
     ("output_limits", lambda: TuneSpec(sample_time=1, output_limits=(1, 2, 3)),
      ["controller.sample_time=1", "controller.output_limits=[1, 2, 3]"]),
-    ("output_limits", lambda: TuneSpec(output_limits=(-1, 1)), ["controller.output_limits=[-1, 1]"]),
+    ("output_limits", lambda: TuneSpec(output_limits=(-1, 1)),
+     ["controller.output_limits=[-1, 1]"]),
     ("anti_windup", lambda: TuneSpec(anti_windup="reset"), ["controller.anti_windup=reset"]),
     ("tracking_time", lambda: TuneSpec(tracking_time=0), ["controller.tracking_time=0"]),
     ("tracking_time", lambda: TuneSpec(tracking_time="fast"), ["controller.tracking_time=fast"]),
@@ -836,11 +837,13 @@ def test_mapped_covers_every_yaml_field() -> None:
 
 def test_check_field_names_the_field_as_asked() -> None:
     assert check_field("b", 0.5) == 0.5
-    with pytest.raises(ParameterError, match=r"^b: must be a number in \[0, 1\] or 'tune', got -3$") as info:
+    with pytest.raises(ParameterError,
+                       match=r"^b: must be a number in \[0, 1\] or 'tune', got -3$") as info:
         check_field("b", -3)
     assert type(info.value) is ParameterError
     with pytest.raises(ConfigError,
-                       match=r"^controller\.setpoint_weights\.b: must be a number in \[0, 1\] or 'tune', got 2$"):
+                       match=r"^controller\.setpoint_weights\.b: must be a number in "
+                             r"\[0, 1\] or 'tune', got 2$"):
         check_field("b", 2, YAML)
     with pytest.raises(ParameterError, match=r"^horizon: must be > 0 or null, got 0$"):
         check_field("horizon", 0)
