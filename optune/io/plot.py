@@ -233,7 +233,7 @@ def step_figure(
         ax_y.plot(resp.t, resp.y, label=label, **st)
         t_k = getattr(resp, "t_k", None)
         if t_k is not None and len(t_k):   # a sampled controller: the held u_k
-            ax_u.step(t_k, resp.u_k, where="post", label=label, **st)
+            ax_u.step(t_k, resp.u_k, where="post", label=label, **st)  # type: ignore[attr-defined]
         else:
             ax_u.plot(resp.t, resp.u, label=label, **st)
         u_all.append(np.abs(np.asarray(resp.u, dtype=float)))

@@ -535,7 +535,8 @@ def _spec_of(structure: str | Structure, implementation: Any, *, criterion: str,
     if not isinstance(implementation, Implementation) or not implementation.sampled:
         raise ParameterError("implementation: must be an Implementation with a sample_time")
     impl = implementation
-    return TuneSpec(structure=structure, criterion=criterion, scenario=scenario,
+    return TuneSpec(structure=Structure.parse(structure), criterion=criterion,
+                    scenario=scenario,
                     weights=weights, horizon=horizon, tf=tf, filter_n=filter_n, b=b, c=c,
                     constraints=Constraints(max_overshoot_pct=max_overshoot_pct,
                                             max_sensitivity=max_sensitivity),
