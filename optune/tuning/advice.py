@@ -27,9 +27,10 @@ from ..model.controller import PID
 from ..model.plants import Plant
 from ..spec import CONSTRAINTS, Constraint, TuneSpec
 from .nlp import FEEDTHROUGH_MAX, loop_feedthrough
+from .result import DeployedResult
 
-__all__ = ["AT_FEEDTHROUGH_MAX", "GAIN_BOUNDS", "KICK_RATIO", "WARNING", "is_warning",
-           "result_warnings"]
+__all__ = ["AT_FEEDTHROUGH_MAX", "GAIN_BOUNDS", "KICK_RATIO", "SAMPLE_TIME_RATIO", "WARNING",
+           "deployed_warnings", "is_warning", "result_warnings"]
 
 #: The prefix of every warning note.
 WARNING = "warning: "
@@ -121,4 +122,52 @@ def result_warnings(plant: Plant, spec: TuneSpec, pid: PID, ver: Verification,
                        f"{u_max / u_ss:.3g} x the steady-state |u| = {u_ss:.4g} "
                        f"(more than {KICK_RATIO:g} x); {fix} (or set "
                        "constraints.max_control)")
+    return out
+
+
+#: Ts above this fraction of the delay (or of the closed loop's rise time): a warning.
+SAMPLE_TIME_RATIO = 0.25
+
+
+def deployed_warnings(plant: Plant, spec: TuneSpec, dep: DeployedResult) -> list[str]:
+    """The warnings on the controller as deployed, as notes starting with :data:`WARNING`:
+
+    * a sample time large against the delay or the closed loop's rise time
+      (:data:`SAMPLE_TIME_RATIO`), with the objective lost against the continuous optimum;
+    * what the discrete algorithm says does little or rings
+      (:attr:`~optune.model.discrete.DiscretePID.notes`: tf < Ts, a negative Tustin pole);
+    * output limits without anti-windup (the integral winds up during saturation);
+    * a setpoint kick into the limit: the first sample's output (kp b + bd c) r beyond it.
+    """
+    out: list[str] = []
+    impl, c, t = dep.implementation, dep.controller, spec.time_unit
+    Ts = c.Ts
+    scales = [("the delay", plant.theta)] if plant.theta > 0 else []
+    tr = dep.check.metrics.rise_time
+    if math.isfinite(tr) and tr > 0:
+        scales.append(("the closed loop's rise time", tr))
+    big = [(name, x) for name, x in scales if Ts > SAMPLE_TIME_RATIO * x]
+    if big:
+        cont = dep.continuous.objective_exact
+        lost = (f"; {spec.criterion.upper()} {dep.objective:.4g} as deployed against "
+                f"{cont:.4g} continuous (+{100 * (dep.objective / cont - 1):.0f} %)"
+                if cont > 0 and math.isfinite(dep.objective) else "")
+        said = " and ".join(f"{Ts / x:.2g} x {name}" for name, x in big)
+        out.append(f"{WARNING}controller.sample_time: Ts = {Ts:g} {t} is {said} (more than "
+                   f"{SAMPLE_TIME_RATIO:g}): the sampling costs performance{lost}")
+    out += [f"{WARNING}{n}" for n in c.notes]
+    if impl.limited and impl.anti_windup == "none" and spec.structure.has_i:
+        out.append(f"{WARNING}controller.anti_windup: none with output limits: the integral "
+                   "winds up while the output saturates (clamping or back_calculation "
+                   "prevent it)")
+    if impl.limited and "setpoint" in (spec.scenarios + (("setpoint",)
+                                                         if spec.simulates_setpoint else ())):
+        pf = c.position_form()
+        r = spec.setpoint_step
+        v0 = (pf["kp"] * pf["b"] + pf["bd"] * pf["c"]) * r
+        lo, hi = impl.output_limits  # type: ignore[misc]
+        if not lo <= v0 <= hi:
+            out.append(f"{WARNING}a setpoint step of {r:g} asks u = {v0:.4g} at the first "
+                       f"sample, beyond the output limits [{lo:g}, {hi:g}]: a kick into the "
+                       "limit (a smaller c takes the derivative's part out of it)")
     return out

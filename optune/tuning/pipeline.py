@@ -41,7 +41,7 @@ from ..model.controller import PID
 from ..model.plants import FOPTD, Plant, PlantBox, as_plant
 from ..rules.rows import BaselineRow, baseline_row, verified_baselines
 from ..spec import AUTO_ORDERS, TuneSpec
-from .advice import result_warnings
+from .advice import deployed_warnings, result_warnings
 from .deployed import deploy
 from .nlp import P, model_values
 from .result import DeployedCheck, DeployedResult, SkippedStart, StartOutcome, TuneResult
@@ -520,4 +520,5 @@ def deployed_result(plant: Plant, spec: TuneSpec, dep: DeployedResult) -> TuneRe
         pade_order=0, warm_start=won, iterations=sum(it for _, _, it, _ in dep.nlp),
         wall_time_s=cont.wall_time_s + dep.wall_time_s, starts=cont.starts,
         baselines=tuple(row(r.name, r.check) for r in dep.rows), polished=dep.polished,
-        notes=tuple(dep.notes), skipped=cont.skipped, deployed=dep)
+        notes=tuple(deployed_warnings(plant, spec, dep)) + tuple(dep.notes),
+        skipped=cont.skipped, deployed=dep)
