@@ -3,7 +3,8 @@ intervals that hold up on correlated, quantised residuals, and verdicts on what 
 identify.
 
 Modules: ``response`` (the models' exact responses to a held input, fractional delay),
-``data`` (the checks a step test must pass; repeated time stamps read as one sample),
+``data`` (the checks a step test must pass; repeated time stamps read as one sample;
+the sampling interval),
 ``noise`` (the residuals' AR model and the sandwich covariance), ``stepfit`` (what
 every fit shares: :class:`StepFit`, the grid, the least squares, the drift, what leaves
 a model not identified), ``foptd`` (:func:`fit_foptd`, :class:`FOPTDFit`),
@@ -12,7 +13,15 @@ a model not identified), ``foptd`` (:func:`fit_foptd`, :class:`FOPTDFit`),
 CasADi.
 """
 
-from .data import MIN_ROWS, Labels, StepData, check_step_data, noise_level
+from .data import (
+    MIN_ROWS,
+    Labels,
+    SamplingInterval,
+    StepData,
+    check_step_data,
+    noise_level,
+    sampling_interval,
+)
 from .foptd import PARAMETERS, FOPTDFit, fit_foptd
 from .iptd import IPTDFit, fit_iptd
 from .models import MODEL_ROWS, MODELS, fit_model
@@ -30,6 +39,7 @@ from .soptd import SOPTDFit, fit_soptd
 from .stepfit import StepFit
 
 __all__ = ["MIN_ROWS", "Labels", "StepData", "check_step_data", "noise_level",
+           "SamplingInterval", "sampling_interval",
            "PARAMETERS", "FOPTDFit", "fit_foptd",
            "SOPTDFit", "fit_soptd", "IPTDFit", "fit_iptd", "StepFit",
            "MODELS", "MODEL_ROWS", "fit_model",

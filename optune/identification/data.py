@@ -16,6 +16,10 @@ readings of one value: their mean is the sample (keeping the later one would thr
 reading away; keeping both would put two samples at one instant into a noise model
 of a sample sequence). Rows repeated with an unchanged input are duplicate readings,
 averaged alike. Each is said in :attr:`StepData.notes`. Time that decreases is refused.
+
+The data's sampling interval (:func:`sampling_interval`) is the median of the positive
+time steps: a repeated stamp is one instant (no step), and a gap or a burst of fast
+rows moves a median little where it would move a mean.
 """
 
 from __future__ import annotations
@@ -27,10 +31,15 @@ import numpy as np
 
 from ..errors import DataError
 
-__all__ = ["MIN_ROWS", "Labels", "StepData", "check_step_data", "noise_level"]
+__all__ = ["MIN_ROWS", "REGULAR_SPREAD", "Labels", "StepData", "SamplingInterval",
+           "check_step_data", "noise_level", "sampling_interval"]
 
 #: Fewest samples a fit accepts.
 MIN_ROWS = 10
+#: A log is regular when every time step is within this fraction of the median and no
+#: stamp repeats (a logger's clock jitters by a few per cent; a gap is a step of two
+#: or more intervals).
+REGULAR_SPREAD = 0.1
 
 
 @dataclass(frozen=True)
@@ -100,6 +109,79 @@ class StepData:
     exact: np.ndarray
     notes: tuple[str, ...] = ()
     rows: int = 0
+
+
+@dataclass(frozen=True)
+class SamplingInterval:
+    """The time steps of a log (:func:`sampling_interval`).
+
+    Parameters
+    ----------
+    median : float
+        The median of the positive time steps (s): the sampling interval.
+    shortest, longest : float
+        The shortest and the longest positive step (s).
+    steps : int
+        Positive steps (distinct stamps - 1).
+    repeated : int
+        Steps of zero (rows at a repeated stamp: one instant, not counted).
+    """
+
+    median: float
+    shortest: float
+    longest: float
+    steps: int
+    repeated: int = 0
+
+    @property
+    def regular(self) -> bool:
+        """No repeated stamp and every step within :data:`REGULAR_SPREAD` of the median."""
+        return not self.irregularities()
+
+    def irregularities(self) -> str:
+        """How an irregular log was read (one phrase; empty for a regular log)."""
+        parts = []
+        if not (self.longest <= (1.0 + REGULAR_SPREAD) * self.median
+                and self.shortest >= (1.0 - REGULAR_SPREAD) * self.median):
+            parts.append(f"the median of {self.steps} time steps from {self.shortest:.6g} "
+                         f"to {self.longest:.6g} s")
+        if self.repeated:
+            parts.append(f"{self.repeated} repeated stamp{'s' * (self.repeated != 1)} not "
+                         "counted")
+        return ", ".join(parts)
+
+    def describe(self) -> str:
+        """The interval and, for an irregular log, how it was read (one phrase)."""
+        how = self.irregularities()
+        return f"{self.median:.6g} s" + (f": {how}" if how else "")
+
+
+def sampling_interval(t: Sequence[float] | np.ndarray) -> SamplingInterval:
+    """The sampling interval of a log: the median of its positive time steps.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times (s), non-decreasing (a repeated stamp is one instant).
+
+    Returns
+    -------
+    SamplingInterval
+        The median step, the shortest and longest, how many, how many repeated stamps.
+
+    Raises
+    ------
+    DataError
+        Fewer than two distinct stamps (no step to measure).
+    """
+    d = np.diff(np.asarray(t, dtype=float))
+    positive = d[d > 0.0]
+    if positive.size == 0:
+        raise DataError("time: fewer than two distinct time stamps, no sampling interval")
+    return SamplingInterval(median=float(np.median(positive)),
+                            shortest=float(positive.min()), longest=float(positive.max()),
+                            steps=int(positive.size),
+                            repeated=int(np.count_nonzero(d == 0.0)))
 
 
 def _rows(first: np.ndarray, last: np.ndarray) -> str:

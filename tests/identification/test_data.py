@@ -20,7 +20,7 @@ from step_data import (
 )
 
 from optune import DataError, fit_foptd, fit_iptd, fit_soptd
-from optune.identification import Labels, check_step_data
+from optune.identification import Labels, check_step_data, sampling_interval
 from optune.identification.response import input_steps
 from optune.identification.stepfit import gain_sign
 
@@ -78,6 +78,33 @@ def test_duplicate_rows_are_averaged() -> None:
     assert data.t.size == t.size and list(data.exact) == []
     assert data.y[12] == pytest.approx(y[12] + 0.2)
     assert "duplicate readings" in data.notes[0] and "rows 13-14 at t = 12" in data.notes[0]
+
+
+def test_sampling_interval_is_the_median_of_the_positive_steps() -> None:
+    """A regular log: its step; repeated stamps (zero steps) and a gap do not move it,
+    and make the log irregular. The oracle: the middle of the sorted positive steps."""
+    regular = sampling_interval(np.arange(0.0, 50.0, 0.5))
+    assert (regular.median, regular.steps, regular.repeated) == (0.5, 99, 0)
+    assert regular.regular and regular.describe() == "0.5 s"
+    # 50 steps of 0.5 s, one gap of 7 s, 52 steps of 0.8 s, 30 repeated stamps
+    t = np.concatenate([np.arange(51) * 0.5, 32.0 + np.arange(53) * 0.8])
+    t = np.sort(np.concatenate([t, t[5:95:3]]))
+    d = np.diff(t)
+    positive = np.sort(d[d > 0.0])
+    assert np.median(d) != np.median(positive)         # the zero steps would move it
+    s = sampling_interval(t)
+    assert s.median == pytest.approx(positive[positive.size // 2], rel=1e-12)
+    assert s.median == pytest.approx(0.8)
+    assert (s.steps, s.repeated) == (103, 30)
+    assert s.longest == pytest.approx(7.0) and s.shortest == pytest.approx(0.5)
+    assert not s.regular
+    assert s.describe() == ("0.8 s: the median of 103 time steps from 0.5 to 7 s, 30 "
+                            "repeated stamps not counted")
+    # a logger's clock jitter of 2 % is a regular log
+    jitter = np.cumsum(np.r_[0.0, 0.1 * (1.0 + 0.02 * np.sin(np.arange(99)))])
+    assert sampling_interval(jitter).regular
+    with pytest.raises(DataError, match="fewer than two distinct time stamps"):
+        sampling_interval([1.0, 1.0])
 
 
 def test_time_going_back_is_refused() -> None:
