@@ -16,15 +16,18 @@ Commands
     planned and validated) or the error line (exit 2).
 ``optune fit DATA.csv --time COL --input COL --output COL [--model foptd|soptd|iptd]
 [--config T] [--out DIR] [--confidence 0.95] [--drift auto|yes|no] [--lag auto|yes|no]
-[--exact-timing] [--time-unit s|ms|min|h] [--force]``
+[--exact-timing] [--time-unit s|ms|min|h] [--input-range LO HI] [--force]``
     Fit k e^(-θs)/(τs + 1) (``soptd``: two lags or an oscillatory pair; ``iptd``: an
     integrator, its lag with ``--lag``) to a step test (CSV or TSV with a header; time in
     seconds, ``--time-unit``, or ISO date-times; a repeated stamp is one instant), print
     the fit and write DIR (default ``out/<data stem>``): ``fit.json``, ``config.yaml``
     (T, default a template for the plant's class, with the fitted plant and, for a
-    FOPTD, its uncertainty box, ready for ``optune tune``) and ``fit.png``. Bad data exit
-    2 and write nothing; a fit that is not identified exits 1 and writes no config.yaml
-    (``--force``: written, marked FORCED).
+    FOPTD, its uncertainty box, ready for ``optune tune``; ``controller.sample_time`` the
+    data's sampling interval, a suggestion said so in a comment; with ``--input-range``,
+    the actuator's range in input units, ``controller.output_limits`` about the input
+    before the step and back-calculation anti-windup) and ``fit.png``. Bad data or a bad
+    ``--input-range`` exit 2 and write nothing; a fit that is not identified exits 1 and
+    writes no config.yaml (``--force``: written, marked FORCED).
 ``optune reproduce [--out DIR]``
     The paper's reproduction: prints :func:`optune.paper.reproduction.format_report`, writes
     ``paper.json``, ``report.txt`` and the figures to DIR (default ``out/reproduce``).
@@ -253,8 +256,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "that allow for correlated residuals; write a config ready for 'optune "
                     "tune'.",
         epilog="writes DIR/fit.json, config.yaml (plant, and for a FOPTD plant.uncertainty, "
-               "from the fit) and fit.png. Exit 0 fitted and identified; 1 not identified "
-               "(a gain against the data's steady change, a lag slower than the record, a "
+               "from the fit; controller.sample_time the data's sampling interval, a "
+               "suggestion; with --input-range, controller.output_limits) and fit.png. "
+               "Exit 0 fitted and identified; 1 not identified (a gain against the data's "
+               "steady change, a lag slower than the record, a "
                "gain the data do not pin down): fit.json and fit.png are written, "
                "config.yaml only with --force (marked FORCED); 2 bad data or options "
                "(nothing written).")
@@ -295,6 +300,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true",
                    help="write config.yaml even for a fit that is not identified (marked "
                         "FORCED in config.yaml and fit.json; the exit code stays 1)")
+    p.add_argument("--input-range", nargs=2, metavar=("LO", "HI"), default=None,
+                   help="the actuator's range in input units, as logged (e.g. 0 100 for a "
+                        "valve in %%): config.yaml's controller.output_limits [LO - u0, "
+                        "HI - u0] about the input before the step, with back-calculation "
+                        "anti-windup, its tracking time by rule")
     p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser(
@@ -548,10 +558,18 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from .identification import MODEL_ROWS, Labels, fit_model
+    from .identification import MODEL_ROWS, Labels, fit_model, sampling_interval
     from .io.config import read_yaml
     from .io.fit_plot import fit_figure
-    from .io.fit_report import config_text, fit_config, fit_dict, robust_note
+    from .io.fit_report import (
+        InputRange,
+        check_input_range,
+        config_text,
+        deployed_notes,
+        fit_config,
+        fit_dict,
+        robust_note,
+    )
     from .io.format import dumps_json
     from .io.measurements import read_step_test
     from .io.plot import figure_bytes
@@ -575,6 +593,12 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     if model != "foptd" and t.size < MODEL_ROWS[model]:
         raise ParameterError(f"--model {model}: {t.size} rows in {source}, at least "
                              f"{MODEL_ROWS[model]} are needed for its parameters")
+    actuator: InputRange | None = None
+    range_warnings: list[str] = []
+    if args.input_range is not None:
+        low, high = args.input_range
+        actuator, range_warnings = check_input_range(low, high, u, name="--input-range",
+                                                     column=args.input)
     out = args.out if args.out is not None else Path("out") / args.data.stem
     with OutputDir(out) as dest:  # checked and locked before the fit, until written
         say(f"fitting {'an' if model == 'iptd' else 'a'} {model.upper()} model to {source} "
@@ -585,17 +609,23 @@ def _cmd_fit(args: argparse.Namespace) -> int:
                         lag=None if args.lag is None else choice[args.lag],
                         exact_timing=args.exact_timing)
         forced = args.force and not fit.identified
+        sampling = sampling_interval(t)  # the file's time steps (the fit has >= 10 stamps)
         columns = {"time": args.time, "input": args.input, "output": args.output}
         files: dict[str, bytes] = {
             "fit.json": dumps_json(fit_dict(fit, source=source, columns=columns,
-                                            forced=forced, time=cols.time_info())
+                                            forced=forced, time=cols.time_info(),
+                                            sampling=sampling, input_range=actuator)
                                    ).encode("utf-8"),
         }
+        notes: dict[str, str] = {}
         if fit.identified or args.force:
-            raw, _ = fit_config(fit, template, name=args.data.stem, force=forced)
+            raw, _ = fit_config(fit, template, name=args.data.stem, force=forced,
+                                sampling=sampling, input_range=actuator)
             files["config.yaml"] = config_text(
                 raw, fit, source=source, forced=forced,
-                template=None if args.config is None else str(args.config)).encode("utf-8")
+                template=None if args.config is None else str(args.config),
+                sampling=sampling, input_range=actuator).encode("utf-8")
+            notes = deployed_notes(raw, fit, sampling=sampling, input_range=actuator)
         files["fit.png"] = figure_bytes(fit_figure(fit, labels=(args.output, args.input)))
         say(f"writing {out}")
         paths = dest.publish(_bytes_writer(files), FIT_FILES)
@@ -603,6 +633,10 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     note = robust_note(fit)
     if note is not None and "config.yaml" in files:
         _out(_wrapped(f"  note: {note}"))
+    for text in notes.values():
+        _out(_wrapped(f"  note: config.yaml controller.{text}"))
+    for text in range_warnings:
+        _out(_wrapped(f"  warning: {text}"))
     if not fit.identified:
         _out(_wrapped("NOT IDENTIFIED: " + (
             "config.yaml written as forced (--force), marked FORCED; a design on it rests on "

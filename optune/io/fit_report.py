@@ -19,6 +19,20 @@ b)/ki), and a level loop's task is the load. A PID's derivative filter keeps the
 paper's ratio to the delay, tf = θ/30, but is never faster than the data's sampling
 interval (:func:`derivative_filter`).
 
+The controller as it will run (issue 21): config.yaml's ``controller.sample_time`` is the
+data's sampling interval (:func:`~optune.identification.sampling_interval`: the median of
+the positive time steps, in the config's ``units.time``, 12 significant digits), written
+as the real key so that ``optune tune`` designs a sampled controller, with a comment
+above it: it is the logging interval, a suggestion, not necessarily the controller's
+scan time (set that, or null for a continuous design). A template's own
+``sample_time`` is kept. With the actuator's range (``--input-range LO HI``, in input
+units as logged; :func:`check_input_range`) ``controller.output_limits`` is
+``[LO - u0, HI - u0]``, u0 the input before the step (the config's deviation variables:
+u = 0 at rest), and a PI or PID gets ``anti_windup: back_calculation`` with
+``tracking_time: rule`` (Tt = √(Ti·Td), Ti for a PI; Åström & Hägglund, Advanced PID
+Control, 2006, sec. 3.5): the anti-windup a PLC's PID block has, its tracking time by
+the textbook rule; a template's ``anti_windup`` is kept.
+
 A fit that is not identified (:attr:`~optune.identification.StepFit.unidentified`)
 gets no config (:func:`fit_config` refuses it) unless forced; a forced config.yaml
 says so in its first lines and fit.json has ``identified: false, forced: true``.
@@ -29,23 +43,30 @@ Pure functions returning JSON-ready objects or text; nothing is printed or writt
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping
+import math
+import textwrap
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import yaml
 
-from ..errors import ParameterError
-from ..identification import IPTDFit, StepFit
+from ..errors import ConfigError, ParameterError
+from ..identification import IPTDFit, SamplingInterval, StepFit, sampling_interval
+from ..model.discrete import Implementation
 from ..model.forms import TIME_UNITS
 from ..model.plants import FOPTD, IPTD, SOPTD, PlantBox
 from ..model.reduction import half_rule
+from ..spec import yaml_keys
 from .config import TuneConfig, parse_config
 from .format import clean_json
 
 __all__ = ["YAML_NAMES", "DEFAULT_TEMPLATE", "INTEGRATING_TEMPLATE", "FILTER_PER_DELAY",
-           "fit_dict", "uncertainty_ranges", "fit_config", "config_text", "effective_delay",
-           "derivative_filter", "template_for", "robust_note", "template_time_unit"]
+           "DEPLOYED_KEYS", "InputRange", "check_input_range", "suggested_sample_time",
+           "deployed_notes", "fit_dict", "uncertainty_ranges", "fit_config", "config_text",
+           "effective_delay", "derivative_filter", "template_for", "robust_note",
+           "template_time_unit"]
 
 #: The fitted parameters' names in the YAML (attribute -> config key; the SOPTD's two
 #: lags by their dotted path, as ``--set`` and a study sweep name them).
@@ -108,7 +129,7 @@ def derivative_filter(fit: StepFit) -> float:
     sampling interval (the median of the fit's): the controller is unlikely to run
     faster than the data were logged, and a filter faster than its samples would pass
     the noise the loop cannot act on. Three significant digits."""
-    sampling = float(np.median(np.diff(fit.t))) if fit.t.size > 1 else 0.0
+    sampling = sampling_interval(fit.t).median if fit.t.size > 1 else 0.0
     return float(f"{max(FILTER_PER_DELAY * effective_delay(fit.plant), sampling):.3g}")
 
 
@@ -124,6 +145,104 @@ def template_for(fit: StepFit) -> tuple[dict[str, Any], str]:
     return raw, DEFAULT_ORIGIN if fit.plant.order == 1 else DEFAULT_ORIGIN_HALF_RULE
 
 
+#: The keys of the controller as deployed that config.yaml may get from the data
+#: (``sample_time``) and from ``--input-range`` (the rest).
+DEPLOYED_KEYS: tuple[str, ...] = ("sample_time", "output_limits", "anti_windup",
+                                  "tracking_time")
+
+
+@dataclass(frozen=True)
+class InputRange:
+    """The actuator's range in input units, absolute as the data log the input
+    (:func:`check_input_range` checks it against the data).
+
+    Parameters
+    ----------
+    low, high : float
+        The range's ends, ``low < high``, finite.
+    """
+
+    low: float
+    high: float
+
+    def output_limits(self, u0: float) -> tuple[float, float]:
+        """``controller.output_limits``: the range in the deviation variables of the step,
+        ``(low - u0, high - u0)`` (u0 the input before the step), to 12 significant
+        digits (``100 - 22.7`` is 77.3, not 77.30000000000001)."""
+        return (float(f"{self.low - u0:.12g}") + 0.0, float(f"{self.high - u0:.12g}") + 0.0)
+
+
+def check_input_range(low: Any, high: Any, u: Sequence[float] | np.ndarray, *,
+                      name: str = "input_range", column: str = "u"
+                      ) -> tuple[InputRange, list[str]]:
+    """The actuator's range checked against the recorded input, and warnings.
+
+    Parameters
+    ----------
+    low, high : float or str
+        The range's ends in input units (as logged).
+    u : array_like
+        The recorded input, one value per data row (``u[0]`` the input before the step,
+        ``u[-1]`` the step's final input).
+    name, column : str
+        The range's and the input's names in messages (``--input-range``, the CSV's
+        column).
+
+    Returns
+    -------
+    (InputRange, list of str)
+        The range, and a warning where the recorded input leaves it.
+
+    Raises
+    ------
+    ParameterError
+        One line starting with ``name``: not two finite numbers, ``low >= high``, the
+        range not containing the input before the step (u0) or the step's final input.
+    """
+    ends = []
+    for v in (low, high):
+        try:
+            x = float(v) if not isinstance(v, bool) else math.nan
+        except (TypeError, ValueError):
+            x = math.nan
+        if not math.isfinite(x):
+            raise ParameterError(f"{name}: must be two finite numbers LO HI (the actuator's "
+                                 f"range in input units), got {low!s} {high!s}")
+        ends.append(x)
+    lo, hi = ends
+    if not lo < hi:
+        raise ParameterError(f"{name}: LO must be below HI (the actuator's range in input "
+                             f"units), got {lo:g} {hi:g}")
+    u = np.asarray(u, dtype=float)
+    for value, what in ((u[0], f"the input before the step, u0 = {u[0]:g} ('{column}', "
+                                "row 1)"),
+                        (u[-1], f"the step's final input, {u[-1]:g} ('{column}', row "
+                                f"{u.size})")):
+        if not lo <= value <= hi:
+            raise ParameterError(f"{name}: [{lo:g}, {hi:g}] must contain {what}: the "
+                                 "actuator must be able to hold it")
+    warnings = []
+    out = np.flatnonzero((u < lo) | (u > hi))
+    if out.size:
+        warnings.append(f"the recorded '{column}' leaves {name} [{lo:g}, {hi:g}] in "
+                        f"{out.size} of {u.size} rows (from row {out[0] + 1}; it spans "
+                        f"{u.min():g} to {u.max():g}): an actuator of that range could not "
+                        "have given the test's input")
+    return InputRange(lo, hi), warnings
+
+
+def suggested_sample_time(sampling: SamplingInterval, per_second: float = 1.0) -> float:
+    """The data's sampling interval as ``controller.sample_time`` in a time unit
+    (``per_second``: that unit per second), to 12 significant digits (a millisecond log's
+    0.09999999999999998 s is 0.1)."""
+    return float(f"{sampling.median * per_second:.12g}")
+
+
+def _has_integral(controller: Mapping[str, Any]) -> bool:
+    kind = controller.get("type", "pid")
+    return isinstance(kind, str) and kind.strip().lower() in ("pi", "pid")
+
+
 def robust_note(fit: StepFit) -> str | None:
     """Why ``config.yaml`` has no ``plant.uncertainty`` (None for a FOPTD, which has)."""
     if PlantBox.serves(fit.plant):
@@ -135,7 +254,9 @@ def robust_note(fit: StepFit) -> str | None:
 
 def fit_dict(fit: StepFit, *, source: str | None = None,
              columns: Mapping[str, str] | None = None, forced: bool = False,
-             time: Mapping[str, Any] | None = None) -> dict[str, Any]:
+             time: Mapping[str, Any] | None = None,
+             sampling: SamplingInterval | None = None,
+             input_range: InputRange | None = None) -> dict[str, Any]:
     """The fit as a JSON-ready mapping in the YAML names (``fit.json``).
 
     Parameters
@@ -151,8 +272,14 @@ def fit_dict(fit: StepFit, *, source: str | None = None,
     time : Mapping, optional
         How the time column was read (``data.time``: its ``unit``, the ``origin`` of
         date-time stamps, the ``rows`` read).
+    sampling : SamplingInterval, optional
+        The file's time steps (default: the fit's samples'): ``sample_time_suggested``
+        (s, :func:`suggested_sample_time`) and ``data.sampling``.
+    input_range : InputRange, optional
+        The actuator's range: ``input_range`` and ``output_limits`` (null without).
     """
     names = [YAML_NAMES[k] for k in fit.parameters]
+    steps = sampling_interval(fit.t) if sampling is None else sampling
     extra: dict[str, Any] = {}
     if isinstance(fit, IPTDFit):
         extra["lag"] = {"significant": fit.lag_chosen, "covered": fit.lag_covered}
@@ -184,10 +311,17 @@ def fit_dict(fit: StepFit, *, source: str | None = None,
         "interval_widening": fit.widening,
         "misfit": fit.misfit,
         "settled_time_constants": fit.settled,
+        "sample_time_suggested": suggested_sample_time(steps),
+        "input_range": None if input_range is None else [input_range.low, input_range.high],
+        "output_limits": None if input_range is None
+        else list(input_range.output_limits(fit.u0)),
         "data": {"file": source, "columns": dict(columns or {}), "samples": int(fit.t.size),
                  "t_start": float(fit.t[0]) if fit.t.size else None,
                  "t_end": float(fit.t[-1]) if fit.t.size else None,
-                 "time": dict(time or {"unit": "s"})},
+                 "time": dict(time or {"unit": "s"}),
+                 "sampling": {"median_s": steps.median, "shortest_s": steps.shortest,
+                              "longest_s": steps.longest, "steps": steps.steps,
+                              "repeated_stamps": steps.repeated, "regular": steps.regular}},
         **extra,
     })
 
@@ -233,9 +367,12 @@ def uncertainty_ranges(fit: StepFit) -> tuple[dict[str, list[float]], list[str]]
 
 
 def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
-               name: str | None = None, force: bool = False
+               name: str | None = None, force: bool = False,
+               sampling: SamplingInterval | None = None,
+               input_range: InputRange | None = None
                ) -> tuple[dict[str, Any], TuneConfig]:
-    """The tuning config of the fitted plant: ``template`` with ``plant`` replaced.
+    """The tuning config of the fitted plant: ``template`` with ``plant`` replaced and
+    the controller as deployed suggested by the data (the module's description).
 
     Parameters
     ----------
@@ -249,11 +386,20 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
         The config's ``name``.
     force : bool
         Write the config of a fit that is not identified.
+    sampling : SamplingInterval, optional
+        The data file's time steps (default: the fit's samples'; the same median, a
+        repeated stamp being one sample): ``controller.sample_time`` unless the template
+        has one.
+    input_range : InputRange, optional
+        The actuator's range (:func:`check_input_range`): ``controller.output_limits``
+        about the fit's u0 and, for a PI or PID without a template's ``anti_windup``,
+        back-calculation with its tracking time by rule.
 
     Returns
     -------
     (dict, TuneConfig)
-        The raw mapping (for ``config.yaml``) and the config it parses to.
+        The raw mapping (for ``config.yaml``) and the config it parses to (of the
+        controller's :data:`DEPLOYED_KEYS`, those the config layer reads).
 
     Raises
     ------
@@ -288,7 +434,38 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
     else:
         out["plant"] = fit.plant.time_scaled(per_second).to_config()
     out.update({k: v for k, v in raw.items() if k not in ("name", "plant")})
-    return out, parse_config(out)
+    controller = out.get("controller")
+    if controller is None or isinstance(controller, Mapping):  # else the parser says why
+        ctrl = dict(controller or {})
+        steps = sampling_interval(fit.t) if sampling is None else sampling
+        ctrl.setdefault("sample_time", suggested_sample_time(steps, per_second))
+        if input_range is not None:
+            ctrl["output_limits"] = list(input_range.output_limits(fit.u0))
+            if "anti_windup" not in ctrl and _has_integral(ctrl):
+                ctrl["anti_windup"] = "back_calculation"
+                ctrl.setdefault("tracking_time", "rule")
+        out["controller"] = ctrl
+    return out, _parse(out)
+
+
+def _parse(out: Mapping[str, Any]) -> TuneConfig:
+    """:func:`parse_config` of ``out``. Of the controller's :data:`DEPLOYED_KEYS`, those
+    the spec does not read yet (issue 21: until the config layer's wiring lands; then
+    this is plain ``parse_config``) are checked by the model's
+    :class:`~optune.model.discrete.Implementation` and left out of the parse."""
+    ctrl = out.get("controller")
+    if not isinstance(ctrl, Mapping):
+        return parse_config(out)
+    known = yaml_keys("controller")
+    pending = {k: ctrl[k] for k in DEPLOYED_KEYS if k in ctrl and k not in known}
+    if not pending:
+        return parse_config(out)
+    try:
+        Implementation(**pending)
+    except ParameterError as exc:
+        raise ConfigError(f"controller.{exc}") from None
+    return parse_config({**out, "controller": {k: v for k, v in ctrl.items()
+                                               if k not in pending}})
 
 
 def template_time_unit(raw: Mapping[str, Any]) -> str:
@@ -299,10 +476,75 @@ def template_time_unit(raw: Mapping[str, Any]) -> str:
     return unit.strip().lower() if isinstance(unit, str) else unit
 
 
+def deployed_notes(raw: Mapping[str, Any], fit: StepFit, *,
+                   sampling: SamplingInterval | None = None,
+                   input_range: InputRange | None = None) -> dict[str, str]:
+    """What config.yaml's controller keys as deployed mean, one sentence per key written
+    (``sample_time``; with ``input_range``, ``output_limits`` and the anti-windup):
+    config.yaml's comments above them and ``optune fit``'s notes."""
+    ctrl = raw.get("controller")
+    if not isinstance(ctrl, Mapping):
+        return {}
+    steps = sampling_interval(fit.t) if sampling is None else sampling
+    unit = template_time_unit(raw)
+    value = suggested_sample_time(steps, 1.0 / TIME_UNITS.get(unit, 1.0))
+    notes: dict[str, str] = {}
+    if "sample_time" in ctrl:
+        if ctrl["sample_time"] == value:
+            how = steps.describe() if unit != "s" else steps.irregularities()
+            how = f" ({how})" if how else ""
+            notes["sample_time"] = (
+                f"sample_time: {value:g} {unit}, the data's sampling interval{how}, as a "
+                "suggestion: the logging interval need not be the controller's scan time; "
+                "set the scan time, or null for a continuous design")
+        else:
+            kept = " (null: a continuous design)" if ctrl["sample_time"] is None else ""
+            notes["sample_time"] = (f"sample_time: the template's{kept}; the data were "
+                                    f"logged every {steps.describe()}")
+    if input_range is not None and "output_limits" in ctrl:
+        notes["output_limits"] = (
+            f"output_limits: the actuator's range [{input_range.low:g}, "
+            f"{input_range.high:g}] less u0 = {fit.u0:g}, the input before the step (the "
+            "config's deviation variables: u = 0 at rest)")
+        if ctrl.get("anti_windup") == "back_calculation" and ctrl.get("tracking_time") == \
+                "rule":
+            notes["anti_windup"] = (
+                "anti_windup: back-calculation, its tracking time by rule (sqrt(Ti Td); Ti "
+                "for a PI); clamping, or a tracking_time in s or tune, are the alternatives")
+    return notes
+
+
+def _entry(key: str, value: Any) -> str:
+    """``key: value`` as YAML: a collection of scalars in flow style (``[lo, hi]``), as
+    one ``yaml.safe_dump(default_flow_style=None)`` of the whole config writes it."""
+    flow = None if isinstance(value, (Mapping, list, tuple)) else False
+    return yaml.safe_dump({key: value}, sort_keys=False, default_flow_style=flow)
+
+
+def _body(raw: Mapping[str, Any], comments: Mapping[str, str]) -> str:
+    """``raw`` as YAML, the controller section in block style with ``comments`` above
+    its keys."""
+    parts = []
+    for key, value in raw.items():
+        if key == "controller" and isinstance(value, Mapping) and value:
+            parts.append("controller:\n")
+            for k, v in value.items():
+                if k in comments:
+                    parts += [f"  # {line}\n" for line in textwrap.wrap(
+                        comments[k] + ".", 86, break_on_hyphens=False)]
+                parts.append(textwrap.indent(_entry(k, v), "  "))
+        else:
+            parts.append(_entry(key, value))
+    return "".join(parts)
+
+
 def config_text(raw: Mapping[str, Any], fit: StepFit, *, source: str | None = None,
-                template: str | None = None, forced: bool = False) -> str:
+                template: str | None = None, forced: bool = False,
+                sampling: SamplingInterval | None = None,
+                input_range: InputRange | None = None) -> str:
     """``config.yaml``: a comment header on where the plant came from, then ``raw``
-    (``forced``: first, that the fit is not identified and the config was forced)."""
+    (``forced``: first, that the fit is not identified and the config was forced), the
+    controller's keys as deployed with :func:`deployed_notes` as comments above them."""
     pct = f"{100 * fit.confidence:g} %"
     note = robust_note(fit)
     if note is None:
@@ -328,5 +570,5 @@ def config_text(raw: Mapping[str, Any], fit: StepFit, *, source: str | None = No
                     f"units.time, {unit}.")
     head += [f"# note: {n}" for n in fit.notes]
     head += [f"# verdict: {v}" for v in fit.verdicts]
-    body = yaml.safe_dump(clean_json(raw), sort_keys=False, default_flow_style=None)
-    return "\n".join(head) + "\n" + body
+    comments = deployed_notes(raw, fit, sampling=sampling, input_range=input_range)
+    return "\n".join(head) + "\n" + _body(clean_json(raw), comments)
