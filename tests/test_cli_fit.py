@@ -592,27 +592,24 @@ def test_config_gets_the_sample_time_and_the_actuator_range(
     text = (out / "config.yaml").read_text(encoding="utf-8")
     raw = yaml.safe_load(text)
     ctrl = raw["controller"]
-    assert ctrl["sample_time"] == pytest.approx(dt * per_second, rel=1e-11)
-    assert ctrl["output_limits"] == pytest.approx([0.0 - u0, 100.0 - u0], abs=1e-12)
-    assert ctrl["output_limits"][0] <= 0.0 <= ctrl["output_limits"][1]
-    assert ctrl["anti_windup"] == "back_calculation" and ctrl["tracking_time"] == "rule"
+    # an FOPTD fit writes its box, and a sampled controller is not tuned on a box yet: the
+    # design is continuous, the sampling interval and the limits are said in the comment
+    assert raw["plant"]["uncertainty"] is not None
+    assert ctrl["sample_time"] is None
+    assert "output_limits" not in ctrl and "anti_windup" not in ctrl
     assert ctrl["type"] == ("pid" if unit == "s" else "pi")
-    # the comment above the key says what it is, and how the irregular log was read
     lines = text.splitlines()
-    at = lines.index(f"  sample_time: {ctrl['sample_time']}")
-    comment = " ".join(line.strip("# ") for line in lines[at - 4:at] if line.startswith("  #"))
-    assert "the data's sampling interval" in comment
-    assert "the logging interval need not be the controller's scan time" in comment
-    assert f"the median of {int(np.count_nonzero(d > 0.0))} time steps" in comment
-    assert f"{int(np.count_nonzero(d == 0.0))} repeated stamps not counted" in comment
-    assert "  # output_limits: the actuator's range [0, 100] less u0 = 40" in text
+    at = lines.index("  sample_time: null")
+    comment = " ".join(line.strip("# ") for line in lines[at - 5:at] if line.startswith("  #"))
+    assert f"the data were logged every {dt * per_second:g} {unit}" in comment
+    assert "not yet tuned on the fitted box" in comment
+    assert (f"output_limits [{0.0 - u0:g}, {100.0 - u0:g}]") in comment
     assert "note: config.yaml controller.sample_time:" in printed
-    assert "note: config.yaml controller.output_limits:" in printed
     assert "warning" not in printed
     doc = json.loads((out / "fit.json").read_text())
     assert doc["sample_time_suggested"] == pytest.approx(dt, rel=1e-11)   # s, as fit.json
     assert doc["input_range"] == [0.0, 100.0] and doc["u0"] == u0
-    assert doc["output_limits"] == ctrl["output_limits"]
+    assert doc["output_limits"] == pytest.approx([0.0 - u0, 100.0 - u0], abs=1e-12)
     assert doc["data"]["sampling"]["regular"] is False
     # the rest of the config loads as it did
     assert _load(out / "config.yaml").plant.k == doc["plant"]["gain"]
@@ -624,8 +621,9 @@ def test_without_input_range_only_the_sample_time(tmp_path: Path) -> None:
     assert main(["fit", str(THERMAL), *ARGS, "--out", str(out), "-q"]) == 0
     t, _ = _file_columns(THERMAL)
     ctrl = read_yaml(out / "config.yaml")["controller"]
-    assert ctrl == {"type": "pid", "derivative_filter": 1.0,
-                    "sample_time": float(np.median(np.diff(t)))}
+    assert ctrl == {"type": "pid", "derivative_filter": 1.0, "sample_time": None}  # boxed
+    assert f"logged every {float(np.median(np.diff(t))):g} s" in (
+        out / "config.yaml").read_text(encoding="utf-8")
     doc = json.loads((out / "fit.json").read_text())
     assert doc["input_range"] is None and doc["output_limits"] is None
     assert doc["data"]["sampling"]["regular"] is True
@@ -646,7 +644,8 @@ def test_a_templates_controller_is_kept(tmp_path: Path) -> None:
     ctrl = yaml.safe_load(text)["controller"]
     assert ctrl == {"type": "pd", "derivative_filter": 2.0, "sample_time": 0.25,
                     "output_limits": [-5.0, 20.0]}          # u0 = 0
-    assert "  # sample_time: the template's; the data were logged every 1 s." in text
+    assert "  # sample_time: the template's; the data were logged every 1 s; the fitted" in text
+    assert "uncertainty" not in yaml.safe_load(text)["plant"]   # sampled: the nominal plant
 
 
 @pytest.mark.parametrize("values, match", [

@@ -417,7 +417,7 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
         out["name"] = name if name is not None else raw["name"]
     # the fit is in seconds; the template's times are in its units.time
     per_second = 1.0 / TIME_UNITS.get(template_time_unit(raw), 1.0)
-    if PlantBox.serves(fit.plant):
+    if PlantBox.serves(fit.plant) and not _sampled(raw):
         ranges, _ = uncertainty_ranges(fit)
         old_plant = raw.get("plant")
         old: Mapping[str, Any] = old_plant if isinstance(old_plant, Mapping) else {}
@@ -438,8 +438,11 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
     if controller is None or isinstance(controller, Mapping):  # else the parser says why
         ctrl = dict(controller or {})
         steps = sampling_interval(fit.t) if sampling is None else sampling
-        ctrl.setdefault("sample_time", suggested_sample_time(steps, per_second))
-        if input_range is not None:
+        if _boxed(out):   # a sampled controller is not tuned on a box yet: a continuous one
+            ctrl.setdefault("sample_time", None)
+        else:
+            ctrl.setdefault("sample_time", suggested_sample_time(steps, per_second))
+        if input_range is not None and ctrl.get("sample_time") is not None:
             ctrl["output_limits"] = list(input_range.output_limits(fit.u0))
             if "anti_windup" not in ctrl and _has_integral(ctrl):
                 ctrl["anti_windup"] = "back_calculation"
@@ -476,6 +479,19 @@ def template_time_unit(raw: Mapping[str, Any]) -> str:
     return unit.strip().lower() if isinstance(unit, str) else unit
 
 
+def _sampled(raw: Mapping[str, Any]) -> bool:
+    """True if the template asks for a sampled controller (its ``controller.sample_time``):
+    the fitted box is then not written (a sampled controller is not tuned on a box yet)."""
+    ctrl = raw.get("controller")
+    return isinstance(ctrl, Mapping) and ctrl.get("sample_time") is not None
+
+
+def _boxed(raw: Mapping[str, Any]) -> bool:
+    """True if the config's plant carries an uncertainty box (robust tuning)."""
+    plant = raw.get("plant")
+    return isinstance(plant, Mapping) and plant.get("uncertainty") is not None
+
+
 def deployed_notes(raw: Mapping[str, Any], fit: StepFit, *,
                    sampling: SamplingInterval | None = None,
                    input_range: InputRange | None = None) -> dict[str, str]:
@@ -489,7 +505,17 @@ def deployed_notes(raw: Mapping[str, Any], fit: StepFit, *,
     unit = template_time_unit(raw)
     value = suggested_sample_time(steps, 1.0 / TIME_UNITS.get(unit, 1.0))
     notes: dict[str, str] = {}
-    if "sample_time" in ctrl:
+    if _boxed(raw) and ctrl.get("sample_time") is None:
+        limits = ("" if input_range is None else
+                  f"; the actuator's range [{input_range.low:g}, {input_range.high:g}] would "
+                  f"be output_limits [{input_range.low - fit.u0:g}, "
+                  f"{input_range.high - fit.u0:g}]")
+        notes["sample_time"] = (
+            f"sample_time: null (a continuous design): the data were logged every "
+            f"{value:g} {unit}, but the controller as deployed is not yet tuned on the "
+            f"fitted box; for a sampled design on the nominal plant set the scan time and "
+            f"drop plant.uncertainty{limits}")
+    elif "sample_time" in ctrl:
         if ctrl["sample_time"] == value:
             how = steps.describe() if unit != "s" else steps.irregularities()
             how = f" ({how})" if how else ""
@@ -499,8 +525,11 @@ def deployed_notes(raw: Mapping[str, Any], fit: StepFit, *,
                 "set the scan time, or null for a continuous design")
         else:
             kept = " (null: a continuous design)" if ctrl["sample_time"] is None else ""
+            box = ("; the fitted box is not written as plant.uncertainty (a sampled "
+                   "controller is not yet tuned on a box)" if ctrl["sample_time"] is not None
+                   and PlantBox.serves(fit.plant) else "")
             notes["sample_time"] = (f"sample_time: the template's{kept}; the data were "
-                                    f"logged every {steps.describe()}")
+                                    f"logged every {steps.describe()}{box}")
     if input_range is not None and "output_limits" in ctrl:
         notes["output_limits"] = (
             f"output_limits: the actuator's range [{input_range.low:g}, "
