@@ -24,7 +24,7 @@ from ..errors import ConfigError
 from ..io import TuneConfig, apply_overrides, parse_config
 from ..io.config import one_line, parse_plant
 from ..rules import applicable
-from ..spec import BASELINE_NAMES
+from ..spec import BASELINE_NAMES, FIELD, IMPLEMENTATION_KEYS
 from ..validation import show_value
 from .schema import DELAY_RATIO, UNCERTAINTY_FIELDS, StudySpec, parse_study, ratio_time_constant
 
@@ -161,6 +161,12 @@ def _fingerprint(point_cfg: TuneConfig, study: StudySpec) -> str:
     # so do the constraints added since (the frequency specifications) when not given
     for key in [k for k, v in d["constraints"].items() if v is None and k not in _ID_CONSTRAINTS]:
         d["constraints"].pop(key)
+    # and the controller as deployed, and the step sizes, at their defaults (continuous)
+    for section, keys in (("controller", IMPLEMENTATION_KEYS),
+                          ("objective", ("setpoint_step", "load_step"))):
+        for key in keys:
+            if d[section].get(key) == FIELD[key].default:
+                d[section].pop(key, None)
     # the units change no number of a point (the spans are display only, and the tuner is
     # invariant under a change of time unit): never part of its id
     d.pop("units", None)
