@@ -14,7 +14,10 @@
    improved-SIMC PID start; its time and objective as ratios to tune's;
 4. one line per plant class beyond the FOPTD (the shipped configs/soptd.yaml,
    iptd_level.yaml, rhp_zero.yaml): first call and warm-cache median, and the ratio of
-   that median to the paper config's warm median in the same run.
+   that median to the paper config's warm median in the same run;
+5. the paper config as deployed (issue 21): sampled at 0.05 s, and sampled with the
+   output limited to [-2, 2] and back-calculation by rule (target: warm <= 1 s), with
+   the ratio to the continuous tune of the same run.
 
 The machine's load average is printed first and last (the figures are wall times).
 
@@ -158,6 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--config", default=str(ROOT / "configs" / "paper.yaml"))
     ap.add_argument("--no-scipy", action="store_true", help="skip the scipy comparison")
     ap.add_argument("--no-classes", action="store_true", help="skip the other plant classes")
+    ap.add_argument("--no-deployed", action="store_true",
+                    help="skip the controller as deployed")
     a = ap.parse_args(argv)
     print(f"bench_tune: {load()}")
     cfg = load_config(a.config)
@@ -232,6 +237,27 @@ def main(argv: list[str] | None = None) -> int:
                   f"warm {fmt(times_c)}; {med_c / med:.1f}x the paper's; verified "
                   f"{res_c.verified}, {res_c.spec.criterion.upper()} "
                   f"{res_c.objective_exact:.6g}, Padé({res_c.pade_order})")
+    # 5. the controller as deployed (issue 21)
+    if not a.no_deployed:
+        print("\n5. the paper config as deployed (Ts = 0.05 s), incl. the exact hybrid "
+              "verification; the continuous tune of the same run for scale")
+        cases = {"sampled": ["controller.sample_time=0.05"],
+                 "sampled, limits [-2, 2], back-calculation by rule":
+                     ["controller.sample_time=0.05", "controller.output_limits=[-2, 2]",
+                      "controller.anti_windup=back_calculation"]}
+        for label, sets in cases.items():
+            cfg_d = load_config(a.config, overrides=sets)
+            t0 = time.perf_counter()
+            tune_config(cfg_d)
+            t_d = time.perf_counter() - t0
+            times_d, res_d = timed(lambda cfg_d=cfg_d: tune_config(cfg_d), a.repeats)
+            med_d = statistics.median(times_d)
+            dep = res_d.deployed
+            print(f"   {label}: first {t_d:.2f} s; warm {fmt(times_d)}; {med_d / med:.1f}x "
+                  f"the continuous tune (of which deployed stage "
+                  f"{dep.wall_time_s if dep else math.nan:.2f} s); verified {res_d.verified}, "
+                  f"ITAE {res_d.objective_exact:.6g} (continuous optimum as deployed "
+                  f"{dep.row('continuous optimum as deployed').check.objective if dep else math.nan:.6g})")
     print(f"\nbench_tune: {load()}")
     return 0
 

@@ -260,9 +260,11 @@ class PID:
             return self.kp + self.ki / s + self.kd * s / (self.tf * s + 1.0)
 
     # ------------------------------------------------------------------ python-control
-    def to_control(self) -> Any:
+    def to_control(self, sample_time: float | None = None,
+                   discretisation: str = "backward") -> Any:
         """The feedback path C(s) = kp + ki/s + kd s/(tf s + 1) as a python-control
-        ``TransferFunction`` (:meth:`feedback_tf`; u = -C(s) y for r = 0).
+        ``TransferFunction`` (:meth:`feedback_tf`; u = -C(s) y for r = 0); with a
+        ``sample_time``, the sampled controller's C(z) as a discrete-time one (dt = Ts).
 
         The structure decides the degree: P kp, PI (kp s + ki)/s, PD (kp tf + kd) s + kp
         over tf s + 1, PID ((kp tf + kd) s^2 + (kp + ki tf) s + ki)/(tf s^2 + s). With
@@ -270,13 +272,29 @@ class PID:
         denominator's), as python-control allows. Setpoint weights do not enter it
         (:meth:`to_control_2dof`).
 
+        Parameters
+        ----------
+        sample_time : float, optional
+            Ts > 0 (s): the difference equations of the controller as deployed
+            (:func:`optune.model.discrete.discretise`, without saturation:
+            :meth:`optune.model.discrete.DiscretePID.to_control`).
+        discretisation : {"backward", "tustin"}
+            Of the sampled controller's integral and derivative filter.
+
         Raises
         ------
         OptionalDependencyError
             If python-control is not installed.
+        ParameterError
+            ``sample_time`` <= 0 or not finite, an unknown discretisation.
         """
         from .interop import import_control
 
+        if sample_time is not None:
+            from .discrete import Implementation, discretise   # discrete builds on PID
+
+            impl = Implementation(sample_time=sample_time, discretisation=discretisation)
+            return discretise(self, impl).to_control()
         ct = import_control("PID.to_control")
         num, den = self.feedback_tf()
         return ct.tf(num, den)

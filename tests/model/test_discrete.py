@@ -250,3 +250,24 @@ def test_frequency_response_is_python_controls_on_the_unit_circle(disc):
     # and it tends to the continuous C(jw) as w Ts -> 0
     assert c.frequency_response(0.01) == pytest.approx(PAPER_PID.frequency_response(0.01),
                                                        rel=1e-3)
+
+
+def test_pid_to_control_of_a_sampled_controller_is_the_textbook_discretisation():
+    """PID.to_control(Ts): backward = kp + ki/s by forward Euler (I_k+1 = I_k + ki Ts e_k)
+    + kd s/(tf s + 1) by backward differences; tustin = the bilinear transform of C(s);
+    python-control's c2d as the oracle, compared on the unit circle."""
+    ct = pytest.importorskip("control")
+
+    pid = PID(2.598, 2.308, 0.287, 0.01)
+    Ts = 0.05
+    w = np.linspace(0.1, 0.99 * np.pi / Ts, 50)
+    ref_b = (ct.tf([pid.kp], [1.0]) + ct.c2d(ct.tf([pid.ki], [1.0, 0.0]), Ts, "euler")
+             + ct.c2d(ct.tf([pid.kd, 0.0], [pid.tf, 1.0]), Ts, "backward_diff"))
+    ref_t = ct.c2d(pid.to_control(), Ts, "tustin")
+    for disc, ref in (("backward", ref_b), ("tustin", ref_t)):
+        got = pid.to_control(Ts, disc)
+        assert got.dt == Ts
+        np.testing.assert_allclose(got(np.exp(1j * w * Ts)), ref(np.exp(1j * w * Ts)),
+                                   rtol=1e-9)
+    with pytest.raises(ParameterError, match="^sample_time:"):
+        pid.to_control(0.0)
