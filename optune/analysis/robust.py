@@ -35,7 +35,7 @@ from ..model.plants import FOPTD, Plant, PlantBox
 from ..spec import CONSTRAINT_KEYS, TuneSpec
 from .verification import LoopFigures, Verification, excess, measure, verify
 
-__all__ = ["NEAR", "SEARCH_STARTS", "SEARCH_EVALUATIONS", "PlantCheck", "PlantSet",
+__all__ = ["NEAR", "SEARCH_STARTS", "SEARCH_EVALUATIONS", "Checker", "PlantCheck", "PlantSet",
            "QUANTITIES", "RobustVerification", "excesses", "screen_set", "verify_set"]
 
 #: The constraint quantities, in the order reports list them.
@@ -214,9 +214,16 @@ class RobustVerification:
         return max(cons, key=lambda vc: vc[0])[1] if cons else None
 
 
-def _check(plant: FOPTD, how: str, pid: PID, spec: TuneSpec) -> PlantCheck:
+#: How one plant is verified: (plant, pid, spec) -> Verification. The default is
+#: :func:`~optune.analysis.verification.verify` (the exact delay); the controller as
+#: deployed passes the exact hybrid loop's (:func:`optune.tuning.deployed.verify_deployed`).
+Checker = Callable[[FOPTD, PID, TuneSpec], Verification]
+
+
+def _check(plant: FOPTD, how: str, pid: PID, spec: TuneSpec,
+           checker: Checker | None = None) -> PlantCheck:
     try:
-        ver = verify(plant, pid, spec)
+        ver = (verify if checker is None else checker)(plant, pid, spec)
     except ParameterError as exc:     # e.g. a neutral ideal-derivative loop
         raise ParameterError(f"{exc} (plant k = {plant.k:g}, tau = {plant.tau:g}, "
                              f"theta = {plant.theta:g})") from None
@@ -225,7 +232,8 @@ def _check(plant: FOPTD, how: str, pid: PID, spec: TuneSpec) -> PlantCheck:
 
 def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
                design: Sequence[FOPTD] = (), grid: bool = True, search: bool | str = True,
-               progress: Callable[[str], None] | None = None) -> RobustVerification:
+               progress: Callable[[str], None] | None = None,
+               checker: Checker | None = None) -> RobustVerification:
     """Check ``pid`` on every plant of ``pset`` (and ``design``) on the exact delay.
 
     Parameters
@@ -247,6 +255,9 @@ def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
         only if no plant of the grid fails (a failing grid already gives the tuner its
         cuts). Without them the result may only be used as an intermediate check: it is
         never ``verified`` when a box is present.
+    checker : callable, optional
+        How each plant is verified (:data:`Checker`; default the exact delay's
+        :func:`~optune.analysis.verification.verify`).
 
     Returns
     -------
@@ -255,7 +266,7 @@ def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
     grid_plants = pset.grid_plants() if grid else ()
     plants = list(pset.base_plants()) + [(p, "design") for p in design] + \
         [(p, "grid") for p in grid_plants]
-    checks = [_check(p, how, pid, spec) for p, how in _unique(plants)]
+    checks = [_check(p, how, pid, spec, checker) for p, how in _unique(plants)]
     n_searches = n_evals = 0
     box = pset.box
     if not grid:
@@ -275,7 +286,7 @@ def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
             ranked = sorted((c for c in checks if c.how == "grid" or c.how == "vertex"),
                             key=value, reverse=True)[:SEARCH_STARTS]
             for start in ranked:
-                found, evals = _maximise(box, start.plant, pid, spec, value)
+                found, evals = _maximise(box, start.plant, pid, spec, value, checker)
                 n_searches += 1
                 n_evals += evals
                 checks += found
@@ -307,7 +318,8 @@ def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
         search_evaluations=n_evals)
 
 
-def screen_set(pset: PlantSet, pid: PID, spec: TuneSpec) -> tuple[RobustVerification, bool]:
+def screen_set(pset: PlantSet, pid: PID, spec: TuneSpec, checker: Checker | None = None
+               ) -> tuple[RobustVerification, bool]:
     """``pid`` on the base plants of ``pset``; where it passes there, on the whole set.
 
     The way robust tuning checks the rules and the nominal optimum: a controller that
@@ -329,20 +341,21 @@ def screen_set(pset: PlantSet, pid: PID, spec: TuneSpec) -> tuple[RobustVerifica
         set without a box): only then can the controller be robustly feasible.
     """
     spec = replace(spec, horizon=pset.horizon(spec))
-    rv = verify_set(pset, pid, spec, grid=False, search=False)
+    rv = verify_set(pset, pid, spec, grid=False, search=False, checker=checker)
     if rv.violations or pset.box is None:
         return rv, pset.box is None
-    return verify_set(pset, pid, spec, search=True), True
+    return verify_set(pset, pid, spec, search=True, checker=checker), True
 
 
 def _maximise(box: PlantBox, start: FOPTD, pid: PID, spec: TuneSpec,
-              value: Callable[[PlantCheck], float]) -> tuple[list[PlantCheck], int]:
+              value: Callable[[PlantCheck], float], checker: Checker | None = None
+              ) -> tuple[list[PlantCheck], int]:
     """Bounded Nelder-Mead on -value over the box's unit cube, from ``start``: the best
     plant found and every failing plant met, as ``search`` checks, and the evaluations."""
     seen: list[PlantCheck] = []
 
     def f(u: np.ndarray) -> float:
-        c = _check(box.at(u.tolist()), "search", pid, spec)
+        c = _check(box.at(u.tolist()), "search", pid, spec, checker)
         seen.append(c)
         v = value(c)
         return -v if math.isfinite(v) else -1e12

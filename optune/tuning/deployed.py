@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -381,12 +381,20 @@ def _penalised(prob: _Problem, pid: PID, impl: Implementation, J_ref: float,
     the overshoot in points aimed :data:`OVERSHOOT_MARGIN` inside its bound, the others
     relative; the Td bounds of the Padé tuner); unstable or non-finite loops 1e3 + ...
     (the polish's objective)."""
+    J, viol = _parts(prob, pid, impl, J_ref, fracs)
+    return J + PENALTY * viol
+
+
+def _parts(prob: _Problem, pid: PID, impl: Implementation, J_ref: float,
+           fracs: Sequence[float]) -> tuple[float, float]:
+    """(J/J_ref, the summed excesses) of :func:`_penalised`; a loop that fails outright
+    (unstable: 1e3 + its spectral radius; not simulable or not finite: 1e6) as (that, 0)."""
     try:
         rho = sampled_loop(prob.plant, pid, impl).spectral_radius
     except ParameterError:
-        return 1e6
+        return 1e6, 0.0
     if not rho < 1.0:
-        return 1e3 + rho
+        return 1e3 + rho, 0.0
     viol = 0.0
     given = prob.spec.constraints.given()
     freq = [(c, lim) for c, lim in given if c.scope == "frequency"]
@@ -427,18 +435,25 @@ def _penalised(prob: _Problem, pid: PID, impl: Implementation, J_ref: float,
             viol += max(0.0, 1.0 - td / prob.td_min)
     J = _objective_of(prob, mets)
     if not (math.isfinite(J) and math.isfinite(viol)):
-        return 1e6
-    return J / J_ref + PENALTY * viol
+        return 1e6, 0.0
+    return J / J_ref, viol
 
 
 def _polish(prob: _Problem, var: _Vars, x0: np.ndarray, J_ref: float,
-            fracs: Sequence[float]) -> np.ndarray:
+            fracs: Sequence[float], evals_per_var: int = NM_EVALS_PER_VAR) -> np.ndarray:
     """Nelder-Mead on the penalised exact objective, in the bounded variables."""
+    return _nelder_mead(var, x0, lambda pid, impl: _penalised(prob, pid, impl, J_ref, fracs),
+                        evals_per_var)
+
+
+def _nelder_mead(var: _Vars, x0: np.ndarray,
+                 fun: Callable[[PID, Implementation], float],
+                 evals_per_var: int = NM_EVALS_PER_VAR) -> np.ndarray:
+    """Bounded Nelder-Mead on ``fun`` of the controller, in the variables of ``var``."""
     lo, hi = var.lo_hi()
 
     def f(x: np.ndarray) -> float:
-        pid, impl = var.of_x(np.clip(x, lo, hi))
-        return _penalised(prob, pid, impl, J_ref, fracs)
+        return fun(*var.of_x(np.clip(x, lo, hi)))
 
     n = x0.size
     simplex = [x0]
@@ -449,7 +464,7 @@ def _polish(prob: _Problem, var: _Vars, x0: np.ndarray, J_ref: float,
         simplex.append(y)
     res = minimize(f, x0, method="Nelder-Mead", bounds=list(zip(lo, hi, strict=True)),
                    options={"initial_simplex": np.array(simplex), "xatol": 1e-6,
-                            "fatol": 1e-9, "maxfev": NM_EVALS_PER_VAR * n,
+                            "fatol": 1e-9, "maxfev": evals_per_var * n,
                             "adaptive": n > 3})
     return np.clip(np.asarray(res.x, dtype=float), lo, hi)
 
