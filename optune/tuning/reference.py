@@ -14,6 +14,14 @@ check of the winner. It uses nothing of the robust tuner (:mod:`optune.tuning.ro
 or of the searches of :func:`optune.analysis.robust.verify_set`, which only reports the
 ground truth on its answer.
 
+The controller as deployed (sampled, saturating, with anti-windup; issue 21) is checked by
+:func:`global_search_deployed`: differential evolution and Nelder-Mead on a penalised
+objective written from the exact hybrid simulation
+(:func:`optune.analysis.deployed.simulate_deployed`), the linear sampled loop's poles
+(:func:`~optune.analysis.deployed.sampled_loop`) and its M_s on the unit circle
+(:func:`~optune.analysis.deployed.sampled_sensitivity`) alone: nothing of the deployed
+NLP (:mod:`optune.tuning.deployed_nlp`) or of :func:`optune.tuning.deployed.tune_deployed`.
+
 References
 ----------
 .. [1] R. Storn, K. Price, "Differential evolution - a simple and efficient heuristic for
@@ -23,23 +31,35 @@ References
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import numbers
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
+from ..analysis.deployed import sampled_loop, sampled_sensitivity, simulate_deployed
 from ..analysis.frequency import frequency_metrics
 from ..analysis.metrics import step_metrics
 from ..analysis.robust import PlantSet, RobustVerification, excesses, verify_set
 from ..analysis.simulation import simulate
-from ..analysis.verification import LoopFigures, excess, measure, objective_of, verify
+from ..analysis.verification import (
+    OVERSHOOT_TOL_PCT,
+    RELATIVE_TOL,
+    LoopFigures,
+    excess,
+    measure,
+    objective_of,
+    verify,
+)
 from ..errors import ParameterError
 from ..model.controller import PID
+from ..model.discrete import Implementation
 from ..model.plants import FOPTD, Plant, PlantBox
-from ..spec import CONSTRAINTS, TuneSpec
+from ..spec import CONSTRAINTS, CRITERIA, RESPONSES, TuneSpec
 
-__all__ = ["GlobalOptimum", "RobustOptimum", "global_search", "global_search_set"]
+__all__ = ["DeployedOptimum", "GlobalOptimum", "RobustOptimum", "global_search",
+           "global_search_deployed", "global_search_set"]
 
 
 @dataclass(frozen=True)
@@ -746,3 +766,244 @@ def _shrink_factor(ok) -> float | None:
         else:
             hi_a = mid
     return lo_a
+
+
+# ============================================================================ as deployed
+#: Penalised value of a candidate whose sampled loop is unstable, whose criterion is not
+#: finite or that the simulator refuses.
+_DEPLOYED_FAILED = 1e3
+
+
+@dataclass(frozen=True)
+class DeployedOptimum:
+    """Result of :func:`global_search_deployed`.
+
+    Attributes
+    ----------
+    x : tuple of float
+        The decision vector of the answer (in the coordinates of ``bounds``).
+    pid : PID
+        Its gains and setpoint weights.
+    implementation : Implementation
+        Its implementation (e.g. a tuned tracking time).
+    objective : float
+        Its criterion on the exact hybrid loop at the first step size (unpenalised).
+    overshoot_pct : float
+        Its largest overshoot over the step sizes (setpoint; nan for a load step).
+    ms : float or None
+        Its M_s on the unit circle (where ``max_sensitivity`` is given).
+    feasible : bool
+        True if ``x`` is the best point evaluated that meets every constraint (stable
+        sampled loop, finite criterion, the bounds within the verification's tolerances);
+        False if no evaluated point did (``x`` is then the search's winner).
+    evaluations : int
+        Candidates evaluated (each: one linear loop, a simulation per step size, and M_s
+        where bounded).
+    refused : int
+        Of those, candidates that ``candidate`` or the simulator refused (a
+        ParameterError: scored as failed).
+    """
+
+    x: tuple[float, ...]
+    pid: PID
+    implementation: Implementation
+    objective: float
+    overshoot_pct: float
+    ms: float | None
+    feasible: bool
+    evaluations: int
+    refused: int
+
+
+def _count(name: str, value: object, low: int) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) \
+            or value < low:
+        raise ParameterError(f"{name}: must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def _at_least(name: str, value: object, low: float) -> float:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) \
+            or not (math.isfinite(float(value)) and float(value) >= low):
+        raise ParameterError(f"{name}: must be a finite number >= {low:g}, got {value!r}")
+    return float(value)
+
+
+def global_search_deployed(
+    plant: Plant,
+    candidate: Callable[[np.ndarray], tuple[PID, Implementation]],
+    bounds: Sequence[tuple[float, float]],
+    *,
+    criterion: str = "itae",
+    scenario: str = "setpoint",
+    sizes: Sequence[float] = (1.0,),
+    max_overshoot_pct: float | None = None,
+    max_sensitivity: float | None = None,
+    horizon: float | None = None,
+    seed: int = 1,
+    maxiter: int = 60,
+    popsize: int = 15,
+    penalty: float = 10.0,
+    inside: float = 5e-4,
+    nm_evaluations: int = 2000,
+) -> DeployedOptimum:
+    """An independent reference optimum of a sampled, saturating controller on the exact
+    hybrid loop.
+
+    Independent of the deployed tuner: every number comes from
+    :func:`~optune.analysis.deployed.simulate_deployed` (the exact hybrid simulation,
+    between samples too), :func:`~optune.analysis.deployed.sampled_loop` (the linear
+    sampled loop's poles) and :func:`~optune.analysis.deployed.sampled_sensitivity`
+    (M_s on the unit circle); no CasADi, no Padé model, nothing of
+    :mod:`optune.tuning.deployed_nlp` or :mod:`optune.tuning.deployed`.
+
+    Method: scipy's ``differential_evolution`` (seeded, Sobol initialisation, ``popsize``
+    x the number of variables per generation, ``maxiter`` generations, no polish) over
+    ``bounds``, then bounded Nelder-Mead (``nm_evaluations`` at most) from its winner,
+    both on the penalised objective
+
+        J + penalty (max(0, OS - (OS_max - inside)) + max(0, 100 (M_s/M_s,max - 1) + inside))
+
+    J the criterion at the first of ``sizes``, OS the largest overshoot (%) over
+    ``sizes`` (the continuous output, between samples), each term only where its bound is
+    given: penalised from ``inside`` (percentage points) inside the bound on, so the
+    winner lies inside it. A candidate whose linear sampled loop has a pole on or outside
+    the unit circle, whose criterion is not finite or which the simulator refuses scores
+    1e3. With output limits only the linear loop's poles are checked (a limit cycle shows
+    in J over the horizon).
+
+    The answer is the best point evaluated (unpenalised J) that is feasible: stable, J
+    finite, OS <= OS_max + :data:`~optune.analysis.verification.OVERSHOOT_TOL_PCT` and
+    M_s <= M_s,max (1 + :data:`~optune.analysis.verification.RELATIVE_TOL`), the
+    tolerances a tuned result is verified with; so it is a reference for the same problem.
+
+    Parameters
+    ----------
+    plant : FOPTD, SOPTD, IPTD or RationalPlant
+    candidate : callable
+        ``candidate(x) -> (pid, implementation)``: the controller of a decision vector x
+        (e.g. gains, a setpoint weight, log10 of a tracking time). The implementation must
+        be sampled (checked at the centre of the box). A ParameterError it or the
+        simulator raises for some x scores that x as failed (counted in ``refused``).
+    bounds : sequence of (lo, hi)
+        One finite (lo < hi) per variable of x.
+    criterion : {"ise", "iae", "itae", "itse"}
+    scenario : {"setpoint", "disturbance"}
+        A setpoint step, or a load step at the plant input.
+    sizes : sequence of float
+        Step sizes simulated (the first the criterion's; with output limits the response
+        is not proportional to the size, so a bound is checked at each).
+    max_overshoot_pct : float, optional
+        Overshoot bound in % (>= 0), setpoint scenario only.
+    max_sensitivity : float, optional
+        Bound on the sampled loop's M_s (>= 1).
+    horizon : float, optional
+        Simulation horizon in s (default :func:`~optune.model.plants.default_horizon`).
+    seed, maxiter, popsize : int
+        Differential-evolution settings.
+    penalty, inside : float
+        Weight of the penalty per percentage point, and how far inside a bound it starts
+        (percentage points; both >= 0).
+    nm_evaluations : int
+        Nelder-Mead evaluations at most.
+
+    Returns
+    -------
+    DeployedOptimum
+
+    Raises
+    ------
+    ParameterError
+        One line naming the argument: bounds, criterion, scenario, sizes, an overshoot
+        bound with a load step, a bound or setting out of its range.
+    """
+    lo = np.array([float(b[0]) for b in bounds], dtype=float)
+    hi = np.array([float(b[1]) for b in bounds], dtype=float)
+    if lo.size == 0 or not np.all(np.isfinite(lo) & np.isfinite(hi) & (lo < hi)):
+        raise ParameterError(f"bounds: must be one finite (lo, hi) with lo < hi per "
+                             f"variable, got {list(bounds)}")
+    if criterion not in CRITERIA:
+        raise ParameterError(f"criterion: must be one of {', '.join(CRITERIA)}, got "
+                             f"{criterion!r}")
+    if scenario not in RESPONSES:
+        raise ParameterError(f"scenario: must be one of {', '.join(RESPONSES)}, got "
+                             f"{scenario!r}")
+    steps = [float(a) for a in sizes]
+    if not steps or not all(math.isfinite(a) and a != 0.0 for a in steps):
+        raise ParameterError(f"sizes: must be one or more finite non-zero step sizes, got "
+                             f"{list(sizes)}")
+    ov_max = (None if max_overshoot_pct is None
+              else _at_least("max_overshoot_pct", max_overshoot_pct, 0.0))
+    if ov_max is not None and scenario != "setpoint":
+        raise ParameterError("max_overshoot_pct: only for the setpoint scenario (a load "
+                             "step has no overshoot)")
+    ms_max = (None if max_sensitivity is None
+              else _at_least("max_sensitivity", max_sensitivity, 1.0))
+    weight = _at_least("penalty", penalty, 0.0)
+    margin = _at_least("inside", inside, 0.0)
+    seed = _count("seed", seed, 0)
+    maxiter = _count("maxiter", maxiter, 1)
+    popsize = _count("popsize", popsize, 1)
+    nm_evaluations = _count("nm_evaluations", nm_evaluations, 1)
+    impl0 = candidate(0.5 * (lo + hi))[1]
+    if not isinstance(impl0, Implementation) or not impl0.sampled:
+        raise ParameterError("candidate: must return a sampled Implementation "
+                             "(sample_time > 0 s) with the PID")
+    count = [0, 0]
+    # (J, overshoot, M_s, x) of the best feasible point evaluated
+    best: list = [math.inf, math.nan, None, None]
+
+    def evaluate(x: np.ndarray) -> tuple[float, float, float | None] | None:
+        """(J, largest overshoot, M_s) on the exact loop, J inf if the sampled loop is
+        unstable; None if the candidate or the simulator refuses x."""
+        try:
+            pid, impl = candidate(x)
+            if not sampled_loop(plant, pid, impl).stable:
+                return math.inf, math.inf, None
+            mets = [simulate_deployed(plant, pid, impl, horizon, scenario=scenario,
+                                      size=a).metrics for a in steps]
+            ms = sampled_sensitivity(plant, pid, impl).ms if ms_max is not None else None
+        except ParameterError:
+            return None
+        J = float(getattr(mets[0], criterion))
+        ov = (max(float(m.overshoot_pct) for m in mets) if scenario == "setpoint"
+              else math.nan)
+        return J, ov, ms
+
+    def fun(x: np.ndarray) -> float:
+        count[0] += 1
+        x = np.clip(np.asarray(x, dtype=float), lo, hi)
+        out = evaluate(x)
+        if out is None:
+            count[1] += 1
+            return _DEPLOYED_FAILED
+        J, ov, ms = out
+        if not math.isfinite(J):
+            return _DEPLOYED_FAILED
+        pen = 0.0
+        ok = True
+        if ov_max is not None:
+            pen += max(0.0, ov - (ov_max - margin))
+            ok = ov <= ov_max + OVERSHOOT_TOL_PCT
+        if ms_max is not None and ms is not None:
+            pen += max(0.0, 100.0 * (ms / ms_max - 1.0) + margin)
+            ok = ok and ms <= ms_max * (1.0 + RELATIVE_TOL)
+        if ok and J < best[0]:
+            best[:] = [J, ov, ms, x.copy()]
+        return J + weight * pen
+
+    box = list(zip(lo, hi, strict=True))
+    de = differential_evolution(fun, box, seed=seed, maxiter=maxiter, popsize=popsize,
+                                tol=1e-8, polish=False, init="sobol")
+    nm = minimize(fun, de.x, method="Nelder-Mead", bounds=box,
+                  options={"xatol": 1e-7, "fatol": 1e-10, "maxfev": nm_evaluations})
+    feasible = best[3] is not None
+    if feasible:
+        J, ov, ms, x = best
+    else:
+        x = np.clip(np.asarray(nm.x if nm.fun <= de.fun else de.x, dtype=float), lo, hi)
+        J, ov, ms = evaluate(x) or (math.inf, math.nan, None)
+    pid, impl = candidate(x)
+    return DeployedOptimum(x=tuple(float(a) for a in x), pid=pid, implementation=impl,
+                           objective=float(J), overshoot_pct=float(ov), ms=ms,
+                           feasible=feasible, evaluations=count[0], refused=count[1])

@@ -1,11 +1,12 @@
 """Tuning the controller as deployed (issue 21): tune_deployed against an independent global
 search on the exact hybrid loop, and against the issue's measured numbers.
 
-The reference is scipy's differential evolution (then Nelder-Mead from its best point) on
-a penalised objective written here from :func:`optune.analysis.deployed.simulate_deployed`
-and :func:`~optune.analysis.deployed.sampled_loop` alone (not the tuner's code): the
-criterion plus a penalty on the overshoot above the bound; a loop with a pole outside the
-unit circle is refused.
+The reference is :func:`optune.tuning.reference.global_search_deployed`: scipy's
+differential evolution (then Nelder-Mead from its best point) on a penalised objective
+written from :func:`optune.analysis.deployed.simulate_deployed` and
+:func:`~optune.analysis.deployed.sampled_loop` alone (not the tuner's code): the criterion
+plus a penalty on the overshoot above the bound; a loop with a pole outside the unit
+circle is refused; the answer is the best feasible point it evaluated.
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from scipy.optimize import differential_evolution, minimize
 
 from optune.analysis.deployed import delay_split, sampled_loop, simulate_deployed
 from optune.errors import ParameterError
@@ -25,6 +25,7 @@ from optune.model.plants import FOPTD, PAPER_PLANT
 from optune.spec import plant_horizon
 from optune.tuning.deployed import check_deployed, tune_deployed
 from optune.tuning.deployed_nlp import build_deployed, deployed_key, deployed_params
+from optune.tuning.reference import global_search_deployed
 
 #: The paper's optimum (README, tests/golden/paper_result.json).
 PAPER_PID = PID(2.598189089444988, 2.3082646235055857, 0.28701615042349626, 0.01)
@@ -36,32 +37,13 @@ def _sampled(Ts, **kw):
 
 
 # ----------------------------------------------------------------------------- reference
-def _reference(impl, bounds, make, ov=0.0, seed=1, maxiter=60, plant=PAPER_PLANT, horizon=H,
-               criterion="itae", scenario="setpoint", sizes=(1.0,)):
-    """Global minimum of the criterion s.t. overshoot <= ov at every setpoint step of
-    ``sizes`` on the exact hybrid loop: DE over ``bounds``, ``make(x) -> (pid, impl)``,
-    then Nelder-Mead; (criterion, largest overshoot, x)."""
-
-    def run(x):
-        pid, im = make(x)
-        if not sampled_loop(plant, pid, im).stable:
-            return math.inf, math.inf
-        mets = [simulate_deployed(plant, pid, im, horizon, scenario=scenario, size=s).metrics
-                for s in sizes]
-        return getattr(mets[0], criterion), max(m.overshoot_pct for m in mets)
-
-    def f(x):
-        J, o = run(x)
-        if not math.isfinite(J):
-            return 1e3
-        return J + (10.0 * max(0.0, o - ov + 5e-4) if scenario == "setpoint" else 0.0)
-
-    de = differential_evolution(f, bounds, seed=seed, maxiter=maxiter, tol=1e-8,
-                                polish=False, init="sobol")
-    nm = minimize(f, de.x, method="Nelder-Mead", bounds=bounds,
-                  options={"xatol": 1e-7, "fatol": 1e-10, "maxfev": 2000})
-    J, o = run(nm.x)
-    return J, o, nm.x
+def _reference(bounds, make, plant=PAPER_PLANT, horizon=H, **kw):
+    """The global search on the exact hybrid loop (seed 1, 60 generations), its answer
+    feasible: (criterion, largest overshoot, x)."""
+    ref = global_search_deployed(plant, make, bounds, horizon=horizon, seed=1, maxiter=60,
+                                 **kw)
+    assert ref.feasible and ref.refused == 0
+    return ref.objective, ref.overshoot_pct, np.array(ref.x)
 
 
 # ----------------------------------------------------------------------------- the NLP
@@ -160,8 +142,9 @@ def test_bad_arguments_name_the_field(kwargs, field):
 @pytest.mark.slow
 def test_sampled_without_limits_within_1pct_of_the_global_search(sampled_005):
     impl = _sampled(0.05)
-    itae, ov, _ = _reference(impl, [(0.5, 4.0), (0.3, 4.0), (0.0, 0.8)],
-                             lambda x: (PID(x[0], x[1], x[2], 0.01), impl))
+    itae, ov, _ = _reference([(0.5, 4.0), (0.3, 4.0), (0.0, 0.8)],
+                             lambda x: (PID(x[0], x[1], x[2], 0.01), impl),
+                             max_overshoot_pct=0.0)
     assert ov <= 1e-3                         # the reference is feasible
     assert sampled_005.verified
     assert sampled_005.objective <= 1.01 * itae
@@ -178,7 +161,8 @@ def test_limits_with_back_calculation_and_tt_tuned_within_1pct_of_the_global_sea
     def make(x):
         return PID(x[0], x[1], x[2], 0.01), replace(impl, tracking_time=10.0 ** x[3])
 
-    itae, ov, x = _reference(impl, [(0.5, 4.0), (0.3, 4.0), (0.0, 0.8), (-2.0, 3.0)], make)
+    itae, ov, x = _reference([(0.5, 4.0), (0.3, 4.0), (0.0, 0.8), (-2.0, 3.0)], make,
+                             max_overshoot_pct=0.0)
     assert ov <= 1e-3
     # the tuned result is verified at every step size up to the full one; the reference
     # only at the full step, so it is a lower bound of the same problem
@@ -202,7 +186,7 @@ def test_pi_with_clamping_on_a_load_step_within_1pct_of_the_global_search():
     impl = _sampled(0.05, output_limits=(-1.5, 1.5), anti_windup="clamping")
     r = tune_deployed(PAPER_PLANT, "pi", impl, "iae", "disturbance")
     assert r.verified
-    iae, _, _ = _reference(impl, [(0.2, 6.0), (0.1, 8.0)],
+    iae, _, _ = _reference([(0.2, 6.0), (0.1, 8.0)],
                            lambda x: (PID(x[0], x[1], 0.0, 0.0), impl),
                            criterion="iae", scenario="disturbance")
     assert r.objective <= 1.01 * iae
@@ -222,8 +206,9 @@ def test_lag_dominant_plant_with_tt_by_rule_within_1pct_of_the_global_search():
         pid = PID(x[0], x[1], 0.0, 0.0)
         return pid, replace(impl, tracking_time=tracking_time_rule(pid))
 
-    itae, ov, _ = _reference(impl, [(0.5, 15.0), (0.01, 3.0)], make, ov=2.0, plant=plant,
-                             horizon=horizon, sizes=(1.0, 0.5, 0.25, 0.1))
+    itae, ov, _ = _reference([(0.5, 15.0), (0.01, 3.0)], make, plant=plant,
+                             horizon=horizon, max_overshoot_pct=2.0,
+                             sizes=(1.0, 0.5, 0.25, 0.1))
     assert ov <= 2.0 + 1e-3
     assert r.objective <= 1.01 * itae
 
