@@ -922,8 +922,7 @@ def check_implementation(values: Mapping[str, Any], names: Naming = PYTHON) -> N
 
     Refused: a setpoint weight or the tracking time to ``tune``, or output limits, on a
     continuous controller (``sample_time`` null: such a loop is simulated by
-    :func:`optune.analysis.deployed.simulate_deployed` but not tuned); a deployed
-    controller on a set of plants (robust tuning of the deployed loop is not served).
+    :func:`optune.analysis.deployed.simulate_deployed` but not tuned).
     """
     sampled = values.get("sample_time") is not None
     if not sampled:
@@ -936,12 +935,7 @@ def check_implementation(values: Mapping[str, Any], names: Naming = PYTHON) -> N
             raise names.error(f"{names('output_limits')}: needs {names('sample_time')} (the "
                               "controller as deployed is tuned sampled; give the PLC's scan "
                               "time)")
-    deployed = sampled or values.get("output_limits") is not None
-    if deployed and (values.get("plants") or (
-            values.get("uncertainty") is not None and values["uncertainty"].uncertain)):
-        raise names.error(f"{names('sample_time')}: robust tuning (uncertainty, plants) of "
-                          "the controller as deployed is not served yet; tune the nominal "
-                          "plant, or drop the sample time")
+
 
 
 # ============================================================================ the spec

@@ -735,8 +735,9 @@ def _objective_line(result: TuneResult) -> str:
     spec = result.spec
     if result.robust is not None:
         rv = result.robust.verification
+        where = "as deployed" if result.deployed is not None else "on the exact delay"
         return (f"objective {spec.criterion.upper()} ({spec.scenario}, robust: {spec.robust}): "
-                f"{format_number(result.objective_exact, sig=6)} on the exact delay (nominal "
+                f"{format_number(result.objective_exact, sig=6)} {where} (nominal "
                 f"plant {format_number(rv.nominal_objective, sig=6)}, mean "
                 f"{format_number(rv.mean_objective, sig=6)}, worst "
                 f"{format_number(rv.worst_objective, sig=6)} over the plants checked)")

@@ -347,7 +347,7 @@ def robust_verdict_line(result: TuneResult) -> str:
     rv = rr.verification
     counts = checked_counts(rv, design=len(rr.design))
     if rv.verified:
-        return ("VERIFIED (robust) on the exact delay: every constraint met on "
+        return (f"VERIFIED (robust) {_where(result)}: every constraint met on "
                 f"{checked_text(counts)}")
     binding = rv.binding()
     if binding is None:
@@ -407,13 +407,20 @@ def _worst_text(worst: dict[str, Any], rv: RobustVerification, spec: TuneSpec) -
     return ", ".join(parts)
 
 
+def _where(result: TuneResult) -> str:
+    """How the set was checked: on the exact delay, or as deployed (the exact hybrid loop
+    of the sampled controller, :mod:`optune.tuning.deployed`)."""
+    return ("as deployed (exact hybrid loop)" if result.deployed is not None
+            else "on the exact delay")
+
+
 def _price_text(result: TuneResult) -> str:
     rr, spec = _robust(result), result.spec
     crit = spec.criterion.upper()
     return (f"price of robustness {format_number(rr.price, sig=4)}: nominal {crit} "
             f"{format_number(rr.verification.nominal_objective, sig=6)} of the robust "
             f"optimum / {format_number(rr.nominal.objective_exact, sig=6)} of the nominal "
-            "optimum (both on the exact delay)")
+            f"optimum (both {_where(result)})")
 
 
 def _feasible_names(rows: Sequence[RobustBaseline]) -> tuple[list[str], list[str]]:
@@ -421,10 +428,11 @@ def _feasible_names(rows: Sequence[RobustBaseline]) -> tuple[list[str], list[str
     return ok, [b.name for b in rows if b.name not in ok]
 
 
-def _objectives_text(rv: RobustVerification, spec: TuneSpec) -> str:
+def _objectives_text(rv: RobustVerification, spec: TuneSpec,
+                     where: str = "on the exact delay") -> str:
     crit = spec.criterion.upper()
     return (f"objective {crit} over the set ({spec.robust}): "
-            f"{format_number(rv.objective, sig=6)} on the exact delay (nominal plant "
+            f"{format_number(rv.objective, sig=6)} {where} (nominal plant "
             f"{format_number(rv.nominal_objective, sig=6)}, mean "
             f"{format_number(rv.mean_objective, sig=6)}, worst "
             f"{format_number(rv.worst_objective, sig=6)})")
@@ -440,7 +448,7 @@ def robust_summary_lines(result: TuneResult) -> list[str]:
     ok, _ = _feasible_names(rr.baselines)
     t = spec.time_unit
     return [f"set: {set_text(spec)}; horizon {rr.horizon:g} {t}",
-         _objectives_text(rv, spec),
+         _objectives_text(rv, spec, _where(result)),
          f"worst case on the set: {_worst_text(set_worst(rv, result.pid, spec), rv, spec)}",
          _price_text(result),
          "nominal optimum on the set: "
@@ -542,12 +550,12 @@ def robust_markdown(result: TuneResult) -> list[str]:
     for i, p in enumerate(rr.plants.extras):
         L.append(f"- extra plant {i}: {_plant_text(p)}")
     counts = checked_counts(rv, design=len(rr.design))
-    L.append(f"- checked: {counts['plants']} distinct plants on the exact delay: the grid "
+    L.append(f"- checked: {counts['plants']} distinct plants {_where(result)}: the grid "
              f"({counts['grid']}), {counts['searches']} local worst-case searches "
              f"({counts['search_evaluations']} evaluations, {counts['search']} plants kept: "
              f"the best of each and every failing one), the base plants ({counts['base']}) "
              f"and the design set ({counts['design']}); the counts overlap")
-    L.append(f"- {_objectives_text(rv, spec)}")
+    L.append(f"- {_objectives_text(rv, spec, _where(result))}")
     L.append(f"- {_price_text(result)}")
     nom_rv = rr.nominal_on_set
     nom_full = _full(rr.plants, nom_rv)

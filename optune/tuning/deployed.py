@@ -55,9 +55,11 @@ from ..analysis.deployed import (
 )
 from ..analysis.frequency import FrequencyMetrics
 from ..analysis.metrics import Metrics
+from ..analysis.robust import Checker, PlantSet, RobustVerification, verify_set
 from ..analysis.verification import (
     OVERSHOOT_TOL_PCT,
     LoopFigures,
+    Verification,
     excess,
     measure,
     violation_text,
@@ -65,7 +67,7 @@ from ..analysis.verification import (
 from ..errors import InfeasibleSpecError, ParameterError, SolverError
 from ..model.controller import PID, Structure
 from ..model.discrete import TUNE, Implementation, discretise, tracking_time_rule
-from ..model.plants import Plant, as_plant
+from ..model.plants import FOPTD, Plant, as_plant
 from ..rules import baselines_for
 from ..spec import Constraints, TuneSpec, plant_horizon
 from .deployed_nlp import (
@@ -76,12 +78,15 @@ from .deployed_nlp import (
     deployed_key,
     deployed_params,
 )
-from .result import DeployedCheck, DeployedResult, DeployedRow, TuneResult
+from .result import DeployedCheck, DeployedResult, DeployedRow, RobustRound, TuneResult
 from .scaling import derivative_time_max
 
 __all__ = ["AO_MIN", "CHECK_FRACTIONS", "DETUNE_FACTORS", "N_NLP_STARTS", "N_POLISH",
            "PENALTY", "SAT_EPS", "TUNE", "DeployedCheck", "DeployedResult", "DeployedRow",
-           "DeployedSolverCache", "check_deployed", "deploy", "tune_deployed", "verify_deployed"]
+           "DeployedRobust", "DeployedSolverCache", "ROBUST_CUTS", "ROBUST_EVALS_PER_VAR",
+           "ROBUST_PENALTY",
+           "ROBUST_ROUNDS", "check_deployed", "deploy", "deploy_robust", "deployed_checker",
+           "tune_deployed", "verify_deployed"]
 
 #: Fractions of setpoint_step / load_step checked with output limits.
 CHECK_FRACTIONS = (1.0, 0.5, 0.25, 0.1)
@@ -819,3 +824,204 @@ def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult | None = None
                           verified=best.verified, rows=tuple(rows), continuous=cont,
                           nlp=tuple(nlp_rows), polished=polished,
                           wall_time_s=time.perf_counter() - t_start, notes=tuple(notes))
+
+
+# ----------------------------------------------------------------------------- robust sets
+#: Rounds of the deployed design-set loop at most, and the plants added per round.
+ROBUST_ROUNDS = 4
+ROBUST_CUTS = 3
+#: Nelder-Mead evaluations per variable of a design-set polish.
+ROBUST_EVALS_PER_VAR = 60
+#: The design set's exact l1 penalty (objective units per percentage point of overshoot
+#: excess, per unit of relative excess): above the constraints' multipliers at the
+#: zero-overshoot corner of the plants of a set, where PENALTY stops short.
+ROBUST_PENALTY = 100.0
+
+
+@dataclass(frozen=True)
+class DeployedRobust:
+    """What :func:`deploy_robust` found (turned into a TuneResult by the pipeline).
+
+    Attributes
+    ----------
+    result : DeployedResult
+        The answer as deployed on the nominal plant (its rows, its discrete algorithm).
+    plants : PlantSet
+    verification : RobustVerification
+        The answer checked on the set, every plant on the exact hybrid loop.
+    design : tuple of (FOPTD, str)
+        The design set of the last polish, each plant with its role.
+    rounds : tuple of RobustRound
+    horizon : float
+    nominal : DeployedResult
+        The nominal plant's deployed optimum.
+    nominal_on_set : RobustVerification
+        That optimum checked on the set.
+    """
+
+    result: DeployedResult
+    plants: PlantSet
+    verification: RobustVerification
+    design: tuple[tuple[FOPTD, str], ...]
+    rounds: tuple[RobustRound, ...]
+    horizon: float
+    nominal: DeployedResult
+    nominal_on_set: RobustVerification
+
+
+def deployed_checker(implementation: Implementation) -> Checker:
+    """The per-plant check of :func:`~optune.analysis.robust.verify_set` for a controller
+    run as ``implementation`` (its tracking time as resolved): the exact hybrid loop."""
+    def check(plant: FOPTD, pid: PID, spec: TuneSpec) -> Verification:
+        return _check(_problem(plant, spec), pid, implementation).verification()
+
+    return check
+
+
+def deploy_robust(plant: FOPTD, spec: TuneSpec, *, continuous: TuneResult,
+                  progress: Callable[[str], None] | None = None,
+                  cache: DeployedSolverCache | None = None) -> DeployedRobust:
+    """The controller as deployed on a set of plants (``spec.is_robust``): a cutting-plane
+    loop on the exact hybrid loop.
+
+    1. the nominal plant's deployed optimum (:func:`deploy`, from the nominal plant's
+       continuous optimum ``continuous.robust.nominal``) and the robust continuous optimum
+       as deployed are the starts;
+    2. a design set D: the nominal plant and the extra plants (with ``robust: mean`` the
+       objective's plants, the box's centre and vertices, too);
+    3. round r: Nelder-Mead on the design set's penalised objective (the robust mode's
+       aggregate of each plant's criterion plus every plant's constraint excesses, each
+       on the exact hybrid loop) from the best start;
+    4. the answer is checked on the set (:func:`~optune.analysis.robust.verify_set` with
+       :func:`deployed_checker`: the grid and the local worst-case searches); the worst
+       plant of each violated quantity joins D; it stops when the check passes
+       (VERIFIED on every plant checked), a round adds no plant, or after
+       :data:`ROBUST_ROUNDS` rounds (UNVERIFIED: the least-violating answer).
+
+    Raises
+    ------
+    ParameterError
+        A spec without a sample time.
+    InfeasibleSpecError
+        Output limits a base plant's steady state needs more than.
+    """
+    if spec.sample_time is None:
+        raise ParameterError("sample_time: the controller as deployed needs one (> 0)")
+    t0 = time.perf_counter()
+    say = progress if progress is not None else (lambda _msg: None)
+    pset = PlantSet.of(plant, spec)
+    H = pset.horizon(spec)
+    spec_h = replace(spec, horizon=H)
+    for q, _role in pset.base_plants():
+        _check_steady_state(_problem(q, spec_h.nominal()))
+    rob = continuous.robust
+    cont_nominal = rob.nominal if rob is not None else continuous
+    say("the nominal plant as deployed")
+    nom = deploy(plant, spec_h.nominal(), continuous=cont_nominal, cache=cache)
+    prob0 = _problem(plant, spec_h.nominal())
+    ref = nom.pid
+    T = max(H / 10.0, 1e-9)
+    scale = {"kp": abs(ref.kp) or 1.0, "ki": abs(ref.ki) or abs(ref.kp) / T or 1.0,
+             "kd": abs(ref.kd) or 0.1 * abs(ref.kp) * T or 1.0}
+    if plant.k < 0:
+        scale = {k: -v for k, v in scale.items()}
+    st, impl0 = spec.structure, prob0.impl
+    tune_tt = (spec.tracking_time == TUNE and impl0.limited
+               and impl0.anti_windup == "back_calculation" and st.has_i)
+    names = ("kp",) + (("ki",) if st.has_i else ()) + (("kd",) if st.has_d else ())
+    names += (("b",) if spec.b == TUNE else ()) + (("c",) if spec.c == TUNE else ())
+    names += ("ao",) if tune_tt else ()
+    var = _Vars(prob=prob0, names=names, scale=scale, b=spec.b, c=spec.c,
+                tt=spec.tracking_time)
+    J_ref = max(nom.objective, 1e-12) if math.isfinite(nom.objective) else 1.0
+    fracs: tuple[float, ...] = ((1.0, CHECK_FRACTIONS[-1]) if impl0.limited
+                                and prob0.max_overshoot_pct is not None else (1.0,))
+
+    def tt_of(pid: PID, impl: Implementation) -> float | None:
+        tt = impl.tracking_time
+        return float(tt) if tune_tt and not isinstance(tt, str) else (
+            tracking_time_rule(pid) if tune_tt else None)
+
+    design: list[tuple[FOPTD, str]] = [(plant, "nominal")] + [(q, "extra")
+                                                               for q in pset.extras]
+    if spec.robust == "mean":
+        design = list(pset.base_plants())
+    objective_plants = (pset.objective_plants() if spec.robust == "mean" else (plant,))
+
+    def merit(pid: PID, impl: Implementation) -> float:
+        Js, viol = [], 0.0
+        for q, _role in design:
+            J, v = _parts(_problem(q, spec_h.nominal()), pid, impl, J_ref, fracs)
+            if J >= 1e3:            # unstable or not simulable on a design plant
+                return J
+            viol += v
+            if spec.robust == "worst" or any(q is p for p in objective_plants):
+                Js.append(J)
+        agg = max(Js) if spec.robust == "worst" else float(np.mean(Js))
+        return agg + ROBUST_PENALTY * viol
+
+    cands = [var.x_of(nom.pid, tt_of(nom.pid, nom.implementation))]
+    cp = continuous.pid
+    cands.append(var.x_of(cp, tt_of(cp, _implementation(prob0, cp, spec.tracking_time, None))))
+
+    def check_on_set(x: np.ndarray) -> tuple[PID, Implementation, RobustVerification]:
+        pid, impl = var.of_x(x)
+        rv = verify_set(pset, pid, spec_h, design=[q for q, r in design if r == "design"],
+                        checker=deployed_checker(impl), progress=say)
+        return pid, impl, rv
+
+    rounds: list[RobustRound] = []
+    best: tuple[float, np.ndarray, RobustVerification] | None = None
+    nominal_on_set = check_on_set(cands[0])[2]
+    x = min(cands, key=lambda c: merit(*var.of_x(c)))
+    budget = ROBUST_EVALS_PER_VAR
+    for r in range(1, ROBUST_ROUNDS + 1):
+        t_r = time.perf_counter()
+        say(f"round {r}: polishing on {len(design)} design plant(s) as deployed")
+        x = _nelder_mead(var, x, merit, budget)
+        pid, impl, rv = check_on_set(x)
+        worst_excess = max((v for q, (v, _c) in rv.worst.items() if q != "objective"),
+                           default=-1.0)
+        added: list[tuple[FOPTD, str]] = []
+        for quantity, (v, c) in sorted(rv.worst.items(), key=lambda kv: -kv[1][0]):
+            if quantity == "objective" or v <= 0.0 or len(added) >= ROBUST_CUTS:
+                continue
+            if not any(_same_plant(c.plant, d) for d, _ in design + added):
+                added.append((c.plant, quantity))
+        rounds.append(RobustRound(index=r, design_size=len(design), pid=pid,
+                                  objective=rv.objective, worst_excess=worst_excess,
+                                  verified=rv.verified, added=tuple(added),
+                                  status="exact polish (Nelder-Mead)", iterations=0,
+                                  wall_time_s=time.perf_counter() - t_r))
+        key = (0.0 if rv.verified else 1.0) + (worst_excess if not rv.verified else 0.0)
+        if best is None or (key, rv.objective) < (best[0], best[2].objective):
+            best = (key, x.copy(), rv)
+        if rv.verified:
+            break
+        if not added:     # the failing plants are in D already: polish on, for longer
+            budget *= 2
+        design += [(q, "design") for q, _ in added]
+    assert best is not None
+    _, x_best, rv_best = best
+    pid, impl = var.of_x(x_best)
+    checkN = _check(_problem(plant, spec_h), pid, impl)
+    rows = tuple(DeployedRow(row.name, _check(_problem(plant, spec_h), row.check.pid,
+                                              row.check.implementation))
+                 for row in nom.rows)
+    notes = list(nom.notes)
+    if not rv_best.verified:
+        notes.append("no controller verified on every plant of the set as deployed: the "
+                     "least-violating one is returned, flagged; " + "; ".join(
+                         rv_best.violations[:3]))
+    res = DeployedResult(pid=pid, implementation=impl, controller=discretise(pid, impl),
+                         check=checkN, verified=rv_best.verified, rows=rows,
+                         continuous=continuous, nlp=nom.nlp, polished=True,
+                         wall_time_s=time.perf_counter() - t0, notes=tuple(notes))
+    return DeployedRobust(result=res, plants=pset, verification=rv_best,
+                          design=tuple(design), rounds=tuple(rounds), horizon=H,
+                          nominal=nom, nominal_on_set=nominal_on_set)
+
+
+def _same_plant(a: FOPTD, b: FOPTD) -> bool:
+    return abs(a.k - b.k) <= 1e-12 * abs(b.k) and abs(a.tau - b.tau) <= 1e-12 * b.tau \
+        and abs(a.theta - b.theta) <= 1e-12 * max(b.theta, 1e-300)

@@ -42,9 +42,16 @@ from ..model.plants import FOPTD, Plant, PlantBox, as_plant
 from ..rules.rows import BaselineRow, baseline_row, verified_baselines
 from ..spec import AUTO_ORDERS, TuneSpec
 from .advice import deployed_warnings, result_warnings
-from .deployed import deploy
+from .deployed import DeployedRobust, deploy, deploy_robust
 from .nlp import P, model_values
-from .result import DeployedCheck, DeployedResult, SkippedStart, StartOutcome, TuneResult
+from .result import (
+    DeployedCheck,
+    DeployedResult,
+    RobustResult,
+    SkippedStart,
+    StartOutcome,
+    TuneResult,
+)
 from .robust import tune_robust
 from .scaling import Scaling, criterion_scale, graded_grid, normalised_bounds, param_vector
 from .selection import (
@@ -468,6 +475,21 @@ def tune(
     plant = as_plant(plant, delay=delay)
     cache = DEFAULT_CACHE if cache is None else cache
     spec.check_plant(plant)   # robust tuning is for FOPTD plants only
+    if spec.deployed:
+        # the controller as deployed: the idealised problem first (its optimum is the
+        # deployed tuner's first start and the row "continuous optimum as deployed")
+        if progress is not None:
+            progress("the idealised (continuous) problem")
+        cont = tune(plant, spec.continuous(), cache=cache, progress=progress,
+                    warm_starts=warm_starts, baseline_starts=baseline_starts,
+                    start_order=start_order)
+        if progress is not None:
+            progress("the controller as deployed (exact hybrid loop)")
+        if spec.is_robust:
+            assert isinstance(plant, FOPTD)   # spec.check_plant refused the others
+            return robust_deployed_result(plant, spec, deploy_robust(
+                plant, spec, continuous=cont, progress=progress))
+        return deployed_result(plant, spec, deploy(plant, spec, continuous=cont))
     if spec.is_robust:
         # a set of plants: the cutting-plane tuner, starting from this function's
         # nominal optimum (optune.tuning.robust)
@@ -477,23 +499,29 @@ def tune(
 
         assert PlantBox.serves(plant)   # spec.check_plant refused the others
         return tune_robust(plant, spec, cache=cache, progress=progress, tune_nominal=nominal)
-    if spec.deployed:
-        # the controller as deployed: the idealised problem first (its optimum is the
-        # deployed tuner's first start and the row "continuous optimum as deployed")
-        if progress is not None:
-            progress("the idealised (continuous) problem")
-        cont = Tuner(plant, spec.continuous(), cache=cache, progress=progress,
-                     warm_starts=warm_starts, baseline_starts=baseline_starts,
-                     start_order=start_order).run()
-        if progress is not None:
-            progress("the controller as deployed (exact hybrid loop)")
-        return deployed_result(plant, spec, deploy(plant, spec, continuous=cont))
     return Tuner(plant, spec, cache=cache, progress=progress, warm_starts=warm_starts,
                  baseline_starts=baseline_starts, start_order=start_order).run()
 
 
 #: IPOPT statuses of a converged run.
 _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def robust_deployed_result(plant: FOPTD, spec: TuneSpec, dr: DeployedRobust) -> TuneResult:
+    """The :class:`TuneResult` of the controller as deployed on a set of plants: the
+    deployed result (:func:`deployed_result`) with the set's verdict and a
+    :class:`RobustResult` (the rules are not checked on the set as deployed)."""
+    nominal = deployed_result(plant, spec.nominal(), dr.nominal)
+    one = deployed_result(plant, spec, dr.result)
+    rv = dr.verification
+    price = (rv.nominal_objective / dr.nominal.objective
+             if dr.nominal.objective > 0 and math.isfinite(dr.nominal.objective) else math.nan)
+    robust = RobustResult(plants=dr.plants, verification=rv, design=dr.design,
+                          rounds=dr.rounds, horizon=dr.horizon, nominal=nominal,
+                          nominal_on_set=dr.nominal_on_set, price=price, baselines=())
+    return replace(one, verified=rv.verified, success=rv.verified and one.success,
+                   objective_exact=rv.objective, robust=robust,
+                   wall_time_s=dr.result.wall_time_s + dr.result.continuous.wall_time_s)
 
 
 def deployed_result(plant: Plant, spec: TuneSpec, dep: DeployedResult) -> TuneResult:
