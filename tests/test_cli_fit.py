@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 from datetime import datetime, timedelta
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -16,29 +15,12 @@ from optune.cli import main
 from optune.errors import ConfigError
 from optune.io import fit_report
 from optune.io.config import load_config, parse_config, read_yaml
-from optune.io.fit_report import DEFAULT_TEMPLATE, DEPLOYED_KEYS
+from optune.io.fit_report import DEFAULT_TEMPLATE
 from optune.io.measurements import parse_datetime
-from optune.spec import yaml_keys
 
 ROOT = Path(__file__).resolve().parents[1]
 THERMAL = ROOT / "examples" / "thermal_lab.csv"
 ARGS = ["--time", "time", "--input", "heater", "--output", "temperature"]
-
-
-#: Whether the config layer reads the controller as deployed (issue 21's wiring). Until
-#: it does, a fit's config.yaml is loaded without those keys (their content is asserted
-#: in "issue 21" below); then it is loaded as written.
-DEPLOYED_READ = all(k in yaml_keys("controller") for k in DEPLOYED_KEYS)
-
-
-def _load(path: Path) -> Any:
-    """load_config of a config.yaml that optune fit wrote (see :data:`DEPLOYED_READ`)."""
-    if DEPLOYED_READ:
-        return load_config(path)
-    raw = read_yaml(path)
-    assert "sample_time" in raw["controller"]
-    return parse_config({**raw, "controller": {k: v for k, v in raw["controller"].items()
-                                               if k not in DEPLOYED_KEYS}})
 
 
 def _write(path: Path, t: np.ndarray, u: np.ndarray, y: np.ndarray, sep: str = ",") -> Path:
@@ -83,7 +65,7 @@ def test_fit_writes_json_config_and_figure(tmp_path: Path,
     # 0.248 s here: never faster than the data's 1 s sampling (issue 24)
     assert doc["plant"]["delay"] * 0.01 / 0.3 < 1.0
     assert raw["controller"]["derivative_filter"] == 1.0
-    cfg = _load(out / "config.yaml")
+    cfg = load_config(out / "config.yaml")
     assert cfg.plant.k == doc["plant"]["gain"]
     assert cfg.uncertainty is not None and cfg.spec().is_robust
     assert (out / "fit.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -107,7 +89,7 @@ def test_tsv_template_and_confidence(tmp_path: Path) -> None:
     doc = json.loads((out / "fit.json").read_text())
     assert doc["confidence"] == 0.9
     assert doc["plant"]["time_constant"] == pytest.approx(20.0, rel=0.05)
-    cfg = _load(out / "config.yaml")
+    cfg = load_config(out / "config.yaml")
     assert cfg.constraints.max_sensitivity == 1.6           # the template's constraints
     assert cfg.uncertainty is not None
 
@@ -233,7 +215,7 @@ def test_fit_soptd_writes_its_plant_without_uncertainty(
     text = (out / "config.yaml").read_text()
     assert "# plant: the fitted soptd; config.yaml has no plant.uncertainty" in text
     if plant_configs:
-        cfg = _load(out / "config.yaml")
+        cfg = load_config(out / "config.yaml")
         assert cfg.plant.k == doc["plant"]["gain"] and cfg.uncertainty is None
 
 
@@ -253,7 +235,7 @@ def test_fit_iptd_level_example(tmp_path: Path, plant_configs: bool,
     raw = read_yaml(out / "config.yaml")
     assert raw["plant"]["type"] == "iptd" and "uncertainty" not in raw["plant"]
     if plant_configs:
-        assert _load(out / "config.yaml").plant.k == doc["plant"]["gain"]
+        assert load_config(out / "config.yaml").plant.k == doc["plant"]["gain"]
     # --lag no: the IPTD without the lag, its intervals its own
     assert main(["fit", str(LEVEL), "--time", "time", "--input", "valve", "--output", "level",
                  "--model", "iptd", "--lag", "no", "--out", str(tmp_path / "nolag"),
@@ -362,7 +344,7 @@ def test_a_fit_not_identified_exits_1_without_a_config(tmp_path: Path,
     text = (out / "config.yaml").read_text()
     assert text.startswith("# FORCED (--force): the fitted model is NOT IDENTIFIED")
     assert json.loads((out / "fit.json").read_text())["forced"] is True
-    assert _load(out / "config.yaml").plant.k < 0.0
+    assert load_config(out / "config.yaml").plant.k < 0.0
 
 
 def test_time_units(tmp_path: Path) -> None:
@@ -524,14 +506,8 @@ def test_fit_then_tune_gives_a_design_that_runs(tmp_path: Path, data: Path,
     has integral action (Ti within 20 θ; the setpoint ITAE gave ki 6.9e-10)."""
     out = tmp_path / "fit"
     assert main(["fit", str(data), *args, "--out", str(out), "-q"]) == 0
-    config = out / "config.yaml"
-    if not DEPLOYED_READ:   # until issue 21's wiring: the config as a continuous design
-        raw = read_yaml(config)
-        raw["controller"] = {k: v for k, v in raw["controller"].items()
-                             if k not in DEPLOYED_KEYS}
-        config = tmp_path / "continuous.yaml"
-        config.write_text(yaml.safe_dump(raw), encoding="utf-8")
-    assert main(["tune", str(config), "--out", str(tmp_path / "tune"), "-q"]) == 0
+    assert main(["tune", str(out / "config.yaml"), "--out", str(tmp_path / "tune"),
+                 "-q"]) == 0
     doc = json.loads((tmp_path / "tune" / "result.json").read_text())
     assert doc["verified"] is True
     if data == LEVEL:
@@ -542,18 +518,18 @@ def test_fit_then_tune_gives_a_design_that_runs(tmp_path: Path, data: Path,
 
 # ============================================================================ issue 21
 def _irregular_valve_test(path: Path) -> Path:
-    """A valve step 40 -> 55 % at 30 s on an irregular log: 0.5 s steps to 40 s, a 6 s
-    gap, 0.8 s steps after it, the step logged as two rows at one stamp and 30 rows
-    logged twice (a historian's duplicates: with them the median of all steps would be
-    0.5 s, of the positive ones it is 0.8 s)."""
-    t = np.concatenate([np.arange(81) * 0.5, 46.0 + np.arange(100) * 0.8])
+    """A valve step 40 -> 55 % at 30 s through two lags (40 s, 10 s) and 3.5 s of delay,
+    on an irregular log: 0.5 s steps to 100 s, a 6 s gap, 0.8 s steps after it, the step
+    logged as two rows at one stamp and 60 rows logged twice (a historian's duplicates:
+    with them the median of all steps would be 0.5 s, of the positive ones it is 0.8 s)."""
+    t = np.concatenate([np.arange(201) * 0.5, 106.0 + np.arange(251) * 0.8])
     u = np.where(t >= 30.0, 55.0, 40.0)
-    y = foptd_steps(t, 0.8, 20.0, 3.5, [(30.0, 15.0)], y0=50.0)
+    y = 50.0 + _two_lags(t, 0.8, 40.0, 10.0, 3.5, 30.0, 15.0)
     y = y + np.random.default_rng(3).normal(0.0, 0.02, t.size)
     i = int(np.flatnonzero(t == 30.0)[0])
     rows = [(a, b, c) for a, b, c in zip(t, u, y, strict=True)]
     rows.insert(i, (30.0, 40.0, y[i]))                     # the step: before and after
-    for j in range(90, 180, 3):                            # duplicate readings
+    for j in range(90, 330, 4):                            # duplicate readings
         rows.insert(j, rows[j])
     lines = ["time,heater,temperature"] + [f"{a:.10g},{b:.10g},{c:.10g}" for a, b, c in rows]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
@@ -565,6 +541,20 @@ def _file_columns(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return table[:, 0], table[:, 1]
 
 
+def _comment_above(text: str, line: str) -> str:
+    """The comment lines right above ``line`` of config.yaml, as one string."""
+    lines = text.splitlines()
+    at = lines.index(line)
+    above = []
+    for previous in reversed(lines[:at]):
+        if not previous.startswith("  # ") or previous.startswith(("  # sample_time:",
+                                                                  "  # output_limits:",
+                                                                  "  # anti_windup:")):
+            break
+        above.append(previous[4:])
+    return " ".join(reversed(above))
+
+
 @pytest.mark.parametrize("unit, per_second", [("s", 1.0), ("min", 1.0 / 60.0)])
 def test_config_gets_the_sample_time_and_the_actuator_range(
         tmp_path: Path, unit: str, per_second: float,
@@ -572,15 +562,16 @@ def test_config_gets_the_sample_time_and_the_actuator_range(
     """Issue 21: controller.sample_time is the file's median positive time step (in the
     config's units.time), controller.output_limits the --input-range about the input
     before the step, with back-calculation by rule; commented in config.yaml, noted on
-    stdout and in fit.json. The oracle: the file's columns read by numpy."""
+    stdout and in fit.json, read by the spec. The oracle: the file's columns read by
+    numpy."""
     data = _irregular_valve_test(tmp_path / "valve.csv")
     t, u = _file_columns(data)
     d = np.diff(t)
     assert np.any(d == 0.0) and np.median(d) != np.median(d[d > 0.0])
     dt = float(np.median(d[d > 0.0]))                     # the 0.8 s after the gap
     u0 = float(u[0])
-    args = ["fit", str(data), *ARGS, "--input-range", "0", "100", "--out",
-            str(tmp_path / unit), "-q"]
+    args = ["fit", str(data), *ARGS, "--model", "soptd", "--input-range", "0", "100",
+            "--out", str(tmp_path / unit), "-q"]
     if unit != "s":
         template = tmp_path / "minutes.yaml"
         template.write_text(yaml.safe_dump({"controller": {"type": "pi"},
@@ -590,22 +581,19 @@ def test_config_gets_the_sample_time_and_the_actuator_range(
     printed = capsys.readouterr().out
     out = tmp_path / unit
     text = (out / "config.yaml").read_text(encoding="utf-8")
-    raw = yaml.safe_load(text)
-    ctrl = raw["controller"]
+    ctrl = yaml.safe_load(text)["controller"]
     assert ctrl["sample_time"] == pytest.approx(dt * per_second, rel=1e-11)
     assert ctrl["output_limits"] == pytest.approx([0.0 - u0, 100.0 - u0], abs=1e-12)
-    assert ctrl["output_limits"][0] <= 0.0 <= ctrl["output_limits"][1]
     assert ctrl["anti_windup"] == "back_calculation" and ctrl["tracking_time"] == "rule"
     assert ctrl["type"] == ("pid" if unit == "s" else "pi")
     # the comment above the key says what it is, and how the irregular log was read
-    lines = text.splitlines()
-    at = lines.index(f"  sample_time: {ctrl['sample_time']}")
-    comment = " ".join(line.strip("# ") for line in lines[at - 4:at] if line.startswith("  #"))
+    comment = _comment_above(text, f"  sample_time: {ctrl['sample_time']}")
     assert "the data's sampling interval" in comment
     assert "the logging interval need not be the controller's scan time" in comment
     assert f"the median of {int(np.count_nonzero(d > 0.0))} time steps" in comment
     assert f"{int(np.count_nonzero(d == 0.0))} repeated stamps not counted" in comment
-    assert "  # output_limits: the actuator's range [0, 100] less u0 = 40" in text
+    assert _comment_above(text, "  output_limits: [-40.0, 60.0]").startswith(
+        "the actuator's range [0, 100] less u0 = 40, the input before the step")
     assert "note: config.yaml controller.sample_time:" in printed
     assert "note: config.yaml controller.output_limits:" in printed
     assert "warning" not in printed
@@ -614,39 +602,80 @@ def test_config_gets_the_sample_time_and_the_actuator_range(
     assert doc["input_range"] == [0.0, 100.0] and doc["u0"] == u0
     assert doc["output_limits"] == ctrl["output_limits"]
     assert doc["data"]["sampling"]["regular"] is False
-    # the rest of the config loads as it did
-    assert _load(out / "config.yaml").plant.k == doc["plant"]["gain"]
+    # the spec reads it: the controller as deployed, Ts in its units.time
+    spec = load_config(out / "config.yaml").spec()
+    assert spec.sample_time == pytest.approx(dt * per_second, rel=1e-11)
+    assert spec.output_limits == (-40.0, 60.0) and spec.anti_windup == "back_calculation"
+
+
+def test_a_robust_config_gets_them_as_comments(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    """A FOPTD's config is robust (plant.uncertainty), and robust tuning of the
+    controller as deployed is not served: the keys are comments, the config tunes the
+    box as before; uncommented, without plant.uncertainty, the spec reads them."""
+    out = tmp_path / "lab"
+    assert main(["fit", str(THERMAL), *ARGS, "--input-range", "0", "100", "--out", str(out),
+                 "-q"]) == 0
+    assert "tracking_time as comments: robust tuning (plant.uncertainty)" in " ".join(
+        capsys.readouterr().out.split())
+    t, _ = _file_columns(THERMAL)
+    dt = float(np.median(np.diff(t)))
+    text = (out / "config.yaml").read_text(encoding="utf-8")
+    raw = yaml.safe_load(text)
+    assert raw["controller"] == {"type": "pid", "derivative_filter": 1.0}
+    assert load_config(out / "config.yaml").spec().is_robust
+    keys = [f"  # sample_time: {dt}", "  # output_limits: [0.0, 100.0]",
+            "  # anti_windup: back_calculation", "  # tracking_time: rule"]
+    lines = text.splitlines()
+    assert all(line in lines for line in keys)
+    edited = yaml.safe_load("\n".join(line.replace("# ", "", 1) if line in keys else line
+                                      for line in lines))    # what the comment says to do
+    del edited["plant"]["uncertainty"]
+    spec = parse_config(edited).spec()
+    assert not spec.is_robust
+    assert (spec.sample_time, spec.output_limits) == (dt, (0.0, 100.0))
+    doc = json.loads((out / "fit.json").read_text())
+    assert doc["sample_time_suggested"] == dt and doc["output_limits"] == [0.0, 100.0]
 
 
 def test_without_input_range_only_the_sample_time(tmp_path: Path) -> None:
-    """No --input-range: no limits and no anti-windup; the thermal lab's 1 s log."""
-    out = tmp_path / "lab"
-    assert main(["fit", str(THERMAL), *ARGS, "--out", str(out), "-q"]) == 0
-    t, _ = _file_columns(THERMAL)
+    """No --input-range: no limits and no anti-windup; the level test's 1 s log."""
+    out = tmp_path / "level"
+    assert main(["fit", str(LEVEL), "--time", "time", "--input", "valve", "--output", "level",
+                 "--model", "iptd", "--out", str(out), "-q"]) == 0
+    t, _ = _file_columns(LEVEL)
     ctrl = read_yaml(out / "config.yaml")["controller"]
-    assert ctrl == {"type": "pid", "derivative_filter": 1.0,
-                    "sample_time": float(np.median(np.diff(t)))}
+    assert ctrl == {"type": "pi", "sample_time": float(np.median(np.diff(t)))}
     doc = json.loads((out / "fit.json").read_text())
     assert doc["input_range"] is None and doc["output_limits"] is None
     assert doc["data"]["sampling"]["regular"] is True
 
 
-def test_a_templates_controller_is_kept(tmp_path: Path) -> None:
+def test_a_templates_controller_is_kept(tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
     """A template's sample_time (the controller's scan time) wins over the data's; a PD
-    has nothing to wind up, so no anti-windup, but its limits."""
+    has nothing to wind up, so no anti-windup, but its limits. On a FOPTD (robust) the
+    template's sampled controller is refused by the spec: exit 2, one line."""
     template = tmp_path / "pd.yaml"
     template.write_text(yaml.safe_dump({"controller": {"type": "pd", "derivative_filter": 2.0,
                                                        "sample_time": 0.25}}),
                         encoding="utf-8")
-    data = _write(tmp_path / "step.csv", *_step())
+    data = _irregular_valve_test(tmp_path / "valve.csv")
     out = tmp_path / "o"
-    assert main(["fit", str(data), *ARGS, "--config", str(template), "--input-range",
-                 "-5", "20", "--out", str(out), "-q"]) == 0
+    assert main(["fit", str(data), *ARGS, "--model", "soptd", "--config", str(template),
+                 "--input-range", "-5", "120", "--out", str(out), "-q"]) == 0
     text = (out / "config.yaml").read_text(encoding="utf-8")
     ctrl = yaml.safe_load(text)["controller"]
     assert ctrl == {"type": "pd", "derivative_filter": 2.0, "sample_time": 0.25,
-                    "output_limits": [-5.0, 20.0]}          # u0 = 0
-    assert "  # sample_time: the template's; the data were logged every 1 s." in text
+                    "output_limits": [-45.0, 80.0]}          # u0 = 40
+    assert _comment_above(text, "  sample_time: 0.25").startswith(
+        "the template's; the data were logged every 0.8 s: the median of")
+    capsys.readouterr()
+    assert main(["fit", str(data), *ARGS, "--config", str(template), "--out",
+                 str(tmp_path / "robust"), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "controller.sample_time: robust tuning" in err
+    assert not (tmp_path / "robust").exists()
 
 
 @pytest.mark.parametrize("values, match", [

@@ -24,14 +24,18 @@ data's sampling interval (:func:`~optune.identification.sampling_interval`: the 
 the positive time steps, in the config's ``units.time``, 12 significant digits), written
 as the real key so that ``optune tune`` designs a sampled controller, with a comment
 above it: it is the logging interval, a suggestion, not necessarily the controller's
-scan time (set that, or null for a continuous design). A template's own
-``sample_time`` is kept. With the actuator's range (``--input-range LO HI``, in input
-units as logged; :func:`check_input_range`) ``controller.output_limits`` is
+scan time (set that, or null for a continuous design, then without output limits). A
+template's own ``sample_time`` is kept. With the actuator's range (``--input-range LO
+HI``, in input units as logged; :func:`check_input_range`) ``controller.output_limits`` is
 ``[LO - u0, HI - u0]``, u0 the input before the step (the config's deviation variables:
 u = 0 at rest), and a PI or PID gets ``anti_windup: back_calculation`` with
 ``tracking_time: rule`` (Tt = √(Ti·Td), Ti for a PI; Åström & Hägglund, Advanced PID
 Control, 2006, sec. 3.5): the anti-windup a PLC's PID block has, its tracking time by
-the textbook rule; a template's ``anti_windup`` is kept.
+the textbook rule; a template's ``anti_windup`` is kept. A robust config (a FOPTD's
+``plant.uncertainty``, a template's ``plants``) gets these keys as comments: robust
+tuning of the controller as deployed is not served (the spec refuses it), and the box
+is what the fit measured; the comment says how to design the nominal plant as it will
+run instead.
 
 A fit that is not identified (:attr:`~optune.identification.StepFit.unidentified`)
 gets no config (:func:`fit_config` refuses it) unless forced; a forced config.yaml
@@ -52,19 +56,18 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..errors import ConfigError, ParameterError
+from ..errors import ParameterError
 from ..identification import IPTDFit, SamplingInterval, StepFit, sampling_interval
-from ..model.discrete import Implementation
 from ..model.forms import TIME_UNITS
 from ..model.plants import FOPTD, IPTD, SOPTD, PlantBox
 from ..model.reduction import half_rule
-from ..spec import yaml_keys
 from .config import TuneConfig, parse_config
 from .format import clean_json
 
 __all__ = ["YAML_NAMES", "DEFAULT_TEMPLATE", "INTEGRATING_TEMPLATE", "FILTER_PER_DELAY",
-           "DEPLOYED_KEYS", "InputRange", "check_input_range", "suggested_sample_time",
-           "deployed_notes", "fit_dict", "uncertainty_ranges", "fit_config", "config_text",
+           "InputRange", "check_input_range", "suggested_sample_time",
+           "suggested_controller", "deployed_notes", "fit_dict", "uncertainty_ranges",
+           "fit_config", "config_text",
            "effective_delay", "derivative_filter", "template_for", "robust_note",
            "template_time_unit"]
 
@@ -143,12 +146,6 @@ def template_for(fit: StepFit) -> tuple[dict[str, Any], str]:
     raw["controller"] = {"type": "pid", "derivative_filter": derivative_filter(fit)}
     # one lag: theta itself; two: the half rule's theta + tau2/2
     return raw, DEFAULT_ORIGIN if fit.plant.order == 1 else DEFAULT_ORIGIN_HALF_RULE
-
-
-#: The keys of the controller as deployed that config.yaml may get from the data
-#: (``sample_time``) and from ``--input-range`` (the rest).
-DEPLOYED_KEYS: tuple[str, ...] = ("sample_time", "output_limits", "anti_windup",
-                                  "tracking_time")
 
 
 @dataclass(frozen=True)
@@ -398,8 +395,10 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
     Returns
     -------
     (dict, TuneConfig)
-        The raw mapping (for ``config.yaml``) and the config it parses to (of the
-        controller's :data:`DEPLOYED_KEYS`, those the config layer reads).
+        The raw mapping (for ``config.yaml``) and the config it parses to. A robust
+        config (``plant.uncertainty`` or ``plants``) gets none of the suggested keys
+        (robust tuning of the controller as deployed is not served): :func:`config_text`
+        writes them as comments.
 
     Raises
     ------
@@ -434,38 +433,42 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
     else:
         out["plant"] = fit.plant.time_scaled(per_second).to_config()
     out.update({k: v for k, v in raw.items() if k not in ("name", "plant")})
-    controller = out.get("controller")
-    if controller is None or isinstance(controller, Mapping):  # else the parser says why
-        ctrl = dict(controller or {})
-        steps = sampling_interval(fit.t) if sampling is None else sampling
-        ctrl.setdefault("sample_time", suggested_sample_time(steps, per_second))
-        if input_range is not None:
-            ctrl["output_limits"] = list(input_range.output_limits(fit.u0))
-            if "anti_windup" not in ctrl and _has_integral(ctrl):
-                ctrl["anti_windup"] = "back_calculation"
-                ctrl.setdefault("tracking_time", "rule")
-        out["controller"] = ctrl
-    return out, _parse(out)
+    cfg = parse_config(out)
+    ctrl = suggested_controller(out, fit, sampling=sampling, input_range=input_range)
+    if ctrl is None or cfg.spec().is_robust:   # robust: the suggestions are comments
+        return out, cfg
+    out["controller"] = ctrl
+    return out, parse_config(out)
 
 
-def _parse(out: Mapping[str, Any]) -> TuneConfig:
-    """:func:`parse_config` of ``out``. Of the controller's :data:`DEPLOYED_KEYS`, those
-    the spec does not read yet (issue 21: until the config layer's wiring lands; then
-    this is plain ``parse_config``) are checked by the model's
-    :class:`~optune.model.discrete.Implementation` and left out of the parse."""
-    ctrl = out.get("controller")
-    if not isinstance(ctrl, Mapping):
-        return parse_config(out)
-    known = yaml_keys("controller")
-    pending = {k: ctrl[k] for k in DEPLOYED_KEYS if k in ctrl and k not in known}
-    if not pending:
-        return parse_config(out)
-    try:
-        Implementation(**pending)
-    except ParameterError as exc:
-        raise ConfigError(f"controller.{exc}") from None
-    return parse_config({**out, "controller": {k: v for k, v in ctrl.items()
-                                               if k not in pending}})
+def suggested_controller(raw: Mapping[str, Any], fit: StepFit, *,
+                         sampling: SamplingInterval | None = None,
+                         input_range: InputRange | None = None) -> dict[str, Any] | None:
+    """The controller section of the config ``raw`` with the keys as deployed that the
+    data suggest (the module's description; the template's own kept), in ``raw``'s
+    ``units.time``; None if ``raw``'s controller is not a mapping (the parser says why)."""
+    controller = raw.get("controller")
+    if not (controller is None or isinstance(controller, Mapping)):
+        return None
+    ctrl = dict(controller or {})
+    steps = sampling_interval(fit.t) if sampling is None else sampling
+    per_second = 1.0 / TIME_UNITS.get(template_time_unit(raw), 1.0)
+    ctrl.setdefault("sample_time", suggested_sample_time(steps, per_second))
+    if input_range is not None:
+        ctrl["output_limits"] = list(input_range.output_limits(fit.u0))
+        if "anti_windup" not in ctrl and _has_integral(ctrl):
+            ctrl["anti_windup"] = "back_calculation"
+            ctrl.setdefault("tracking_time", "rule")
+    return ctrl
+
+
+def _commented(raw: Mapping[str, Any], fit: StepFit, sampling: SamplingInterval | None,
+               input_range: InputRange | None) -> dict[str, Any]:
+    """The suggested keys :func:`fit_config` left out of a robust config (written as
+    comments: robust tuning of the controller as deployed is not served)."""
+    ctrl = suggested_controller(raw, fit, sampling=sampling, input_range=input_range)
+    given = raw.get("controller") or {}
+    return {} if ctrl is None else {k: v for k, v in ctrl.items() if k not in given}
 
 
 def template_time_unit(raw: Mapping[str, Any]) -> str:
@@ -480,15 +483,26 @@ def deployed_notes(raw: Mapping[str, Any], fit: StepFit, *,
                    sampling: SamplingInterval | None = None,
                    input_range: InputRange | None = None) -> dict[str, str]:
     """What config.yaml's controller keys as deployed mean, one sentence per key written
-    (``sample_time``; with ``input_range``, ``output_limits`` and the anti-windup):
-    config.yaml's comments above them and ``optune fit``'s notes."""
-    ctrl = raw.get("controller")
-    if not isinstance(ctrl, Mapping):
+    (``sample_time``; with ``input_range``, ``output_limits`` and the anti-windup; for a
+    robust config, why they are comments): config.yaml's comments above them and
+    ``optune fit``'s notes."""
+    commented = _commented(raw, fit, sampling, input_range)
+    given = raw.get("controller")
+    if not isinstance(given, Mapping) and given is not None:
         return {}
+    ctrl = {**(given or {}), **commented}
     steps = sampling_interval(fit.t) if sampling is None else sampling
     unit = template_time_unit(raw)
     value = suggested_sample_time(steps, 1.0 / TIME_UNITS.get(unit, 1.0))
+    limits = "output_limits" in ctrl and ctrl["output_limits"] is not None
     notes: dict[str, str] = {}
+    if commented:
+        one = len(commented) == 1
+        notes["robust"] = (
+            f"{', '.join(commented)} as {'a comment' if one else 'comments'}: robust tuning "
+            "(plant.uncertainty) of the controller as deployed is not served yet; for the "
+            f"nominal plant's design as it will run, uncomment {'it' if one else 'them'} and "
+            "remove plant.uncertainty")
     if "sample_time" in ctrl:
         if ctrl["sample_time"] == value:
             how = steps.describe() if unit != "s" else steps.irregularities()
@@ -496,12 +510,13 @@ def deployed_notes(raw: Mapping[str, Any], fit: StepFit, *,
             notes["sample_time"] = (
                 f"sample_time: {value:g} {unit}, the data's sampling interval{how}, as a "
                 "suggestion: the logging interval need not be the controller's scan time; "
-                "set the scan time, or null for a continuous design")
+                "set the scan time, or null for a continuous design"
+                + (" (without output_limits)" if limits else ""))
         else:
             kept = " (null: a continuous design)" if ctrl["sample_time"] is None else ""
             notes["sample_time"] = (f"sample_time: the template's{kept}; the data were "
                                     f"logged every {steps.describe()}")
-    if input_range is not None and "output_limits" in ctrl:
+    if input_range is not None and limits:
         notes["output_limits"] = (
             f"output_limits: the actuator's range [{input_range.low:g}, "
             f"{input_range.high:g}] less u0 = {fit.u0:g}, the input before the step (the "
@@ -521,20 +536,36 @@ def _entry(key: str, value: Any) -> str:
     return yaml.safe_dump({key: value}, sort_keys=False, default_flow_style=flow)
 
 
-def _body(raw: Mapping[str, Any], comments: Mapping[str, str]) -> str:
+def _body(raw: Mapping[str, Any], comments: Mapping[str, str],
+          commented: Mapping[str, Any]) -> str:
     """``raw`` as YAML, the controller section in block style with ``comments`` above
-    its keys."""
+    its keys (without the key's name: the key follows), and the ``commented`` keys at
+    its end as comment lines."""
+    def note(key: str) -> list[str]:
+        if key not in comments:
+            return []
+        text = comments[key].removeprefix(f"{key}: ")   # the key follows
+        return [f"  # {line}\n" for line in textwrap.wrap(text + ".", 86,
+                                                         break_on_hyphens=False)]
+
+    def controller(value: Mapping[str, Any]) -> list[str]:
+        lines = ["controller:\n"]
+        for k, v in value.items():
+            lines += note(k) + [textwrap.indent(_entry(k, v), "  ")]
+        if commented:
+            lines += note("robust")
+            for k, v in commented.items():
+                lines += note(k) + [textwrap.indent(_entry(k, v), "  # ")]
+        return lines
+
     parts = []
     for key, value in raw.items():
-        if key == "controller" and isinstance(value, Mapping) and value:
-            parts.append("controller:\n")
-            for k, v in value.items():
-                if k in comments:
-                    parts += [f"  # {line}\n" for line in textwrap.wrap(
-                        comments[k] + ".", 86, break_on_hyphens=False)]
-                parts.append(textwrap.indent(_entry(k, v), "  "))
+        if key == "controller" and isinstance(value, Mapping) and (value or commented):
+            parts += controller(value)
         else:
             parts.append(_entry(key, value))
+    if commented and "controller" not in raw:
+        parts += controller({})
     return "".join(parts)
 
 
@@ -571,4 +602,5 @@ def config_text(raw: Mapping[str, Any], fit: StepFit, *, source: str | None = No
     head += [f"# note: {n}" for n in fit.notes]
     head += [f"# verdict: {v}" for v in fit.verdicts]
     comments = deployed_notes(raw, fit, sampling=sampling, input_range=input_range)
-    return "\n".join(head) + "\n" + _body(clean_json(raw), comments)
+    commented = clean_json(_commented(raw, fit, sampling, input_range))
+    return "\n".join(head) + "\n" + _body(clean_json(raw), comments, commented)
