@@ -1200,7 +1200,7 @@ class TuneSpec:
         The controller's sample time Ts (in :attr:`time_unit`), > 0; None = continuous.
         With it, or with ``output_limits``, the tuner optimises and verifies the
         controller as deployed (:attr:`implementation`,
-        :func:`optune.tuning.deployed.tune_deployed`).
+        :func:`optune.tuning.deployed.deploy`).
     discretisation : {"backward", "tustin"}
         Of the integral and the derivative filter of a sampled controller.
     output_limits : (float, float) or None
@@ -1331,7 +1331,7 @@ class TuneSpec:
     @property
     def deployed(self) -> bool:
         """True if the controller is the one as deployed: sampled, limited, or with a
-        setpoint weight to tune (:func:`optune.tuning.deployed.tune_deployed`)."""
+        setpoint weight to tune (:func:`optune.tuning.deployed.deploy`)."""
         return (self.sample_time is not None or self.output_limits is not None
                 or TUNE in (self.b, self.c))
 

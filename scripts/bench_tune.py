@@ -253,11 +253,13 @@ def main(argv: list[str] | None = None) -> int:
             times_d, res_d = timed(lambda cfg_d=cfg_d: tune_config(cfg_d), a.repeats)
             med_d = statistics.median(times_d)
             dep = res_d.deployed
+            as_dep = (dep.row("continuous optimum as deployed").check.objective if dep
+                      else math.nan)
             print(f"   {label}: first {t_d:.2f} s; warm {fmt(times_d)}; {med_d / med:.1f}x "
                   f"the continuous tune (of which deployed stage "
                   f"{dep.wall_time_s if dep else math.nan:.2f} s); verified {res_d.verified}, "
                   f"ITAE {res_d.objective_exact:.6g} (continuous optimum as deployed "
-                  f"{dep.row('continuous optimum as deployed').check.objective if dep else math.nan:.6g})")
+                  f"{as_dep:.6g})")
     print(f"\nbench_tune: {load()}")
     return 0
 

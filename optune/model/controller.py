@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError, require_finite, require_number
+from .difference import DISCRETISATIONS, difference_coefficients, difference_tf
 
 __all__ = ["DERIVATIVES", "PID", "Structure", "derivative_kind", "feedback_polynomials"]
 
@@ -290,12 +291,16 @@ class PID:
         """
         from .interop import import_control
 
-        if sample_time is not None:
-            from .discrete import Implementation, discretise   # discrete builds on PID
-
-            impl = Implementation(sample_time=sample_time, discretisation=discretisation)
-            return discretise(self, impl).to_control()
         ct = import_control("PID.to_control")
+        if sample_time is not None:
+            Ts = require_number("sample_time", sample_time, "> 0")
+            if discretisation not in DISCRETISATIONS:
+                raise ParameterError(f"discretisation: must be one of "
+                                     f"{', '.join(DISCRETISATIONS)}, got {discretisation!r}")
+            coeffs = difference_coefficients(self.ki, self.kd, self.tf, Ts, discretisation,
+                                             derivative=self.kd != 0.0)
+            return ct.tf(*difference_tf(self.kp, self.ki, self.kd, coeffs, discretisation),
+                         Ts)
         num, den = self.feedback_tf()
         return ct.tf(num, den)
 

@@ -54,8 +54,9 @@ so the increment du_k = u_k - u_k-1 is
 (:meth:`DiscretePID.velocity_form`; ad = 0 without a derivative, and then du_k is the
 textbook q0 e_k + q1 e_k-1 + q2 e_k-2 for b = c = 1).
 
-This module imports only numpy, :mod:`optune.errors` and :mod:`optune.model.controller`
-(python-control lazily, for :meth:`DiscretePID.to_control`).
+This module imports only numpy, :mod:`optune.errors`, :mod:`optune.validation`,
+:mod:`optune.model.controller` and :mod:`optune.model.difference` (the coefficients'
+formulas), python-control lazily, for :meth:`DiscretePID.to_control`.
 
 References
 ----------
@@ -77,13 +78,16 @@ import numpy as np
 from ..errors import ParameterError, require_finite
 from ..validation import check_limits
 from .controller import PID
+from .difference import (
+    DISCRETISATIONS,
+    difference_coefficients,
+    difference_tf,
+    integral_numerator,
+)
 
 __all__ = ["ANTI_WINDUP", "DISCRETISATIONS", "RULE", "TUNE", "DiscretePID", "Implementation",
-           "discretise",
-           "difference_coefficients", "tracking_time_rule"]
+           "discretise", "tracking_time_rule"]
 
-#: The discretisations of the integral and the derivative filter.
-DISCRETISATIONS: tuple[str, ...] = ("backward", "tustin")
 
 #: The anti-windup schemes.
 ANTI_WINDUP: tuple[str, ...] = ("none", "clamping", "back_calculation")
@@ -286,9 +290,7 @@ class DiscretePID:
     # ------------------------------------------------------------------ forms
     def _integral(self) -> np.ndarray:
         """I(q): the integral's numerator in q = z^-1 over (1 - q)."""
-        if self.implementation.discretisation == "tustin":
-            return np.array([self.bt, self.bt])
-        return np.array([0.0, self.bi])
+        return integral_numerator(self.bi, self.bt, self.implementation.discretisation)
 
     def _numerator(self, wp: float, wd: float) -> np.ndarray:
         """N(q) (q = z^-1, ascending, 3 terms) over (1 - q)(1 - ad q), weights wp, wd."""
@@ -332,26 +334,9 @@ class DiscretePID:
 
     def _tf(self, wp: float, wd: float) -> tuple[np.ndarray, np.ndarray]:
         """(num, den) in descending powers of z of wp kp + I(z) + wd D(z), minimal."""
-        terms_n, terms_d = [np.array([wp * self.pid.kp])], [np.array([1.0])]
-        if self.pid.ki != 0.0:
-            i = self._integral()
-            terms_n.append(np.array([i[0], i[1]]))      # (i0 z + i1)/(z - 1)
-            terms_d.append(np.array([1.0, -1.0]))
-        if self.pid.kd != 0.0:
-            terms_n.append(wd * self.bd * np.array([1.0, -1.0]))   # bd (z - 1)/(z - ad)
-            terms_d.append(np.array([1.0, -self.ad]))
-        den = np.array([1.0])
-        for d in terms_d:
-            den = np.convolve(den, d)
-        num = np.zeros(den.size)
-        for j, n in enumerate(terms_n):
-            rest = np.array([1.0])
-            for jj, d in enumerate(terms_d):
-                if jj != j:
-                    rest = np.convolve(rest, d)
-            part = np.convolve(n, rest)
-            num[num.size - part.size:] += part
-        return num, den
+        p = self.pid
+        return difference_tf(p.kp, p.ki, p.kd, (self.bi, self.bt, self.ad, self.bd),
+                             self.implementation.discretisation, wp, wd)
 
     def feedback_tf(self) -> tuple[np.ndarray, np.ndarray]:
         """C_y(z) = kp + I(z) + D(z), the feedback path (u = -C_y y for r = 0, no
@@ -402,29 +387,6 @@ class DiscretePID:
         return {"implementation": self.implementation.as_dict(),
                 "position_form": self.position_form(),
                 "velocity_form": self.velocity_form()}
-
-
-def difference_coefficients(ki: Any, kd: Any, tf: Any, Ts: Any, discretisation: str, *,
-                            derivative: bool) -> tuple[Any, Any, Any, Any]:
-    """The difference equations' coefficients (bi, bt, ad, bd), for numbers or CasADi
-    symbols alike (the one place of these formulas: :func:`discretise` and the deployed
-    NLP).
-
-    bi = ki Ts (the integral's increment per unit error); bt its share of the current error
-    (tustin: bi/2, backward: 0); the derivative filter D_k = ad D_k-1 + bd (v_k - v_k-1):
-    backward ad = tf/(tf + Ts), bd = kd/(tf + Ts); tustin ad = (2 tf - Ts)/(2 tf + Ts),
-    bd = 2 kd/(2 tf + Ts); ad = bd = 0 without ``derivative``.
-    """
-    bi = ki * Ts
-    if discretisation == "tustin":
-        bt = 0.5 * bi
-        ad, bd = (2.0 * tf - Ts) / (2.0 * tf + Ts), 2.0 * kd / (2.0 * tf + Ts)
-    else:
-        bt = 0.0
-        ad, bd = tf / (tf + Ts), kd / (tf + Ts)
-    if not derivative:
-        ad = bd = 0.0
-    return bi, bt, ad, bd
 
 
 def discretise(pid: PID, implementation: Implementation) -> DiscretePID:

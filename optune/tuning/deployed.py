@@ -1,7 +1,8 @@
 """Optimal gains for the controller as deployed: sampled, saturating, with anti-windup (issue 21).
 
-:func:`tune_deployed` is the Python-level core (not yet wired into :class:`TuneSpec`, the
-YAML or the command line)::
+:func:`deploy` is the tuner of a spec with a sample time (``TuneSpec.deployed``), which
+:func:`optune.tune` calls after the idealised (continuous) problem; :func:`deploy_robust`
+the same on a set of plants (below)::
 
     continuous   optune.tune on the same plant, criterion and constraints (the reference:
                  its gains typed into the deployed controller are the row "continuous
@@ -67,7 +68,7 @@ from ..analysis.verification import (
 from ..errors import InfeasibleSpecError, ParameterError, SolverError
 from ..model.controller import PID, Structure
 from ..model.discrete import TUNE, Implementation, discretise, tracking_time_rule
-from ..model.plants import FOPTD, Plant, as_plant
+from ..model.plants import FOPTD, Plant
 from ..rules import baselines_for
 from ..spec import Constraints, TuneSpec, plant_horizon
 from .deployed_nlp import (
@@ -84,9 +85,9 @@ from .scaling import derivative_time_max
 __all__ = ["AO_MIN", "CHECK_FRACTIONS", "DETUNE_FACTORS", "N_NLP_STARTS", "N_POLISH",
            "PENALTY", "SAT_EPS", "TUNE", "DeployedCheck", "DeployedResult", "DeployedRow",
            "DeployedRobust", "DeployedSolverCache", "ROBUST_CUTS", "ROBUST_EVALS_PER_VAR",
-           "ROBUST_PENALTY",
+           "ROBUST_PENALTY", "deployed_spec",
            "ROBUST_ROUNDS", "check_deployed", "deploy", "deploy_robust", "deployed_checker",
-           "tune_deployed", "verify_deployed"]
+           "verify_deployed"]
 
 #: Fractions of setpoint_step / load_step checked with output limits.
 CHECK_FRACTIONS = (1.0, 0.5, 0.25, 0.1)
@@ -545,13 +546,24 @@ def _check_steady_state(prob: _Problem) -> None:
                 constraint="output_limits")
 
 
-def _spec_of(structure: str | Structure, implementation: Any, *, criterion: str,
-             scenario: str, weights: tuple[float, float], horizon: float | None,
-             max_overshoot_pct: float | None, max_sensitivity: float | None,
-             setpoint_step: float, load_step: float, b: float | str, c: float | str,
-             tracking_time: float | str | None, tf: float | None,
-             filter_n: float | None) -> TuneSpec:
-    """The :class:`~optune.spec.TuneSpec` of :func:`tune_deployed`'s keywords."""
+def deployed_spec(structure: str | Structure = "pid", implementation: Any = None, *,
+                  criterion: str = "itae", scenario: str = "setpoint",
+                  weights: tuple[float, float] = (1.0, 1.0), horizon: float | None = None,
+                  max_overshoot_pct: float | None = None,
+                  max_sensitivity: float | None = None, setpoint_step: float = 1.0,
+                  load_step: float = 1.0, b: float | str = 1.0, c: float | str = 1.0,
+                  tracking_time: float | str | None = None, tf: float | None = None,
+                  filter_n: float | None = None) -> TuneSpec:
+    """The :class:`~optune.spec.TuneSpec` of a deployed problem given by keywords: a
+    sampled ``implementation`` (:class:`~optune.model.discrete.Implementation`; its
+    ``tracking_time`` unless one is given) and the spec's fields of the same names (the
+    overshoot and M_s limits), e.g. for ``optune.tune(plant, deployed_spec(...))``.
+
+    Raises
+    ------
+    ParameterError
+        ``implementation: ...`` for a continuous one, else what TuneSpec refuses.
+    """
     if not isinstance(implementation, Implementation) or not implementation.sampled:
         raise ParameterError("implementation: must be an Implementation with a sample_time")
     impl = implementation
@@ -604,7 +616,7 @@ def check_deployed(plant: Plant, pid: PID, implementation: Implementation, *,
         A continuous implementation, a step size <= 0, or what
         :func:`~optune.analysis.deployed.simulate_deployed` refuses.
     """
-    spec = _spec_of(pid.structure, implementation, criterion=criterion, scenario=scenario,
+    spec = deployed_spec(pid.structure, implementation, criterion=criterion, scenario=scenario,
                     weights=weights, horizon=horizon, max_overshoot_pct=max_overshoot_pct,
                     max_sensitivity=max_sensitivity, setpoint_step=setpoint_step,
                     load_step=load_step, b=pid.b, c=pid.c, tracking_time=None,
@@ -612,49 +624,7 @@ def check_deployed(plant: Plant, pid: PID, implementation: Implementation, *,
     return _check(_problem(plant, spec), pid, implementation)
 
 
-def tune_deployed(
-    plant: Plant | Any,
-    structure: str | Structure = "pid",
-    implementation: Implementation | None = None,
-    criterion: str = "itae",
-    scenario: str = "setpoint",
-    *,
-    max_overshoot_pct: float | None = None,
-    max_sensitivity: float | None = None,
-    setpoint_step: float = 1.0,
-    load_step: float = 1.0,
-    b: float | str = 1.0,
-    c: float | str = 1.0,
-    tracking_time: float | str | None = None,
-    tf: float | None = None,
-    filter_n: float | None = None,
-    weights: tuple[float, float] = (1.0, 1.0),
-    horizon: float | None = None,
-    continuous: TuneResult | None = None,
-    cache: DeployedSolverCache | None = None,
-) -> DeployedResult:
-    """:func:`deploy` with the problem given by keywords (the spec's fields of the same
-    names; ``implementation`` a sampled :class:`~optune.model.discrete.Implementation`,
-    ``tracking_time`` None = the implementation's).
-
-    Raises
-    ------
-    ParameterError
-        Bad arguments (one line naming the field).
-    InfeasibleSpecError
-        Output limits the steady state needs more than (with integral action).
-    SolverError
-        If CasADi/IPOPT fail in a way no result can come from.
-    """
-    spec = _spec_of(structure, implementation, criterion=criterion, scenario=scenario,
-                    weights=weights, horizon=horizon, max_overshoot_pct=max_overshoot_pct,
-                    max_sensitivity=max_sensitivity, setpoint_step=setpoint_step,
-                    load_step=load_step, b=b, c=c, tracking_time=tracking_time, tf=tf,
-                    filter_n=filter_n)
-    return deploy(as_plant(plant), spec, continuous=continuous, cache=cache)
-
-
-def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult | None = None,
+def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult,
            cache: DeployedSolverCache | None = None) -> DeployedResult:
     """Optimal gains of the controller as deployed (module docstring).
 
@@ -666,9 +636,10 @@ def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult | None = None
         setpoint weights and tracking time (numbers, "rule" or "tune"), the step sizes
         and the constraints (each measured on the exact hybrid loop, the frequency ones
         on the sampled loop's frequency response).
-    continuous : TuneResult, optional
-        optune.tune's result for the idealised problem (:meth:`TuneSpec.continuous`), if
-        already computed.
+    continuous : TuneResult
+        optune.tune's result for the idealised problem (:meth:`TuneSpec.continuous`):
+        the first start and the row "continuous optimum as deployed" (``optune.tune``
+        with a deployed spec computes it and calls this function).
     cache : DeployedSolverCache, optional
         Built deployed NLPs to reuse (default: a module-level cache).
 
@@ -701,9 +672,6 @@ def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult | None = None
         notes.append("setpoint_step, load_step: without output limits the loop is linear; "
                      "the figures are those of unit steps (they scale with the step)")
     _check_steady_state(prob)
-    if continuous is None:
-        from .pipeline import tune  # the pipeline calls this module: imported here
-        continuous = tune(plant, spec.continuous())
     cont = continuous
     ref = cont.pid
 

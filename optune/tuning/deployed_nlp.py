@@ -62,7 +62,7 @@ import numpy as np
 from ..analysis.deployed import delay_split, zoh_frequency_response, zoh_step
 from ..errors import ParameterError, SolverError
 from ..model.controller import Structure
-from ..model.discrete import difference_coefficients
+from ..model.difference import difference_coefficients
 from ..model.plants import Plant
 
 __all__ = ["ABS_EPS", "AO_MAX", "GAUSS_POINTS", "MS_POINTS", "DeployedBuilt", "DeployedKey",

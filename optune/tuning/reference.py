@@ -20,7 +20,7 @@ objective written from the exact hybrid simulation
 (:func:`optune.analysis.deployed.simulate_deployed`), the linear sampled loop's poles
 (:func:`~optune.analysis.deployed.sampled_loop`) and its M_s on the unit circle
 (:func:`~optune.analysis.deployed.sampled_sensitivity`) alone: nothing of the deployed
-NLP (:mod:`optune.tuning.deployed_nlp`) or of :func:`optune.tuning.deployed.tune_deployed`.
+NLP (:mod:`optune.tuning.deployed_nlp`) or of :func:`optune.tuning.deployed.deploy`.
 
 References
 ----------

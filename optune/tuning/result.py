@@ -204,7 +204,7 @@ class DeployedRow:
 
 @dataclass(frozen=True)
 class DeployedResult:
-    """The outcome of :func:`tune_deployed`.
+    """The outcome of :func:`optune.tuning.deployed.deploy`.
 
     Attributes
     ----------

@@ -1,5 +1,6 @@
-"""Tuning the controller as deployed (issue 21): tune_deployed against an independent global
-search on the exact hybrid loop, and against the issue's measured numbers.
+"""Tuning the controller as deployed (issue 21): the deployed tuner (optune.tune with a
+sample time) against an independent global search on the exact hybrid loop, and against
+the issue's measured numbers.
 
 The reference is :func:`optune.tuning.reference.global_search_deployed`: scipy's
 differential evolution (then Nelder-Mead from its best point) on a penalised objective
@@ -17,19 +18,28 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import optune
 from optune.analysis.deployed import delay_split, sampled_loop, simulate_deployed
 from optune.errors import ParameterError
 from optune.model.controller import PID
 from optune.model.discrete import Implementation, tracking_time_rule
 from optune.model.plants import FOPTD, PAPER_PLANT
 from optune.spec import plant_horizon
-from optune.tuning.deployed import check_deployed, tune_deployed
+from optune.tuning.deployed import check_deployed, deployed_spec
 from optune.tuning.deployed_nlp import build_deployed, deployed_key, deployed_params
 from optune.tuning.reference import global_search_deployed
 
 #: The paper's optimum (README, tests/golden/paper_result.json).
 PAPER_PID = PID(2.598189089444988, 2.3082646235055857, 0.28701615042349626, 0.01)
 H = 10.0
+
+
+def tune_deployed(plant, structure="pid", implementation=None, criterion="itae",
+                  scenario="setpoint", **kw):
+    """The deployed tuner through optune.tune, the problem given by keywords."""
+    spec = deployed_spec(structure, implementation, criterion=criterion, scenario=scenario,
+                         **kw)
+    return optune.tune(plant, spec).deployed
 
 
 def _sampled(Ts, **kw):
@@ -233,7 +243,7 @@ def test_the_sampled_ms_bound_holds_and_binds():
     impl = _sampled(0.1)
     free = tune_deployed(PAPER_PLANT, "pid", impl, "iae", "disturbance", tf=0.01)
     r = tune_deployed(PAPER_PLANT, "pid", impl, "iae", "disturbance", tf=0.01,
-                      max_sensitivity=1.4, continuous=None)
+                      max_sensitivity=1.4)
     assert r.verified and free.verified
     ms_free = sampled_sensitivity(PAPER_PLANT, free.pid, impl).ms
     ms = sampled_sensitivity(PAPER_PLANT, r.pid, impl, points=20000).ms

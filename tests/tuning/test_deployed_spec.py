@@ -21,7 +21,7 @@ import optune
 from optune.errors import ParameterError
 from optune.model.plants import FOPTD
 from optune.spec import Constraints, TuneSpec
-from optune.tuning.deployed import tune_deployed
+from optune.tuning.deployed import deploy, deployed_spec
 
 PAPER = FOPTD(1.0, 1.0, 0.3)
 ROOT = Path(__file__).resolve().parents[2]
@@ -46,8 +46,8 @@ def test_tune_with_a_sample_time_is_the_deployed_tuners_answer(sampled):
     names = [b.name for b in r.baselines]
     assert names[0] == "continuous optimum as deployed" and "simc-pid" in names
     # the same problem through the keyword API gives the same gains
-    kw = tune_deployed(PAPER, "pid", r.deployed.implementation, max_overshoot_pct=0.0, tf=0.01,
-                       continuous=r.deployed.continuous)
+    kw = deploy(PAPER, deployed_spec("pid", r.deployed.implementation, max_overshoot_pct=0.0,
+                                     tf=0.01), continuous=r.deployed.continuous)
     assert kw.pid.kp == pytest.approx(r.pid.kp, rel=1e-9)
 
 
@@ -123,8 +123,6 @@ def test_limits_the_steady_state_needs_more_than_exit_1_with_the_needed_u(tmp_pa
     (["controller.sample_time=0.1", "controller.tracking_time=0"], "controller.tracking_time"),
     (["controller.setpoint_weights.b=tune"], "controller.setpoint_weights.b"),
     (["objective.setpoint_step=0"], "objective.setpoint_step"),
-    (["controller.sample_time=0.1", "plant.uncertainty={gain: 0.1}"],
-     "controller.sample_time"),
 ])
 def test_bad_deployed_input_exits_2_naming_the_field(tmp_path, overrides, path):
     args = [a for o in overrides for a in ("--set", o)]
@@ -150,3 +148,29 @@ def test_a_continuous_spec_is_not_deployed():
     assert not spec.deployed and spec.continuous() == spec
     with pytest.raises(ParameterError, match="^output_limits: needs sample_time"):
         TuneSpec(output_limits=(-1.0, 1.0))
+
+
+@pytest.mark.slow
+def test_the_deployed_loop_on_an_uncertainty_box_is_verified_on_every_plant():
+    """The paper's plant +-10 % in gain and delay, Ts = 0.05 s, robust: worst, no overshoot:
+    VERIFIED on the set as deployed; 40 random plants of the box (not the tuner's grid)
+    each run on the exact hybrid loop meet the bound too, and the nominal deployed optimum
+    does not (the box costs something)."""
+    from optune.analysis.deployed import simulate_deployed
+    from optune.analysis.verification import OVERSHOOT_TOL_PCT
+    from optune.spec import Uncertainty
+
+    spec = TuneSpec(tf=0.01, sample_time=0.05, robust="worst",
+                    uncertainty=Uncertainty(gain=0.1, delay=0.1),
+                    constraints=Constraints(max_overshoot_pct=0.0))
+    r = optune.tune(PAPER, spec)
+    assert r.verified and r.robust is not None and r.deployed is not None
+    assert r.verification.model == "exact-hybrid"
+    rng = np.random.default_rng(7)
+    impl = r.deployed.implementation
+    for k, theta in zip(rng.uniform(0.9, 1.1, 40), rng.uniform(0.27, 0.33, 40), strict=True):
+        ov = simulate_deployed(FOPTD(k, 1.0, theta), r.pid, impl,
+                               r.robust.horizon).metrics.overshoot_pct
+        assert ov <= OVERSHOOT_TOL_PCT, (k, theta, ov)
+    assert not r.robust.nominal_on_set.verified
+    assert r.robust.price > 1.0

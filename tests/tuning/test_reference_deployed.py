@@ -1,7 +1,7 @@
 """The independent global search on the deployed loop
 (optune.tuning.reference.global_search_deployed): its answer is the best feasible point it
 evaluated, re-checked here on the exact hybrid loop, and no worse than a brute-force grid
-of the same box; bad arguments name the field. (Its comparisons with tune_deployed, slow:
+of the same box; bad arguments name the field. (Its comparisons with the deployed tuner, slow:
 tests/tuning/test_deployed.py.)"""
 
 from __future__ import annotations
