@@ -113,6 +113,21 @@ def _robust_lines(rows: Sequence[Mapping[str, Any]], study: StudySpec) -> list[s
     return lines
 
 
+def _checked_text(cfg: TuneConfig, study: StudySpec) -> str:
+    """How every point was verified: on the exact delay, or as deployed (a sample time in
+    the base config or on a swept axis)."""
+    swept = any(ax.field == "controller.sample_time" for ax in study.axes)
+    if cfg.spec().deployed or swept:
+        return ("Every optimum was re-checked as deployed where the point has a sample time "
+                "(the exact hybrid loop: the plant with its exact delay between samples, the "
+                "controller's difference equations, the output between samples too), else on "
+                "the exact delay (independent simulator and exact frequency response "
+                "e^(-jωθ)); objectives and metrics below are those values.")
+    return ("Every optimum was re-checked on the exact delay (independent simulator and exact "
+            "frequency response e^(-jωθ)); objectives and metrics below are exact-delay values "
+            "unless marked Padé.")
+
+
 def study_markdown(result: StudyResult, cfg: TuneConfig, study: StudySpec,
                    baselines: Sequence[str], figures: Sequence[Path] = ()) -> str:
     """The study.md summary: the study, the counts, the baselines against the optimum,
@@ -142,9 +157,7 @@ def study_markdown(result: StudyResult, cfg: TuneConfig, study: StudySpec,
         f"This run computed {result.computed} ({result.tune_calls} tune calls), resumed "
         f"{result.resumed}; {warm} of all points were warm-started from their neighbour.",
         "",
-        "Every optimum was re-checked on the exact delay (independent simulator and exact "
-        "frequency response e^(-jωθ)); objectives and metrics below are exact-delay values "
-        "unless marked Padé.",
+        _checked_text(cfg, study),
         "",
     ]
     if figures:
