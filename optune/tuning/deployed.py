@@ -83,7 +83,7 @@ from .result import DeployedCheck, DeployedResult, DeployedRow, RobustRound, Tun
 from .scaling import derivative_time_max
 
 __all__ = ["AO_MIN", "CHECK_FRACTIONS", "DETUNE_FACTORS", "N_NLP_STARTS", "N_POLISH",
-           "PENALTY", "SAT_EPS", "TUNE", "DeployedCheck", "DeployedResult", "DeployedRow",
+           "PENALTY", "SAT_EPS", "STRICT_PENALTY", "TUNE", "DeployedCheck", "DeployedResult", "DeployedRow",
            "DeployedRobust", "DeployedSolverCache", "ROBUST_CUTS", "ROBUST_EVALS_PER_VAR",
            "ROBUST_PENALTY", "deployed_spec",
            "ROBUST_ROUNDS", "check_deployed", "deploy", "deploy_robust", "deployed_checker",
@@ -103,6 +103,8 @@ AO_MIN = 1e-4
 #: Exact l1 penalty of the polish: objective units (J/J_ref) per percentage point of
 #: overshoot excess, per unit of relative M_s excess.
 PENALTY = 1.0
+#: The penalty of a second polish where the first stopped just outside a bound.
+STRICT_PENALTY = 100.0
 #: The polish aims this far inside the overshoot bound (percentage points).
 OVERSHOOT_MARGIN = 0.2 * OVERSHOOT_TOL_PCT
 #: Nelder-Mead's evaluation cap per variable.
@@ -382,13 +384,13 @@ def _implementation(prob: _Problem, pid: PID, tt: float | str, ao: float | None
 
 # ----------------------------------------------------------------------------- stages
 def _penalised(prob: _Problem, pid: PID, impl: Implementation, J_ref: float,
-               fracs: Sequence[float]) -> float:
+               fracs: Sequence[float], penalty: float = PENALTY) -> float:
     """J/J_ref + PENALTY (the positive excesses of the given constraints, :func:`excess`:
     the overshoot in points aimed :data:`OVERSHOOT_MARGIN` inside its bound, the others
     relative; the Td bounds of the Padé tuner); unstable or non-finite loops 1e3 + ...
     (the polish's objective)."""
     J, viol = _parts(prob, pid, impl, J_ref, fracs)
-    return J + PENALTY * viol
+    return J + penalty * viol
 
 
 def _parts(prob: _Problem, pid: PID, impl: Implementation, J_ref: float,
@@ -446,10 +448,11 @@ def _parts(prob: _Problem, pid: PID, impl: Implementation, J_ref: float,
 
 
 def _polish(prob: _Problem, var: _Vars, x0: np.ndarray, J_ref: float,
-            fracs: Sequence[float], evals_per_var: int = NM_EVALS_PER_VAR) -> np.ndarray:
+            fracs: Sequence[float], evals_per_var: int = NM_EVALS_PER_VAR,
+            penalty: float = PENALTY) -> np.ndarray:
     """Nelder-Mead on the penalised exact objective, in the bounded variables."""
-    return _nelder_mead(var, x0, lambda pid, impl: _penalised(prob, pid, impl, J_ref, fracs),
-                        evals_per_var)
+    return _nelder_mead(var, x0, lambda pid, impl: _penalised(prob, pid, impl, J_ref, fracs,
+                                                              penalty), evals_per_var)
 
 
 def _nelder_mead(var: _Vars, x0: np.ndarray,
@@ -762,11 +765,18 @@ def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult,
         # criterion and the overshoot seen at the Gauss points): polish only if its best
         # outcome fails the verification; with limits (a smoothed clip and clamping)
         # always
+        polished_x: list[np.ndarray] = []
         if prob.impl.limited or not checks[0][0].verified:
             for _, _name, x in pool_[:N_POLISH]:
-                xp = _polish(prob, var, x, J_ref, fracs)
-                checks.append((_check(prob, *var.of_x(xp)), True))
+                polished_x.append(_polish(prob, var, x, J_ref, fracs))
+                checks.append((_check(prob, *var.of_x(polished_x[-1])), True))
         ok = [c for c in checks if c[0].verified]
+        if not ok and polished_x:
+            # the polish stopped just outside a bound (an l1 penalty below the bound's
+            # multiplier at the zero-overshoot corner): again, from there, harder
+            xp = _polish(prob, var, polished_x[0], J_ref, fracs, penalty=STRICT_PENALTY)
+            checks.append((_check(prob, *var.of_x(xp)), True))
+            ok = [c for c in checks if c[0].verified]
         if ok:
             best = min(ok, key=lambda c: c[0].objective)
         else:
@@ -803,7 +813,7 @@ ROBUST_EVALS_PER_VAR = 60
 #: The design set's exact l1 penalty (objective units per percentage point of overshoot
 #: excess, per unit of relative excess): above the constraints' multipliers at the
 #: zero-overshoot corner of the plants of a set, where PENALTY stops short.
-ROBUST_PENALTY = 100.0
+ROBUST_PENALTY = STRICT_PENALTY
 
 
 @dataclass(frozen=True)
