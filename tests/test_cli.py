@@ -355,7 +355,9 @@ def test_tune_shipped_config(tmp_path: Path, capsys: pytest.CaptureFixture[str],
     assert "Traceback" not in err
     d = json.loads((out / "result.json").read_text(encoding="utf-8"))
     assert OUTPUT_KEYS <= d.keys()
-    assert d["verification"]["model"] == "exact-delay"
+    deployed = d["config"]["controller"]["sample_time"] is not None
+    assert d["verification"]["model"] == ("exact-hybrid" if deployed else "exact-delay")
+    assert ("controller" in d) == deployed
     for key in ("kp", "ki", "kd", "tf", "b", "c", "Kc", "Ti", "Td"):
         assert key in d["optimum"]
     for key in ("criterion", "scenario", "value_model", "value_exact"):
@@ -371,7 +373,10 @@ def test_tune_shipped_config(tmp_path: Path, capsys: pytest.CaptureFixture[str],
     assert not (out / "step.svg").exists()
     md = (out / "report.md").read_text(encoding="utf-8")
     assert ("UNVERIFIED" in md) == (not d["verified"])
-    assert "independent simulator" in stdout and "e^(-jωθ)" in stdout
+    if deployed:
+        assert "re-checked on the exact hybrid loop" in stdout
+    else:
+        assert "independent simulator" in stdout and "e^(-jωθ)" in stdout
     assert "kp = " in stdout and "Kc = " in stdout
     # issue 24 (12): no line beyond 100 columns (they reached 326 characters)
     assert max(map(len, stdout.splitlines())) <= 100, max(stdout.splitlines(), key=len)

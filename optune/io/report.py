@@ -126,7 +126,7 @@ CSV_POINTS = 1001
 #: Width of the plain-text comparison table unless ``wide`` (columns dropped to fit) and
 #: of every prose line of the stdout texts (wrapped): :data:`optune.io.format.TEXT_WIDTH`.
 #: The table's columns dropped first to fit :data:`TEXT_WIDTH` (after the Padé values).
-_DROP_ORDER = ("e_ss", "peak", "t_r [{t}]", "GM")
+_DROP_ORDER = ("e_ss", "peak", "t_r [{t}]", "GM", "PM [deg]")
 
 
 # ============================================================================ forms
@@ -558,8 +558,10 @@ def _narrowed(rows: Sequence[ComparisonRow], spec: TuneSpec, width: int, indent:
     body = [comparison_cells(r) for r in rows]
     dropped: list[str] = []
     if _table_width(headers, body, indent) > width:
-        body = [comparison_cells(r, model=False) for r in rows]
-        dropped.append("the Padé values")
+        exact = [comparison_cells(r, model=False) for r in rows]
+        if exact != body:
+            dropped.append("the Padé values")
+        body = exact
     headers = [h if h != "meets constraints" else "meets" for h in headers]
     for col in (c.replace("{t}", spec.time_unit) for c in _DROP_ORDER):
         if _table_width(headers, body, indent) <= width:
