@@ -83,11 +83,10 @@ from .result import DeployedCheck, DeployedResult, DeployedRow, RobustRound, Tun
 from .scaling import derivative_time_max
 
 __all__ = ["AO_MIN", "CHECK_FRACTIONS", "DETUNE_FACTORS", "N_NLP_STARTS", "N_POLISH",
-           "PENALTY", "SAT_EPS", "STRICT_PENALTY", "TUNE", "DeployedCheck", "DeployedResult", "DeployedRow",
-           "DeployedRobust", "DeployedSolverCache", "ROBUST_CUTS", "ROBUST_EVALS_PER_VAR",
-           "ROBUST_PENALTY", "deployed_spec",
-           "ROBUST_ROUNDS", "check_deployed", "deploy", "deploy_robust", "deployed_checker",
-           "verify_deployed"]
+           "PENALTY", "ROBUST_CUTS", "ROBUST_EVALS_PER_VAR", "ROBUST_PENALTY", "ROBUST_ROUNDS",
+           "SAT_EPS", "STRICT_PENALTY", "TUNE", "DeployedCheck", "DeployedResult",
+           "DeployedRobust", "DeployedRow", "DeployedSolverCache", "check_deployed", "deploy",
+           "deploy_robust", "deployed_checker", "deployed_spec", "verify_deployed"]
 
 #: Fractions of setpoint_step / load_step checked with output limits.
 CHECK_FRACTIONS = (1.0, 0.5, 0.25, 0.1)
