@@ -17,19 +17,8 @@ and OpenMP pools at one thread (what the command line does), see :mod:`optune.th
 
 from __future__ import annotations
 
-from .analysis import (
-    FrequencyMetrics,
-    Metrics,
-    Response,
-    Verification,
-    frequency_metrics,
-    simulate,
-    simulate_pade,
-    step_info,
-    step_metrics,
-    ultimate_point,
-    verify,
-)
+from typing import TYPE_CHECKING
+
 from .errors import (
     ConfigError,
     DataError,
@@ -38,45 +27,71 @@ from .errors import (
     ParameterError,
     SolverError,
 )
-from .identification import FOPTDFit, IPTDFit, SOPTDFit, fit_foptd, fit_iptd, fit_model, fit_soptd
-from .io import TuneConfig, load_config, tune_config
-from .model import (
-    FOPTD,
-    IPTD,
-    PAPER_PLANT,
-    PID,
-    SOPTD,
-    RationalPlant,
-    Structure,
-    half_rule,
-    p_gain_stability_interval,
-    pade_coefficients,
-    pade_loop,
-    pade_ss,
-    pade_tf,
-)
-from .rules import (
-    BASELINE_RULES,
-    amigo,
-    baseline,
-    baseline_rows,
-    baselines_for,
-    cohen_coon,
-    imc_pi,
-    itae_lopez,
-    itae_rovira,
-    simc,
-    simc_pi,
-    simc_pid,
-    simc_smooth,
-    simc_tight,
-    tyreus_luyben,
-    zn_exact,
-    zn_pade,
-)
-from .spec import Constraints, TuneSpec, Uncertainty
+from .lazy import attach
 from .threads import limit_threads
-from .tuning import SolverCache, TuneResult, global_search, tune
+
+if TYPE_CHECKING:   # the re-exports, imported on first use (optune.lazy)
+    from .analysis import (
+        FrequencyMetrics,
+        Metrics,
+        Response,
+        Verification,
+        frequency_metrics,
+        simulate,
+        simulate_pade,
+        step_info,
+        step_metrics,
+        ultimate_point,
+        verify,
+    )
+    from .identification import (
+        FOPTDFit,
+        IPTDFit,
+        SOPTDFit,
+        fit_foptd,
+        fit_iptd,
+        fit_model,
+        fit_soptd,
+    )
+    from .io import TuneConfig, load_config, tune_config
+    from .model import (
+        FOPTD,
+        IPTD,
+        PAPER_PLANT,
+        PID,
+        SOPTD,
+        RationalPlant,
+        Structure,
+        half_rule,
+        p_gain_stability_interval,
+        pade_coefficients,
+        pade_loop,
+        pade_ss,
+        pade_tf,
+    )
+    from .rules import (
+        BASELINE_RULES,
+        amigo,
+        baseline,
+        baseline_rows,
+        baselines_for,
+        cohen_coon,
+        imc_pi,
+        itae_lopez,
+        itae_rovira,
+        simc,
+        simc_pi,
+        simc_pid,
+        simc_smooth,
+        simc_tight,
+        tyreus_luyben,
+        zn_exact,
+        zn_pade,
+    )
+    from .spec import Constraints, TuneSpec, Uncertainty
+    from .tuning import SolverCache, TuneResult, global_search, tune
+
+__getattr__, __dir__, _exports = attach(__name__, __file__)
 from .version import __version__
 
 __all__ = [

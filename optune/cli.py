@@ -318,8 +318,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # ============================================================================ helpers
-def _load(args: argparse.Namespace, *, planned: list[Any] | None = None
-          ) -> tuple[Any, Any]:
+def _load(args: argparse.Namespace, *, planned: list[Any] | None = None,
+          compute: bool = True) -> tuple[Any, Any]:
     """(TuneConfig, TuneSpec) of the command's CONFIG and --set overrides.
 
     Beyond the parser, the spec is built and the simulator's work limit checked (a
@@ -329,10 +329,11 @@ def _load(args: argparse.Namespace, *, planned: list[Any] | None = None
     where the value came from: the file or the ``--set`` that caused it
     (:func:`optune.io.config.load_config`).
     """
-    from .analysis import check_spec_work
     from .io.config import load_config
 
     def check(cfg: Any) -> None:
+        from .analysis import check_spec_work  # once the config parses
+
         check_spec_work(cfg.plant, cfg.spec())
         if planned is not None and cfg.study is not None:
             from .study import parse_study, plan_points
@@ -341,6 +342,8 @@ def _load(args: argparse.Namespace, *, planned: list[Any] | None = None
             planned[:] = [st, plan_points(cfg, st)]
 
     cfg = load_config(args.config, args.overrides, check=check)
+    if compute:
+        limit_threads()   # the input is valid: the command line owns its process now
     return cfg, cfg.spec()
 
 
@@ -414,10 +417,11 @@ def _wrapped(text: str) -> str:
 
 # ============================================================================ commands
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from .io.report import describe_spec
+    from .io.describe import describe_spec
 
     planned: list[Any] = []
-    cfg, spec = _load(args, planned=planned)   # a study: every point planned and validated
+    cfg, spec = _load(args, planned=planned,   # a study: every point planned and validated
+                      compute=False)
     base = "all that apply" if cfg.baselines is None else (", ".join(cfg.baselines) or "none")
     study = ""
     if planned:
@@ -430,6 +434,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
+    quiet, verbose = _flags(args)
+    say = _Progress(quiet, verbose)
+    cfg, spec = _load(args)   # bad input is refused before the tuner is imported
     from .io.figures import envelope_files, figure_files
     from .io.format import dumps_json
     from .io.report import (
@@ -441,9 +448,6 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     )
     from .tuning import tune
 
-    quiet, verbose = _flags(args)
-    say = _Progress(quiet, verbose)
-    cfg, spec = _load(args)
     out = args.out if args.out is not None else default_out(args.config)
     with OutputDir(out) as dest:  # checked and locked before the tune, until written
         title = _title(cfg, args.config)
@@ -477,14 +481,14 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    quiet, verbose = _flags(args)
+    say = _Progress(quiet, verbose)
+    cfg, spec = _load(args)   # bad input is refused before the analysis is imported
     from .io.figures import figure_files
     from .io.format import dumps_json
     from .io.report import compare_dict, compare_markdown, compare_text, responses_csv
     from .rules import baseline_rows
 
-    quiet, verbose = _flags(args)
-    say = _Progress(quiet, verbose)
-    cfg, spec = _load(args)
     title = _title(cfg, args.config)
     robust = spec.is_robust
     if robust:   # one horizon for every plant of the set, as robust tuning simulates
@@ -532,6 +536,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .paper import format_report, reproduce
 
     quiet, verbose = _flags(args)
+    limit_threads()   # the command line owns its process (optune.threads)
     say = _Progress(quiet, verbose)
     out = args.out if args.out is not None else Path("out") / "reproduce"
     holder: dict[str, Any] = {}
@@ -557,24 +562,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from .identification import MODEL_ROWS, Labels, fit_model, sampling_interval
     from .io.config import read_yaml
-    from .io.fit_plot import fit_figure
-    from .io.fit_report import (
-        InputRange,
-        check_input_range,
-        config_text,
-        deployed_notes,
-        fit_config,
-        fit_dict,
-        robust_note,
-    )
-    from .io.format import dumps_json
     from .io.measurements import read_step_test
-    from .io.plot import figure_bytes
 
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
@@ -592,6 +581,24 @@ def _cmd_fit(args: argparse.Namespace) -> int:
                           arguments={"time": "--time", "input": "--input",
                                      "output": "--output", "time_unit": "--time-unit"})
     t, u, y = cols.t, cols.u, cols.y
+    limit_threads()   # the data are read: the command line owns its process now
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from .identification import MODEL_ROWS, Labels, fit_model, sampling_interval
+    from .io.fit_plot import fit_figure
+    from .io.fit_report import (
+        InputRange,
+        check_input_range,
+        config_text,
+        deployed_notes,
+        fit_config,
+        fit_dict,
+        robust_note,
+    )
+    from .io.format import dumps_json
+    from .io.plot import figure_bytes
+
     if model != "foptd" and t.size < MODEL_ROWS[model]:
         raise ParameterError(f"--model {model}: {t.size} rows in {source}, at least "
                              f"{MODEL_ROWS[model]} are needed for its parameters")
@@ -709,6 +716,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
     quiet, _ = _flags(args)
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers: must be an integer >= 1, got {args.workers}")
+    limit_threads()   # the command line owns its process (optune.threads)
     return study_main(args.config, args.out, args.overrides, quiet, workers=args.workers)
 
 
@@ -746,7 +754,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    limit_threads()   # the command line owns its process (optune.threads)
     parser = build_parser()
     try:
         args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))

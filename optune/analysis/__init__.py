@@ -5,41 +5,49 @@ Never imports CasADi or the tuner: this is what every gain optune reports is che
 against.
 """
 
-from .budget import SimulationSize, check_work, simulation_size
-from .envelope import Envelope, set_envelope
-from .frequency import (
-    FrequencyMetrics,
-    LoopFrequencyResponse,
-    UltimatePoint,
-    common_frequency_grid,
-    frequency_grid,
-    frequency_metrics,
-    loop_frequency_responses,
-    loop_response,
-    nyquist_encirclements,
-    ultimate_point,
-)
-from .metrics import Metrics, integral_criteria, integrals, step_info, step_metrics
-from .robust import PlantCheck, PlantSet, RobustVerification, screen_set, verify_set
-from .simulation import (
-    Response,
-    Sensitivity,
-    simulate,
-    simulate_pade,
-    simulate_sensitivity,
-    steady_state,
-)
-from .verification import (
-    OVERSHOOT_TOL_PCT,
-    RELATIVE_TOL,
-    Verification,
-    check_spec_work,
-    model_metrics,
-    objective_of,
-    precheck,
-    steady_state_control,
-    verify,
-)
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..lazy import attach
+
+if TYPE_CHECKING:   # the re-exports, imported on first use (optune.lazy)
+    from .budget import SimulationSize, check_spec_work, check_work, simulation_size
+    from .envelope import Envelope, set_envelope
+    from .frequency import (
+        FrequencyMetrics,
+        LoopFrequencyResponse,
+        UltimatePoint,
+        common_frequency_grid,
+        frequency_grid,
+        frequency_metrics,
+        loop_frequency_responses,
+        loop_response,
+        nyquist_encirclements,
+        ultimate_point,
+    )
+    from .metrics import Metrics, integral_criteria, integrals, step_info, step_metrics
+    from .robust import PlantCheck, PlantSet, RobustVerification, screen_set, verify_set
+    from .simulation import (
+        Response,
+        Sensitivity,
+        simulate,
+        simulate_pade,
+        simulate_sensitivity,
+        steady_state,
+    )
+    from .verification import (
+        OVERSHOOT_TOL_PCT,
+        RELATIVE_TOL,
+        Verification,
+        model_metrics,
+        objective_of,
+        precheck,
+        steady_state_control,
+        verify,
+    )
+
+__getattr__, __dir__, _exports = attach(__name__, __file__)
 
 __all__ = [
     "Envelope", "screen_set", "set_envelope",

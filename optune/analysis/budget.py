@@ -21,9 +21,9 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.loop import pade_loop
 from ..model.pade import check_order
 from ..model.plants import Plant, is_plant, time_scales
+from ..spec import AUTO_ORDERS, TuneSpec
 from .grid import (
     BLOCK_STEPS,
     GRADED_SPAN,
@@ -37,7 +37,7 @@ from .grid import (
 )
 
 __all__ = ["MAX_SAMPLES", "DENSE_INTERVAL_NODES", "SimulationSize", "simulation_size",
-           "check_work", "dense_interval", "lti_step", "predict_work"]
+           "check_spec_work", "check_work", "dense_interval", "lti_step", "predict_work"]
 
 
 #: Largest number of time nodes one simulation may compute (``simulate``,
@@ -218,6 +218,8 @@ def predict_work(plant: Plant, pid: PID | None, horizon: float, step: float | No
     if pade_order is None and plant.theta > 0.0:
         return _exact_work(plant, pid, horizon, step, n_gains, check, unit)
     if A is None and pid is not None:
+        from ..model.loop import pade_loop  # scipy.linalg: not for a bound over the gains
+
         A = pade_loop(plant, pid, pade_order or 1).A
     if A is not None:
         nz = A.shape[0]
@@ -418,3 +420,23 @@ def _check_size_args(plant: Plant, pid: PID | None, pade_order: int | None) -> N
         raise ParameterError(f"pid: must be a PID or None, got {type(pid).__name__}")
     if pade_order is not None:
         check_order(pade_order)
+
+
+def check_spec_work(plant: Plant, spec: TuneSpec) -> None:
+    """Refuse (ParameterError) a horizon whose simulations exceed the simulator's limits:
+    the exact delay with every gain's sensitivity (the polish) and the Padé loops of the
+    orders the tuner may use (the highest automatic one, or the spec's).
+
+    The bound is over every controller the spec's tuner may simulate
+    (:meth:`~optune.spec.TuneSpec.pid_from`): any gains, and the spec's derivative filter:
+    none for a P or PI (or kd = 0), the given ``tf``, or any tf > 0 for tf = kd/(N kp),
+    which goes to 0 with kd (the Padé model's grid then stops refining at its sample
+    limit, :func:`~optune.analysis.simulation.simulate_pade`).
+    """
+    H = spec.horizon_for(plant)
+    tf_min = math.inf if not spec.structure.has_d else spec.tf
+    unit = spec.time_unit
+    check_work(plant, None, H, n_gains=len(spec.gain_names), tf_min=tf_min, time_unit=unit)
+    if plant.theta > 0.0:
+        check_work(plant, None, H, pade_order=max(AUTO_ORDERS) if spec.pade_order == "auto"
+                   else int(spec.pade_order), tf_min=tf_min, time_unit=unit)

@@ -23,10 +23,11 @@ from types import MappingProxyType
 from ..errors import InfeasibleSpecError
 from ..model.controller import PID
 from ..model.plants import Plant
-from ..spec import AUTO_ORDERS, CONSTRAINT, CONSTRAINTS, TuneSpec
+from ..spec import CONSTRAINT, CONSTRAINTS, TuneSpec
+from .budget import check_spec_work
 from .frequency import FrequencyMetrics, frequency_metrics
 from .metrics import Metrics, step_metrics
-from .simulation import check_work, simulate, simulate_pade, steady_input
+from .simulation import simulate, simulate_pade, steady_input
 
 __all__ = ["OVERSHOOT_TOL_PCT", "RELATIVE_TOL", "within_limit", "Verification", "objective_of",
     "verify", "steady_state_control", "model_metrics", "check_spec_work",
@@ -288,26 +289,6 @@ def model_metrics(plant: Plant, pid: PID, spec: TuneSpec, order: int) -> tuple[f
     main = ms_ if ms_ is not None else md
     assert main is not None
     return objective_of(spec, ms_, md), main
-
-
-def check_spec_work(plant: Plant, spec: TuneSpec) -> None:
-    """Refuse (ParameterError) a horizon whose simulations exceed the simulator's limits:
-    the exact delay with every gain's sensitivity (the polish) and the Padé loops of the
-    orders the tuner may use (the highest automatic one, or the spec's).
-
-    The bound is over every controller the spec's tuner may simulate
-    (:meth:`~optune.spec.TuneSpec.pid_from`): any gains, and the spec's derivative filter:
-    none for a P or PI (or kd = 0), the given ``tf``, or any tf > 0 for tf = kd/(N kp),
-    which goes to 0 with kd (the Padé model's grid then stops refining at its sample
-    limit, :func:`~optune.analysis.simulation.simulate_pade`).
-    """
-    H = spec.horizon_for(plant)
-    tf_min = math.inf if not spec.structure.has_d else spec.tf
-    unit = spec.time_unit
-    check_work(plant, None, H, n_gains=len(spec.gain_names), tf_min=tf_min, time_unit=unit)
-    if plant.theta > 0.0:
-        check_work(plant, None, H, pade_order=max(AUTO_ORDERS) if spec.pade_order == "auto"
-                   else int(spec.pade_order), tf_min=tf_min, time_unit=unit)
 
 
 def precheck(plant: Plant, spec: TuneSpec) -> None:

@@ -13,30 +13,39 @@ a model not identified), ``foptd`` (:func:`fit_foptd`, :class:`FOPTDFit`),
 CasADi.
 """
 
-from .data import (
-    MIN_ROWS,
-    Labels,
-    SamplingInterval,
-    StepData,
-    check_step_data,
-    noise_level,
-    sampling_interval,
-)
-from .foptd import PARAMETERS, FOPTDFit, fit_foptd
-from .iptd import IPTDFit, fit_iptd
-from .models import MODEL_ROWS, MODELS, fit_model
-from .noise import NoiseModel, autocorrelation, fit_noise, sandwich_covariance
-from .response import (
-    InputSteps,
-    foptd_response,
-    input_steps,
-    integrator_response,
-    lag_response,
-    plant_response,
-    second_order_response,
-)
-from .soptd import SOPTDFit, fit_soptd
-from .stepfit import StepFit
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..lazy import attach
+
+if TYPE_CHECKING:   # the re-exports, imported on first use (optune.lazy)
+    from .data import (
+        MIN_ROWS,
+        Labels,
+        SamplingInterval,
+        StepData,
+        check_step_data,
+        noise_level,
+        sampling_interval,
+    )
+    from .foptd import PARAMETERS, FOPTDFit, fit_foptd
+    from .iptd import IPTDFit, fit_iptd
+    from .models import MODEL_ROWS, MODELS, fit_model
+    from .noise import NoiseModel, autocorrelation, fit_noise, sandwich_covariance
+    from .response import (
+        InputSteps,
+        foptd_response,
+        input_steps,
+        integrator_response,
+        lag_response,
+        plant_response,
+        second_order_response,
+    )
+    from .soptd import SOPTDFit, fit_soptd
+    from .stepfit import StepFit
+
+__getattr__, __dir__, _exports = attach(__name__, __file__)
 
 __all__ = ["MIN_ROWS", "Labels", "StepData", "check_step_data", "noise_level",
            "SamplingInterval", "sampling_interval",

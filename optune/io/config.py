@@ -49,7 +49,7 @@ import os
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
@@ -77,9 +77,11 @@ from ..spec import (
     plant_horizon,
     yaml_keys,
 )
-from ..tuning import TuneResult, tune
 from ..validation import check_keys as _check_keys
 from ..validation import show_value
+
+if TYPE_CHECKING:   # the tuner (CasADi) is imported when a config is tuned, not read
+    from ..tuning import TuneResult
 
 __all__ = [
     "ObjectiveSpec",
@@ -977,4 +979,6 @@ def tune_config(cfg: TuneConfig | str | os.PathLike[str], *, overrides: Sequence
         cfg = load_config(cfg, overrides)
     elif overrides:
         cfg = parse_config(apply_overrides(cfg.raw or cfg.to_dict(), overrides))
+    from ..tuning import tune
+
     return tune(cfg.plant, cfg.spec(), **kwargs)

@@ -54,6 +54,7 @@ from .deployed import (
     deployed_solver_line,
     deployed_verdict_line,
 )
+from .describe import describe_spec
 from .format import (
     TEXT_WIDTH,
     clean_json,
@@ -73,7 +74,6 @@ from .robust import (
     robust_rows_table,
     robust_summary_lines,
     robust_verdict_line,
-    set_text,
 )
 
 __all__ = [
@@ -613,59 +613,6 @@ def starts_table(starts: Sequence[StartOutcome], *, markdown: bool = True, inden
 
 
 # ============================================================================ text pieces
-def _constraint_text(spec: TuneSpec) -> str:
-    """``overshoot <= 0 %, M_s <= 1.6`` (:meth:`~optune.spec.Constraint.text`), or none."""
-    parts = [c.text(limit, spec.time_unit) for c, limit in spec.constraints.given()]
-    return ", ".join(parts) if parts else "none"
-
-
-def _setting(value: float | str) -> str:
-    """A setting that may be left to the tuner: ``0.5`` or ``tuned``."""
-    return "tuned" if isinstance(value, str) else f"{value:g}"
-
-
-def implementation_text(spec: TuneSpec) -> str:
-    """``sampled every 0.05 s (backward), output in [-2, 2], back-calculation (Tt tuned),
-    steps up to 1 (setpoint)``: the controller as it runs, in the spec's time unit."""
-    t = spec.time_unit
-    parts = [f"sampled every {spec.sample_time:g} {t} ({spec.discretisation})"
-             if spec.sample_time is not None else "continuous"]
-    if spec.output_limits is not None:
-        lo, hi = spec.output_limits
-        parts.append(f"output in [{lo:g}, {hi:g}]")
-        aw = spec.anti_windup.replace("_", "-")
-        if spec.anti_windup == "back_calculation" and spec.structure.has_i:
-            tt = spec.tracking_time
-            aw += (" (Tt tuned)" if tt == "tune" else " (Tt = sqrt(Ti Td) rule)" if tt == "rule"
-                   else f" (Tt = {tt:g} {t})")
-        parts.append("no anti-windup" if spec.anti_windup == "none" else f"{aw} anti-windup")
-        sizes = [f"{spec.setpoint_step:g} (setpoint)" if s == "setpoint"
-                 else f"{spec.load_step:g} (load)" for s in spec.scenarios]
-        parts.append("verified for steps up to " + ", ".join(sizes))
-    return ", ".join(parts)
-
-
-def describe_spec(plant: Plant, spec: TuneSpec) -> str:
-    """One line: plant, controller, objective, constraints, Padé order."""
-    st, t = spec.structure, spec.time_unit
-    ctl = st.value.upper()
-    if st.has_d:
-        ctl += (f", tf = {spec.tf:g} {t}" if spec.tf is not None
-                else f", tf = kd/({spec.filter_n:g} kp)")
-    if spec.b != 1.0 or spec.c != 1.0:
-        ctl += f", b = {_setting(spec.b)}, c = {_setting(spec.c)}"
-    if spec.deployed:
-        ctl += f"; as deployed: {implementation_text(spec)}"
-    scen = {"setpoint": "setpoint step", "disturbance": "load-disturbance step",
-            "both": f"setpoint {spec.weights[0]:g} + load disturbance {spec.weights[1]:g}"}
-    # FOPTD.describe() is k e^(-theta s)/(tau s + 1) in %g, the line as it always was
-    return (f"plant G(s) = {plant.describe()}; "
-            f"{ctl}; minimise {spec.criterion.upper()} of the {scen[spec.scenario]} over "
-            f"{spec.horizon_for(plant):g} {t}; constraints: {_constraint_text(spec)}; "
-            f"Padé order {spec.pade_order}"
-            + (f"; robust over {set_text(spec)}" if spec.is_robust else ""))
-
-
 def statement(result: TuneResult) -> str:
     """What the verification was: on the exact delay, or on the exact hybrid loop of the
     controller as deployed."""

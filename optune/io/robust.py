@@ -24,8 +24,9 @@ from ..analysis.robust import PlantCheck, PlantSet, RobustVerification
 from ..analysis.verification import LoopFigures, measure
 from ..model.controller import PID
 from ..model.plants import Plant, PlantBox
-from ..spec import CONSTRAINTS, UNCERTAIN, TuneSpec
+from ..spec import CONSTRAINTS, TuneSpec
 from ..tuning.result import RobustBaseline, RobustResult, TuneResult
+from .describe import set_text
 from .format import (
     format_number,
     markdown_table,
@@ -65,9 +66,6 @@ QUANTITY_LABELS: dict[str, str] = {
 }
 #: What the tables print for a worst overshoot or M_s over a set with an unstable loop.
 UNSTABLE = "unstable"
-_PARAM_WORDS = {"gain": "gain", "time_constant": "time constant", "delay": "delay"}
-#: Which parameters are times (shown in the spec's time unit).
-_TIMES = ("time_constant", "delay")
 
 
 def _robust(result: TuneResult) -> RobustResult:
@@ -78,27 +76,6 @@ def _robust(result: TuneResult) -> RobustResult:
 
 
 # ============================================================================ the set
-def set_text(spec: TuneSpec) -> str:
-    """The set in words: ``±10 % gain, ±10 % delay, 2 extra plants (objective: worst)``."""
-    parts = []
-    unc = spec.uncertainty
-    if unc is not None:
-        for key in UNCERTAIN:
-            v = getattr(unc, key)
-            if key not in unc.uncertain:
-                continue
-            if isinstance(v, tuple):
-                unit = f" {spec.time_unit}" if key in _TIMES else ""
-                parts.append(f"{_PARAM_WORDS[key]} in [{v[0]:g}, {v[1]:g}]{unit}")
-            else:
-                parts.append(f"±{100 * v:g} % {_PARAM_WORDS[key]}")
-    n = len(spec.plants)
-    if n:
-        parts.append(f"{n} extra plant{'s' if n != 1 else ''}")
-    grid = "" if unc is None or not unc.uncertain else f", grid {unc.grid} per parameter"
-    return f"{', '.join(parts)} (objective: {spec.robust}{grid})"
-
-
 def _plant_text(p: Plant) -> str:
     if not PlantBox.serves(p):   # a plant of a box by its box's parameters; any other
         return f"G(s) = {p.describe()}"

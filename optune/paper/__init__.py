@@ -5,6 +5,15 @@
 beside optune's and ``report`` renders the text (:func:`format_report`).
 """
 
-from .reproduction import PAPER_CITATION, PaperReproduction, format_report, reproduce
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..lazy import attach
+
+if TYPE_CHECKING:   # the re-exports, imported on first use (optune.lazy)
+    from .reproduction import PAPER_CITATION, PaperReproduction, format_report, reproduce
+
+__getattr__, __dir__, _exports = attach(__name__, __file__)
 
 __all__ = ["PAPER_CITATION", "PaperReproduction", "format_report", "reproduce"]

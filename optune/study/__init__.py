@@ -17,22 +17,31 @@ One concept per module, each importing only the ones above it in this list::
 The command line (``optune study``) is :func:`optune.cli.study_main`.
 """
 
-from .markdown import study_markdown
-from .plan import Point, baseline_names, plan_points, point_config
-from .plot import (
-    baseline_ratio_figure,
-    gains_figure,
-    pareto_ms_figure,
-    pareto_overshoot_figure,
-    write_figures,
-)
-from .progress import ProgressBar, StudyProgress
-from .result import StudyInterrupted, StudyResult
-from .rows import STATUSES, columns
-from .run import run_study
-from .schema import DELAY_RATIO, STUDY_KEYS, SWEEPABLE_FIELDS, Axis, StudySpec, parse_study
-from .solve import SolveOptions, run_chunk, worker_cache
-from .store import CsvState, read_study_csv
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..lazy import attach
+
+if TYPE_CHECKING:   # the re-exports, imported on first use (optune.lazy)
+    from .markdown import study_markdown
+    from .plan import Point, baseline_names, plan_points, point_config
+    from .plot import (
+        baseline_ratio_figure,
+        gains_figure,
+        pareto_ms_figure,
+        pareto_overshoot_figure,
+        write_figures,
+    )
+    from .progress import ProgressBar, StudyProgress
+    from .result import StudyInterrupted, StudyResult
+    from .rows import STATUSES, columns
+    from .run import run_study
+    from .schema import DELAY_RATIO, STUDY_KEYS, SWEEPABLE_FIELDS, Axis, StudySpec, parse_study
+    from .solve import SolveOptions, run_chunk, worker_cache
+    from .store import CsvState, read_study_csv
+
+__getattr__, __dir__, _exports = attach(__name__, __file__)
 
 __all__ = [
     "DELAY_RATIO",

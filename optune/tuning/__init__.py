@@ -6,18 +6,27 @@ not yet wired into the spec, so not part of the public API: import them from the
 The only package that imports CasADi.
 """
 
-from .pipeline import tune
-from .reference import GlobalOptimum, global_search
-from .result import (
-    RobustBaseline,
-    RobustResult,
-    RobustRound,
-    SkippedStart,
-    StartOutcome,
-    TuneResult,
-    register_renderers,
-)
-from .solver import SolverCache
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..lazy import attach
+
+if TYPE_CHECKING:   # the re-exports, imported on first use (optune.lazy)
+    from .pipeline import tune
+    from .reference import GlobalOptimum, global_search
+    from .result import (
+        RobustBaseline,
+        RobustResult,
+        RobustRound,
+        SkippedStart,
+        StartOutcome,
+        TuneResult,
+        register_renderers,
+    )
+    from .solver import SolverCache
+
+__getattr__, __dir__, _exports = attach(__name__, __file__)
 
 __all__ = ["GlobalOptimum", "RobustBaseline", "RobustResult", "RobustRound", "SkippedStart",
            "SolverCache", "StartOutcome", "TuneResult", "global_search", "register_renderers",

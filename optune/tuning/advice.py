@@ -26,7 +26,7 @@ from ..analysis.verification import Verification
 from ..model.controller import PID
 from ..model.plants import Plant
 from ..spec import CONSTRAINTS, Constraint, TuneSpec
-from .nlp import FEEDTHROUGH_MAX, loop_feedthrough
+from .feedthrough import FEEDTHROUGH_MAX, loop_feedthrough
 from .result import DeployedResult
 
 __all__ = ["AT_FEEDTHROUGH_MAX", "GAIN_BOUNDS", "KICK_RATIO", "SAMPLE_TIME_RATIO", "WARNING",

@@ -56,7 +56,8 @@ from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.plants import Plant
 from ..spec import TuneSpec
-from .nlp import FEEDTHROUGH_MAX, FINE_MIN, MS_GRID, loop_feedthrough
+from .feedthrough import FEEDTHROUGH_MAX, loop_feedthrough
+from .nlp import FINE_MIN, MS_GRID
 from .scaling import Scaling
 
 __all__ = ["N_PEAK_SAMPLES", "N_PEAK_BLOCKS", "BLOCK_SAMPLES_MAX", "N_MS_SAMPLES",

@@ -58,6 +58,7 @@ from ..model.pade import pade_coefficients
 from ..model.realisation import Realisation
 from ..model.stability import hurwitz_margins
 from ..spec import CONSTRAINTS, Constraints
+from .feedthrough import FEEDTHROUGH_MAX, loop_feedthrough
 
 __all__ = ["ABS_EPS", "BARRIER_TOL_FACTOR", "FEEDTHROUGH_MAX", "FINE_MIN", "FINE_PER_THETA",
            "GROWTH_BLOCKS", "KS_HIGH_GRID", "MARGIN_GRID", "MARGIN_LENS", "MS_GRID",
@@ -84,11 +85,6 @@ KS_HIGH_GRID = np.logspace(np.log10(40.0), np.log10(4e4), 61)[1:]
 MARGIN_LENS = 10.0
 
 ROUTH_DELTA = 1e-6
-#: Largest |L(j inf)| = |(kp + kd/tf) D| allowed on a biproper plant (feedthrough D != 0):
-#: with a delay the loop is neutral, unstable for any gains once |L(j inf)| >= 1 (and
-#: M_s >= 1/(1 - |L(j inf)|)), which no Padé model sees (its e^(-s theta) tends to
-#: (-1)^n, so an even order's Routh test passes for L(j inf) >= 1).
-FEEDTHROUGH_MAX = 0.95
 #: IPOPT's initial barrier parameter for warm-started solves (default 0.1 for cold ones).
 WARM_MU_INIT = 1e-4
 #: IPOPT's barrier_tol_factor (its default is 10), measured in scripts/bench_tune.py.
@@ -753,22 +749,6 @@ def _gain_margin(g: _Constraints, key: NLPKey, v: _Variables) -> None:
         far = ca.fmax(lre**2 + lim**2 - 4.0, 0.0) ** 2
         g.add(lre + v["gm_inv"] + MARGIN_LENS * lim**2 + far, f"min_gain_margin[{gi:.4g}]",
               0.0, ca.inf)
-
-
-def loop_feedthrough(kp: Any, kd: Any, tf: Any, D: Any, *, has_d: bool,
-                     filter_mode: str) -> Any:
-    """The loop's high-frequency gain L(j inf) = (kp + kd/tf) D (numeric or symbolic).
-
-    ``D`` is the plant's feedthrough G0(inf). With ``filter_mode`` "n" (tf = kd/(N kp),
-    ``tf`` standing for N) kd/tf = N kp for every kd > 0, so the value is (1 + N) kp D:
-    the limit as kd leaves 0, where it jumps from kp D (:meth:`TuneSpec.pid_from` drops
-    the filter at kd = 0). Without a derivative it is kp D. Linear in (kp, kd).
-    """
-    if not has_d:
-        return kp * D
-    if filter_mode == "n":
-        return (1.0 + tf) * kp * D
-    return (kp + kd / tf) * D
 
 
 def _feedthrough(g: _Constraints, key: NLPKey, v: _Variables) -> None:

@@ -4,12 +4,14 @@ A :class:`TuneResult` shows itself briefly (``repr``: the verdict, the plant, th
 structure, the gains and the objective), as the command line's text (:meth:`TuneResult.summary`)
 and, in Jupyter, as the report (``_repr_markdown_``, ``_repr_html_``). The text and the
 report are written by :mod:`optune.io.report`, a layer above this one; it registers its
-renderers here when it is imported (:func:`register_renderers`; ``import optune`` always
-imports it), so the tuning layer never imports the io layer.
+renderers here when it is imported (:func:`register_renderers`; the first rendering
+imports it by name, :data:`RENDERERS_MODULE`), so the tuning layer names no io module in
+an import statement.
 """
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -24,7 +26,7 @@ from ..model.plants import FOPTD, Plant
 from ..rules.rows import BaselineRow
 from ..spec import TuneSpec
 
-__all__ = ["DeployedCheck", "DeployedResult", "DeployedRow",
+__all__ = ["RENDERERS_MODULE", "DeployedCheck", "DeployedResult", "DeployedRow",
            "RobustBaseline", "RobustResult", "RobustRound", "SkippedStart", "StartOutcome",
            "TuneResult", "register_renderers"]
 
@@ -53,13 +55,20 @@ def register_renderers(*, text: Callable[..., str], markdown: Callable[..., str]
     _RENDERERS.update(text=text, markdown=markdown, html=html)
 
 
+#: The module that registers the renderers (imported by name on first use: the io layer
+#: sits above this one, so no import statement names it).
+RENDERERS_MODULE = "optune.io.report"
+
+
 def _renderer(kind: str) -> Callable[..., str]:
+    if kind not in _RENDERERS:
+        importlib.import_module(RENDERERS_MODULE)   # registers them (register_renderers)
     try:
         return _RENDERERS[kind]
     except KeyError:
         raise RuntimeError(
-            f"no {kind} renderer is registered for TuneResult: import optune (or "
-            "optune.io.report), which registers them") from None
+            f"no {kind} renderer is registered for TuneResult: {RENDERERS_MODULE} did not "
+            "register one") from None
 
 
 def _g(x: float) -> str:

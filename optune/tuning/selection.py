@@ -21,7 +21,7 @@ from ..model.controller import PID, Structure
 from ..model.plants import Plant
 from ..spec import CONSTRAINTS, TuneSpec
 from .exact_polish import PolishResult, feedthrough_row, polish
-from .nlp import FEEDTHROUGH_MAX
+from .feedthrough import FEEDTHROUGH_MAX
 from .result import StartOutcome
 from .scaling import Scaling, derivative_time_max, normalised_bounds
 
