@@ -4,7 +4,7 @@ Walks every module's imports with :mod:`ast` (function-level imports included), 
 cycle or a wrong-direction import cannot hide behind a lazy import. The layers, lowest
 first (``docs/architecture.md``)::
 
-    errors, version -> validation, threads -> model -> spec -> analysis -> identification
+    errors, version, lazy -> validation, threads -> model -> spec -> analysis -> identification
     -> rules -> tuning -> io -> study, paper
     -> cli -> optune/__init__ (the public API)
 
@@ -27,7 +27,7 @@ import optune
 PKG = Path(optune.__file__).resolve().parent
 #: Layer of each top-level unit of the package (a module or a subpackage).
 LAYERS = {
-    "errors": 0, "version": 0, "validation": 0.5, "threads": 0.5, "model": 1, "spec": 2,
+    "errors": 0, "version": 0, "lazy": 0, "validation": 0.5, "threads": 0.5, "model": 1, "spec": 2,
     "analysis": 3, "identification": 3.5, "rules": 4,
     "tuning": 5, "io": 6, "study": 7, "paper": 7, "cli": 8, "__init__": 9, "__main__": 9,
 }
