@@ -486,7 +486,7 @@ def tune(
         if progress is not None:
             progress("the controller as deployed (exact hybrid loop)")
         if spec.is_robust:
-            assert isinstance(plant, FOPTD)   # spec.check_plant refused the others
+            assert PlantBox.serves(plant)   # spec.check_plant refused the others
             return robust_deployed_result(plant, spec, deploy_robust(
                 plant, spec, continuous=cont, progress=progress))
         return deployed_result(plant, spec, deploy(plant, spec, continuous=cont))
