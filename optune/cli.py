@@ -2,12 +2,12 @@
 
 Commands
 --------
-``optune tune CONFIG [--out DIR] [--set PATH=VALUE ...] [--svg] [--wide]``
+``optune tune CONFIG [--out DIR] [--set PATH=VALUE ...] [--svg] [--no-figures] [--wide]``
     Optimise, verify on the exact delay, print a summary and write DIR (default
     :func:`default_out`: ``out/<config stem>``, or for a file named ``config.yaml``, as
     ``optune fit`` writes it, ``out/<its folder>``): ``result.json``, ``report.md``,
     ``responses.csv``, ``step.png``, ``nyquist.png``, ``bode.png``, ``sensitivity.png``
-    (and ``.svg`` with ``--svg``).
+    (and ``.svg`` with ``--svg``; none with ``--no-figures``).
 ``optune compare CONFIG [--out DIR] [--set ...] [--svg]``
     The baseline rules only (no optimisation), checked on the exact delay; prints the
     table; with ``--out`` writes the same files (``optimum`` null in result.json).
@@ -203,6 +203,9 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--out", metavar="DIR", type=Path, default=None, help=out_help)
             p.add_argument("--svg", action="store_true",
                            help="write SVG figures as well as PNG")
+            p.add_argument("--no-figures", action="store_true",
+                           help="write no figures (batch use: result.json, report.md and "
+                                "responses.csv only)")
 
     p = sub.add_parser(
         "tune", parents=[common], help="optimise the PID gains and verify them",
@@ -461,8 +464,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             cfg.plant, result.spec, controllers, ms_achieved=result.verification.frequency.ms,
             margins=result.verification.frequency, svg=args.svg, say=say,
             implementations=None if dep is None else
-            [dep.implementation] + [r.check.implementation for r in dep.rows])
-        if result.robust is not None:
+            [dep.implementation] + [r.check.implementation for r in dep.rows],
+            draw=not args.no_figures)
+        if result.robust is not None and not args.no_figures:
             figs.update(envelope_files(result, svg=args.svg, say=say))
         names = ["result.json", "report.md", "responses.csv", *figs]
         files: dict[str, bytes] = {
@@ -514,7 +518,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         _agg()
         figs, responses = figure_files(cfg.plant, spec, [(b.name, b.pid) for b in rows],
                                        ms_achieved=None, svg=args.svg, say=say,
-                                       optimum=False)
+                                       optimum=False, draw=not args.no_figures)
         names = ["result.json", "report.md", "responses.csv", *figs]
         files: dict[str, bytes] = {
             "result.json": dumps_json(compare_dict(cfg.plant, spec, rows,

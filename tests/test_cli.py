@@ -969,3 +969,20 @@ def test_compares_started_together_never_mix(tmp_path: Path) -> None:
             _assert_one_line_error(err, "--out", "in use by another optune run")
     assert codes[_files_of_one_run(out, runs)] == 0
     _no_leftovers(tmp_path)
+
+
+def test_no_figures_writes_the_results_only(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    """``--no-figures`` (batch use): result.json, report.md and responses.csv, the same
+    gains, and no figure (a figure of an earlier run in DIR is not left to mismatch)."""
+    out = tmp_path / "run"
+    code, _, err = _run(capsys, "tune", PAPER, "--out", out)
+    assert code == 0, err
+    first = json.loads((out / "result.json").read_text(encoding="utf-8"))["optimum"]
+    code, _, err = _run(capsys, "tune", PAPER, "--out", out,
+                        "--no-figures")
+    assert code == 0, err
+    assert sorted(p.name for p in out.iterdir()) == ["report.md", "responses.csv",
+                                                      "result.json"]
+    again = json.loads((out / "result.json").read_text(encoding="utf-8"))["optimum"]
+    assert again["kp"] == first["kp"] and again["ki"] == first["ki"]

@@ -36,14 +36,16 @@ __all__ = ["figure_files", "envelope_files"]
 def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, PID]], *,
                  ms_achieved: float | None, svg: bool, say: Callable[[str], None],
                  optimum: bool = True, margins: FrequencyMetrics | None = None,
-                 implementations: Sequence[Implementation] | None = None
+                 implementations: Sequence[Implementation] | None = None,
+                 draw: bool = True
                  ) -> tuple[dict[str, bytes], list[tuple[str, Response]]]:
     """Figures (name -> bytes) and the exact-delay responses of ``controllers``.
 
     With ``implementations`` (one per controller: the controller as deployed) the
     responses are the exact hybrid loop's (:func:`optune.analysis.deployed.simulate_deployed`,
     u drawn as held, the actuator range shaded) and the frequency responses the sampled
-    loop's on the unit circle.
+    loop's on the unit circle. ``draw`` False: the responses only, no figure
+    (``--no-figures``).
 
     Computes the data (the step responses by :func:`optune.simulate`, the loops' frequency
     responses by :func:`optune.analysis.loop_frequency_responses`), then draws it;
@@ -68,6 +70,10 @@ def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, 
                           for i, (label, pid) in enumerate(controllers)]
                    for scen in spec.scenarios}
     limits = spec.output_limits if deployed else None
+    responses = [(label, r.as_response() if deployed else r)   # type: ignore[attr-defined]
+                 for curves in by_scenario.values() for label, r in curves]
+    if not draw:
+        return {}, responses
     if len(by_scenario) == 1:
         (curves,) = by_scenario.values()
         step = step_figure(curves, emphasize_first=optimum, time_unit=tu, u_limits=limits,
@@ -98,8 +104,6 @@ def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, 
     for fmt in ("png", "svg") if svg else ("png",):
         for name, fig in figs.items():
             files[f"{name}.{fmt}"] = figure_bytes(fig, fmt)
-    responses = [(label, r.as_response() if deployed else r)   # type: ignore[attr-defined]
-                 for curves in by_scenario.values() for label, r in curves]
     return files, responses
 
 
