@@ -122,7 +122,8 @@ def test_html_has_the_verdict_and_the_gains_table(result: TuneResult) -> None:
 def test_without_renderers_summary_says_what_to_do(result: TuneResult,
                                                    monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(result_module, "_RENDERERS", {})
-    with pytest.raises(RuntimeError, match="no text renderer .* import optune"):
+    monkeypatch.setattr(result_module, "RENDERERS_MODULE", "optune.version")  # registers none
+    with pytest.raises(RuntimeError, match="no text renderer .* optune.version did not"):
         result.summary()
     with pytest.raises(RuntimeError, match="no markdown renderer"):
         result._repr_markdown_()
