@@ -304,7 +304,7 @@ class _RobustTuner:
             merit += 100.0 * nlp.violation(z, d.p)
             prepared.append((merit, name, pid, z, shrink))
         prepared.sort(key=lambda s: s[0])
-        best: tuple[float, PID, str] | None = None
+        best: tuple[tuple[float, float], PID, str] | None = None
         iters_total = 0
         feasible = False
         for i, (_, name, pid0, z0, shrink) in enumerate(prepared[:FALLBACK_STARTS]):
@@ -331,7 +331,10 @@ class _RobustTuner:
                 objective_model=f * self.scale, objective_exact=math.nan,
                 feasible_exact=False, violations=()))
             feasible = feasible or viol <= MODEL_FEASIBLE
-            score = f + 100.0 * viol
+            # a run feasible on the model before any that is not: an overshooting
+            # iterate's signed-error ITAE (|e| = e on the feasible set) is negative and
+            # would otherwise win (issue 25)
+            score = (0.0 if viol <= MODEL_FEASIBLE else 1.0, f + 100.0 * viol)
             if best is None or score < best[0]:
                 best = (score, pid, run_status)
         if best is None:

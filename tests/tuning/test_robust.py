@@ -187,3 +187,20 @@ def test_cutting_planes_add_the_failing_plants_until_the_box_is_met(monkeypatch)
         assert mos_overshoot(p, rounds[0].pid, r.robust.horizon) > OVERSHOOT_TOL_PCT \
             or p in [q for rr in rounds[1:] for q, _ in rr.added]
         assert mos_overshoot(p, r.pid, r.robust.horizon) <= OVERSHOOT_TOL_PCT + MOS_SLACK_PCT
+
+
+@pytest.mark.slow
+def test_a_model_infeasible_run_never_outranks_a_feasible_one():
+    """Issue 25: on this box the run that ended at its iteration limit, overshooting on the
+    model (a negative signed-error ITAE), was ranked above a model-feasible run and gave a
+    verified answer 17.6x worse (worst ITAE 3.94 against 0.224, price of robustness 248).
+    The reference: the issue's measurement of the model-feasible run from simc-tight,
+    verified at worst ITAE 0.224 on the set."""
+    plant = FOPTD(2.0305, 0.61183, 0.048421)
+    spec = TuneSpec(structure="pi", criterion="itae", robust="worst",
+                    uncertainty=Uncertainty(gain=0.279, time_constant=0.262, delay=0.256),
+                    constraints=Constraints(max_overshoot_pct=0.0, max_sensitivity=1.59))
+    r = tune(plant, spec)
+    assert r.verified
+    assert r.robust.verification.worst_objective < 0.25
+    assert r.robust.price < 20.0
