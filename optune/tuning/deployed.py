@@ -95,8 +95,11 @@ DETUNE_FACTORS = (0.85, 0.7, 0.5)
 #: IPOPT starts beyond the continuous optimum, and Nelder-Mead polishes.
 N_NLP_STARTS = 1
 N_POLISH = 1
-#: Homotopy of the smooth saturation: eps as fractions of the step's input scale.
-SAT_EPS = (0.05, 0.005)
+#: The smooth saturation's eps, as fractions of the step's input scale (one level: a
+#: homotopy from 0.05 ended farther from the optimum with clamping, PID on the paper's
+#: plant at +-2: ITAE 0.3735 against 0.3016 from 0.005 alone and 0.2906 by the global
+#: search; the same answers with back-calculation, 15 % faster).
+SAT_EPS = (0.005,)
 #: Smallest back-calculation gain Ts/Tt of the search (Tt <= Ts/AO_MIN).
 AO_MIN = 1e-4
 #: Exact l1 penalty of the polish: objective units (J/J_ref) per percentage point of
