@@ -162,15 +162,17 @@ def _coverage(phi: float, seeds: range, n: int = 200, *, jitter: bool = False
     return hits / len(seeds)
 
 
-# white noise (16 s of CPU) in the slow run only: the 400-seed version below covers it;
-# the AR(1) case, where the noise model matters, stays in the default run
-@pytest.mark.parametrize("phi", [pytest.param(0.0, marks=pytest.mark.slow), 0.8])
+# 80 seeds (12-16 s of CPU each) in the slow run only: the 400-seed version below covers
+# white and AR(1) noise (0, 0.5, 0.9); test_data's interval checks stay in the default run
+@pytest.mark.slow
+@pytest.mark.parametrize("phi", [0.0, 0.8])
 def test_95_percent_intervals_cover_the_truth(phi: float) -> None:
     """White and AR(1) noise, 80 seeds: about 95 % of the intervals hold the truth."""
     cover = _coverage(phi, range(80))
     assert np.all(cover >= 0.85) and np.all(cover <= 0.99), cover
 
 
+@pytest.mark.slow   # 60 seeds, 9 s of CPU
 def test_intervals_allow_for_an_input_logged_a_sample_late() -> None:
     """The step happens anywhere within the sample before it is logged: theta's
     interval reaches a sample higher and still covers the truth."""

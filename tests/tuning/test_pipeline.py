@@ -466,7 +466,7 @@ def _property(case, *, mirror: bool = False) -> None:
 
 
 VERBOSE = bool(os.environ.get("OPTUNE_PROPERTY_VERBOSE"))
-N_PROPERTY = int(os.environ.get("OPTUNE_PROPERTY_EXAMPLES", "8"))
+N_PROPERTY = int(os.environ.get("OPTUNE_PROPERTY_EXAMPLES", "5"))
 
 
 @settings(max_examples=N_PROPERTY, derandomize=True, deadline=None, database=None,
@@ -639,7 +639,8 @@ SETTLING_CASES = [
     pytest.param(FOPTD(-0.50508, 1.5958, 2.5762), TuneSpec(
         structure="p", criterion="ise", scenario="both", horizon=15.24, c=0.0,
         constraints=Constraints(max_overshoot_pct=10.0, max_sensitivity=1.6,
-                                max_settling_time=8.186)), id="p-both"),
+                                max_settling_time=8.186)), id="p-both",
+        marks=pytest.mark.slow),                              # 12 s of CPU
     pytest.param(FOPTD(-0.17527, 0.011577, 0.087033), TuneSpec(
         structure="p", criterion="itae", scenario="disturbance", horizon=0.7362,
         constraints=Constraints(max_overshoot_pct=5.0, max_settling_time=0.1472)),

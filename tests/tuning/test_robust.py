@@ -37,10 +37,18 @@ def _spec(**kw) -> TuneSpec:
     return TuneSpec(**base)
 
 
+class _Modes(dict):
+    """Each mode's answer, tuned on first use (a test of one mode pays for one tune)."""
+
+    def __missing__(self, mode: str):
+        self[mode] = tune(PAPER, _spec(robust=mode))
+        return self[mode]
+
+
 @pytest.fixture(scope="module")
 def paper_box() -> dict:
     """The paper's ITAE / 0 % overshoot problem over the +-10 % box, in each mode."""
-    return {mode: tune(PAPER, _spec(robust=mode)) for mode in ("nominal", "worst", "mean")}
+    return _Modes()
 
 
 def _independent_overshoots(result, n_random: int = 8, seed: int = 3) -> list[float]:
@@ -53,7 +61,9 @@ def _independent_overshoots(result, n_random: int = 8, seed: int = 3) -> list[fl
     return [mos_overshoot(p, result.pid, result.robust.horizon) for p in plants]
 
 
-@pytest.mark.parametrize("mode", ["nominal", "worst", "mean"])
+# the worst and mean modes (20 s of CPU) in the slow run; nominal stays in the default run
+@pytest.mark.parametrize("mode", ["nominal", pytest.param("worst", marks=pytest.mark.slow),
+                                  pytest.param("mean", marks=pytest.mark.slow)])
 def test_robust_answer_is_verified_on_the_box_by_an_independent_simulator(paper_box,
                                                                           mode) -> None:
     r = paper_box[mode]
@@ -78,11 +88,12 @@ def test_nominal_optimum_fails_on_the_box_and_robustness_has_a_price(paper_box) 
     assert r.objective_exact == pytest.approx(r.robust.verification.nominal_objective)
 
 
+@pytest.mark.slow
 def test_each_mode_minimises_its_own_objective(paper_box) -> None:
     """Each answer is feasible on the same set; each mode's answer is (to 0.5 %) the
     best of the three at its own objective."""
     rel = 1.005
-    rv = {m: paper_box[m].robust.verification for m in paper_box}
+    rv = {m: paper_box[m].robust.verification for m in ("nominal", "worst", "mean")}
     assert rv["nominal"].nominal_objective <= rel * min(v.nominal_objective for v in rv.values())
     assert rv["worst"].worst_objective <= rel * min(v.worst_objective for v in rv.values())
     assert rv["mean"].mean_objective <= rel * min(v.mean_objective for v in rv.values())
