@@ -920,8 +920,8 @@ IMPLEMENTATION_KEYS: tuple[str, ...] = ("sample_time", "discretisation", "output
 def check_implementation(values: Mapping[str, Any], names: Naming = PYTHON) -> None:
     """The cross-field rules of the controller as deployed (each field already checked).
 
-    Refused: a setpoint weight or the tracking time to ``tune``, or output limits, on a
-    continuous controller (``sample_time`` null: such a loop is simulated by
+    Refused: a setpoint weight to ``tune``, or output limits, on a continuous controller
+    (``sample_time`` null: such a loop is simulated by
     :func:`optune.analysis.deployed.simulate_deployed` but not tuned).
     """
     sampled = values.get("sample_time") is not None
@@ -935,7 +935,6 @@ def check_implementation(values: Mapping[str, Any], names: Naming = PYTHON) -> N
             raise names.error(f"{names('output_limits')}: needs {names('sample_time')} (the "
                               "controller as deployed is tuned sampled; give the PLC's scan "
                               "time)")
-
 
 
 # ============================================================================ the spec
@@ -1198,9 +1197,9 @@ class TuneSpec:
         "tune" (a sampled controller): a decision variable in [0, 1].
     sample_time : float or None
         The controller's sample time Ts (in :attr:`time_unit`), > 0; None = continuous.
-        With it, or with ``output_limits``, the tuner optimises and verifies the
-        controller as deployed (:attr:`implementation`,
-        :func:`optune.tuning.deployed.deploy`).
+        With it the tuner optimises and verifies the controller as deployed
+        (:attr:`implementation`, :func:`optune.tuning.deployed.deploy`); output limits
+        and a setpoint weight to ``tune`` need it.
     discretisation : {"backward", "tustin"}
         Of the integral and the derivative filter of a sampled controller.
     output_limits : (float, float) or None
