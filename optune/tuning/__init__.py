@@ -1,7 +1,7 @@
 """The optimiser: the CasADi/IPOPT NLP on the Padé loop, the multi-start, the exact-delay
 polish, the choice of the answer, and an independent global search to check it; the
-deployed controller's NLP and tuner (:mod:`.deployed_nlp`, :mod:`.deployed`: sampled, saturating;
-not yet wired into the spec, so not part of the public API: import them from their modules).
+deployed controller's NLP and tuner (:mod:`.deployed_nlp`, :mod:`.deployed`: sampled,
+saturating), which :func:`tune` runs for a spec with a sample time (``TuneSpec.deployed``).
 
 The only package that imports CasADi.
 """
