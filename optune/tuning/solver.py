@@ -4,6 +4,7 @@ continues with the exact Hessian when the limited-memory one stalls."""
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import replace
 from typing import Any
@@ -19,17 +20,25 @@ __all__ = ["CONTINUE_STATUSES", "DEFAULT_CACHE", "EXACT_MAX_ITER", "SolverCache"
 
 
 class SolverCache:
-    """Built NLPs keyed by :class:`optune.tuning.nlp.NLPKey` (build once, solve many times)."""
+    """Built NLPs keyed by :class:`optune.tuning.nlp.NLPKey` (build once, solve many times).
+
+    A built NLP holds its CasADi graphs and IPOPT's workspace, tens of MB for a
+    6th-order Padé loop of 300 steps, and a long-lived process (a notebook, a test run)
+    that tunes many different problems would keep them all. :meth:`trim` drops all but
+    the most recently used, :meth:`clear` drops everything; a dropped NLP is built
+    again on its next use, to the same graph (the results do not depend on it).
+    """
 
     def __init__(self) -> None:
-        self._built: dict[NLPKey, BuiltNLP] = {}
-        self._other: dict[Hashable, Any] = {}
+        self._built: OrderedDict[NLPKey, BuiltNLP] = OrderedDict()
+        self._other: OrderedDict[Hashable, Any] = OrderedDict()
 
     def other(self, key: Hashable, make: Callable[[], Any]) -> Any:
         """Another built object (a robust NLP over a design set) under ``key``, made by
         ``make()`` on first use."""
         if key not in self._other:
             self._other[key] = make()
+        self._other.move_to_end(key)
         return self._other[key]
 
     def get(self, key: NLPKey) -> BuiltNLP:
@@ -37,7 +46,20 @@ class SolverCache:
         cannot create its solver)."""
         if key not in self._built:
             self._built[key] = build(key)
+        self._built.move_to_end(key)
         return self._built[key]
+
+    def trim(self, keep: int) -> None:
+        """Drop all but the ``keep`` most recently used NLPs (and other objects)."""
+        if keep < 0:
+            raise ValueError(f"keep: a count >= 0, got {keep!r}")
+        for held in (self._built, self._other):
+            while len(held) > keep:
+                held.popitem(last=False)
+
+    def clear(self) -> None:
+        """Drop every built NLP and other object."""
+        self.trim(0)
 
     def __len__(self) -> int:
         return len(self._built)

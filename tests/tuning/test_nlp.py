@@ -26,6 +26,7 @@ comparison in plant units would fail).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from types import SimpleNamespace
 
 import casadi as ca
@@ -57,13 +58,9 @@ def _xfail(reason: str):
 
 
 # --------------------------------------------------------------------------- helpers
-_BUILT: dict = {}
-
-
 def _built(key):
-    if key not in _BUILT:
-        _BUILT[key] = nlp.build(key)
-    return _BUILT[key]
+    """The NLP of ``key`` from the solver cache (tests/conftest.py bounds it)."""
+    return solver.DEFAULT_CACHE.get(key)
 
 
 def _x_of(plant: FOPTD, pid: PID, st: Structure) -> np.ndarray:
@@ -530,8 +527,6 @@ def test_a_failed_exact_hessian_continuation_leaves_the_first_run() -> None:
 
 
 def test_build_refuses_an_objective_without_a_simulated_scenario() -> None:
-    from dataclasses import replace
-
     with pytest.raises(ParameterError, match=r"^objective_scenarios: "):
         nlp.build(replace(SMALL_KEY, objective_scenarios=("disturbance",)))
     with pytest.raises(ParameterError, match=r"^n_steps: must be >= 50"):
@@ -559,3 +554,24 @@ def test_coarse_grid_is_uniform_up_to_its_span_and_grows_beyond(n_steps: int) ->
             assert np.sum(steps[steps == steps[0]]) >= 0.45 * nlp.UNIFORM_SPAN
     h1, g1 = nlp.coarse_grid(1.0001 * nlp.UNIFORM_SPAN, n_steps)
     assert g1 == pytest.approx(1.0, abs=1e-3)
+
+
+def test_solver_cache_trims_the_least_recently_used_and_a_rebuild_solves_the_same() -> None:
+    """SolverCache.trim keeps the most recently used NLPs; an NLP dropped and built again
+    gives the same IPOPT answer bit for bit (a cache bound changes no number)."""
+    _, p, lo, hi = _small_problem()
+    other = replace(SMALL_KEY, n_steps=SMALL_KEY.n_steps + 10)
+    cache = solver.SolverCache()
+    first = cache.get(SMALL_KEY)
+    x1 = solver.solve(first, np.array([1.0, 1.0]), p, lo, hi)[0]
+    cache.get(other)
+    assert cache.get(SMALL_KEY) is first and len(cache) == 2
+    cache.trim(1)                       # SMALL_KEY was used last: it stays
+    assert len(cache) == 1 and cache.get(SMALL_KEY) is first
+    cache.clear()
+    assert len(cache) == 0
+    again = cache.get(SMALL_KEY)
+    assert again is not first
+    np.testing.assert_array_equal(solver.solve(again, np.array([1.0, 1.0]), p, lo, hi)[0], x1)
+    with pytest.raises(ValueError, match="keep"):
+        cache.trim(-1)
