@@ -1,4 +1,5 @@
-"""Shared fixtures: paper data, python-control oracles, a Hermite sampler of responses.
+"""Shared fixtures: paper data, python-control oracles, a Hermite sampler of responses;
+the bound on the solver caches that keeps one test process small.
 
 Everything here is *independent* of the code under test: the python-control loops are
 built from ``control.pade`` / ``control.tf`` / ``control.feedback`` only, and the sampler
@@ -7,9 +8,13 @@ uses nothing but the arrays of a :class:`optune.Response`.
 
 from __future__ import annotations
 
+import ctypes
+import gc
 import math
-from collections.abc import Callable
+import sys
+from collections.abc import Callable, Iterator
 from types import SimpleNamespace
+from typing import Any
 
 import control as ct
 import numpy as np
@@ -22,6 +27,49 @@ from optune.model.plants import FOPTD
 # the test process is ours: one BLAS/OpenMP thread, as the command line runs
 # (tests/test_threads.py checks the limit and that importing optune alone sets none)
 optune.limit_threads()
+
+
+# --------------------------------------------------------------------------- memory
+#: Built NLPs kept from one test to the next, the most recently used (the tests of a
+#: module share a few): each holds tens to hundreds of MB of CasADi graphs and IPOPT
+#: workspace, and the suite builds over a hundred (all kept, they took one pytest process
+#: to 8.3 GB). 6 kept (and none across modules): a peak of 1.3 GB; 16 kept: 3.5 GB and
+#: no measurable time saved (the suite's sequence of builds replayed: 6 kept rebuild
+#: 28 s of CPU more than all kept, 16 kept 17 s).
+KEEP_BUILT = 6
+
+
+def _solver_caches() -> list[Any]:
+    """The process-wide solver caches that exist (none is created, nothing imported)."""
+    caches = []
+    if (solver := sys.modules.get("optune.tuning.solver")) is not None:
+        caches.append(solver.DEFAULT_CACHE)
+    if (solve := sys.modules.get("optune.study.solve")) is not None:
+        caches.append(solve.worker_cache())
+    return caches
+
+
+@pytest.fixture(autouse=True)
+def _bounded_solver_caches() -> Iterator[None]:
+    """After each test: keep the :data:`KEEP_BUILT` most recently used NLPs."""
+    yield
+    for cache in _solver_caches():
+        cache.trim(KEEP_BUILT)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_memory_after_module() -> Iterator[None]:
+    """After each test module (its fixtures are gone by then): drop every built NLP and
+    hand the freed heap back to the system (glibc's malloc_trim; elsewhere a no-op)."""
+    yield
+    for cache in _solver_caches():
+        cache.clear()
+    gc.collect()
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+
 
 # --------------------------------------------------------------------------- paper data
 #: The paper's plant e^(-0.3 s)/(s + 1), built here (not imported) so that a change of
