@@ -1,5 +1,6 @@
 """Shared fixtures: paper data, python-control oracles, a Hermite sampler of responses;
-the bound on the solver caches that keeps one test process small.
+the bound on the solver caches that keeps one test process small; the shipped configs'
+``optune tune`` runs, made once per test process.
 
 Everything here is *independent* of the code under test: the python-control loops are
 built from ``control.pade`` / ``control.tf`` / ``control.feedback`` only, and the sampler
@@ -8,11 +9,15 @@ uses nothing but the arrays of a :class:`optune.Response`.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import gc
+import io
 import math
 import sys
+import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -177,3 +182,33 @@ def hermite_sample(resp, times: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="session")
 def sample() -> Callable:
     return hermite_sample
+
+
+# --------------------------------------------------------------------------- shipped runs
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+
+
+@pytest.fixture(scope="session")
+def shipped_tune(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], SimpleNamespace]:
+    """``optune tune configs/NAME --out DIR`` (optune.cli.main in-process), run once per
+    test process and shared by the test files that read it (tests/test_cli.py checks
+    every shipped config's run, tests/test_cli_robust.py reads robust_box.yaml's): code,
+    stdout, stderr, out (the output folder, alone in its parent) and seconds (the run's
+    wall time). The runs only read their folders."""
+    from optune.cli import main
+
+    runs: dict[str, SimpleNamespace] = {}
+
+    def run(name: str) -> SimpleNamespace:
+        if name not in runs:
+            out = tmp_path_factory.mktemp(Path(name).stem) / "run"
+            stdout, stderr = io.StringIO(), io.StringIO()
+            t0 = time.perf_counter()
+            with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+                code = main(["tune", str(CONFIGS / name), "--out", str(out)])
+            runs[name] = SimpleNamespace(code=code, stdout=stdout.getvalue(),
+                                         stderr=stderr.getvalue(), out=out,
+                                         seconds=time.perf_counter() - t0)
+        return runs[name]
+
+    return run

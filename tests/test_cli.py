@@ -12,9 +12,10 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -345,12 +346,11 @@ _TIMES: dict[str, float] = {}
 
 
 @pytest.mark.parametrize("path", TUNABLE, ids=lambda p: p.name)
-def test_tune_shipped_config(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+def test_tune_shipped_config(shipped_tune: Callable[[str], SimpleNamespace],
                              path: Path) -> None:
-    out = tmp_path / "run"
-    t0 = time.perf_counter()
-    code, stdout, err = _run(capsys, "tune", path, "--out", out)
-    _TIMES[path.name] = time.perf_counter() - t0
+    run = shipped_tune(path.name)     # the run tests/test_cli_robust.py reads too
+    code, stdout, err, out = run.code, run.stdout, run.stderr, run.out
+    _TIMES[path.name] = run.seconds
     assert code in (0, 1), err
     assert "Traceback" not in err
     d = json.loads((out / "result.json").read_text(encoding="utf-8"))
@@ -375,7 +375,7 @@ def test_tune_shipped_config(tmp_path: Path, capsys: pytest.CaptureFixture[str],
     assert "kp = " in stdout and "Kc = " in stdout
     # issue 24 (12): no line beyond 100 columns (they reached 326 characters)
     assert max(map(len, stdout.splitlines())) <= 100, max(stdout.splitlines(), key=len)
-    _no_leftovers(tmp_path)
+    _no_leftovers(out.parent)
     if path.name == "paper.yaml":
         assert code == 0
         assert d["verified"] is True

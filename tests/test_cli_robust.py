@@ -5,7 +5,9 @@ exit codes and one-line errors for bad uncertainty input."""
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -56,17 +58,11 @@ def _in_box(p: dict, box: dict) -> bool:
 
 # --------------------------------------------------------------------------- the paper box
 @pytest.fixture(scope="module")
-def paper_box(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, str, Path]:
+def paper_box(shipped_tune: Callable[[str], SimpleNamespace]) -> tuple[int, str, Path]:
     """``optune tune configs/robust_box.yaml`` (the paper plant, +-10 % each, zero
-    overshoot): a few seconds."""
-    import contextlib
-    import io
-
-    out = tmp_path_factory.mktemp("robust_box") / "run"
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
-        code = main(["tune", str(ROBUST_BOX), "--out", str(out)])
-    return code, buf.getvalue(), out
+    overshoot): a few seconds; the run tests/test_cli.py checks as a shipped config."""
+    run = shipped_tune(ROBUST_BOX.name)
+    return run.code, run.stdout, run.out
 
 
 def test_robust_box_is_verified_with_a_price_above_one(paper_box) -> None:

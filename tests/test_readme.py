@@ -14,8 +14,11 @@ from __future__ import annotations
 import code
 import contextlib
 import io
+import json
 import re
+from collections.abc import Callable
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -96,23 +99,22 @@ def test_python_section_runs_as_shown(tmp_path: Path, monkeypatch: pytest.Monkey
     assert (tmp_path / "step.png").stat().st_size > 0
 
 
-def test_configuration_states_what_margins_yaml_gives() -> None:
+def test_configuration_states_what_margins_yaml_gives(
+        shipped_tune: Callable[[str], SimpleNamespace]) -> None:
     """The Configuration section's numbers for configs/margins.yaml are what tuning it
     gives now (issue 20): the objective and the five frequency figures on the exact
-    delay, each to one unit of its last shown digit."""
-    import optune
-    from optune.io.config import load_config
-
+    delay, each to one unit of its last shown digit (from result.json of ``optune tune
+    configs/margins.yaml``, the run tests/test_cli.py checks as a shipped config)."""
     section = _section((ROOT / "README.md").read_text(encoding="utf-8"), "Configuration")
     m = re.search(r"VERIFIED with IAE (\S+), PM (\S+)°, GM (\S+), delay margin (\S+) s, "
                   r"M_t (\S+) and ‖KS‖∞ (\S+?) ", " ".join(section.split()))
     assert m is not None
-    cfg = load_config(ROOT / "configs" / "margins.yaml")
-    result = optune.tune(cfg.plant, cfg.spec())
-    f = result.verification.frequency
-    assert result.verified
-    for shown, value in zip(m.groups(), (result.objective_exact, f.phase_margin,
-                                         f.gain_margin, f.delay_margin, f.mt, f.ks),
-                            strict=True):
+    run = shipped_tune("margins.yaml")
+    d = json.loads((run.out / "result.json").read_text(encoding="utf-8"))
+    f = d["verification"]["frequency"]
+    assert run.code == 0 and d["verified"] is True
+    for shown, value in zip(m.groups(), (d["objective"]["value_exact"], f["phase_margin"],
+                                         f["gain_margin"], f["delay_margin"], f["mt"],
+                                         f["ks"]), strict=True):
         assert _mismatch(shown, f"{value:.{len(shown.partition('.')[2])}f}") is None, \
             (shown, value)

@@ -87,12 +87,16 @@ def test_global_search_set_meets_the_constraints_and_is_not_beaten_on_a_gain_gri
     assert not better, f"feasible gains beat the reference {ref.objective:.6g}: {better[:3]}"
 
 
-def test_global_search_set_is_deterministic_with_its_seed(delay_box_reference) -> None:
-    again = global_search_set(PlantSet.of(PAPER, DELAY_BOX), DELAY_BOX, DELAY_BOUNDS,
-                              maxiter=15, popsize=8, nm_evaluations=150,
-                              polish_iterations=100)
-    assert again.pid == delay_box_reference.pid
-    assert again.evaluations == delay_box_reference.evaluations
+def test_global_search_set_is_deterministic_with_its_seed() -> None:
+    """Two runs of a short search (a quarter of the fixture's cost each) agree exactly."""
+    def search():
+        return global_search_set(PlantSet.of(PAPER, DELAY_BOX), DELAY_BOX, DELAY_BOUNDS,
+                                 maxiter=3, popsize=4, nm_evaluations=40,
+                                 polish_iterations=20)
+
+    first, again = search(), search()
+    assert again.pid == first.pid
+    assert again.evaluations == first.evaluations > 0
 
 
 @pytest.mark.parametrize("kwargs, match", [
