@@ -10,12 +10,11 @@ checks three more shipped configs and a 5-point study the same way, to 1e-9.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
+from types import SimpleNamespace
 
-import pytest
 from script_loader import load_script
-
-from optune.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -24,12 +23,11 @@ def _golden_module():
     return load_script("golden")
 
 
-def test_paper_result_is_the_golden_one(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                        capsys: pytest.CaptureFixture[str]) -> None:
-    monkeypatch.chdir(ROOT)
-    assert main(["tune", "configs/paper.yaml", "--out", str(tmp_path / "p"), "-q"]) == 0
-    capsys.readouterr()
-    new = json.loads((tmp_path / "p" / "result.json").read_text(encoding="utf-8"))
+def test_paper_result_is_the_golden_one(
+        shipped_tune: Callable[[str], SimpleNamespace]) -> None:
+    run = shipped_tune("paper.yaml")          # the run tests/test_cli.py checks
+    assert run.code == 0, run.stderr
+    new = json.loads((run.out / "result.json").read_text(encoding="utf-8"))
     old = json.loads((ROOT / "tests" / "golden" / "paper_result.json").read_text(
         encoding="utf-8"))
     diffs = _golden_module().diff(old, new, 1e-6)

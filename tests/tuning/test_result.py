@@ -4,6 +4,7 @@ and the Jupyter reprs (issue 14)."""
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -11,7 +12,6 @@ from types import SimpleNamespace
 import pytest
 
 import optune
-from optune.cli import main
 from optune.io.report import result_markdown, summary_text
 from optune.tuning import RobustResult, TuneResult
 from optune.tuning import result as result_module
@@ -86,13 +86,14 @@ def test_summary_is_the_command_lines_text(result: TuneResult) -> None:
         result, title="paper", verbose=True)
 
 
-def test_summary_matches_the_cli_stdout(from_file: TuneResult, tmp_path: Path,
-                                        capsys: pytest.CaptureFixture[str]) -> None:
-    """``optune tune configs/paper.yaml`` prints the summary (then the files it wrote);
-    only the wall time on the solver line differs between two runs."""
-    assert main(["tune", str(ROOT / "configs" / "paper.yaml"), "--out",
-                 str(tmp_path / "out"), "-q"]) == 0
-    stdout = capsys.readouterr().out
+def test_summary_matches_the_cli_stdout(
+        from_file: TuneResult, shipped_tune: Callable[[str], SimpleNamespace]) -> None:
+    """``optune tune configs/paper.yaml`` (the run tests/test_cli.py checks) prints the
+    summary (then the files it wrote); only the wall time on the solver line differs
+    between two runs."""
+    run = shipped_tune("paper.yaml")
+    assert run.code == 0
+    stdout = run.stdout
 
     def timeless(text: str) -> str:
         return re.sub(r"; [0-9.]+ s$", "", text, flags=re.MULTILINE)
