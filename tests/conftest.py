@@ -1,4 +1,6 @@
-"""Shared fixtures: paper data, python-control oracles, a Hermite sampler of responses.
+"""Shared fixtures: paper data, python-control oracles, a Hermite sampler of responses;
+the bound on the solver caches that keeps one test process small; the shipped configs'
+``optune tune`` runs, made once per test process.
 
 Everything here is *independent* of the code under test: the python-control loops are
 built from ``control.pade`` / ``control.tf`` / ``control.feedback`` only, and the sampler
@@ -7,9 +9,17 @@ uses nothing but the arrays of a :class:`optune.Response`.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import gc
+import io
 import math
-from collections.abc import Callable
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import control as ct
 import numpy as np
@@ -22,6 +32,49 @@ from optune.model.plants import FOPTD
 # the test process is ours: one BLAS/OpenMP thread, as the command line runs
 # (tests/test_threads.py checks the limit and that importing optune alone sets none)
 optune.limit_threads()
+
+
+# --------------------------------------------------------------------------- memory
+#: Built NLPs kept from one test to the next, the most recently used (the tests of a
+#: module share a few): each holds tens to hundreds of MB of CasADi graphs and IPOPT
+#: workspace, and the suite builds over a hundred (all kept, they took one pytest process
+#: to 8.3 GB). 6 kept (and none across modules): a peak of 1.3 GB; 16 kept: 3.5 GB and
+#: no measurable time saved (the suite's sequence of builds replayed: 6 kept rebuild
+#: 28 s of CPU more than all kept, 16 kept 17 s).
+KEEP_BUILT = 6
+
+
+def _solver_caches() -> list[Any]:
+    """The process-wide solver caches that exist (none is created, nothing imported)."""
+    caches = []
+    if (solver := sys.modules.get("optune.tuning.solver")) is not None:
+        caches.append(solver.DEFAULT_CACHE)
+    if (solve := sys.modules.get("optune.study.solve")) is not None:
+        caches.append(solve.worker_cache())
+    return caches
+
+
+@pytest.fixture(autouse=True)
+def _bounded_solver_caches() -> Iterator[None]:
+    """After each test: keep the :data:`KEEP_BUILT` most recently used NLPs."""
+    yield
+    for cache in _solver_caches():
+        cache.trim(KEEP_BUILT)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_memory_after_module() -> Iterator[None]:
+    """After each test module (its fixtures are gone by then): drop every built NLP and
+    hand the freed heap back to the system (glibc's malloc_trim; elsewhere a no-op)."""
+    yield
+    for cache in _solver_caches():
+        cache.clear()
+    gc.collect()
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+
 
 # --------------------------------------------------------------------------- paper data
 #: The paper's plant e^(-0.3 s)/(s + 1), built here (not imported) so that a change of
@@ -129,3 +182,33 @@ def hermite_sample(resp, times: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="session")
 def sample() -> Callable:
     return hermite_sample
+
+
+# --------------------------------------------------------------------------- shipped runs
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+
+
+@pytest.fixture(scope="session")
+def shipped_tune(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], SimpleNamespace]:
+    """``optune tune configs/NAME --out DIR`` (optune.cli.main in-process), run once per
+    test process and shared by the test files that read it (tests/test_cli.py checks
+    every shipped config's run, tests/test_cli_robust.py reads robust_box.yaml's): code,
+    stdout, stderr, out (the output folder, alone in its parent) and seconds (the run's
+    wall time). The runs only read their folders."""
+    from optune.cli import main
+
+    runs: dict[str, SimpleNamespace] = {}
+
+    def run(name: str) -> SimpleNamespace:
+        if name not in runs:
+            out = tmp_path_factory.mktemp(Path(name).stem) / "run"
+            stdout, stderr = io.StringIO(), io.StringIO()
+            t0 = time.perf_counter()
+            with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+                code = main(["tune", str(CONFIGS / name), "--out", str(out)])
+            runs[name] = SimpleNamespace(code=code, stdout=stdout.getvalue(),
+                                         stderr=stderr.getvalue(), out=out,
+                                         seconds=time.perf_counter() - t0)
+        return runs[name]
+
+    return run
