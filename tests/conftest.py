@@ -13,7 +13,9 @@ import contextlib
 import ctypes
 import gc
 import io
+import json
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -188,27 +190,56 @@ def sample() -> Callable:
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 
+@contextlib.contextmanager
+def _exclusive(lock: Path) -> Iterator[None]:
+    """Hold an exclusive lock on the file ``lock`` (POSIX ``flock``; where there is none, a
+    test run has one process and needs none)."""
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    with open(lock, "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
 @pytest.fixture(scope="session")
 def shipped_tune(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], SimpleNamespace]:
     """``optune tune configs/NAME --out DIR`` (optune.cli.main in-process), run once per
-    test process and shared by the test files that read it (tests/test_cli.py checks
-    every shipped config's run, tests/test_cli_robust.py reads robust_box.yaml's): code,
-    stdout, stderr, out (the output folder, alone in its parent) and seconds (the run's
-    wall time). The runs only read their folders."""
+    test run and shared by the test files that read it (tests/test_cli.py checks every
+    shipped config's run; test_cli_robust, test_readme, test_golden and tuning/test_result
+    read robust_box's, margins' and paper's): code, stdout, stderr, out (the output
+    folder, alone in its parent) and seconds (the run's wall time). The readers only read.
+
+    With pytest-xdist the processes of one run share the runs: the first to ask for one
+    makes it under a file lock in the folder common to the workers' temporary folders,
+    the others wait for it and read its record."""
     from optune.cli import main
 
-    runs: dict[str, SimpleNamespace] = {}
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if "PYTEST_XDIST_WORKER" in os.environ else base) / "shipped-runs"
+    root.mkdir(exist_ok=True)
 
     def run(name: str) -> SimpleNamespace:
-        if name not in runs:
-            out = tmp_path_factory.mktemp(Path(name).stem) / "run"
-            stdout, stderr = io.StringIO(), io.StringIO()
-            t0 = time.perf_counter()
-            with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-                code = main(["tune", str(CONFIGS / name), "--out", str(out)])
-            runs[name] = SimpleNamespace(code=code, stdout=stdout.getvalue(),
-                                         stderr=stderr.getvalue(), out=out,
-                                         seconds=time.perf_counter() - t0)
-        return runs[name]
+        folder = root / Path(name).stem
+        record = folder / "run.json"
+        with _exclusive(root / f"{Path(name).stem}.lock"):
+            if not record.exists():
+                folder.mkdir(exist_ok=True)
+                stdout, stderr = io.StringIO(), io.StringIO()
+                t0 = time.perf_counter()
+                with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+                    code = main(["tune", str(CONFIGS / name), "--out", str(folder / "run")])
+                done = dict(code=code, stdout=stdout.getvalue(), stderr=stderr.getvalue(),
+                            seconds=time.perf_counter() - t0)
+                partial = folder / "run.json.part"
+                partial.write_text(json.dumps(done), encoding="utf-8")
+                partial.replace(record)
+        return SimpleNamespace(**json.loads(record.read_text(encoding="utf-8")),
+                               out=folder / "run")
 
     return run

@@ -308,9 +308,9 @@ def test_the_half_rule_notes_name_the_config_time_unit(tmp_path: Path,
     assert "imc (half rule)" in out and want in _flat(out)
     report = (tmp_path / "out" / "report.md").read_text(encoding="utf-8")
     assert want in report and "= 11 s" not in report and "= 2 s" not in report
-    # in seconds, the same numbers in s
+    # in seconds, the same numbers in s (stdout only: no files, no figures to draw)
     cfg.write_text(SOPTD_GOOD, encoding="utf-8")
-    code, out, _ = _run(capsys, "compare", cfg, "--out", tmp_path / "out_s")
+    code, out, _ = _run(capsys, "compare", cfg)
     assert code == 0 and want.replace(" min", " s") in _flat(out)
 
 
