@@ -191,12 +191,14 @@ def test_readme_venv_test_command_and_environment() -> None:
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
     test_cmd = ('python -m pip install -e ".[test]" && python -m ruff check optune tests scripts'
-                ' && python -m mypy && python -m pytest -q')
+                ' && python -m mypy && python -m pytest -q -n 2 --dist loadfile')
     assert test_cmd in ci and test_cmd in readme
-    # ruff and mypy are pinned in the test extras, so the command lints the same everywhere
+    # ruff and mypy are pinned in the test extras, so the command lints the same everywhere;
+    # pytest-xdist too (the command's -n 2)
     pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     extras = re.search(r"^test = \[(.*?)\]$", pyproject, re.S | re.M).group(1)
     assert re.search(r'"ruff==[\d.]+"', extras) and re.search(r'"mypy==[\d.]+"', extras)
+    assert re.search(r'"pytest-xdist==[\d.]+"', extras)
     quick = readme.index("## Quickstart")
     assert quick < readme.index("python3 -m venv .venv") < readme.index(test_cmd)
     assert "PEP 668" in readme

@@ -49,17 +49,21 @@ class SolverCache:
         self._built.move_to_end(key)
         return self._built[key]
 
-    def trim(self, keep: int) -> None:
-        """Drop all but the ``keep`` most recently used NLPs (and other objects)."""
+    def trim(self, keep: int) -> int:
+        """Drop all but the ``keep`` most recently used NLPs (and other objects); the
+        number dropped."""
         if keep < 0:
             raise ValueError(f"keep: a count >= 0, got {keep!r}")
+        dropped = 0
         for held in (self._built, self._other):
             while len(held) > keep:
                 held.popitem(last=False)
+                dropped += 1
+        return dropped
 
-    def clear(self) -> None:
-        """Drop every built NLP and other object."""
-        self.trim(0)
+    def clear(self) -> int:
+        """Drop every built NLP and other object; the number dropped."""
+        return self.trim(0)
 
     def __len__(self) -> int:
         return len(self._built)

@@ -566,10 +566,10 @@ def test_solver_cache_trims_the_least_recently_used_and_a_rebuild_solves_the_sam
     x1 = solver.solve(first, np.array([1.0, 1.0]), p, lo, hi)[0]
     cache.get(other)
     assert cache.get(SMALL_KEY) is first and len(cache) == 2
-    cache.trim(1)                       # SMALL_KEY was used last: it stays
+    assert cache.trim(1) == 1           # SMALL_KEY was used last: it stays
     assert len(cache) == 1 and cache.get(SMALL_KEY) is first
-    cache.clear()
-    assert len(cache) == 0
+    assert cache.trim(1) == 0
+    assert cache.clear() == 1 and len(cache) == 0
     again = cache.get(SMALL_KEY)
     assert again is not first
     np.testing.assert_array_equal(solver.solve(again, np.array([1.0, 1.0]), p, lo, hi)[0], x1)
