@@ -37,12 +37,12 @@ optune.limit_threads()
 
 
 # --------------------------------------------------------------------------- memory
-#: Built NLPs hold tens to hundreds of MB each (CasADi graphs, IPOPT workspace) and the
-#: suite builds over a hundred: all kept, they took one pytest process to 8.1 GB. After a
-#: test that leaves the process above RSS_BUDGET bytes, the solver caches keep their
-#: KEEP_BUILT most recently used NLPs and the freed heap goes back to the system: the
-#: peak stays under 2 GB while NLPs are rebuilt only when memory is short.
-RSS_BUDGET = 1024 * 2**20
+#: Built NLPs kept from one test to the next, the most recently used (the tests of a
+#: module share a few): each holds tens to hundreds of MB of CasADi graphs and IPOPT
+#: workspace, and the suite builds over a hundred (all kept, they took one pytest process
+#: to 7.9 GiB). 6 kept and none across modules: a peak of 1.3 GiB, for about 5 % more
+#: CPU in rebuilds. Trimming only above 1 GiB of RSS saved no measurable time and let the
+#: peak reach 2.3 GiB (the heap between the NLPs kept is not handed back); 16 kept: 3.3 GiB.
 KEEP_BUILT = 6
 
 
@@ -56,27 +56,21 @@ def _solver_caches() -> list[Any]:
     return caches
 
 
-def _rss() -> float | None:
-    """This process's resident set size in bytes (Linux), None where it cannot be read."""
-    try:
-        with open("/proc/self/statm", encoding="ascii") as fh:
-            return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
-    except (OSError, ValueError, IndexError, AttributeError):
-        return None
-
-
 @pytest.fixture(autouse=True)
 def _bounded_solver_caches() -> Iterator[None]:
-    """After each test: above :data:`RSS_BUDGET` (always, where the RSS is unknown) keep
-    the :data:`KEEP_BUILT` most recently used NLPs; if any was dropped, collect and hand
-    the freed heap back to the system (glibc's malloc_trim; elsewhere a no-op)."""
+    """After each test: keep the :data:`KEEP_BUILT` most recently used NLPs."""
     yield
-    rss = _rss()
-    if rss is not None and rss <= RSS_BUDGET:
-        return
-    dropped = sum(cache.trim(KEEP_BUILT) for cache in _solver_caches())
-    if rss is None or not dropped:
-        return
+    for cache in _solver_caches():
+        cache.trim(KEEP_BUILT)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_memory_after_module() -> Iterator[None]:
+    """After each test module (its fixtures are gone by then): drop every built NLP and
+    hand the freed heap back to the system (glibc's malloc_trim; elsewhere a no-op)."""
+    yield
+    for cache in _solver_caches():
+        cache.clear()
     gc.collect()
     try:
         ctypes.CDLL(None).malloc_trim(0)
