@@ -371,6 +371,25 @@ class _Vars:
         return pid, _implementation(self.prob, pid, self.tt, v.get("ao"))
 
 
+def _variables(prob: _Problem, ref: PID, T: float) -> tuple[_Vars, bool]:
+    """The decision variables about ``ref`` (the gains scaled by its, T the time scale of a
+    missing ki or kd), b, c and Ts/Tt where the spec tunes them; and whether Tt is tuned."""
+    spec, impl = prob.spec, prob.impl
+    T = max(T, 1e-9)
+    scale = {"kp": abs(ref.kp) or 1.0, "ki": abs(ref.ki) or abs(ref.kp) / T or 1.0,
+             "kd": abs(ref.kd) or 0.1 * abs(ref.kp) * T or 1.0}
+    if prob.plant.k < 0:
+        scale = {k: -v for k, v in scale.items()}
+    st = spec.structure
+    tune_tt = (spec.tracking_time == TUNE and impl.limited
+               and impl.anti_windup == "back_calculation" and st.has_i)
+    names = ("kp",) + (("ki",) if st.has_i else ()) + (("kd",) if st.has_d else ())
+    names += (("b",) if spec.b == TUNE else ()) + (("c",) if spec.c == TUNE else ())
+    names += ("ao",) if tune_tt else ()
+    return _Vars(prob=prob, names=names, scale=scale, b=spec.b, c=spec.c,
+                 tt=spec.tracking_time), tune_tt
+
+
 def _implementation(prob: _Problem, pid: PID, tt: float | str, ao: float | None
                     ) -> Implementation:
     """The problem's implementation with the tracking time resolved to a number."""
@@ -696,17 +715,7 @@ def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult,
             notes.append(f"row {name}: not run as deployed ({exc})")
 
     # ---------------------------------------------------------------- variables
-    T = max(plant_horizon(plant) / 10.0, 1e-9)
-    scale = {"kp": abs(ref.kp) or 1.0, "ki": abs(ref.ki) or abs(ref.kp) / T or 1.0,
-             "kd": abs(ref.kd) or 0.1 * abs(ref.kp) * T or 1.0}
-    if plant.k < 0:
-        scale = {k: -v for k, v in scale.items()}
-    names = ("kp",) + (("ki",) if st.has_i else ()) + (("kd",) if st.has_d else ())
-    names += (("b",) if bs == TUNE else ()) + (("c",) if cs == TUNE else ())
-    tune_tt = (tt == TUNE and base_impl.limited and base_impl.anti_windup == "back_calculation"
-               and st.has_i)
-    names += ("ao",) if tune_tt else ()
-    var = _Vars(prob=prob, names=names, scale=scale, b=bs, c=cs, tt=tt)
+    var, tune_tt = _variables(prob, ref, plant_horizon(plant) / 10.0)
 
     J_ref = max(rows[0].check.objective, 1e-12) if math.isfinite(rows[0].check.objective) \
         else 1.0
@@ -760,7 +769,7 @@ def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult,
 
     # ---------------------------------------------------------------- exact stage
     def verified_best(pool_: list[tuple[float, str, np.ndarray]], fracs: tuple[float, ...]
-                      ) -> tuple[DeployedCheck, bool, list[DeployedCheck]]:
+                      ) -> tuple[DeployedCheck, bool]:
         checks: list[tuple[DeployedCheck, bool]] = [(_check(prob, *var.of_x(x)), False)
                                                     for _, _name, x in pool_]
         # without limits the NLP's loop is the exact one (to the quadrature of the
@@ -783,14 +792,14 @@ def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult,
             best = min(ok, key=lambda c: c[0].objective)
         else:
             best = min(checks, key=lambda c: (len(c[0].violations), c[0].objective))
-        return best[0], best[1], [c[0] for c in checks]
+        return best[0], best[1]
 
-    best, polished, all_checks = verified_best(pool, fr_polish)
+    best, polished = verified_best(pool, fr_polish)
     if base_impl.limited and not best.verified and prob.max_overshoot_pct is not None:
         # a smaller step overshoots: polish with every checked size
         notes.append("the polish re-run on every checked step size (a smaller step "
                      "overshot)")
-        best, polished, all_checks = verified_best(pool, CHECK_FRACTIONS)
+        best, polished = verified_best(pool, CHECK_FRACTIONS)
     Tt = best.implementation.tracking_time
     if tune_tt and isinstance(Tt, float) and Tt >= 0.999 * float(base_impl.sample_time) / AO_MIN:  # type: ignore[arg-type]
         notes.append(f"tracking_time: {Tt:.4g} {spec.time_unit}, at the search's upper end "
@@ -900,19 +909,8 @@ def deploy_robust(plant: FOPTD, spec: TuneSpec, *, continuous: TuneResult,
     nom = deploy(plant, spec_h.nominal(), continuous=cont_nominal, cache=cache)
     prob0 = _problem(plant, spec_h.nominal())
     ref = nom.pid
-    T = max(H / 10.0, 1e-9)
-    scale = {"kp": abs(ref.kp) or 1.0, "ki": abs(ref.ki) or abs(ref.kp) / T or 1.0,
-             "kd": abs(ref.kd) or 0.1 * abs(ref.kp) * T or 1.0}
-    if plant.k < 0:
-        scale = {k: -v for k, v in scale.items()}
-    st, impl0 = spec.structure, prob0.impl
-    tune_tt = (spec.tracking_time == TUNE and impl0.limited
-               and impl0.anti_windup == "back_calculation" and st.has_i)
-    names = ("kp",) + (("ki",) if st.has_i else ()) + (("kd",) if st.has_d else ())
-    names += (("b",) if spec.b == TUNE else ()) + (("c",) if spec.c == TUNE else ())
-    names += ("ao",) if tune_tt else ()
-    var = _Vars(prob=prob0, names=names, scale=scale, b=spec.b, c=spec.c,
-                tt=spec.tracking_time)
+    impl0 = prob0.impl
+    var, tune_tt = _variables(prob0, ref, H / 10.0)
     J_ref = max(nom.objective, 1e-12) if math.isfinite(nom.objective) else 1.0
     fracs: tuple[float, ...] = ((1.0, CHECK_FRACTIONS[-1]) if impl0.limited
                                 and prob0.max_overshoot_pct is not None else (1.0,))
