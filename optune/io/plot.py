@@ -505,7 +505,7 @@ def bode_figure(
     p_lo, p_hi = ax_p.get_ylim()
     ax_p.yaxis.set_major_locator(MultipleLocator(90.0 if p_hi - p_lo <= 540 else 180.0))
     for ax in (ax_m, ax_p):
-        ax.grid(True, which="both", alpha=0.3)
+        _log_grid(ax)
     ax_m.set_ylabel("magnitude [dB]")
     ax_p.set_ylabel("phase [deg]")
     ax_p.set_xlabel(f"ω [rad/{time_unit}]")
@@ -514,6 +514,33 @@ def bode_figure(
                     borderaxespad=0.0)
     ax_m.set_title(title or "Bode diagram of the loop L(jω), exact delay", fontsize=10)
     return fig
+
+
+def _log_grid(ax: Any, alpha: float = 0.3) -> None:
+    """The grid of a log-ω axes: the major lines as matplotlib's, the minor lines
+    (2..9 x 10^k inside the final x limits) as one line collection drawn alike.
+
+    The same picture as ``ax.grid(True, which="both")`` without the minor ticks: matplotlib
+    builds a tick object (marks, grid line, labels) for each of the ~40 minor ticks of every
+    axes and measures them at the layout and again at the draw, which was half the time of
+    a Bode or sensitivity figure. Call it once the x limits are final.
+    """
+    import matplotlib as mpl
+    from matplotlib.collections import LineCollection
+    from matplotlib.ticker import NullLocator
+
+    ax.grid(True, which="major", alpha=alpha)
+    ax.xaxis.set_minor_locator(NullLocator())
+    lo, hi = sorted(ax.get_xlim())
+    if not (lo > 0.0 and math.isfinite(hi)):
+        return
+    xs = [m * 10.0 ** k for k in range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+          for m in range(2, 10) if lo <= m * 10.0 ** k <= hi]
+    rc = mpl.rcParams
+    ax.add_collection(LineCollection(
+        [((x, 0.0), (x, 1.0)) for x in xs], transform=ax.get_xaxis_transform(),
+        colors=rc["grid.color"], linewidths=rc["grid.linewidth"],
+        linestyles=rc["grid.linestyle"], alpha=alpha, zorder=1.5), autolim=False)
 
 
 def _fit_y(ax: Any, curves: Sequence[tuple[np.ndarray, np.ndarray]], lo: float, hi: float,
@@ -630,14 +657,15 @@ def sensitivity_figure(
     if rng is not None:
         ax_s.set_xlim(*rng)
     for ax in (ax_s, ax_t):
-        ax.grid(True, which="both", alpha=0.3)
         ax.set_ylim(-40.0, 15.0)
         ax.axhline(0.0, color=REFERENCE_COLOR, lw=0.8, ls=":")
     ax_s.set_ylabel("|S(jω)| [dB]")
     ax_t.set_ylabel("|T(jω)| [dB]")
     last = ax_t
+    for ax in (ax_s, ax_t, ax_ks):
+        if ax is not None:
+            _log_grid(ax)
     if ax_ks is not None:
-        ax_ks.grid(True, which="both", alpha=0.3)
         ax_ks.set_ylabel("|K(jω)S(jω)| [dB]")
         last = ax_ks
     for ax, name in ((ax_t, "M_t"), (ax_ks, "‖KS‖∞")):
@@ -832,7 +860,9 @@ def place_labels(ax: Any, points: Sequence[tuple[float, float]], texts: Sequence
 
 # ============================================================================ output
 def figure_bytes(fig: Any, fmt: str = "png", *, dpi: int = 120) -> bytes:
-    """The figure rendered to ``fmt`` ("png" or "svg") in memory."""
+    """The figure rendered to ``fmt`` ("png" or "svg") in memory (PNG at zlib level 3:
+    a third less encoding time than the default 6 for files about 10 % larger)."""
     buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=dpi)
+    extra = {"pil_kwargs": {"compress_level": 3}} if fmt == "png" else {}
+    fig.savefig(buf, format=fmt, dpi=dpi, **extra)
     return buf.getvalue()
