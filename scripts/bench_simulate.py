@@ -130,6 +130,15 @@ def main() -> None:
             p1, p2, step)
     print(f"  ratio of medians exact/pade: {np.median(t) / np.median(tp):.2f}")
 
+    from optune.analysis.deployed import simulate_deployed
+    from optune.model.discrete import Implementation
+
+    impl = Implementation(0.05)
+    simulate_deployed(PLANT, PID_PAPER, impl, HORIZON)
+    td = _timings(lambda: simulate_deployed(PLANT, PID_PAPER, impl, HORIZON), args.runs)
+    print(f"simulate_deployed (exact hybrid loop, Ts = 0.05 s, propagators cached): median "
+          f"{np.median(td) * 1e3:.3f} ms, {np.median(td) / np.median(t):.2f}x simulate")
+
     print("simulate (exact delay) per plant class, default horizon, setpoint step:")
     for label, (plant, pid) in CLASSES.items():
         r = simulate(plant, pid)

@@ -81,6 +81,7 @@ from .deployed_nlp import (
 )
 from .result import DeployedCheck, DeployedResult, DeployedRow, RobustRound, TuneResult
 from .scaling import derivative_time_max
+from .solver import DEFAULT_CACHE, SolverCache
 
 __all__ = ["AO_MIN", "CHECK_FRACTIONS", "DETUNE_FACTORS", "N_NLP_STARTS", "N_POLISH",
            "PENALTY", "ROBUST_CUTS", "ROBUST_EVALS_PER_VAR", "ROBUST_PENALTY", "ROBUST_ROUNDS",
@@ -117,18 +118,30 @@ SETTLED_BAND = 0.02
 
 
 class DeployedSolverCache:
-    """Built deployed NLPs keyed by :class:`~optune.tuning.deployed_nlp.DeployedKey`."""
+    """Built deployed NLPs keyed by :class:`~optune.tuning.deployed_nlp.DeployedKey`, kept
+    among the other objects of a :class:`~optune.tuning.solver.SolverCache` (most recently
+    used last; :meth:`trim` and :meth:`clear` drop them as the solver cache's)."""
 
-    def __init__(self) -> None:
-        self._built: dict[DeployedKey, DeployedBuilt] = {}
+    def __init__(self, store: SolverCache | None = None) -> None:
+        self._store = SolverCache() if store is None else store
 
     def get(self, key: DeployedKey) -> DeployedBuilt:
-        if key not in self._built:
-            self._built[key] = build_deployed(key)
-        return self._built[key]
+        """The built NLP of ``key``, built on first use."""
+        built: DeployedBuilt = self._store.other(key, lambda: build_deployed(key))
+        return built
+
+    def trim(self, keep: int) -> int:
+        """Drop all but the ``keep`` most recently used objects of the store."""
+        return self._store.trim(keep)
+
+    def clear(self) -> int:
+        """Drop every object of the store."""
+        return self._store.clear()
 
 
-DEFAULT_DEPLOYED_CACHE = DeployedSolverCache()
+#: The deployed NLPs of the process, kept in the solver cache of the continuous ones
+#: (:data:`optune.tuning.solver.DEFAULT_CACHE`), so one trim bounds both.
+DEFAULT_DEPLOYED_CACHE = DeployedSolverCache(DEFAULT_CACHE)
 
 
 # ----------------------------------------------------------------------------- problem

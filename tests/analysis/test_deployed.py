@@ -481,15 +481,19 @@ def test_horizon_not_a_multiple_of_ts_is_cut_exactly():
     assert cut.metrics.itae < full.metrics.itae
 
 
-def test_one_run_is_cheap_once_the_propagators_are_cached():
-    import time
+def test_the_propagators_are_computed_once_per_plant_and_sample_time():
+    """Repeated runs reuse the matrix exponentials (the time of a run is measured by
+    scripts/bench_simulate.py, not here)."""
+    from optune.analysis import deployed as dep
 
     impl = Implementation(0.05)
-    simulate_deployed(PAPER_PLANT, PAPER_PID, impl, 10.0)
-    t0 = time.perf_counter()
-    for _ in range(5):
-        simulate_deployed(PAPER_PLANT, PAPER_PID, impl, 10.0)
-    assert (time.perf_counter() - t0) / 5 < 0.1     # measured 2-5 ms on a loaded 2-core box
+    first = simulate_deployed(PAPER_PLANT, PAPER_PID, impl, 10.0)
+    before = dep._propagators_of.cache_info()
+    for _ in range(3):
+        again = simulate_deployed(PAPER_PLANT, PAPER_PID, impl, 10.0)
+    after = dep._propagators_of.cache_info()
+    assert after.misses == before.misses and after.hits >= before.hits + 3
+    np.testing.assert_array_equal(again.y, first.y)
 
 
 # ----------------------------------------------------------------------------- bad input
