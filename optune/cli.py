@@ -776,7 +776,12 @@ def _main(argv: Sequence[str] | None) -> int:
         _error(exc)
         return EXIT_USAGE
     except InfeasibleSpecError as exc:
+        from .spec import field_named
+
         msg = _one_line(exc)
+        field = field_named(exc.constraint)   # the message names the field as the YAML does
+        if field is not None and field.path and msg.startswith(f"{field.name}:"):
+            msg = field.path + msg[len(field.name):]
         if exc.constraint and exc.constraint not in msg:
             msg += f" (constraint: {exc.constraint})"
         _error(msg, "infeasible")

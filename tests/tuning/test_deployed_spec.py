@@ -110,7 +110,8 @@ def test_limits_the_steady_state_needs_more_than_exit_1_with_the_needed_u(tmp_pa
     run = subprocess.run([sys.executable, "-m", "optune.cli", "tune", str(cfg), "--out",
                           str(tmp_path / "o"), "-q"], capture_output=True, text=True, cwd=ROOT)
     assert run.returncode == 1
-    assert "output_limits" in run.stderr and "needs u = 1" in run.stderr
+    assert "controller.output_limits: [-0.5, 0.5]" in run.stderr   # named as in the YAML
+    assert "needs u = 1" in run.stderr
     assert len(run.stderr.strip().splitlines()) == 1
 
 
