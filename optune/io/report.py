@@ -920,7 +920,8 @@ def summary_text(result: TuneResult, *, title: str | None = None, verbose: bool 
     L += _text_comparison(rows, spec, wide, result.plant,
                           deployed=result.deployed is not None)
     if result.robust is not None:
-        L += ["", *wrap_lines(["on the set (exact delay; checked: set = grid, searches, base "
+        where = "exact hybrid loop" if result.deployed is not None else "exact delay"
+        L += ["", *wrap_lines([f"on the set ({where}; checked: set = grid, searches, base "
                                "and design plants; base = the base plants only, where it "
                                "already fails):"]),
               robust_rows_table(result, markdown=False, narrow=not wide).rstrip("\n")]

@@ -272,7 +272,7 @@ def robust_dict(result: TuneResult) -> dict[str, Any]:
         "price": {
             "value": rr.price,
             "definition": "nominal objective of the robust optimum / nominal objective of "
-                          "the nominal optimum, both on the exact delay",
+                          f"the nominal optimum, both {_where(result)}",
             "robust_nominal_objective": rv.nominal_objective,
             "nominal_optimum_objective": nominal.objective_exact,
         },
@@ -489,11 +489,11 @@ def robust_rows_table(result: TuneResult | None = None,
     return text_table(headers, body, align, indent=indent)
 
 
-_CHECKED_NOTE = (
-    "checked: `set` - the grid, the local worst-case searches and the base (and design) "
-    "plants, all on the exact delay; `base` - only the nominal plant, the extra plants and "
-    "the box's vertices and centre, where the controller already fails (not robustly "
-    "feasible without the grid). Worst values over the plants checked.")
+def _checked_note(where: str = "on the exact delay") -> str:
+    return ("checked: `set` - the grid, the local worst-case searches and the base (and "
+            f"design) plants, all {where}; `base` - only the nominal plant, the extra plants "
+            "and the box's vertices and centre, where the controller already fails (not "
+            "robustly feasible without the grid). Worst values over the plants checked.")
 
 
 def _check_row(check: PlantCheck, label: str, pid: PID, spec: TuneSpec) -> list[str]:
@@ -543,7 +543,7 @@ def robust_markdown(result: TuneResult) -> list[str]:
              "feasible: "
              f"{'yes' if nom_full and nom_rv.verified else 'NO'}"
              + ("" if nom_full else " (it fails on a base plant; the grid was not checked)"))
-    L += ["", "### Base plants and worst plants (robust optimum, exact delay)", ""]
+    L += ["", f"### Base plants and worst plants (robust optimum, {_where(result)})", ""]
     headers = ["plant", "k", f"tau [{t}]", f"theta [{t}]", "OV [%]", "M_s", f"t_s [{t}]", crit,
                "meets"]
     body = [_check_row(c, c.how, result.pid, spec) for c in rv.checks if c.how in BASE_ROLES]
@@ -572,7 +572,7 @@ def robust_markdown(result: TuneResult) -> list[str]:
     ok, _ = _feasible_names(rr.baselines)
     L.append("")
     L.append("Rules robustly feasible: " + (", ".join(ok) if ok else "none") + ". "
-             + _CHECKED_NOTE)
+             + _checked_note(_where(result)))
     return L
 
 
@@ -589,5 +589,5 @@ def robust_compare_lines(pset: PlantSet, spec: TuneSpec, rows: Sequence[RobustBa
     tail = "rules robustly feasible: " + (", ".join(ok) if ok else "none")
     if markdown:
         return ["## Robustness", "", head[0].upper() + head[1:], "", table, "",
-                tail[0].upper() + tail[1:] + ". " + _CHECKED_NOTE]
+                tail[0].upper() + tail[1:] + ". " + _checked_note()]
     return [*wrap_line(head), table, *wrap_line(tail)]

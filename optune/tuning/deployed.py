@@ -56,7 +56,7 @@ from ..analysis.deployed import (
 )
 from ..analysis.frequency import FrequencyMetrics
 from ..analysis.metrics import Metrics
-from ..analysis.robust import Checker, PlantSet, RobustVerification, verify_set
+from ..analysis.robust import Checker, PlantSet, RobustVerification, screen_set, verify_set
 from ..analysis.verification import (
     OVERSHOOT_TOL_PCT,
     LoopFigures,
@@ -79,7 +79,14 @@ from .deployed_nlp import (
     deployed_key,
     deployed_params,
 )
-from .result import DeployedCheck, DeployedResult, DeployedRow, RobustRound, TuneResult
+from .result import (
+    DeployedCheck,
+    DeployedResult,
+    DeployedRow,
+    RobustBaseline,
+    RobustRound,
+    TuneResult,
+)
 from .scaling import derivative_time_max
 from .solver import DEFAULT_CACHE, SolverCache
 
@@ -859,6 +866,10 @@ class DeployedRobust:
         The nominal plant's deployed optimum.
     nominal_on_set : RobustVerification
         That optimum checked on the set.
+    baselines : tuple of RobustBaseline
+        Every row of ``result`` (the continuous optimum and the rules, each as deployed
+        with its own tracking time) checked on the set as the rules of a continuous robust
+        run are (:func:`~optune.analysis.robust.screen_set`), on the exact hybrid loop.
     """
 
     result: DeployedResult
@@ -869,6 +880,7 @@ class DeployedRobust:
     horizon: float
     nominal: DeployedResult
     nominal_on_set: RobustVerification
+    baselines: tuple[RobustBaseline, ...] = ()
 
 
 def deployed_checker(implementation: Implementation) -> Checker:
@@ -1008,9 +1020,19 @@ def deploy_robust(plant: FOPTD, spec: TuneSpec, *, continuous: TuneResult,
                          check=checkN, verified=rv_best.verified, rows=rows,
                          continuous=continuous, nlp=nom.nlp, polished=True,
                          wall_time_s=time.perf_counter() - t0, notes=tuple(notes))
+    say(f"checking the {len(rows)} rows on the set as deployed")
+    baselines = []
+    for row in rows:
+        try:
+            rv_row, full = screen_set(pset, row.check.pid, spec_h,
+                                      checker=deployed_checker(row.check.implementation))
+        except ParameterError:    # a rule that does not run on some plant of the set
+            continue
+        baselines.append(RobustBaseline(row.name, row.check.pid, rv_row, full))
     return DeployedRobust(result=res, plants=pset, verification=rv_best,
                           design=tuple(design), rounds=tuple(rounds), horizon=H,
-                          nominal=nom, nominal_on_set=nominal_on_set)
+                          nominal=nom, nominal_on_set=nominal_on_set,
+                          baselines=tuple(baselines))
 
 
 def _same_plant(a: FOPTD, b: FOPTD) -> bool:

@@ -510,7 +510,7 @@ _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 def robust_deployed_result(plant: FOPTD, spec: TuneSpec, dr: DeployedRobust) -> TuneResult:
     """The :class:`TuneResult` of the controller as deployed on a set of plants: the
     deployed result (:func:`deployed_result`) with the set's verdict and a
-    :class:`RobustResult` (the rules are not checked on the set as deployed)."""
+    :class:`RobustResult` (the rows, each as deployed, checked on the set)."""
     nominal = deployed_result(plant, spec.nominal(), dr.nominal)
     one = deployed_result(plant, spec, dr.result)
     rv = dr.verification
@@ -518,7 +518,8 @@ def robust_deployed_result(plant: FOPTD, spec: TuneSpec, dr: DeployedRobust) -> 
              if dr.nominal.objective > 0 and math.isfinite(dr.nominal.objective) else math.nan)
     robust = RobustResult(plants=dr.plants, verification=rv, design=dr.design,
                           rounds=dr.rounds, horizon=dr.horizon, nominal=nominal,
-                          nominal_on_set=dr.nominal_on_set, price=price, baselines=())
+                          nominal_on_set=dr.nominal_on_set, price=price,
+                          baselines=dr.baselines)
     return replace(one, verified=rv.verified, success=rv.verified and one.success,
                    objective_exact=rv.objective, robust=robust,
                    wall_time_s=dr.result.wall_time_s + dr.result.continuous.wall_time_s)

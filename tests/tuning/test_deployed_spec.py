@@ -175,3 +175,15 @@ def test_the_deployed_loop_on_an_uncertainty_box_is_verified_on_every_plant():
         assert ov <= OVERSHOOT_TOL_PCT, (k, theta, ov)
     assert not r.robust.nominal_on_set.verified
     assert r.robust.price > 1.0
+    # every row (the continuous optimum and each rule, as deployed) is checked on the set
+    # on the exact hybrid loop: its worst overshoot re-run by the deployed simulator
+    rows = {row.name: row.check.implementation for row in r.deployed.rows}
+    assert [b.name for b in r.robust.baselines] == list(rows)
+    for b in r.robust.baselines:
+        worst = max(b.verification.checks, key=lambda c: c.verification.metrics.overshoot_pct)
+        rerun = simulate_deployed(worst.plant, b.pid, rows[b.name], r.robust.horizon)
+        assert rerun.metrics.overshoot_pct == pytest.approx(
+            worst.verification.metrics.overshoot_pct, rel=1e-6, abs=1e-6), b.name
+    as_deployed = r.robust.baselines[0]       # 8.6 % nominal: fails on the base plants
+    assert as_deployed.name == "continuous optimum as deployed"
+    assert not as_deployed.robustly_feasible
