@@ -385,10 +385,11 @@ def _agg() -> None:
     matplotlib.use("Agg")
 
 
-def _robust_rules(plant: Any, spec: Any, rows: Sequence[Any],
-                  say: Callable[[str], None]) -> tuple[Any, list[Any]]:
+def _robust_rules(plant: Any, spec: Any, rows: Sequence[Any], say: Callable[[str], None],
+                  checkers: Sequence[Any]) -> tuple[Any, list[Any]]:
     """The set of a robust config and each rule of ``rows`` screened on it (as the robust
-    tuner screens them: the base plants first, the whole set only where they pass)."""
+    tuner screens them: the base plants first, the whole set only where they pass), each
+    with its per-plant check (None: on the exact delay)."""
     from .analysis import PlantSet, screen_set
     from .tuning import RobustBaseline
 
@@ -396,8 +397,8 @@ def _robust_rules(plant: Any, spec: Any, rows: Sequence[Any],
     say(f"checking {len(rows)} rule(s) on the set ({len(pset.base_plants())} base plants, "
         f"a grid of {len(pset.grid_plants())})")
     out = []
-    for row in rows:
-        rv, full = screen_set(pset, row.pid, spec)
+    for row, checker in zip(rows, checkers, strict=True):
+        rv, full = screen_set(pset, row.pid, spec, checker=checker)
         out.append(RobustBaseline(row.name, row.pid, rv, full))
     return pset, out
 
@@ -500,13 +501,29 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
         spec = replace(spec, horizon=PlantSet.of(cfg.plant, spec).horizon(spec))
 
+    impls: list[Any] | None = None   # the rules as deployed: each one's implementation
+
     def evaluate() -> tuple[list[Any], dict[str, Any]]:
-        say("verifying the baseline rules on the exact delay")
-        rows = baseline_rows(cfg.plant, spec.nominal())
+        nonlocal impls
+        extra: dict[str, Any] = {}
+        if spec.deployed:
+            from .tuning.deployed import deployed_checker, deployed_rows
+            from .tuning.pipeline import deployed_baseline_row
+
+            say("running the baseline rules as deployed (exact hybrid loop)")
+            drows, notes = deployed_rows(cfg.plant, spec.nominal())
+            rows = [deployed_baseline_row(r) for r in drows]
+            impls = [r.check.implementation for r in drows]
+            checkers: list[Any] = [deployed_checker(i) for i in impls]
+            extra = {"deployed": True, "notes": notes}
+        else:
+            say("verifying the baseline rules on the exact delay")
+            rows = baseline_rows(cfg.plant, spec.nominal())
+            checkers = [None] * len(rows)
         if not robust:
-            return rows, {}
-        pset, robust_rows = _robust_rules(cfg.plant, spec, rows, say)
-        return rows, {"plant_set": pset, "robust_rows": robust_rows}
+            return rows, extra
+        pset, robust_rows = _robust_rules(cfg.plant, spec, rows, say, checkers)
+        return rows, {**extra, "plant_set": pset, "robust_rows": robust_rows}
 
     if args.out is None:
         rows, on_set = evaluate()
@@ -518,7 +535,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         _agg()
         figs, responses = figure_files(cfg.plant, spec, [(b.name, b.pid) for b in rows],
                                        ms_achieved=None, svg=args.svg, say=say,
-                                       optimum=False, draw=not args.no_figures)
+                                       optimum=False, draw=not args.no_figures,
+                                       implementations=impls)
         names = ["result.json", "report.md", "responses.csv", *figs]
         files: dict[str, bytes] = {
             "result.json": dumps_json(compare_dict(cfg.plant, spec, rows,

@@ -184,10 +184,23 @@ def _max_control(ver: Verification) -> float:
     return max(vals) if vals else math.nan
 
 
-def verification_dict(ver: Verification) -> dict[str, Any]:
-    """The flat verification fields plus the full metrics (exact delay).
+#: How each verification model was computed (result.json's ``method``).
+_METHODS = {
+    "exact-delay": "independent exact-delay simulator (optune.simulate) and exact frequency "
+                   "response with e^(-jωθ) (optune.frequency_metrics)",
+    "exact-hybrid": "exact hybrid loop (optune.analysis.deployed.simulate_deployed: the plant "
+                    "with its exact delay between samples, the difference equations, "
+                    "saturation and anti-windup, the output between samples) and the sampled "
+                    "loop's frequency response on the unit circle "
+                    "(optune.analysis.deployed.sampled_frequency_metrics)",
+}
 
-    Keys: model ("exact-delay"), method, stable, feasible, violations, objective,
+
+def verification_dict(ver: Verification) -> dict[str, Any]:
+    """The flat verification fields plus the full metrics (exact delay, or the exact
+    hybrid loop of the controller as deployed).
+
+    Keys: model ("exact-delay" or "exact-hybrid"), method, stable, feasible, violations, objective,
     overshoot_pct, rise_time, settling_time, peak, ess, ms, mt, gain_margin,
     gain_margin_db, phase_margin, delay_margin, max_control, and the full ``metrics``
     (main scenario), ``metrics_disturbance`` and ``frequency`` dicts.
@@ -196,8 +209,7 @@ def verification_dict(ver: Verification) -> dict[str, Any]:
     gm_db = f.gain_margin_db if f.gain_margin > 0 else math.nan
     return {
         "model": ver.model,
-        "method": "independent exact-delay simulator (optune.simulate) and "
-                  "exact frequency response with e^(-jωθ) (optune.frequency_metrics)",
+        "method": _METHODS[ver.model],
         "stable": bool(ver.stable),
         "feasible": bool(ver.feasible),
         "violations": list(ver.violations),
@@ -372,10 +384,13 @@ def result_dict(result: TuneResult, *, config: Mapping[str, Any] | None = None,
 def compare_dict(plant: Plant, spec: TuneSpec, rows: Sequence[BaselineRow], *,
                  config: Mapping[str, Any] | None = None,
                  pade_order: int | None = None, plant_set: PlantSet | None = None,
-                 robust_rows: Sequence[RobustBaseline] = ()) -> dict[str, Any]:
+                 robust_rows: Sequence[RobustBaseline] = (), deployed: bool = False,
+                 notes: Sequence[str] = ()) -> dict[str, Any]:
     """The ``result.json`` of ``optune compare``: baselines only, ``optimum`` null; with
     ``plant_set`` (a robust config) a ``robust`` section: the rules checked on the set
-    (``robust_rows``, :class:`optune.tuning.RobustBaseline`)."""
+    (``robust_rows``, :class:`optune.tuning.RobustBaseline`); ``deployed``: the rows are
+    the rules as deployed (:func:`optune.tuning.deployed.deployed_rows`, each row's
+    verification on the exact hybrid loop)."""
     order = baseline_pade_order(spec) if pade_order is None else pade_order
     return clean_json({
         "optune_version": __version__,
@@ -384,7 +399,7 @@ def compare_dict(plant: Plant, spec: TuneSpec, rows: Sequence[BaselineRow], *,
         "status": "baselines-only",
         "verified": None,
         "success": None,
-        "statement": VERIFICATION_STATEMENT,
+        "statement": DEPLOYED_STATEMENT if deployed else VERIFICATION_STATEMENT,
         "time_unit": spec.time_unit,
         "plant": plant_dict(plant),
         "structure": spec.structure.value,
@@ -397,7 +412,9 @@ def compare_dict(plant: Plant, spec: TuneSpec, rows: Sequence[BaselineRow], *,
         "baselines": [baseline_dict(b, order) for b in rows],
         "starts": [],
         "skipped_starts": [],
-        "notes": ["no optimisation was run (optune compare)"],
+        "notes": ["no optimisation was run (optune compare)"]
+                 + (["the rules as deployed: " + _DEPLOYED_ROWS.replace("as deployed (", "", 1)
+                     .rstrip(")")] if deployed else []) + list(notes),
         "config": dict(config) if config is not None else None,
         **({"robust": robust_compare_dict(plant_set, spec, robust_rows)}
            if plant_set is not None else {}),
@@ -860,29 +877,39 @@ def result_markdown(result: TuneResult, *, title: str | None = None,
 def compare_markdown(plant: Plant, spec: TuneSpec, baselines: Sequence[BaselineRow], *,
                      title: str | None = None, files: Sequence[str | Path] = (),
                      plant_set: PlantSet | None = None,
-                     robust_rows: Sequence[RobustBaseline] = ()) -> str:
+                     robust_rows: Sequence[RobustBaseline] = (), deployed: bool = False,
+                     notes: Sequence[str] = ()) -> str:
     """``report.md`` of ``optune compare`` (baselines only); with ``plant_set`` a
-    Robustness section: the rules on the set (``robust_rows``)."""
+    Robustness section: the rules on the set (``robust_rows``); ``deployed``: the rows
+    are the rules as deployed (see :func:`compare_dict`)."""
     rows = comparison_rows(None, baselines, spec=spec)
     L: list[str] = [f"# optune: {title or 'baseline comparison'}", ""]
     L.append(describe_spec(plant, spec))
     L.append("")
     L.append("No optimisation was run (optune compare): baseline tuning rules only.")
     L.append("")
-    L.append(VERIFICATION_STATEMENT)
-    L += ["", "## Comparison on the exact delay", ""]
+    L.append(DEPLOYED_STATEMENT if deployed else VERIFICATION_STATEMENT)
+    L += ["", "## Comparison " + ("as deployed" if deployed else "on the exact delay"), ""]
     if rows:
         L.append(comparison_table(rows, spec).rstrip("\n"))
         L.append("")
-        L.append(f"Exact delay; {_pade_footnote(rows)}. Step metrics of the "
+        where = (f"Every row {_DEPLOYED_ROWS.replace('(', '', 1).rstrip(')')}"
+                 if deployed else f"Exact delay; {_pade_footnote(rows)}")
+        L.append(f"{where}. Step metrics of the "
                  f"{_main_scenario(rows)}: t_s 2 % band, t_r 10-90 %, OV and peak of y; "
-                 f"GM as a factor; M_s, GM, PM from the exact frequency response only. "
-                 f"The {_tolerance_text()}.")
+                 "GM as a factor; M_s, GM, PM from "
+                 + ("the sampled loop's frequency response on the unit circle (the exact "
+                    "ZOH equivalent of the delayed plant)" if deployed
+                    else "the exact frequency response only")
+                 + f". The {_tolerance_text()}.")
         L += _half_rule_lines(plant, spec, rows)
     else:
         L.append("No baseline rule applies to this plant and structure.")
     if plant_set is not None and robust_rows:
-        L += [""] + robust_compare_lines(plant_set, spec, robust_rows, markdown=True)
+        L += [""] + robust_compare_lines(plant_set, spec, robust_rows, markdown=True,
+                                         deployed=deployed)
+    if notes:
+        L += ["", "## Notes", ""] + [f"- {n}" for n in notes]
     L += _files_line(files)
     return "\n".join(L) + "\n"
 
@@ -981,21 +1008,26 @@ def _text_comparison(rows: Sequence[ComparisonRow], spec: TuneSpec, wide: bool,
 
 def compare_text(plant: Plant, spec: TuneSpec, baselines: Sequence[BaselineRow], *,
                  title: str | None = None, plant_set: PlantSet | None = None,
-                 robust_rows: Sequence[RobustBaseline] = (), wide: bool = False) -> str:
+                 robust_rows: Sequence[RobustBaseline] = (), wide: bool = False,
+                 deployed: bool = False, notes: Sequence[str] = ()) -> str:
     """The stdout table of ``optune compare``; with ``plant_set`` the rules on the set
-    (``robust_rows``); ``wide``: every column (by default :data:`TEXT_WIDTH`)."""
+    (``robust_rows``); ``wide``: every column (by default :data:`TEXT_WIDTH`);
+    ``deployed``: the rows are the rules as deployed (see :func:`compare_dict`)."""
     rows = comparison_rows(None, baselines, spec=spec)
     L = [*wrap_lines([f"optune compare: {title}" if title else "optune compare",
                       describe_spec(plant, spec),
-                      "no optimisation: baseline tuning rules only", VERIFICATION_STATEMENT]),
+                      "no optimisation: baseline tuning rules only",
+                      DEPLOYED_STATEMENT if deployed else VERIFICATION_STATEMENT]),
          ""]
     if rows:
-        L += _text_comparison(rows, spec, wide, plant)
+        L += _text_comparison(rows, spec, wide, plant, deployed=deployed)
     else:
         L.append("no baseline rule applies to this plant and structure")
     if plant_set is not None and robust_rows:
         L += [""] + robust_compare_lines(plant_set, spec, robust_rows, markdown=False,
-                                         narrow=not wide)
+                                         narrow=not wide, deployed=deployed)
+    if notes:
+        L += ["", "notes:"] + wrap_lines(f"  - {n}" for n in notes)
     return "\n".join(L) + "\n"
 
 

@@ -577,17 +577,21 @@ def robust_markdown(result: TuneResult) -> list[str]:
 
 
 def robust_compare_lines(pset: PlantSet, spec: TuneSpec, rows: Sequence[RobustBaseline], *,
-                         markdown: bool, narrow: bool = False) -> list[str]:
+                         markdown: bool, narrow: bool = False,
+                         deployed: bool = False) -> list[str]:
     """The rules on the set, for ``optune compare`` (stdout or report.md; ``narrow``: the
-    stdout table without the gains, :func:`robust_rows_table`)."""
+    stdout table without the gains, :func:`robust_rows_table`; ``deployed``: checked as
+    deployed)."""
     ok, _ = _feasible_names(rows)
     grid = len(pset.grid_plants())
+    where = "as deployed (exact hybrid loop)" if deployed else "exact delay"
     head = (f"the rules on the set ({set_text(spec)}; grid of {grid} plants, horizon "
-            f"{pset.horizon(spec):g} {spec.time_unit}), exact delay:")
+            f"{pset.horizon(spec):g} {spec.time_unit}), {where}:")
     table = robust_rows_table(None, rows, spec=spec, markdown=markdown,
                               narrow=narrow).rstrip("\n")
     tail = "rules robustly feasible: " + (", ".join(ok) if ok else "none")
     if markdown:
         return ["## Robustness", "", head[0].upper() + head[1:], "", table, "",
-                tail[0].upper() + tail[1:] + ". " + _checked_note()]
+                tail[0].upper() + tail[1:] + ". " + _checked_note(
+                    "as deployed (exact hybrid loop)" if deployed else "on the exact delay")]
     return [*wrap_line(head), table, *wrap_line(tail)]

@@ -94,6 +94,7 @@ __all__ = ["AO_MIN", "CHECK_FRACTIONS", "DETUNE_FACTORS", "N_NLP_STARTS", "N_POL
            "PENALTY", "ROBUST_CUTS", "ROBUST_EVALS_PER_VAR", "ROBUST_PENALTY", "ROBUST_ROUNDS",
            "SAT_EPS", "STRICT_PENALTY", "TUNE", "DeployedCheck", "DeployedResult",
            "DeployedRobust", "DeployedRow", "DeployedSolverCache", "check_deployed", "deploy",
+           "deployed_rows",
            "deploy_robust", "deployed_checker", "deployed_spec", "verify_deployed"]
 
 #: Fractions of setpoint_step / load_step checked with output limits.
@@ -668,6 +669,56 @@ def check_deployed(plant: Plant, pid: PID, implementation: Implementation, *,
     return _check(_problem(plant, spec), pid, implementation)
 
 
+def _rules(plant: Plant, spec: TuneSpec) -> list[tuple[str, PID]]:
+    """The rules of the spec (its ``baselines``, default all) that apply to ``plant``."""
+    rules = baselines_for(plant, spec.structure, tf=spec.tf, filter_n=spec.filter_n)
+    return [(n, p) for n, p in rules if spec.baselines is None or n in spec.baselines]
+
+
+def deployed_rows(plant: Plant, spec: TuneSpec, reference: PID | None = None
+                  ) -> tuple[list[DeployedRow], list[str]]:
+    """The rows of a comparison as deployed: every applicable rule (and, with
+    ``reference``, that controller first as "continuous optimum as deployed") run as the
+    spec's implementation, each with its own tracking time (``tracking_time: rule`` or
+    ``tune``: the rule's), checked on the exact hybrid loop (:func:`check_deployed`'s
+    checks).
+
+    Each rule's controller takes the setpoint weights of ``reference``, or without one
+    the spec's filter and weights (:meth:`~optune.spec.TuneSpec.pid_from`, b and c
+    ``tune`` as 1). The notes say which rules could not run as deployed.
+
+    Raises
+    ------
+    ParameterError
+        Without ``spec.sample_time``.
+    InfeasibleSpecError
+        Output limits the steady state needs more than (with integral action).
+    """
+    if spec.sample_time is None:
+        raise ParameterError("sample_time: the controller as deployed is sampled "
+                             "(give the scan time, > 0)")
+    prob = _problem(plant, spec)
+    _check_steady_state(prob)
+    tt = spec.tracking_time
+
+    def as_deployed(pid: PID) -> tuple[PID, Implementation]:
+        return pid, _implementation(prob, pid, "rule" if isinstance(tt, str) else tt, None)
+
+    rows: list[DeployedRow] = []
+    notes: list[str] = []
+    if reference is not None:
+        rows.append(DeployedRow("continuous optimum as deployed",
+                                _check(prob, *as_deployed(reference))))
+    for name, rp in _rules(plant, spec):
+        rp = (replace(rp, b=reference.b, c=reference.c) if reference is not None
+              else spec.pid_from(rp.kp, rp.ki, rp.kd))
+        try:
+            rows.append(DeployedRow(name, _check(prob, *as_deployed(rp))))
+        except ParameterError as exc:       # e.g. a rule without integral action and Tt
+            notes.append(f"row {name}: not run as deployed ({exc})")
+    return rows, notes
+
+
 def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult,
            cache: DeployedSolverCache | None = None) -> DeployedResult:
     """Optimal gains of the controller as deployed (module docstring).
@@ -718,21 +769,8 @@ def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult,
     _check_steady_state(prob)
     cont = continuous
     ref = cont.pid
-
-    # ---------------------------------------------------------------- rows
-    def as_deployed(pid: PID) -> tuple[PID, Implementation]:
-        return pid, _implementation(prob, pid, "rule" if isinstance(tt, str) else tt, None)
-
-    rows = [DeployedRow("continuous optimum as deployed", _check(prob, *as_deployed(ref)))]
-    rules = baselines_for(plant, st, tf=spec.tf, filter_n=spec.filter_n)
-    if spec.baselines is not None:
-        rules = [(n, p) for n, p in rules if n in spec.baselines]
-    for name, rp in rules:
-        rp = replace(rp, b=ref.b, c=ref.c)
-        try:
-            rows.append(DeployedRow(name, _check(prob, *as_deployed(rp))))
-        except ParameterError as exc:       # e.g. a rule without integral action and Tt
-            notes.append(f"row {name}: not run as deployed ({exc})")
+    rows, row_notes = deployed_rows(plant, spec, ref)
+    notes += row_notes
 
     # ---------------------------------------------------------------- variables
     var, tune_tt = _variables(prob, ref, plant_horizon(plant) / 10.0)
@@ -755,7 +793,7 @@ def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult,
         p = replace(ref, kp=f * ref.kp, ki=f * ref.ki, kd=f * ref.kd,
                     tf=ref.tf if spec.tf is not None or ref.kd == 0 else ref.tf)
         cands.append((f"continuous optimum x{f:g}", var.x_of(p, tt_of(p))))
-    for name, rp in rules:
+    for name, rp in _rules(plant, spec):
         if st.has_i and rp.ki == 0.0:
             continue
         cands.append((name, var.x_of(replace(rp, b=ref.b, c=ref.c), tt_of(rp))))

@@ -45,8 +45,8 @@ from .advice import deployed_warnings, result_warnings
 from .deployed import DeployedRobust, deploy, deploy_robust
 from .nlp import P, model_values
 from .result import (
-    DeployedCheck,
     DeployedResult,
+    DeployedRow,
     RobustResult,
     SkippedStart,
     StartOutcome,
@@ -69,7 +69,7 @@ from .solver import DEFAULT_CACHE, SolverCache, nlp_key, solve
 from .starts import rule_starts, run_starts
 
 __all__ = ["MODEL_GAP", "SCREEN_MAX_ITER", "SCREEN_STEP_DIVISOR", "SCREEN_TOL", "Tuner",
-           "tune"]
+           "deployed_baseline_row", "tune"]
 
 #: Auto Padé order: |J_model - J_exact| / J_exact below this at the answer.
 MODEL_GAP = 0.01
@@ -525,18 +525,20 @@ def robust_deployed_result(plant: FOPTD, spec: TuneSpec, dr: DeployedRobust) -> 
                    wall_time_s=dr.result.wall_time_s + dr.result.continuous.wall_time_s)
 
 
+def deployed_baseline_row(row: DeployedRow) -> BaselineRow:
+    """A row run as deployed as a :class:`~optune.rules.BaselineRow` of the reports (its
+    verification on the exact hybrid loop; no Padé model: ``pade_order`` 0)."""
+    check = row.check
+    return BaselineRow(name=row.name, pid=check.pid, verification=check.verification(),
+                       objective_model=math.nan, metrics_pade=check.metrics, pade_order=0)
+
+
 def deployed_result(plant: Plant, spec: TuneSpec, dep: DeployedResult) -> TuneResult:
     """The :class:`TuneResult` of the controller as deployed: its gains, verdict, objective
     and verification are the deployed tuner's (the exact hybrid loop); the rows are the
     continuous optimum and every rule run as deployed; ``starts`` and ``skipped`` are the
     idealised problem's multi-start (``deployed.continuous``)."""
     cont = dep.continuous
-
-    def row(name: str, check: DeployedCheck) -> BaselineRow:
-        return BaselineRow(name=name, pid=check.pid, verification=check.verification(),
-                           objective_model=math.nan, metrics_pade=check.metrics,
-                           pade_order=0)
-
     statuses = [status for _, status, _, _ in dep.nlp]
     won = "exact polish" if dep.polished else "nlp"
     status = (statuses[0] if statuses else "not_run") + (
@@ -548,6 +550,6 @@ def deployed_result(plant: Plant, spec: TuneSpec, dep: DeployedResult) -> TuneRe
         verification=dep.check.verification(), metrics_pade=dep.check.metrics,
         pade_order=0, warm_start=won, iterations=sum(it for _, _, it, _ in dep.nlp),
         wall_time_s=cont.wall_time_s + dep.wall_time_s, starts=cont.starts,
-        baselines=tuple(row(r.name, r.check) for r in dep.rows), polished=dep.polished,
+        baselines=tuple(deployed_baseline_row(r) for r in dep.rows), polished=dep.polished,
         notes=tuple(deployed_warnings(plant, spec, dep)) + tuple(dep.notes),
         skipped=cont.skipped, deployed=dep)

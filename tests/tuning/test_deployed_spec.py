@@ -187,3 +187,45 @@ def test_the_deployed_loop_on_an_uncertainty_box_is_verified_on_every_plant():
     as_deployed = r.robust.baselines[0]       # 8.6 % nominal: fails on the base plants
     assert as_deployed.name == "continuous optimum as deployed"
     assert not as_deployed.robustly_feasible
+
+
+def test_compare_of_a_deployed_config_runs_the_rules_as_deployed(tmp_path):
+    """`optune compare` of a config with a sample time compares the rules as deployed:
+    each row's ITAE and overshoot are those of the exact hybrid loop (re-run here by
+    simulate_deployed), not of the continuous loop (simulate), and the texts say so."""
+    from optune.analysis.deployed import simulate_deployed
+    from optune.analysis.metrics import step_metrics
+    from optune.analysis.simulation import simulate
+    from optune.model.controller import PID
+    from optune.model.discrete import Implementation
+
+    cfg = tmp_path / "dep.yaml"
+    cfg.write_text("plant: {gain: 1.0, time_constant: 1.0, delay: 0.3}\n"
+                   "controller: {type: pid, derivative_filter: 0.01, sample_time: 0.1}\n",
+                   encoding="utf-8")
+    out = tmp_path / "o"
+    run = subprocess.run([sys.executable, "-m", "optune.cli", "compare", str(cfg), "--out",
+                          str(out), "-q", "--no-figures"], capture_output=True, text=True,
+                         cwd=ROOT)
+    assert run.returncode == 0, run.stderr
+    assert "comparison as deployed (exact hybrid loop" in run.stdout
+    assert "re-checked on the exact hybrid loop" in run.stdout
+    d = json.loads((out / "result.json").read_text())
+    assert "exact hybrid loop" in d["statement"]
+    H = d["objective"]["horizon"]
+    names = []
+    for b in d["baselines"]:
+        pid = PID(kp=b["kp"], ki=b["ki"], kd=b["kd"], tf=b["tf"], b=b["b"], c=b["c"])
+        sampled = simulate_deployed(PAPER, pid, Implementation(0.1), H).metrics
+        assert b["metrics"]["model"] == "exact-hybrid"
+        assert "simulate_deployed" in b["metrics"]["method"]
+        if not np.isfinite(sampled.itae):
+            continue
+        assert b["objective_exact"] == pytest.approx(sampled.itae, rel=1e-6), b["name"]
+        assert b["metrics"]["overshoot_pct"] == pytest.approx(
+            sampled.overshoot_pct, rel=1e-6, abs=1e-6), b["name"]
+        names.append(b["name"])
+        continuous = step_metrics(simulate(PAPER, pid, H)).itae
+        assert abs(sampled.itae - continuous) > 1e-3 * continuous, b["name"]
+    assert {"simc-pid", "amigo", "imc"} <= set(names)
+    assert "## Comparison as deployed" in (out / "report.md").read_text()
