@@ -8,6 +8,7 @@ figure (:func:`optune.io.plot.envelope_figure` draws it).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +19,11 @@ from ..spec import TuneSpec
 from .robust import PlantSet
 from .simulation import Response, simulate
 
-__all__ = ["ENVELOPE_POINTS", "Envelope", "band_plants", "set_envelope"]
+__all__ = ["ENVELOPE_POINTS", "Envelope", "Simulator", "band_plants", "set_envelope"]
+
+#: How a plant's loop is run: (plant, pid, horizon, scenario) -> Response; by default the
+#: exact-delay simulator (:func:`optune.analysis.simulation.simulate`).
+Simulator = Callable[[FOPTD, PID, float, str], Response]
 
 #: Points of the common uniform time grid of an envelope.
 ENVELOPE_POINTS = 2001
@@ -75,8 +80,9 @@ def _sampled(resp: Response, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def set_envelope(pset: PlantSet, pid: PID, spec: TuneSpec, *, label: str = "",
                  worst: FOPTD | None = None, worst_why: str = "",
-                 n: int = ENVELOPE_POINTS) -> Envelope:
-    """Simulate ``pid`` on the grid and the base plants of ``pset`` (exact delay).
+                 n: int = ENVELOPE_POINTS, simulator: Simulator | None = None) -> Envelope:
+    """Simulate ``pid`` on the grid and the base plants of ``pset`` (exact delay, or
+    ``simulator``: e.g. the controller as deployed on the exact hybrid loop).
 
     Parameters
     ----------
@@ -91,26 +97,29 @@ def set_envelope(pset: PlantSet, pid: PID, spec: TuneSpec, *, label: str = "",
     worst_why : str
     n : int
         Points of the common time grid.
+    simulator : Simulator, optional
+        How each plant's loop is run (default: :func:`~optune.analysis.simulation.simulate`).
 
     Returns
     -------
     Envelope
     """
     scenario = "disturbance" if spec.scenario == "disturbance" else "setpoint"
+    run: Simulator = simulator or (lambda p, c, h, s: simulate(p, c, h, scenario=s))
     H = pset.horizon(spec)
     t = np.linspace(0.0, H, int(n))
     plants = band_plants(pset)
     ys, us = [], []
     nominal: Response | None = None
     for p in plants:
-        resp = simulate(p, pid, H, scenario=scenario)
+        resp = run(p, pid, H, scenario)
         if nominal is None:
             nominal = resp          # the first base plant is the nominal one
         y, u = _sampled(resp, t)
         ys.append(y)
         us.append(u)
     assert nominal is not None
-    worst_resp = None if worst is None else simulate(worst, pid, H, scenario=scenario)
+    worst_resp = None if worst is None else run(worst, pid, H, scenario)
     if worst_resp is not None:
         y, u = _sampled(worst_resp, t)
         ys.append(y)

@@ -6,10 +6,14 @@ responses, the loops' frequency responses, the set's envelope), then drawn by
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..analysis import loop_frequency_responses, set_envelope, simulate
-from ..analysis.deployed import sampled_loop_frequency_responses, simulate_deployed
+from ..analysis.deployed import (
+    DeployedResponse,
+    sampled_loop_frequency_responses,
+    simulate_deployed,
+)
 from ..analysis.frequency import FrequencyMetrics
 from ..analysis.simulation import Response
 from ..model.controller import PID
@@ -31,6 +35,15 @@ if TYPE_CHECKING:   # the result type only: io does not run the tuner
     from ..tuning.result import TuneResult
 
 __all__ = ["figure_files", "envelope_files"]
+
+
+def _run_deployed(spec: TuneSpec, impl: Implementation, plant: Plant, pid: PID, H: float,
+                  scen: str) -> DeployedResponse:
+    """The exact hybrid loop of ``pid`` run as ``impl``: the spec's step size where the
+    output is limited (the loop is nonlinear), a unit step where it is linear."""
+    size = spec.setpoint_step if scen == "setpoint" else spec.load_step
+    return simulate_deployed(plant, pid, impl, H, scenario=scen,
+                             size=size if impl.limited else 1.0)
 
 
 def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, PID]], *,
@@ -59,18 +72,16 @@ def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, 
     say(f"simulating {len(controllers)} controller(s) {where} for the figures")
     impls = list(implementations) if implementations is not None else []
 
-    def run(i: int, pid: PID, scen: str) -> Response:
+    def run(i: int, pid: PID, scen: str) -> Any:
         if not deployed:
             return simulate(plant, pid, H, scenario=scen)
-        size = spec.setpoint_step if scen == "setpoint" else spec.load_step
-        return simulate_deployed(plant, pid, impls[i], H, scenario=scen,  # type: ignore[return-value]
-                                 size=size if impls[i].limited else 1.0)
+        return _run_deployed(spec, impls[i], plant, pid, H, scen)
 
     by_scenario = {scen: [(label, run(i, pid, scen))
                           for i, (label, pid) in enumerate(controllers)]
                    for scen in spec.scenarios}
     limits = spec.output_limits if deployed else None
-    responses = [(label, r.as_response() if deployed else r)   # type: ignore[attr-defined]
+    responses = [(label, r.as_response() if deployed else r)
                  for curves in by_scenario.values() for label, r in curves]
     if not draw:
         return {}, responses
@@ -119,11 +130,18 @@ def envelope_files(result: TuneResult, *, svg: bool, say: Callable[[str], None]
     say(f"simulating the robust and the nominal optimum on {len(pset.grid_plants())} grid "
         "plants for the envelope")
     envs = []
-    for label, pid, rv in ((optimum_label(result), result.pid, rr.verification),
-                           ("nominal optimum", rr.nominal.pid, rr.nominal_on_set)):
+    for label, res, rv in ((optimum_label(result), result, rr.verification),
+                           ("nominal optimum", rr.nominal, rr.nominal_on_set)):
         check, why = worst_plant(rv)
-        envs.append(set_envelope(pset, pid, result.spec, label=label, worst=check.plant,
-                                 worst_why=f"worst {QUANTITY_LABELS.get(why, why)}"))
+        dep = res.deployed     # the controller as deployed: its exact hybrid loop
+
+        def deployed(p: Plant, pid: PID, h: float, scen: str, impl: Any = None if dep is None
+                     else dep.implementation) -> Response:
+            return _run_deployed(result.spec, impl, p, pid, h, scen).as_response()
+
+        envs.append(set_envelope(pset, res.pid, result.spec, label=label, worst=check.plant,
+                                 worst_why=f"worst {QUANTITY_LABELS.get(why, why)}",
+                                 simulator=None if dep is None else deployed))
     fig = envelope_figure(envs, time_unit=result.spec.time_unit)
     return {f"envelope.{fmt}": figure_bytes(fig, fmt)
             for fmt in (("png", "svg") if svg else ("png",))}

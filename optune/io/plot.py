@@ -767,7 +767,9 @@ def envelope_figure(
             ax.grid(True, alpha=0.3)
             ax.set_xlim(0.0, float(env.t[-1]))
         ax_y.legend(fontsize=7, loc="lower right" if env.scenario == "setpoint" else "best")
-        ax_y.set_title(f"{env.label}: {env.scenario} step over the set, exact delay",
+        where = ("as deployed" if env.nominal.model in ("sampled-exact", "saturated-exact")
+                 else "exact delay")
+        ax_y.set_title(f"{env.label}: {env.scenario} step over the set, {where}",
                        fontsize=10)
     if n > 1:   # one y scale for the columns, so that the bands compare
         for row in (0,) + ((1,) if clip is None else ()):

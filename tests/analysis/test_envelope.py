@@ -40,3 +40,25 @@ def test_the_envelope_bounds_every_plant_of_the_band() -> None:
     assert env.scenario == "setpoint" and env.reference == 1.0
     # the band is a band: the plants differ
     assert float(np.max(env.y_hi - env.y_lo)) > 0.05
+
+
+def test_an_envelope_as_deployed_is_the_band_of_the_exact_hybrid_loops() -> None:
+    """With the deployed simulator the band is that of the sampled loops (re-run here on
+    every plant of the band), and it differs from the continuous band."""
+    from optune.analysis.deployed import simulate_deployed
+    from optune.model.discrete import Implementation
+
+    impl = Implementation(0.1)
+
+    def deployed(p, pid, h, scen):
+        return simulate_deployed(p, pid, impl, h, scenario=scen).as_response()
+
+    env = set_envelope(PSET, AGGRESSIVE, SPEC, label="as deployed", n=401,
+                       simulator=deployed)
+    ys = [np.asarray(simulate_deployed(p, AGGRESSIVE, impl, 10.0).as_response().y_at(env.t))
+          for p in band_plants(PSET)]
+    np.testing.assert_allclose(env.y_hi, np.max(ys, axis=0), atol=1e-9)
+    np.testing.assert_allclose(env.y_lo, np.min(ys, axis=0), atol=1e-9)
+    assert env.nominal.model == "sampled-exact"
+    continuous = set_envelope(PSET, AGGRESSIVE, SPEC, n=401)
+    assert np.max(np.abs(continuous.y_hi - env.y_hi)) > 1e-3
