@@ -94,8 +94,8 @@ __all__ = ["AO_MIN", "CHECK_FRACTIONS", "DETUNE_FACTORS", "N_NLP_STARTS", "N_POL
            "PENALTY", "ROBUST_CUTS", "ROBUST_EVALS_PER_VAR", "ROBUST_PENALTY", "ROBUST_ROUNDS",
            "SAT_EPS", "STRICT_PENALTY", "TUNE", "DeployedCheck", "DeployedResult",
            "DeployedRobust", "DeployedRow", "DeployedSolverCache", "check_deployed", "deploy",
-           "deployed_rows",
-           "deploy_robust", "deployed_checker", "deployed_spec", "verify_deployed"]
+           "deploy_robust", "deployed_checker", "deployed_rows", "deployed_spec",
+           "verify_deployed"]
 
 #: Fractions of setpoint_step / load_step checked with output limits.
 CHECK_FRACTIONS = (1.0, 0.5, 0.25, 0.1)
@@ -710,9 +710,9 @@ def deployed_rows(plant: Plant, spec: TuneSpec, reference: PID | None = None
         rows.append(DeployedRow("continuous optimum as deployed",
                                 _check(prob, *as_deployed(reference))))
     for name, rp in _rules(plant, spec):
-        rp = (replace(rp, b=reference.b, c=reference.c) if reference is not None
-              else spec.pid_from(rp.kp, rp.ki, rp.kd))
         try:
+            rp = (replace(rp, b=reference.b, c=reference.c) if reference is not None
+                  else spec.pid_from(rp.kp, rp.ki, rp.kd))
             rows.append(DeployedRow(name, _check(prob, *as_deployed(rp))))
         except ParameterError as exc:       # e.g. a rule without integral action and Tt
             notes.append(f"row {name}: not run as deployed ({exc})")
