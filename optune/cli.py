@@ -28,6 +28,10 @@ Commands
     before the step and back-calculation anti-windup) and ``fit.png``. Bad data or a bad
     ``--input-range`` exit 2 and write nothing; a fit that is not identified exits 1 and
     writes no config.yaml (``--force``: written, marked FORCED).
+``optune app [--config FILE] [--port 8050] [--host 127.0.0.1] [--no-browser]``
+    The tuner in a local web page (:mod:`optune.app`; needs ``pip install optune[app]``,
+    else one line and exit 2): opens the browser on it; with ``--config`` the page opens
+    with that config loaded and tuned. ``--host`` other than this machine's is warned.
 ``optune reproduce [--out DIR]``
     The paper's reproduction: prints :func:`optune.paper.reproduction.format_report`, writes
     ``paper.json``, ``report.txt`` and the figures to DIR (default ``out/reproduce``).
@@ -317,6 +321,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", type=Path, default=None,
                    help="output folder (default: out/reproduce)")
     p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser(
+        "app", parents=[common], help="the tuner in a local web page (pip install optune[app])",
+        description="Serve the tuner as a web page on this machine and open it in the "
+                    "browser: a plant by its fields or a step-test upload, the spec, the "
+                    "verified result, a fast-robust knob, exports.",
+        epilog="needs the app extra: pip install optune[app]. Binds 127.0.0.1 (this "
+               "machine only) unless --host says otherwise.")
+    p.add_argument("--config", metavar="FILE", default=None,
+                   help="YAML config to open the page with, loaded and tuned")
+    p.add_argument("--port", type=int, default=8050, help="TCP port (default 8050; 0: any "
+                                                          "free port)")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to bind (default 127.0.0.1; 0.0.0.0 serves the network: "
+                        "warned)")
+    p.add_argument("--no-browser", action="store_true", help="do not open the browser")
+    p.set_defaults(func=_cmd_app)
     return parser
 
 
@@ -658,6 +679,35 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             "longer, from a steady start, or fit another model")))
     _out(_wrote(out, paths))
     return EXIT_OK if fit.identified else EXIT_FAIL
+
+
+def _cmd_app(args: argparse.Namespace) -> int:
+    from .app import missing_extra
+
+    missing = missing_extra()
+    if missing:
+        _error(f"optune app needs the app extra ({', '.join(missing)} not installed): "
+               "pip install optune[app]")
+        return EXIT_USAGE
+    if not 0 <= args.port <= 65535:
+        raise ParameterError(f"--port: an integer in 0..65535, got {args.port}")
+    quiet, verbose = _flags(args)
+    say = _Progress(quiet, verbose)
+    if args.host not in ("127.0.0.1", "localhost", "::1"):
+        _error(f"--host {args.host}: the page is served beyond this machine, to anyone who "
+               "can reach it, without authentication", kind="warning")
+    from .app.server import create_app, serve
+
+    limit_threads()   # the command line owns its process (optune.threads)
+    app = create_app(args.config, say=say)
+    try:
+        serve(app, host=args.host, port=args.port, open_browser=not args.no_browser, say=say)
+    except OSError as exc:
+        raise ParameterError(f"--port {args.port}: cannot serve on {args.host}: "
+                             f"{exc.strerror or exc}") from None
+    except KeyboardInterrupt:
+        return EXIT_OK
+    return EXIT_OK
 
 
 def study_main(config_path: str, out: str | Path | None, overrides: Sequence[str] = (),

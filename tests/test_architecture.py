@@ -5,7 +5,7 @@ cycle or a wrong-direction import cannot hide behind a lazy import. The layers, 
 first (``docs/architecture.md``)::
 
     errors, version, lazy -> validation, threads -> model -> spec -> analysis -> identification
-    -> rules -> tuning -> io -> study, paper
+    -> rules -> tuning -> io -> study, paper -> app (the web page, issue 23)
     -> cli -> optune/__init__ (the public API)
 
 A module may import its own package and the layers below its own; CasADi only inside
@@ -29,7 +29,7 @@ PKG = Path(optune.__file__).resolve().parent
 LAYERS = {
     "errors": 0, "version": 0, "lazy": 0, "validation": 0.5, "threads": 0.5, "model": 1, "spec": 2,
     "analysis": 3, "identification": 3.5, "rules": 4,
-    "tuning": 5, "io": 6, "study": 7, "paper": 7, "cli": 8, "__init__": 9, "__main__": 9,
+    "tuning": 5, "io": 6, "study": 7, "paper": 7, "app": 7.5, "cli": 8, "__init__": 9, "__main__": 9,
 }
 
 

@@ -34,6 +34,15 @@ def test_validate_imports_no_solver_no_statistics() -> None:
     assert not [m for m in HEAVY if m in loaded]
 
 
+def test_the_web_framework_is_imported_only_by_the_app() -> None:
+    """``optune app``'s framework (the ``app`` extra) is never imported by the core, nor
+    by the CLI's other commands (issue 23)."""
+    loaded = _modules_after("import optune\nfrom optune.cli import main\n"
+                            "assert main(['validate', 'configs/paper.yaml']) == 0\n"
+                            "import optune.app")
+    assert not [m for m in ("dash", "plotly", "flask") if m in loaded]
+
+
 def test_a_name_is_imported_on_first_use() -> None:
     loaded = _modules_after("import optune\nassert callable(optune.simulate)")
     assert "optune.analysis.simulation" in loaded and "casadi" not in loaded

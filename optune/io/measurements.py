@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import DataError, ParameterError
 
 __all__ = ["TIME_UNITS", "ARGUMENTS", "StepTestColumns", "read_columns", "read_step_test",
-           "parse_datetime"]
+           "read_header", "parse_datetime"]
 
 #: The units of a numeric time column, in seconds.
 TIME_UNITS: dict[str, float] = {"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0}
@@ -127,6 +127,18 @@ def _table(path: str | os.PathLike[str]) -> tuple[str, list[str], list[list[str]
     rows = list(csv.reader(lines, delimiter=_delimiter(lines[0])))
     header = [h.strip() for h in rows[0]]
     return source, header, [r for r in rows[1:] if any(cell.strip() for cell in r)]
+
+
+def read_header(path: str | os.PathLike[str]) -> list[str]:
+    """The column names of a CSV or TSV file (its header row, as :func:`read_columns`
+    reads it; for ``optune app``'s column pickers).
+
+    Raises
+    ------
+    DataError
+        If the file cannot be read, is not UTF-8 text or is empty.
+    """
+    return _table(path)[1]
 
 
 def _near(name: str, header: Sequence[str]) -> str | None:

@@ -1,0 +1,162 @@
+"""Plotly figures of optune's data for the page (zoom, hover): the exact-delay step
+responses y and u, Bode and Nyquist of the loops, the trade-off curve and a fit.
+
+The data are optune's (:class:`~optune.analysis.simulation.Response`,
+:class:`~optune.analysis.frequency.LoopFrequencyResponse`, the fit's arrays); nothing is
+computed here but the drawing: the phase is unwrapped and |L| taken in dB for display.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import plotly.graph_objects as go
+from plotly.subplots import make_subplots
+
+from ..analysis.frequency import LoopFrequencyResponse
+from ..analysis.simulation import Response
+
+__all__ = ["step_plot", "bode_plot", "nyquist_plot", "tradeoff_plot", "fit_plot",
+           "empty_plot"]
+
+_OPTIMUM = "#1f77b4"
+_RULES = ("#7f7f7f", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+          "#bcbd22", "#17becf", "#aec7e8", "#ffbb78")
+_MAX_POINTS = 1500
+
+
+def _style(i: int) -> dict[str, Any]:
+    if i == 0:
+        return {"color": _OPTIMUM, "width": 3}
+    return {"color": _RULES[(i - 1) % len(_RULES)], "width": 1.3, "dash": "dot"}
+
+
+def _thin(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    n = arrays[0].size
+    if n <= _MAX_POINTS:
+        return arrays
+    idx = np.unique(np.r_[np.linspace(0, n - 1, _MAX_POINTS).astype(int), n - 1])
+    return tuple(a[idx] for a in arrays)
+
+
+def _layout(fig: go.Figure, title: str, height: int = 420) -> go.Figure:
+    fig.update_layout(title={"text": title, "font": {"size": 14}}, height=height,
+                      margin={"l": 60, "r": 20, "t": 40, "b": 40}, hovermode="x unified",
+                      legend={"font": {"size": 10}}, template="plotly_white")
+    return fig
+
+
+def empty_plot(text: str = "") -> go.Figure:
+    """A blank figure with a note."""
+    fig = go.Figure()
+    fig.add_annotation(text=text, showarrow=False, x=0.5, y=0.5, xref="paper", yref="paper")
+    fig.update_xaxes(visible=False)
+    fig.update_yaxes(visible=False)
+    return _layout(fig, "", 300)
+
+
+def step_plot(responses: Sequence[tuple[str, Response]], *, time_unit: str = "s",
+              scale: float = 1.0) -> go.Figure:
+    """y (top) and u (bottom) of each (label, response), a column per scenario; the first
+    label (the optimum) drawn bold. ``scale`` divides the times (seconds) into
+    ``time_unit``."""
+    scenarios = list(dict.fromkeys(r.scenario for _, r in responses))
+    fig = make_subplots(rows=2, cols=len(scenarios), shared_xaxes=True,
+                        row_heights=[0.62, 0.38], vertical_spacing=0.06,
+                        column_titles=[f"{s} step" for s in scenarios])
+    labels = list(dict.fromkeys(label for label, _ in responses))
+    for j, scen in enumerate(scenarios, start=1):
+        for label, r in responses:
+            if r.scenario != scen:
+                continue
+            i = labels.index(label)
+            t, y, u = _thin(r.t / scale, r.y, r.u)
+            common = {"name": label, "legendgroup": label, "line": _style(i),
+                      "visible": True if i == 0 or i < 4 else "legendonly"}
+            fig.add_trace(go.Scatter(x=t, y=y, showlegend=j == 1, **common), row=1, col=j)
+            fig.add_trace(go.Scatter(x=t, y=u, showlegend=False, **common), row=2, col=j)
+        fig.update_xaxes(title_text=f"time [{time_unit}]", row=2, col=j)
+    fig.update_yaxes(title_text="y", row=1, col=1)
+    fig.update_yaxes(title_text="u", row=2, col=1)
+    return _layout(fig, "Step responses on the exact delay (click a legend entry to show it)",
+                   520)
+
+
+def bode_plot(loops: Sequence[LoopFrequencyResponse]) -> go.Figure:
+    """|L(jω)| in dB and its phase in degrees (unwrapped) of each loop."""
+    fig = make_subplots(rows=2, cols=1, shared_xaxes=True, vertical_spacing=0.06)
+    for i, lp in enumerate(loops):
+        w, L = _thin(np.asarray(lp.w), np.asarray(lp.L))
+        mag = 20.0 * np.log10(np.abs(L))
+        phase = np.degrees(np.unwrap(np.angle(L)))
+        common = {"name": lp.label, "legendgroup": lp.label, "line": _style(i),
+                  "visible": True if i < 4 else "legendonly"}
+        fig.add_trace(go.Scatter(x=w, y=mag, **common), row=1, col=1)
+        fig.add_trace(go.Scatter(x=w, y=phase, showlegend=False, **common), row=2, col=1)
+    fig.update_xaxes(type="log", title_text="ω [rad/s]", row=2, col=1)
+    fig.update_xaxes(type="log", row=1, col=1)
+    fig.update_yaxes(title_text="|L| [dB]", row=1, col=1)
+    fig.update_yaxes(title_text="∠L [deg]", row=2, col=1)
+    return _layout(fig, "Bode of the loop L = C G e^(-jωθ)", 480)
+
+
+def nyquist_plot(loops: Sequence[LoopFrequencyResponse], ms_limit: float | None = None
+                 ) -> go.Figure:
+    """L(jω) of each loop near -1, the unit circle's point -1 and, with ``ms_limit``, the
+    circle of radius 1/M_s around -1 the curve must stay outside."""
+    fig = go.Figure()
+    phi = np.linspace(0.0, 2.0 * np.pi, 181)
+    if ms_limit is not None:
+        fig.add_trace(go.Scatter(x=-1.0 + np.cos(phi) / ms_limit, y=np.sin(phi) / ms_limit,
+                                 name=f"M_s = {ms_limit:g} circle", mode="lines",
+                                 line={"color": "#d62728", "dash": "dash", "width": 1}))
+    for i, lp in enumerate(loops):
+        L = np.asarray(lp.L)
+        keep = np.abs(L) < 4.0
+        L = L[keep]
+        (L,) = _thin(L)
+        fig.add_trace(go.Scatter(x=L.real, y=L.imag, name=lp.label, mode="lines",
+                                 line=_style(i), visible=True if i < 4 else "legendonly"))
+    fig.add_trace(go.Scatter(x=[-1.0], y=[0.0], mode="markers", name="-1",
+                             marker={"symbol": "x", "size": 10, "color": "black"}))
+    fig.update_xaxes(range=[-2.5, 1.0], title_text="Re L")
+    fig.update_yaxes(range=[-2.0, 1.0], title_text="Im L", scaleanchor="x")
+    fig = _layout(fig, "Nyquist (|L| < 4)", 480)
+    fig.update_layout(hovermode="closest")
+    return fig
+
+
+def tradeoff_plot(ms: Sequence[float], objective: Sequence[float], criterion: str,
+                  current: tuple[float, float] | None = None) -> go.Figure:
+    """The sweep's objective vs M_s, the current design marked."""
+    fig = go.Figure(go.Scatter(x=list(ms), y=list(objective), mode="lines+markers",
+                               name="verified optimum per M_s limit",
+                               line={"color": "#7f7f7f"}))
+    if current is not None:
+        fig.add_trace(go.Scatter(x=[current[0]], y=[current[1]], mode="markers",
+                                 name="current design",
+                                 marker={"color": _OPTIMUM, "size": 14, "symbol": "star"}))
+    fig.update_xaxes(title_text="M_s on the exact delay (robust ←  → fast)")
+    fig.update_yaxes(title_text=criterion.upper(), type="log")
+    fig = _layout(fig, "Trade-off: performance vs robustness", 360)
+    fig.update_layout(hovermode="closest")
+    return fig
+
+
+def fit_plot(fit: Mapping[str, Any], labels: tuple[str, str] = ("output", "input")
+             ) -> go.Figure:
+    """A fit's data and fitted response (top), input (bottom), as ``fit.png``."""
+    fig = make_subplots(rows=2, cols=1, shared_xaxes=True, row_heights=[0.65, 0.35],
+                        vertical_spacing=0.06)
+    t = np.asarray(fit["t"])
+    fig.add_trace(go.Scatter(x=t, y=fit["y"], mode="markers", name=f"{labels[0]} (data)",
+                             marker={"size": 3, "color": "#7f7f7f"}), row=1, col=1)
+    fig.add_trace(go.Scatter(x=t, y=fit["fitted"], name="fit", line={"color": _OPTIMUM}),
+                  row=1, col=1)
+    fig.add_trace(go.Scatter(x=np.r_[t[:1], t], y=np.r_[fit["u0"], fit["u"]],
+                             name=labels[1], line={"shape": "hv", "color": "#ff7f0e"}),
+                  row=2, col=1)
+    fig.update_xaxes(title_text="time [s]", row=2, col=1)
+    return _layout(fig, "Step-test fit", 440)
