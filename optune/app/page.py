@@ -459,23 +459,24 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
         return text, fit_plot(f, (f["columns"]["output"], f["columns"]["input"]))
 
     @app.callback(Output("download", "data"),
+                  Output("form-error", "children", allow_duplicate=True),
                   Input("dl-config", "n_clicks"), Input("dl-json", "n_clicks"),
                   Input("dl-report", "n_clicks"), State("sid", "data"),
                   prevent_initial_call=True)
     def download(_a: Any, _b: Any, _c: Any, sid: Any) -> Any:
         try:
             s = _session(sessions, sid)
-        except Exception:
-            return no_update
-        d = s.design
-        if d is None:
-            return no_update
-        which = ctx.triggered_id
-        if which == "dl-config":
-            return {"content": config_yaml(d.config), "filename": "config.yaml"}
-        if which == "dl-json":
-            return {"content": d.result_json(), "filename": "result.json"}
-        return {"content": d.report_md(), "filename": "report.md"}
+            d = s.design
+            if d is None:
+                return no_update, "nothing to export yet: tune a design first"
+            which = ctx.triggered_id
+            if which == "dl-config":
+                return {"content": config_yaml(d.config), "filename": "config.yaml"}, ""
+            if which == "dl-json":
+                return {"content": d.result_json(), "filename": "result.json"}, ""
+            return {"content": d.report_md(), "filename": "report.md"}, ""
+        except Exception as exc:
+            return no_update, _one_line(exc)
 
     return app
 
@@ -502,13 +503,15 @@ def _sweep_key(d: Design) -> str:
 
 def _poll_job(s: Session, answer: Callable[..., tuple[Any, ...]]) -> tuple[Any, ...]:
     job = s.job
-    if job is None:
-        return answer(poll_off=True)
+    if job is None or getattr(s, "job_taken", None) == job.state.id:
+        return answer(poll_off=True)   # a late tick: the job's end is already shown
     st = job.poll()
     last = st.messages[-1] if st.messages else "starting"
     if st.status == "running":
         return answer(job=f"job {st.id} ({st.kind}, "
                           f"{_elapsed(st)}): {last}")
+    if st.status != "running":
+        s.job_taken = st.id
     if st.status == "failed":
         return answer(job=f"job {st.id}: failed: {st.error}", poll_off=True,
                       message=st.error or "")

@@ -180,6 +180,7 @@ class Session:
         self.tradeoff: TradeOff | None = None
         self.job: Any = None                  # the session's Job (optune.app.jobs)
         self.job_config: TuneConfig | None = None   # the config the job tunes
+        self.job_taken: str | None = None     # the id of the job whose end is shown
         self.fit: Any = None                  # the last fit job's result (a dict)
         self.fit_shown: Any = None
         self.upload: str | None = None        # the uploaded file, in :attr:`folder`
