@@ -29,7 +29,8 @@ PKG = Path(optune.__file__).resolve().parent
 LAYERS = {
     "errors": 0, "version": 0, "lazy": 0, "validation": 0.5, "threads": 0.5, "model": 1, "spec": 2,
     "analysis": 3, "identification": 3.5, "rules": 4,
-    "tuning": 5, "io": 6, "study": 7, "paper": 7, "app": 7.5, "cli": 8, "__init__": 9, "__main__": 9,
+    "tuning": 5, "io": 6, "study": 7, "paper": 7, "app": 7.5, "cli": 8, "__init__": 9,
+    "__main__": 9,
 }
 
 

@@ -190,8 +190,8 @@ def test_citation_cff_cites_the_paper() -> None:
 def test_readme_venv_test_command_and_environment() -> None:
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
-    test_cmd = ('python -m pip install -e ".[test]" && python -m ruff check optune tests scripts'
-                ' && python -m mypy && python -m pytest -q -n 2 --dist loadfile')
+    test_cmd = ('python -m pip install -e ".[test,app]" && python -m ruff check optune tests '
+                'scripts && python -m mypy && python -m pytest -q -n 2 --dist loadfile')
     assert test_cmd in ci and test_cmd in readme
     # ruff and mypy are pinned in the test extras, so the command lints the same everywhere;
     # pytest-xdist too (the command's -n 2)

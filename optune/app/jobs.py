@@ -14,7 +14,7 @@ import multiprocessing as mp
 import queue
 import time
 import uuid
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -83,7 +83,7 @@ def _main(target: str, args: tuple[Any, ...], q: Any) -> None:   # pragma: no co
         q.put(("progress", str(message)))
 
     try:
-        fn = {"tune": run_tune, "fit": run_fit}[target]
+        fn: Callable[..., Any] = run_tune if target == "tune" else run_fit
         q.put(("done", fn(*args, progress)))
     except Exception as exc:   # the one-line message goes to the page
         q.put(("failed", " ".join(f"{type(exc).__name__}: {exc}".split())))

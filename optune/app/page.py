@@ -44,8 +44,9 @@ __all__ = ["UPLOAD_LIMIT", "MAX_SESSIONS", "Sessions", "build_app"]
 UPLOAD_LIMIT: int = 7 * 1024 * 1024
 #: Sessions kept on the server (the oldest is dropped beyond it).
 MAX_SESSIONS: int = 8
-_USER_ERRORS = (ConfigError, ParameterError, DataError, InfeasibleSpecError, SolverError,
-                ValueError)
+#: optune's errors: their message is shown as it is (anything else is a bug: shown as
+#: ``internal error: <type>: <message>``, one line, as the CLI says it).
+_USER_ERRORS = (ConfigError, ParameterError, DataError, InfeasibleSpecError, SolverError)
 _PATHS = [f.path for f in FORM]
 
 
@@ -82,7 +83,7 @@ class Sessions:
     def get(self, sid: Any) -> Session:
         with self._lock:
             if not isinstance(sid, str) or sid not in self._held:
-                raise ValueError("session: unknown or expired; reload the page")
+                raise ParameterError("session: unknown or expired; reload the page")
             return self._held[sid]
 
 
@@ -265,7 +266,7 @@ def _values(states: list[Any]) -> dict[str, str]:
 
 def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
     """The Dash app of the page (its Flask server is ``app.server``)."""
-    app = Dash(__name__, title=title, serve_locally=True, update_title=None,
+    app = Dash(__name__, title=title, serve_locally=True, update_title="",
                suppress_callback_exceptions=False)
     app.index_string = _index(title)
     app.layout = _layout(sessions)
@@ -400,7 +401,7 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
                   Input("upload", "contents"), State("upload", "filename"),
                   State("sid", "data"), prevent_initial_call=True)
     def upload(contents: Any, filename: Any, sid: Any) -> tuple[Any, ...]:
-        none = ([], [], [], None, None, None)
+        none: tuple[Any, ...] = ([], [], [], None, None, None)
         try:
             s = _session(sessions, sid)
             path = _save_upload(s, contents, filename)
@@ -522,6 +523,8 @@ def _poll_job(s: Session, answer: Callable[..., tuple[Any, ...]]) -> tuple[Any, 
         verdict = "identified" if st.result["identified"] else "NOT IDENTIFIED"
         return answer(job=f"job {st.id}: fit done in {st.seconds:.1f} s ({verdict})",
                       poll_off=True)
+    if s.job_config is None:
+        return answer(job=f"job {st.id}: done, but its config is gone", poll_off=True)
     design = s.adopt(s.job_config, st.result, st.seconds)
     return answer(design, job=f"job {st.id}: tuned in {st.seconds:.1f} s", poll_off=True)
 
@@ -546,7 +549,7 @@ def _save_upload(s: Session, contents: Any, filename: Any) -> str:
         raise DataError("upload: expected a base64 data URL")
     try:
         raw = base64.b64decode(data, validate=True)
-    except ValueError:
+    except (ValueError, TypeError):
         raise DataError("upload: not valid base64") from None
     if len(raw) > UPLOAD_LIMIT:
         raise DataError(f"upload: {len(raw)} bytes, above the limit of {UPLOAD_LIMIT} bytes "

@@ -37,6 +37,7 @@ import yaml
 from ..analysis import loop_frequency_responses
 from ..analysis.frequency import LoopFrequencyResponse
 from ..analysis.simulation import Response
+from ..errors import ParameterError
 from ..io.config import TuneConfig, apply_overrides, parse_config
 from ..io.figures import figure_files
 from ..io.format import dumps_json, format_number
@@ -66,7 +67,7 @@ SWEEP_POINTS: tuple[float, ...] = (1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 2.0)
 def ms_of_knob(position: float) -> float:
     """The M_s limit of a knob position (0 fast .. :data:`KNOB_STEPS` robust)."""
     if not 0.0 <= position <= KNOB_STEPS:
-        raise ValueError(f"knob: a position in [0, {KNOB_STEPS}], got {position!r}")
+        raise ParameterError(f"knob: a position in [0, {KNOB_STEPS}], got {position!r}")
     return round(MS_FAST + (MS_ROBUST - MS_FAST) * position / KNOB_STEPS, 4)
 
 
@@ -229,7 +230,7 @@ class Session:
         (their rows are kept from the last full tune until :meth:`with_rules`)."""
         with self.lock:
             if self.design is None:
-                raise ValueError("knob: no design yet; tune first")
+                raise ParameterError("knob: no design yet; tune first")
             prev = self.design
             cfg = with_ms(prev.config, ms_limit)
             t0 = time.perf_counter()
@@ -254,7 +255,7 @@ class Session:
 
         with self.lock:
             if self.design is None:
-                raise ValueError("rules: no design yet; tune first")
+                raise ParameterError("rules: no design yet; tune first")
             d = self.design
             if not d.quick:
                 return d
@@ -270,7 +271,7 @@ class Session:
         (objective on the exact delay vs the achieved M_s); the current design stays."""
         with self.lock:
             if self.design is None:
-                raise ValueError("sweep: no design yet; tune first")
+                raise ParameterError("sweep: no design yet; tune first")
             base = self.design
             pid = base.result.pid
             ms, obj, ok = [], [], []

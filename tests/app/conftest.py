@@ -96,6 +96,13 @@ class Server:
         self.log.close()
 
 
+@pytest.fixture(scope="session")
+def server_class() -> type[Server]:
+    """:class:`Server`, for a module that starts its own (the extra checked)."""
+    need_extra()
+    return Server
+
+
 @pytest.fixture(scope="module")
 def paper_server() -> Iterator[Server]:
     need_extra()

@@ -93,7 +93,7 @@ def test_a_bad_value_shows_the_clis_one_line_message(page: Any) -> None:
     before = _gains(page)
     _set(page, "plant.delay", "-1")
     page.click("#tune-btn")
-    msg = _wait_text(page, f'[id=\'{{"path":"plant.delay","type":"ferr"}}\']', "")
+    msg = _wait_text(page, '[id=\'{"path":"plant.delay","type":"ferr"}\']', "")
     assert msg == "plant.delay: must be >= 0, got -1"   # as `optune tune --set` says it
     cli = subprocess.run([sys.executable, "-m", "optune.cli", "validate",
                           "configs/paper.yaml", "--set", "plant.delay=-1"],
