@@ -689,13 +689,13 @@ def _cmd_app(args: argparse.Namespace) -> int:
         _error(f"optune app needs the app extra ({', '.join(missing)} not installed): "
                "pip install optune[app]")
         return EXIT_USAGE
-    if not 0 <= args.port <= 65535:
-        raise ParameterError(f"--port: an integer in 0..65535, got {args.port}")
     quiet, verbose = _flags(args)
     say = _Progress(quiet, verbose)
     if args.host not in ("127.0.0.1", "localhost", "::1"):
         _error(f"--host {args.host}: the page is served beyond this machine, to anyone who "
                "can reach it, without authentication", kind="warning")
+    if not 0 <= args.port <= 65535:
+        raise ParameterError(f"--port: an integer in 0..65535, got {args.port}")
     from .app.server import create_app, serve
 
     limit_threads()   # the command line owns its process (optune.threads)

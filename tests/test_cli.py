@@ -244,10 +244,55 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 @pytest.mark.parametrize("argv", [["--help"], ["tune", "--help"], ["compare", "-h"],
-                                  ["validate", "--help"], ["reproduce", "--help"]])
+                                  ["validate", "--help"], ["reproduce", "--help"],
+                                  ["app", "--help"]])
 def test_help(capsys: pytest.CaptureFixture[str], argv: list[str]) -> None:
     code, out, _ = _run(capsys, *argv)
     assert code == 0 and "usage: optune" in out
+
+
+def test_app_help_names_its_options_and_the_extra(capsys: pytest.CaptureFixture[str]
+                                                  ) -> None:
+    _, out, _ = _run(capsys, "app", "--help")
+    for word in ("--config", "--port", "--host", "--no-browser", "pip install optune[app]",
+                 "127.0.0.1"):
+        assert word in _flat(out)
+
+
+def test_app_without_the_extra_says_how_to_install_it() -> None:
+    """The framework blocked (as if not installed): one line naming the install command,
+    exit 2, no traceback."""
+    code = ("import sys\nsys.modules['dash'] = None\nfrom optune.cli import main\n"
+            "sys.exit(main(['app', '--no-browser']))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[1],
+                          capture_output=True,
+                          text=True, env=_env())
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "optune: error: optune app needs the app extra (dash not installed): "
+        "pip install optune[app]"]
+
+
+def test_app_warns_for_a_public_host_and_refuses_a_bad_port(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("dash", reason="the app extra: pip install -e .[app]")
+    code, _, err = _run(capsys, "app", "--host", "0.0.0.0", "--port", "70000",
+                        "--no-browser")
+    assert code == 2
+    assert err.splitlines() == [
+        "optune: warning: --host 0.0.0.0: the page is served beyond this machine, to anyone "
+        "who can reach it, without authentication",
+        "optune: error: --port: an integer in 0..65535, got 70000"]
+
+
+def test_app_with_a_bad_config_is_one_line(capsys: pytest.CaptureFixture[str],
+                                           tmp_path: Path) -> None:
+    pytest.importorskip("dash", reason="the app extra: pip install -e .[app]")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("plant: {gain: 1, time_constant: 1, delay: -1}\n")
+    code, _, err = _run(capsys, "app", "--config", bad, "--no-browser")
+    assert code == 2
+    assert err.splitlines() == [f"optune: error: plant.delay: must be >= 0, got -1 (in {bad})"]
 
 
 def test_help_lists_commands(capsys: pytest.CaptureFixture[str]) -> None:

@@ -12,7 +12,7 @@ the exports), ``jobs`` (long work in a worker process: progress, cancel), ``figu
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 
 __all__ = ["EXTRA_MODULES", "missing_extra"]
 
@@ -21,5 +21,11 @@ EXTRA_MODULES: tuple[str, ...] = ("dash", "plotly", "flask")
 
 
 def missing_extra() -> list[str]:
-    """The modules of the ``app`` extra that are not installed (empty: the app can run)."""
-    return [m for m in EXTRA_MODULES if importlib.util.find_spec(m) is None]
+    """The modules of the ``app`` extra that cannot be imported (empty: the app can run)."""
+    missing = []
+    for name in EXTRA_MODULES:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            missing.append(name)
+    return missing
