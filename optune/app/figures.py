@@ -24,7 +24,7 @@ __all__ = ["step_plot", "bode_plot", "nyquist_plot", "tradeoff_plot", "fit_plot"
 _OPTIMUM = "#1f77b4"
 _RULES = ("#7f7f7f", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
           "#bcbd22", "#17becf", "#aec7e8", "#ffbb78")
-_MAX_POINTS = 1500
+_MAX_POINTS = 500   # per curve: the page's payload (a knob move resends every curve)
 
 
 def _style(i: int) -> dict[str, Any]:
@@ -48,6 +48,26 @@ def _layout(fig: go.Figure, title: str, height: int = 420) -> go.Figure:
     return fig
 
 
+def _plain_layout(title: str, height: int, **axes: Any) -> dict[str, Any]:
+    """A figure layout as a plain dict (no Plotly validation: the knob redraws fast)."""
+    grid = {"gridcolor": "#e5e5e5", "zerolinecolor": "#cccccc"}
+    for key, ax in axes.items():
+        axes[key] = {**grid, **ax}
+    return {"title": {"text": title, "font": {"size": 14}}, "height": height,
+            "margin": {"l": 60, "r": 20, "t": 40, "b": 40}, "hovermode": "x unified",
+            "legend": {"font": {"size": 10}}, "plot_bgcolor": "white",
+            "paper_bgcolor": "white", **axes}
+
+
+def _numbers(a: np.ndarray) -> list[float | None]:
+    """Values for the page, to 6 significant digits (the payload; NaN as a gap)."""
+    return [float(f"{v:.6g}") if np.isfinite(v) else None for v in np.asarray(a, float)]
+
+
+def _trace(x: np.ndarray, y: np.ndarray, **kw: Any) -> dict[str, Any]:
+    return {"type": "scatter", "mode": "lines", "x": _numbers(x), "y": _numbers(y), **kw}
+
+
 def empty_plot(text: str = "") -> go.Figure:
     """A blank figure with a note."""
     fig = go.Figure()
@@ -57,75 +77,97 @@ def empty_plot(text: str = "") -> go.Figure:
     return _layout(fig, "", 300)
 
 
+def _visible(i: int) -> bool | str:
+    return True if i < 4 else "legendonly"
+
+
 def step_plot(responses: Sequence[tuple[str, Response]], *, time_unit: str = "s",
-              scale: float = 1.0) -> go.Figure:
+              scale: float = 1.0) -> dict[str, Any]:
     """y (top) and u (bottom) of each (label, response), a column per scenario; the first
-    label (the optimum) drawn bold. ``scale`` divides the times (seconds) into
-    ``time_unit``."""
+    label (the optimum) drawn bold, the first four shown (the others a click on the
+    legend away). ``scale`` divides the times (seconds) into ``time_unit``."""
     scenarios = list(dict.fromkeys(r.scenario for _, r in responses))
-    fig = make_subplots(rows=2, cols=len(scenarios), shared_xaxes=True,
-                        row_heights=[0.62, 0.38], vertical_spacing=0.06,
-                        column_titles=[f"{s} step" for s in scenarios])
     labels = list(dict.fromkeys(label for label, _ in responses))
-    for j, scen in enumerate(scenarios, start=1):
+    n = len(scenarios)
+    gap = 0.06
+    width = (1.0 - gap * (n - 1)) / n
+    data: list[dict[str, Any]] = []
+    axes: dict[str, Any] = {}
+    notes = []
+    for j, scen in enumerate(scenarios):
+        top, bottom = 2 * j + 1, 2 * j + 2
+        x0 = j * (width + gap)
+        dom = [x0, x0 + width]
         for label, r in responses:
             if r.scenario != scen:
                 continue
             i = labels.index(label)
             t, y, u = _thin(r.t / scale, r.y, r.u)
             common = {"name": label, "legendgroup": label, "line": _style(i),
-                      "visible": True if i == 0 or i < 4 else "legendonly"}
-            fig.add_trace(go.Scatter(x=t, y=y, showlegend=j == 1, **common), row=1, col=j)
-            fig.add_trace(go.Scatter(x=t, y=u, showlegend=False, **common), row=2, col=j)
-        fig.update_xaxes(title_text=f"time [{time_unit}]", row=2, col=j)
-    fig.update_yaxes(title_text="y", row=1, col=1)
-    fig.update_yaxes(title_text="u", row=2, col=1)
-    return _layout(fig, "Step responses on the exact delay (click a legend entry to show it)",
-                   520)
+                      "visible": _visible(i)}
+            data.append(_trace(t, y, xaxis=f"x{top}", yaxis=f"y{top}", showlegend=j == 0,
+                               **common))
+            data.append(_trace(t, u, xaxis=f"x{bottom}", yaxis=f"y{bottom}",
+                               showlegend=False, **common))
+        axes[f"xaxis{top}"] = {"domain": dom, "anchor": f"y{top}", "matches": f"x{bottom}",
+                               "showticklabels": False}
+        axes[f"xaxis{bottom}"] = {"domain": dom, "anchor": f"y{bottom}",
+                                  "title": {"text": f"time [{time_unit}]"}}
+        axes[f"yaxis{top}"] = {"domain": [0.42, 1.0], "anchor": f"x{top}",
+                               "title": {"text": "y" if j == 0 else ""}}
+        axes[f"yaxis{bottom}"] = {"domain": [0.0, 0.36], "anchor": f"x{bottom}",
+                                  "title": {"text": "u" if j == 0 else ""}}
+        notes.append({"text": f"{scen} step", "x": x0 + width / 2, "y": 1.0, "xref": "paper",
+                      "yref": "paper", "showarrow": False, "yanchor": "bottom"})
+    layout = _plain_layout("Step responses on the exact delay (click a legend entry to "
+                           "show it)", 520, **axes)
+    layout["annotations"] = notes
+    return {"data": data, "layout": layout}
 
 
-def bode_plot(loops: Sequence[LoopFrequencyResponse]) -> go.Figure:
+def bode_plot(loops: Sequence[LoopFrequencyResponse]) -> dict[str, Any]:
     """|L(jω)| in dB and its phase in degrees (unwrapped) of each loop."""
-    fig = make_subplots(rows=2, cols=1, shared_xaxes=True, vertical_spacing=0.06)
+    data = []
     for i, lp in enumerate(loops):
         w, L = _thin(np.asarray(lp.w), np.asarray(lp.L))
         mag = 20.0 * np.log10(np.abs(L))
         phase = np.degrees(np.unwrap(np.angle(L)))
         common = {"name": lp.label, "legendgroup": lp.label, "line": _style(i),
-                  "visible": True if i < 4 else "legendonly"}
-        fig.add_trace(go.Scatter(x=w, y=mag, **common), row=1, col=1)
-        fig.add_trace(go.Scatter(x=w, y=phase, showlegend=False, **common), row=2, col=1)
-    fig.update_xaxes(type="log", title_text="ω [rad/s]", row=2, col=1)
-    fig.update_xaxes(type="log", row=1, col=1)
-    fig.update_yaxes(title_text="|L| [dB]", row=1, col=1)
-    fig.update_yaxes(title_text="∠L [deg]", row=2, col=1)
-    return _layout(fig, "Bode of the loop L = C G e^(-jωθ)", 480)
+                  "visible": _visible(i)}
+        data.append(_trace(w, mag, xaxis="x", yaxis="y", **common))
+        data.append(_trace(w, phase, xaxis="x2", yaxis="y2", showlegend=False, **common))
+    layout = _plain_layout(
+        "Bode of the loop L = C G e^(-jωθ)", 480,
+        xaxis={"type": "log", "anchor": "y", "matches": "x2", "showticklabels": False},
+        xaxis2={"type": "log", "anchor": "y2", "title": {"text": "ω [rad/s]"}},
+        yaxis={"domain": [0.53, 1.0], "anchor": "x", "title": {"text": "|L| [dB]"}},
+        yaxis2={"domain": [0.0, 0.47], "anchor": "x2", "title": {"text": "∠L [deg]"}})
+    return {"data": data, "layout": layout}
 
 
 def nyquist_plot(loops: Sequence[LoopFrequencyResponse], ms_limit: float | None = None
-                 ) -> go.Figure:
-    """L(jω) of each loop near -1, the unit circle's point -1 and, with ``ms_limit``, the
-    circle of radius 1/M_s around -1 the curve must stay outside."""
-    fig = go.Figure()
+                 ) -> dict[str, Any]:
+    """L(jω) of each loop near -1, the point -1 and, with ``ms_limit``, the circle of
+    radius 1/M_s around -1 the curve must stay outside."""
+    data = []
     phi = np.linspace(0.0, 2.0 * np.pi, 181)
     if ms_limit is not None:
-        fig.add_trace(go.Scatter(x=-1.0 + np.cos(phi) / ms_limit, y=np.sin(phi) / ms_limit,
-                                 name=f"M_s = {ms_limit:g} circle", mode="lines",
-                                 line={"color": "#d62728", "dash": "dash", "width": 1}))
+        data.append(_trace(-1.0 + np.cos(phi) / ms_limit, np.sin(phi) / ms_limit,
+                           name=f"M_s = {ms_limit:g} circle",
+                           line={"color": "#d62728", "dash": "dash", "width": 1}))
     for i, lp in enumerate(loops):
         L = np.asarray(lp.L)
-        keep = np.abs(L) < 4.0
-        L = L[keep]
-        (L,) = _thin(L)
-        fig.add_trace(go.Scatter(x=L.real, y=L.imag, name=lp.label, mode="lines",
-                                 line=_style(i), visible=True if i < 4 else "legendonly"))
-    fig.add_trace(go.Scatter(x=[-1.0], y=[0.0], mode="markers", name="-1",
-                             marker={"symbol": "x", "size": 10, "color": "black"}))
-    fig.update_xaxes(range=[-2.5, 1.0], title_text="Re L")
-    fig.update_yaxes(range=[-2.0, 1.0], title_text="Im L", scaleanchor="x")
-    fig = _layout(fig, "Nyquist (|L| < 4)", 480)
-    fig.update_layout(hovermode="closest")
-    return fig
+        (L,) = _thin(L[np.abs(L) < 4.0])
+        data.append(_trace(L.real, L.imag, name=lp.label, line=_style(i),
+                           visible=_visible(i)))
+    data.append({"type": "scatter", "mode": "markers", "x": [-1.0], "y": [0.0], "name": "-1",
+                 "marker": {"symbol": "x", "size": 10, "color": "black"}})
+    layout = _plain_layout("Nyquist (|L| < 4)", 480,
+                           xaxis={"range": [-2.5, 1.0], "title": {"text": "Re L"}},
+                           yaxis={"range": [-2.0, 1.0], "title": {"text": "Im L"},
+                                  "scaleanchor": "x"})
+    layout["hovermode"] = "closest"
+    return {"data": data, "layout": layout}
 
 
 def tradeoff_plot(ms: Sequence[float], objective: Sequence[float], criterion: str,

@@ -141,8 +141,9 @@ def _index(title: str) -> str:
             "{%config%}{%scripts%}{%renderer%}</footer></body></html>")
 
 
-def _results(design: Design | None) -> dict[str, Any]:
-    """The result's outputs (verdict, gains, text, figures) of ``design``."""
+def _results(design: Design | None, *, frequency: bool = True) -> dict[str, Any]:
+    """The result's outputs (verdict, gains, text, figures) of ``design`` (``frequency``:
+    with Bode and Nyquist)."""
     if design is None:
         blank = empty_plot("no design yet: enter a plant and press Tune")
         return {"verdict": "", "verdict_class": "verdict", "kp": "", "ki": "", "kd": "",
@@ -161,8 +162,9 @@ def _results(design: Design | None) -> dict[str, Any]:
         "summary": design.summary(), "faceplate": "\n".join(design.faceplate()),
         "step": step_plot(design.responses, time_unit=spec.time_unit,
                           scale=TIME_UNITS[spec.time_unit]),
-        "bode": bode_plot(design.loops),
-        "nyquist": nyquist_plot(design.loops, spec.constraints.max_sensitivity),
+        **({"bode": bode_plot(design.loops),
+            "nyquist": nyquist_plot(design.loops, spec.constraints.max_sensitivity)}
+           if frequency else {}),
         "seconds": f"{'re-tuned (warm) ' if design.quick else 'tuned '}in "
                    f"{design.seconds:.2f} s",
     }
@@ -253,11 +255,12 @@ _RESULT_OUTPUTS = [
     Output("gain-kp", "children"), Output("gain-ki", "children"),
     Output("gain-kd", "children"), Output("ms-value", "children"),
     Output("summary", "children"), Output("faceplate", "children"),
-    Output("step", "figure"), Output("bode", "figure"), Output("nyquist", "figure"),
-    Output("tune-seconds", "children"),
+    Output("step", "figure"), Output("tune-seconds", "children"),
 ]
+#: The outputs of a new design (Bode and Nyquist follow, :func:`build_app`'s ``loops``:
+#: the step response is on screen first).
 _RESULT_KEYS = ("verdict", "verdict_class", "kp", "ki", "kd", "ms", "summary", "faceplate",
-                "step", "bode", "nyquist", "seconds")
+                "step", "seconds")
 
 
 def _values(states: list[Any]) -> dict[str, str]:
@@ -305,7 +308,11 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
                    new_values: Mapping[str, str] | None = None, job: Any = no_update,
                    poll_off: Any = no_update, knob_pos: Any = no_update,
                    knob_text: Any = no_update) -> tuple[Any, ...]:
-            res = keep if design is None else [_results(design)[k] for k in _RESULT_KEYS]
+            if design is None:
+                res = keep
+            else:
+                shown = _results(design, frequency=False)
+                res = [shown[k] for k in _RESULT_KEYS]
             fe = list(errs)
             for path, msg in (field_errors or {}).items():
                 if path in _PATHS:
@@ -316,9 +323,10 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
                 ms_limit = design.config.constraints.max_sensitivity
                 knob_pos = knob_of_ms(ms_limit) if knob_pos is no_update else knob_pos
                 knob_text = _knob_text(ms_limit)
-            vals = ([new_values.get(f.path, "") or None if f.choices else
-                     new_values.get(f.path, "") for f in FORM]
-                    if new_values is not None else [no_update] * n)
+            # the fields given in new_values (the others as they are: no re-render)
+            nv = new_values or {}
+            vals = [no_update if f.path not in nv else
+                    (nv[f.path] or None) if f.choices else nv[f.path] for f in FORM]
             new_rev = (rev or 0) + 1 if design is not None else no_update
             return (*res, fe, message, knob_pos, knob_text, vals, new_rev, job, poll_off)
 
@@ -342,15 +350,15 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
                 ms_limit = ms_of_knob(pos)
                 s.retune_ms(ms_limit)
                 d = s.with_rules()
-                nv = dict(values)
-                nv["constraints.max_sensitivity"] = f"{ms_limit:g}"
-                return answer(d, new_values=nv, knob_pos=pos)
+                return answer(d, new_values={"constraints.max_sensitivity": f"{ms_limit:g}"},
+                              knob_pos=pos)
             if trigger == "use-fit-btn":
                 if s.fit is None or s.fit.get("raw") is None:
                     return answer(message="no identified fit yet: upload a file and fit it")
                 cfg = parse_config(s.fit["raw"])
                 s.base = dict(s.fit["raw"])
-                return answer(new_values=form_values(cfg),
+                return answer(new_values={f.path: form_values(cfg).get(f.path, "")
+                                          for f in FORM},
                               message="the fitted plant and its box are in the form: "
                                       "'Robust tune (background job)' tunes for the box")
             if trigger == "robust-btn":
@@ -375,6 +383,18 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
             message = _one_line(exc)
             return answer(field_errors={field_of_message(message, _PATHS): message})
         return answer()
+
+    @app.callback(Output("bode", "figure"), Output("nyquist", "figure"),
+                  Input("rev", "data"), State("sid", "data"), prevent_initial_call=True)
+    def loops(_rev: Any, sid: Any) -> tuple[Any, Any]:
+        try:
+            d = _session(sessions, sid).design
+        except Exception:
+            return no_update, no_update
+        if d is None:
+            return no_update, no_update
+        res = _results(d, frequency=True)
+        return res["bode"], res["nyquist"]
 
     @app.callback(Output("tradeoff", "figure"), Input("rev", "data"), State("sid", "data"))
     def tradeoff(_rev: Any, sid: Any) -> Any:

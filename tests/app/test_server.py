@@ -59,8 +59,8 @@ def _main(values: Mapping[str, Any], sid: Any, trigger: str = "tune-btn.n_clicks
 
     results = ["verdict.children", "verdict.className", "gain-kp.children",
                "gain-ki.children", "gain-kd.children", "ms-value.children",
-               "summary.children", "faceplate.children", "step.figure", "bode.figure",
-               "nyquist.figure", "tune-seconds.children"]
+               "summary.children", "faceplate.children", "step.figure",
+               "tune-seconds.children"]
 
     def out(ident: str) -> dict[str, str]:
         i, _, prop = ident.partition(".")
