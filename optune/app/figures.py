@@ -15,11 +15,12 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
+from ..analysis.envelope import Envelope
 from ..analysis.frequency import LoopFrequencyResponse
 from ..analysis.simulation import Response
 
 __all__ = ["step_plot", "bode_plot", "nyquist_plot", "tradeoff_plot", "fit_plot",
-           "empty_plot"]
+           "empty_plot", "envelope_plot"]
 
 _OPTIMUM = "#1f77b4"
 _RULES = ("#7f7f7f", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
@@ -167,6 +168,44 @@ def nyquist_plot(loops: Sequence[LoopFrequencyResponse], ms_limit: float | None 
                            yaxis={"range": [-2.0, 1.0], "title": {"text": "Im L"},
                                   "scaleanchor": "x"})
     layout["hovermode"] = "closest"
+    return {"data": data, "layout": layout}
+
+
+def envelope_plot(envelopes: Sequence[Envelope], *, time_unit: str = "s",
+                  scale: float = 1.0) -> dict[str, Any]:
+    """The band of y (top) and u (bottom) over the set of each envelope (min to max over
+    its plants), its nominal and worst plants' responses drawn in it."""
+    data: list[dict[str, Any]] = []
+    colours = (_OPTIMUM, "#ff7f0e")
+    fills = ("rgba(31,119,180,0.25)", "rgba(255,127,14,0.2)")
+    for i, env in enumerate(envelopes):
+        t = np.asarray(env.t) / scale
+        for row, (lo, hi) in enumerate(((env.y_lo, env.y_hi), (env.u_lo, env.u_hi)), 1):
+            ax = {"xaxis": f"x{row}", "yaxis": f"y{row}"}
+            tt, lo_, hi_ = _thin(t, np.asarray(lo), np.asarray(hi))
+            data.append(_trace(tt, lo_, line={"width": 0, "color": colours[i % 2]},
+                               legendgroup=env.label, showlegend=False, hoverinfo="skip",
+                               **ax))
+            data.append(_trace(tt, hi_, line={"width": 0, "color": colours[i % 2]},
+                               fill="tonexty", fillcolor=fills[i % 2],
+                               name=f"{env.label}: band over {env.plants} plants",
+                               legendgroup=env.label, showlegend=row == 1, **ax))
+            for resp, dash, what in ((env.nominal, "solid", "nominal plant"),
+                                     (env.worst, "dot", env.worst_why or "worst plant")):
+                if resp is None:
+                    continue
+                rt, ry, ru = _thin(np.asarray(resp.t) / scale, resp.y, resp.u)
+                data.append(_trace(rt, ry if row == 1 else ru,
+                                   name=f"{env.label}: {what}", legendgroup=env.label,
+                                   showlegend=row == 1,
+                                   line={"color": colours[i % 2], "dash": dash,
+                                         "width": 1.5}, **ax))
+    layout = _plain_layout(
+        "Step responses over the uncertainty set (exact delay)", 520,
+        xaxis1={"anchor": "y1", "matches": "x2", "showticklabels": False},
+        xaxis2={"anchor": "y2", "title": {"text": f"time [{time_unit}]"}},
+        yaxis1={"domain": [0.42, 1.0], "anchor": "x1", "title": {"text": "y"}},
+        yaxis2={"domain": [0.0, 0.36], "anchor": "x2", "title": {"text": "u"}})
     return {"data": data, "layout": layout}
 
 

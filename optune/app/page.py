@@ -22,7 +22,15 @@ from dash import ALL, Dash, Input, Output, State, ctx, dcc, html, no_update
 from ..errors import ConfigError, DataError, InfeasibleSpecError, ParameterError, SolverError
 from ..io.config import parse_config
 from ..io.measurements import read_header
-from .figures import bode_plot, empty_plot, fit_plot, nyquist_plot, step_plot, tradeoff_plot
+from .figures import (
+    bode_plot,
+    empty_plot,
+    envelope_plot,
+    fit_plot,
+    nyquist_plot,
+    step_plot,
+    tradeoff_plot,
+)
 from .form import FORM, SECTIONS, FormField, check_form, field_of_message, form_values
 from .jobs import Job
 from .session import (
@@ -148,7 +156,8 @@ def _results(design: Design | None, *, frequency: bool = True) -> dict[str, Any]
         blank = empty_plot("no design yet: enter a plant and press Tune")
         return {"verdict": "", "verdict_class": "verdict", "kp": "", "ki": "", "kd": "",
                 "ms": "", "summary": "", "faceplate": "", "step": blank, "bode": blank,
-                "nyquist": blank, "seconds": ""}
+                "nyquist": blank, "seconds": "", "envelope": blank,
+                "envelope_style": {"display": "none"}}
     r = design.result
     g = design.gains()
     word = verdict_word(r)
@@ -163,7 +172,11 @@ def _results(design: Design | None, *, frequency: bool = True) -> dict[str, Any]
         "step": step_plot(design.responses, time_unit=spec.time_unit,
                           scale=TIME_UNITS[spec.time_unit]),
         **({"bode": bode_plot(design.loops),
-            "nyquist": nyquist_plot(design.loops, spec.constraints.max_sensitivity)}
+            "nyquist": nyquist_plot(design.loops, spec.constraints.max_sensitivity),
+            "envelope": envelope_plot(design.envelopes, time_unit=spec.time_unit,
+                                      scale=TIME_UNITS[spec.time_unit])
+            if design.envelopes else empty_plot(""),
+            "envelope_style": None if design.envelopes else {"display": "none"}}
            if frequency else {}),
         "seconds": f"{'re-tuned (warm) ' if design.quick else 'tuned '}in "
                    f"{design.seconds:.2f} s",
@@ -235,6 +248,8 @@ def _layout(sessions: Sessions) -> Callable[[], Any]:
                     knob,
                     dcc.Graph(id="tradeoff", figure=empty_plot("trade-off: sweeping ...")),
                     dcc.Graph(id="step", figure=res["step"]),
+                    dcc.Graph(id="envelope", figure=res["envelope"],
+                              style=res["envelope_style"]),
                     html.Pre(res["faceplate"], id="faceplate"),
                     html.Pre(res["summary"], id="summary"),
                     dcc.Graph(id="bode", figure=res["bode"]),
@@ -385,16 +400,17 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
         return answer()
 
     @app.callback(Output("bode", "figure"), Output("nyquist", "figure"),
+                  Output("envelope", "figure"), Output("envelope", "style"),
                   Input("rev", "data"), State("sid", "data"), prevent_initial_call=True)
-    def loops(_rev: Any, sid: Any) -> tuple[Any, Any]:
+    def loops(_rev: Any, sid: Any) -> tuple[Any, ...]:
         try:
             d = _session(sessions, sid).design
         except Exception:
-            return no_update, no_update
+            return no_update, no_update, no_update, no_update
         if d is None:
-            return no_update, no_update
+            return no_update, no_update, no_update, no_update
         res = _results(d, frequency=True)
-        return res["bode"], res["nyquist"]
+        return res["bode"], res["nyquist"], res["envelope"], res["envelope_style"]
 
     @app.callback(Output("tradeoff", "figure"), Input("rev", "data"), State("sid", "data"))
     def tradeoff(_rev: Any, sid: Any) -> Any:

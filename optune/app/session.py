@@ -35,11 +35,12 @@ from typing import Any
 import yaml
 
 from ..analysis import loop_frequency_responses
+from ..analysis.envelope import Envelope
 from ..analysis.frequency import LoopFrequencyResponse
 from ..analysis.simulation import Response
 from ..errors import ParameterError
 from ..io.config import TuneConfig, apply_overrides, parse_config
-from ..io.figures import figure_files
+from ..io.figures import figure_files, robust_envelopes
 from ..io.format import dumps_json, format_number
 from ..io.report import (
     forms_lines,
@@ -114,6 +115,9 @@ class Design:
     quick : bool
         A knob re-tune (warm, without the rules' starts; the rules' rows from the last
         full tune until :meth:`Session.with_rules`).
+    envelopes : tuple of Envelope
+        A robust design's bands over the set (the robust and the nominal optimum:
+        :func:`optune.io.figures.robust_envelopes`); empty for a nominal design.
     """
 
     config: TuneConfig
@@ -122,6 +126,7 @@ class Design:
     loops: list[LoopFrequencyResponse]
     seconds: float
     quick: bool = False
+    envelopes: tuple[Envelope, ...] = ()
 
     @property
     def title(self) -> str:
@@ -221,8 +226,9 @@ class Session:
         _, responses = figure_files(cfg.plant, result.spec, controllers, ms_achieved=None,
                                     svg=False, say=lambda _m: None, draw=False)
         loops = loop_frequency_responses(cfg.plant, controllers)
+        envs = tuple(robust_envelopes(result)) if result.robust is not None else ()
         return Design(cfg, result, list(responses) + list(rules), list(loops) + list(rule_loops),
-                      seconds, quick)
+                      seconds, quick, envs)
 
     def retune_ms(self, ms_limit: float | None) -> Design:
         """The current design re-tuned for the M_s limit ``ms_limit`` (the knob): warm,

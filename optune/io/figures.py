@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from ..analysis import loop_frequency_responses, set_envelope, simulate
 from ..analysis.deployed import sampled_loop_frequency_responses, simulate_deployed
+from ..analysis.envelope import Envelope
 from ..analysis.frequency import FrequencyMetrics
 from ..analysis.simulation import Response
 from ..model.controller import PID
@@ -30,7 +31,7 @@ from .robust import QUANTITY_LABELS, worst_plant
 if TYPE_CHECKING:   # the result type only: io does not run the tuner
     from ..tuning.result import TuneResult
 
-__all__ = ["figure_files", "envelope_files"]
+__all__ = ["figure_files", "envelope_files", "robust_envelopes"]
 
 
 def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, PID]], *,
@@ -107,11 +108,11 @@ def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, 
     return files, responses
 
 
-def envelope_files(result: TuneResult, *, svg: bool, say: Callable[[str], None]
-                   ) -> dict[str, bytes]:
-    """``envelope.png`` of a robust run: the band of step responses over the set for the
-    robust optimum and the nominal optimum (simulated here, drawn by
-    :func:`optune.io.plot.envelope_figure`)."""
+def robust_envelopes(result: TuneResult, *, say: Callable[[str], None] = lambda _m: None
+                     ) -> list[Envelope]:
+    """The bands of step responses over the set of a robust run: the robust optimum's
+    and the nominal optimum's (:func:`optune.analysis.set_envelope`), each with its worst
+    plant of the checks; the data of ``envelope.png`` (and of ``optune app``'s plot)."""
     rr = result.robust
     if rr is None:
         raise ValueError("envelope_files: the result is not of a robust run")
@@ -124,6 +125,15 @@ def envelope_files(result: TuneResult, *, svg: bool, say: Callable[[str], None]
         check, why = worst_plant(rv)
         envs.append(set_envelope(pset, pid, result.spec, label=label, worst=check.plant,
                                  worst_why=f"worst {QUANTITY_LABELS.get(why, why)}"))
-    fig = envelope_figure(envs, time_unit=result.spec.time_unit)
+    return envs
+
+
+def envelope_files(result: TuneResult, *, svg: bool, say: Callable[[str], None]
+                   ) -> dict[str, bytes]:
+    """``envelope.png`` of a robust run: the band of step responses over the set for the
+    robust optimum and the nominal optimum (:func:`robust_envelopes`, drawn by
+    :func:`optune.io.plot.envelope_figure`)."""
+    fig = envelope_figure(robust_envelopes(result, say=say),
+                          time_unit=result.spec.time_unit)
     return {f"envelope.{fmt}": figure_bytes(fig, fmt)
             for fmt in (("png", "svg") if svg else ("png",))}

@@ -202,6 +202,8 @@ def test_upload_fit_and_robust_tune(page: Any, tmp_path: Path) -> None:
     _wait_text(page, "#gain-kp", old)
     assert page.inner_text("#verdict") == "VERIFIED"
     assert "VERIFIED (robust)" in page.inner_text("#summary")
+    page.wait_for_selector("#envelope .main-svg")    # the band over the set is drawn
+    assert "band over" in page.inner_text("#envelope")
     with page.expect_download() as info:
         page.click("#dl-config")
     info.value.save_as(tmp_path / "config.yaml")
