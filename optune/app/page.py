@@ -351,10 +351,9 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
                 checked = check_form(values, _base(s))
                 if checked.config is None:
                     return answer(field_errors=checked.errors)
-                if checked.config.spec().is_robust:
-                    return answer(message="this config is robust (plant.uncertainty or "
-                                  "plants): use 'Robust tune (background job)'")
-                return answer(s.tune(checked.config))
+                if not checked.config.spec().is_robust:
+                    return answer(s.tune(checked.config))
+                trigger = "robust-btn"   # a robust config: tuned as a background job
             if trigger == "knob":
                 if s.design is None:
                     return answer(message="tune a design first")

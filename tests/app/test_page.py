@@ -193,6 +193,8 @@ def test_upload_fit_and_robust_tune(page: Any, tmp_path: Path) -> None:
     # a job can be cancelled, and the page keeps working
     page.click("#robust-btn")
     _wait_job(page, "started", 10)
+    page.click("#robust-btn")          # one job at a time per session
+    assert "one job at a time" in _wait_text(page, "#form-error", "")
     page.click("#cancel-btn")
     assert "cancelled" in _wait_job(page, "cancelled", 10)
     old = page.inner_text("#gain-kp")
