@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import base64
 import threading
+import time
 import uuid
 from collections import OrderedDict
 from collections.abc import Callable, Mapping
@@ -35,8 +36,6 @@ from .form import FORM, SECTIONS, FormField, check_form, field_of_message, form_
 from .jobs import Job
 from .session import (
     KNOB_STEPS,
-    MS_FAST,
-    MS_ROBUST,
     Design,
     Session,
     config_yaml,
@@ -419,7 +418,7 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
             if d is None or d.config.spec().is_robust:
                 return empty_plot("the trade-off curve is for a nominal design")
             key = _sweep_key(d)
-            if s.tradeoff is None or getattr(s, "sweep_key", None) != key:
+            if s.tradeoff is None or s.sweep_key != key:
                 s.sweep()
                 s.sweep_key = key
             to = s.tradeoff
@@ -458,7 +457,7 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
     def fit(_n: Any, ct: Any, ci: Any, co: Any, model: Any, sid: Any) -> tuple[Any, ...]:
         try:
             s = _session(sessions, sid)
-            if getattr(s, "upload", None) is None:
+            if s.upload is None:
                 return "upload a step-test file first", no_update, no_update, no_update
             if s.job is not None and s.job.running:
                 return ("a job is running: one job at a time (cancel it first)", no_update,
@@ -485,7 +484,7 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
         except Exception:
             return no_update, no_update
         f = s.fit
-        if f is None or getattr(s, "fit_shown", None) is f:
+        if f is None or s.fit_shown is f:
             return no_update, no_update
         s.fit_shown = f
         text = f["summary"] + ("" if f["note"] is None else f"\n  note: {f['note']}")
@@ -524,9 +523,8 @@ def _session(sessions: Sessions, sid: Any) -> Session:
 def _base(s: Session) -> Mapping[str, Any]:
     """The keys the form has no field for: from the last fit taken over, else the
     design's config."""
-    base = getattr(s, "base", None)
-    if base is not None:
-        return base
+    if s.base is not None:
+        return s.base
     return {} if s.design is None else (s.design.config.raw or s.design.config.to_dict())
 
 
@@ -539,7 +537,7 @@ def _sweep_key(d: Design) -> str:
 
 def _poll_job(s: Session, answer: Callable[..., tuple[Any, ...]]) -> tuple[Any, ...]:
     job = s.job
-    if job is None or getattr(s, "job_taken", None) == job.state.id:
+    if job is None or s.job_taken == job.state.id:
         return answer(poll_off=True)   # a late tick: the job's end is already shown
     st = job.poll()
     last = st.messages[-1] if st.messages else "starting"
@@ -565,8 +563,6 @@ def _poll_job(s: Session, answer: Callable[..., tuple[Any, ...]]) -> tuple[Any, 
 
 
 def _elapsed(st: Any) -> str:
-    import time
-
     return f"{time.perf_counter() - st.started:.0f} s"
 
 
@@ -595,7 +591,3 @@ def _save_upload(s: Session, contents: Any, filename: Any) -> str:
     path = s.folder / f"upload{suffix}"
     path.write_bytes(raw)
     return str(path)
-
-
-def _ms_range_text() -> str:
-    return f"knob: M_s limit {MS_FAST:g} (fast) to {MS_ROBUST:g} (robust)"

@@ -267,3 +267,29 @@ def test_core_bugs(server: Any, path: str, value: str) -> None:
     assert status == 200
     text = _messages(raw)
     assert text.startswith(path) and "internal error" not in text, text
+
+
+@pytest.mark.parametrize("path", [
+    "/_dash-component-suites/dash/..%2f..%2f..%2f..%2fetc%2fpasswd",
+    "/_dash-component-suites/dash/../../../../etc/passwd",
+    "/_dash-component-suites/optune/cli.py", "/_dash-component-suites/dash/__init__.py",
+    "/assets/../../../../etc/passwd", "/assets/..%2f..%2f..%2fetc%2fpasswd",
+    "/%2e%2e/%2e%2e/etc/passwd", "/_dash-layout/../../etc/passwd",
+])
+def test_no_endpoint_reads_an_arbitrary_path(server: Any, path: str) -> None:
+    """Only the packages' registered scripts are served; any other path is the page or
+    an error, never a file's content."""
+    import http.client
+
+    conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=30)
+    conn.request("GET", path)   # sent as written: no client-side normalisation
+    resp = conn.getresponse()
+    body = resp.read()
+    conn.close()
+    assert b"root:" not in body and b"def main(" not in body and b"__version__" not in body
+    assert resp.status in (200, 400, 404)
+    if resp.status == 200:   # the page's catch-all route: the app's HTML
+        assert body.startswith(b"<!DOCTYPE html>")
+    else:
+        assert json.loads(body)["error"]
+    _serving(server)
