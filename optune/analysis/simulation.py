@@ -348,6 +348,10 @@ class _DelayLoop:
     DYmap: np.ndarray
     dytr: np.ndarray
     jump: np.ndarray      # (n,)
+    #: :func:`_output_rows` of the gains' derivatives (fixed for the loop: a polish
+    #: differentiates by the same gains at every evaluation), by their output map
+    rows: dict[bytes, tuple[np.ndarray, ...]] = field(default_factory=dict, compare=False,
+                                                      repr=False)
 
     @property
     def nz(self) -> int:
@@ -357,7 +361,8 @@ class _DelayLoop:
     @property
     def nbytes(self) -> int:
         return sum(a.nbytes for a in (self.T0, self.TW, self.tr, self.DT0, self.DTW, self.dtr,
-                                      self.Ymap, self.DYmap))
+                                      self.Ymap, self.DYmap)) \
+            + sum(a.nbytes for r in self.rows.values() for a in r)
 
 
 def _interval_operators(A: np.ndarray, Bw: np.ndarray, Br: np.ndarray, hs: np.ndarray,
@@ -619,6 +624,30 @@ def _output_rows(L: _DelayLoop, cu: np.ndarray, dr: float, ew: float
     return U, contract(L.tr[:, None])[:, 0] + dr, DU, contract(L.dtr[:, None])[:, 0]
 
 
+#: The sensitivity rows a dense loop keeps (:attr:`_DelayLoop.rows`), at most this many
+#: bytes per gain: small and medium intervals, where rebuilding them is most of a
+#: sensitivity run's cost beyond the march itself.
+_ROWS_KEPT_BYTES = 8 * 2**20
+
+
+def _gain_rows(L: _DelayLoop, cu: np.ndarray, dr: float, ew: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_output_rows` of a gain's derivative (cu, dr, ew), kept on ``L`` while it
+    is small (the same numbers: computed once per loop, not once per run)."""
+    key = np.concatenate([cu, [dr, ew]]).tobytes()
+    hit = L.rows.get(key)
+    if hit is not None:
+        return hit  # type: ignore[return-value]
+    out = _output_rows(L, cu, dr, ew)
+    size = sum(a.nbytes for a in out)
+    if size <= _ROWS_KEPT_BYTES:
+        global _LOOP_CACHE_USED
+        L.rows[key] = out
+        if any(v is L for v in _LOOP_CACHE.values()):
+            _LOOP_CACHE_USED += size
+    return out
+
+
 def _kicks(imp: float, rho: float, n_int: int, theta: float
            ) -> tuple[list[float], list[tuple[float, float]]]:
     """An ideal derivative's impulses: the weight arriving at the start of each delay
@@ -669,7 +698,7 @@ def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, E
         # d s+/d g_i = S ds/dg_i + R_i s + rc_i: R_i acts only on the w, dw rows
         dEw = np.zeros(ng) if dEw is None else dEw
         assert dCu is not None and dDr is not None  # ng > 0: the gains' derivatives given
-        rows = [_output_rows(L, dCu[i], float(dDr[i]), float(dEw[i])) for i in range(ng)]
+        rows = [_gain_rows(L, dCu[i], float(dDr[i]), float(dEw[i])) for i in range(ng)]
         R = np.concatenate([np.vstack([Ui, DUi]) for Ui, _, DUi, _ in rows])  # (ng 2n1, dim)
         rc = np.stack([np.concatenate([uri, duri]) * r0 for _, uri, _, duri in rows], axis=1)
     states = np.empty((n_int, dim, nc))

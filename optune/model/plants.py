@@ -31,6 +31,7 @@ References
 from __future__ import annotations
 
 import cmath
+import functools
 import itertools
 import math
 from collections.abc import Callable, Sequence
@@ -196,14 +197,9 @@ class Plant:
         s, 1/|p| over the non-zero poles and zeros (complex ones by their modulus).
 
         A pure integrator without other dynamics has none: then both are the delay (or
-        1 s without a delay)."""
-        roots = np.concatenate([self.poles(), self.zeros()])
-        roots = roots[np.abs(roots) > 0.0]
-        if roots.size == 0:
-            s = self.theta if self.theta > 0.0 else 1.0
-            return s, s
-        tc = 1.0 / np.abs(roots)
-        return float(np.min(tc)), float(np.max(tc))
+        1 s without a delay). Cached per plant value (plants are frozen; a simulator asks
+        for them several times per run, and each asks for the roots of G0)."""
+        return _time_scales(self)
 
     def default_horizon(self) -> float:
         """A horizon (s) long enough for reasonable PID loops on the plant to settle.
@@ -974,6 +970,18 @@ def plant_kind(plant: Plant) -> str:
     """The YAML ``type`` of ``plant`` ("foptd", "soptd", "iptd" or "tf"): its
     :attr:`~Plant.kind`."""
     return plant.kind
+
+
+@functools.lru_cache(maxsize=256)
+def _time_scales(plant: Plant) -> tuple[float, float]:
+    """:meth:`Plant.time_scales` from the roots of G0 (cached: plants are frozen values)."""
+    roots = np.concatenate([plant.poles(), plant.zeros()])
+    roots = roots[np.abs(roots) > 0.0]
+    if roots.size == 0:
+        s = plant.theta if plant.theta > 0.0 else 1.0
+        return s, s
+    tc = 1.0 / np.abs(roots)
+    return float(np.min(tc)), float(np.max(tc))
 
 
 def time_scales(plant: Plant) -> tuple[float, float]:
