@@ -524,18 +524,9 @@ def _plant_data(plant: Plant) -> tuple[Realisation, tuple[float, ...]]:
                   *real.C.tolist(), *real.T.tolist())
 
 
-def _delay_loop(plant: Plant, theta: float, tf: float, c: float, filt: bool, step: float
-                ) -> _DelayLoop | _BlockedLoop:
-    """Propagators of the delay-free part (cached: a tuner evaluates one plant many times):
-    dense interval operators (:class:`_DelayLoop`) up to :data:`DENSE_INTERVAL_NODES`
-    nodes per delay interval (fewer for a plant with more states, :func:`dense_interval`), blocks
-    of :data:`BLOCK_STEPS` steps (:class:`_BlockedLoop`) beyond."""
-    real, numbers_ = _plant_data(plant)
-    key = (theta, tf if filt else -1.0, c if filt else 0.0, step, *numbers_)
-    hit = _LOOP_CACHE.get(key)
-    if hit is not None:
-        _LOOP_CACHE.move_to_end(key)       # least recently used first out
-        return hit
+def _loop_matrices(real: Realisation, tf: float, c: float, filt: bool
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A, Bw, Br of the delay-free part z' = A z + Bw w + Br r, z = [x, I, F]."""
     A_, B_, C_, T_ = real.A, real.B, real.C, real.T
     D_ = float(real.D)
     n = real.order
@@ -559,6 +550,24 @@ def _delay_loop(plant: Plant, theta: float, tf: float, c: float, filt: bool, ste
             Bw[iF] = -D_ / tf
     else:
         A[iF, iF] = -1.0  # unused state, kept for a fixed shape
+    return A, Bw, Br
+
+
+def _delay_loop(plant: Plant, theta: float, tf: float, c: float, filt: bool, step: float
+                ) -> _DelayLoop | _BlockedLoop:
+    """Propagators of the delay-free part (cached: a tuner evaluates one plant many times):
+    dense interval operators (:class:`_DelayLoop`) up to :data:`DENSE_INTERVAL_NODES`
+    nodes per delay interval (fewer for a plant with more states, :func:`dense_interval`), blocks
+    of :data:`BLOCK_STEPS` steps (:class:`_BlockedLoop`) beyond."""
+    real, numbers_ = _plant_data(plant)
+    key = (theta, tf if filt else -1.0, c if filt else 0.0, step, *numbers_)
+    hit = _LOOP_CACHE.get(key)
+    if hit is not None:
+        _LOOP_CACHE.move_to_end(key)       # least recently used first out
+        return hit
+    C_, D_, n = real.C, float(real.D), real.order
+    nz = n + 2
+    A, Bw, Br = _loop_matrices(real, tf, c, filt)
     fast = graded_scale(plant, tf if filt else None, step)
     sig = interval_nodes(theta, fast, step)
     if dense_interval(sig.size, nz):
@@ -568,6 +577,93 @@ def _delay_loop(plant: Plant, theta: float, tf: float, c: float, filt: bool, ste
         out = _blocked_operators(A, Bw, Br, C_, D_, sig, n, theta / uniform_count(theta, step))
     global _LOOP_CACHE_USED
     _LOOP_CACHE[key] = out
+    _LOOP_CACHE_USED += out.nbytes
+    while len(_LOOP_CACHE) > 1 and _LOOP_CACHE_USED > _LOOP_CACHE_BYTES:
+        _LOOP_CACHE_USED -= _LOOP_CACHE.popitem(last=False)[1].nbytes
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class _FilterSlopes:
+    """d/d(tf) of the operators of a dense :class:`_DelayLoop` on its own (fixed) nodes:
+    the same fields, each the derivative of the loop's at fixed start state, input data
+    and r (``T0`` ((M+1) nz, nz), ``TW``, ``tr``, ``DT0``, ``DTW``, ``dtr``, ``Ymap``,
+    ``ytr``, ``DYmap``, ``dytr``; the feedthrough D w does not move with tf)."""
+
+    sig: np.ndarray
+    T0: np.ndarray
+    TW: np.ndarray
+    tr: np.ndarray
+    DT0: np.ndarray
+    DTW: np.ndarray
+    dtr: np.ndarray
+    Ymap: np.ndarray
+    ytr: np.ndarray
+    DYmap: np.ndarray
+    dytr: np.ndarray
+
+    @property
+    def nz(self) -> int:
+        """States of the delay-free part (plant + integral + filter)."""
+        return self.T0.shape[1]
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.T0, self.TW, self.tr, self.DT0, self.DTW, self.dtr,
+                                      self.Ymap, self.DYmap))
+
+
+def _filter_slopes(plant: Plant, L: _DelayLoop, theta: float, tf: float, c: float,
+                   step: float) -> _FilterSlopes:
+    """:class:`_FilterSlopes` of the dense loop ``L`` (cached beside it).
+
+    The forward sensitivity zeta = dz/d(tf) of z' = A z + Bw w + Br r obeys
+    zeta' = A zeta + A_tf z + Bw_tf w + Br_tf r (only the filter row F' = (c r - y - F)/tf
+    depends on tf), so the augmented system [z; zeta] with [[A, 0], [A_tf, A]], marched
+    by the same exact Hermite discretisation on the same nodes, gives the derivative of
+    every operator of the discretised interval (the zeta rows of its operators)."""
+    real, numbers_ = _plant_data(plant)
+    key = (-math.inf, theta, tf, c, step, *numbers_)
+    hit = _LOOP_CACHE.get(key)
+    if isinstance(hit, _FilterSlopes):
+        _LOOP_CACHE.move_to_end(key)
+        return hit
+    n = real.order
+    nz = n + 2
+    iF = n + 1
+    C_, D_ = real.C, float(real.D)
+    A, Bw, Br = _loop_matrices(real, tf, c, True)
+    A2 = np.zeros((2 * nz, 2 * nz))
+    A2[:nz, :nz] = A2[nz:, nz:] = A
+    A2[nz + iF, :n] = C_ / tf**2             # d(-C/tf)/d tf
+    A2[nz + iF, iF] = 1.0 / tf**2            # d(-1/tf)/d tf
+    Bw2 = np.concatenate([Bw, np.zeros(nz)])
+    Br2 = np.concatenate([Br, np.zeros(nz)])
+    Br2[nz + iF] = -c / tf**2
+    if D_ != 0.0:
+        Bw2[nz + iF] = D_ / tf**2
+    hs = np.diff(L.sig)
+    n1 = L.sig.size
+    Phi, Gam, gr = _hermite_propagators(A2, Bw2, Br2, hs)
+    T0, T1 = _interval_maps(Phi)
+    TW, tr, DT0, DTW, dtr = _interval_operators(A2, Bw2, Br2, hs, Gam, gr, T0, T1)
+
+    def lower(X: np.ndarray, cols: slice | None = None) -> np.ndarray:
+        """The zeta rows of every node (and, for T0, the z0 columns)."""
+        Xn = X.reshape(n1, 2 * nz, -1)[:, nz:, :]
+        if cols is not None:
+            Xn = Xn[:, :, cols]
+        return np.ascontiguousarray(Xn).reshape(n1 * nz, -1)
+
+    z0 = slice(0, nz)
+    dT0, dTW, dtr_ = lower(T0, z0), lower(TW), lower(tr[:, None])[:, 0]
+    dDT0, dDTW, ddtr = lower(DT0, z0), lower(DTW), lower(dtr[:, None])[:, 0]
+    Ymap, ytr = _output_maps(C_, dT0, dTW, dtr_, n1)
+    DYmap, dytr = _output_maps(C_, dDT0, dDTW, ddtr, n1)
+    out = _FilterSlopes(sig=L.sig, T0=dT0, TW=dTW, tr=dtr_, DT0=dDT0, DTW=dDTW, dtr=ddtr, Ymap=Ymap,
+                        ytr=ytr, DYmap=DYmap, dytr=dytr)
+    global _LOOP_CACHE_USED
+    _LOOP_CACHE[key] = out  # type: ignore[assignment]
     _LOOP_CACHE_USED += out.nbytes
     while len(_LOOP_CACHE) > 1 and _LOOP_CACHE_USED > _LOOP_CACHE_BYTES:
         _LOOP_CACHE_USED -= _LOOP_CACHE.popitem(last=False)[1].nbytes
@@ -605,7 +701,7 @@ def _output_map(real: Realisation, pid: PID, filt: bool) -> tuple[np.ndarray, fl
     return Cu, Dr, Ew
 
 
-def _output_rows(L: _DelayLoop, cu: np.ndarray, dr: float, ew: float
+def _output_rows(L: _DelayLoop | _FilterSlopes, cu: np.ndarray, dr: float, ew: float
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """u and du/dt at the nodes of an interval as maps of s = [z; W]: (U, ur, DU, dur)."""
     n1 = L.sig.size
@@ -670,11 +766,14 @@ def _kicks(imp: float, rho: float, n_int: int, theta: float
 
 def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, Ew: float,
            r0: float, d0: float, dCu: np.ndarray | None = None, dDr: np.ndarray | None = None,
-           dEw: np.ndarray | None = None, imp: float = 0.0):
+           dEw: np.ndarray | None = None, imp: float = 0.0, fs: _FilterSlopes | None = None):
     """Step the loop interval by interval; column 0 is the response, columns 1.. its
     derivatives with respect to the gains (``dCu`` (ng, nz), ``dDr``, ``dEw`` (ng,):
     derivatives of the output map; valid without impulses, i.e. a filtered or no
-    derivative; dEw != 0 for a feedthrough D).
+    derivative; dEw != 0 for a feedthrough D). With ``fs`` (the operators' slopes in
+    tf) the last column is the derivative with respect to tf: its output-map row in
+    ``dCu`` and, on every row of the recursion and of the outputs, the operators' own
+    motion (fs times the response's state).
 
     The state of an interval is s = [z; w; dw]: the delay-free states at its start and
     the delayed input's Hermite data at its nodes (the previous interval's u and du/dt).
@@ -701,6 +800,11 @@ def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, E
         rows = [_gain_rows(L, dCu[i], float(dDr[i]), float(dEw[i])) for i in range(ng)]
         R = np.concatenate([np.vstack([Ui, DUi]) for Ui, _, DUi, _ in rows])  # (ng 2n1, dim)
         rc = np.stack([np.concatenate([uri, duri]) * r0 for _, uri, _, duri in rows], axis=1)
+    if fs is not None:
+        # d s+/d tf gains (dS/dtf) s + dc/dtf on every row: the interval maps move with tf
+        Ut, urt, DUt, durt = _output_rows(fs, Cu, 0.0, 0.0)
+        Rt = np.vstack([np.hstack([fs.T0[-nz:], fs.TW[-nz:]]), Ut, DUt])
+        rct = np.concatenate([fs.tr[-nz:] * r0, urt * r0, durt * r0])
     states = np.empty((n_int, dim, nc))
     s = np.zeros((dim, nc))
     arrive, impulses = _kicks(imp, Ew, n_int, theta)
@@ -712,6 +816,8 @@ def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, E
         new[:, 0] += c
         if ng:
             new[nz:, 1:] += (R @ s[:, 0]).reshape(ng, 2 * n1).T + rc
+        if fs is not None:
+            new[:, -1] += Rt @ s[:, 0] + rct
         s = new
     # outputs at every node of every interval from the interval's start state
     X = states.transpose(1, 0, 2).reshape(dim, n_int * nc)
@@ -727,6 +833,10 @@ def _march(L: _DelayLoop, n_int: int, theta: float, Cu: np.ndarray, Dr: float, E
         v = states[:, :, 0].T                           # (dim, n_int)
         for i, (Ui, uri, _, _) in enumerate(rows):
             Uo[:, 1 + i] += (Ui @ v).T.ravel() + np.tile(uri * r0, n_int)
+        if fs is not None:
+            Y[:, -1] += (fs.Ymap @ v).T.ravel() + np.tile(fs.ytr, n_int) * r0
+            DY[:, -1] += (fs.DYmap @ v).T.ravel() + np.tile(fs.dytr, n_int) * r0
+            Uo[:, -1] += (Ut @ v).T.ravel() + np.tile(urt * r0, n_int)
     return _node_times(L.sig, n_int, theta), Y, DY, Uo, impulses
 
 
@@ -890,14 +1000,23 @@ def simulate(
 
 def _exact_run(plant: Plant, pid: PID, horizon: float, r0: float, d0: float,
                step: float | None, filt: bool, dCu: np.ndarray | None = None,
-               dDr: np.ndarray | None = None, dEw: np.ndarray | None = None):
+               dDr: np.ndarray | None = None, dEw: np.ndarray | None = None,
+               with_tf: bool = False):
     """The exact-delay march of :func:`simulate` and :func:`simulate_sensitivity`, cut at
-    the horizon: t, Y, DY, U (column 0 the response, then the sensitivities) and the
+    the horizon: t, Y, DY, U (column 0 the response, then the sensitivities; with
+    ``with_tf`` the last one is d/d(tf), its output-map row the last of ``dCu``) and the
     impulse list (an ideal derivative's kick; empty with a filter)."""
     theta = plant.theta
     real = _plant_data(plant)[0]
     step = default_step(plant, horizon, step)
     L = _delay_loop(plant, theta, pid.tf, pid.c, filt, step)
+    fs = None
+    if with_tf:
+        if not isinstance(L, _DelayLoop) or not dense_interval(L.sig.size, 2 * L.nz):
+            raise ParameterError(
+                f"tf: its sensitivity needs a delay interval of at most the dense march's "
+                f"size for twice the states ({L.sig.size} nodes of {L.nz} states here)")
+        fs = _filter_slopes(plant, L, theta, pid.tf, pid.c, step)
     Cu, Dr, Ew = _output_map(real, pid, filt)
     imp = pid.kd * pid.c * r0 if (not filt and pid.kd != 0.0) else 0.0
     n_int = math.ceil(horizon / theta - 1e-12)
@@ -906,8 +1025,9 @@ def _exact_run(plant: Plant, pid: PID, horizon: float, r0: float, d0: float,
     with np.errstate(over="ignore", invalid="ignore"):
         march = _march if isinstance(L, _DelayLoop) else _march_blocked
         # (the march is chosen by the type of L, which mypy does not pair)
+        extra = {"fs": fs} if fs is not None else {}
         t, Y, DY, U, impulses = march(L, n_int, theta, Cu, Dr, Ew, r0, d0,  # type: ignore[arg-type]
-                                      dCu=dCu, dDr=dDr, dEw=dEw, imp=imp)
+                                      dCu=dCu, dDr=dDr, dEw=dEw, imp=imp, **extra)
         # interval joints appear twice: the left limit (end of interval j) then the right
         # limit (start of interval j+1); dy (and, for tf = 0, y and u) jump there.
         t, Y, DY, U = _cut(t, Y, DY, U, horizon)
@@ -957,6 +1077,7 @@ def simulate_sensitivity(
     scenario: str = "setpoint",
     size: float = 1.0,
     step: float | None = None,
+    filter_n: float | None = None,
 ) -> tuple[Response, Sensitivity]:
     """:func:`simulate` plus the exact derivatives of y, dy/dt and u with respect to ``gains``.
 
@@ -968,25 +1089,43 @@ def simulate_sensitivity(
     Any plant class (a feedthrough D adds the gains' share of the direct path u -> y -> u
     to the recursion).
 
+    ``"tf"`` among ``gains`` asks for the derivative with respect to the filter time
+    itself (kp, ki, kd fixed). tf also moves the loop's matrix (the filter's pole -1/tf),
+    so its column is the forward sensitivity of the augmented system [z; dz/dtf] (twice
+    the states, :func:`_filter_slopes`) on the nodes of the given tf: the exact
+    derivative of the discretised response on that (fixed) grid, at the cost of about
+    three simulations (the grid's graded nodes scale with tf; a finite difference in tf
+    also sees them move, unless the step is below tf). ``filter_n`` = N (tf = kd/(N kp),
+    the pid's tf) makes the kp and kd columns total derivatives along that filter, by
+    the chain rule: d/dkp + (dtf/dkp) d/dtf with dtf/dkp = -tf/kp, d/dkd + (tf/kd) d/dtf.
+    Either needs a dense delay interval for twice the states
+    (:func:`~optune.analysis.budget.dense_interval`).
+
     Raises
     ------
     ParameterError
         For theta = 0, an ideal derivative (tf = 0 with kd in ``gains`` or kd != 0), an
         unknown gain name, an argument :func:`simulate` refuses, or a simulation above
-        the work limits (:func:`check_work` with ``n_gains=len(gains)``).
+        the work limits (:func:`check_work` with ``n_gains=len(gains)``); with ``"tf"`` or
+        ``filter_n``: no filter (tf = 0), kd = 0 or a pid whose tf is not kd/(N kp) (for
+        ``filter_n``), a delay interval too long for the dense march.
     """
     _check_types(plant, pid)
     horizon = check_horizon(plant, horizon)
     _check(horizon, scenario)
     size, step = _size(size), check_step(step)
-    bad = [g for g in gains if g not in ("kp", "ki", "kd")]
+    bad = [g for g in gains if g not in ("kp", "ki", "kd", "tf")]
     if bad or len(set(gains)) != len(gains):
-        raise ParameterError(f"gains: must be distinct names among kp, ki, kd, got {gains!r}")
+        raise ParameterError(f"gains: must be distinct names among kp, ki, kd, tf, got "
+                             f"{gains!r}")
     if plant.theta == 0.0:
         raise ParameterError("plant: sensitivities need a delay theta > 0")
     filt = pid.tf > 0.0
     if not filt and (pid.kd != 0.0 or "kd" in gains):
         raise ParameterError("pid: sensitivities need a filtered derivative (tf > 0)")
+    if "tf" in gains or filter_n is not None:
+        return _sensitivity_with_tf(plant, pid, tuple(gains), horizon, scenario, size, step,
+                                    filter_n)
     k = plant.k
     r0 = size if scenario == "setpoint" else 0.0
     d0 = size if scenario == "disturbance" else 0.0
@@ -1004,6 +1143,18 @@ def simulate_sensitivity(
     predict_work(plant, pid, horizon, step, len(gains), None, check=True)
     t, Y, DY, U, _ = _exact_run(plant, pid, horizon, r0, d0, step, filt, dCu, dDr, dEw)
     y_final = steady_state(plant, pid, scenario, size)
+    dyf = _final_slopes(plant, pid, gains, scenario, size)
+    resp = Response(t=t, y=Y[:, 0], dy=DY[:, 0], u=U[:, 0], r=r0, d=d0, y_final=y_final,
+                    scenario=scenario, model="exact-delay", k=k)
+    return resp, Sensitivity(gains=tuple(gains), dy=Y[:, 1:], ddy=DY[:, 1:], du=U[:, 1:],
+                             dy_final=dyf)
+
+
+def _final_slopes(plant: Plant, pid: PID, gains: tuple[str, ...], scenario: str,
+                  size: float) -> np.ndarray:
+    """d y_final/d(gain) of :func:`steady_state` (only kp moves it, without integral
+    action; tf never)."""
+    k = plant.k
     dyf = np.zeros(len(gains))
     if pid.ki == 0.0 and "kp" in gains:
         if plant.integrating:   # y_final = b r (independent of kp) or d/kp
@@ -1012,10 +1163,60 @@ def simulate_sensitivity(
             den = 1.0 + k * pid.kp
             dyf[gains.index("kp")] = (k * pid.b * size / den**2 if scenario == "setpoint"
                                       else -k * k * size / den**2)
-    resp = Response(t=t, y=Y[:, 0], dy=DY[:, 0], u=U[:, 0], r=r0, d=d0, y_final=y_final,
-                    scenario=scenario, model="exact-delay", k=k)
-    return resp, Sensitivity(gains=tuple(gains), dy=Y[:, 1:], ddy=DY[:, 1:], du=U[:, 1:],
-                             dy_final=dyf)
+    return dyf
+
+
+def _sensitivity_with_tf(plant: Plant, pid: PID, gains: tuple[str, ...], horizon: float,
+                         scenario: str, size: float, step: float | None,
+                         filter_n: float | None) -> tuple[Response, Sensitivity]:
+    """:func:`simulate_sensitivity` with a tf column (``"tf"`` in ``gains``, or the chain
+    rule of ``filter_n``); arguments checked by the caller."""
+    kp, kd, tf = pid.kp, pid.kd, pid.tf
+    if not (tf > 0.0 and kd != 0.0):
+        raise ParameterError(f"pid: a sensitivity in tf needs a filtered derivative (tf > 0, "
+                             f"kd != 0), got kd = {kd:g}, tf = {tf:g}")
+    if filter_n is not None:
+        N = real_number(filter_n)
+        if N is None or not (math.isfinite(N) and N > 0.0) or kp == 0.0 \
+                or not math.isclose(tf, kd / (N * kp), rel_tol=1e-12):
+            raise ParameterError(f"filter_n: must be N > 0 with the pid's tf = kd/(N kp), got "
+                                 f"N = {filter_n!r}, tf = {tf:g}, kd/kp = {kd / kp if kp else 0:g}")
+    base = tuple(g for g in gains if g != "tf")
+    real = _plant_data(plant)[0]
+    nz = real.order + 2
+    C, D = real.C, float(real.D)
+    r0 = size if scenario == "setpoint" else 0.0
+    d0 = size if scenario == "disturbance" else 0.0
+    # rows of the gains (as simulate_sensitivity's), then tf's: d(Cu, Dr, Ew)/d(tf) of
+    # the filtered derivative's -kd/tf (C x + F), kd c/tf r and -kd/tf D w
+    rows = {"kp": (np.concatenate([-C, [0.0, 0.0]]), pid.b, -D),
+            "ki": (np.concatenate([np.zeros(real.order), [1.0, 0.0]]), 0.0, 0.0),
+            "kd": (np.concatenate([-C, [0.0, -1.0]]) / tf, pid.c / tf, -D / tf),
+            "tf": (np.concatenate([C, [0.0, 1.0]]) * (kd / tf**2), -kd * pid.c / tf**2,
+                   kd * D / tf**2)}
+    cols = (*base, "tf")
+    dCu = np.array([rows[g][0] for g in cols]).reshape(len(cols), nz)
+    dDr = np.array([rows[g][1] for g in cols], dtype=float)
+    dEw = np.array([rows[g][2] for g in cols], dtype=float)
+    predict_work(plant, pid, horizon, step, len(cols), None, check=True)
+    t, Y, DY, U, _ = _exact_run(plant, pid, horizon, r0, d0, step, True, dCu, dDr, dEw,
+                                with_tf=True)
+    dy, ddy, du = Y[:, 1:], DY[:, 1:], U[:, 1:]
+    dyf = _final_slopes(plant, pid, cols, scenario, size)
+    if filter_n is not None:
+        # total derivatives along tf = kd/(N kp): the tf column times dtf/dkp, dtf/dkd
+        slope = {"kp": -tf / kp, "kd": tf / kd}
+        for i, g in enumerate(base):
+            if g in slope:
+                dy[:, i] = dy[:, i] + slope[g] * dy[:, -1]
+                ddy[:, i] = ddy[:, i] + slope[g] * ddy[:, -1]
+                du[:, i] = du[:, i] + slope[g] * du[:, -1]
+    keep = [cols.index(g) for g in gains]
+    resp = Response(t=t, y=Y[:, 0], dy=DY[:, 0], u=U[:, 0], r=r0, d=d0,
+                    y_final=steady_state(plant, pid, scenario, size), scenario=scenario,
+                    model="exact-delay", k=plant.k)
+    return resp, Sensitivity(gains=tuple(gains), dy=dy[:, keep], ddy=ddy[:, keep],
+                             du=du[:, keep], dy_final=dyf[keep])
 
 
 def _cut(t: np.ndarray, y: np.ndarray, dy: np.ndarray, u: np.ndarray, horizon: float):

@@ -43,6 +43,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ..analysis import hermite
+from ..analysis.budget import dense_interval
 from ..analysis.frequency import FrequencyMetrics, frequency_metrics
 from ..analysis.metrics import Metrics, integral_criteria, step_metrics
 from ..analysis.simulation import (
@@ -50,6 +51,7 @@ from ..analysis.simulation import (
     Sensitivity,
     simulate,
     simulate_sensitivity,
+    simulation_size,
     steady_input,
 )
 from ..errors import ParameterError
@@ -63,7 +65,7 @@ from .scaling import Scaling
 __all__ = ["N_PEAK_SAMPLES", "N_PEAK_BLOCKS", "BLOCK_SAMPLES_MAX", "N_MS_SAMPLES",
     "N_U_SAMPLES", "MAX_ITER_EXACT", "MAX_ITER_FD", "SCALE_FLOOR", "AT_LOWER", "RESTART_STATUSES",
     "SLSQP_RESTARTS", "ABS_EPS", "OVERSHOOT_SLACK", "POLISH_ROWS", "PolishResult", "PolishRows",
-    "exact_gradients_available", "feedthrough_row", "polish"]
+    "EXACT_FILTER_N", "KD_FLOOR", "exact_gradients_available", "feedthrough_row", "polish"]
 
 
 #: Overshoot: the step peaks constrained (the largest ones) by the finite-difference
@@ -109,13 +111,38 @@ class PolishResult:
     gradients: str   # "exact" or "finite differences"
 
 
+#: Exact gradients for tf = kd/(N kp) too (the chain rule through tf,
+#: :func:`~optune.analysis.simulation.simulate_sensitivity` with ``filter_n``). Off: the
+#: polish of such a filter stays on finite differences, whose optimum the shipped results
+#: hold (issue 22: the exact polish moves it by more than the golden files' 1e-9, see
+#: docs/benchmarks.md).
+EXACT_FILTER_N = False
+#: ... and then kd >= KD_FLOOR x its upper bound (tf > 0 everywhere).
+KD_FLOOR = 1e-9
+
+
+def _n_filter(spec: TuneSpec) -> bool:
+    """True for a derivative with tf = kd/(N kp) (the filter moves with the gains)."""
+    return spec.structure.has_d and spec.tf is None
+
+
 def exact_gradients_available(plant: Plant, spec: TuneSpec) -> bool:
     """True if the polish can use exact gradients for ``spec`` on ``plant``: a delay, a
-    fixed derivative filter (or none) and only constraints with exact rows
-    (:data:`POLISH_ROWS`)."""
+    fixed derivative filter (or none; or tf = kd/(N kp) with :data:`EXACT_FILTER_N`) and
+    only constraints with exact rows (:data:`POLISH_ROWS`)."""
     return (plant.theta > 0.0
             and all(POLISH_ROWS[c.key].exact for c, _ in spec.constraints.given())
-            and not (spec.structure.has_d and spec.tf is None))
+            and not (_n_filter(spec) and not EXACT_FILTER_N))
+
+
+def _n_filter_exact(plant: Plant, pid0: PID, spec: TuneSpec, horizon: float) -> bool:
+    """The exact gradients of tf = kd/(N kp) at ``pid0``: a derivative (kd > 0, so that
+    tf > 0) and a delay interval the tf sensitivity can march densely (twice the
+    states, :func:`~optune.analysis.budget.dense_interval`)."""
+    if pid0.kd <= 0.0 or pid0.kp == 0.0:
+        return False
+    n1 = simulation_size(plant, pid0, horizon).interval_nodes
+    return dense_interval(n1, 2 * (plant.order + 2))
 
 
 def feedthrough_row(plant: Plant, spec: TuneSpec) -> np.ndarray | None:
@@ -282,6 +309,8 @@ def _sensitivity_rows(x: _Loop, limit: float, exact: bool) -> list[_Block]:
     mag2 = np.abs(one_l) ** 2
     sel = np.argsort(mag2)[:N_MS_SAMPLES]
     dC = {"kp": np.ones_like(jw), "ki": 1.0 / jw, "kd": jw / (pid.tf * jw + 1.0)}
+    if _n_filter(x.spec):
+        dC = _chain_tf(pid, dC, -pid.kd * jw**2 / (pid.tf * jw + 1.0) ** 2)
     return [(mag2[sel] * ms_lim**2 - 1.0,
              np.stack([2.0 * ms_lim**2 * np.real(np.conj(one_l[sel]) * dC[n][sel] * Gp[sel])
                        for n in x.spec.gain_names], axis=1))]
@@ -330,10 +359,23 @@ def _timed_rows(get: Callable[[Metrics], float], setpoint: bool
 
 
 def _dC(x: _Loop, w: np.ndarray) -> np.ndarray:
-    """dC/d(gain) at w, one column per gain of the spec (the filter held fixed)."""
+    """dC/d(gain) at w, one column per gain of the spec (the filter held fixed, or moving
+    as tf = kd/(N kp): :func:`_chain_tf`)."""
     jw = 1j * w
     d = {"kp": np.ones_like(jw), "ki": 1.0 / jw, "kd": jw / (x.pid.tf * jw + 1.0)}
+    if _n_filter(x.spec):
+        d = _chain_tf(x.pid, d, -x.pid.kd * jw**2 / (x.pid.tf * jw + 1.0) ** 2)
     return np.stack([d[n] for n in x.spec.gain_names], axis=1)
+
+
+def _chain_tf(pid: PID, d: dict[str, np.ndarray], d_tf: np.ndarray) -> dict[str, np.ndarray]:
+    """Derivatives at fixed tf ``d`` made total along tf = kd/(N kp): d/dkp - (tf/kp)
+    d/dtf, d/dkd + (tf/kd) d/dtf (``d_tf``: the derivative in tf)."""
+    out = dict(d)
+    out["kp"] = d["kp"] - pid.tf / pid.kp * d_tf
+    if "kd" in d:
+        out["kd"] = d["kd"] + pid.tf / pid.kd * d_tf
+    return out
 
 
 def _peak_rows(x: _Loop, exact: bool, value: Callable[[np.ndarray, np.ndarray], np.ndarray],
@@ -389,6 +431,10 @@ def _control_sensitivity_rows(x: _Loop, limit: float, exact: bool) -> list[_Bloc
     if not exact:
         return out + [(g, None)]
     dc = {"kp": 1.0, "ki": 0.0, "kd": 1.0 / pid.tf if pid.tf > 0.0 else 0.0}
+    if _n_filter(x.spec) and pid.tf > 0.0:    # kp + kd/tf = (1 + N) kp
+        dc = {n: float(np.real(v)) for n, v in _chain_tf(
+            pid, {n: np.array(v) for n, v in dc.items()},
+            np.array(-pid.kd / pid.tf**2)).items()}
     G = np.array([[-math.copysign(1.0, c_inf) * dc[n] / m for n in x.spec.gain_names]])
     return out + [(g, G)]
 
@@ -473,11 +519,14 @@ def _exact_terms(plant: Plant, pid: PID, spec: TuneSpec, horizon: float,
     """Objective, its gradient, constraints g >= 0 and their Jacobian, in plant gains."""
     gains = spec.gain_names
     resp: dict[str, tuple[Response, Sensitivity]] = {}
+    # tf = kd/(N kp): total derivatives through the moving filter (the chain rule)
+    n_f = spec.filter_n if _n_filter(spec) else None
     if spec.simulates_setpoint:
-        resp["setpoint"] = simulate_sensitivity(plant, pid, gains, horizon, scenario="setpoint")
+        resp["setpoint"] = simulate_sensitivity(plant, pid, gains, horizon, scenario="setpoint",
+                                                filter_n=n_f)
     if "disturbance" in spec.scenarios:
         resp["disturbance"] = simulate_sensitivity(plant, pid, gains, horizon,
-                                                   scenario="disturbance")
+                                                   scenario="disturbance", filter_n=n_f)
     terms = {s: _criterion(spec, *resp[s]) for s in resp if s in spec.scenarios}
     if spec.scenario == "both":
         ws, wd = spec.weights
@@ -551,6 +600,13 @@ def polish(plant: Plant, pid0: PID, spec: TuneSpec, J0: float, *,
         t >= J_p for every plant).
     """
     gains = spec.gain_names
+    if _n_filter(spec) and EXACT_FILTER_N:
+        # the exact gradients of tf = kd/(N kp) need tf > 0: kd starts and stays above
+        # KD_FLOOR of its upper bound (a start without derivative action, a PI rule's)
+        lower = np.array(lower, dtype=float)
+        lower[-1] = max(lower[-1], KD_FLOOR * float(upper[-1]))
+        if pid0.kd < lower[-1]:
+            pid0 = spec.pid_from(pid0.kp, pid0.ki, SCALE_FLOOR * float(upper[-1]))
     x0 = np.array([getattr(pid0, n) for n in gains], dtype=float)
     # signed scale: v = x / scale is 1 at the start for either sign of k; a start on (or
     # next to) its lower bound, e.g. kp ~ 0, is scaled by SCALE_FLOOR x its upper bound
@@ -561,7 +617,8 @@ def polish(plant: Plant, pid0: PID, spec: TuneSpec, J0: float, *,
     scale = np.where(x0 == 0, sgn * 1e-3, np.where(at_lower, sgn * floor, x0))
     H = spec.horizon_for(plant)
     plants = (plant, *others)
-    exact = all(exact_gradients_available(q, spec) for q in plants)
+    exact = all(exact_gradients_available(q, spec) for q in plants) and (
+        not _n_filter(spec) or all(_n_filter_exact(q, pid0, spec, H) for q in plants))
     w = np.array([1.0] + [0.0] * len(others) if weights is None else weights, dtype=float)
     if w.size != len(plants):
         raise ParameterError(f"weights: must have one per plant ({len(plants)}), got {w.size}")
