@@ -13,8 +13,10 @@
    (no CasADi): Nelder-Mead on the ITAE with a quadratic overshoot penalty, from the
    improved-SIMC PID start; its time and objective as ratios to tune's;
 4. one line per plant class beyond the FOPTD (the shipped configs/soptd.yaml,
-   iptd_level.yaml, rhp_zero.yaml): first call and warm-cache median, and the ratio of
-   that median to the paper config's warm median in the same run;
+   lag_dominant.yaml, iptd_level.yaml, rhp_zero.yaml): first call, warm-cache medians of
+   wall and CPU time, and the ratio of the CPU median to the paper config's in the same
+   run; for a filter tf = kd/(N kp) also with the exact polish through tf
+   (``exact_polish.EXACT_FILTER_N``, off by default) and how far it moves the optimum;
 5. the paper config as deployed (issue 21): sampled at 0.05 s, and sampled with the
    output limited to [-2, 2] and back-calculation by rule (target: warm <= 1 s), with
    the ratio to the continuous tune of the same run.
@@ -76,6 +78,25 @@ def timed(fn, repeats: int) -> tuple[list[float], object]:
         out = fn()
         times.append(time.perf_counter() - t0)
     return times, out
+
+
+def _polish_kind(status: str) -> str:
+    """How a result's polish ran, from its status text."""
+    for kind in ("exact gradients", "finite differences"):
+        if kind in status:
+            return kind
+    return "none kept"
+
+
+def timed_cpu(fn, repeats: int) -> tuple[list[float], list[float], object]:
+    """Wall and CPU seconds (this process) of each of ``repeats`` calls, and the last result."""
+    walls, cpus, out = [], [], None
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        out = fn()
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return walls, cpus, out
 
 
 def fmt(times: list[float]) -> str:
@@ -225,18 +246,42 @@ def main(argv: list[str] | None = None) -> int:
                   "flatters it)")
     # 4. the other plant classes
     if not a.no_classes:
-        print("\n4. other plant classes (shipped configs), incl. exact verification")
-        for name in ("soptd", "iptd_level", "rhp_zero"):
+        print("\n4. other plant classes (shipped configs), incl. exact verification; warm "
+              "medians of wall and CPU time, ratios to the paper config's warm tune (CPU)")
+        _, cpus_p, _ = timed_cpu(lambda: tune_config(cfg), a.repeats)
+        cpu_p = statistics.median(cpus_p)
+        print(f"   paper.yaml       warm CPU median {cpu_p:.3f} s (the reference)")
+        for name in ("soptd", "lag_dominant", "iptd_level", "rhp_zero"):
             cfg_c = load_config(ROOT / "configs" / f"{name}.yaml")
             t0 = time.perf_counter()
             tune_config(cfg_c)
             t_c = time.perf_counter() - t0
-            times_c, res_c = timed(lambda cfg_c=cfg_c: tune_config(cfg_c), a.repeats)
-            med_c = statistics.median(times_c)
+            times_c, cpus_c, res_c = timed_cpu(lambda cfg_c=cfg_c: tune_config(cfg_c), a.repeats)
+            med_c = statistics.median(cpus_c)
             print(f"   {name + '.yaml':16s} {cfg_c.plant.describe()}: first {t_c:.2f} s; "
-                  f"warm {fmt(times_c)}; {med_c / med:.1f}x the paper's; verified "
-                  f"{res_c.verified}, {res_c.spec.criterion.upper()} "
-                  f"{res_c.objective_exact:.6g}, Padé({res_c.pade_order})")
+                  f"warm {fmt(times_c)}; CPU median {med_c:.3f} s = {med_c / cpu_p:.1f}x the "
+                  f"paper's; verified {res_c.verified}, {res_c.spec.criterion.upper()} "
+                  f"{res_c.objective_exact:.9g}, Padé({res_c.pade_order}), polish: "
+                  f"{_polish_kind(res_c.status)}")
+            if res_c.spec.structure.has_d and res_c.spec.tf is None:
+                # tf = kd/(N kp): the exact polish through tf (off by default, issue 22)
+                from optune.tuning import exact_polish
+                exact_polish.EXACT_FILTER_N = True
+                try:
+                    tune_config(cfg_c)
+                    times_e, cpus_e, res_e = timed_cpu(lambda cfg_c=cfg_c: tune_config(cfg_c),
+                                                       a.repeats)
+                finally:
+                    exact_polish.EXACT_FILTER_N = False
+                med_e = statistics.median(cpus_e)
+                moved = max(abs(getattr(res_e.pid, g) / getattr(res_c.pid, g) - 1.0)
+                            for g in ("kp", "ki", "kd") if getattr(res_c.pid, g) != 0.0)
+                print(f"   {'':16s} with EXACT_FILTER_N (chain rule through tf): warm "
+                      f"{fmt(times_e)}; CPU median {med_e:.3f} s = {med_e / cpu_p:.1f}x the "
+                      f"paper's ({med_c / med_e:.1f}x faster); verified {res_e.verified}, "
+                      f"{res_e.spec.criterion.upper()} {res_e.objective_exact:.9g} "
+                      f"({res_e.objective_exact / res_c.objective_exact - 1.0:+.1e}), gains "
+                      f"moved by {moved:.1e} (relative)")
     # 5. the controller as deployed (issue 21)
     if not a.no_deployed:
         print("\n5. the paper config as deployed (Ts = 0.05 s), incl. the exact hybrid "
