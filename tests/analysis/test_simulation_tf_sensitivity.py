@@ -17,11 +17,13 @@ import pytest
 from optune.analysis.simulation import simulate, simulate_sensitivity
 from optune.errors import ParameterError
 from optune.model.controller import PID
-from optune.model.plants import FOPTD, SOPTD, RationalPlant
+from optune.model.plants import FOPTD, IPTD, SOPTD, RationalPlant
 
 PLANTS = {
     "foptd": FOPTD(1.0, 1.0, 0.3),
     "soptd": SOPTD(1.0, (10.0, 2.0), delay=1.0),
+    "underdamped": SOPTD(1.0, natural_period=4.0, damping=0.5, delay=1.0),
+    "iptd": IPTD(0.5, 0.4),
     "rhp-zero": RationalPlant([-0.5, 1.0], [2.0, 3.0, 1.0], 0.5),
     "biproper": RationalPlant([0.5, 0.8, 1.0], [2.0, 3.0, 1.0], 0.5),   # D = 0.25
 }
