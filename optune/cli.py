@@ -21,8 +21,8 @@ Commands
     integrator, its lag with ``--lag``) to a step test (CSV or TSV with a header; time in
     seconds, ``--time-unit``, or ISO date-times; a repeated stamp is one instant), print
     the fit and write DIR (default ``out/<data stem>``): ``fit.json``, ``config.yaml``
-    (T, default a template for the plant's class, with the fitted plant and, for a
-    FOPTD, its uncertainty box, ready for ``optune tune``; ``controller.sample_time`` the
+    (T, default a template for the plant's class, with the fitted plant and its
+    uncertainty box, ready for ``optune tune``; ``controller.sample_time`` the
     data's sampling interval, a suggestion said so in a comment; with ``--input-range``,
     the actuator's range in input units, ``controller.output_limits`` about the input
     before the step and back-calculation anti-windup) and ``fit.png``. Bad data or a bad
@@ -258,8 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "delay continuous, the initial state estimated) with confidence intervals "
                     "that allow for correlated residuals; write a config ready for 'optune "
                     "tune'.",
-        epilog="writes DIR/fit.json, config.yaml (plant, and for a FOPTD plant.uncertainty, "
-               "from the fit; controller.sample_time the data's sampling interval, a "
+        epilog="writes DIR/fit.json, config.yaml (plant and plant.uncertainty from the "
+               "fit; controller.sample_time the data's sampling interval, a "
                "suggestion; with --input-range, controller.output_limits) and fit.png. "
                "Exit 0 fitted and identified; 1 not identified (a gain against the data's "
                "steady change, a lag slower than the record, a "
@@ -598,7 +598,6 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         deployed_notes,
         fit_config,
         fit_dict,
-        robust_note,
     )
     from .io.format import dumps_json
     from .io.plot import figure_bytes
@@ -643,9 +642,6 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         say(f"writing {out}")
         paths = dest.publish(_bytes_writer(files), FIT_FILES)
     _out(_wrapped(fit.summary()))
-    note = robust_note(fit)
-    if note is not None and "config.yaml" in files:
-        _out(_wrapped(f"  note: {note}"))
     for text in notes.values():
         _out(_wrapped(f"  note: config.yaml controller.{text}"))
     for text in range_warnings:

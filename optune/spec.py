@@ -43,7 +43,6 @@ from .model.plants import (
     PlantBox,
     RationalPlant,
     is_plant,
-    plant_kind,
 )
 from .model.plants import KINDS as PLANT_KINDS
 from .validation import (
@@ -128,8 +127,8 @@ PLANT_OPTIONAL: Mapping[str, tuple[str, ...]] = MappingProxyType({
 PLANT_SHAPES: Mapping[str, tuple[tuple[str, ...], ...]] = MappingProxyType({
     "soptd": (("time_constants",), ("natural_period", "damping")),
 })
-#: The plant types robust tuning (``plant.uncertainty``, ``plants``) serves.
-ROBUST_TYPES: tuple[str, ...] = ("foptd",)
+#: The plant types robust tuning (``plant.uncertainty``, ``plants``) serves: every type.
+ROBUST_TYPES: tuple[str, ...] = PLANT_TYPES
 
 # ============================================================================ the constraints
 #: A constraint's sense: an upper limit (``<=``) or a lower limit (``>=``).
@@ -617,35 +616,37 @@ def _check_uncertainty(value: Any, names: Naming) -> Uncertainty:
     if isinstance(value, Uncertainty):
         return value
     if not isinstance(value, Mapping):
-        raise names.error(f"{names('uncertainty')}: must be a mapping of gain, "
-                          f"time_constant, delay (and grid), got {show_value(value)}")
-    unknown = [k for k in value if k not in (*UNCERTAIN, "grid")]
+        raise names.error(f"{names('uncertainty')}: must be a mapping of the plant's numeric "
+                          f"fields (and grid), got {show_value(value)}")
+    unknown = [k for k in value if not isinstance(k, str)
+               or not (k == "grid" or k in UNCERTAIN or _field_key(k))]
+    lists = [k for k in unknown if k in ("time_constants", "num", "den")]
+    if lists:
+        raise names.error(f"{names('uncertainty')}.{lists[0]}: a list; give its items by "
+                          f"index ({lists[0]}.0, {lists[0]}.1, ...)")
     if unknown:
         raise names.error(f"{names('uncertainty')}: unknown key {show_value(unknown[0])}; "
-                          f"valid keys are: {', '.join((*UNCERTAIN, 'grid'))}")
+                          f"valid keys are {_uncertainty_keys()}")
     return Uncertainty(**dict(value), names=names)
 
 
-def _check_plants(value: Any, name: str, error: type[ParameterError]) -> tuple[FOPTD, ...]:
-    """Extra plants (operating points): FOPTDs or mappings {gain, time_constant, delay}
-    (:func:`check_plant` with the robust types only)."""
+def _check_plants(value: Any, name: str, error: type[ParameterError]) -> tuple[Plant, ...]:
+    """Extra plants (operating points): plants, or mappings of a plant's keys
+    (:func:`check_plant`; without ``type``, of an FOPTD); that they are of the nominal's
+    class is :func:`check_robust_plant`'s."""
     if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence):
-        raise error(f"{name}: must be a list of plants {{gain, time_constant, delay}}, "
+        raise error(f"{name}: must be a list of plants (each a mapping of the plant's keys), "
                     f"got {show_value(value)}")
     out = []
     for i, item in enumerate(value):
         where = f"{name}[{i}]"
-        if PlantBox.serves(item):
+        if is_plant(item):
             out.append(item)
             continue
-        if is_plant(item):
-            raise error(f"{where}: {_robust_only(plant_kind(item))}")
         if not isinstance(item, Mapping):
-            raise error(f"{where}: must be a plant {{gain, time_constant, delay}}, "
+            raise error(f"{where}: must be a plant (a mapping of the plant's keys), "
                         f"got {show_value(item)}")
-        plant = check_plant(item, where, error, types=ROBUST_TYPES)
-        assert PlantBox.serves(plant)   # a robust type
-        out.append(plant)
+        out.append(check_plant(item, where, error))
     return tuple(out)
 
 
@@ -663,11 +664,6 @@ def _check_numbers(value: Any, name: str, rule: str | None, length: int | None,
     if rule is None:
         return tuple(check_finite(v, f"{name}.{i}", error=error) for i, v in enumerate(value))
     return tuple(check_number(v, f"{name}.{i}", rule, error) for i, v in enumerate(value))
-
-
-def _robust_only(kind: str) -> str:
-    return (f"only for type {' or '.join(ROBUST_TYPES)} (robust tuning of {kind} plants is "
-            "not supported yet)")
 
 
 def _other_types(keys: Sequence[Any], kind: str) -> str:
@@ -696,11 +692,10 @@ def check_plant(value: Any, where: str = "plant", error: type[ParameterError] = 
     error : type
         The exception raised (:class:`~optune.errors.ConfigError` for a config).
     types : sequence of str
-        The types allowed here (``plants:`` takes the :data:`ROBUST_TYPES`).
+        The types allowed here (every type by default).
     siblings : sequence of str
         Other keys of the mapping that are not the plant's (a config's ``plant`` section
-        holds ``uncertainty`` and ``units``); ``uncertainty`` is refused for a type
-        robust tuning does not serve, unless null.
+        holds ``uncertainty`` and ``units``).
 
     Returns
     -------
@@ -720,13 +715,9 @@ def check_plant(value: Any, where: str = "plant", error: type[ParameterError] = 
     if "type" in value:
         kind = check_choice(value["type"], f"{where}.type", PLANT_TYPES, error)
     if kind not in types:
-        raise error(f"{where}.type: {_robust_only(kind)}")
+        raise error(f"{where}.type: must be one of {', '.join(types)} here, got {kind}")
     keys = PLANT_KEYS[kind]
-    robust = kind in ROBUST_TYPES
-    shared = tuple(k for k in siblings if robust or k != "uncertainty")
-    if not robust and "uncertainty" in siblings and value.get("uncertainty") is not None:
-        raise error(f"{where}.uncertainty: {_robust_only(kind)}")
-    allowed = (*keys, *shared, "type")
+    allowed = (*keys, *siblings, "type")
     unknown = [k for k in value if k not in allowed and k not in siblings]
     if unknown:
         listed = "valid keys are" if kind == PLANT_TYPES[0] else f"valid keys for type {kind} are"
@@ -764,24 +755,34 @@ def check_plant(value: Any, where: str = "plant", error: type[ParameterError] = 
 
 def check_robust_plant(plant: Plant, uncertainty: Any, plants: Sequence[Any],
                        names: Naming | None = None) -> None:
-    """Refuse robust tuning (an uncertainty box, extra plants) around a plant of a type it
-    does not serve yet (:data:`ROBUST_TYPES`).
+    """Refuse extra plants (operating points) that are not of the nominal ``plant``'s class
+    and family (:meth:`~optune.model.plants.Plant.family`: the tuner solves every plant of
+    the set in one NLP of the nominal's form). Every class serves robust tuning
+    (:data:`ROBUST_TYPES`); ``uncertainty`` is checked against the plant by
+    :meth:`Uncertainty.box`.
 
     Raises
     ------
     ParameterError
-        Of class ``names.error``: ``uncertainty: only for type foptd (robust tuning of
-        soptd plants is not supported yet)`` (``plant.uncertainty`` from a config), or
-        the same for ``plants``.
+        Of class ``names.error``: ``plants[0]: must be a plant of the nominal's type soptd
+        (...), got type foptd`` (``plants[0]`` from a config too), or the same for another
+        order, integrator or feedthrough of a transfer function.
     """
     names = PYTHON if names is None else names
-    kind = plant_kind(plant)
-    if kind in ROBUST_TYPES:
-        return
-    if uncertainty is not None:
-        raise names.error(f"{names('uncertainty')}: {_robust_only(kind)}")
-    if plants:
-        raise names.error(f"{names('plants')}: {_robust_only(kind)}")
+    family = plant.family()
+    for i, q in enumerate(plants):
+        if not is_plant(q):
+            continue
+        where = f"{names('plants')}[{i}]"
+        if q.kind != plant.kind:
+            raise names.error(f"{where}: must be a plant of the nominal's type {plant.kind} "
+                              f"(extra plants share its class), got type {q.kind}")
+        if q.family() != family:
+            raise names.error(
+                f"{where}: must have the nominal's order {plant.order}, "
+                f"{'an' if plant.integrating else 'no'} integrator and "
+                f"{'a' if family[3] else 'no'} feedthrough (extra plants share its "
+                f"form), got {q.describe()}")
 
 
 # ============================================================================ cross-field rules
@@ -939,41 +940,79 @@ def check_implementation(values: Mapping[str, Any], names: Naming = PYTHON) -> N
 
 # ============================================================================ the spec
 
+def _field_key(key: str) -> bool:
+    """True if ``key`` names a numeric field of some plant class (``gain``,
+    ``time_constants.0``, ``num.1``): a key of :data:`PLANT_KEYS`, a list's item by index."""
+    base, dot, index = key.partition(".")
+    lists = {"time_constants", "num", "den"}
+    if not any(base in keys for keys in PLANT_KEYS.values()):
+        return False
+    if not dot:
+        return base not in lists
+    return base in lists and index.isdigit() and str(int(index)) == index
+
+
+def _uncertainty_keys(plant: Plant | None = None) -> str:
+    """The keys ``plant.uncertainty`` takes (of ``plant``'s class; of any class)."""
+    if plant is not None:
+        return ", ".join((*plant.fields(), "grid"))
+    return "the numeric fields of the plant's type (gain, time_constant, delay; " \
+        "time_constants.0, natural_period, damping, num.0, den.1, ...) and grid"
+
+
 @dataclass(frozen=True, init=False)
 class Uncertainty:
-    """How far the real plant may be from the model: an interval per parameter.
+    """How far the real plant may be from the model: an interval per numeric field.
 
     Parameters
     ----------
     gain, time_constant, delay : float, (float, float) or None
         A relative +- r (0 <= r < 1: the parameter in [x (1 - r), x (1 + r)] of the
-        nominal value x, by magnitude for a negative gain), an absolute [lo, hi] (in the
+        nominal value x, by magnitude for a negative value), an absolute [lo, hi] (in the
         parameter's units, containing the nominal value) or None (certain).
     grid : int
         Points per uncertain parameter of the grid searched for the worst plant, >= 5;
         the grid has at most :data:`MAX_GRID_POINTS` plants.
+    **others : float, (float, float) or None
+        The same for any other numeric field of a plant class by its path
+        (:meth:`~optune.model.plants.Plant.fields`: ``time_constants.0``,
+        ``natural_period``, ``damping``, ``num.1``, ``den.2``; ``gain``, ``delay`` and an
+        IPTD's ``time_constant`` as above). Which fields the plant has is checked by
+        :meth:`box`.
 
     Raises
     ------
     ParameterError
         ``uncertainty.<name>: ...`` (``plant.uncertainty.<name>`` from a config) for a
-        value that is not allowed; :meth:`box` checks the intervals against the plant.
+        value that is not allowed, or a key that is no plant's field; :meth:`box` checks
+        the keys and intervals against the plant.
     """
 
     gain: float | tuple[float, float] | None
     time_constant: float | tuple[float, float] | None
     delay: float | tuple[float, float] | None
     grid: int
+    others: tuple[tuple[str, float | tuple[float, float]], ...]
 
     def __init__(self, gain: float | Sequence[float] | None = None,
                  time_constant: float | Sequence[float] | None = None,
                  delay: float | Sequence[float] | None = None, grid: int = GRID_POINTS, *,
-                 names: Naming | None = None) -> None:
+                 names: Naming | None = None, **others: float | Sequence[float] | None
+                 ) -> None:
         names = PYTHON if names is None else names
         given = {"gain": gain, "time_constant": time_constant, "delay": delay}
         for key, value in given.items():
             object.__setattr__(self, key,
                                check_field(f"uncertainty.{key}", value, names))
+        extra = []
+        for key, value in others.items():
+            where = f"{names('uncertainty')}.{key}"
+            if not _field_key(key):
+                raise names.error(f"{names('uncertainty')}: unknown key {show_value(key)}; "
+                                  f"valid keys are {_uncertainty_keys()}")
+            if value is not None:
+                extra.append((key, _check_range(value, where, names.error)))
+        object.__setattr__(self, "others", tuple(extra))
         object.__setattr__(self, "grid", check_field("uncertainty.grid", grid, names))
         m = len(self.uncertain)
         if self.grid ** m > MAX_GRID_POINTS:
@@ -982,64 +1021,92 @@ class Uncertainty:
                 f"uncertain parameters make {self.grid ** m} plants, above the limit of "
                 f"{MAX_GRID_POINTS}; use grid <= {int(MAX_GRID_POINTS ** (1 / m) + 1e-9)}")
 
-    @property
-    def uncertain(self) -> tuple[str, ...]:
-        """The parameters (YAML names) with a non-degenerate interval."""
-        out = []
+    def given(self) -> dict[str, float | tuple[float, float]]:
+        """Every given interval by its field path (``gain``, ``time_constant``,
+        ``delay`` first, then the others as given)."""
+        out: dict[str, float | tuple[float, float]] = {}
         for key in UNCERTAIN:
             v = getattr(self, key)
-            if v is None or v == 0.0 or (isinstance(v, tuple) and v[0] == v[1]):
-                continue
-            out.append(key)
-        return tuple(out)
+            if v is not None:
+                out[key] = v
+        out.update(self.others)
+        return out
+
+    @property
+    def uncertain(self) -> tuple[str, ...]:
+        """The parameters (field paths) with a non-degenerate interval."""
+        return tuple(key for key, v in self.given().items()
+                     if not (v == 0.0 or (isinstance(v, tuple) and v[0] == v[1])))
 
     def box(self, plant: Plant, names: Naming | None = None) -> PlantBox:
-        """The box of plants around ``plant`` (its nominal model).
+        """The box of plants around ``plant`` (its nominal model), of its class.
 
         Raises
         ------
         ParameterError
-            An absolute range that does not contain the nominal value, a gain range that
-            contains 0, a time constant range reaching 0 or a delay range below 0 (named
-            as ``names`` names the field); a plant of a type robust tuning does not
-            serve (:func:`check_robust_plant`).
+            A key that is not a numeric field of the plant's class (the message lists
+            them) or an index out of range, an absolute range that does not contain the
+            nominal value, a range whose end leaves the class (a time constant reaching
+            0, a delay below 0), a range containing 0 where the class refuses 0 (a gain),
+            or a corner of the box that leaves the class (an unstable transfer function:
+            the corner named by its fields); named as ``names`` names the field.
         """
         names = PYTHON if names is None else names
-        check_robust_plant(plant, self, (), names)
-        assert PlantBox.serves(plant)   # check_robust_plant refused the others
-        iv: dict[str, tuple[float, float]] = {}
-        for key, attr in UNCERTAIN.items():
-            x = getattr(plant, attr)
-            v = getattr(self, key)
-            where = names(f"uncertainty.{key}")
-            if v is None:
-                lo = hi = x
-            elif isinstance(v, tuple):
+        fields_ = plant.fields()
+        ranges: dict[str, tuple[float, float]] = {}
+        for key, v in self.given().items():
+            where = f"{names('uncertainty')}.{key}"
+            if key not in fields_:
+                base, dot, _ = key.partition(".")
+                items = [f for f in fields_ if f.partition(".")[0] == base and "." in f]
+                if dot and items:
+                    raise names.error(f"{where}: index out of range; type {plant.kind} has "
+                                      f"{', '.join(items)}")
+                raise names.error(f"{where}: not a numeric field of type {plant.kind}; "
+                                  f"valid keys are {_uncertainty_keys(plant)}")
+            x = fields_[key]
+            if isinstance(v, tuple):
                 lo, hi = v
                 if not lo <= x <= hi:
                     raise names.error(f"{where}: the range [{lo:g}, {hi:g}] must contain the "
                                       f"nominal value {x:g}")
             else:
                 lo, hi = x - v * abs(x), x + v * abs(x)
-            if key == "gain" and lo <= 0.0 <= hi and lo < hi:
+            rule = _FIELD_RULES.get(key.partition(".")[0])
+            if rule == "non-zero" and lo <= 0.0 <= hi and lo < hi:
                 raise names.error(f"{where}: the range [{lo:g}, {hi:g}] must not contain 0 "
                                   "(the loop would change sign)")
-            if key == "time_constant" and not lo > 0.0:
-                raise names.error(f"{where}: the range must stay > 0 s, got lo = {lo:g}")
-            if key == "delay" and not lo >= 0.0:
-                raise names.error(f"{where}: the range must stay >= 0 s, got lo = {lo:g}")
-            iv[attr] = (lo, hi)
-        return PlantBox(plant, k=iv["k"], tau=iv["tau"], theta=iv["theta"])
+            unit = " s" if plant.is_time(key) else ""
+            if rule == "> 0" and not lo > 0.0:
+                raise names.error(f"{where}: the range must stay > 0{unit}, got lo = {lo:g}")
+            if rule == ">= 0" and not lo >= 0.0:
+                raise names.error(f"{where}: the range must stay >= 0{unit}, got lo = {lo:g}")
+            ranges[key] = (lo, hi)
+        top = names("uncertainty")
+        try:
+            return PlantBox(plant, ranges=ranges,
+                            names=lambda path: top if path is None else f"{top}.{path}")
+        except ParameterError as exc:   # a corner or a 0 inside a range the class refuses
+            raise names.error(str(exc)) from None
 
     def to_dict(self) -> dict[str, Any]:
-        """In the YAML names (absolute ranges as lists)."""
-        out: dict[str, Any] = {}
-        for key in UNCERTAIN:
-            v = getattr(self, key)
-            out[key] = list(v) if isinstance(v, tuple) else v
+        """In the YAML names (absolute ranges as lists): ``gain``, ``time_constant`` and
+        ``delay`` (null if certain) and ``grid``, as an FOPTD's always were; with other
+        fields, the given ones and ``grid``."""
+        def shown(v: Any) -> Any:
+            return list(v) if isinstance(v, tuple) else v
+
+        if self.others:
+            out = {key: shown(v) for key, v in self.given().items()}
+        else:
+            out = {key: shown(getattr(self, key)) for key in UNCERTAIN}
         out["grid"] = self.grid
         return out
 
+
+#: Each plant key's rule (``plant.<key>`` of :data:`FIELDS`): what an interval must keep.
+_FIELD_RULES: Mapping[str, str | None] = MappingProxyType(
+    {key: FIELD[f"plant.{key}"].rule for keys in PLANT_KEYS.values() for key in keys})
 
 def check_units(time: Any, output_span: Any, input_span: Any, names: Naming = PYTHON
                 ) -> tuple[str, float | None, float | None]:
@@ -1227,8 +1294,9 @@ class TuneSpec:
     uncertainty : Uncertainty or None
         The box of plants around the nominal one on which every constraint must hold
         (robust tuning, :mod:`optune.tuning.robust`); None = the nominal plant only.
-    plants : tuple of FOPTD
-        Extra plants (operating points) on which every constraint must hold as well.
+    plants : tuple of Plant
+        Extra plants (operating points) on which every constraint must hold as well, of
+        the nominal plant's class (:func:`check_robust_plant`).
     robust : {"nominal", "worst", "mean"}
         The objective over the set: the nominal plant's, the worst over the set, or the
         mean over the box's centre and vertices, the extra plants and the nominal plant.
@@ -1242,8 +1310,9 @@ class TuneSpec:
 
     Notes
     -----
-    The spec is about any plant (:data:`optune.model.plants.Plant`); robust tuning
-    (``uncertainty``, ``plants``) is for an FOPTD only (:meth:`check_plant`).
+    The spec is about any plant (:data:`optune.model.plants.Plant`), and so is robust
+    tuning (``uncertainty`` on the plant's numeric fields, ``plants`` of its class;
+    :meth:`check_plant`).
 
     Raises
     ------
@@ -1268,7 +1337,7 @@ class TuneSpec:
     polish: bool = FIELD["polish"].default
     n_steps: int = FIELD["n_steps"].default
     uncertainty: Uncertainty | None = FIELD["uncertainty"].default
-    plants: tuple[FOPTD, ...] = FIELD["plants"].default
+    plants: tuple[Plant, ...] = FIELD["plants"].default
     robust: str = FIELD["robust"].default
     time_unit: str = FIELD["time_unit"].default
     sample_time: float | None = FIELD["sample_time"].default
@@ -1298,20 +1367,23 @@ class TuneSpec:
         return plant_horizon(plant)
 
     def check_plant(self, plant: Plant, names: Naming | None = None) -> None:
-        """Refuse what this spec cannot do on ``plant``: not a plant, or robust tuning
-        (:attr:`uncertainty`, :attr:`plants`) around a type robust tuning does not serve
-        (:func:`check_robust_plant`).
+        """Refuse what this spec cannot do on ``plant``: not a plant, extra plants of
+        another class (:func:`check_robust_plant`), an uncertainty box that does not fit
+        it (:meth:`Uncertainty.box`).
 
         Raises
         ------
         ParameterError
-            ``plant: must be ...`` or ``uncertainty: only for type foptd (...)``.
+            ``plant: must be ...``, ``plants[0]: must be a plant of the nominal's type
+            ...`` or ``uncertainty.<field>: ...``.
         """
         names = PYTHON if names is None else names
         if not is_plant(plant):
             raise names.error(f"plant: must be an FOPTD, SOPTD, IPTD or RationalPlant, got "
                               f"{type(plant).__name__}")
         check_robust_plant(plant, self.uncertainty, self.plants, names)
+        if self.uncertainty is not None:
+            self.uncertainty.box(plant, names)
 
     def pid_from(self, kp: float, ki: float, kd: float) -> PID:
         """A PID of this structure with the spec's filter and setpoint weights."""
@@ -1380,7 +1452,6 @@ class TuneSpec:
         """
         if self.uncertainty is None or not self.uncertainty.uncertain:
             return None
-        check_robust_plant(plant, self.uncertainty, ())
         return self.uncertainty.box(plant)
 
     @property

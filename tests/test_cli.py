@@ -138,14 +138,14 @@ BAD: list[tuple[str, str | None, list[str], str]] = [
     ("soptd-key-of-foptd", SOPTD_GOOD.replace("time_constants: [10.0, 2.0]",
                                               "time_constant: 10.0"), [],
      "plant: unknown key 'time_constant'; valid keys for type soptd are: gain, "
-     "time_constants, natural_period, damping, delay, units, type"),
+     "time_constants, natural_period, damping, delay, uncertainty, units, type"),
     ("soptd-negative-lag", SOPTD_GOOD.replace("2.0]", "-2]"), [],
      "plant.time_constants.1: must be > 0, got -2"),
     ("set-soptd-lag", SOPTD_GOOD, ["--set", "plant.time_constants.0=0"],
      "plant.time_constants.0: must be > 0, got 0"),
     ("set-type-without-its-keys", None, ["--set", "plant.type=tf"],
      "plant: unknown keys 'gain', 'time_constant'; valid keys for type tf are: num, den, "
-     "delay, units, type"),
+     "delay, uncertainty, units, type"),
     ("tf-unstable", SOPTD_GOOD.replace("type: soptd, gain: 1.0, time_constants: [10.0, 2.0]",
                                        "type: tf, num: [1], den: [1, -2]"), [],
      "plant.den: unstable pole at s = 2; optune tunes stable plants or plants with one "
@@ -153,9 +153,9 @@ BAD: list[tuple[str, str | None, list[str], str]] = [
     ("tf-improper", SOPTD_GOOD.replace("type: soptd, gain: 1.0, time_constants: [10.0, 2.0]",
                                        "type: tf, num: [1, 1, 1], den: [1, 2]"), [],
      "plant.num: degree 2 above den's degree 1; the plant must be proper"),
-    ("soptd-robust", SOPTD_GOOD, ["--set", "plant.uncertainty={gain: 0.1}"],
-     "plant.uncertainty: only for type foptd (robust tuning of soptd plants is not "
-     "supported yet)"),
+    ("soptd-robust-key", SOPTD_GOOD, ["--set", "plant.uncertainty={time_constant: 0.1}"],
+     "plant.uncertainty.time_constant: not a numeric field of type soptd; valid keys are "
+     "gain, time_constants.0, time_constants.1, delay, grid"),
 ]
 
 

@@ -186,7 +186,7 @@ def _two_lags(t: np.ndarray, k: float, tau1: float, tau2: float, theta: float, t
         tau1 * np.exp(-h / tau1) - tau2 * np.exp(-h / tau2)) / (tau1 - tau2), 0.0)
 
 
-def test_fit_soptd_writes_its_plant_without_uncertainty(
+def test_fit_soptd_writes_its_plant_and_its_box(
         tmp_path: Path, plant_configs: bool, capsys: pytest.CaptureFixture[str]) -> None:
     t = np.arange(0.0, 400.0)
     u = np.where(t >= 10.0, 5.0, 0.0)
@@ -197,7 +197,7 @@ def test_fit_soptd_writes_its_plant_without_uncertainty(
     assert main(["fit", str(data), *ARGS, "--model", "soptd", "--out", str(out), "-q"]) == 0
     printed = capsys.readouterr().out
     assert "SOPTD fit:" in printed
-    assert "note: config.yaml has no plant.uncertainty: robust tuning of soptd plants" in printed
+    assert "robust tuning of soptd plants is not supported" not in printed
     doc = json.loads((out / "fit.json").read_text())
     assert doc["model"] == "soptd" and doc["plant"]["type"] == "soptd"
     tau1, tau2 = doc["plant"]["time_constants"]
@@ -205,18 +205,25 @@ def test_fit_soptd_writes_its_plant_without_uncertainty(
     assert set(doc["intervals"]) >= {"gain", "time_constants.0", "time_constants.1", "delay"}
     lo, hi = doc["intervals"]["time_constants.1"]
     assert lo < 10.0 < hi
-    assert "robust tuning of soptd plants" in doc["robust_tuning"]
+    assert "robust_tuning" not in doc
     raw = read_yaml(out / "config.yaml")
-    assert raw["plant"] == doc["plant"] and "uncertainty" not in raw["plant"]
+    # the box of the fit's intervals on the plant's fields (issue 25); none is cut (each
+    # interval of a lag, the gain and the delay stays above 0 here)
+    box = raw["plant"].pop("uncertainty")
+    assert raw["plant"] == doc["plant"]
+    assert box == {key: doc["intervals"][key]
+                   for key in ("gain", "time_constants.0", "time_constants.1", "delay")}
     # the half rule's delay θ + τ2/2 for the derivative filter, the paper's ratio (0.28
     # s), but never faster than the data's 1 s sampling
     assert (doc["plant"]["delay"] + tau2 / 2.0) * 0.01 / 0.3 < 1.0
     assert raw["controller"]["derivative_filter"] == 1.0
     text = (out / "config.yaml").read_text()
-    assert "# plant: the fitted soptd; config.yaml has no plant.uncertainty" in text
+    assert "# plant.uncertainty: the fit's 95 % intervals as absolute ranges" in text
     if plant_configs:
         cfg = load_config(out / "config.yaml")
-        assert cfg.plant.k == doc["plant"]["gain"] and cfg.uncertainty is None
+        assert cfg.plant.k == doc["plant"]["gain"] and cfg.spec().is_robust
+        assert cfg.spec().plant_box(cfg.plant).uncertain == (
+            "gain", "time_constants.0", "time_constants.1", "delay")
 
 
 def test_fit_iptd_level_example(tmp_path: Path, plant_configs: bool,
@@ -233,7 +240,11 @@ def test_fit_iptd_level_example(tmp_path: Path, plant_configs: bool,
         assert lo <= LEVEL_TRUTH[key] <= hi, (name, lo, hi)
     assert doc["lag"] == {"significant": False, "covered": True}
     raw = read_yaml(out / "config.yaml")
-    assert raw["plant"]["type"] == "iptd" and "uncertainty" not in raw["plant"]
+    assert raw["plant"]["type"] == "iptd"
+    assert raw["plant"]["uncertainty"] == {"gain": doc["intervals"]["gain"],
+                                           "delay": doc["intervals"]["delay"]}
+    lo, hi = raw["plant"]["uncertainty"]["gain"]
+    assert lo <= LEVEL_TRUTH["k"] <= hi
     if plant_configs:
         assert load_config(out / "config.yaml").plant.k == doc["plant"]["gain"]
     # --lag no: the IPTD without the lag, its intervals its own
@@ -470,7 +481,9 @@ def test_iptd_template_is_a_load_pi(tmp_path: Path) -> None:
     assert main(["fit", str(LEVEL), "--time", "time", "--input", "valve", "--output", "level",
                  "--model", "iptd", "--out", str(out), "-q"]) == 0
     raw = read_yaml(out / "config.yaml")
-    assert raw["controller"] == {"type": "pi", "sample_time": 1.0}     # the level's 1 s log
+    # the level's 1 s log, as a comment: the box is tuned continuous by default
+    assert raw["controller"] == {"type": "pi"}
+    assert "  # sample_time: 1.0" in (out / "config.yaml").read_text().splitlines()
     assert raw["objective"]["criterion"] == "iae"
     assert raw["objective"]["scenario"] == "disturbance"
     assert raw["constraints"] == {"max_sensitivity": 1.6}
@@ -541,6 +554,14 @@ def _file_columns(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return table[:, 0], table[:, 1]
 
 
+def _uncommented(text: str) -> str:
+    """config.yaml with the controller's suggested keys uncommented (a robust config, the
+    box of every fit, writes them as comments), as its comment says to do."""
+    keys = ("sample_time", "output_limits", "anti_windup", "tracking_time")
+    return "\n".join(line.replace("# ", "", 1) if line.startswith(
+        tuple(f"  # {k}: " for k in keys)) else line for line in text.splitlines())
+
+
 def _comment_above(text: str, line: str) -> str:
     """The comment lines right above ``line`` of config.yaml, as one string."""
     lines = text.splitlines()
@@ -580,7 +601,9 @@ def test_config_gets_the_sample_time_and_the_actuator_range(
     assert main(args) == 0
     printed = capsys.readouterr().out
     out = tmp_path / unit
-    text = (out / "config.yaml").read_text(encoding="utf-8")
+    written = (out / "config.yaml").read_text(encoding="utf-8")
+    assert "sample_time" not in yaml.safe_load(written)["controller"]   # the box: comments
+    text = _uncommented(written)
     ctrl = yaml.safe_load(text)["controller"]
     assert ctrl["sample_time"] == pytest.approx(dt * per_second, rel=1e-11)
     assert ctrl["output_limits"] == pytest.approx([0.0 - u0, 100.0 - u0], abs=1e-12)
@@ -603,7 +626,9 @@ def test_config_gets_the_sample_time_and_the_actuator_range(
     assert doc["output_limits"] == ctrl["output_limits"]
     assert doc["data"]["sampling"]["regular"] is False
     # the spec reads it: the controller as deployed, Ts in its units.time
-    spec = load_config(out / "config.yaml").spec()
+    edited = out / "edited.yaml"
+    edited.write_text(text, encoding="utf-8")
+    spec = load_config(edited).spec()
     assert spec.sample_time == pytest.approx(dt * per_second, rel=1e-11)
     assert spec.output_limits == (-40.0, 60.0) and spec.anti_windup == "back_calculation"
 
@@ -645,7 +670,8 @@ def test_without_input_range_only_the_sample_time(tmp_path: Path) -> None:
     assert main(["fit", str(LEVEL), "--time", "time", "--input", "valve", "--output", "level",
                  "--model", "iptd", "--out", str(out), "-q"]) == 0
     t, _ = _file_columns(LEVEL)
-    ctrl = read_yaml(out / "config.yaml")["controller"]
+    text = _uncommented((out / "config.yaml").read_text(encoding="utf-8"))
+    ctrl = yaml.safe_load(text)["controller"]
     assert ctrl == {"type": "pi", "sample_time": float(np.median(np.diff(t)))}
     doc = json.loads((out / "fit.json").read_text())
     assert doc["input_range"] is None and doc["output_limits"] is None
@@ -666,7 +692,10 @@ def test_a_templates_controller_is_kept(tmp_path: Path,
     assert main(["fit", str(data), *ARGS, "--model", "soptd", "--config", str(template),
                  "--input-range", "-5", "120", "--out", str(out), "-q"]) == 0
     text = (out / "config.yaml").read_text(encoding="utf-8")
-    ctrl = yaml.safe_load(text)["controller"]
+    # the template's sample_time kept; the suggested limits a comment (the box)
+    assert yaml.safe_load(text)["controller"] == {"type": "pd", "derivative_filter": 2.0,
+                                                  "sample_time": 0.25}
+    ctrl = yaml.safe_load(_uncommented(text))["controller"]
     assert ctrl == {"type": "pd", "derivative_filter": 2.0, "sample_time": 0.25,
                     "output_limits": [-45.0, 80.0]}          # u0 = 40
     assert _comment_above(text, "  sample_time: 0.25").startswith(

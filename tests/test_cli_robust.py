@@ -221,3 +221,133 @@ def test_compare_without_a_set_is_unchanged(good: Path, capsys: pytest.CaptureFi
     code, stdout, _ = _run(capsys, "compare", good, *PI_BOX)
     assert code == 0
     assert "the rules on the set" not in stdout
+
+
+# --------------------------------------------------------------------------- every class
+# robust tuning of every plant class (issue 25): an SOPTD in either parametrisation, an
+# IPTD, a transfer function with delay; bad input exits 2 naming the field
+SOPTD_PI = """\
+plant:
+  type: soptd
+  gain: 1.0
+  time_constants: [10, 2]
+  delay: 1.0
+controller: {type: pi}
+objective: {criterion: iae, scenario: setpoint}
+constraints: {max_sensitivity: 1.6}
+model: {pade_order: 2}
+baselines: [simc-tight, imc, zn-exact]
+"""
+IPTD_PI = """\
+plant: {type: iptd, gain: 0.5, delay: 2.0}
+controller: {type: pi}
+objective: {criterion: iae, scenario: disturbance}
+constraints: {max_sensitivity: 1.6}
+model: {pade_order: 2}
+"""
+TF_PI = """\
+plant: {type: tf, num: [1.0], den: [2.0, 3.0, 1.0], delay: 0.5}
+controller: {type: pi}
+objective: {criterion: iae, scenario: setpoint}
+constraints: {max_sensitivity: 1.6}
+model: {pade_order: 2}
+"""
+PERIOD_PI = SOPTD_PI.replace("  time_constants: [10, 2]\n",
+                             "  natural_period: 3.0\n  damping: 0.6\n")
+
+
+def _config(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "cfg.yaml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+BAD_CLASS = [
+    # (config, override, the message's start)
+    (SOPTD_PI, "plant.uncertainty={time_constant: 0.1}",
+     "plant.uncertainty.time_constant: not a numeric field of type soptd; valid keys are "
+     "gain, time_constants.0, time_constants.1, delay, grid"),
+    (SOPTD_PI, "plant.uncertainty={time_constants.2: 0.1}",
+     "plant.uncertainty.time_constants.2: index out of range; type soptd has "
+     "time_constants.0, time_constants.1"),
+    (PERIOD_PI, "plant.uncertainty={time_constants.0: 0.1}",
+     "plant.uncertainty.time_constants.0: not a numeric field of type soptd; valid keys are "
+     "gain, natural_period, damping, delay, grid"),
+    (PERIOD_PI, "plant.uncertainty={damping: [0, 0.8]}",
+     "plant.uncertainty.damping: the range must stay > 0, got lo = 0"),
+    (IPTD_PI, "plant.uncertainty={gain: [-0.1, 0.6]}",
+     "plant.uncertainty.gain: the range [-0.1, 0.6] must not contain 0"),
+    (IPTD_PI, "plant.uncertainty={time_constant: 0.1}",
+     "plant.uncertainty.time_constant: not a numeric field of type iptd; valid keys are "
+     "gain, delay, grid"),
+    (TF_PI, "plant.uncertainty={den.3: 0.1}",
+     "plant.uncertainty.den.3: index out of range; type tf has den.0, den.1, den.2"),
+    (TF_PI, "plant.uncertainty={den.1: [-1, 4]}",
+     "plant.uncertainty.den.1: the range [-1, 4] leaves type tf at lo = -1 (den: unstable "
+     "pole at s = "),
+    (TF_PI, "plant.uncertainty={num.0: [-1, 2]}",
+     "plant.uncertainty.num.0: the range [-1, 2] must not contain 0"),
+    (TF_PI, "plant.uncertainty={den.1: [1.0, 3.5], den.0: [0.5, 3], den.2: [-0.5, 2]}",
+     "plant.uncertainty.den.2: the range [-0.5, 2] leaves type tf at lo = -0.5"),
+    (SOPTD_PI, "plants=[{type: foptd, gain: 1, time_constant: 10, delay: 1}]",
+     "plants[0]: must be a plant of the nominal's type soptd (extra plants share its class), "
+     "got type foptd"),
+    (TF_PI, "plants=[{num: [1], den: [1, 1], delay: 0.5}]",
+     "plants[0]: must have the nominal's order 2, no integrator and no feedthrough"),
+]
+
+
+@pytest.mark.parametrize("text,override,message", BAD_CLASS,
+                         ids=[f"{t.split()[2]}-{o.split('=')[0]}-{i}"
+                              for i, (t, o, _) in enumerate(BAD_CLASS)])
+@pytest.mark.parametrize("command", ["validate", "tune"])
+def test_bad_robust_input_of_any_class_exits_2_naming_the_field(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str, text: str,
+        override: str, message: str) -> None:
+    cfg = _config(tmp_path, text)
+    extra = ["--out", tmp_path / "out"] if command == "tune" else []
+    code, stdout, err = _run(capsys, command, cfg, *extra, "--set", override)
+    assert code == 2, err
+    _assert_one_line_error(err, message)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_corner_of_a_tf_box_that_is_unstable_is_named(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # s^3 + a2 s^2 + a1 s + 0.5 is stable iff a2 a1 > 0.5 (Routh-Hurwitz): each range's
+    # ends with the other coefficient nominal (0.6 x 1, 1 x 0.6) are, the corner
+    # (0.6, 0.6) is not
+    text = TF_PI.replace("den: [2.0, 3.0, 1.0]", "den: [1.0, 1.0, 1.0, 0.5]")
+    cfg = _config(tmp_path, text)
+    code, _, err = _run(capsys, "validate", cfg, "--set",
+                        "plant.uncertainty={den.1: [0.6, 1.2], den.2: [0.6, 1.2]}")
+    assert code == 2
+    _assert_one_line_error(err, "plant.uncertainty: the corner den.1 = 0.6, den.2 = 0.6 is "
+                                "not a plant of type tf (den: unstable pole at s = ")
+
+
+def test_compare_on_an_soptd_box_with_an_extra_plant(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = _config(tmp_path, SOPTD_PI)
+    out = tmp_path / "cmp"
+    code, stdout, err = _run(
+        capsys, "compare", cfg, "--out", out,
+        "--set", "plant.uncertainty={gain: 0.1, time_constants.1: [1.5, 3]}",
+        "--set", "plants=[{gain: 1.3, time_constants: [12, 2], delay: 1.2}]")
+    assert code == 0, err
+    assert "the rules on the set" in stdout and "1 extra plant" in stdout
+    r = json.loads((out / "result.json").read_text(encoding="utf-8"))["robust"]
+    box = r["set"]["box"]
+    assert box["uncertain"] == ["gain", "time_constants.1"] and r["grid_size"] == 25
+    assert box["gain"] == pytest.approx([0.9, 1.1]) and box["time_constants.1"] == [1.5, 3.0]
+    assert box["time_constants.0"] == [10.0, 10.0] and box["delay"] == [1.0, 1.0]
+    assert r["set"]["plants"] == [{"type": "soptd", "gain": 1.3, "time_constants": [12.0, 2.0],
+                                   "delay": 1.2}]
+    rows = {b["name"]: b for b in r["baselines"]}
+    assert set(rows) == {"simc-tight (half rule)", "imc (half rule)", "zn-exact"}
+    for b in rows.values():
+        assert b["checked"] in ("set", "base")
+        for w in b["worst_case"].values():
+            if w["plant"] is not None:
+                p = w["plant"]
+                assert p["type"] == "soptd" and p["delay"] in (1.0, 1.2)

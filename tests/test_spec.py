@@ -196,33 +196,37 @@ def test_a_plant_without_a_time_scale_needs_a_horizon() -> None:
         40.0 * (0.0 + 2.0 / 2))   # 40 (theta + T_sum/2)
 
 
-def test_check_plant_takes_any_plant_and_robust_tuning_only_around_an_foptd() -> None:
+def test_check_plant_takes_any_plant_and_a_box_of_its_fields() -> None:
     soptd = SOPTD(1.0, (10.0, 2.0), delay=1.0)
     for plant in (PAPER, soptd, IPTD(0.2, 2.0), RationalPlant([1.0], [1.0, 1.0], 0.1)):
         TuneSpec().check_plant(plant)
     with pytest.raises(ParameterError, match=r"^plant: must be an FOPTD, SOPTD, IPTD or "
                                              r"RationalPlant, got tuple$"):
         TuneSpec().check_plant((1.0, 1.0, 0.3))
-    robust = TuneSpec(uncertainty=Uncertainty(gain=0.1))
-    robust.check_plant(PAPER)
-    message = ("uncertainty: only for type foptd (robust tuning of soptd plants is not "
-               "supported yet)")
-    for call in (lambda: robust.check_plant(soptd), lambda: robust.plant_box(soptd),
-                 lambda: Uncertainty(gain=0.1).box(soptd)):
+    robust = TuneSpec(uncertainty=Uncertainty(gain=0.1, **{"time_constants.1": (1.5, 3.0)}))
+    robust.check_plant(soptd)
+    box = robust.plant_box(soptd)
+    assert box is not None and box.uncertain == ("gain", "time_constants.1")
+    assert box.k == pytest.approx((0.9, 1.1)) and box.interval("time_constants.1") == (1.5, 3.0)
+    assert box.interval("time_constants.0") == (10.0, 10.0)
+    message = ("uncertainty.time_constant: not a numeric field of type soptd; valid keys are "
+               "gain, time_constants.0, time_constants.1, delay, grid")
+    for call in (lambda: TuneSpec(uncertainty=Uncertainty(time_constant=0.1)).check_plant(soptd),
+                 lambda: Uncertainty(time_constant=0.1).box(soptd)):
         with pytest.raises(ParameterError) as info:
             call()
         assert str(info.value) == message
-    with pytest.raises(ParameterError, match=r"^plants: only for type foptd \(robust tuning "
-                                             r"of iptd plants"):
+    with pytest.raises(ParameterError, match=r"^plants\[0\]: must be a plant of the nominal's "
+                                             r"type iptd \(extra plants share its class\), got "
+                                             r"type foptd$"):
         TuneSpec(plants=[FOPTD(1.0, 1.0, 0.3)]).check_plant(IPTD(0.2, 2.0))
 
 
-def test_extra_plants_are_foptds() -> None:
+def test_extra_plants_are_plants() -> None:
     spec = TuneSpec(plants=[{"type": "foptd", "gain": 2, "time_constant": 1, "delay": 0.5}])
     assert spec.plants == (FOPTD(2.0, 1.0, 0.5),)
-    with pytest.raises(ParameterError, match=r"^plants\[0\]: only for type foptd \(robust "
-                                             r"tuning of soptd plants"):
-        TuneSpec(plants=[SOPTD(1.0, (1.0, 2.0), delay=1.0)])
+    assert TuneSpec(plants=[SOPTD(1.0, (1.0, 2.0), delay=1.0)]).plants == (
+        SOPTD(1.0, (2.0, 1.0), delay=1.0),)
     with pytest.raises(ParameterError, match=r"^plants\[0\]: unknown key 'x'; valid keys "
                                              r"are: gain, time_constant, delay, type$"):
         TuneSpec(plants=[{"gain": 2, "time_constant": 1, "delay": 0.5, "x": 1}])

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.controller import PID
-from ..model.plants import FOPTD
+from ..model.plants import Plant
 from ..spec import TuneSpec
 from .robust import PlantSet
 from .simulation import Response, simulate
@@ -45,7 +45,7 @@ class Envelope:
         The nominal plant's response.
     worst : Response or None
         The worst plant's response (None if none was given).
-    worst_plant : FOPTD or None
+    worst_plant : Plant or None
     worst_why : str
         Why it is the worst (the quantity, e.g. ``max_overshoot_pct``).
     """
@@ -60,7 +60,7 @@ class Envelope:
     plants: int
     nominal: Response
     worst: Response | None
-    worst_plant: FOPTD | None
+    worst_plant: Plant | None
     worst_why: str
 
     @property
@@ -74,7 +74,7 @@ def _sampled(resp: Response, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def set_envelope(pset: PlantSet, pid: PID, spec: TuneSpec, *, label: str = "",
-                 worst: FOPTD | None = None, worst_why: str = "",
+                 worst: Plant | None = None, worst_why: str = "",
                  n: int = ENVELOPE_POINTS) -> Envelope:
     """Simulate ``pid`` on the grid and the base plants of ``pset`` (exact delay).
 
@@ -86,7 +86,7 @@ def set_envelope(pset: PlantSet, pid: PID, spec: TuneSpec, *, label: str = "",
         Its main scenario is simulated (the setpoint step unless the objective is the
         load-disturbance step alone), over the set's horizon.
     label : str
-    worst : FOPTD, optional
+    worst : Plant, optional
         A plant to draw on its own (e.g. the binding plant of the checks).
     worst_why : str
     n : int
@@ -124,8 +124,8 @@ def set_envelope(pset: PlantSet, pid: PID, spec: TuneSpec, *, label: str = "",
                     worst_plant=worst, worst_why=worst_why)
 
 
-def band_plants(pset: PlantSet) -> tuple[FOPTD, ...]:
+def band_plants(pset: PlantSet) -> tuple[Plant, ...]:
     """The plants of an envelope's band: the base plants (the nominal one first) and the
     grid, without repeats."""
-    plants: list[FOPTD] = [p for p, _ in pset.base_plants()]
+    plants: list[Plant] = [p for p, _ in pset.base_plants()]
     return tuple(plants + [p for p in pset.grid_plants() if p not in plants])

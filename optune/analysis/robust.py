@@ -2,10 +2,12 @@
 box, the extra plants and the nominal one, on the exact delay.
 
 A box's interior is not covered by its vertices: overshoot, M_s and the criteria are not
-monotone in (k, tau, theta). :func:`verify_set` therefore checks a regular grid of the box
-(at least 5 points per uncertain parameter), the vertices, the centre, the extra plants
-and any design plants, and then maximises each violated or nearly active quantity
-locally (bounded Nelder-Mead in the box's unit coordinates, from the worst grid points).
+monotone in the plant's fields (k, tau, theta of an FOPTD; the lags, the period and
+damping, the coefficients of the other classes). :func:`verify_set` therefore checks a
+regular grid of the box (at least 5 points per uncertain parameter), the vertices, the
+centre, the extra plants and any design plants, and then maximises each violated or
+nearly active quantity locally (bounded Nelder-Mead in the box's unit coordinates, from
+the worst grid points).
 Every plant it checked is in the result, with how it was found. It never imports CasADi
 or the tuner.
 
@@ -31,7 +33,7 @@ from scipy.optimize import minimize
 
 from ..errors import ParameterError
 from ..model.controller import PID
-from ..model.plants import FOPTD, Plant, PlantBox
+from ..model.plants import Plant, PlantBox
 from ..spec import CONSTRAINT_KEYS, TuneSpec
 from .verification import LoopFigures, Verification, excess, measure, verify
 
@@ -49,13 +51,12 @@ SEARCH_EVALUATIONS = 40
 SAME_PLANT = 1e-9
 
 
-def _same(a: FOPTD, b: FOPTD) -> bool:
-    return all(abs(getattr(a, x) - getattr(b, x)) <= SAME_PLANT * max(1.0, abs(getattr(a, x)))
-               for x in ("k", "tau", "theta"))
+def _same(a: Plant, b: Plant) -> bool:
+    return a.same_as(b, SAME_PLANT)   # every field to SAME_PLANT relative
 
 
-def _unique(plants: Sequence[tuple[FOPTD, str]]) -> tuple[tuple[FOPTD, str], ...]:
-    out: list[tuple[FOPTD, str]] = []
+def _unique(plants: Sequence[tuple[Plant, str]]) -> tuple[tuple[Plant, str], ...]:
+    out: list[tuple[Plant, str]] = []
     for p, how in plants:
         if not any(_same(p, q) for q, _ in out):
             out.append((p, how))
@@ -68,23 +69,23 @@ class PlantSet:
 
     Parameters
     ----------
-    nominal : FOPTD
-        The model (the objective's plant for ``robust: nominal``).
+    nominal : Plant
+        The model (the objective's plant for ``robust: nominal``): any plant class.
     box : PlantBox or None
         The uncertainty box (None: no uncertain parameter).
-    extras : tuple of FOPTD
-        Extra plants (operating points).
+    extras : tuple of Plant
+        Extra plants (operating points), of the nominal's class.
     grid : int
         Points per uncertain parameter of the search grid.
     """
 
-    nominal: FOPTD
+    nominal: Plant
     box: PlantBox | None
-    extras: tuple[FOPTD, ...]
+    extras: tuple[Plant, ...]
     grid: int
 
     @classmethod
-    def of(cls, plant: FOPTD, spec: TuneSpec) -> PlantSet:
+    def of(cls, plant: Plant, spec: TuneSpec) -> PlantSet:
         """The set of ``spec`` around ``plant``.
 
         Raises
@@ -96,7 +97,7 @@ class PlantSet:
         return cls(nominal=plant, box=spec.plant_box(plant), extras=tuple(spec.plants),
                    grid=grid)
 
-    def base_plants(self) -> tuple[tuple[FOPTD, str], ...]:
+    def base_plants(self) -> tuple[tuple[Plant, str], ...]:
         """(plant, role): the nominal plant, the extra plants, the box's vertices and
         centre - the tuner's first design set."""
         out = [(self.nominal, "nominal")] + [(p, "extra") for p in self.extras]
@@ -105,11 +106,11 @@ class PlantSet:
             out.append((self.box.centre(), "centre"))
         return _unique(out)
 
-    def objective_plants(self) -> tuple[FOPTD, ...]:
+    def objective_plants(self) -> tuple[Plant, ...]:
         """The plants the ``mean`` objective averages: the base plants."""
         return tuple(p for p, _ in self.base_plants())
 
-    def grid_plants(self) -> tuple[FOPTD, ...]:
+    def grid_plants(self) -> tuple[Plant, ...]:
         """The box's search grid (empty without a box)."""
         return () if self.box is None else self.box.grid(self.grid)
 
@@ -119,19 +120,11 @@ class PlantSet:
         return max(spec.horizon_for(p) for p, _ in self.base_plants())
 
     def as_dict(self) -> dict[str, object]:
-        """The box and the extra plants in the YAML names."""
-        box = None
-        if self.box is not None:
-            b = self.box
-            box = {"gain": list(b.k), "time_constant": list(b.tau), "delay": list(b.theta),
-                   "uncertain": [{"k": "gain", "tau": "time_constant", "theta": "delay"}[a]
-                                 for a in b.axes]}
-        return {"nominal": _plant_dict(self.nominal), "box": box,
-                "plants": [_plant_dict(p) for p in self.extras], "grid": self.grid}
-
-
-def _plant_dict(p: FOPTD) -> dict[str, float]:
-    return {"gain": p.k, "time_constant": p.tau, "delay": p.theta}
+        """The box (every field's [lo, hi] and the uncertain ones) and the extra plants
+        in the YAML names (:meth:`~optune.model.plants.Plant.to_config`)."""
+        box = None if self.box is None else self.box.as_dict()
+        return {"nominal": self.nominal.to_config(), "box": box,
+                "plants": [p.to_config() for p in self.extras], "grid": self.grid}
 
 
 def excesses(plant: Plant, pid: PID, spec: TuneSpec, ver: Verification) -> dict[str, float]:
@@ -153,7 +146,7 @@ class PlantCheck:
 
     Attributes
     ----------
-    plant : FOPTD
+    plant : Plant
     how : str
         How it was chosen: ``nominal``, ``extra``, ``vertex``, ``centre``, ``design`` (a
         plant the tuner added), ``grid`` or ``search`` (a local maximisation).
@@ -162,7 +155,7 @@ class PlantCheck:
         :func:`excesses` of the plant.
     """
 
-    plant: FOPTD
+    plant: Plant
     how: str
     verification: Verification
     excess: dict[str, float]
@@ -217,21 +210,20 @@ class RobustVerification:
 #: How one plant is verified: (plant, pid, spec) -> Verification. The default is
 #: :func:`~optune.analysis.verification.verify` (the exact delay); the controller as
 #: deployed passes the exact hybrid loop's (:func:`optune.tuning.deployed.verify_deployed`).
-Checker = Callable[[FOPTD, PID, TuneSpec], Verification]
+Checker = Callable[[Plant, PID, TuneSpec], Verification]
 
 
-def _check(plant: FOPTD, how: str, pid: PID, spec: TuneSpec,
+def _check(plant: Plant, how: str, pid: PID, spec: TuneSpec,
            checker: Checker | None = None) -> PlantCheck:
     try:
         ver = (verify if checker is None else checker)(plant, pid, spec)
     except ParameterError as exc:     # e.g. a neutral ideal-derivative loop
-        raise ParameterError(f"{exc} (plant k = {plant.k:g}, tau = {plant.tau:g}, "
-                             f"theta = {plant.theta:g})") from None
+        raise ParameterError(f"{exc} (plant {plant.label('g')})") from None
     return PlantCheck(plant, how, ver, excesses(plant, pid, spec, ver))
 
 
 def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
-               design: Sequence[FOPTD] = (), grid: bool = True, search: bool | str = True,
+               design: Sequence[Plant] = (), grid: bool = True, search: bool | str = True,
                progress: Callable[[str], None] | None = None,
                checker: Checker | None = None) -> RobustVerification:
     """Check ``pid`` on every plant of ``pset`` (and ``design``) on the exact delay.
@@ -243,7 +235,7 @@ def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
     spec : TuneSpec
         The constraints and the objective (its horizon is used for every plant: give the
         set's, :meth:`PlantSet.horizon`).
-    design : sequence of FOPTD
+    design : sequence of Plant
         Plants checked besides the set's base plants and grid (e.g. the tuner's cuts).
     grid : bool
         Check the box's grid; without it only the base plants (and ``design``) are
@@ -303,8 +295,7 @@ def verify_set(pset: PlantSet, pid: PID, spec: TuneSpec, *,
                           for p in pset.objective_plants()]))
     objective = {"nominal": nominal.verification.objective, "mean": mean,
                  "worst": worst["objective"][0]}[spec.robust]
-    violations = tuple(f"{v} (plant k = {c.plant.k:.4g}, tau = {c.plant.tau:.4g}, "
-                       f"theta = {c.plant.theta:.4g}, {c.how})"
+    violations = tuple(f"{v} (plant {c.plant.label()}, {c.how})"
                        for c in checks_t for v in c.verification.violations)
     verified = not violations and ((grid and bool(search)) or box is None)
     if progress is not None:
@@ -347,7 +338,7 @@ def screen_set(pset: PlantSet, pid: PID, spec: TuneSpec, checker: Checker | None
     return verify_set(pset, pid, spec, search=True, checker=checker), True
 
 
-def _maximise(box: PlantBox, start: FOPTD, pid: PID, spec: TuneSpec,
+def _maximise(box: PlantBox, start: Plant, pid: PID, spec: TuneSpec,
               value: Callable[[PlantCheck], float], checker: Checker | None = None
               ) -> tuple[list[PlantCheck], int]:
     """Bounded Nelder-Mead on -value over the box's unit cube, from ``start``: the best

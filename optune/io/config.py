@@ -38,7 +38,9 @@ Notes
   (disturbance).
 * ``plant.type`` is optional (``foptd``); each type's keys are
   :data:`optune.spec.PLANT_KEYS`, read by :func:`optune.spec.check_plant`. Robust tuning
-  (``plant.uncertainty``, ``plants``) is for ``type: foptd`` only.
+  takes any type: ``plant.uncertainty`` on its numeric fields (a list's items by index,
+  ``time_constants.0``, ``num.1``), ``plants`` of its class (an item without ``type`` is
+  of the plant's type).
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ import yaml
 
 from ..errors import ConfigError, ParameterError
 from ..model.controller import Structure
-from ..model.plants import FOPTD, Plant, PlantBox, is_plant
+from ..model.plants import Plant, is_plant
 from ..spec import (
     CONSTRAINT_KEYS,
     DEFAULT_FILTER_N,
@@ -130,6 +132,15 @@ def _check(key: str, value: Any) -> Any:
     """A value written in the YAML for spec field ``key``, checked against what the field
     allows, named by its YAML path."""
     return check_field(key, value, YAML, written=True)
+
+
+def _typed(plants: Any, plant: Plant) -> Any:
+    """``plants`` with the plant's ``type`` on each mapping that gives none (an extra plant
+    is of the nominal's class)."""
+    if isinstance(plants, (str, bytes, Mapping)) or not isinstance(plants, Sequence):
+        return plants
+    return [{"type": plant.kind, **q} if isinstance(q, Mapping) and "type" not in q else q
+            for q in plants]
 
 
 def _leaf(key: str) -> str:
@@ -370,10 +381,10 @@ class TuneConfig:
         Optional name of the configuration.
     uncertainty : Uncertainty or None
         ``plant.uncertainty``: the box around the plant where every constraint must
-        hold (checked against the plant on construction; an FOPTD plant only).
-    plants : tuple of FOPTD
-        ``plants``: extra plants (operating points) where every constraint must hold
-        (an FOPTD plant only).
+        hold, on the plant's numeric fields (checked against the plant on construction).
+    plants : tuple of Plant
+        ``plants``: extra plants (operating points) where every constraint must hold, of
+        the plant's class (a mapping without ``type`` is of the plant's type).
     units : DisplayUnits
         ``units.time`` and ``plant.units`` (output_span, input_span): how reports show
         the controller (display only).
@@ -398,7 +409,7 @@ class TuneConfig:
     baselines: tuple[str, ...] | None = None
     name: str | None = None
     uncertainty: Uncertainty | None = None
-    plants: tuple[FOPTD, ...] = ()
+    plants: tuple[Plant, ...] = ()
     units: DisplayUnits = DisplayUnits()
     study: Mapping[str, Any] | None = field(default=None, hash=False)
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
@@ -419,7 +430,7 @@ class TuneConfig:
         object.__setattr__(self, "name", _name(self.name))
         object.__setattr__(self, "uncertainty", check_field("uncertainty", self.uncertainty,
                                                             YAML))
-        object.__setattr__(self, "plants", _check("plants", self.plants))
+        object.__setattr__(self, "plants", _check("plants", _typed(self.plants, self.plant)))
         check_robust_plant(self.plant, self.uncertainty, self.plants, YAML)
         if self.uncertainty is not None:
             self.uncertainty.box(self.plant, YAML)   # the intervals fit the plant
@@ -468,15 +479,15 @@ class TuneConfig:
         """
         units = {"output_span": self.units.output_span, "input_span": self.units.input_span}
         plant: dict[str, Any] = self.plant.to_config()   # an FOPTD's: no type (ids)
-        if PlantBox.serves(self.plant):   # a plant with a box: its uncertainty, null or not
+        # an FOPTD's uncertainty, null or not (as it always was); another plant's if given
+        if self.plant.kind == "foptd" or self.uncertainty is not None:
             plant["uncertainty"] = (None if self.uncertainty is None
                                     else self.uncertainty.to_dict())
         plant["units"] = units
         return {
             "name": self.name,
             "plant": plant,
-            "plants": [{"gain": q.k, "time_constant": q.tau, "delay": q.theta}
-                       for q in self.plants],
+            "plants": [q.to_config() for q in self.plants],
             "controller": self.controller.to_dict(),
             "objective": self.objective.to_dict(),
             "constraints": self.constraints.to_dict(),

@@ -6,14 +6,15 @@ the analysis or the tuner.
 
 from __future__ import annotations
 
-from ..model.plants import Plant
-from ..spec import UNCERTAIN, TuneSpec
+from ..model.plants import TIME_FIELDS, Plant
+from ..spec import TuneSpec
 
 __all__ = ["PARAM_WORDS", "TIMES", "constraint_text", "describe_spec", "implementation_text",
            "set_text"]
 
-#: The uncertain parameters in words.
-PARAM_WORDS = {"gain": "gain", "time_constant": "time constant", "delay": "delay"}
+#: The uncertain parameters in words (any other field by its path, ``time_constants.0``).
+PARAM_WORDS = {"gain": "gain", "time_constant": "time constant", "delay": "delay",
+               "natural_period": "natural period", "damping": "damping"}
 #: Which parameters are times (shown in the spec's time unit).
 TIMES = ("time_constant", "delay")
 
@@ -23,15 +24,15 @@ def set_text(spec: TuneSpec) -> str:
     parts = []
     unc = spec.uncertainty
     if unc is not None:
-        for key in UNCERTAIN:
-            v = getattr(unc, key)
+        for key, v in unc.given().items():
             if key not in unc.uncertain:
                 continue
+            word = PARAM_WORDS.get(key, key)
             if isinstance(v, tuple):
-                unit = f" {spec.time_unit}" if key in TIMES else ""
-                parts.append(f"{PARAM_WORDS[key]} in [{v[0]:g}, {v[1]:g}]{unit}")
+                unit = f" {spec.time_unit}" if key.partition(".")[0] in TIME_FIELDS else ""
+                parts.append(f"{word} in [{v[0]:g}, {v[1]:g}]{unit}")
             else:
-                parts.append(f"±{100 * v:g} % {PARAM_WORDS[key]}")
+                parts.append(f"±{100 * v:g} % {word}")
     n = len(spec.plants)
     if n:
         parts.append(f"{n} extra plant{'s' if n != 1 else ''}")

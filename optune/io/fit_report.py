@@ -1,13 +1,12 @@
 """What ``optune fit`` writes: ``fit.json`` (the fit in the YAML names) and
-``config.yaml`` (a tuning config with the fitted plant and, for a FOPTD, its uncertainty
-box).
+``config.yaml`` (a tuning config with the fitted plant and its uncertainty box).
 
 The plant is written as the YAML has it: a FOPTD as ``{gain, time_constant, delay}``, a
 SOPTD as ``{type: soptd, gain, time_constants: [tau1, tau2], delay}`` (or
 ``natural_period``, ``damping``), an IPTD as ``{type: iptd, gain, delay}`` (and
-``time_constant``). ``plant.uncertainty`` is written for a FOPTD only: robust tuning of
-the other classes is not supported (:func:`robust_note` says so in the header and on
-the command line); their intervals are in ``fit.json``.
+``time_constant``), each with ``plant.uncertainty``: the fit's intervals as absolute
+ranges of the plant's fields (an SOPTD's ``time_constants.0``, ``time_constants.1`` or
+``natural_period``, ``damping``; :func:`uncertainty_ranges`).
 
 Without ``--config`` the rest of config.yaml is a template for the plant's class
 (:func:`template_for`): for a self-regulating plant (FOPTD, SOPTD) the paper config's
@@ -60,8 +59,9 @@ import yaml
 from ..errors import ParameterError
 from ..identification import IPTDFit, SamplingInterval, StepFit, sampling_interval
 from ..model.forms import TIME_UNITS
-from ..model.plants import FOPTD, IPTD, SOPTD, PlantBox
+from ..model.plants import FOPTD, IPTD, SOPTD
 from ..model.reduction import half_rule
+from ..spec import FIELD
 from .config import TuneConfig, parse_config
 from .format import clean_json
 
@@ -69,7 +69,7 @@ __all__ = ["YAML_NAMES", "DEFAULT_TEMPLATE", "INTEGRATING_TEMPLATE", "FILTER_PER
            "InputRange", "check_input_range", "suggested_sample_time",
            "suggested_controller", "deployed_notes", "fit_dict", "uncertainty_ranges",
            "fit_config", "config_text",
-           "effective_delay", "derivative_filter", "template_for", "robust_note",
+           "effective_delay", "derivative_filter", "template_for",
            "template_time_unit"]
 
 #: The fitted parameters' names in the YAML (attribute -> config key; the SOPTD's two
@@ -241,15 +241,6 @@ def _has_integral(controller: Mapping[str, Any]) -> bool:
     return isinstance(kind, str) and kind.strip().lower() in ("pi", "pid")
 
 
-def robust_note(fit: StepFit) -> str | None:
-    """Why ``config.yaml`` has no ``plant.uncertainty`` (None for a FOPTD, which has)."""
-    if PlantBox.serves(fit.plant):
-        return None
-    return (f"config.yaml has no plant.uncertainty: robust tuning of {fit.model} plants is "
-            f"not supported yet (the fit's {100 * fit.confidence:g} % intervals are in "
-            "fit.json)")
-
-
 def fit_dict(fit: StepFit, *, source: str | None = None,
              columns: Mapping[str, str] | None = None, forced: bool = False,
              time: Mapping[str, Any] | None = None,
@@ -281,8 +272,6 @@ def fit_dict(fit: StepFit, *, source: str | None = None,
     extra: dict[str, Any] = {}
     if isinstance(fit, IPTDFit):
         extra["lag"] = {"significant": fit.lag_chosen, "covered": fit.lag_covered}
-    if not PlantBox.serves(fit.plant):
-        extra["robust_tuning"] = robust_note(fit)
     return clean_json({
         "model": fit.model,
         "identified": fit.identified,
@@ -325,43 +314,44 @@ def fit_dict(fit: StepFit, *, source: str | None = None,
 
 
 def uncertainty_ranges(fit: StepFit) -> tuple[dict[str, list[float]], list[str]]:
-    """The intervals of a FOPTD fit as absolute ``plant.uncertainty`` ranges, and what
-    was clipped.
+    """The intervals of a fit as absolute ``plant.uncertainty`` ranges of its plant's
+    fields, and what was clipped.
 
-    A range must contain the nominal value (it does), keep the gain's sign, keep τ > 0
-    and θ >= 0: a gain interval across 0 is cut at a tenth of the gain, a τ interval
-    below a tenth of τ there, a θ interval at 0.
+    A range must contain the nominal value (it does), keep the gain's sign, keep the lags,
+    a period and a damping > 0 and θ >= 0: a gain interval across 0 is cut at a tenth of
+    the gain, a lag's (period's, damping's) interval below a tenth of its value there, a
+    θ interval at 0.
 
     Returns
     -------
     (dict, list of str)
-        ``{gain: [lo, hi], time_constant: [...], delay: [...]}`` and notes on clipping.
-
-    Raises
-    ------
-    ParameterError
-        A SOPTD or IPTD fit (robust tuning of those is not supported).
+        ``{gain: [lo, hi], time_constant: [...], delay: [...]}`` (an FOPTD; an SOPTD's
+        ``time_constants.0``, ``time_constants.1`` or ``natural_period``, ``damping``, an
+        IPTD's lag ``time_constant``) and notes on clipping.
     """
     p = fit.plant
-    if not PlantBox.serves(p):
-        raise ParameterError(f"plant.uncertainty: robust tuning of {fit.model} plants is not "
-                             "supported (only foptd)")
+    fields = p.fields()
     out: dict[str, list[float]] = {}
     notes: list[str] = []
-    for key, x in (("k", p.k), ("tau", p.tau), ("theta", p.theta)):
-        lo, hi = fit.intervals[key]
+    for key, (lo, hi) in fit.intervals.items():
+        path = YAML_NAMES.get(key)
+        if path not in fields:
+            continue        # y0, the drift: not the plant's
+        x = fields[path]
+        rule = FIELD[f"plant.{path.partition('.')[0]}"].rule
         new_lo, new_hi = lo, hi
-        if key == "k" and x < 0.0:
+        if rule == "non-zero" and x < 0.0:
             new_hi = min(hi, 0.1 * x)
-        elif key in ("k", "tau"):
+        elif rule in ("non-zero", "> 0"):
             new_lo = max(lo, 0.1 * x)
         else:
             new_lo = max(lo, 0.0)
         if (new_lo, new_hi) != (lo, hi):
-            notes.append(f"{YAML_NAMES[key]}: the interval [{lo:.4g}, {hi:.4g}] cut to "
+            notes.append(f"{path}: the interval [{lo:.4g}, {hi:.4g}] cut to "
                          f"[{new_lo:.4g}, {new_hi:.4g}]")
-        out[YAML_NAMES[key]] = [float(min(new_lo, x)), float(max(new_hi, x))]
-    return out, notes
+        out[path] = [float(min(new_lo, x)), float(max(new_hi, x))]
+    ordered = {path: out[path] for path in fields if path in out}
+    return ordered, notes
 
 
 def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
@@ -417,22 +407,21 @@ def fit_config(fit: StepFit, template: Mapping[str, Any] | None = None, *,
         out["name"] = name if name is not None else raw["name"]
     # the fit is in seconds; the template's times are in its units.time
     per_second = 1.0 / TIME_UNITS.get(template_time_unit(raw), 1.0)
-    if PlantBox.serves(fit.plant):
-        ranges, _ = uncertainty_ranges(fit)
-        old_plant = raw.get("plant")
-        old: Mapping[str, Any] = old_plant if isinstance(old_plant, Mapping) else {}
-        grid = (old.get("uncertainty") or {}).get("grid") if isinstance(
-            old.get("uncertainty"), Mapping) else None
-        p = fit.plant.time_scaled(per_second)
-        plant: dict[str, Any] = {"gain": p.k, "time_constant": p.tau, "delay": p.theta,
-                                 "uncertainty": {key: [x * per_second for x in r]
-                                                 if key in ("time_constant", "delay") else r
-                                                 for key, r in ranges.items()}}
-        if grid is not None:
-            plant["uncertainty"]["grid"] = grid
-        out["plant"] = plant
-    else:
-        out["plant"] = fit.plant.time_scaled(per_second).to_config()
+    ranges, _ = uncertainty_ranges(fit)
+    old_plant = raw.get("plant")
+    old: Mapping[str, Any] = old_plant if isinstance(old_plant, Mapping) else {}
+    grid = (old.get("uncertainty") or {}).get("grid") if isinstance(
+        old.get("uncertainty"), Mapping) else None
+    p = fit.plant.time_scaled(per_second)
+    # each field scales by one factor in a new time unit (a time by it, an integrating
+    # plant's velocity gain by its inverse): its range by the same
+    factor = {key: p.fields()[key] / x for key, x in fit.plant.fields().items() if x != 0.0}
+    plant: dict[str, Any] = {**p.to_config(),
+                             "uncertainty": {key: [v * factor.get(key, 1.0) for v in r]
+                                             for key, r in ranges.items()}}
+    if grid is not None:
+        plant["uncertainty"]["grid"] = grid
+    out["plant"] = plant
     out.update({k: v for k, v in raw.items() if k not in ("name", "plant")})
     cfg = parse_config(out)
     ctrl = suggested_controller(out, fit, sampling=sampling, input_range=input_range)
@@ -579,13 +568,9 @@ def config_text(raw: Mapping[str, Any], fit: StepFit, *, source: str | None = No
     (``forced``: first, that the fit is not identified and the config was forced), the
     controller's keys as deployed with :func:`deployed_notes` as comments above them."""
     pct = f"{100 * fit.confidence:g} %"
-    note = robust_note(fit)
-    if note is None:
-        _, notes = uncertainty_ranges(fit)
-        second = (f"# plant.uncertainty: the fit's {pct} intervals as absolute ranges; "
-                  "`optune tune` designs for the whole box.")
-    else:
-        notes, second = [], f"# plant: the fitted {fit.model}; {note}."
+    _, notes = uncertainty_ranges(fit)
+    second = (f"# plant.uncertainty: the fit's {pct} intervals as absolute ranges; "
+              "`optune tune` designs for the whole box.")
     head = []
     if forced or not fit.identified:
         head += ["# FORCED (--force): the fitted model is NOT IDENTIFIED; a design on it "

@@ -36,7 +36,7 @@ import numpy as np
 from ..analysis.envelope import Envelope
 from ..analysis.frequency import FrequencyMetrics, LoopFrequencyResponse
 from ..analysis.simulation import Response
-from ..model.plants import PlantBox, time_scales
+from ..model.plants import time_scales
 
 __all__ = ["step_figure", "nyquist_figure", "bode_figure", "sensitivity_figure",
            "envelope_figure", "figure_bytes", "new_figure", "controller_style",
@@ -712,11 +712,11 @@ def envelope_figure(
         if env.worst is not None and env.worst_plant is not None:
             p = env.worst_plant
             why = f", {env.worst_why}" if env.worst_why else ""
-            if PlantBox.serves(p):   # a plant of a box: by its box's parameters
-                label = (f"worst plant (k = {p.k:.3g}, τ = {p.tau:.3g}, θ = {p.theta:.3g}"
-                         f"{why})")
-            else:
-                label = f"worst plant ({p.describe()}{why})"
+            # a plant of a box: by its fields (an FOPTD's k, τ, θ)
+            greek = {"tau": "τ", "theta": "θ"}
+            fields = ", ".join(f"{greek.get(sym, sym)} = {v:.3g}" for sym, v in (
+                (p.field_symbol(f), v) for f, v in p.fields().items()))
+            label = f"worst plant ({fields}{why})"
             for ax, data in ((ax_y, env.worst.y), (ax_u, env.worst.u)):
                 ax.plot(env.worst.t, data, color=LIMIT_COLOR, lw=1.4, ls="--", label=label,
                         zorder=5)

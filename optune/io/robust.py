@@ -23,7 +23,7 @@ from typing import Any
 from ..analysis.robust import PlantCheck, PlantSet, RobustVerification
 from ..analysis.verification import LoopFigures, measure
 from ..model.controller import PID
-from ..model.plants import Plant, PlantBox
+from ..model.plants import Plant
 from ..spec import CONSTRAINTS, TuneSpec
 from ..tuning.result import RobustBaseline, RobustResult, TuneResult
 from .describe import set_text
@@ -77,9 +77,13 @@ def _robust(result: TuneResult) -> RobustResult:
 
 # ============================================================================ the set
 def _plant_text(p: Plant) -> str:
-    if not PlantBox.serves(p):   # a plant of a box by its box's parameters; any other
-        return f"G(s) = {p.describe()}"
-    return f"k = {p.k:.4g}, tau = {p.tau:.4g}, theta = {p.theta:.4g}"
+    """A plant of the set by its fields (``k = 1, tau = 1, theta = 0.3``)."""
+    return p.label()
+
+
+def _field_headers(p: Plant, t: str) -> list[str]:
+    """The table's columns of ``p``'s fields (``k``, ``tau [s]``, ``theta [s]``)."""
+    return [p.field_symbol(f) + (f" [{t}]" if p.is_time(f) else "") for f in p.fields()]
 
 
 # ============================================================================ checks
@@ -503,8 +507,8 @@ def _check_row(check: PlantCheck, label: str, pid: PID, spec: TuneSpec) -> list[
                                                                      decimals=3)
     if not ver.stable:   # the loop diverges: no overshoot or M_s to speak of
         ov_text, ms_text = (UNSTABLE if ov is not None else ov_text), UNSTABLE
-    return [label, format_number(check.plant.k, sig=4), format_number(check.plant.tau, sig=4),
-            format_number(check.plant.theta, sig=4), ov_text, ms_text,
+    return [label, *(format_number(v, sig=4) for v in check.plant.fields().values()),
+            ov_text, ms_text,
             format_number(ver.metrics.settling_time, decimals=3),
             format_number(ver.objective, sig=4), "yes" if check.feasible else "NO"]
 
@@ -520,8 +524,10 @@ def robust_markdown(result: TuneResult) -> list[str]:
     L.append(f"- set: {set_text(spec)}; every plant simulated over {rr.horizon:g} {t}")
     box = rr.plants.box
     if box is not None:
-        L.append(f"- box: k in [{box.k[0]:.4g}, {box.k[1]:.4g}], tau in [{box.tau[0]:.4g}, "
-                 f"{box.tau[1]:.4g}] {t}, theta in [{box.theta[0]:.4g}, {box.theta[1]:.4g}] {t} "
+        spans = ", ".join(
+            f"{box.nominal.field_symbol(f)} in [{lo:.4g}, {hi:.4g}]"
+            + (f" {t}" if box.nominal.is_time(f) else "") for f, lo, hi in box.intervals)
+        L.append(f"- box: {spans} "
                  f"around the nominal plant; a grid of {rv.grid_size} plants "
                  f"({rr.plants.grid} per uncertain parameter)")
     for i, p in enumerate(rr.plants.extras):
@@ -544,15 +550,15 @@ def robust_markdown(result: TuneResult) -> list[str]:
              f"{'yes' if nom_full and nom_rv.verified else 'NO'}"
              + ("" if nom_full else " (it fails on a base plant; the grid was not checked)"))
     L += ["", "### Base plants and worst plants (robust optimum, exact delay)", ""]
-    headers = ["plant", "k", f"tau [{t}]", f"theta [{t}]", "OV [%]", "M_s", f"t_s [{t}]", crit,
-               "meets"]
+    headers = ["plant", *_field_headers(result.plant, t), "OV [%]", "M_s", f"t_s [{t}]",
+               crit, "meets"]
     body = [_check_row(c, c.how, result.pid, spec) for c in rv.checks if c.how in BASE_ROLES]
     for q, (v, c) in rv.worst.items():
         if q == "stable" and v <= 0.0:      # every plant checked is stable: no worst one
             continue
         body.append(_check_row(c, f"worst {QUANTITY_LABELS.get(q, q)} ({c.how})",
                                result.pid, spec))
-    L.append(markdown_table(headers, body, "lrrrrrrrl").rstrip("\n"))
+    L.append(markdown_table(headers, body, "l" + "r" * (len(headers) - 2) + "l").rstrip("\n"))
     L += ["", "### Rounds", ""]
     headers = ["round", "design", crit, "worst excess", "verified", "added", "IPOPT status",
                "iter", "time [s]"]

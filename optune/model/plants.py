@@ -33,7 +33,7 @@ from __future__ import annotations
 import cmath
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, TypeGuard
 
@@ -42,12 +42,16 @@ import numpy as np
 from ..errors import ParameterError, require_finite, require_number
 from .realisation import Realisation, proper_realisation
 
-__all__ = ["AXES", "BENCHMARK_PLANTS", "FOPTD", "IPTD", "KINDS", "NAMES", "PAPER_PLANT",
+__all__ = ["AXES", "TIME_FIELDS", "BENCHMARK_PLANTS",
+           "FOPTD", "IPTD", "KINDS", "NAMES", "PAPER_PLANT",
            "Plant", "PlantBox", "RationalPlant", "SOPTD", "as_foptd", "as_plant",
            "default_horizon", "is_plant", "plant_kind", "time_scales"]
 
 #: The plant classes by their YAML ``type``.
 KINDS: tuple[str, ...] = ("foptd", "soptd", "iptd", "tf")
+#: The YAML keys of the plants' fields that are times (s, or the problem's time unit).
+TIME_FIELDS: frozenset[str] = frozenset(
+    {"time_constant", "time_constants", "natural_period", "delay"})
 
 
 def _positive(name: str, value: Any) -> float:
@@ -255,6 +259,75 @@ class Plant:
         names = {"gain": "k", "delay": "theta"}
         return {names.get(key, key): v for key, v in self.to_config().items() if key != "type"}
 
+    def fields(self) -> dict[str, float]:
+        """The numeric fields of :meth:`to_config` by their YAML paths, a list's items by
+        index (``gain``, ``time_constants.0``, ``num.1``, ``delay``), in its order: what an
+        uncertainty box (:class:`PlantBox`) can span."""
+        out: dict[str, float] = {}
+        for key, value in self.to_config().items():
+            if key == "type" or value is None:
+                continue
+            if isinstance(value, list):
+                out.update({f"{key}.{i}": float(v) for i, v in enumerate(value)})
+            else:
+                out[key] = float(value)
+        return out
+
+    def field_symbol(self, path: str) -> str:
+        """The symbol of the field ``path`` of :meth:`fields` in messages (``gain`` is k,
+        ``delay`` theta, the FOPTD's ``time_constant`` tau; the others their path)."""
+        return self._SYMBOLS.get(path, path)
+
+    _SYMBOLS: ClassVar[dict[str, str]] = {"gain": "k", "delay": "theta"}
+
+    def is_time(self, path: str) -> bool:
+        """True if the field ``path`` of :meth:`fields` is a time (:data:`TIME_FIELDS`)."""
+        return path.partition(".")[0] in TIME_FIELDS
+
+    def label(self, fmt: str = ".4g") -> str:
+        """The plant by its fields in one line, ``k = 1, tau = 1, theta = 0.3`` (each
+        field of :meth:`fields` by its :meth:`field_symbol`, formatted with ``fmt``)."""
+        return ", ".join(f"{self.field_symbol(key)} = {value:{fmt}}"
+                         for key, value in self.fields().items())
+
+    def with_fields(self, values: dict[str, float]) -> Plant:
+        """The plant of the same class and parametrisation with the fields ``values``
+        (paths of :meth:`fields`) replaced.
+
+        Raises
+        ------
+        ParameterError
+            A path that is not a field of the plant (the message lists the fields), or the
+            class's refusal of the new values (a zero gain, a lag <= 0, an unstable
+            denominator, ...), named by the class's keyword.
+        """
+        config = self.to_config()
+        config.pop("type", None)
+        allowed = self.fields()
+        for path, value in values.items():
+            if path not in allowed:
+                raise ParameterError(f"{path}: not a numeric field of type {self.kind}; the "
+                                     f"fields are {', '.join(allowed)}")
+            key, _, index = path.partition(".")
+            if index:
+                config[key] = list(config[key])
+                config[key][int(index)] = float(value)
+            else:
+                config[key] = float(value)
+        return type(self)(**config)
+
+    def readings(self) -> tuple[dict[str, float], ...]:
+        """The ways :meth:`fields` can describe this plant (one; an SOPTD's two lags in
+        either order, as a box may have given them)."""
+        return (self.fields(),)
+
+    def family(self) -> tuple[str, int, bool, bool]:
+        """(kind, order, integrating, feedthrough): plants with the same family share the
+        tuner's NLP (its plant form); a box and the extra plants stay in the nominal's."""
+        num, den = self.rational()
+        num = np.trim_zeros(np.asarray(num, dtype=float), "f")
+        return (self.kind, self.order, self.integrating, bool(num.size == den.size))
+
     def same_as(self, other: object, rel: float = 1e-9) -> bool:
         """True if ``other`` is a plant of the same class whose parameters (those of
         :meth:`to_config`) are each within ``rel`` max(1, |x|) of this plant's x."""
@@ -382,6 +455,8 @@ class FOPTD(Plant):
     kind = "foptd"
     #: Its one time constant names its time scale.
     time_scale_symbol = "tau"
+    _SYMBOLS: ClassVar[dict[str, str]] = {"gain": "k", "time_constant": "tau",
+                                          "delay": "theta"}
 
     @property
     def integrating(self) -> bool:
@@ -676,6 +751,17 @@ class SOPTD(Plant):
             return SOPTD(k, self.time_constants, delay=self.theta)
         return SOPTD(k, natural_period=self.natural_period, damping=self.damping,
                      delay=self.theta)
+
+    def readings(self) -> tuple[dict[str, float], ...]:
+        """The fields with the two lags in either order (a box may span tau2 above tau1:
+        the plant stores them largest first)."""
+        out = self.fields()
+        if self.time_constants is None:
+            return (out,)
+        swapped = dict(out)
+        swapped["time_constants.0"], swapped["time_constants.1"] = (
+            out["time_constants.1"], out["time_constants.0"])
+        return (out, swapped)
 
     def to_config(self) -> dict[str, Any]:
         """The YAML mapping (``type: soptd``)."""
@@ -1013,99 +1099,233 @@ def as_foptd(plant: Any, *, delay: float | None = None) -> FOPTD:
 
 
 # ============================================================================ boxes, catalogue
-#: The plant parameters a box spans, in FOPTD's attribute names.
+def _family_words(p: Plant) -> str:
+    """``order 2, not integrating, no feedthrough`` (:meth:`Plant.family`)."""
+    _, order, integrating, feedthrough = p.family()
+    return (f"order {order}, {'integrating' if integrating else 'not integrating'}, "
+            f"{'a' if feedthrough else 'no'} feedthrough")
+
+
+#: The parameters an FOPTD's box spans, in its attribute names (:attr:`PlantBox.axes`).
 AXES: tuple[str, ...] = ("k", "tau", "theta")
+#: The FOPTD's box keywords (its attribute names) and their field paths.
+_FOPTD_AXES: dict[str, str] = {"k": "gain", "tau": "time_constant", "theta": "delay"}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class PlantBox:
-    """A box of FOPTD plants: k, tau, theta each in a closed interval around a nominal plant.
+    """A box of plants of one class: each numeric field (:meth:`Plant.fields`) in a closed
+    interval around a nominal plant.
 
     Parameters
     ----------
-    nominal : FOPTD
-        The plant the box is built around (inside it).
-    k, tau, theta : (float, float)
-        (lo, hi) of each parameter (lo = hi: not uncertain); seconds for tau and theta.
+    nominal : Plant
+        The plant the box is built around (inside it): an FOPTD, SOPTD (either
+        parametrisation), IPTD or RationalPlant.
+    k, tau, theta : (float, float), optional
+        An FOPTD's intervals by its attribute names (seconds for tau and theta).
+    ranges : mapping, optional
+        (lo, hi) by field path (``gain``, ``time_constants.0``, ``num.1``, ``delay``);
+        a field not given is certain.
 
     Raises
     ------
     ParameterError
-        If an interval is reversed, does not contain the nominal value, spans k = 0, or
-        leaves tau > 0 / theta >= 0.
+        One line naming the field (by its :meth:`Plant.field_symbol`): a path that is not
+        a field of the nominal's class (the message lists them), a reversed interval, one
+        that does not contain the nominal value or whose end leaves the class (a lag
+        <= 0, a delay < 0), one across 0 where 0 is not allowed (a zero gain), or a
+        corner of the box that leaves the nominal's class or family (an unstable or
+        differently integrating transfer function, another order; named by its fields).
 
     Notes
     -----
-    Overshoot, M_s and the criteria are not monotone in (k, tau, theta): the vertices of
-    a box do not bound its interior. :meth:`grid` and :meth:`at` serve the searches of
-    its interior (:mod:`optune.analysis.robust`).
+    Overshoot, M_s and the criteria are not monotone in the fields: the vertices of a box
+    do not bound its interior. :meth:`grid` and :meth:`at` serve the searches of its
+    interior (:mod:`optune.analysis.robust`). Every plant of the box is of the nominal's
+    class when its corners are: each field of the FOPTD, SOPTD and IPTD has an interval
+    rule (> 0, >= 0, non-zero: one sign), and a family of interval polynomials is stable
+    when its four Kharitonov polynomials are [1]_, which are corners of the box.
+
+    References
+    ----------
+    .. [1] V. L. Kharitonov, "Asymptotic stability of an equilibrium position of a family
+           of systems of linear differential equations", Differential Equations 14 (1979)
+           1483-1485.
     """
 
-    nominal: FOPTD
-    k: tuple[float, float]
-    tau: tuple[float, float]
-    theta: tuple[float, float]
+    nominal: Plant
+    intervals: tuple[tuple[str, float, float], ...]
 
-    def __post_init__(self) -> None:
-        for name in AXES:
-            lo, hi = (require_finite(f"{name} interval", v) for v in getattr(self, name))
+    def __init__(self, nominal: Plant, k: Sequence[float] | None = None,
+                 tau: Sequence[float] | None = None, theta: Sequence[float] | None = None,
+                 *, ranges: Mapping[str, Sequence[float]] | None = None,
+                 names: Callable[[str | None], str] | None = None) -> None:
+        if not isinstance(nominal, Plant):
+            raise ParameterError(f"nominal: must be a plant, got {type(nominal).__name__}")
+        given: dict[str, Sequence[float]] = dict(ranges or {})
+        for name, value in (("k", k), ("tau", tau), ("theta", theta)):
+            if value is not None:
+                given[_FOPTD_AXES[name]] = value
+        x = nominal.fields()
+        for path in given:
+            if path not in x:
+                raise ParameterError(f"{nominal.field_symbol(path)}: not a numeric field of "
+                                     f"type {nominal.kind}; the fields are {', '.join(x)}")
+        out = []
+        for path, x0 in x.items():
+            sym = nominal.field_symbol(path)
+            pair = given.get(path, (x0, x0))
+            lo, hi = (require_finite(f"{sym} interval", v) for v in pair)
             if not lo <= hi:
-                raise ParameterError(f"{name}: interval must have lo <= hi, got [{lo}, {hi}]")
-            x = getattr(self.nominal, name)
-            if not lo <= x <= hi:
+                raise ParameterError(f"{sym}: interval must have lo <= hi, got [{lo}, {hi}]")
+            if not lo <= x0 <= hi:
                 raise ParameterError(
-                    f"{name}: interval [{lo:g}, {hi:g}] must contain the nominal {x:g}")
-            object.__setattr__(self, name, (lo, hi))
-        if self.k[0] <= 0.0 <= self.k[1]:
-            raise ParameterError(f"k: interval [{self.k[0]:g}, {self.k[1]:g}] must not "
-                                 "contain 0 (the loop would change sign)")
-        if not self.tau[0] > 0.0:
-            raise ParameterError(f"tau: interval must stay > 0 s, got lo = {self.tau[0]:g}")
-        if not self.theta[0] >= 0.0:
-            raise ParameterError(f"theta: interval must stay >= 0 s, got lo = {self.theta[0]:g}")
+                    f"{sym}: interval [{lo:g}, {hi:g}] must contain the nominal {x0:g}")
+            out.append((path, lo, hi))
+        object.__setattr__(self, "nominal", nominal)
+        object.__setattr__(self, "intervals", tuple(out))
+        self._check_family(names or (lambda path: "box" if path is None
+                                     else nominal.field_symbol(path)))
+
+    def _check_family(self, names: Callable[[str | None], str]) -> None:
+        """Each end of each interval, a 0 inside one, and every corner: a plant of the
+        nominal's class and family (:meth:`Plant.family`) with the nominal's gain sign
+        (``names``: a field's name in messages, None the box's)."""
+        nominal = self.nominal
+        family = nominal.family()
+        sign = math.copysign(1.0, nominal.k)
+
+        def build(values: dict[str, float]) -> Plant:
+            return nominal.with_fields(values)
+
+        for path, lo, hi in self.intervals:
+            if lo == hi:
+                continue
+            sym = names(path)
+            for end, v in (("lo", lo), ("hi", hi)):
+                try:
+                    build({path: v})
+                except ParameterError as exc:
+                    raise ParameterError(f"{sym}: the range [{lo:g}, {hi:g}] leaves type "
+                                         f"{nominal.kind} at {end} = {v:g} ({exc})") from None
+            if lo < 0.0 < hi:
+                try:
+                    zero = build({path: 0.0})
+                except ParameterError as exc:
+                    raise ParameterError(f"{sym}: the range [{lo:g}, {hi:g}] must not contain "
+                                         f"0 ({exc})") from None
+                if zero.family() != family or math.copysign(1.0, zero.k) != sign:
+                    raise ParameterError(f"{sym}: the range [{lo:g}, {hi:g}] must not contain "
+                                         f"0 (the plant there is {zero.describe()})")
+        for corner in itertools.product(*(((p, lo), (p, hi)) if lo < hi else ((p, lo),)
+                                          for p, lo, hi in self.intervals)):
+            values = dict(corner)
+            where = ", ".join(f"{p} = {v:g}" for p, v in corner
+                              if self.interval(p)[0] < self.interval(p)[1])
+            try:
+                q = build(values)
+            except ParameterError as exc:
+                raise ParameterError(f"{names(None)}: the corner {where} is not a plant of type "
+                                     f"{nominal.kind} ({exc})") from None
+            if q.family() != family:
+                raise ParameterError(f"{names(None)}: the corner {where} leaves the "
+                                     "nominal's family "
+                                     f"({q.describe()}: {_family_words(q)}; the nominal: "
+                                     f"{_family_words(nominal)})")
+            if math.copysign(1.0, q.k) != sign:
+                raise ParameterError(f"{names(None)}: the corner {where} has the gain "
+                                     f"{q.k:g}, of the "
+                                     "other sign than the nominal's (the loop would change "
+                                     "sign)")
+
+    def interval(self, path: str) -> tuple[float, float]:
+        """(lo, hi) of the field ``path``."""
+        for p, lo, hi in self.intervals:
+            if p == path:
+                return (lo, hi)
+        raise ParameterError(f"{path}: not a numeric field of type {self.nominal.kind}")
+
+    @property
+    def k(self) -> tuple[float, float]:
+        """The gain's interval."""
+        return self.interval("gain")
+
+    @property
+    def theta(self) -> tuple[float, float]:
+        """The delay's interval (s)."""
+        return self.interval("delay")
+
+    @property
+    def tau(self) -> tuple[float, float]:
+        """An FOPTD's (or an IPTD's lag's) time constant interval (s)."""
+        return self.interval("time_constant")
+
+    @property
+    def uncertain(self) -> tuple[str, ...]:
+        """The field paths with lo < hi, in the plant's field order."""
+        return tuple(p for p, lo, hi in self.intervals if lo < hi)
 
     @property
     def axes(self) -> tuple[str, ...]:
-        """The uncertain parameters (lo < hi), in the order k, tau, theta."""
-        return tuple(a for a in AXES if getattr(self, a)[0] < getattr(self, a)[1])
+        """The uncertain fields by their symbols (an FOPTD's in the order k, tau, theta)."""
+        return tuple(self.nominal.field_symbol(p) for p in self.uncertain)
 
-    def at(self, u: Sequence[float] | np.ndarray) -> FOPTD:
-        """The plant at unit coordinates ``u`` (one in [0, 1] per uncertain axis)."""
-        values = {a: getattr(self.nominal, a) for a in AXES}
-        for a, ua in zip(self.axes, u, strict=True):
-            lo, hi = getattr(self, a)
-            values[a] = lo + min(max(float(ua), 0.0), 1.0) * (hi - lo)
-        return FOPTD(k=values["k"], tau=values["tau"], theta=values["theta"])
+    def at(self, u: Sequence[float] | np.ndarray) -> Plant:
+        """The plant at unit coordinates ``u`` (one in [0, 1] per uncertain field)."""
+        values = {}
+        for path, ua in zip(self.uncertain, u, strict=True):
+            lo, hi = self.interval(path)
+            values[path] = lo + min(max(float(ua), 0.0), 1.0) * (hi - lo)
+        return self.nominal.with_fields(values)
 
-    def unit(self, plant: FOPTD) -> tuple[float, ...]:
-        """The unit coordinates of ``plant`` (inverse of :meth:`at`)."""
-        out = []
-        for a in self.axes:
-            lo, hi = getattr(self, a)
-            out.append((getattr(plant, a) - lo) / (hi - lo))
-        return tuple(out)
+    def unit(self, plant: Plant) -> tuple[float, ...]:
+        """The unit coordinates of ``plant`` (inverse of :meth:`at`; of the reading of
+        its fields inside the box, :meth:`Plant.readings`)."""
+        found: tuple[float, ...] | None = None
+        for reading in plant.readings():
+            out = []
+            inside = True
+            for path, lo, hi in self.intervals:
+                if lo < hi:
+                    out.append((reading[path] - lo) / (hi - lo))
+                    inside = inside and -1e-9 <= out[-1] <= 1.0 + 1e-9
+                else:
+                    inside = inside and abs(reading[path] - lo) <= 1e-9 * max(1.0, abs(lo))
+            if inside:
+                return tuple(out)
+            found = tuple(out) if found is None else found
+        assert found is not None
+        return found
 
-    def vertices(self) -> tuple[FOPTD, ...]:
-        """The 2^n corners (n uncertain parameters)."""
-        return tuple(self.at(u) for u in itertools.product((0.0, 1.0), repeat=len(self.axes)))
+    def vertices(self) -> tuple[Plant, ...]:
+        """The 2^n corners (n uncertain fields)."""
+        return tuple(self.at(u) for u in itertools.product((0.0, 1.0),
+                                                           repeat=len(self.uncertain)))
 
-    def centre(self) -> FOPTD:
+    def centre(self) -> Plant:
         """The plant at the middle of every interval (the nominal one if it is centred)."""
-        return self.at([0.5] * len(self.axes))
+        return self.at([0.5] * len(self.uncertain))
 
-    def grid(self, n: int) -> tuple[FOPTD, ...]:
-        """The n^m plants of a regular grid with ``n`` points per uncertain axis (the
+    def grid(self, n: int) -> tuple[Plant, ...]:
+        """The n^m plants of a regular grid with ``n`` points per uncertain field (the
         vertices included)."""
         if isinstance(n, bool) or not isinstance(n, int) or n < 2:
             raise ParameterError(f"n: must be an integer >= 2, got {n!r}")
         ticks = [i / (n - 1) for i in range(n)]
-        return tuple(self.at(u) for u in itertools.product(ticks, repeat=len(self.axes)))
+        return tuple(self.at(u) for u in itertools.product(ticks, repeat=len(self.uncertain)))
+
+    def as_dict(self) -> dict[str, Any]:
+        """Every field's [lo, hi] by its path, and ``uncertain``: the uncertain paths."""
+        out: dict[str, Any] = {p: [lo, hi] for p, lo, hi in self.intervals}
+        out["uncertain"] = list(self.uncertain)
+        return out
 
     @staticmethod
-    def serves(plant: object) -> TypeGuard[FOPTD]:
-        """True if boxes (and so robust tuning) are defined for ``plant``'s class: the
-        FOPTD's (k, tau, theta); the one place that says so."""
-        return isinstance(plant, FOPTD)   # a box spans the FOPTD's (k, tau, theta)
+    def serves(plant: object) -> TypeGuard[Plant]:
+        """True if boxes (and so robust tuning) are defined for ``plant``'s class: every
+        plant class (its :meth:`Plant.fields`); the one place that says so."""
+        return isinstance(plant, Plant)
 
 
 #: The paper's plant, G(s) = e^(-0.3 s)/(s + 1) (Enwerem & Okoro).

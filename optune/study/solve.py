@@ -180,14 +180,14 @@ def _box_cells(pc: Any) -> dict[str, Any]:
     box = pc.spec().plant_box(pc.plant)
     if box is None:
         return {"uncertain": "", "box_size": 0.0}
-    names = {"k": "gain", "tau": "time_constant", "theta": "delay"}
     size = 0.0
-    for a in box.axes:
-        x = getattr(pc.plant, a)
-        lo, hi = getattr(box, a)
+    fields = pc.plant.fields()
+    for a in box.uncertain:    # field paths: gain, time_constant, delay, time_constants.0
+        x = fields[a]
+        lo, hi = box.interval(a)
         half = max(x - lo, hi - x)
         size = max(size, half / abs(x) if x != 0.0 else math.inf)
-    return {"uncertain": " ".join(names[a] for a in box.axes), "box_size": round(size, 12)}
+    return {"uncertain": " ".join(box.uncertain), "box_size": round(size, 12)}
 
 
 def _robust_cells(res: TuneResult) -> dict[str, Any]:

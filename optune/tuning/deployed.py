@@ -68,7 +68,7 @@ from ..analysis.verification import (
 from ..errors import InfeasibleSpecError, ParameterError, SolverError
 from ..model.controller import PID, Structure
 from ..model.discrete import TUNE, Implementation, discretise, tracking_time_rule
-from ..model.plants import FOPTD, Plant
+from ..model.plants import Plant
 from ..rules import baselines_for
 from ..spec import Constraints, TuneSpec, plant_horizon
 from .deployed_nlp import (
@@ -829,7 +829,7 @@ class DeployedRobust:
     plants : PlantSet
     verification : RobustVerification
         The answer checked on the set, every plant on the exact hybrid loop.
-    design : tuple of (FOPTD, str)
+    design : tuple of (Plant, str)
         The design set of the last polish, each plant with its role.
     rounds : tuple of RobustRound
     horizon : float
@@ -842,7 +842,7 @@ class DeployedRobust:
     result: DeployedResult
     plants: PlantSet
     verification: RobustVerification
-    design: tuple[tuple[FOPTD, str], ...]
+    design: tuple[tuple[Plant, str], ...]
     rounds: tuple[RobustRound, ...]
     horizon: float
     nominal: DeployedResult
@@ -852,13 +852,13 @@ class DeployedRobust:
 def deployed_checker(implementation: Implementation) -> Checker:
     """The per-plant check of :func:`~optune.analysis.robust.verify_set` for a controller
     run as ``implementation`` (its tracking time as resolved): the exact hybrid loop."""
-    def check(plant: FOPTD, pid: PID, spec: TuneSpec) -> Verification:
+    def check(plant: Plant, pid: PID, spec: TuneSpec) -> Verification:
         return _check(_problem(plant, spec), pid, implementation).verification()
 
     return check
 
 
-def deploy_robust(plant: FOPTD, spec: TuneSpec, *, continuous: TuneResult,
+def deploy_robust(plant: Plant, spec: TuneSpec, *, continuous: TuneResult,
                   progress: Callable[[str], None] | None = None,
                   cache: DeployedSolverCache | None = None) -> DeployedRobust:
     """The controller as deployed on a set of plants (``spec.is_robust``): a cutting-plane
@@ -922,7 +922,7 @@ def deploy_robust(plant: FOPTD, spec: TuneSpec, *, continuous: TuneResult,
         return float(tt) if tune_tt and not isinstance(tt, str) else (
             tracking_time_rule(pid) if tune_tt else None)
 
-    design: list[tuple[FOPTD, str]] = [(plant, "nominal")] + [(q, "extra")
+    design: list[tuple[Plant, str]] = [(plant, "nominal")] + [(q, "extra")
                                                                for q in pset.extras]
     if spec.robust == "mean":
         design = list(pset.base_plants())
@@ -962,7 +962,7 @@ def deploy_robust(plant: FOPTD, spec: TuneSpec, *, continuous: TuneResult,
         pid, impl, rv = check_on_set(x)
         worst_excess = max((v for q, (v, _c) in rv.worst.items() if q != "objective"),
                            default=-1.0)
-        added: list[tuple[FOPTD, str]] = []
+        added: list[tuple[Plant, str]] = []
         for quantity, (v, c) in sorted(rv.worst.items(), key=lambda kv: -kv[1][0]):
             if quantity == "objective" or v <= 0.0 or len(added) >= ROBUST_CUTS:
                 continue
@@ -1002,6 +1002,5 @@ def deploy_robust(plant: FOPTD, spec: TuneSpec, *, continuous: TuneResult,
                           nominal=nom, nominal_on_set=nominal_on_set)
 
 
-def _same_plant(a: FOPTD, b: FOPTD) -> bool:
-    return abs(a.k - b.k) <= 1e-12 * abs(b.k) and abs(a.tau - b.tau) <= 1e-12 * b.tau \
-        and abs(a.theta - b.theta) <= 1e-12 * max(b.theta, 1e-300)
+def _same_plant(a: Plant, b: Plant) -> bool:
+    return a.same_as(b, 1e-12)

@@ -38,7 +38,7 @@ from ..analysis.verification import (
 )
 from ..errors import InfeasibleSpecError
 from ..model.controller import PID
-from ..model.plants import FOPTD, Plant, PlantBox, as_plant
+from ..model.plants import Plant, as_plant
 from ..rules.rows import BaselineRow, baseline_row, verified_baselines
 from ..spec import AUTO_ORDERS, TuneSpec
 from .advice import deployed_warnings, result_warnings
@@ -474,7 +474,7 @@ def tune(
         spec = replace(spec, **kwargs)
     plant = as_plant(plant, delay=delay)
     cache = DEFAULT_CACHE if cache is None else cache
-    spec.check_plant(plant)   # robust tuning is for FOPTD plants only
+    spec.check_plant(plant)   # extra plants of its class, a box that fits it
     if spec.deployed:
         # the controller as deployed: the idealised problem first (its optimum is the
         # deployed tuner's first start and the row "continuous optimum as deployed")
@@ -486,18 +486,16 @@ def tune(
         if progress is not None:
             progress("the controller as deployed (exact hybrid loop)")
         if spec.is_robust:
-            assert PlantBox.serves(plant)   # spec.check_plant refused the others
             return robust_deployed_result(plant, spec, deploy_robust(
                 plant, spec, continuous=cont, progress=progress))
         return deployed_result(plant, spec, deploy(plant, spec, continuous=cont))
     if spec.is_robust:
         # a set of plants: the cutting-plane tuner, starting from this function's
         # nominal optimum (optune.tuning.robust)
-        def nominal(p: FOPTD, s: TuneSpec, **kw: Any) -> TuneResult:
+        def nominal(p: Plant, s: TuneSpec, **kw: Any) -> TuneResult:
             return tune(p, s, warm_starts=warm_starts, baseline_starts=baseline_starts,
                         start_order=start_order, **kw)
 
-        assert PlantBox.serves(plant)   # spec.check_plant refused the others
         return tune_robust(plant, spec, cache=cache, progress=progress, tune_nominal=nominal)
     return Tuner(plant, spec, cache=cache, progress=progress, warm_starts=warm_starts,
                  baseline_starts=baseline_starts, start_order=start_order).run()
@@ -507,7 +505,7 @@ def tune(
 _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
-def robust_deployed_result(plant: FOPTD, spec: TuneSpec, dr: DeployedRobust) -> TuneResult:
+def robust_deployed_result(plant: Plant, spec: TuneSpec, dr: DeployedRobust) -> TuneResult:
     """The :class:`TuneResult` of the controller as deployed on a set of plants: the
     deployed result (:func:`deployed_result`) with the set's verdict and a
     :class:`RobustResult` (the rules are not checked on the set as deployed)."""

@@ -55,7 +55,7 @@ from ..analysis.verification import (
 from ..errors import ParameterError
 from ..model.controller import PID
 from ..model.discrete import Implementation
-from ..model.plants import FOPTD, Plant, PlantBox
+from ..model.plants import Plant, PlantBox
 from ..spec import CONSTRAINTS, CRITERIA, RESPONSES, TuneSpec
 
 __all__ = ["DeployedOptimum", "GlobalOptimum", "RobustOptimum", "global_search",
@@ -279,7 +279,7 @@ class RobustOptimum:
         How ``pid`` was found: ``search`` (the search's winner or the best feasible point
         the search met), ``polish`` (the constrained polish) or ``shrink`` (all gains of
         the last point scaled down until feasible).
-    plants : tuple of FOPTD
+    plants : tuple of Plant
         The evaluation plants at the end: the set's base plants, the box's grid and the
         plants the finer checks added.
     finer_plants : int
@@ -294,23 +294,23 @@ class RobustOptimum:
     pid: PID
     objective: float
     feasible: bool
-    worst: dict[str, tuple[float, FOPTD]]
+    worst: dict[str, tuple[float, Plant]]
     verification: RobustVerification
     search_pid: PID
     search_objective: float
     search_feasible: bool
     how: str
-    plants: tuple[FOPTD, ...]
+    plants: tuple[Plant, ...]
     finer_plants: int
     rounds: int
     evaluations: int
 
 
-def _same_plant(a: FOPTD, b: FOPTD) -> bool:
-    return a.same_as(b)   # k, tau, theta each to 1e-9 relative
+def _same_plant(a: Plant, b: Plant) -> bool:
+    return a.same_as(b)   # every field to 1e-9 relative
 
 
-def _add_unique(plants: list[FOPTD], new: Sequence[FOPTD]) -> list[FOPTD]:
+def _add_unique(plants: list[Plant], new: Sequence[Plant]) -> list[Plant]:
     """Append the plants of ``new`` not yet in ``plants``; returns those appended."""
     added = []
     for q in new:
@@ -347,16 +347,17 @@ class _SetEvaluator:
     def __init__(self, spec: TuneSpec, names: tuple[str, ...]) -> None:
         self.spec, self.names = spec, names
         self.count = 0
-        self.memo: dict[tuple[bytes, float, float, float], tuple[float, dict[str, float]]] = {}
+        self.memo: dict[tuple[bytes, str, tuple[tuple[str, float], ...]],
+                        tuple[float, dict[str, float]]] = {}
 
     def pid(self, x: np.ndarray) -> PID:
         d = dict(zip(self.names, (float(a) for a in x), strict=True))
         return self.spec.pid_from(d["kp"], d.get("ki", 0.0), d.get("kd", 0.0))
 
-    def one(self, x: np.ndarray, q: FOPTD) -> tuple[float, dict[str, float]]:
+    def one(self, x: np.ndarray, q: Plant) -> tuple[float, dict[str, float]]:
         """(objective, normalised excesses) of ``x`` on ``q``; inf and unstable where the
         loop cannot be evaluated."""
-        key = (np.asarray(x, dtype=float).tobytes(), q.k, q.tau, q.theta)
+        key = (np.asarray(x, dtype=float).tobytes(), q.kind, tuple(q.fields().items()))
         hit = self.memo.get(key)
         if hit is not None:
             return hit
@@ -372,13 +373,13 @@ class _SetEvaluator:
         self.memo[key] = out
         return out
 
-    def many(self, x: np.ndarray, plants: Sequence[FOPTD]
+    def many(self, x: np.ndarray, plants: Sequence[Plant]
              ) -> tuple[np.ndarray, list[dict[str, float]]]:
         rows = [self.one(x, q) for q in plants]
         return np.array([r[0] for r in rows]), [r[1] for r in rows]
 
 
-def _box_grid(box: PlantBox, n: int) -> list[FOPTD]:
+def _box_grid(box: PlantBox, n: int) -> list[Plant]:
     """n points per uncertain axis, the box's edges included (numpy's linspace)."""
     ticks = np.linspace(0.0, 1.0, n)
     m = len(box.axes)
@@ -386,7 +387,7 @@ def _box_grid(box: PlantBox, n: int) -> list[FOPTD]:
     return [box.at(u) for u in np.stack([g.ravel() for g in mesh], axis=1)]
 
 
-def _local_grid(box: PlantBox, centre: FOPTD, half: float, n: int) -> list[FOPTD]:
+def _local_grid(box: PlantBox, centre: Plant, half: float, n: int) -> list[Plant]:
     """n points per uncertain axis within +-``half`` (unit coordinates) of ``centre``."""
     u0 = np.array(box.unit(centre), dtype=float)
     m = u0.size
@@ -497,7 +498,7 @@ def global_search_set(
     ev = _SetEvaluator(spec, names)
     box = pset.box
     objective_plants = list(pset.objective_plants())
-    plants: list[FOPTD] = []
+    plants: list[Plant] = []
     _add_unique(plants, [p for p, _ in pset.base_plants()])
     if box is not None:
         _add_unique(plants, _box_grid(box, grid))
@@ -506,7 +507,7 @@ def global_search_set(
 
     objective_of_mode = objective_plants[:1] if mode == "nominal" else objective_plants
 
-    def robust_objective(js: np.ndarray, on: Sequence[FOPTD]) -> float:
+    def robust_objective(js: np.ndarray, on: Sequence[Plant]) -> float:
         if mode == "worst":
             J = float(np.max(js))
         else:
@@ -568,11 +569,11 @@ def global_search_set(
     search_objective = robust_objective(js0, plants)
     search_feasible = all(_penalty(e) == 0.0 and e["stable"] < 0 for e in ex0)
 
-    def failing(x: np.ndarray, on: Sequence[FOPTD], limit: dict[str, float] | None
-                ) -> list[FOPTD]:
+    def failing(x: np.ndarray, on: Sequence[Plant], limit: dict[str, float] | None
+                ) -> list[Plant]:
         """Per quantity, the worst plants of ``on`` above ``limit`` (0: the tolerance)."""
         js, ex = ev.many(x, on)
-        out: list[FOPTD] = []
+        out: list[Plant] = []
         for q in sorted({k for e in ex for k in e}):
             lim = 0.0 if limit is None else limit.get(q, 0.0)
             rows = sorted((i for i, e in enumerate(ex) if e.get(q, -math.inf) > lim),
@@ -580,9 +581,9 @@ def global_search_set(
             out += [on[i] for i in rows[:_PER_QUANTITY]]
         return out
 
-    def active(x: np.ndarray) -> list[FOPTD]:
+    def active(x: np.ndarray) -> list[Plant]:
         js, ex = ev.many(x, plants)
-        out: list[FOPTD] = []
+        out: list[Plant] = []
         if mode != "worst":
             _add_unique(out, objective_of_mode)
         else:
@@ -602,17 +603,17 @@ def global_search_set(
                 break
         return x
 
-    def passes(x: np.ndarray, on: Sequence[FOPTD]) -> bool:
+    def passes(x: np.ndarray, on: Sequence[Plant]) -> bool:
         _, ex = ev.many(x, on)
         return all(_penalty(e) == 0.0 and e["stable"] < 0 for e in ex)
 
-    def finer(x: np.ndarray) -> list[FOPTD]:
+    def finer(x: np.ndarray) -> list[Plant]:
         """Step 4's plants for ``x``."""
         if box is None:
             return []
         fine = _box_grid(box, finer_grid)
         js, ex = ev.many(x, fine)
-        centres: list[FOPTD] = []
+        centres: list[Plant] = []
         for q in sorted({k for e in ex for k in e}):
             i = max(range(len(fine)), key=lambda i: ex[i].get(q, -math.inf))
             centres.append(fine[i])
@@ -625,10 +626,10 @@ def global_search_set(
 
     # ------------------------------------------------------------------ 3.-4. polish, check
     starts = [(x_search, "search")] + ([(best[1], "search")] if best[1] is not None else [])
-    feasible_found: list[tuple[float, np.ndarray, str, list[FOPTD]]] = []
+    feasible_found: list[tuple[float, np.ndarray, str, list[Plant]]] = []
     x = x_search
     rounds = 0
-    fine: list[FOPTD] = []
+    fine: list[Plant] = []
     for _ in range(max_rounds):
         rounds += 1
         cands = []
@@ -673,7 +674,7 @@ def global_search_set(
         feasible = False
     js_all, on_all = _joint(ev, x_ref, plants, fine)
     _, ex_all = ev.many(x_ref, on_all)
-    worst: dict[str, tuple[float, FOPTD]] = {}
+    worst: dict[str, tuple[float, Plant]] = {}
     for q in sorted({k for e in ex_all for k in e}):
         i = max(range(len(on_all)), key=lambda i: ex_all[i].get(q, -math.inf))
         worst[q] = (float(ex_all[i][q]), on_all[i])
@@ -688,8 +689,8 @@ def global_search_set(
         finer_plants=len(fine), rounds=rounds, evaluations=ev.count)
 
 
-def _joint(ev: _SetEvaluator, x: np.ndarray, plants: Sequence[FOPTD],
-           fine: Sequence[FOPTD]) -> tuple[np.ndarray, list[FOPTD]]:
+def _joint(ev: _SetEvaluator, x: np.ndarray, plants: Sequence[Plant],
+           fine: Sequence[Plant]) -> tuple[np.ndarray, list[Plant]]:
     """Objectives of ``x`` on E followed by the finer check's plants (E first, so that the
     nominal plant keeps index 0)."""
     on = list(plants)
@@ -697,7 +698,7 @@ def _joint(ev: _SetEvaluator, x: np.ndarray, plants: Sequence[FOPTD],
     return ev.many(x, on)[0], on
 
 
-def _cobyla(x0: np.ndarray, act: Sequence[FOPTD], ev: _SetEvaluator, robust_objective,
+def _cobyla(x0: np.ndarray, act: Sequence[Plant], ev: _SetEvaluator, robust_objective,
             mode: str, lo: np.ndarray, width: np.ndarray, margins: dict[str, float],
             iterations: int) -> np.ndarray:
     """COBYLA from ``x0`` on the plants ``act``: the robust objective (``worst``: by an

@@ -22,7 +22,7 @@ from ..analysis.robust import PlantSet, RobustVerification
 from ..analysis.verification import Verification
 from ..model.controller import PID, Structure
 from ..model.discrete import DiscretePID, Implementation
-from ..model.plants import FOPTD, Plant
+from ..model.plants import Plant
 from ..rules.rows import BaselineRow
 from ..spec import TuneSpec
 
@@ -409,7 +409,7 @@ class RobustRound:
         The largest normalised constraint excess found by the checks (<= 0: all met).
     verified : bool
         The round's answer passed every check (grid, searches, design plants).
-    added : tuple of (FOPTD, str)
+    added : tuple of (Plant, str)
         The plants this round added to the design set, with the quantity that chose them.
     status : str
         IPOPT's status of the round's best run.
@@ -424,7 +424,7 @@ class RobustRound:
     objective: float
     worst_excess: float
     verified: bool
-    added: tuple[tuple[FOPTD, str], ...]
+    added: tuple[tuple[Plant, str], ...]
     status: str
     iterations: int
     wall_time_s: float
@@ -460,7 +460,7 @@ class RobustResult:
         The box, the extra plants and the nominal plant.
     verification : RobustVerification
         The answer checked on the set (every plant checked and how).
-    design : tuple of (FOPTD, str)
+    design : tuple of (Plant, str)
         The final design set with each plant's role (nominal, extra, vertex, centre, or
         the quantity that made it a cut).
     rounds : tuple of RobustRound
@@ -479,7 +479,7 @@ class RobustResult:
 
     plants: PlantSet
     verification: RobustVerification
-    design: tuple[tuple[FOPTD, str], ...]
+    design: tuple[tuple[Plant, str], ...]
     rounds: tuple[RobustRound, ...]
     horizon: float
     nominal: TuneResult

@@ -42,11 +42,11 @@ from ..analysis.robust import PlantCheck, PlantSet, RobustVerification, screen_s
 from ..analysis.verification import RELATIVE_TOL, precheck, verify
 from ..errors import InfeasibleSpecError, ParameterError, SolverError
 from ..model.controller import PID
-from ..model.plants import FOPTD
+from ..model.plants import Plant
 from ..spec import TuneSpec
 from .advice import result_warnings
 from .exact_polish import polish
-from .nlp import PARAMS, BuiltNLP, P, solver_options
+from .nlp import BuiltNLP, P, solver_options
 from .result import RobustBaseline, RobustResult, RobustRound, StartOutcome, TuneResult
 from .scaling import (
     Scaling,
@@ -102,7 +102,7 @@ class RobustNLP:
         self.base, self.n, self.worst, self.nx = base, n, worst, nx
         y = ca.SX.sym("y", nx)
         t = ca.SX.sym("t", 1) if worst else ca.SX(0, 1)
-        Pm = ca.SX.sym("P", len(PARAMS), n)
+        Pm = ca.SX.sym("P", base.cons.size1_in(1), n)   # PARAMS and the plant form's
         R = ca.SX.sym("R", nx, n)
         C = ca.SX.sym("C", 1, n)
         X = R * ca.repmat(y, 1, n)
@@ -147,7 +147,7 @@ class RobustNLP:
 class _Design:
     """The design set's plants and the NLP parameters that describe them."""
 
-    plants: tuple[FOPTD, ...]
+    plants: tuple[Plant, ...]
     roles: tuple[str, ...]
     p: np.ndarray          # vec(P), vec(R), vec(C)
 
@@ -163,7 +163,7 @@ def _nlp_spec(spec: TuneSpec, nominal_pid: PID) -> TuneSpec:
     return replace(spec, tf=float(nominal_pid.tf))
 
 
-def _design(nominal: FOPTD, spec: TuneSpec, plants: Sequence[tuple[FOPTD, str]],
+def _design(nominal: Plant, spec: TuneSpec, plants: Sequence[tuple[Plant, str]],
             weights: Sequence[float], n_steps: int, graded: bool, scale: float) -> _Design:
     """Parameters of the robust NLP for ``plants`` (``weights``: objective weights)."""
     sc0 = Scaling.of(nominal)
@@ -200,7 +200,7 @@ def _weights(roles: Sequence[str], mode: str) -> list[float]:
 class _RobustTuner:
     """One call of :func:`tune_robust` (see the module docstring for the stages)."""
 
-    def __init__(self, plant: FOPTD, spec: TuneSpec, cache: SolverCache,
+    def __init__(self, plant: Plant, spec: TuneSpec, cache: SolverCache,
                  progress: Callable[[str], None] | None, tune_nominal: Callable[..., TuneResult]
                  ) -> None:
         self.t0 = time.perf_counter()
@@ -227,13 +227,14 @@ class _RobustTuner:
         self.nlp_spec = _nlp_spec(spec.nominal(), nominal.pid)
         graded = graded_grid(plant, self.nlp_spec)
         n_steps = max(spec.n_steps // 2, 100)
-        key = nlp_key(self.nlp_spec, order, n_steps, warm=True, graded=graded)
-        self.base_nlp = self.cache.get(key)
         self.sc = Scaling.of(plant)
+        key = nlp_key(self.nlp_spec, order, n_steps, warm=True, graded=graded,
+                      plant_form=self.sc.form)
+        self.base_nlp = self.cache.get(key)
         lo, hi = normalised_bounds(plant, spec.nominal(), self.sc)
         self.lo, self.hi = lo, hi
         self.scale = max(abs(nominal.objective_exact), 1e-12)
-        design: list[tuple[FOPTD, str]] = base
+        design: list[tuple[Plant, str]] = base
         starts = [("nominal optimum", nominal.pid)] + [
             (f"rule {row.name}", row.pid) for row in nominal.baselines]
         rounds: list[RobustRound] = []
@@ -280,7 +281,7 @@ class _RobustTuner:
         assert final is not None
         return self._result(final[0], final[1], nominal, nom_on_set, design, rounds)
 
-    def _solve_round(self, design: Sequence[tuple[FOPTD, str]],
+    def _solve_round(self, design: Sequence[tuple[Plant, str]],
                      starts: Sequence[tuple[str, PID | None]], n_steps: int, graded: bool
                      ) -> tuple[PID, str, int]:
         """IPOPT on the robust NLP over ``design`` from the best ``starts``."""
@@ -366,7 +367,7 @@ class _RobustTuner:
             return y0, 1.0
         return np.maximum(y0 * a, self.lo), a
 
-    def _polish(self, design: Sequence[tuple[FOPTD, str]], pid: PID) -> PID:
+    def _polish(self, design: Sequence[tuple[Plant, str]], pid: PID) -> PID:
         """The exact-delay polish over the design set; the start if it does not help
         (judged on the design set's exact objective and constraints)."""
         spec = self.spec
@@ -391,7 +392,7 @@ class _RobustTuner:
         before, after = (self._design_score(design, q) for q in (pid, res.pid))
         return res.pid if after < before else pid
 
-    def _rescue(self, design: Sequence[tuple[FOPTD, str]], candidates: Sequence[PID | None],
+    def _rescue(self, design: Sequence[tuple[Plant, str]], candidates: Sequence[PID | None],
                 fallback: PID) -> PID:
         """The best of ``candidates`` scaled (all gains by one factor, bisected towards
         1) into the set of gains that verify on every design plant, polished from there;
@@ -413,7 +414,7 @@ class _RobustTuner:
                           "into the design set's feasible gains and polished there")
         return polished
 
-    def _scale_in(self, design: Sequence[tuple[FOPTD, str]], pid: PID) -> PID | None:
+    def _scale_in(self, design: Sequence[tuple[Plant, str]], pid: PID) -> PID | None:
         """``pid`` times the largest factor a (0.75^j, then bisected) with which every
         design plant verifies; None below a = 0.05."""
         spec = self.spec
@@ -429,7 +430,7 @@ class _RobustTuner:
             return None
         return pid if a == 1.0 else at(a)
 
-    def _design_score(self, design: Sequence[tuple[FOPTD, str]], pid: PID
+    def _design_score(self, design: Sequence[tuple[Plant, str]], pid: PID
                       ) -> tuple[int, float]:
         """(failing design plants, robust objective over the design set) on the exact
         delay: the order in which two answers of a round compare."""
@@ -444,12 +445,12 @@ class _RobustTuner:
         obj = float(np.max(js)) if spec.robust == "worst" else float(w @ js)
         return (fails, obj if math.isfinite(obj) else math.inf)
 
-    def _cuts(self, rv: RobustVerification, design: Sequence[tuple[FOPTD, str]]
-              ) -> list[tuple[FOPTD, str]]:
+    def _cuts(self, rv: RobustVerification, design: Sequence[tuple[Plant, str]]
+              ) -> list[tuple[Plant, str]]:
         """The plants to add: the worst check of each violated quantity not yet in the
         design set, and for ``worst`` the largest objective if above the design set's."""
         in_design = [q for q, _ in design]
-        cuts: list[tuple[float, FOPTD, str]] = []
+        cuts: list[tuple[float, Plant, str]] = []
         for quantity, (value, check) in rv.worst.items():
             if quantity == "objective" or value <= 0.0:
                 continue
@@ -461,21 +462,21 @@ class _RobustTuner:
             if value > design_max * (1.0 + WORST_GAP):
                 cuts += self._cut_of(check, "objective", value, in_design)
         cuts.sort(key=lambda c: -c[0])
-        out: list[tuple[FOPTD, str]] = []
+        out: list[tuple[Plant, str]] = []
         for _, q, why in cuts:
             if not any(_same(q, o) for o, _ in out):
                 out.append((q, why))
         return out[:CUTS_PER_ROUND]
 
     @staticmethod
-    def _cut_of(check: PlantCheck, quantity: str, value: float, in_design: Sequence[FOPTD]
-                ) -> list[tuple[float, FOPTD, str]]:
+    def _cut_of(check: PlantCheck, quantity: str, value: float, in_design: Sequence[Plant]
+                ) -> list[tuple[float, Plant, str]]:
         if any(_same(check.plant, q) for q in in_design):
             return []
         return [(value, check.plant, quantity)]
 
     def _result(self, pid: PID, rv: RobustVerification, nominal: TuneResult,
-                nom_on_set: RobustVerification, design: Sequence[tuple[FOPTD, str]],
+                nom_on_set: RobustVerification, design: Sequence[tuple[Plant, str]],
                 rounds: Sequence[RobustRound]) -> TuneResult:
         spec, plant = self.spec, self.plant
         notes = list(self.notes)
@@ -486,8 +487,7 @@ class _RobustTuner:
         if not rv.verified:
             binding = rv.binding()
             where = "" if binding is None else (
-                f"; binding plant k = {binding.plant.k:.4g}, tau = {binding.plant.tau:.4g}, "
-                f"theta = {binding.plant.theta:.4g} ({binding.how})")
+                f"; binding plant {binding.plant.label()} ({binding.how})")
             # the binding plant's own violations first, then the others (at most 3)
             first = list(binding.verification.violations) if binding is not None else []
             listed = first + [v for v in rv.violations if not any(v.startswith(f) for f in first)]
@@ -556,11 +556,11 @@ def _excess(rv: RobustVerification) -> float:
     return max((v for q, (v, _) in rv.worst.items() if q != "objective"), default=-math.inf)
 
 
-def _same(a: FOPTD, b: FOPTD) -> bool:
-    return a.same_as(b)   # k, tau, theta each to 1e-9 relative
+def _same(a: Plant, b: Plant) -> bool:
+    return a.same_as(b)   # every field to 1e-9 relative
 
 
-def tune_robust(plant: FOPTD, spec: TuneSpec, *, cache: SolverCache,
+def tune_robust(plant: Plant, spec: TuneSpec, *, cache: SolverCache,
                 progress: Callable[[str], None] | None,
                 tune_nominal: Callable[..., TuneResult]) -> TuneResult:
     """Robust tuning of ``spec`` (``spec.is_robust``) around ``plant`` (see the module
@@ -579,6 +579,6 @@ def tune_robust(plant: FOPTD, spec: TuneSpec, *, cache: SolverCache,
             precheck(q, spec.nominal())
         except InfeasibleSpecError as exc:
             raise InfeasibleSpecError(
-                f"{exc} (on the {role} plant k = {q.k:g}, tau = {q.tau:g}, theta = {q.theta:g})",
+                f"{exc} (on the {role} plant {q.label('g')})",
                 constraint=exc.constraint) from None
     return _RobustTuner(plant, spec, cache, progress, tune_nominal).run()

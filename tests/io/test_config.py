@@ -999,9 +999,7 @@ def test_the_config_of_another_plant_is_its_to_config() -> None:
                               "delay": 0.5}
 
 
-ROBUST_SOPTD = "only for type foptd (robust tuning of soptd plants is not supported yet)"
-ROBUST_IPTD = "only for type foptd (robust tuning of iptd plants is not supported yet)"
-SOPTD_KEYS = "gain, time_constants, natural_period, damping, delay, units, type"
+SOPTD_KEYS = "gain, time_constants, natural_period, damping, delay, uncertainty, units, type"
 UNSTABLE = ("optune tunes stable plants or plants with one integrator (a pole at s = 0)")
 
 #: (id, the plant field the message names, config text, the exact message)
@@ -1014,7 +1012,7 @@ PLANT_BAD: list[tuple[str, str, str, str]] = [
      f"plant: unknown key 'tau'; valid keys for type soptd are: {SOPTD_KEYS}"),
     ("iptd-key-of-tf", "plant", "plant: {type: iptd, gain: 1, delay: 1, num: [1]}",
      "plant: unknown key 'num'; valid keys for type iptd are: gain, delay, time_constant, "
-     "units, type (num is a key of type tf: give type: tf)"),
+     "uncertainty, units, type (num is a key of type tf: give type: tf)"),
     ("foptd-key-of-soptd", "plant", "plant: {gain: 1, time_constants: [10, 2], delay: 1}",
      "plant: unknown key 'time_constants'; valid keys are: gain, time_constant, delay, "
      "uncertainty, units, type (time_constants is a key of type soptd: give type: soptd)"),
@@ -1087,16 +1085,63 @@ PLANT_BAD: list[tuple[str, str, str, str]] = [
      "plant: {type: iptd, gain: 0.2, delay: 0}",
      "objective.horizon: the plant 0.2/s has no time scale (no delay, no lag): give a "
      "horizon (in units.time, s by default), got null"),
-    ("soptd-uncertainty", "plant",
+    # robust tuning of every class (issue 25): a key that is not a field of the class, an
+    # index out of range, a list without an index, a range or corner leaving the class,
+    # an extra plant of another class or form
+    ("soptd-uncertainty-key", "plant",
      "plant: {type: soptd, gain: 1, time_constants: [10, 2], delay: 1, "
-     "uncertainty: {gain: 0.1}}", f"plant.uncertainty: {ROBUST_SOPTD}"),
-    ("iptd-extra-plants", "plant",
+     "uncertainty: {time_constant: 0.1}}",
+     "plant.uncertainty.time_constant: not a numeric field of type soptd; valid keys are "
+     "gain, time_constants.0, time_constants.1, delay, grid"),
+    ("soptd-uncertainty-index", "plant",
+     "plant: {type: soptd, gain: 1, time_constants: [10, 2], delay: 1, "
+     "uncertainty: {time_constants.2: 0.1}}",
+     "plant.uncertainty.time_constants.2: index out of range; type soptd has "
+     "time_constants.0, time_constants.1"),
+    ("soptd-uncertainty-list", "plant",
+     "plant: {type: soptd, gain: 1, time_constants: [10, 2], delay: 1, "
+     "uncertainty: {time_constants: 0.1}}",
+     "plant.uncertainty.time_constants: a list; give its items by index (time_constants.0, "
+     "time_constants.1, ...)"),
+    ("iptd-uncertainty-zero-gain", "plant",
+     "plant: {type: iptd, gain: 0.2, delay: 2, uncertainty: {gain: [-0.1, 0.3]}}",
+     "plant.uncertainty.gain: the range [-0.1, 0.3] must not contain 0 (the loop would "
+     "change sign)"),
+    ("soptd-uncertainty-damping", "plant",
+     "plant: {type: soptd, gain: 1, natural_period: 4, damping: 0.5, delay: 1, "
+     "uncertainty: {damping: [0, 1]}}",
+     "plant.uncertainty.damping: the range must stay > 0, got lo = 0"),
+    ("tf-uncertainty-unstable-end", "plant",
+     "plant: {type: tf, num: [1], den: [1, 3, 3, 1], delay: 0.5, uncertainty: {den.2: [-1, 4]}}",
+     "plant.uncertainty.den.2: the range [-1, 4] leaves type tf at lo = -1 (den: unstable "
+     f"pole at s = 0.1915+0.5089j; {UNSTABLE})"),
+    # s^3 + a2 s^2 + a1 s + 0.5 is stable iff a2 a1 > 0.5 (Routh): (0.6, 1) and (1, 0.6)
+    # are, the corner (0.6, 0.6) is not (numpy.roots: 0.06223 +- 0.8284j, -0.7245)
+    ("tf-uncertainty-unstable-corner", "plant",
+     "plant: {type: tf, num: [1], den: [1, 1, 1, 0.5], delay: 0.5, "
+     "uncertainty: {den.1: [0.6, 1.2], den.2: [0.6, 1.2]}}",
+     "plant.uncertainty: the corner den.1 = 0.6, den.2 = 0.6 is not a plant of type tf (den: "
+     "unstable pole at s = 0.06223+0.8284j; " + UNSTABLE + ")"),
+    ("tf-uncertainty-zero-gain", "plant",
+     "plant: {type: tf, num: [1, 1], den: [1, 3, 3, 1], delay: 0.5, "
+     "uncertainty: {num.1: [-1, 4]}}",
+     "plant.uncertainty.num.1: the range [-1, 4] must not contain 0 (num: has a zero at s = "
+     "0 (no steady-state gain); optune needs num(0) != 0)"),
+    ("iptd-extra-plant-of-another-type", "plant",
      "plant: {type: iptd, gain: 0.2, delay: 2}\n"
-     "plants: [{gain: 1, time_constant: 1, delay: 1}]", f"plants: {ROBUST_IPTD}"),
+     "plants: [{type: foptd, gain: 1, time_constant: 1, delay: 1}]",
+     "plants[0]: must be a plant of the nominal's type iptd (extra plants share its class), "
+     "got type foptd"),
     ("extra-plant-of-another-type", "plant",
      "plant: {gain: 1, time_constant: 1, delay: 1}\n"
      "plants: [{type: soptd, gain: 1, time_constants: [1, 2], delay: 1}]",
-     f"plants[0].type: {ROBUST_SOPTD}"),
+     "plants[0]: must be a plant of the nominal's type foptd (extra plants share its class), "
+     "got type soptd"),
+    ("tf-extra-plant-of-another-order", "plant",
+     "plant: {type: tf, num: [1], den: [1, 3, 1], delay: 0.5}\n"
+     "plants: [{num: [1], den: [1, 3, 3, 1], delay: 1.2}]",
+     "plants[0]: must have the nominal's order 2, no integrator and no feedthrough (extra "
+     "plants share its form), got (1) e^(-1.2 s)/(s^3 + 3 s^2 + 3 s + 1)"),
 ]
 
 
@@ -1190,14 +1235,23 @@ def test_config_error_maps_a_plant_class_message_onto_its_path() -> None:
     assert str(config_error(info.value)) == "plant.time_constants.1: must be > 0 s, got -2.0"
 
 
-def test_a_tune_config_takes_any_plant_and_refuses_robust_tuning_of_another() -> None:
+def test_a_tune_config_takes_any_plant_and_a_box_of_its_fields() -> None:
     plant = SOPTD(1.0, (10.0, 2.0), delay=1.0)
     cfg = TuneConfig(plant, ControllerSpec(), ObjectiveSpec(), Constraints())
     assert cfg.plant is plant and cfg.spec().horizon_for(plant) == pytest.approx(56.0)  # 8 + 4 12
+    unc = Uncertainty(gain=0.1, **{"time_constants.0": (8.0, 12.0)})
+    cfg = TuneConfig(plant, ControllerSpec(), ObjectiveSpec(), Constraints(), uncertainty=unc,
+                     plants=({"gain": 1.3, "time_constants": [12, 2], "delay": 1.2},))
+    assert cfg.plants == (SOPTD(1.3, (12.0, 2.0), delay=1.2),)   # of the plant's type
+    assert cfg.to_dict()["plant"]["uncertainty"] == {"gain": 0.1,
+                                                     "time_constants.0": [8.0, 12.0], "grid": 5}
+    assert parse_config(cfg.to_dict()) == cfg
     with pytest.raises(ConfigError) as info:
         TuneConfig(plant, ControllerSpec(), ObjectiveSpec(), Constraints(),
-                   uncertainty=Uncertainty(gain=0.1))
-    assert str(info.value) == f"plant.uncertainty: {ROBUST_SOPTD}"
+                   uncertainty=Uncertainty(delay=0.1, time_constant=0.1))
+    assert str(info.value) == ("plant.uncertainty.time_constant: not a numeric field of type "
+                               "soptd; valid keys are gain, time_constants.0, "
+                               "time_constants.1, delay, grid")
     with pytest.raises(ConfigError, match=r"^plant: must be a FOPTD, SOPTD, IPTD or "
                                           r"RationalPlant, got str$"):
         TuneConfig("plant", ControllerSpec(), ObjectiveSpec(), Constraints())  # type: ignore
