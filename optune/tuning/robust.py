@@ -1,9 +1,11 @@
 """Robust tuning: the best gains that meet every constraint on every plant of a set.
 
-A set is an uncertainty box around the nominal plant (``TuneSpec.uncertainty``), extra
-plants (``TuneSpec.plants``) and the nominal plant itself; its interior is not covered by
-its vertices (overshoot is not monotone in k, tau, theta). The tuner solves the
-semi-infinite problem by cutting planes:
+A set is an uncertainty box around the nominal plant (``TuneSpec.uncertainty``, on the
+numeric fields of any plant class), extra plants of its class (``TuneSpec.plants``) and
+the nominal plant itself; its interior is not covered by its vertices (overshoot is not
+monotone in the fields). Every plant of the set is solved in the nominal's NLP form
+(:attr:`~optune.tuning.scaling.Scaling.form`), each with its own parameters. The tuner
+solves the semi-infinite problem by cutting planes:
 
 1. the nominal optimum (:func:`optune.tuning.tune` on the nominal plant alone): the
    first start, and the reference of the *price of robustness*;
@@ -11,9 +13,11 @@ semi-infinite problem by cutting planes:
 3. round r: one IPOPT solve of the Padé NLP over D with shared gains (every plant's NLP
    is the nominal tuner's, evaluated side by side with CasADi's ``map``: the cost grows
    linearly with D), from the previous round's answer (round 1: the nominal optimum
-   and every rule, each scaled into the model's feasible set on D); the best outcome is
-   polished on the exact delay over D (:func:`optune.tuning.exact_polish.polish` with
-   the other plants);
+   and every rule, each scaled into the model's feasible set on D; a run that stops at
+   IPOPT's iteration limit goes on from where it stopped while it gains,
+   :data:`STALL_RESTARTS` times at most: the long valley of a lag-dominant box with the
+   filter tied to the gains); the best outcome is polished on the exact delay over D
+   (:func:`optune.tuning.exact_polish.polish` with the other plants);
 4. the answer is checked on the exact delay on the set's grid and by local worst-case
    searches (:func:`optune.analysis.robust.verify_set`); the worst plant of each
    violated quantity (and, for ``robust: worst``, the plant of the largest objective)
@@ -59,7 +63,8 @@ from .scaling import (
 from .solver import SolverCache, nlp_key
 
 __all__ = ["CUTS_PER_ROUND", "FALLBACK_STARTS", "FIRST_ROUND_STARTS", "MAX_ROUNDS",
-           "MODEL_FEASIBLE", "START_BISECTIONS", "WORST_GAP", "RobustNLP", "tune_robust"]
+           "MODEL_FEASIBLE", "STALL_RESTARTS", "START_BISECTIONS", "WORST_GAP", "RobustNLP",
+           "tune_robust"]
 
 #: Rounds of the cutting-plane loop at most.
 MAX_ROUNDS = 8
@@ -75,6 +80,8 @@ MODEL_FEASIBLE = 1e-6
 #: ``robust: worst`` has converged when no plant checked has an objective above the
 #: design set's largest by more than this (relative).
 WORST_GAP = 1e-3
+#: Restarts of a run that stopped at IPOPT's iteration limit (from where it stopped).
+STALL_RESTARTS = 3
 #: Bisections scaling a start into the model's feasible set on the design set.
 START_BISECTIONS = 6
 
@@ -305,18 +312,19 @@ class _RobustTuner:
             merit += 100.0 * nlp.violation(z, d.p)
             prepared.append((merit, name, pid, z, shrink))
         prepared.sort(key=lambda s: s[0])
-        best: tuple[tuple[float, float], PID, str] | None = None
+        best: tuple[tuple[float, float], PID, str, np.ndarray] | None = None
         iters_total = 0
         feasible = False
-        for i, (_, name, pid0, z0, shrink) in enumerate(prepared[:FALLBACK_STARTS]):
-            if i >= FIRST_ROUND_STARTS and feasible:
-                break
+
+        def run(name: str, pid0: PID, z0: np.ndarray, shrink: float
+                ) -> tuple[tuple[float, float], PID, str, np.ndarray] | None:
+            nonlocal iters_total, feasible
             t1 = time.perf_counter()
             sol = nlp.solver(x0=z0, p=d.p, lbx=lo, ubx=hi, lbg=nlp.lbg, ubg=nlp.ubg)
             st = nlp.solver.stats()
             z = np.array(sol["x"], dtype=float).ravel()
             if not np.all(np.isfinite(z)):
-                continue
+                return None
             run_status = str(st.get("return_status", "unknown"))
             iters = int(st.get("iter_count", -1))
             iters_total += iters
@@ -335,9 +343,24 @@ class _RobustTuner:
             # a run feasible on the model before any that is not: an overshooting
             # iterate's signed-error ITAE (|e| = e on the feasible set) is negative and
             # would otherwise win (issue 25)
-            score = (0.0 if viol <= MODEL_FEASIBLE else 1.0, f + 100.0 * viol)
-            if best is None or score < best[0]:
-                best = (score, pid, run_status)
+            return (0.0 if viol <= MODEL_FEASIBLE else 1.0, f + 100.0 * viol), pid, \
+                run_status, z
+
+        for i, (_, name, pid0, z0, shrink) in enumerate(prepared[:FALLBACK_STARTS]):
+            if i >= FIRST_ROUND_STARTS and feasible:
+                break
+            out = run(name, pid0, z0, shrink)
+            if out is not None and (best is None or out[0] < best[0]):
+                best = out
+        # a run stopped at IPOPT's iteration limit on a long valley (a lag-dominant
+        # plant's) goes on from where it stopped, while it gains
+        for _ in range(STALL_RESTARTS):
+            if best is None or best[2] != "Maximum_Iterations_Exceeded":
+                break
+            out = run("iteration limit, restarted", best[1], best[3], 1.0)
+            if out is None or not out[0] < best[0]:
+                break
+            best = out
         if best is None:
             raise SolverError("IPOPT: no robust run ended on finite gains", status="no_run")
         return best[1], best[2], iters_total

@@ -13,7 +13,9 @@ Slow (``-m slow``; issue #12): tune's VERIFIED (robust) objective within 1 % of 
 reference on three problems - ``nominal`` (the paper plant, +-10 % box in k, tau, theta,
 PID, ITAE, zero overshoot), ``worst`` (PI, M_s <= 1.6, IAE) and ``mean`` (PI, an extra
 plant, 2 % overshoot, ITAE) - not beaten by more than 1 % by it, and the reference's
-answer feasible on the set, checked independently.
+answer feasible on the set, checked independently; and so on one problem per plant class
+(issue 25: an SOPTD's lags with an extra plant and its period and damping, ``worst``; an
+IPTD's load step, ``nominal``; a transfer function's coefficient and delay, ``mean``).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 import pytest
 
 from optune import FOPTD, Constraints, TuneSpec, tune
+from optune.model.plants import IPTD, SOPTD, RationalPlant
 from optune.analysis.frequency import frequency_metrics
 from optune.analysis.metrics import step_metrics
 from optune.analysis.robust import PlantSet, verify_set
@@ -141,6 +144,29 @@ PROBLEMS = {
         uncertainty=Uncertainty(gain=(1.187, 1.2135), time_constant=(88.5, 92.15),
                                 delay=(6.68, 8.84))),
         [(0.5, 15.0), (0.0, 0.2), (0.0, 60.0)]),
+    # every plant class (issue 25), each mode at least once: PI, IAE, M_s <= 1.6 on a box
+    # of the class's own fields
+    "worst-soptd-lags-extra-plant-pi": (SOPTD(1.0, (10.0, 2.0), delay=1.0), TuneSpec(
+        structure="pi", criterion="iae", robust="worst",
+        constraints=Constraints(max_sensitivity=1.6),
+        uncertainty=Uncertainty(gain=0.1, **{"time_constants.1": (1.5, 3.0)}),
+        plants=(SOPTD(1.3, (12.0, 2.0), delay=1.2),)),
+        [(0.05, 6.0), (0.0, 0.6)]),
+    "worst-soptd-period-pi": (SOPTD(1.0, natural_period=3.0, damping=0.6, delay=1.0),
+                              TuneSpec(structure="pi", criterion="iae", robust="worst",
+                                       constraints=Constraints(max_sensitivity=1.6),
+                                       uncertainty=Uncertainty(damping=0.2, delay=0.2)),
+                              [(0.05, 4.0), (0.0, 1.5)]),
+    "nominal-iptd-load-pi": (IPTD(0.5, 2.0), TuneSpec(
+        structure="pi", criterion="iae", scenario="disturbance",
+        constraints=Constraints(max_sensitivity=1.6),
+        uncertainty=Uncertainty(gain=0.2, delay=0.2)),
+        [(0.01, 1.5), (0.0, 0.1)]),
+    "mean-tf-pi": (RationalPlant([1.0], [2.0, 3.0, 1.0], 0.5), TuneSpec(
+        structure="pi", criterion="iae", robust="mean",
+        constraints=Constraints(max_sensitivity=1.6),
+        uncertainty=Uncertainty(delay=0.2, **{"den.1": 0.2})),
+        [(0.05, 4.0), (0.0, 1.5)]),
 }
 
 
