@@ -27,13 +27,13 @@ import numpy as np
 import pytest
 
 from optune import FOPTD, Constraints, TuneSpec, tune
-from optune.model.plants import IPTD, SOPTD, RationalPlant
 from optune.analysis.frequency import frequency_metrics
 from optune.analysis.metrics import step_metrics
 from optune.analysis.robust import PlantSet, verify_set
 from optune.analysis.simulation import simulate
 from optune.analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
 from optune.model.controller import PID
+from optune.model.plants import IPTD, SOPTD, RationalPlant
 from optune.spec import Uncertainty
 from optune.tuning.reference import global_search_set
 
