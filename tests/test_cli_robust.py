@@ -351,3 +351,36 @@ def test_compare_on_an_soptd_box_with_an_extra_plant(
             if w["plant"] is not None:
                 p = w["plant"]
                 assert p["type"] == "soptd" and p["delay"] in (1.0, 1.2)
+
+
+def test_tune_a_tf_box_writes_the_robust_result_report_and_envelope(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = _config(tmp_path, TF_PI)
+    out = tmp_path / "tf"
+    code, stdout, err = _run(capsys, "tune", cfg, "--out", out, "--set",
+                             "plant.uncertainty={den.1: 0.2, delay: 0.2}", "--set",
+                             "objective.robust=worst")
+    assert code == 0, err
+    assert "VERIFIED (robust)" in stdout
+    d = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    r = d["robust"]
+    assert r["verified"] is True and r["grid_size"] == 25
+    assert r["set"]["nominal"] == {"type": "tf", "num": [1.0], "den": [2.0, 3.0, 1.0],
+                                   "delay": 0.5}
+    assert r["set"]["box"]["uncertain"] == ["den.1", "delay"]
+    assert r["set"]["box"]["den.1"] == pytest.approx([2.4, 3.6])
+    assert r["price"]["value"] >= 1.0 - 1e-9
+    # the worst plants are of the class, inside the box (by hand: den.1 in [2.4, 3.6],
+    # theta in [0.4, 0.6], the other coefficients as given)
+    for w in r["worst_case"].values():
+        p = w["plant"]
+        if p is None:
+            continue
+        assert p["type"] == "tf" and p["num"] == [1.0]
+        assert p["den"][0] == 2.0 and p["den"][2] == 1.0
+        assert 2.4 - 1e-9 <= p["den"][1] <= 3.6 + 1e-9 and 0.4 - 1e-9 <= p["delay"] <= 0.6 + 1e-9
+    md = (out / "report.md").read_text(encoding="utf-8")
+    robust = md.split("## Robustness", 1)[1]
+    assert "| plant | num.0 | den.0 | den.1 | den.2 | theta [s] |" in robust
+    assert "den.1 in [2.4, 3.6]" in robust
+    assert (out / "envelope.png").stat().st_size > 0

@@ -24,7 +24,7 @@ from ..analysis.robust import PlantCheck, PlantSet, RobustVerification
 from ..analysis.verification import LoopFigures, measure
 from ..model.controller import PID
 from ..model.plants import Plant
-from ..spec import CONSTRAINTS, TuneSpec
+from ..spec import CONSTRAINTS, TuneSpec, check_plant
 from ..tuning.result import RobustBaseline, RobustResult, TuneResult
 from .describe import set_text
 from .format import (
@@ -373,10 +373,9 @@ def _worst_text(worst: dict[str, Any], rv: RobustVerification, spec: TuneSpec) -
         w = worst[key]
         if w["value"] is None:
             continue
-        p = w["plant"]
-        parts.append(f"{label} {format_number(w['value'], **fmt)}{unit} (k = "
-                     f"{p['gain']:.4g}, tau = {p['time_constant']:.4g}, theta = "
-                     f"{p['delay']:.4g}, {w['how']})")
+        plant = check_plant(w["plant"])   # the plant of its YAML mapping, by its fields
+        parts.append(f"{label} {format_number(w['value'], **fmt)}{unit} ("
+                     f"{_plant_text(plant)}, {w['how']})")
     for c, _ in spec.constraints.given():
         if c.key in _WORST_SHOWN or c.key not in rv.worst:
             continue

@@ -82,6 +82,10 @@ MODEL_FEASIBLE = 1e-6
 WORST_GAP = 1e-3
 #: Restarts of a run that stopped at IPOPT's iteration limit (from where it stopped).
 STALL_RESTARTS = 3
+#: IPOPT's status of a run stopped at its iteration limit.
+STALLED = "Maximum_Iterations_Exceeded"
+#: The name of the nominal optimum among the first round's starts.
+NOMINAL_START = "nominal optimum"
 #: Bisections scaling a start into the model's feasible set on the design set.
 START_BISECTIONS = 6
 
@@ -242,7 +246,7 @@ class _RobustTuner:
         self.lo, self.hi = lo, hi
         self.scale = max(abs(nominal.objective_exact), 1e-12)
         design: list[tuple[Plant, str]] = base
-        starts = [("nominal optimum", nominal.pid)] + [
+        starts = [(NOMINAL_START, nominal.pid)] + [
             (f"rule {row.name}", row.pid) for row in nominal.baselines]
         rounds: list[RobustRound] = []
         best: tuple[PID, RobustVerification] | None = None      # verified
@@ -346,24 +350,42 @@ class _RobustTuner:
             return (0.0 if viol <= MODEL_FEASIBLE else 1.0, f + 100.0 * viol), pid, \
                 run_status, z
 
+        ran = set()
         for i, (_, name, pid0, z0, shrink) in enumerate(prepared[:FALLBACK_STARTS]):
             if i >= FIRST_ROUND_STARTS and feasible:
                 break
+            ran.add(name)
             out = run(name, pid0, z0, shrink)
             if out is not None and (best is None or out[0] < best[0]):
                 best = out
+        if best is None or best[2] != STALLED:
+            if best is None:
+                raise SolverError("IPOPT: no robust run ended on finite gains",
+                                  status="no_run")
+            return best[1], best[2], iters_total
         # a run stopped at IPOPT's iteration limit on a long valley (a lag-dominant
-        # plant's) goes on from where it stopped, while it gains
-        for _ in range(STALL_RESTARTS):
-            if best is None or best[2] != "Maximum_Iterations_Exceeded":
-                break
-            out = run("iteration limit, restarted", best[1], best[3], 1.0)
-            if out is None or not out[0] < best[0]:
-                break
-            best = out
-        if best is None:
-            raise SolverError("IPOPT: no robust run ended on finite gains", status="no_run")
-        return best[1], best[2], iters_total
+        # box's with the filter tied to the gains): the nominal optimum's start too if it
+        # was not the one run, and each run goes on from where it stopped while it gains;
+        # the model's objective of such runs misleads (a signed-error ITAE on a coarse
+        # grid), so the exact objective over the design set picks among them
+        runs = [best]
+        for _, name, pid0, z0, shrink in prepared:
+            if name == NOMINAL_START and name not in ran:
+                out = run(name, pid0, z0, shrink)
+                if out is not None:
+                    runs.append(out)
+        finished = []
+        for out in runs:
+            for _ in range(STALL_RESTARTS):
+                if out[2] != STALLED:
+                    break
+                again = run("iteration limit, restarted", out[1], out[3], 1.0)
+                if again is None or not again[0] < out[0]:
+                    break
+                out = again
+            finished.append(out)
+        pick = min(finished, key=lambda o: (o[0][0], self._design_score(design, o[1])))
+        return pick[1], pick[2], iters_total
 
     def _nlp(self, n: int, worst: bool) -> RobustNLP:
         return self.cache.other(("robust", self.base_nlp.key, n, worst),

@@ -175,8 +175,8 @@ def _on_plants(pid: PID, spec: TuneSpec, plants) -> tuple[bool, list[float]]:
     stability from the simulator, the metrics and the frequency response; the criteria."""
     c = spec.constraints
     ok, js = True, []
-    for q in plants:
-        m = step_metrics(simulate(q, pid, spec.horizon))
+    for q in plants:   # the spec's one response (setpoint, or a load step)
+        m = step_metrics(simulate(q, pid, spec.horizon, scenario=spec.scenario))
         fm = frequency_metrics(q, pid)
         js.append(m.criterion(spec.criterion))
         ok &= fm.stable
