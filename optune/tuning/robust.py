@@ -365,9 +365,8 @@ class _RobustTuner:
             return best[1], best[2], iters_total
         # a run stopped at IPOPT's iteration limit on a long valley (a lag-dominant
         # box's with the filter tied to the gains): the nominal optimum's start too if it
-        # was not the one run, and each run goes on from where it stopped while it gains;
-        # the model's objective of such runs misleads (a signed-error ITAE on a coarse
-        # grid), so the exact objective over the design set picks among them
+        # was not the one run (the round's best start by the model's merit may be a rule
+        # far off), and each run goes on from where it stopped while it gains
         runs = [best]
         for _, name, pid0, z0, shrink in prepared:
             if name == NOMINAL_START and name not in ran:
@@ -384,7 +383,7 @@ class _RobustTuner:
                     break
                 out = again
             finished.append(out)
-        pick = min(finished, key=lambda o: (o[0][0], self._design_score(design, o[1])))
+        pick = min(finished, key=lambda o: o[0])
         return pick[1], pick[2], iters_total
 
     def _nlp(self, n: int, worst: bool) -> RobustNLP:

@@ -241,11 +241,11 @@ def test_global_search_winner_is_feasible_checked_independently(pair) -> None:
 
 # the thermal lab's fitted box with the derivative filter tied to the gains,
 # tf = kd/(10 kp): the design-set NLP holds tf at the nominal optimum's (tuning.robust
-# _nlp_spec). With the paper config's rules as starts the fit's own numbers end within
-# 0.02 % of the global search. With all the rules as starts, or the plant and box rounded
-# to four digits, IPOPT stops at its iteration limit and the answer is 1.8 to 2.4 times
-# the reference (a known limit, kept here so that a fix shows; without _nlp_spec all
-# three end at 12 to 26 times)
+# _nlp_spec). With all the rules as starts, or the plant and box rounded to four digits,
+# the round's run stops at IPOPT's iteration limit (the answer was 1.2 to 2.4 times the
+# reference; without _nlp_spec 12 to 26 times): the nominal optimum's start is run too and
+# each stalled run goes on from where it stopped (issue 25), within 0.05 % of the
+# reference on all three
 THERMAL_FIT = (FOPTD(1.1950061926705213, 89.60936016049594, 7.437455363693688),
                Uncertainty(gain=(1.18693990248438, 1.2134595947738318),
                            time_constant=(88.51832719485516, 92.1537992284328),
@@ -254,15 +254,13 @@ THERMAL_ROUNDED = (FOPTD(1.195, 89.61, 7.44),
                    Uncertainty(gain=(1.187, 1.2135), time_constant=(88.5, 92.15),
                                delay=(6.68, 8.84)))
 PAPER_RULES = ("zn-pade", "zn-exact", "imc", "simc-tight", "simc-smooth", "simc-pid", "amigo")
-STALLS = pytest.mark.xfail(strict=False, reason="IPOPT stalls on the design-set NLP with "
-                                                "tf = kd/(N kp): 1.8-2.4 x the global search")
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case, rules", [
     pytest.param(THERMAL_FIT, PAPER_RULES, id="fitted-paper-rules"),
-    pytest.param(THERMAL_FIT, None, id="fitted-all-rules", marks=STALLS),
-    pytest.param(THERMAL_ROUNDED, None, id="rounded-all-rules", marks=STALLS),
+    pytest.param(THERMAL_FIT, None, id="fitted-all-rules"),
+    pytest.param(THERMAL_ROUNDED, None, id="rounded-all-rules"),
 ])
 def test_filter_tied_to_the_gains_on_a_lag_dominant_box(case, rules) -> None:
     plant, box = case
