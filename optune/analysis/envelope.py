@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.controller import PID
-from ..model.plants import FOPTD
+from ..model.plants import Plant
 from ..spec import TuneSpec
 from .robust import PlantSet
 from .simulation import Response, simulate
@@ -23,7 +23,7 @@ __all__ = ["ENVELOPE_POINTS", "Envelope", "Simulator", "band_plants", "set_envel
 
 #: How a plant's loop is run: (plant, pid, horizon, scenario) -> Response; by default the
 #: exact-delay simulator (:func:`optune.analysis.simulation.simulate`).
-Simulator = Callable[[FOPTD, PID, float, str], Response]
+Simulator = Callable[[Plant, PID, float, str], Response]
 
 #: Points of the common uniform time grid of an envelope.
 ENVELOPE_POINTS = 2001
@@ -50,7 +50,7 @@ class Envelope:
         The nominal plant's response.
     worst : Response or None
         The worst plant's response (None if none was given).
-    worst_plant : FOPTD or None
+    worst_plant : Plant or None
     worst_why : str
         Why it is the worst (the quantity, e.g. ``max_overshoot_pct``).
     """
@@ -65,7 +65,7 @@ class Envelope:
     plants: int
     nominal: Response
     worst: Response | None
-    worst_plant: FOPTD | None
+    worst_plant: Plant | None
     worst_why: str
 
     @property
@@ -79,7 +79,7 @@ def _sampled(resp: Response, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def set_envelope(pset: PlantSet, pid: PID, spec: TuneSpec, *, label: str = "",
-                 worst: FOPTD | None = None, worst_why: str = "",
+                 worst: Plant | None = None, worst_why: str = "",
                  n: int = ENVELOPE_POINTS, simulator: Simulator | None = None) -> Envelope:
     """Simulate ``pid`` on the grid and the base plants of ``pset`` (exact delay, or
     ``simulator``: e.g. the controller as deployed on the exact hybrid loop).
@@ -92,7 +92,7 @@ def set_envelope(pset: PlantSet, pid: PID, spec: TuneSpec, *, label: str = "",
         Its main scenario is simulated (the setpoint step unless the objective is the
         load-disturbance step alone), over the set's horizon.
     label : str
-    worst : FOPTD, optional
+    worst : Plant, optional
         A plant to draw on its own (e.g. the binding plant of the checks).
     worst_why : str
     n : int
@@ -133,8 +133,8 @@ def set_envelope(pset: PlantSet, pid: PID, spec: TuneSpec, *, label: str = "",
                     worst_plant=worst, worst_why=worst_why)
 
 
-def band_plants(pset: PlantSet) -> tuple[FOPTD, ...]:
+def band_plants(pset: PlantSet) -> tuple[Plant, ...]:
     """The plants of an envelope's band: the base plants (the nominal one first) and the
     grid, without repeats."""
-    plants: list[FOPTD] = [p for p, _ in pset.base_plants()]
+    plants: list[Plant] = [p for p, _ in pset.base_plants()]
     return tuple(plants + [p for p in pset.grid_plants() if p not in plants])

@@ -53,7 +53,7 @@ def run_fit(path: str, columns: Mapping[str, str], model: str, progress: Any) ->
 
     from ..identification import Labels, fit_model, sampling_interval
     from ..io.config import read_yaml
-    from ..io.fit_report import config_text, fit_config, robust_note
+    from ..io.fit_report import config_text, fit_config
     from ..io.measurements import read_step_test
     from ..threads import limit_threads
 
@@ -64,7 +64,7 @@ def run_fit(path: str, columns: Mapping[str, str], model: str, progress: Any) ->
                     labels=Labels(columns["time"], columns["input"], columns["output"]))
     sampling = sampling_interval(cols.t)
     out: dict[str, Any] = {"summary": fit.summary(), "identified": bool(fit.identified),
-                           "note": robust_note(fit), "t": fit.t.tolist(),
+                           "t": fit.t.tolist(),
                            "y": fit.y.tolist(), "fitted": fit.fitted.tolist(),
                            "u": fit.u.tolist(), "u0": float(fit.u0),
                            "columns": dict(columns), "config": None, "raw": None}

@@ -487,7 +487,7 @@ def build_app(sessions: Sessions, *, title: str = "optune app") -> Dash:
         if f is None or s.fit_shown is f:
             return no_update, no_update
         s.fit_shown = f
-        text = f["summary"] + ("" if f["note"] is None else f"\n  note: {f['note']}")
+        text = f["summary"]
         if not f["identified"]:
             text += "\nNOT IDENTIFIED: no config made; repeat the test longer or fit " \
                     "another model"

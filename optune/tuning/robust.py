@@ -1,9 +1,11 @@
 """Robust tuning: the best gains that meet every constraint on every plant of a set.
 
-A set is an uncertainty box around the nominal plant (``TuneSpec.uncertainty``), extra
-plants (``TuneSpec.plants``) and the nominal plant itself; its interior is not covered by
-its vertices (overshoot is not monotone in k, tau, theta). The tuner solves the
-semi-infinite problem by cutting planes:
+A set is an uncertainty box around the nominal plant (``TuneSpec.uncertainty``, on the
+numeric fields of any plant class), extra plants of its class (``TuneSpec.plants``) and
+the nominal plant itself; its interior is not covered by its vertices (overshoot is not
+monotone in the fields). Every plant of the set is solved in the nominal's NLP form
+(:attr:`~optune.tuning.scaling.Scaling.form`), each with its own parameters. The tuner
+solves the semi-infinite problem by cutting planes:
 
 1. the nominal optimum (:func:`optune.tuning.tune` on the nominal plant alone): the
    first start, and the reference of the *price of robustness*;
@@ -11,9 +13,11 @@ semi-infinite problem by cutting planes:
 3. round r: one IPOPT solve of the Padé NLP over D with shared gains (every plant's NLP
    is the nominal tuner's, evaluated side by side with CasADi's ``map``: the cost grows
    linearly with D), from the previous round's answer (round 1: the nominal optimum
-   and every rule, each scaled into the model's feasible set on D); the best outcome is
-   polished on the exact delay over D (:func:`optune.tuning.exact_polish.polish` with
-   the other plants);
+   and every rule, each scaled into the model's feasible set on D; a run that stops at
+   IPOPT's iteration limit goes on from where it stopped while it gains,
+   :data:`STALL_RESTARTS` times at most: the long valley of a lag-dominant box with the
+   filter tied to the gains); the best outcome is polished on the exact delay over D
+   (:func:`optune.tuning.exact_polish.polish` with the other plants);
 4. the answer is checked on the exact delay on the set's grid and by local worst-case
    searches (:func:`optune.analysis.robust.verify_set`); the worst plant of each
    violated quantity (and, for ``robust: worst``, the plant of the largest objective)
@@ -42,11 +46,11 @@ from ..analysis.robust import PlantCheck, PlantSet, RobustVerification, screen_s
 from ..analysis.verification import RELATIVE_TOL, precheck, verify
 from ..errors import InfeasibleSpecError, ParameterError, SolverError
 from ..model.controller import PID
-from ..model.plants import FOPTD
+from ..model.plants import Plant
 from ..spec import TuneSpec
 from .advice import result_warnings
 from .exact_polish import polish
-from .nlp import PARAMS, BuiltNLP, P, solver_options
+from .nlp import BuiltNLP, P, solver_options
 from .result import RobustBaseline, RobustResult, RobustRound, StartOutcome, TuneResult
 from .scaling import (
     Scaling,
@@ -59,7 +63,8 @@ from .scaling import (
 from .solver import SolverCache, nlp_key
 
 __all__ = ["CUTS_PER_ROUND", "FALLBACK_STARTS", "FIRST_ROUND_STARTS", "MAX_ROUNDS",
-           "MODEL_FEASIBLE", "START_BISECTIONS", "WORST_GAP", "RobustNLP", "tune_robust"]
+           "MODEL_FEASIBLE", "STALL_RESTARTS", "START_BISECTIONS", "WORST_GAP", "RobustNLP",
+           "tune_robust"]
 
 #: Rounds of the cutting-plane loop at most.
 MAX_ROUNDS = 8
@@ -75,6 +80,12 @@ MODEL_FEASIBLE = 1e-6
 #: ``robust: worst`` has converged when no plant checked has an objective above the
 #: design set's largest by more than this (relative).
 WORST_GAP = 1e-3
+#: Restarts of a run that stopped at IPOPT's iteration limit (from where it stopped).
+STALL_RESTARTS = 3
+#: IPOPT's status of a run stopped at its iteration limit.
+STALLED = "Maximum_Iterations_Exceeded"
+#: The name of the nominal optimum among the first round's starts.
+NOMINAL_START = "nominal optimum"
 #: Bisections scaling a start into the model's feasible set on the design set.
 START_BISECTIONS = 6
 
@@ -102,7 +113,7 @@ class RobustNLP:
         self.base, self.n, self.worst, self.nx = base, n, worst, nx
         y = ca.SX.sym("y", nx)
         t = ca.SX.sym("t", 1) if worst else ca.SX(0, 1)
-        Pm = ca.SX.sym("P", len(PARAMS), n)
+        Pm = ca.SX.sym("P", base.cons.size1_in(1), n)   # PARAMS and the plant form's
         R = ca.SX.sym("R", nx, n)
         C = ca.SX.sym("C", 1, n)
         X = R * ca.repmat(y, 1, n)
@@ -147,7 +158,7 @@ class RobustNLP:
 class _Design:
     """The design set's plants and the NLP parameters that describe them."""
 
-    plants: tuple[FOPTD, ...]
+    plants: tuple[Plant, ...]
     roles: tuple[str, ...]
     p: np.ndarray          # vec(P), vec(R), vec(C)
 
@@ -163,7 +174,7 @@ def _nlp_spec(spec: TuneSpec, nominal_pid: PID) -> TuneSpec:
     return replace(spec, tf=float(nominal_pid.tf))
 
 
-def _design(nominal: FOPTD, spec: TuneSpec, plants: Sequence[tuple[FOPTD, str]],
+def _design(nominal: Plant, spec: TuneSpec, plants: Sequence[tuple[Plant, str]],
             weights: Sequence[float], n_steps: int, graded: bool, scale: float) -> _Design:
     """Parameters of the robust NLP for ``plants`` (``weights``: objective weights)."""
     sc0 = Scaling.of(nominal)
@@ -200,7 +211,7 @@ def _weights(roles: Sequence[str], mode: str) -> list[float]:
 class _RobustTuner:
     """One call of :func:`tune_robust` (see the module docstring for the stages)."""
 
-    def __init__(self, plant: FOPTD, spec: TuneSpec, cache: SolverCache,
+    def __init__(self, plant: Plant, spec: TuneSpec, cache: SolverCache,
                  progress: Callable[[str], None] | None, tune_nominal: Callable[..., TuneResult]
                  ) -> None:
         self.t0 = time.perf_counter()
@@ -227,14 +238,15 @@ class _RobustTuner:
         self.nlp_spec = _nlp_spec(spec.nominal(), nominal.pid)
         graded = graded_grid(plant, self.nlp_spec)
         n_steps = max(spec.n_steps // 2, 100)
-        key = nlp_key(self.nlp_spec, order, n_steps, warm=True, graded=graded)
-        self.base_nlp = self.cache.get(key)
         self.sc = Scaling.of(plant)
+        key = nlp_key(self.nlp_spec, order, n_steps, warm=True, graded=graded,
+                      plant_form=self.sc.form)
+        self.base_nlp = self.cache.get(key)
         lo, hi = normalised_bounds(plant, spec.nominal(), self.sc)
         self.lo, self.hi = lo, hi
         self.scale = max(abs(nominal.objective_exact), 1e-12)
-        design: list[tuple[FOPTD, str]] = base
-        starts = [("nominal optimum", nominal.pid)] + [
+        design: list[tuple[Plant, str]] = base
+        starts = [(NOMINAL_START, nominal.pid)] + [
             (f"rule {row.name}", row.pid) for row in nominal.baselines]
         rounds: list[RobustRound] = []
         best: tuple[PID, RobustVerification] | None = None      # verified
@@ -280,7 +292,7 @@ class _RobustTuner:
         assert final is not None
         return self._result(final[0], final[1], nominal, nom_on_set, design, rounds)
 
-    def _solve_round(self, design: Sequence[tuple[FOPTD, str]],
+    def _solve_round(self, design: Sequence[tuple[Plant, str]],
                      starts: Sequence[tuple[str, PID | None]], n_steps: int, graded: bool
                      ) -> tuple[PID, str, int]:
         """IPOPT on the robust NLP over ``design`` from the best ``starts``."""
@@ -304,18 +316,19 @@ class _RobustTuner:
             merit += 100.0 * nlp.violation(z, d.p)
             prepared.append((merit, name, pid, z, shrink))
         prepared.sort(key=lambda s: s[0])
-        best: tuple[tuple[float, float], PID, str] | None = None
+        best: tuple[tuple[float, float], PID, str, np.ndarray] | None = None
         iters_total = 0
         feasible = False
-        for i, (_, name, pid0, z0, shrink) in enumerate(prepared[:FALLBACK_STARTS]):
-            if i >= FIRST_ROUND_STARTS and feasible:
-                break
+
+        def run(name: str, pid0: PID, z0: np.ndarray, shrink: float
+                ) -> tuple[tuple[float, float], PID, str, np.ndarray] | None:
+            nonlocal iters_total, feasible
             t1 = time.perf_counter()
             sol = nlp.solver(x0=z0, p=d.p, lbx=lo, ubx=hi, lbg=nlp.lbg, ubg=nlp.ubg)
             st = nlp.solver.stats()
             z = np.array(sol["x"], dtype=float).ravel()
             if not np.all(np.isfinite(z)):
-                continue
+                return None
             run_status = str(st.get("return_status", "unknown"))
             iters = int(st.get("iter_count", -1))
             iters_total += iters
@@ -334,12 +347,44 @@ class _RobustTuner:
             # a run feasible on the model before any that is not: an overshooting
             # iterate's signed-error ITAE (|e| = e on the feasible set) is negative and
             # would otherwise win (issue 25)
-            score = (0.0 if viol <= MODEL_FEASIBLE else 1.0, f + 100.0 * viol)
-            if best is None or score < best[0]:
-                best = (score, pid, run_status)
-        if best is None:
-            raise SolverError("IPOPT: no robust run ended on finite gains", status="no_run")
-        return best[1], best[2], iters_total
+            return (0.0 if viol <= MODEL_FEASIBLE else 1.0, f + 100.0 * viol), pid, \
+                run_status, z
+
+        ran = set()
+        for i, (_, name, pid0, z0, shrink) in enumerate(prepared[:FALLBACK_STARTS]):
+            if i >= FIRST_ROUND_STARTS and feasible:
+                break
+            ran.add(name)
+            out = run(name, pid0, z0, shrink)
+            if out is not None and (best is None or out[0] < best[0]):
+                best = out
+        if best is None or best[2] != STALLED:
+            if best is None:
+                raise SolverError("IPOPT: no robust run ended on finite gains",
+                                  status="no_run")
+            return best[1], best[2], iters_total
+        # a run stopped at IPOPT's iteration limit on a long valley (a lag-dominant
+        # box's with the filter tied to the gains): the nominal optimum's start too if it
+        # was not the one run (the round's best start by the model's merit may be a rule
+        # far off), and each run goes on from where it stopped while it gains
+        runs = [best]
+        for _, name, pid0, z0, shrink in prepared:
+            if name == NOMINAL_START and name not in ran:
+                out = run(name, pid0, z0, shrink)
+                if out is not None:
+                    runs.append(out)
+        finished = []
+        for out in runs:
+            for _ in range(STALL_RESTARTS):
+                if out[2] != STALLED:
+                    break
+                again = run("iteration limit, restarted", out[1], out[3], 1.0)
+                if again is None or not again[0] < out[0]:
+                    break
+                out = again
+            finished.append(out)
+        pick = min(finished, key=lambda o: o[0])
+        return pick[1], pick[2], iters_total
 
     def _nlp(self, n: int, worst: bool) -> RobustNLP:
         return self.cache.other(("robust", self.base_nlp.key, n, worst),
@@ -366,7 +411,7 @@ class _RobustTuner:
             return y0, 1.0
         return np.maximum(y0 * a, self.lo), a
 
-    def _polish(self, design: Sequence[tuple[FOPTD, str]], pid: PID) -> PID:
+    def _polish(self, design: Sequence[tuple[Plant, str]], pid: PID) -> PID:
         """The exact-delay polish over the design set; the start if it does not help
         (judged on the design set's exact objective and constraints)."""
         spec = self.spec
@@ -391,7 +436,7 @@ class _RobustTuner:
         before, after = (self._design_score(design, q) for q in (pid, res.pid))
         return res.pid if after < before else pid
 
-    def _rescue(self, design: Sequence[tuple[FOPTD, str]], candidates: Sequence[PID | None],
+    def _rescue(self, design: Sequence[tuple[Plant, str]], candidates: Sequence[PID | None],
                 fallback: PID) -> PID:
         """The best of ``candidates`` scaled (all gains by one factor, bisected towards
         1) into the set of gains that verify on every design plant, polished from there;
@@ -413,7 +458,7 @@ class _RobustTuner:
                           "into the design set's feasible gains and polished there")
         return polished
 
-    def _scale_in(self, design: Sequence[tuple[FOPTD, str]], pid: PID) -> PID | None:
+    def _scale_in(self, design: Sequence[tuple[Plant, str]], pid: PID) -> PID | None:
         """``pid`` times the largest factor a (0.75^j, then bisected) with which every
         design plant verifies; None below a = 0.05."""
         spec = self.spec
@@ -429,7 +474,7 @@ class _RobustTuner:
             return None
         return pid if a == 1.0 else at(a)
 
-    def _design_score(self, design: Sequence[tuple[FOPTD, str]], pid: PID
+    def _design_score(self, design: Sequence[tuple[Plant, str]], pid: PID
                       ) -> tuple[int, float]:
         """(failing design plants, robust objective over the design set) on the exact
         delay: the order in which two answers of a round compare."""
@@ -444,12 +489,12 @@ class _RobustTuner:
         obj = float(np.max(js)) if spec.robust == "worst" else float(w @ js)
         return (fails, obj if math.isfinite(obj) else math.inf)
 
-    def _cuts(self, rv: RobustVerification, design: Sequence[tuple[FOPTD, str]]
-              ) -> list[tuple[FOPTD, str]]:
+    def _cuts(self, rv: RobustVerification, design: Sequence[tuple[Plant, str]]
+              ) -> list[tuple[Plant, str]]:
         """The plants to add: the worst check of each violated quantity not yet in the
         design set, and for ``worst`` the largest objective if above the design set's."""
         in_design = [q for q, _ in design]
-        cuts: list[tuple[float, FOPTD, str]] = []
+        cuts: list[tuple[float, Plant, str]] = []
         for quantity, (value, check) in rv.worst.items():
             if quantity == "objective" or value <= 0.0:
                 continue
@@ -461,21 +506,21 @@ class _RobustTuner:
             if value > design_max * (1.0 + WORST_GAP):
                 cuts += self._cut_of(check, "objective", value, in_design)
         cuts.sort(key=lambda c: -c[0])
-        out: list[tuple[FOPTD, str]] = []
+        out: list[tuple[Plant, str]] = []
         for _, q, why in cuts:
             if not any(_same(q, o) for o, _ in out):
                 out.append((q, why))
         return out[:CUTS_PER_ROUND]
 
     @staticmethod
-    def _cut_of(check: PlantCheck, quantity: str, value: float, in_design: Sequence[FOPTD]
-                ) -> list[tuple[float, FOPTD, str]]:
+    def _cut_of(check: PlantCheck, quantity: str, value: float, in_design: Sequence[Plant]
+                ) -> list[tuple[float, Plant, str]]:
         if any(_same(check.plant, q) for q in in_design):
             return []
         return [(value, check.plant, quantity)]
 
     def _result(self, pid: PID, rv: RobustVerification, nominal: TuneResult,
-                nom_on_set: RobustVerification, design: Sequence[tuple[FOPTD, str]],
+                nom_on_set: RobustVerification, design: Sequence[tuple[Plant, str]],
                 rounds: Sequence[RobustRound]) -> TuneResult:
         spec, plant = self.spec, self.plant
         notes = list(self.notes)
@@ -486,8 +531,7 @@ class _RobustTuner:
         if not rv.verified:
             binding = rv.binding()
             where = "" if binding is None else (
-                f"; binding plant k = {binding.plant.k:.4g}, tau = {binding.plant.tau:.4g}, "
-                f"theta = {binding.plant.theta:.4g} ({binding.how})")
+                f"; binding plant {binding.plant.label()} ({binding.how})")
             # the binding plant's own violations first, then the others (at most 3)
             first = list(binding.verification.violations) if binding is not None else []
             listed = first + [v for v in rv.violations if not any(v.startswith(f) for f in first)]
@@ -556,11 +600,11 @@ def _excess(rv: RobustVerification) -> float:
     return max((v for q, (v, _) in rv.worst.items() if q != "objective"), default=-math.inf)
 
 
-def _same(a: FOPTD, b: FOPTD) -> bool:
-    return a.same_as(b)   # k, tau, theta each to 1e-9 relative
+def _same(a: Plant, b: Plant) -> bool:
+    return a.same_as(b)   # every field to 1e-9 relative
 
 
-def tune_robust(plant: FOPTD, spec: TuneSpec, *, cache: SolverCache,
+def tune_robust(plant: Plant, spec: TuneSpec, *, cache: SolverCache,
                 progress: Callable[[str], None] | None,
                 tune_nominal: Callable[..., TuneResult]) -> TuneResult:
     """Robust tuning of ``spec`` (``spec.is_robust``) around ``plant`` (see the module
@@ -579,6 +623,6 @@ def tune_robust(plant: FOPTD, spec: TuneSpec, *, cache: SolverCache,
             precheck(q, spec.nominal())
         except InfeasibleSpecError as exc:
             raise InfeasibleSpecError(
-                f"{exc} (on the {role} plant k = {q.k:g}, tau = {q.tau:g}, theta = {q.theta:g})",
+                f"{exc} (on the {role} plant {q.label('g')})",
                 constraint=exc.constraint) from None
     return _RobustTuner(plant, spec, cache, progress, tune_nominal).run()

@@ -13,7 +13,9 @@ Slow (``-m slow``; issue #12): tune's VERIFIED (robust) objective within 1 % of 
 reference on three problems - ``nominal`` (the paper plant, +-10 % box in k, tau, theta,
 PID, ITAE, zero overshoot), ``worst`` (PI, M_s <= 1.6, IAE) and ``mean`` (PI, an extra
 plant, 2 % overshoot, ITAE) - not beaten by more than 1 % by it, and the reference's
-answer feasible on the set, checked independently.
+answer feasible on the set, checked independently; and so on one problem per plant class
+(issue 25: an SOPTD's lags with an extra plant and its period and damping, ``worst``; an
+IPTD's load step, ``nominal``; a transfer function's coefficient and delay, ``mean``).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from optune.analysis.robust import PlantSet, verify_set
 from optune.analysis.simulation import simulate
 from optune.analysis.verification import OVERSHOOT_TOL_PCT, RELATIVE_TOL
 from optune.model.controller import PID
+from optune.model.plants import IPTD, SOPTD, RationalPlant
 from optune.spec import Uncertainty
 from optune.tuning.reference import global_search_set
 
@@ -141,6 +144,29 @@ PROBLEMS = {
         uncertainty=Uncertainty(gain=(1.187, 1.2135), time_constant=(88.5, 92.15),
                                 delay=(6.68, 8.84))),
         [(0.5, 15.0), (0.0, 0.2), (0.0, 60.0)]),
+    # every plant class (issue 25), each mode at least once: PI, IAE, M_s <= 1.6 on a box
+    # of the class's own fields
+    "worst-soptd-lags-extra-plant-pi": (SOPTD(1.0, (10.0, 2.0), delay=1.0), TuneSpec(
+        structure="pi", criterion="iae", robust="worst",
+        constraints=Constraints(max_sensitivity=1.6),
+        uncertainty=Uncertainty(gain=0.1, **{"time_constants.1": (1.5, 3.0)}),
+        plants=(SOPTD(1.3, (12.0, 2.0), delay=1.2),)),
+        [(0.05, 6.0), (0.0, 0.6)]),
+    "worst-soptd-period-pi": (SOPTD(1.0, natural_period=3.0, damping=0.6, delay=1.0),
+                              TuneSpec(structure="pi", criterion="iae", robust="worst",
+                                       constraints=Constraints(max_sensitivity=1.6),
+                                       uncertainty=Uncertainty(damping=0.2, delay=0.2)),
+                              [(0.05, 4.0), (0.0, 1.5)]),
+    "nominal-iptd-load-pi": (IPTD(0.5, 2.0), TuneSpec(
+        structure="pi", criterion="iae", scenario="disturbance",
+        constraints=Constraints(max_sensitivity=1.6),
+        uncertainty=Uncertainty(gain=0.2, delay=0.2)),
+        [(0.01, 1.5), (0.0, 0.1)]),
+    "mean-tf-pi": (RationalPlant([1.0], [2.0, 3.0, 1.0], 0.5), TuneSpec(
+        structure="pi", criterion="iae", robust="mean",
+        constraints=Constraints(max_sensitivity=1.6),
+        uncertainty=Uncertainty(delay=0.2, **{"den.1": 0.2})),
+        [(0.05, 4.0), (0.0, 1.5)]),
 }
 
 
@@ -149,8 +175,8 @@ def _on_plants(pid: PID, spec: TuneSpec, plants) -> tuple[bool, list[float]]:
     stability from the simulator, the metrics and the frequency response; the criteria."""
     c = spec.constraints
     ok, js = True, []
-    for q in plants:
-        m = step_metrics(simulate(q, pid, spec.horizon))
+    for q in plants:   # the spec's one response (setpoint, or a load step)
+        m = step_metrics(simulate(q, pid, spec.horizon, scenario=spec.scenario))
         fm = frequency_metrics(q, pid)
         js.append(m.criterion(spec.criterion))
         ok &= fm.stable
@@ -215,11 +241,11 @@ def test_global_search_winner_is_feasible_checked_independently(pair) -> None:
 
 # the thermal lab's fitted box with the derivative filter tied to the gains,
 # tf = kd/(10 kp): the design-set NLP holds tf at the nominal optimum's (tuning.robust
-# _nlp_spec). With the paper config's rules as starts the fit's own numbers end within
-# 0.02 % of the global search. With all the rules as starts, or the plant and box rounded
-# to four digits, IPOPT stops at its iteration limit and the answer is 1.8 to 2.4 times
-# the reference (a known limit, kept here so that a fix shows; without _nlp_spec all
-# three end at 12 to 26 times)
+# _nlp_spec). With all the rules as starts, or the plant and box rounded to four digits,
+# the round's run stops at IPOPT's iteration limit (the answer was 1.2 to 2.4 times the
+# reference; without _nlp_spec 12 to 26 times): the nominal optimum's start is run too and
+# each stalled run goes on from where it stopped (issue 25), within 0.05 % of the
+# reference on all three
 THERMAL_FIT = (FOPTD(1.1950061926705213, 89.60936016049594, 7.437455363693688),
                Uncertainty(gain=(1.18693990248438, 1.2134595947738318),
                            time_constant=(88.51832719485516, 92.1537992284328),
@@ -228,15 +254,13 @@ THERMAL_ROUNDED = (FOPTD(1.195, 89.61, 7.44),
                    Uncertainty(gain=(1.187, 1.2135), time_constant=(88.5, 92.15),
                                delay=(6.68, 8.84)))
 PAPER_RULES = ("zn-pade", "zn-exact", "imc", "simc-tight", "simc-smooth", "simc-pid", "amigo")
-STALLS = pytest.mark.xfail(strict=False, reason="IPOPT stalls on the design-set NLP with "
-                                                "tf = kd/(N kp): 1.8-2.4 x the global search")
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case, rules", [
     pytest.param(THERMAL_FIT, PAPER_RULES, id="fitted-paper-rules"),
-    pytest.param(THERMAL_FIT, None, id="fitted-all-rules", marks=STALLS),
-    pytest.param(THERMAL_ROUNDED, None, id="rounded-all-rules", marks=STALLS),
+    pytest.param(THERMAL_FIT, None, id="fitted-all-rules"),
+    pytest.param(THERMAL_ROUNDED, None, id="rounded-all-rules"),
 ])
 def test_filter_tied_to_the_gains_on_a_lag_dominant_box(case, rules) -> None:
     plant, box = case
