@@ -580,10 +580,14 @@ def _check_value(f: Field, value: Any, name: str, names: Naming, *,
             return value.strip().lower()
         alts = [f"a number {f.rule}", *(repr(w) for w in f.choices)]
         words = ", ".join(alts[:-1]) + " or " + alts[-1]
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or value != value \
-                or not NUMBER_RULES[str(f.rule)](float(value)) or abs(float(value)) == math.inf:
+        try:
+            x = (math.nan if isinstance(value, bool) or not isinstance(value, numbers.Real)
+                 else float(value))
+        except OverflowError:       # an integer beyond the floats
+            x = math.nan
+        if not (math.isfinite(x) and NUMBER_RULES[str(f.rule)](x)):
             raise error(f"{name}: must be {words}, got {show_value(value)}")
-        return float(value)
+        return x
     if f.kind == "limits":
         return check_limits(value, name, error)
     raise TypeError(f"{f.key}: a {f.kind} field depends on other fields; "

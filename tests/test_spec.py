@@ -230,3 +230,11 @@ def test_extra_plants_are_plants() -> None:
     with pytest.raises(ParameterError, match=r"^plants\[0\]: unknown key 'x'; valid keys "
                                              r"are: gain, time_constant, delay, type$"):
         TuneSpec(plants=[{"gain": 2, "time_constant": 1, "delay": 0.5, "x": 1}])
+
+
+@pytest.mark.parametrize("field", ["b", "c", "tracking_time"])
+def test_an_integer_beyond_the_floats_is_the_fields_message_not_an_overflow(field):
+    """A 400-digit integer where a number or a word is allowed (was an OverflowError)."""
+    with pytest.raises(ParameterError, match=rf"^{field}: must be a number") as info:
+        TuneSpec(**{field: int("1" * 400)}, sample_time=0.1)
+    assert "\n" not in str(info.value)

@@ -55,25 +55,42 @@ TIME_FIELDS: frozenset[str] = frozenset(
     {"time_constant", "time_constants", "natural_period", "delay"})
 
 
+#: The magnitudes a plant's gain, lags and delay may have: outside it the loop's
+#: arithmetic (products of gains and times, their squares, e^(-s theta)) leaves double
+#: precision somewhere between the rules and the simulators; change the units instead.
+MAGNITUDE = (1e-100, 1e100)
+
+
+def _finite(name: str, value: Any, *, zero: bool = False) -> float:
+    """``value`` as a finite float of a magnitude in :data:`MAGNITUDE` (``zero``: or 0)."""
+    x = require_finite(name, value)
+    lo, hi = MAGNITUDE
+    if not (lo <= abs(x) <= hi or (zero and x == 0.0)):
+        what = "0 or of magnitude" if zero else "of magnitude"
+        raise ParameterError(f"{name}: must be {what} {lo:g} to {hi:g} (use other units), "
+                             f"got {value!r}")
+    return x
+
+
 def _positive(name: str, value: Any) -> float:
     x = require_finite(name, value)
     if not x > 0.0:
         raise ParameterError(f"{name}: must be > 0 s, got {value!r}")
-    return x
+    return _finite(name, value)
 
 
 def _gain(name: str, value: Any) -> float:
     x = require_finite(name, value)
     if x == 0.0:
         raise ParameterError(f"{name}: must be non-zero (negative = reverse acting), got 0")
-    return x
+    return _finite(name, value)
 
 
 def _delay(value: Any) -> float:
     x = require_finite("delay", value)
     if not x >= 0.0:
         raise ParameterError(f"delay: must be >= 0 s, got {value!r}")
-    return x
+    return _finite("delay", value, zero=True)
 
 
 def _g(x: float) -> str:
@@ -607,7 +624,7 @@ def _checked(name: str, short: str, value: float) -> float:
         raise ParameterError(f"{name}: must be > 0 s, got {value!r}")
     if short == "theta" and not x >= 0.0:
         raise ParameterError(f"{name}: must be >= 0 s, got {value!r}")
-    return x
+    return _finite(name, value, zero=short == "theta")
 
 
 def _stable_or_integrating(name: str, den: np.ndarray) -> None:

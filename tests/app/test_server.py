@@ -254,14 +254,12 @@ def test_random_values_in_random_fields(server: Any) -> None:
     _serving(server)
 
 
-@pytest.mark.xfail(strict=True, reason="core bugs, reported: a 400-digit integer as "
-                   "setpoint weight b is an OverflowError in optune.spec._check_value "
-                   "(optune validate --set controller.setpoint_weights.b=111...: internal "
-                   "error); plant.gain 1e308 validates, then tune fails with ValueError "
-                   "(array must not contain infs or NaNs)")
 @pytest.mark.parametrize("path, value", [("controller.setpoint_weights.b", "1" * 400),
                                          ("plant.gain", "1e308")])
-def test_core_bugs(server: Any, path: str, value: str) -> None:
+def test_numbers_beyond_the_floats_get_the_fields_message(server: Any, path: str,
+                                                          value: str) -> None:
+    """A 400-digit weight (was an OverflowError) and a gain of 1e308 (validated, then a
+    ValueError in the tuner) are refused beside their field."""
     sid = _sid(server)
     status, raw = server.post(UPDATE, _main({**PAPER, path: value}, sid))
     assert status == 200

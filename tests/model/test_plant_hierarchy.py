@@ -207,9 +207,11 @@ def test_ratio_time_constant() -> None:
     assert RationalPlant([1.0], [2.0, 1.0]).ratio_time_constant() is None
 
 
-def test_plant_box_serves_the_foptd_only() -> None:
+def test_plant_box_serves_every_plant_class() -> None:
+    """Boxes (robust tuning) are defined for every class (issue 25), nothing else."""
     assert PlantBox.serves(FOPTD(1.0, 1.0, 0.3))
-    assert not any(PlantBox.serves(c[0]) for c in CASES if c[3] != "foptd")
+    assert all(PlantBox.serves(c[0]) for c in CASES)
+    assert not PlantBox.serves((1.0, 1.0, 0.3)) and not PlantBox.serves(None)
     assert as_foptd(FOPTD(1.0, 1.0, 0.3)) == FOPTD(1.0, 1.0, 0.3)
     with pytest.raises(ParameterError, match=r"^plant: must be an FOPTD"):
         as_foptd(SOPTD(1.0, (1.0, 3.0)))

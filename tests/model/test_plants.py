@@ -112,6 +112,14 @@ def test_time_scales_are_the_poles_and_zeros_time_constants() -> None:
     (lambda: RationalPlant([1.0], [2.0]), r"^den: must have degree >= 1"),
     (lambda: RationalPlant("1", [1.0, 1.0]), r"^num: must be a list of coefficients"),
     (lambda: RationalPlant([1.0, float("nan")], [1.0, 1.0]), r"^num\.1: "),
+    # magnitudes the double-precision loop cannot carry (a gain of 1e308 used to pass
+    # and fail in the tuner with a ValueError)
+    (lambda: FOPTD(1e308, 1.0, 0.3), r"^k: must be of magnitude 1e-100 to 1e\+100"),
+    (lambda: FOPTD(1.0, 1e-300, 0.3), r"^tau: must be of magnitude"),
+    (lambda: FOPTD(1.0, 1.0, 1e200), r"^theta: must be 0 or of magnitude"),
+    (lambda: SOPTD(1e-200, (1.0, 2.0)), r"^gain: must be of magnitude"),
+    (lambda: SOPTD(1.0, (1.0, 1e150)), r"^time_constants\.1: must be of magnitude"),
+    (lambda: IPTD(1.0, 1e308), r"^delay: must be 0 or of magnitude"),
 ])
 def test_bad_plants_are_one_line_errors_naming_the_field(make, message: str) -> None:
     with pytest.raises(ParameterError, match=message) as info:
