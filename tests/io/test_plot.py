@@ -419,7 +419,9 @@ def test_envelope_names_a_worst_plant_of_any_class(envelopes, no_computation) ->
     env = replace(envelopes[0], worst_plant=p)
     lines = _labelled(envelope_figure([env]).get_axes()[0])
     label = next(k for k in lines if k.startswith("worst plant"))
-    assert p.describe() in label and "worst overshoot" in label
+    # by the fields of its class, as a box names them (issue 25)
+    assert label == ("worst plant (k = 1, time_constants.0 = 10, time_constants.1 = 2, "
+                     "θ = 1, worst overshoot)")
 
 
 def test_envelope_columns_name_their_own_kick(envelopes, no_computation) -> None:

@@ -910,7 +910,8 @@ def test_delay_ratio_is_refused_without_one_time_constant(plant, kind):
      "0..1 (from 'plant.num.2=1.0')"),
     ([{"field": "plant.time_constants.1", "values": [1.0]}],
      "study.sweep[0].values[0]: plant: unknown key 'time_constants'; valid keys for type tf "
-     "are: num, den, delay, units, type (time_constants is a key of type soptd: give "
+     "are: num, den, delay, uncertainty, units, type (time_constants is a key of type "
+     "soptd: give "
      "type: soptd)"),
 ])
 def test_a_bad_plant_point_names_the_axis_and_the_field(sweep, message):
