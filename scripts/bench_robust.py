@@ -21,9 +21,16 @@ time_constant: 0.1, delay: 0.1}`` (``robust: nominal``).
 
 The machine's load average is printed first and last (the figures are wall times).
 
+With ``--boxes``: instead, the three boxes of issue 25 (configs/paper.yaml's problem on the
+paper box, and with theta/tau = 0.1 and 2.5 on +-20 % boxes of k, tau and theta), each
+robust tune warm (median of ``--repeats``) beside the nominal tune of the same plant in
+the same run, and their ratio (targets: <= 1 s warm on the paper box, <= 2 s on the other
+two, <= 8x the nominal tune).
+
 Usage::
 
     python scripts/bench_robust.py [--repeats 5] [--config configs/paper.yaml] [--cprofile]
+    python scripts/bench_robust.py --boxes [--repeats 3]
 """
 
 from __future__ import annotations
@@ -177,13 +184,53 @@ def uninstrument(undo) -> None:
         setattr(owner, attr, old)
 
 
+#: The boxes of issue 25: (label, overrides of configs/paper.yaml, the box).
+BOXES = (
+    ("paper box, +-10 % k, tau, theta", [], BOX),
+    ("lag-dominant, theta/tau 0.1, +-20 %",
+     ["plant.time_constant=10", "plant.delay=1", "objective.horizon=40"],
+     "plant.uncertainty={gain: 0.2, time_constant: 0.2, delay: 0.2}"),
+    ("delay-dominant, theta/tau 2.5, +-20 %",
+     ["plant.time_constant=1", "plant.delay=2.5", "objective.horizon=30"],
+     "plant.uncertainty={gain: 0.2, time_constant: 0.2, delay: 0.2}"),
+)
+
+
+def boxes(repeats: int) -> None:
+    """The three boxes: warm robust and nominal tunes, interleaved, and their ratio."""
+    path = str(ROOT / "configs" / "paper.yaml")
+    print(f"{'box':40s} {'robust warm':>12s} {'nominal warm':>13s} {'ratio':>6s}  answer")
+    for label, sets, box in BOXES:
+        cfg_nom = load_config(path, sets)
+        cfg = load_config(path, [*sets, box])
+        tune_config(cfg)             # the NLP builds
+        tune_config(cfg_nom)
+        times_r, times_n, res = [], [], None
+        for _ in range(repeats):
+            t, res = timed(lambda c=cfg: tune_config(c), 1)
+            times_r += t
+            t, _ = timed(lambda c=cfg_nom: tune_config(c), 1)
+            times_n += t
+        med_r, med_n = statistics.median(times_r), statistics.median(times_n)
+        rob = res.robust
+        print(f"{label:40s} {med_r:10.3f} s {med_n:11.3f} s {med_r / med_n:5.1f}x  "
+              f"{'VERIFIED' if res.verified else 'UNVERIFIED'} on {len(rob.verification.checks)} "
+              f"plants, {res.spec.criterion.upper()} {res.objective_exact:.6g}, price "
+              f"{rob.price:.4g}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--config", default=str(ROOT / "configs" / "paper.yaml"))
     ap.add_argument("--cprofile", action="store_true", help="print cProfile's top functions")
+    ap.add_argument("--boxes", action="store_true", help="the three boxes of issue 25 only")
     a = ap.parse_args(argv)
     print(f"bench_robust: {load()}")
+    if a.boxes:
+        boxes(a.repeats)
+        print(f"bench_robust: {load()}")
+        return 0
     cfg_nom = load_config(a.config)
     cfg = load_config(a.config, [BOX])
 
