@@ -98,8 +98,8 @@ def main() -> int:
         c = res.counts()
         warm = sum(bool(r.get("warm_started")) for r in res.rows)
         print(f"full sweep: {res.total} points in {t_full:.1f} s wall "
-              f"({res.total / t_full:.2f} points/s; target <= 60 s), worker CPU {cpu:.1f} s "
-              f"({cpu / res.total:.2f} s/point)")
+              f"({res.total / t_full:.2f} points/s; issue 22's target <= 12 s on 2 workers), "
+              f"worker CPU {cpu:.1f} s ({cpu / res.total:.2f} s/point)")
         print(f"  statuses: {c['verified']} verified, {c['unverified']} unverified, "
               f"{c['infeasible']} infeasible, {c['error']} errors; warm-started "
               f"{warm}/{res.total}; tune calls {res.tune_calls}")
