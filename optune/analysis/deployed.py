@@ -718,7 +718,7 @@ def simulate_deployed(
     Ts = c.Ts
     K = max(1, math.ceil(h / Ts * (1.0 - 1e-12)))
     if K > MAX_SAMPLES:
-        raise ParameterError(f"sample_time: {h:g} s / {Ts:g} s is {K} samples, above "
+        raise ParameterError(f"sample_time: the horizon {h:g} / {Ts:g} is {K} samples, above "
                              f"{MAX_SAMPLES}; give a shorter horizon or a longer sample time")
     r = sz if scenario == "setpoint" else 0.0
     d = sz if scenario == "disturbance" else 0.0

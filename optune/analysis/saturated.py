@@ -584,7 +584,7 @@ def run_saturated(plant: Plant, pid: PID, implementation: Implementation, horizo
     base = interval_nodes(theta, graded_scale(plant, pid.tf if filt else None, h), h)
     steps = math.ceil(horizon / theta - 1e-12) * (base.size - 1)
     if steps > MAX_STEPS:
-        raise ParameterError(f"horizon: {horizon:g} s is {steps} steps of the continuous "
+        raise ParameterError(f"horizon: {horizon:g} is {steps} steps of the continuous "
                              f"limited loop, above {MAX_STEPS}; give a shorter horizon "
                              "(or a longer step)")
     run = _Run(lp)

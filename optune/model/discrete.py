@@ -277,8 +277,8 @@ class DiscretePID:
         out = list(self.implementation.notes)
         p = self.pid
         if p.kd != 0.0 and p.tf < self.Ts:
-            out.append(f"tf: {p.tf:g} s is below the sample time {self.Ts:g} s (the filter "
-                       "does little)")
+            out.append(f"tf: {p.tf:g} is below the sample time {self.Ts:g} (the problem's "
+                       "time unit; the filter does little)")
         if p.kd != 0.0 and self.ad < 0.0:
             out.append(f"tf: the tustin filter pole (2tf - Ts)/(2tf + Ts) = {self.ad:.3g} "
                        "is negative (the derivative rings, sign alternating)")
