@@ -715,7 +715,8 @@ def _cmd_app(args: argparse.Namespace) -> int:
     limit_threads()   # the command line owns its process (optune.threads)
     app = create_app(args.config, say=say)
     try:
-        serve(app, host=args.host, port=args.port, open_browser=not args.no_browser, say=say)
+        serve(app, host=args.host, port=args.port, open_browser=not args.no_browser, say=say,
+              log_requests=verbose)
     except OSError as exc:
         raise ParameterError(f"--port {args.port}: cannot serve on {args.host}: "
                              f"{exc.strerror or exc}") from None

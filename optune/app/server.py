@@ -77,8 +77,13 @@ def create_app(config: str | os.PathLike[str] | None = None,
 
 
 def serve(app: Any, *, host: str = "127.0.0.1", port: int = 8050, open_browser: bool = True,
-          say: Callable[[str], None] = lambda _m: None) -> None:
-    """Serve ``app`` until interrupted (threads: a long callback never blocks another)."""
+          say: Callable[[str], None] = lambda _m: None, log_requests: bool = False) -> None:
+    """Serve ``app`` until interrupted (threads: a long callback never blocks another);
+    ``log_requests``: werkzeug's line per request on stderr (by default its warnings and
+    errors only: the page posts a request per knob move and poll)."""
+    import logging
+
+    logging.getLogger("werkzeug").setLevel(logging.INFO if log_requests else logging.WARNING)
     httpd = make_server(host, port, app.server, threaded=True)
     url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{httpd.port}/"
     say(f"serving on {url} (Ctrl-C stops)")
