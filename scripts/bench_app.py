@@ -57,41 +57,9 @@ def _walk(node: Any) -> Any:
 
 
 def _knob_body(position: int, values: dict[str, str], sid: str) -> bytes:
-    from optune.app.form import FORM
+    from optune.app.page import main_request
 
-    results = ["verdict.children", "verdict.className", "gain-kp.children",
-               "gain-ki.children", "gain-kd.children", "ms-value.children",
-               "summary.children", "faceplate.children", "step.figure",
-               "tune-seconds.children"]
-    pat = '{"path":["ALL"],"type":"%s"}'
-
-    def out(ident: str) -> dict[str, str]:
-        i, _, prop = ident.partition(".")
-        return {"id": i, "property": prop}
-
-    output = "...".join(results + [pat % "ferr" + ".children", "form-error.children",
-                                   "knob.value", "knob-label.children",
-                                   pat % "field" + ".value", "rev.data",
-                                   "job-status.children", "job-poll.disabled"])
-    outputs: list[Any] = [out(r) for r in results]
-    outputs.append([{"id": {"path": f.path, "type": "ferr"}, "property": "children"}
-                    for f in FORM])
-    outputs += [out("form-error.children"), out("knob.value"), out("knob-label.children")]
-    outputs.append([{"id": {"path": f.path, "type": "field"}, "property": "value"}
-                    for f in FORM])
-    outputs += [out("rev.data"), out("job-status.children"), out("job-poll.disabled")]
-    inputs = [{"id": "tune-btn", "property": "n_clicks"},
-              {"id": "knob", "property": "value", "value": position},
-              {"id": "job-poll", "property": "n_intervals"},
-              {"id": "use-fit-btn", "property": "n_clicks"},
-              {"id": "robust-btn", "property": "n_clicks"},
-              {"id": "cancel-btn", "property": "n_clicks"}]
-    state = [[{"id": {"path": f.path, "type": "field"}, "property": "value",
-               "value": values.get(f.path, "")} for f in FORM],
-             {"id": "sid", "property": "data", "value": sid},
-             {"id": "rev", "property": "data", "value": 1}]
-    return json.dumps({"output": ".." + output + "..", "outputs": outputs, "inputs": inputs,
-                       "changedPropIds": ["knob.value"], "state": state}).encode()
+    return main_request(values, sid, trigger="knob.value", knob=position, rev=1)
 
 
 def _post(url: str, body: bytes) -> dict[str, Any]:

@@ -44,7 +44,7 @@ from .session import (
     verdict_word,
 )
 
-__all__ = ["UPLOAD_LIMIT", "MAX_SESSIONS", "Sessions", "build_app"]
+__all__ = ["UPLOAD_LIMIT", "MAX_SESSIONS", "Sessions", "build_app", "main_request"]
 
 #: The largest file the page uploads, bytes (the request limit of the server is larger:
 #: the upload travels base64-encoded).
@@ -275,6 +275,45 @@ _RESULT_OUTPUTS = [
 #: the step response is on screen first).
 _RESULT_KEYS = ("verdict", "verdict_class", "kp", "ki", "kd", "ms", "summary", "faceplate",
                 "step", "seconds")
+
+
+def main_request(values: Mapping[str, Any], sid: Any, *, trigger: str = "tune-btn.n_clicks",
+                 knob: float = 0.0, rev: int = 0) -> bytes:
+    """The body the page posts to ``/_dash-update-component`` for its main callback
+    (:func:`build_app`'s ``main``: the Tune button, the knob, the jobs), the form's fields
+    at ``values`` (path -> text); for the tests and ``scripts/bench_app.py``, which drive
+    the server without a browser."""
+    import json
+
+    pattern = '{"path":["ALL"],"type":"%s"}'
+    results = [f"{o.component_id}.{o.component_property}" for o in _RESULT_OUTPUTS]
+    singles = ["form-error.children", "knob.value", "knob-label.children"]
+    tail = ["rev.data", "job-status.children", "job-poll.disabled"]
+    output = "...".join(results + [pattern % "ferr" + ".children", *singles,
+                                   pattern % "field" + ".value", *tail])
+
+    def out(ident: str) -> dict[str, str]:
+        i, _, prop = ident.partition(".")
+        return {"id": i, "property": prop}
+
+    def each(kind: str, prop: str) -> list[dict[str, Any]]:
+        return [{"id": {"path": f.path, "type": kind}, "property": prop} for f in FORM]
+
+    outputs: list[Any] = [out(r) for r in results]
+    outputs += [each("ferr", "children"), *map(out, singles), each("field", "value"),
+                *map(out, tail)]
+    inputs = [{"id": "tune-btn", "property": "n_clicks", "value": 1},
+              {"id": "knob", "property": "value", "value": knob},
+              {"id": "job-poll", "property": "n_intervals"},
+              {"id": "use-fit-btn", "property": "n_clicks"},
+              {"id": "robust-btn", "property": "n_clicks"},
+              {"id": "cancel-btn", "property": "n_clicks"}]
+    state = [[{**f, "value": values.get(f["id"]["path"], "")} for f in each("field", "value")],
+             {"id": "sid", "property": "data", "value": sid},
+             {"id": "rev", "property": "data", "value": rev}]
+    return json.dumps({"output": ".." + output + "..", "outputs": outputs, "inputs": inputs,
+                       "changedPropIds": [trigger], "parsedChangedPropsIds": [trigger],
+                       "state": state}).encode()
 
 
 def _values(states: list[Any]) -> dict[str, str]:

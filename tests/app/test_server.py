@@ -55,42 +55,9 @@ def _sid(server: Any) -> str:
 
 def _main(values: Mapping[str, Any], sid: Any, trigger: str = "tune-btn.n_clicks") -> bytes:
     """The body the page posts for its main callback (the Tune button)."""
-    from optune.app.form import FORM
+    from optune.app.page import main_request
 
-    results = ["verdict.children", "verdict.className", "gain-kp.children",
-               "gain-ki.children", "gain-kd.children", "ms-value.children",
-               "summary.children", "faceplate.children", "step.figure",
-               "tune-seconds.children"]
-
-    def out(ident: str) -> dict[str, str]:
-        i, _, prop = ident.partition(".")
-        return {"id": i, "property": prop}
-
-    pattern = '{"path":["ALL"],"type":"%s"}'
-    output = "..." .join(results + [pattern % "ferr" + ".children", "form-error.children",
-                                    "knob.value", "knob-label.children",
-                                    pattern % "field" + ".value", "rev.data",
-                                    "job-status.children", "job-poll.disabled"])
-    outputs: list[Any] = [out(r) for r in results]
-    outputs.append([{"id": {"path": f.path, "type": "ferr"}, "property": "children"}
-                    for f in FORM])
-    outputs += [out("form-error.children"), out("knob.value"), out("knob-label.children")]
-    outputs.append([{"id": {"path": f.path, "type": "field"}, "property": "value"}
-                    for f in FORM])
-    outputs += [out("rev.data"), out("job-status.children"), out("job-poll.disabled")]
-    inputs = [{"id": "tune-btn", "property": "n_clicks", "value": 1},
-              {"id": "knob", "property": "value", "value": 0},
-              {"id": "job-poll", "property": "n_intervals"},
-              {"id": "use-fit-btn", "property": "n_clicks"},
-              {"id": "robust-btn", "property": "n_clicks"},
-              {"id": "cancel-btn", "property": "n_clicks"}]
-    state = [[{"id": {"path": f.path, "type": "field"}, "property": "value",
-               "value": values.get(f.path, "")} for f in FORM],
-             {"id": "sid", "property": "data", "value": sid},
-             {"id": "rev", "property": "data", "value": 0}]
-    body = {"output": ".." + output + "..", "outputs": outputs, "inputs": inputs,
-            "changedPropIds": [trigger], "parsedChangedPropsIds": [trigger], "state": state}
-    return json.dumps(body, allow_nan=True).encode()
+    return main_request(values, sid, trigger=trigger)
 
 
 def _upload(contents: str, filename: str, sid: Any) -> bytes:
