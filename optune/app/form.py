@@ -69,7 +69,8 @@ def _choice(key: str) -> tuple[str, ...]:
 
 def plant_fields() -> tuple[FormField, ...]:
     """The plant's fields: its type, then every type's keys (each field for the types
-    that have it), then a FOPTD's uncertainty box."""
+    that have it), then the uncertainty box's ranges of the scalar keys (gain,
+    time_constant, delay) for the types that have them, and its grid."""
     out = [FormField("plant.type", "plant type", "plant", PLANT_TYPES)]
     seen: dict[str, list[str]] = {}
     for kind in PLANT_TYPES:
@@ -79,7 +80,8 @@ def plant_fields() -> tuple[FormField, ...]:
                       plant_types=tuple(kinds)) for key, kinds in seen.items()]
     out += [FormField(f"plant.uncertainty.{key}", f"{key.replace('_', ' ')} range [lo, hi]"
                       if key != "grid" else "grid points per parameter", "uncertainty",
-                      plant_types=ROBUST_TYPES)
+                      plant_types=tuple(k for k in ROBUST_TYPES if key in (*PLANT_KEYS[k],
+                                                                           "grid")))
             for key in ("gain", "time_constant", "delay", "grid")]
     return tuple(out)
 
@@ -112,7 +114,7 @@ def _spec_field(key: str) -> FormField:
 FORM: tuple[FormField, ...] = plant_fields() + tuple(_spec_field(k) for k in _SPEC_KEYS)
 #: The page's sections, in order, with their headings.
 SECTIONS: tuple[tuple[str, str], ...] = (
-    ("plant", "Plant"), ("uncertainty", "Uncertainty (robust tuning, FOPTD)"),
+    ("plant", "Plant"), ("uncertainty", "Uncertainty (robust tuning)"),
     ("controller", "Controller"), ("objective", "Objective"),
     ("constraints", "Constraints"), ("model", "Model and rules"))
 _BY_PATH: dict[str, FormField] = {f.path: f for f in FORM}
