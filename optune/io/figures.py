@@ -14,7 +14,7 @@ from ..analysis.deployed import (
     sampled_loop_frequency_responses,
     simulate_deployed,
 )
-from ..analysis.envelope import Envelope
+from ..analysis.envelope import Envelope, Simulator
 from ..analysis.frequency import FrequencyMetrics
 from ..analysis.simulation import Response
 from ..model.controller import PID
@@ -73,7 +73,7 @@ def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, 
     say(f"simulating {len(controllers)} controller(s) {where} for the figures")
     impls = list(implementations) if implementations is not None else []
 
-    def run(i: int, pid: PID, scen: str) -> Any:
+    def run(i: int, pid: PID, scen: str) -> Any:   # Response or DeployedResponse (held u)
         if not deployed:
             return simulate(plant, pid, H, scenario=scen)
         return _run_deployed(spec, impls[i], plant, pid, H, scen)
@@ -82,7 +82,7 @@ def figure_files(plant: Plant, spec: TuneSpec, controllers: Sequence[tuple[str, 
                           for i, (label, pid) in enumerate(controllers)]
                    for scen in spec.scenarios}
     limits = spec.output_limits if deployed else None
-    responses = [(label, r.as_response() if deployed else r)
+    responses = [(label, r.as_response() if isinstance(r, DeployedResponse) else r)
                  for curves in by_scenario.values() for label, r in curves]
     if not draw:
         return {}, responses
@@ -135,15 +135,20 @@ def robust_envelopes(result: TuneResult, *, say: Callable[[str], None] = lambda 
                            ("nominal optimum", rr.nominal, rr.nominal_on_set)):
         check, why = worst_plant(rv)
         dep = res.deployed     # the controller as deployed: its exact hybrid loop
-
-        def deployed(p: Plant, pid: PID, h: float, scen: str, impl: Any = None if dep is None
-                     else dep.implementation) -> Response:
-            return _run_deployed(result.spec, impl, p, pid, h, scen).as_response()
-
-        envs.append(set_envelope(pset, res.pid, result.spec, label=label, worst=check.plant,
-                                 worst_why=f"worst {QUANTITY_LABELS.get(why, why)}",
-                                 simulator=None if dep is None else deployed))
+        envs.append(set_envelope(
+            pset, res.pid, result.spec, label=label, worst=check.plant,
+            worst_why=f"worst {QUANTITY_LABELS.get(why, why)}",
+            simulator=None if dep is None else _deployed_simulator(result.spec,
+                                                                   dep.implementation)))
     return envs
+
+
+def _deployed_simulator(spec: TuneSpec, impl: Implementation) -> Simulator:
+    """The envelope's per-plant run of the controller as ``impl`` (:func:`_run_deployed`)."""
+    def run(p: Plant, pid: PID, h: float, scen: str) -> Response:
+        return _run_deployed(spec, impl, p, pid, h, scen).as_response()
+
+    return run
 
 
 def envelope_files(result: TuneResult, *, svg: bool, say: Callable[[str], None]
