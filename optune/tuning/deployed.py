@@ -766,10 +766,9 @@ def deploy(plant: Plant, spec: TuneSpec, *, continuous: TuneResult,
     if not base_impl.limited and (spec.setpoint_step != 1.0 or spec.load_step != 1.0):
         notes.append("setpoint_step, load_step: without output limits the loop is linear; "
                      "the figures are those of unit steps (they scale with the step)")
-    _check_steady_state(prob)
     cont = continuous
     ref = cont.pid
-    rows, row_notes = deployed_rows(plant, spec, ref)
+    rows, row_notes = deployed_rows(plant, spec, ref)   # refuses limits the steady state exceeds
     notes += row_notes
 
     # ---------------------------------------------------------------- variables
